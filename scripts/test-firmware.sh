@@ -47,8 +47,12 @@ qemu-system-arm --version | head -1
 cd firmware
 # The firmware workspace has its own target dir, whatever the environment says.
 export CARGO_TARGET_DIR="$PWD/target"
+step "rustfmt and clippy (-D warnings) of the firmware workspace"
+cargo fmt --all --check
+cargo clippy --release --locked -p antislip-firmware -p antislip-fw-loop -- -D warnings
+cargo clippy --release --locked -p antislip-fw-host --target "$HOST" -- -D warnings
 step "build the firmware ($TARGET, release)"
-cargo build --release -p antislip-firmware
+cargo build --release --locked -p antislip-firmware
 ELF=target/$TARGET/release/antislip-firmware
 
 out=$(mktemp -d)
@@ -117,13 +121,22 @@ awk -v budget=2688000 '
         }
     }' "$out/qemu.txt"
 echo "(period = RLS + search + 16 STSMC updates of 1 ms; budget 2 688 000 cycles; instructions per cycle on silicon vary)"
-# The issue's goals, reported (not enforced: they measure the core crates).
-awk '
+grep '^kernel' "$out/qemu.txt" | awk '{ printf "kernel %s: e^x %s, one mu evaluation %s instructions per call (mean of %s)\n", $2, $6, $8, $4 }'
+# The issue's two goals, enforced in f32 (the precision of a Cortex-M4F's
+# FPU). qemu's instruction counts are deterministic for a given binary, so
+# this is a budget check like a size limit, not a timing test.
+goals=$(awk '
     $1 == "icount" && $2 == "f32" && $5 == "calls" && $4 == "period" { max[$3] = $10; mean[$3] = $8 }
     END {
-        printf "goal: paper-faithful period (f32: paper RLS + paper DE + 16 STSMC) within 2 688 000: %s (max %d)\n", (max["de-paper"] <= 2688000 ? "yes" : "NO"), max["de-paper"]
-        printf "goal: closed-form period (f32: paper RLS + closed form + 16 STSMC) under 10 000: %s (mean %d, max %d)\n", (max["closed-form"] < 10000 ? "yes" : "NO"), mean["closed-form"], max["closed-form"]
-    }' "$out/qemu.txt"
+        ok = 1
+        if (!("de-paper" in max) || !("closed-form" in max)) { print "FAIL: no f32 period counts for de-paper or closed-form"; exit 1 }
+        de = (max["de-paper"] <= 2688000)
+        cf = (max["closed-form"] < 10000)
+        printf "goal: paper-faithful period (f32: paper RLS + paper DE + 16 STSMC) within 2 688 000: %s (mean %d, max %d, %.2f of the budget)\n", (de ? "yes" : "NO"), mean["de-paper"], max["de-paper"], max["de-paper"] / 2688000
+        printf "goal: closed-form period (f32: paper RLS + closed form + 16 STSMC) under 10 000: %s (mean %d, max %d)\n", (cf ? "yes" : "NO"), mean["closed-form"], max["closed-form"]
+        if (!de || !cf) exit 1
+    }' "$out/qemu.txt") || { echo "$goals"; echo "FAIL: an instruction budget of issue 8 is exceeded (above)" >&2; exit 1; }
+echo "$goals"
 
 step "flash and RAM of $ELF"
 if command -v llvm-size >/dev/null 2>&1; then

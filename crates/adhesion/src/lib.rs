@@ -5,6 +5,7 @@
 mod curve;
 mod double_exponential;
 mod error;
+mod exp_f32;
 mod polach;
 mod presets;
 mod real;

@@ -3,13 +3,17 @@
 //!
 //! Transcendental functions go through [`libm`], never `std`, so a host
 //! simulation and a Cortex-M build give the same bits (std's `exp` and libm's
-//! differ in the last bit for about one input in ten on x86-64).
+//! differ in the last bit for about one input in ten on x86-64). The one
+//! exception is e^x in `f32`: this crate's own division-free kernel (as
+//! accurate as libm's `expf`, ≤ 0.989 ulp, about half its instructions on a
+//! Cortex-M4F), equally portable.
 
 use core::fmt::{Debug, Display};
 use core::ops::{Add, AddAssign, Div, DivAssign, Mul, MulAssign, Neg, Sub, SubAssign};
 
 /// A real scalar, implemented for `f32` and `f64`, whose transcendental
-/// functions are libm's (bit-identical on every platform).
+/// functions are libm's, except `f32`'s e^x (this crate's; see the module
+/// documentation); bit-identical on every platform.
 pub trait Real:
     Copy
     + Default
@@ -53,7 +57,8 @@ pub trait Real:
     fn from_f64(x: f64) -> Self;
     /// Widens (or is) `f64`, exactly.
     fn to_f64(self) -> f64;
-    /// e^x (libm).
+    /// e^x (f64: libm's `exp`; f32: this crate's division-free kernel,
+    /// faithfully rounded, ≤ 0.989 ulp).
     fn exp(self) -> Self;
     /// Natural logarithm (libm).
     fn ln(self) -> Self;
@@ -174,7 +179,7 @@ impl_real!(
 );
 impl_real!(
     f32,
-    libm::expf,
+    crate::exp_f32::exp_f32,
     libm::logf,
     libm::sqrtf,
     libm::atanf,

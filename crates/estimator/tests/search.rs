@@ -103,7 +103,7 @@ fn paper_de_golden_bits() {
     assert_eq!(found.slip_velocity.to_bits(), GOLDEN_SLIP);
     assert_eq!(found.mu.to_bits(), GOLDEN_MU);
 }
-const GOLDEN_SLIP: u64 = 0x3ff3_5b96_51f0_6b74;
+const GOLDEN_SLIP: u64 = 0x3ff3_5b96_4bb3_9427;
 const GOLDEN_MU: u64 = 0x3fd2_50a5_4a1e_d3c8;
 
 #[test]

@@ -120,6 +120,19 @@ fn report<T: Fp>(clock: &mut SysTickClock, ratio: (u64, u64)) {
     }
 }
 
+/// Instructions per call of e^x and of μ (means over `calls` calls).
+fn kernels<T: Fp>(clock: &mut SysTickClock, ratio: (u64, u64), calls: u32) {
+    let k = antislip_fw_loop::kernels::<T>(clock, calls);
+    let per_call = |ticks: u64| (instr(ticks, ratio) + u64::from(calls) / 2) / u64::from(calls);
+    hprintln!(
+        "kernel {} calls {} exp {} mu {}",
+        T::NAME,
+        calls,
+        per_call(k.exp),
+        per_call(k.mu)
+    );
+}
+
 /// Stack painting: the free RAM between the end of the statics and the
 /// current stack pointer (less a margin) is filled with a pattern at start;
 /// at the end the lowest overwritten word gives the stack's high-water mark.
@@ -193,6 +206,8 @@ fn main() -> ! {
     );
     sizes::<f32>();
     sizes::<f64>();
+    kernels::<f32>(&mut clock, ratio, 10_000);
+    kernels::<f64>(&mut clock, ratio, 1_000);
     report::<f32>(&mut clock, ratio);
     report::<f64>(&mut clock, ratio);
     hprintln!(

@@ -114,11 +114,9 @@ impl Stat {
     }
     /// Mean per call, after `scale` (ticks to instructions); 0 without calls.
     pub fn mean_scaled(&self, scale: impl Fn(u64) -> u64) -> u64 {
-        if self.calls == 0 {
-            0
-        } else {
-            (scale(self.total) + self.calls / 2) / self.calls
-        }
+        (scale(self.total) + self.calls / 2)
+            .checked_div(self.calls)
+            .unwrap_or(0)
     }
 }
 
@@ -353,4 +351,56 @@ pub fn run<T: Fp>(pipeline: Pipeline, clock: &mut impl Clock) -> Summary {
     }
     sum.checksum = fnv.0;
     sum
+}
+
+/// Timing of the searchers' kernels: `calls` calls of e^x and `calls`
+/// evaluations of μ on the paper's dry curve, over v_s ∈ [0, 10) m/s.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Kernels {
+    /// Calls of each kernel.
+    pub calls: u32,
+    /// Ticks for all the e^x calls (of −v_s), each a function call, with
+    /// the timing loop's own few instructions.
+    pub exp: u64,
+    /// Ticks for all the μ evaluations, likewise.
+    pub mu: u64,
+}
+
+/// e^x as one function call (as μ below: both timed the same way).
+#[inline(never)]
+fn exp_call<T: Fp>(x: T) -> T {
+    Real::exp(x)
+}
+
+/// μ as one function call, not inlined into the timing loop.
+#[inline(never)]
+fn mu_call<T: Fp>(curve: &antislip_adhesion::DoubleExponential<T>, v: T) -> T {
+    curve.mu(v)
+}
+
+/// Times the kernels every searcher spends its evaluations on (the paper's
+/// DE: 15 050 μ evaluations, two e^x each, per period).
+pub fn kernels<T: Fp>(clock: &mut impl Clock, calls: u32) -> Kernels {
+    let curve = antislip_adhesion::Preset::Dry.curve::<T>();
+    let step = t::<T>(10.0 / f64::from(calls));
+    let mut acc = t::<T>(0.0);
+    let mut x = t::<T>(0.0);
+    let t0 = clock.now();
+    for _ in 0..calls {
+        acc += exp_call(core::hint::black_box(-x));
+        x += step;
+    }
+    let t1 = clock.now();
+    x = t::<T>(0.0);
+    for _ in 0..calls {
+        acc += mu_call(&curve, core::hint::black_box(x));
+        x += step;
+    }
+    let t2 = clock.now();
+    core::hint::black_box(acc);
+    Kernels {
+        calls,
+        exp: t1 - t0,
+        mu: t2 - t1,
+    }
 }

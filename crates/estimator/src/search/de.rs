@@ -1,5 +1,5 @@
 use antislip_adhesion::{AdhesionCurve, DoubleExponential, Real};
-use rand_pcg::Pcg64Mcg;
+use rand_pcg::Pcg32;
 use rand_pcg::rand_core::{Rng, SeedableRng};
 
 use super::{OptimumSearch, SearchResult, paper_bounds, validate_bounds};
@@ -38,8 +38,8 @@ pub struct DeConfig<T> {
     pub f0: T,
     /// Search range [lower, upper] of v_s \[m/s\]; default [0.01, 10] (20).
     pub bounds: [T; 2],
-    /// Seed of the PCG-64 (MCG, "pcg64_fast") generator; the same seed gives
-    /// the same bits on every platform. Default 2020.
+    /// Seed of the PCG32 generator; the same seed gives the same bits on
+    /// every platform. Default 2020.
     pub seed: u64,
     /// Start each search from the previous search's population (re-evaluated
     /// on the new curve, and widened to at least `warm_spread` about its
@@ -154,35 +154,56 @@ pub fn mutation_factor<T: Real>(f0: T, generation: u32, generations: u32) -> T {
 /// (beyond, it is computed each generation).
 const TABULATED: usize = 512;
 
-/// Bits per random index: three indices come from one 64-bit draw.
-const INDEX_BITS: u32 = 21;
-const INDEX_MASK: u64 = (1 << INDEX_BITS) - 1;
-
-/// A uniform index in [0, m) from 21 random bits (multiply-shift; the bias,
-/// at most m/2²¹ ≈ 3e-5 relative for m ≤ 64, is negligible).
+/// `bits` read as a fraction u = bits / 2³² ∈ [0, 1): returns ⌊u·m⌋ and the
+/// fraction left, frac(u·m) · 2³² (one 32 × 32 → 64-bit multiply, a single
+/// `umull` on a Cortex-M4).
 #[inline(always)]
-fn index(bits: u64, m: usize) -> usize {
-    (((bits & INDEX_MASK) * m as u64) >> INDEX_BITS) as usize
+fn digit(bits: u32, m: usize) -> (usize, u32) {
+    let product = u64::from(bits) * m as u64;
+    ((product >> 32) as usize, product as u32)
 }
 
-/// Three distinct indices in [0, n), all different from `i`, from one draw.
+/// Three distinct indices in [0, n), all different from `i`: uniform over the
+/// (n−1)(n−2)(n−3) ordered triples, up to a bias of at most n³/2³² ≈ 3e-5
+/// relative at n = 50 (6e-5 at n = 64).
 ///
-/// Each index is drawn from the values left and then moved past the ones
-/// already taken, in ascending order; branch-free (the comparisons are
-/// random, so branches would mispredict about half the time).
+/// The draw `bits` is read as a fraction and split into three mixed-radix
+/// digits in [0, n) ([`digit`]: three multiplies); the triple is kept when
+/// its four indices are distinct, with probability
+/// (n−1)(n−2)(n−3)/n³ (0.88 at n = 50). Otherwise a fresh draw is ranked
+/// into a triple directly ([`ranked_others`]); as both ways give every
+/// distinct triple the same probability, so does their mixture. Nine in ten
+/// trials of the paper's DE take the first way, which costs about a third of
+/// the second on a Cortex-M4F.
 #[inline(always)]
-fn three_others(bits: u64, i: usize, n: usize) -> (usize, usize, usize) {
-    let mut r1 = index(bits, n - 1);
+fn three_others(bits: u32, i: usize, n: usize, rng: &mut Pcg32) -> (usize, usize, usize) {
+    let (r1, rest) = digit(bits, n);
+    let (r2, rest) = digit(rest, n);
+    let (r3, _) = digit(rest, n);
+    if r1 != i && r2 != i && r3 != i && r1 != r2 && r1 != r3 && r2 != r3 {
+        (r1, r2, r3)
+    } else {
+        ranked_others(rng.next_u32(), i, n)
+    }
+}
+
+/// Three distinct indices in [0, n), all different from `i`, from one 32-bit
+/// draw, without rejection: digits r1 ∈ [0, n−1), r2 ∈ [0, n−2),
+/// r3 ∈ [0, n−3) ([`digit`]), each then moved past the indices already
+/// taken, in ascending order (bias at most (n−1)(n−2)(n−3)/2³²).
+#[inline(always)]
+fn ranked_others(bits: u32, i: usize, n: usize) -> (usize, usize, usize) {
+    let (mut r1, rest) = digit(bits, n - 1);
     r1 += usize::from(r1 >= i);
     let (lo, hi) = (i.min(r1), i.max(r1));
-    let mut r2 = index(bits >> INDEX_BITS, n - 2);
+    let (mut r2, rest) = digit(rest, n - 2);
     r2 += usize::from(r2 >= lo);
     r2 += usize::from(r2 >= hi);
     // Sort {lo, hi, r2} (lo < hi already) and skip past each in turn.
     let s0 = lo.min(r2);
     let s2 = hi.max(r2);
     let s1 = lo + hi + r2 - s0 - s2;
-    let mut r3 = index(bits >> (2 * INDEX_BITS), n - 3);
+    let (mut r3, _) = digit(rest, n - 3);
     r3 += usize::from(r3 >= s0);
     r3 += usize::from(r3 >= s1);
     r3 += usize::from(r3 >= s2);
@@ -217,17 +238,18 @@ fn unit<T: Real>(bits: u64) -> T {
 /// feasible, no extra random draw, and it converges geometrically onto an
 /// optimum that lies at a bound).
 ///
-/// **Random numbers**: PCG-64 MCG (`rand_pcg::Pcg64Mcg`, seeded with
-/// `seed_from_u64`), portable by construction; one 64-bit draw per trial
-/// gives the three indices (21 bits each), one per member gives its initial
-/// position (53 bits). No float arithmetic touches the generator, so the
+/// **Random numbers**: PCG32 (`rand_pcg::Pcg32`, PCG-XSH-RR with 64-bit
+/// state, seeded with `seed_from_u64`), portable by construction and cheap
+/// on a 32-bit MCU (one 64-bit multiply per draw, where a 128-bit PCG needs
+/// ten 32-bit ones); one 32-bit draw per trial gives the three indices (see
+/// `three_others`), two per member give its initial position (53 bits). No float arithmetic touches the generator, so the
 /// same seed gives the same population and result bits on every platform.
 /// The stream continues from search to search; [`reset`](Self::reset)
 /// restarts it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DifferentialEvolution<T> {
     config: DeConfig<T>,
-    rng: Pcg64Mcg,
+    rng: Pcg32,
     positions: [T; MAX_POPULATION],
     fitness: [T; MAX_POPULATION],
     best: usize,
@@ -252,7 +274,7 @@ impl<T: Float> DifferentialEvolution<T> {
         }
         Ok(Self {
             config,
-            rng: Pcg64Mcg::seed_from_u64(config.seed),
+            rng: Pcg32::seed_from_u64(config.seed),
             positions: [T::ZERO; MAX_POPULATION],
             fitness: [T::ZERO; MAX_POPULATION],
             best: 0,
@@ -268,7 +290,7 @@ impl<T: Float> DifferentialEvolution<T> {
 
     /// Reseeds the generator and forgets the population.
     pub fn reset(&mut self) {
-        self.rng = Pcg64Mcg::seed_from_u64(self.config.seed);
+        self.rng = Pcg32::seed_from_u64(self.config.seed);
         self.has_population = false;
     }
 
@@ -361,15 +383,15 @@ impl<T: Float> OptimumSearch<T> for DifferentialEvolution<T> {
             };
             // The generation's draws first: the generator's serial
             // dependency then stays out of the evaluation loop.
-            let mut draws = [0_u64; MAX_POPULATION];
+            let mut draws = [0_u32; MAX_POPULATION];
             for d in &mut draws[..n] {
-                *d = self.rng.next_u64();
+                *d = self.rng.next_u32();
             }
             // Indices are masked to the array size (a no-op: all are < n ≤
             // 64) so the compiler drops the bounds checks.
             const MASK: usize = MAX_POPULATION - 1;
             for (i, &bits) in draws[..n].iter().enumerate() {
-                let (r1, r2, r3) = three_others(bits, i, n);
+                let (r1, r2, r3) = three_others(bits, i, n, &mut self.rng);
                 let base = xs[r1 & MASK];
                 let mut trial = base + f * (xs[r2 & MASK] - xs[r3 & MASK]);
                 if trial < lo {
@@ -418,11 +440,11 @@ mod tests {
 
     #[test]
     fn three_others_are_distinct_and_in_range() {
-        let mut rng = Pcg64Mcg::seed_from_u64(7);
+        let mut rng = Pcg32::seed_from_u64(7);
         for n in 4..=MAX_POPULATION {
             for i in 0..n {
                 for _ in 0..200 {
-                    let (a, b, c) = three_others(rng.next_u64(), i, n);
+                    let (a, b, c) = three_others(rng.next_u32(), i, n, &mut rng);
                     assert!(a < n && b < n && c < n);
                     assert!(a != i && b != i && c != i && a != b && b != c && a != c);
                 }
@@ -434,12 +456,92 @@ mod tests {
     fn three_others_cover_every_triple() {
         // n = 5, i = 0: each ordered triple of {1, 2, 3, 4} appears.
         let mut seen = [[[false; 5]; 5]; 5];
-        let mut rng = Pcg64Mcg::seed_from_u64(1);
+        let mut rng = Pcg32::seed_from_u64(1);
         for _ in 0..10_000 {
-            let (a, b, c) = three_others(rng.next_u64(), 0, 5);
+            let (a, b, c) = three_others(rng.next_u32(), 0, 5, &mut rng);
             seen[a][b][c] = true;
         }
         let count = seen.iter().flatten().flatten().filter(|&&s| s).count();
         assert_eq!(count, 4 * 3 * 2);
+    }
+
+    /// Pearson's χ² of `draws` triples from `pick` over the 120 ordered
+    /// triples of n = 7, i = 3 (none may be invalid).
+    fn chi2_of_triples(mut pick: impl FnMut(&mut Pcg32) -> (usize, usize, usize)) -> f64 {
+        let (n, i, draws) = (7, 3, 240_000_u32);
+        let mut counts = [[[0_u32; 7]; 7]; 7];
+        let mut rng = Pcg32::seed_from_u64(11);
+        for _ in 0..draws {
+            let (a, b, c) = pick(&mut rng);
+            counts[a][b][c] += 1;
+        }
+        let expected = f64::from(draws) / 120.0;
+        let mut cells = 0;
+        let mut chi2 = 0.0;
+        for (a, plane) in counts.iter().enumerate() {
+            for (b, row) in plane.iter().enumerate() {
+                for (c, &k) in row.iter().enumerate() {
+                    let valid = a != i && b != i && c != i && a != b && b != c && a != c;
+                    if valid {
+                        cells += 1;
+                        chi2 += (f64::from(k) - expected).powi(2) / expected;
+                    } else {
+                        assert_eq!(k, 0, "invalid triple ({a}, {b}, {c})");
+                    }
+                }
+            }
+        }
+        assert!(n == 7 && cells == 120);
+        chi2
+    }
+
+    #[test]
+    fn both_ways_and_their_mixture_are_uniform_over_triples() {
+        // 240 000 draws over 120 triples (2 000 expected each). χ² with 119
+        // degrees of freedom has mean 119 and standard deviation 15.4; 200
+        // is beyond its 99.99th percentile (≈ 182). At n = 7 the first way
+        // keeps only 120/343 of its triples, so both ways take part.
+        let mixture = chi2_of_triples(|rng| three_others(rng.next_u32(), 3, 7, rng));
+        let ranked = chi2_of_triples(|rng| ranked_others(rng.next_u32(), 3, 7));
+        assert!(mixture < 200.0, "three_others: χ² = {mixture}");
+        assert!(ranked < 200.0, "ranked_others: χ² = {ranked}");
+        // A mixture of a uniform and a non-uniform way must fail: the
+        // first way alone, conditioned on success, then r1 forced low.
+        let skewed = chi2_of_triples(|rng| {
+            let (r1, r2, r3) = three_others(rng.next_u32(), 3, 7, rng);
+            if r1 == 6 && rng.next_u32() % 2 == 0 {
+                ranked_others(rng.next_u32(), 3, 7)
+            } else {
+                (r1, r2, r3)
+            }
+        });
+        assert!(skewed > 200.0, "the χ² check cannot see a skew: {skewed}");
+    }
+
+    #[test]
+    fn each_index_is_uniform_at_the_paper_population() {
+        // n = 50, i = 17: each of r1, r2, r3 uniform over the 49 others.
+        // χ² with 48 degrees of freedom: mean 48, sd 9.8; 100 is beyond its
+        // 99.99th percentile (≈ 90).
+        let (n, i, draws) = (50, 17, 490_000_u32);
+        let mut counts = [[0_u32; 50]; 3];
+        let mut rng = Pcg32::seed_from_u64(5);
+        for _ in 0..draws {
+            let (a, b, c) = three_others(rng.next_u32(), i, n, &mut rng);
+            for (slot, r) in [a, b, c].into_iter().enumerate() {
+                counts[slot][r] += 1;
+            }
+        }
+        let expected = f64::from(draws) / 49.0;
+        for (slot, row) in counts.iter().enumerate() {
+            assert_eq!(row[i], 0);
+            let chi2: f64 = row
+                .iter()
+                .enumerate()
+                .filter(|&(r, _)| r != i)
+                .map(|(_, &k)| (f64::from(k) - expected).powi(2) / expected)
+                .sum();
+            assert!(chi2 < 100.0, "r{}: χ² = {chi2}", slot + 1);
+        }
     }
 }
