@@ -121,7 +121,7 @@ awk -v budget=2688000 '
         }
     }' "$out/qemu.txt"
 echo "(period = RLS + search + 16 STSMC updates of 1 ms; budget 2 688 000 cycles; instructions per cycle on silicon vary)"
-grep '^kernel' "$out/qemu.txt" | awk '{ printf "kernel %s: e^x %s, one mu evaluation %s instructions per call (mean of %s)\n", $2, $6, $8, $4 }'
+grep '^kernel' "$out/qemu.txt" | awk '{ printf "kernel %s: e^x %s (libm %s), one mu evaluation %s instructions per call (mean of %s calls)\n", $2, $6, $10, $8, $4 }'
 # The issue's two goals, enforced in f32 (the precision of a Cortex-M4F's
 # FPU). qemu's instruction counts are deterministic for a given binary, so
 # this is a budget check like a size limit, not a timing test.

@@ -125,11 +125,12 @@ fn kernels<T: Fp>(clock: &mut SysTickClock, ratio: (u64, u64), calls: u32) {
     let k = antislip_fw_loop::kernels::<T>(clock, calls);
     let per_call = |ticks: u64| (instr(ticks, ratio) + u64::from(calls) / 2) / u64::from(calls);
     hprintln!(
-        "kernel {} calls {} exp {} mu {}",
+        "kernel {} calls {} exp {} mu {} libm-exp {}",
         T::NAME,
         calls,
         per_call(k.exp),
-        per_call(k.mu)
+        per_call(k.mu),
+        per_call(k.libm_exp)
     );
 }
 

@@ -34,6 +34,9 @@ pub trait Fp: antislip_estimator::Float + num_traits::Float {
     const NAME: &'static str;
     /// The IEEE bits, zero-extended.
     fn bits(self) -> u64;
+    /// libm's e^x (`expf` or `exp`) as one function call, for the kernel
+    /// timing.
+    fn libm_exp(self) -> Self;
 }
 
 impl Fp for f32 {
@@ -41,12 +44,20 @@ impl Fp for f32 {
     fn bits(self) -> u64 {
         u64::from(self.to_bits())
     }
+    #[inline(never)]
+    fn libm_exp(self) -> Self {
+        libm::expf(self)
+    }
 }
 
 impl Fp for f64 {
     const NAME: &'static str = "f64";
     fn bits(self) -> u64 {
         self.to_bits()
+    }
+    #[inline(never)]
+    fn libm_exp(self) -> Self {
+        libm::exp(self)
     }
 }
 
@@ -364,6 +375,9 @@ pub struct Kernels {
     pub exp: u64,
     /// Ticks for all the μ evaluations, likewise.
     pub mu: u64,
+    /// Ticks for as many calls of libm's `expf` (f32) or `exp` (f64), for
+    /// comparison with `exp` (f32's `Real::exp` is this project's kernel).
+    pub libm_exp: u64,
 }
 
 /// e^x as one function call (as μ below: both timed the same way).
@@ -397,10 +411,17 @@ pub fn kernels<T: Fp>(clock: &mut impl Clock, calls: u32) -> Kernels {
         x += step;
     }
     let t2 = clock.now();
+    x = t::<T>(0.0);
+    for _ in 0..calls {
+        acc += T::libm_exp(core::hint::black_box(-x));
+        x += step;
+    }
+    let t3 = clock.now();
     core::hint::black_box(acc);
     Kernels {
         calls,
         exp: t1 - t0,
         mu: t2 - t1,
+        libm_exp: t3 - t2,
     }
 }
