@@ -2,7 +2,7 @@
 //! would (estimator every 16 ms, reference shaper and controller every 1 ms),
 //! on the simulator's plant: dry → wet at 1 s. The wheel never locks, the
 //! slip stays near the true optimum, and an f32 build of the same loop
-//! follows the f64 one.
+//! follows the f64 one to a fraction of a mm/s.
 
 use antislip_adhesion::{AdhesionCurve, Preset};
 use antislip_controller::{
@@ -122,10 +122,17 @@ fn the_embedded_loop_holds_the_optimum_without_locking() {
                 (v64 - 1.2099).abs() < 0.0605,
                 "f64 slip {v64} m/s at {k} ms"
             );
-            // f32: the same loop in single precision holds the slip within
-            // 0.5 m/s only: its estimate of the optimum is much poorer (the
-            // samples and the DE in f32); measured 0.42 m/s at worst.
-            assert!((v32 - 1.2099).abs() < 0.5, "f32 slip {v32} m/s at {k} ms");
+            // f32: the same 5 %, and it follows the f64 loop closely
+            // (measured 2.3e-4 m/s apart at worst; before the bank's ridge
+            // stopped depending on the precision's trace bound, 0.42 m/s).
+            assert!(
+                (v32 - 1.2099).abs() < 0.0605,
+                "f32 slip {v32} m/s at {k} ms"
+            );
+            assert!(
+                (v32 - v64).abs() < 2e-3,
+                "f32 {v32} and f64 {v64} m/s apart at {k} ms"
+            );
         }
     }
 }

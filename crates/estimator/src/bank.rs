@@ -78,6 +78,18 @@ pub struct BankConfig<T> {
     /// surface that the old shape fits only roughly). Default 0.002, the
     /// measurement noise this crate is tested with.
     pub switch_tolerance: T,
+    /// Ridge ρ \[–\], > 0 and finite, added to every candidate's
+    /// information matrix S: each candidate minimises
+    /// Σ λ^(n−i) (μ̂ − φᵀc)² + ρ‖c‖² ((14) for a fixed shape). Default
+    /// 2e-6 in both precisions (the bank computes in f64 whatever `T`): the
+    /// smallest pull that keeps S + ρI invertible. A larger ridge pulls
+    /// (c1, c2) towards 0 along the model's sloppy valley while the samples
+    /// sit at one slip (the controller at the optimum): ρ = 2e-3, the value
+    /// 2/trace_bound gave f32 before this field existed, walked the f32
+    /// estimate of the optimum from 1.2 to 0.93 m/s within 1 s on the paper
+    /// scenario's dry rail. The reported covariance (S + ρI)⁻¹ is scaled
+    /// down to `trace_bound` when its trace exceeds it.
+    pub ridge: T,
 }
 
 impl<T: Real> Default for BankConfig<T> {
@@ -88,6 +100,7 @@ impl<T: Real> Default for BankConfig<T> {
             ratio_steps: [4, 9],
             switch_ratio: c(0.01),
             switch_tolerance: c(0.002),
+            ridge: c(2e-6),
         }
     }
 }
@@ -132,6 +145,12 @@ impl<T: Real> BankConfig<T> {
             self.switch_tolerance.to_f64(),
             "≥ 0",
             |x| x >= 0.0,
+        )?;
+        check::range(
+            "rls.bank.ridge",
+            self.ridge.to_f64(),
+            "> 0 and finite",
+            |x| x > 0.0 && x.is_finite(),
         )?;
         let [m_lo, m_hi] = self.ratio_steps;
         check::count(
@@ -207,6 +226,8 @@ pub(crate) struct Bank<T> {
     yy: f64,
     stats: [[Stats<f64>; BANK_RATIOS]; BANK_RATES],
     cost: [[f64; BANK_RATIOS]; BANK_RATES],
+    /// The data part of `cost` (without the ridge's pull).
+    misfit: [[f64; BANK_RATIOS]; BANK_RATES],
     coeff: [[[f64; 2]; BANK_RATIOS]; BANK_RATES],
     exps: [f64; BANK_RATES],
     /// The candidate chosen last, kept unless another is clearly better.
@@ -223,7 +244,7 @@ pub(crate) struct Bank<T> {
 }
 
 impl<T: Float> Bank<T> {
-    pub(crate) fn new(config: &BankConfig<T>, lambda: T, ridge: T) -> Self {
+    pub(crate) fn new(config: &BankConfig<T>, lambda: T) -> Self {
         let n_rates = config.rates().min(BANK_RATES);
         let lo = config.rate_range[0].to_f64();
         let q = config.rate_step.to_f64();
@@ -240,10 +261,11 @@ impl<T: Float> Bank<T> {
             m_lo: m_lo as usize,
             n_ratios: ((m_hi - m_lo) as usize + 1).min(BANK_RATIOS),
             lambda: lambda.to_f64(),
-            ridge: ridge.to_f64(),
+            ridge: config.ridge.to_f64(),
             yy: 0.0,
             stats: [[Stats::default(); BANK_RATIOS]; BANK_RATES],
             cost: [[f64::INFINITY; BANK_RATIOS]; BANK_RATES],
+            misfit: [[f64::INFINITY; BANK_RATIOS]; BANK_RATES],
             coeff: [[[0.0; 2]; BANK_RATIOS]; BANK_RATES],
             exps: [0.0; BANK_RATES],
             selected: None,
@@ -264,12 +286,14 @@ impl<T: Float> Bank<T> {
         self.seen = 0;
     }
 
-    /// Forgets every sample but keeps the choice (the change detector: a new
-    /// surface often keeps the old shape, Table 1 changes only the scale).
+    /// Forgets every sample and the coefficients the ridge pulls towards,
+    /// but keeps the choice (the change detector: a new surface often keeps
+    /// the old shape, Table 1 changes only the scale).
     pub(crate) fn forget(&mut self) {
         self.yy = 0.0;
         self.weight = 0.0;
         self.stats = [[Stats::default(); BANK_RATIOS]; BANK_RATES];
+        self.coeff = [[[0.0; 2]; BANK_RATIOS]; BANK_RATES];
     }
 
     /// Candidates (i, j) exist for i + m_lo + j < n_rates.
@@ -317,11 +341,15 @@ impl<T: Float> Bank<T> {
         settled: bool,
     ) -> Option<BankEstimate<T>> {
         let projection = projection.to_f64();
-        // Regularised cost J(c) = Σλ^(n−i)(μ̂ − φᵀc)² + ρ‖c‖², with the
-        // constant ridge ρ that bounds the covariance. No prior towards β₀:
-        // in the model's sloppy valley any pull on c chooses the shape (a
-        // prior at dry's c = 1 makes a wet fit pick b → a), so the bank
-        // keeps only the smallest pull that keeps S + ρI invertible.
+        // Regularised cost J(c) = Σλ^(n−i)(μ̂ − φᵀc)² + ρ‖c − c_prev‖²,
+        // with the constant ridge ρ that bounds the covariance, towards the
+        // candidate's own previous coefficients: where the samples say
+        // nothing (the slip held at one point, so S is rank one and fading
+        // with λ), c stays where it was instead of sliding to the
+        // minimum-norm fit (a ridge towards 0 made the held-slip estimate
+        // degenerate within 4 s). No prior towards β₀: in the model's
+        // sloppy valley any lasting pull on c chooses the shape (a prior at
+        // dry's c = 1 makes a wet fit pick b → a).
         let (r1, r2) = (self.ridge, self.ridge);
         let mut best: Option<(usize, usize)> = None;
         let mut best_cost = f64::INFINITY;
@@ -331,22 +359,26 @@ impl<T: Float> Bank<T> {
             for j in 0..self.ratios_at(i) {
                 let b = self.rates[i + self.m_lo + j];
                 let s = self.stats[i][j];
+                let [p1, p2] = self.coeff[i][j];
                 let (a11, a12, a22) = (s.s11 + r1, s.s12, s.s22 + r2);
-                let (u1, u2) = (s.t1, s.t2);
+                let (u1, u2) = (s.t1 + r1 * p1, s.t2 + r2 * p2);
                 let det = a11 * a22 - a12 * a12;
                 let c1 = (a22 * u1 - a12 * u2) / det;
                 let c2 = (a11 * u2 - a12 * u1) / det;
                 let mut beta = [c1, c2, a, b];
                 projection.apply(&mut beta);
                 let [c1, c2, _, _] = beta;
-                let cost = self.yy - 2.0 * (c1 * u1 + c2 * u2)
-                    + c1 * c1 * a11
-                    + 2.0 * c1 * c2 * a12
-                    + c2 * c2 * a22;
-                self.cost[i][j] = cost;
+                // Data misfit only (the hysteresis compares these).
+                let cost = self.yy - 2.0 * (c1 * s.t1 + c2 * s.t2)
+                    + c1 * c1 * s.s11
+                    + 2.0 * c1 * c2 * s.s12
+                    + c2 * c2 * s.s22;
+                let penalty = r1 * (c1 - p1) * (c1 - p1) + r2 * (c2 - p2) * (c2 - p2);
+                self.cost[i][j] = cost + penalty;
+                self.misfit[i][j] = cost;
                 self.coeff[i][j] = [c1, c2];
-                if cost < best_cost {
-                    best_cost = cost;
+                if cost + penalty < best_cost {
+                    best_cost = cost + penalty;
                     best = Some((i, j));
                     best_covariance = [[a22 / det, -a12 / det], [-a12 / det, a11 / det]];
                 }
@@ -356,10 +388,9 @@ impl<T: Float> Bank<T> {
         // Hysteresis: keep the last choice unless the best is clearly better.
         // The ratio compares the data misfits, without the ridge's ρ‖c‖²
         // (which would put a floor under every cost).
-        let misfit = |cost: f64, [c1, c2]: [f64; 2]| cost - r1 * c1 * c1 - r2 * c2 * c2;
         if let Some((si, sj)) = self.selected.filter(|_| self.seen >= self.warm_up) {
-            let kept = misfit(self.cost[si][sj], self.coeff[si][sj]);
-            let fresh = misfit(best_cost, self.coeff[i][j]);
+            let kept = self.misfit[si][sj];
+            let fresh = self.misfit[i][j];
             // Leave it when clearly beaten, or when it fits badly in absolute
             // terms (RMS misfit per sample above switch_tolerance) and
             // another fits at least twice as well.

@@ -90,7 +90,7 @@
 //!
 //! The bank ([`RlsVariant::Bank`]) runs that exact recursion for each (a, b)
 //! of a grid (see [`BankConfig`] for the grid and the refinement), with a
-//! constant ridge 2/trace_bound on each candidate's information matrix
+//! constant ridge (`bank.ridge`) on each candidate's information matrix
 //! instead of P's trace bound and floor, and no pull towards β_0 (in the
 //! sloppy valley any pull on c picks the shape). Its change detector:
 //! `change_samples` consecutive prior errors above `change_threshold` clear
@@ -316,9 +316,9 @@ pub struct RlsConfig<T> {
     /// entries are all of order 1); default 1e6 for f64, 1e3 for f32. The
     /// model is sloppy (the information of a sweep over the rising part has
     /// eigenvalues from about 1 down to 1e-7), so a small bound freezes the
-    /// poorly seen directions. For the bank it sets the ridge 2/trace_bound
-    /// added to every candidate's information matrix, so that tr P ≤
-    /// trace_bound there too.
+    /// poorly seen directions. For the bank it bounds the reported
+    /// covariance only (scaled down to it; the bank's own regularisation is
+    /// `bank.ridge`).
     pub trace_bound: T,
     /// q ≥ 0, added to P's diagonal after every accepted update (its
     /// eigenvalue floor, see the module docs); default 1e-8 for f64 and
@@ -665,8 +665,7 @@ impl<T: Float> Rls<T> {
     pub fn new(config: RlsConfig<T>) -> Result<Self, ConfigError> {
         config.validate()?;
         let beta = config.initial.curve()?.to_array();
-        let n = T::from_f64(2.0);
-        let bank = Bank::new(&config.bank, config.forgetting, n / config.trace_bound);
+        let bank = Bank::new(&config.bank, config.forgetting);
         let mut rls = Self {
             config,
             beta,
@@ -961,10 +960,18 @@ impl<T: Float> Rls<T> {
         };
         // The bank works in f64: rounding to T may leave the set by an ulp.
         self.config.projection.apply(&mut estimate.beta);
-        let p = estimate.covariance;
-        let trace = p[0][0] + p[1][1];
+        let mut p = estimate.covariance;
+        let mut trace = p[0][0] + p[1][1];
         if !(estimate.beta.iter().all(|x| x.is_finite()) && trace.is_finite()) {
             return self.reject(Rejection::Numerical, prior_error);
+        }
+        // (S + ρI)⁻¹ has trace up to 2/ρ; report it within the trace bound.
+        let bound = self.config.trace_bound;
+        let clipped = trace > bound;
+        if clipped {
+            let scale = bound / trace;
+            p = p.map(|row| row.map(|x| x * scale));
+            trace = bound;
         }
         let step = self
             .beta
@@ -986,7 +993,7 @@ impl<T: Float> Rls<T> {
                 T::ZERO
             },
             covariance_trace: trace,
-            covariance_clipped: false,
+            covariance_clipped: clipped,
             projected: false,
             change_detected: change,
             accepted: self.accepted,

@@ -290,6 +290,16 @@ fn invalid_configs_name_the_parameter() {
             },
             "rls.regularisation[1]",
         ),
+        (
+            RlsConfig {
+                bank: antislip_estimator::BankConfig {
+                    ridge: 0.0,
+                    ..Default::default()
+                },
+                ..RlsConfig::default()
+            },
+            "rls.bank.ridge",
+        ),
     ];
     for (config, name) in bad {
         let err = Rls::<f64>::new(config).unwrap_err();
@@ -309,4 +319,42 @@ fn f32_bank_finds_the_wet_optimum() {
     }
     let found = rls.curve().peak().slip_velocity;
     assert!((found - 1.6131).abs() / 1.6131 < 0.025, "{found}");
+}
+
+/// Samples held at one slip (the controller at the optimum, no noise) say
+/// nothing about the shape, so they must not move the estimate, in either
+/// precision, for 6.4 s (400 periods, 20 memories of λ = 0.95). Two faults
+/// this caught: the f32 bank's ridge came from the f32 trace bound (2e-3
+/// against f64's 2e-6; the f32 optimum walked from 1.21 to below 1 m/s
+/// within a second), and the ridge pulled towards c = 0 (the f64 optimum
+/// fell to 0.003 m/s after 4 s, as the fading information let the
+/// minimum-norm fit take over). The bank computes in f64 either way, so the
+/// f32 estimate must also follow the f64 one.
+#[test]
+fn held_slip_keeps_the_estimate_in_both_precisions() {
+    let truth = Preset::Dry.curve::<f64>();
+    let v_star = truth.peak().slip_velocity;
+    let mut rls64 = Rls::<f64>::new(RlsConfig::default()).unwrap();
+    let mut rls32 = Rls::<f32>::new(RlsConfig::default()).unwrap();
+    let mut worst = 0.0_f64;
+    for k in 0..400 {
+        // An approach from zero slip, then the slip held at the optimum.
+        let v = if k < 8 {
+            v_star * f64::from(k) / 8.0
+        } else {
+            v_star
+        };
+        let mu = truth.mu(v);
+        rls64.update(Sample::new(v, mu));
+        rls32.update(Sample::new(v as f32, mu as f32));
+        if k >= 8 {
+            let a = rls64.curve().peak().slip_velocity;
+            let b = f64::from(rls32.curve().peak().slip_velocity);
+            worst = worst.max((a - b).abs());
+            // Both hold the optimum: the held samples cannot move it.
+            assert!((a - v_star).abs() < 0.02 * v_star, "f64 optimum {a} at {k}");
+            assert!((b - v_star).abs() < 0.02 * v_star, "f32 optimum {b} at {k}");
+        }
+    }
+    assert!(worst < 1e-3, "f32 and f64 optima {worst} m/s apart");
 }
