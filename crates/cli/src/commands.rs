@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use antislip_adhesion::{AdhesionCurve, DoubleExponential, Preset};
-use antislip_sim::{RunResult, Scenario};
+use antislip_sim::{RunResult, Scenario, StopReason};
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
@@ -38,8 +38,9 @@ pub struct Outcome {
     pub controller: String,
     /// Controller discretisation.
     pub discretisation: String,
-    /// Why the run ended.
-    pub stop_reason: String,
+    /// Why the run ended (JSON: its serde name, `"time-limit"`, as Python
+    /// and the metrics spell it; tables: its Display, "time limit").
+    pub stop_reason: StopReason,
     /// Simulated time at the end [s].
     pub final_time_s: f64,
     /// The log written, if any.
@@ -143,7 +144,7 @@ pub fn execute(
             seed: meta.seed,
             controller: meta.controller.clone(),
             discretisation: meta.discretisation.clone(),
-            stop_reason: result.stop_reason.to_string(),
+            stop_reason: result.stop_reason,
             final_time_s: result.final_time_s,
             log: log_path.map(|p| p.display().to_string()),
             warnings: result.warnings.clone(),
@@ -171,7 +172,13 @@ pub fn execute(
 
 fn summary_record(outcome: &Outcome) -> Result<BTreeMap<String, String>> {
     let mut m = BTreeMap::new();
-    m.insert("stop_reason".into(), outcome.stop_reason.clone());
+    m.insert(
+        "stop_reason".into(),
+        serde_json::to_value(outcome.stop_reason)?
+            .as_str()
+            .unwrap_or_default()
+            .to_owned(),
+    );
     m.insert(
         "final_time_s".into(),
         serde_json::to_string(&outcome.final_time_s)?,
@@ -344,7 +351,7 @@ pub fn compare_report(outcomes: &[Outcome]) -> String {
         row.extend(outcomes.iter().map(f));
         rows.push(row);
     };
-    line("stop_reason", &|o| o.stop_reason.clone());
+    line("stop_reason", &|o| o.stop_reason.to_string());
     line("final_time_s", &|o| table::number(o.final_time_s));
     line("seed", &|o| o.seed.to_string());
     // The union of the metric paths, in first-seen order.

@@ -269,8 +269,11 @@ fn run_writes_a_valid_log_for_every_shipped_scenario() {
         let summary: Value = serde_json::from_slice(&out.get_output().stdout).unwrap();
         assert_eq!(summary["log"], log.display().to_string());
         assert!(summary["metrics"]["rms_error_to_optimum_m_s"].is_number());
-        assert!(summary["stop_reason"].is_string());
+        // Machine-readable names, as the simulator's serde and Python spell them.
+        let reason = summary["stop_reason"].as_str().unwrap();
+        assert!(matches!(reason, "time-limit" | "standstill"), "{reason}");
         let checked = check_log(&log);
+        assert_eq!(checked.metadata["summary"]["stop_reason"], reason);
         let scenario_text = fs::read_to_string(&file).unwrap();
         assert_eq!(checked.metadata["scenario"]["toml"], scenario_text);
         // The summary in the log is the one printed.

@@ -202,9 +202,8 @@ def test_python_gives_the_cli_metrics_bit_for_bit(
         key, value = s.split("=", 1)
         changes[key] = json.loads(value) if value[:1].isdigit() else value
     result = antislip.Scenario.from_file(path).with_changes(changes).run(streams=False)
-    # The CLI prints the stop reason's Display ("time limit"), Python its
-    # serde name ("time-limit"), as the metrics name it.
-    assert out["stop_reason"].replace(" ", "-") == result.stop_reason
+    # Both name the stop reason by its serde name ("time-limit").
+    assert out["stop_reason"] == result.stop_reason
     assert out["final_time_s"] == result.final_time_s
     assert same(out["metrics"], result.metrics), (out["metrics"], result.metrics)
     for key, value in out["metrics"].items():
