@@ -486,6 +486,7 @@ fn parse_raw(text: &str, file: &str) -> Result<RawScenario, ScenarioError> {
             clean(e.message()),
         )
     })?;
+    check_tables(text, file)?;
     serde_path_to_error::deserialize::<_, RawScenario>(de).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner();
@@ -499,6 +500,63 @@ fn parse_raw(text: &str, file: &str) -> Result<RawScenario, ScenarioError> {
             clean(inner.message()),
         )
     })
+}
+
+/// Every key that is a table in the scenario format must be a table in the
+/// file. serde fills a struct from a sequence too (its fields in order), so
+/// without this `simulation = [1e-4, 2.0]` would be read as dt_s = 1e-4,
+/// duration_s = 2 without a word. The format's tables are those of the
+/// default scenario, serialised.
+fn check_tables(text: &str, file: &str) -> Result<(), ScenarioError> {
+    fn walk(
+        template: &toml::Table,
+        doc: &toml::Table,
+        prefix: &str,
+    ) -> Option<(String, &'static str)> {
+        for (key, expected) in template {
+            let (Some(expected), Some(found)) = (expected.as_table(), doc.get(key)) else {
+                continue;
+            };
+            let path = if prefix.is_empty() {
+                key.clone()
+            } else {
+                format!("{prefix}.{key}")
+            };
+            match found.as_table() {
+                Some(found) => {
+                    if let Some(bad) = walk(expected, found, &path) {
+                        return Some(bad);
+                    }
+                }
+                None => return Some((path, found.type_str())),
+            }
+        }
+        None
+    }
+    let (Ok(template), Ok(doc)) = (
+        toml::Table::try_from(RawScenario::default()),
+        toml::from_str::<toml::Table>(text),
+    ) else {
+        return Ok(()); // serde reports what is wrong with the file
+    };
+    match walk(&template, &doc, "") {
+        None => Ok(()),
+        Some((path, found)) => Err(ScenarioError {
+            file: file.to_owned(),
+            location: locate(text, &path),
+            message: format!(
+                "`{path}` must be a table ([{path}] or {{ key = value, … }}), not {}",
+                article(found)
+            ),
+            path,
+        }),
+    }
+}
+
+/// "an array", "a string", …
+fn article(type_name: &str) -> String {
+    let vowel = type_name.starts_with(['a', 'e', 'i', 'o', 'u']);
+    format!("{} {type_name}", if vowel { "an" } else { "a" })
 }
 
 fn clean(message: &str) -> String {

@@ -121,3 +121,20 @@ fn overrides_apply_and_bad_overrides_are_named() {
         .to_string();
     assert!(e.contains("simulation.dt_s"), "{e}");
 }
+
+#[test]
+fn a_table_written_as_an_array_is_refused_even_when_its_values_fit() {
+    // serde would read [1e-4, 2.0] as dt_s = 1e-4, duration_s = 2.
+    let text = GOOD.replace(
+        "[simulation]\ndt_s = 1e-4\nduration_s = 1.0",
+        "simulation = [1e-4, 2.0]",
+    );
+    let e = error(&text);
+    assert!(e.starts_with("bad.toml:3:"), "{e}");
+    assert!(e.contains("`simulation` must be a table"), "{e}");
+    assert!(e.contains("not an array"), "{e}");
+    // Nested tables too.
+    let e = error(&format!("{GOOD}\n[estimator]\nrls = \"bank\"\n"));
+    assert!(e.contains("`estimator.rls` must be a table"), "{e}");
+    assert!(e.contains("not a string"), "{e}");
+}
