@@ -480,10 +480,21 @@ fn parse_raw(text: &str, file: &str) -> Result<RawScenario, ScenarioError> {
         ));
     }
     let de = toml::Deserializer::parse(text).map_err(|e| {
+        let mut message = clean(e.message());
+        // toml names the place of a repeated key, not the key: add it.
+        if let (true, Some(span)) = (message == "duplicate key", e.span()) {
+            let key: String = text[span.start..]
+                .chars()
+                .take_while(|c| !c.is_whitespace() && !matches!(c, '=' | '.' | ']'))
+                .collect();
+            if !key.is_empty() {
+                message = format!("duplicate key `{key}`");
+            }
+        }
         error(
             e.span().map(|s| line_column(text, s.start)),
             String::new(),
-            clean(e.message()),
+            message,
         )
     })?;
     check_tables(text, file)?;
