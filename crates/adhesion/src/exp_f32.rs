@@ -49,7 +49,7 @@ const FAST_HIGH: f32 = 88.0;
 pub(crate) fn exp_f32(x: f32) -> f32 {
     // `!(a && b)` so that NaN takes the slow path.
     if !(x > FAST_LOW && x < FAST_HIGH) {
-        return libm::expf(x);
+        return outside_the_fast_range(x);
     }
     // x = k·ln2 + r, k = round(x·log2 e), |r| ≤ ln2/2 (plus rounding).
     let shifted = x * LOG2_E + ROUNDER;
@@ -60,6 +60,14 @@ pub(crate) fn exp_f32(x: f32) -> f32 {
     let p = 1.0 + (r + r * r * q);
     // p·2^k: add k to the exponent field (no overflow in the fast range).
     f32::from_bits((p.to_bits() as i32 + (k << 23)) as u32)
+}
+
+/// libm's `expf`, on a path the register allocator may treat as cold (so
+/// that a search loop keeps the kernel's constants in registers).
+#[cold]
+#[inline(never)]
+fn outside_the_fast_range(x: f32) -> f32 {
+    libm::expf(x)
 }
 
 #[cfg(test)]
