@@ -5,7 +5,7 @@
 //! whether the paper-faithful period fits (issue 8). libm's `expf`
 //! (FreeBSD's) has the same accuracy but divides once per call (VDIV.F32: 14
 //! cycles on the M4) and branches on five argument ranges; this one reduces
-//! the argument, evaluates a polynomial and scales by 2^k, in about half the
+//! the argument, evaluates a polynomial and scales by 2^k, in 60–75 % of the
 //! instructions (see `firmware/README.md`).
 //!
 //! **Accuracy**, checked over every `f32` in (−110, 89) against the

@@ -5,7 +5,7 @@
 //! simulation and a Cortex-M build give the same bits (std's `exp` and libm's
 //! differ in the last bit for about one input in ten on x86-64). The one
 //! exception is e^x in `f32`: this crate's own division-free kernel (as
-//! accurate as libm's `expf`, ≤ 0.989 ulp, about half its instructions on a
+//! accurate as libm's `expf`, ≤ 0.989 ulp, 60–75 % of its instructions on a
 //! Cortex-M4F), equally portable.
 
 use core::fmt::{Debug, Display};
