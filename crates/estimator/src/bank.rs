@@ -90,6 +90,20 @@ pub struct BankConfig<T> {
     /// scenario's dry rail. The reported covariance (S + ρI)⁻¹ is scaled
     /// down to `trace_bound` when its trace exceeds it.
     pub ridge: T,
+    /// Weight w \[–\], ≥ 0 and finite, of a pseudo-sample μ(0) = 0 at zero
+    /// slip that never fades, in units of one sample (the bank's samples
+    /// weigh Σ λ^(n−i) ≈ 20 with λ = 0.95): each candidate minimises its
+    /// cost plus w (c1 − c2)². No creep force at zero creep: SPEC §3.1's
+    /// physical curves have c1 = c2 (every preset does), and a candidate
+    /// that fits with c1 ≠ c2 puts a step of c1 − c2 at zero slip. Without
+    /// it, samples along a short stretch of slip, or taken while the surface
+    /// changes gradually, let (c1, c2) run along the sloppy valley to a shape
+    /// with c2 ≫ c1 and its peak far out, which the slip then held there
+    /// cannot contradict (the simulator's `adhesion-drop-recovery.toml`:
+    /// c = [3.3, 7.9], optimum 3.58 m/s, true 1.21). Default 100, five
+    /// memories' worth: c1 = c2 to about 1e-3 of c in practice while
+    /// S + R stays well conditioned in f64. 0 disables it.
+    pub origin_weight: T,
 }
 
 impl<T: Real> Default for BankConfig<T> {
@@ -101,6 +115,7 @@ impl<T: Real> Default for BankConfig<T> {
             switch_ratio: c(0.01),
             switch_tolerance: c(0.002),
             ridge: c(2e-6),
+            origin_weight: c(100.0),
         }
     }
 }
@@ -151,6 +166,12 @@ impl<T: Real> BankConfig<T> {
             self.ridge.to_f64(),
             "> 0 and finite",
             |x| x > 0.0 && x.is_finite(),
+        )?;
+        check::range(
+            "rls.bank.origin_weight",
+            self.origin_weight.to_f64(),
+            "≥ 0 and finite",
+            |x| x >= 0.0 && x.is_finite(),
         )?;
         let [m_lo, m_hi] = self.ratio_steps;
         check::count(
@@ -223,6 +244,9 @@ pub(crate) struct Bank<T> {
     lambda: f64,
     /// Ridge ρ added to every S (bounds tr (S + ρI)⁻¹ by 2/ρ).
     ridge: f64,
+    /// Weight w of the pseudo-sample μ(0) = 0: w·[[1, −1], [−1, 1]] added
+    /// to every S.
+    origin_weight: f64,
     yy: f64,
     stats: [[Stats<f64>; BANK_RATIOS]; BANK_RATES],
     cost: [[f64; BANK_RATIOS]; BANK_RATES],
@@ -262,6 +286,7 @@ impl<T: Float> Bank<T> {
             n_ratios: ((m_hi - m_lo) as usize + 1).min(BANK_RATIOS),
             lambda: lambda.to_f64(),
             ridge: config.ridge.to_f64(),
+            origin_weight: config.origin_weight.to_f64(),
             yy: 0.0,
             stats: [[Stats::default(); BANK_RATIOS]; BANK_RATES],
             cost: [[f64::INFINITY; BANK_RATIOS]; BANK_RATES],
@@ -349,8 +374,12 @@ impl<T: Float> Bank<T> {
         // minimum-norm fit (a ridge towards 0 made the held-slip estimate
         // degenerate within 4 s). No prior towards β₀: in the model's
         // sloppy valley any lasting pull on c chooses the shape (a prior at
-        // dry's c = 1 makes a wet fit pick b → a).
+        // dry's c = 1 makes a wet fit pick b → a). The pseudo-sample
+        // μ(0) = 0 of weight w adds w (c1 − c2)² to the cost, in the data
+        // part (it is a measurement: no creep force at zero creep), so the
+        // hysteresis compares it too.
         let (r1, r2) = (self.ridge, self.ridge);
+        let w0 = self.origin_weight;
         let mut best: Option<(usize, usize)> = None;
         let mut best_cost = f64::INFINITY;
         let mut best_covariance = [[0.0; 2]; 2];
@@ -360,7 +389,7 @@ impl<T: Float> Bank<T> {
                 let b = self.rates[i + self.m_lo + j];
                 let s = self.stats[i][j];
                 let [p1, p2] = self.coeff[i][j];
-                let (a11, a12, a22) = (s.s11 + r1, s.s12, s.s22 + r2);
+                let (a11, a12, a22) = (s.s11 + r1 + w0, s.s12 - w0, s.s22 + r2 + w0);
                 let (u1, u2) = (s.t1 + r1 * p1, s.t2 + r2 * p2);
                 let det = a11 * a22 - a12 * a12;
                 let c1 = (a22 * u1 - a12 * u2) / det;
@@ -372,7 +401,8 @@ impl<T: Float> Bank<T> {
                 let cost = self.yy - 2.0 * (c1 * s.t1 + c2 * s.t2)
                     + c1 * c1 * s.s11
                     + 2.0 * c1 * c2 * s.s12
-                    + c2 * c2 * s.s22;
+                    + c2 * c2 * s.s22
+                    + w0 * (c1 - c2) * (c1 - c2);
                 let penalty = r1 * (c1 - p1) * (c1 - p1) + r2 * (c2 - p2) * (c2 - p2);
                 self.cost[i][j] = cost + penalty;
                 self.misfit[i][j] = cost;
@@ -402,7 +432,7 @@ impl<T: Float> Bank<T> {
                 (i, j) = (si, sj);
                 best_cost = kept;
                 let s = self.stats[si][sj];
-                let (a11, a12, a22) = (s.s11 + r1, s.s12, s.s22 + r2);
+                let (a11, a12, a22) = (s.s11 + r1 + w0, s.s12 - w0, s.s22 + r2 + w0);
                 let det = a11 * a22 - a12 * a12;
                 best_covariance = [[a22 / det, -a12 / det], [-a12 / det, a11 / det]];
             }
