@@ -8,8 +8,10 @@
 //! (the information matrix S = Σ λ^(n−i) φφᵀ, the vector t = Σ λ^(n−i) φ μ̂
 //! and Σ λ^(n−i) μ̂², shared), so each candidate's best (c1, c2) and its
 //! weighted cost J are exact at every period. The estimate is the candidate
-//! of least cost, refined between grid points by one Newton step on a
-//! quadratic fitted to the costs of its 3 × 3 neighbours.
+//! of least cost, refined between grid points: one Newton step on a
+//! quadratic fitted to the costs of its 3 × 3 neighbours gives the shape,
+//! and the peak (v*, μ*) is extrapolated from the neighbours' peaks to that
+//! step (see `refine`).
 //!
 //! Because the search over (a, b) is global on the grid, the bank has no
 //! local minima and cannot diverge; the extended RLS over all of β
@@ -455,8 +457,21 @@ impl<T: Float> Bank<T> {
     }
 
     /// One Newton step on the quadratic through the 3 × 3 costs around the
-    /// best candidate (i, j), clamped to half a cell; c1, c2 bilinear
-    /// between the candidates around the refined point.
+    /// best candidate (i, j), clamped to half a cell for the shape; c1, c2
+    /// bilinear between the candidates around the refined point. Then the
+    /// peak: the neighbours' peaks (v*, μ*) are extrapolated linearly to the
+    /// unclamped step, and the shape is scaled and stretched to peak there.
+    ///
+    /// Why the peak: with c1 = c2 held by the origin pseudo-sample, v* =
+    /// ln(b/a)/(b − a) depends on (a, b) alone, and the cost is far from
+    /// quadratic over a cell of the sloppy valley: the Newton step runs
+    /// 2–5 cells along it (wet-moving: (−2.0, +3.6), the truth at
+    /// (+0.8, −1.2)), so clamped it misses the valley floor (v* 3.4 % off;
+    /// free c1 ≠ c2 used to absorb this). Along the valley v* hardly
+    /// changes, so the neighbours' peaks, nearly linear in (i, j), read at
+    /// the unclamped step give the optimum to 0.05 % there. Tried and
+    /// worse: a bilinear peak at the clamped step (3.6 %), the quadratic's
+    /// minimum over the half-cell box (3.8 % on dry).
     fn refine(&self, i: usize, j: usize, projection: &Projection<f64>) -> [f64; 4] {
         let j0 = self.cost[i][j];
         let axis = |di: isize, dj: isize| -> Option<(f64, f64)> {
@@ -476,7 +491,7 @@ impl<T: Float> Bank<T> {
             _ => 0.0,
         };
         let det = hi * hj - hij * hij;
-        let (mut di, mut dj) = if hi > 0.0 && hj > 0.0 && det > 0.0 {
+        let (di, dj) = if hi > 0.0 && hj > 0.0 && det > 0.0 {
             ((hij * gj - hj * gi) / det, (hij * gi - hi * gj) / det)
         } else {
             (
@@ -484,16 +499,9 @@ impl<T: Float> Bank<T> {
                 if hj > 0.0 { -gj / hj } else { 0.0 },
             )
         };
-        di = if di.is_finite() {
-            di.clamp(-0.5, 0.5)
-        } else {
-            0.0
-        };
-        dj = if dj.is_finite() {
-            dj.clamp(-0.5, 0.5)
-        } else {
-            0.0
-        };
+        let step_i = if di.is_finite() { di } else { 0.0 };
+        let step_j = if dj.is_finite() { dj } else { 0.0 };
+        let (di, dj) = (step_i.clamp(-0.5, 0.5), step_j.clamp(-0.5, 0.5));
         // Bilinear c between (i, j), (i + si, j), (i, j + sj), (i + si, j + sj).
         let si: isize = if di < 0.0 { -1 } else { 1 };
         let sj: isize = if dj < 0.0 { -1 } else { 1 };
@@ -526,7 +534,69 @@ impl<T: Float> Bank<T> {
         let a = self.rate_lo * Real::exp(ki * self.ln_step);
         let b = self.rate_lo * Real::exp(km * self.ln_step);
         let mut beta = [coeffs[0], coeffs[1], a, b];
+        // The peak: the 3 × 3 candidates' peaks (v*, μ*) are smooth and
+        // nearly linear in (i, j), so it is extrapolated linearly to the
+        // unclamped Newton step; the refined shape (b/a, c2/c1) is then
+        // scaled and stretched to put its peak there.
+        if let Some(p00) = self.peak_at(i, j, 0, 0) {
+            let grad = |di: isize, dj: isize| -> (f64, f64) {
+                match (self.peak_at(i, j, di, dj), self.peak_at(i, j, -di, -dj)) {
+                    (Some(p), Some(m)) => ((p.0 - m.0) * 0.5, (p.1 - m.1) * 0.5),
+                    (Some(p), None) => (p.0 - p00.0, p.1 - p00.1),
+                    (None, Some(m)) => (p00.0 - m.0, p00.1 - m.1),
+                    (None, None) => (0.0, 0.0),
+                }
+            };
+            let (gvi, gmi) = grad(1, 0);
+            let (gvj, gmj) = grad(0, 1);
+            // At most a quarter cell's change along both axes: noise-free,
+            // the correction from the best candidate's peak needs at most
+            // 0.11 of it (a model of 40 shapes, b/a in [1.8, 2.7]); with
+            // noise the Newton step is noisy, and half a cell let the
+            // noisy test's dry v* err by 8 % (a quarter: 3.5 %, an eighth:
+            // 1.3 % but too near the 0.11).
+            let (dv, dm) = (
+                0.25 * (gvi.abs() + gvj.abs()),
+                0.25 * (gmi.abs() + gmj.abs()),
+            );
+            let v_star = p00.0 + (gvi * step_i + gvj * step_j).clamp(-dv, dv);
+            let mu_star = p00.1 + (gmi * step_i + gmj * step_j).clamp(-dm, dm);
+            let [c1, c2, a, b] = beta;
+            let (r, k) = (b / a, c2 / c1);
+            let lr = libm::log(r * k);
+            if v_star > 0.0 && mu_star > 0.0 && r > 1.0 && lr > 0.0 && lr.is_finite() {
+                let a = lr / (v_star * (r - 1.0));
+                let b = r * a;
+                let c1 = mu_star / (Real::exp(-a * v_star) - k * Real::exp(-b * v_star));
+                let fitted = [c1, k * c1, a, b];
+                if fitted.iter().all(|x| x.is_finite() && *x > 0.0) {
+                    beta = fitted;
+                }
+            }
+        }
         projection.apply(&mut beta);
         beta
+    }
+
+    /// The peak of candidate (i + di, j + dj), if it exists and has one.
+    fn peak_at(&self, i: usize, j: usize, di: isize, dj: isize) -> Option<(f64, f64)> {
+        let ii = i.checked_add_signed(di)?;
+        let jj = j.checked_add_signed(dj)?;
+        if ii >= self.n_rates || jj >= self.ratios_at(ii) {
+            return None;
+        }
+        let [c1, c2] = self.coeff[ii][jj];
+        Self::peak_of(c1, c2, self.rates[ii], self.rates[ii + self.m_lo + jj])
+    }
+
+    /// The peak (v*, μ*) of c1 e^(−a v) − c2 e^(−b v), if it has one at
+    /// v > 0 (b c2 > a c1 > 0, b > a).
+    fn peak_of(c1: f64, c2: f64, a: f64, b: f64) -> Option<(f64, f64)> {
+        if !(c1 > 0.0 && c2 > 0.0 && b > a && b * c2 > a * c1) {
+            return None;
+        }
+        let v = libm::log(b * c2 / (a * c1)) / (b - a);
+        let mu = c1 * Real::exp(-a * v) - c2 * Real::exp(-b * v);
+        (v.is_finite() && mu.is_finite() && mu > 0.0).then_some((v, mu))
     }
 }
