@@ -101,6 +101,10 @@ use antislip_adhesion::{DoubleExponential, Preset, Real};
 use nalgebra::{SMatrix, SVector};
 
 use crate::bank::{Bank, BankConfig};
+
+/// Slip velocities \[m/s\] at or below which a sample is at zero slip (the
+/// bank accepts it but learns nothing from it; see [`Rls::update`]).
+const ZERO_SLIP: f64 = 1e-9;
 use crate::error::{ConfigError, check};
 use crate::float::{Float, c};
 use crate::sample::Sample;
@@ -858,6 +862,19 @@ impl<T: Float> Rls<T> {
             prior_error
         };
         if cfg.variant == RlsVariant::Bank {
+            // At zero slip every curve gives μ = 0, which the bank's origin
+            // pseudo-sample already holds: the sample says nothing about
+            // the shape, and in the statistics it only let the first fit
+            // of a run from rest take any shape (the grid's first, optimum
+            // 9.8 m/s, for one period). Accepted, not used.
+            if magnitude <= c::<T>(ZERO_SLIP) {
+                self.accepted = self.accepted.saturating_add(1);
+                return RlsDiagnostics {
+                    status: UpdateStatus::Accepted,
+                    prior_error,
+                    ..self.idle_diagnostics()
+                };
+            }
             // Change detection, on accepted samples only.
             let (threshold, needed) = (cfg.change_threshold, cfg.change_samples);
             self.recent[self.recent_head] = sample;

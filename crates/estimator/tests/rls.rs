@@ -358,3 +358,25 @@ fn held_slip_keeps_the_estimate_in_both_precisions() {
     }
     assert!(worst < 1e-3, "f32 and f64 optima {worst} m/s apart");
 }
+
+/// A run from rest starts with a sample at zero slip. Every curve has
+/// μ(0) = 0, so it says nothing about the shape: the bank keeps β₀ (it
+/// used to take the grid's first shape, optimum 9.8 m/s, for one period).
+#[test]
+fn a_sample_at_zero_slip_leaves_the_initial_estimate() {
+    let mut rls = Rls::<f64>::new(RlsConfig::default()).unwrap();
+    let start = rls.parameters();
+    let d = rls.update(Sample::new(0.0, 0.0));
+    assert_eq!(d.status, UpdateStatus::Accepted);
+    assert_eq!(rls.parameters(), start);
+    let v = rls.curve().peak().slip_velocity;
+    assert!(
+        (v - Preset::Dry.curve::<f64>().peak().slip_velocity).abs() < 1e-12,
+        "{v}"
+    );
+    // The next sample is learnt from as usual.
+    let truth = Preset::Wet.curve::<f64>();
+    let d = rls.update(Sample::new(0.4, truth.mu(0.4)));
+    assert_eq!(d.status, UpdateStatus::Accepted);
+    assert_ne!(rls.parameters(), start);
+}
