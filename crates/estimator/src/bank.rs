@@ -23,7 +23,7 @@
 //! (a, b) = (ρ_i, ρ_(i+m)) for m in [m_lo, m_hi] (so b/a = q^m), which needs
 //! only one exponential per rate and sample.
 
-use antislip_adhesion::Real;
+use antislip_adhesion::{AdhesionCurve, DoubleExponential, Real};
 
 use crate::error::{ConfigError, check};
 use crate::float::{Float, c};
@@ -384,16 +384,14 @@ impl<T: Float> Bank<T> {
         let w0 = self.origin_weight;
         let mut best: Option<(usize, usize)> = None;
         let mut best_cost = f64::INFINITY;
-        let mut best_covariance = [[0.0; 2]; 2];
         for i in 0..self.n_rates {
             let a = self.rates[i];
             for j in 0..self.ratios_at(i) {
                 let b = self.rates[i + self.m_lo + j];
                 let s = self.stats[i][j];
                 let [p1, p2] = self.coeff[i][j];
-                let (a11, a12, a22) = (s.s11 + r1 + w0, s.s12 - w0, s.s22 + r2 + w0);
+                let [a11, a12, a22, det] = self.regularised(&s);
                 let (u1, u2) = (s.t1 + r1 * p1, s.t2 + r2 * p2);
-                let det = a11 * a22 - a12 * a12;
                 let c1 = (a22 * u1 - a12 * u2) / det;
                 let c2 = (a11 * u2 - a12 * u1) / det;
                 let mut beta = [c1, c2, a, b];
@@ -412,7 +410,6 @@ impl<T: Float> Bank<T> {
                 if cost + penalty < best_cost {
                     best_cost = cost + penalty;
                     best = Some((i, j));
-                    best_covariance = [[a22 / det, -a12 / det], [-a12 / det, a11 / det]];
                 }
             }
         }
@@ -430,22 +427,28 @@ impl<T: Float> Bank<T> {
             let poor =
                 settled && kept > self.switch_tolerance_sq * self.weight && fresh < 0.5 * kept;
             if kept.is_finite() && !clearly && !poor {
-                let kept = self.cost[si][sj];
                 (i, j) = (si, sj);
-                best_cost = kept;
-                let s = self.stats[si][sj];
-                let (a11, a12, a22) = (s.s11 + r1 + w0, s.s12 - w0, s.s22 + r2 + w0);
-                let det = a11 * a22 - a12 * a12;
-                best_covariance = [[a22 / det, -a12 / det], [-a12 / det, a11 / det]];
+                best_cost = self.cost[si][sj];
             }
         }
         self.selected = Some((i, j));
         let beta = self.refine(i, j, &projection).map(T::from_f64);
+        let [a11, a12, a22, det] = self.regularised(&self.stats[i][j]);
+        let covariance = [[a22 / det, -a12 / det], [-a12 / det, a11 / det]];
         Some(BankEstimate {
             beta,
             cost: T::from_f64(best_cost),
-            covariance: best_covariance.map(|row| row.map(T::from_f64)),
+            covariance: covariance.map(|row| row.map(T::from_f64)),
         })
+    }
+
+    /// A candidate's S + R, with R the ridge ρI and the origin
+    /// pseudo-sample w·[[1, −1], [−1, 1]]: [a11, a12, a22, det].
+    #[inline]
+    fn regularised(&self, s: &Stats<f64>) -> [f64; 4] {
+        let (r, w0) = (self.ridge, self.origin_weight);
+        let (a11, a12, a22) = (s.s11 + r + w0, s.s12 - w0, s.s22 + r + w0);
+        [a11, a12, a22, a11 * a22 - a12 * a12]
     }
 
     /// Cost of candidate (i + di, j + dj), if it exists.
@@ -589,14 +592,12 @@ impl<T: Float> Bank<T> {
         Self::peak_of(c1, c2, self.rates[ii], self.rates[ii + self.m_lo + jj])
     }
 
-    /// The peak (v*, μ*) of c1 e^(−a v) − c2 e^(−b v), if it has one at
-    /// v > 0 (b c2 > a c1 > 0, b > a).
+    /// The peak (v*, μ*) of c1 e^(−a v) − c2 e^(−b v), if the parameters are
+    /// a physical curve ([`DoubleExponential::new`]) and the peak is finite
+    /// and positive.
     fn peak_of(c1: f64, c2: f64, a: f64, b: f64) -> Option<(f64, f64)> {
-        if !(c1 > 0.0 && c2 > 0.0 && b > a && b * c2 > a * c1) {
-            return None;
-        }
-        let v = libm::log(b * c2 / (a * c1)) / (b - a);
-        let mu = c1 * Real::exp(-a * v) - c2 * Real::exp(-b * v);
+        let peak = DoubleExponential::new(c1, c2, a, b).ok()?.peak();
+        let (v, mu) = (peak.slip_velocity, peak.mu);
         (v.is_finite() && mu.is_finite() && mu > 0.0).then_some((v, mu))
     }
 }

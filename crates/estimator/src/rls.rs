@@ -101,13 +101,13 @@ use antislip_adhesion::{DoubleExponential, Preset, Real};
 use nalgebra::{SMatrix, SVector};
 
 use crate::bank::{Bank, BankConfig};
+use crate::error::{ConfigError, check};
+use crate::float::{Float, c};
+use crate::sample::Sample;
 
 /// Slip velocities \[m/s\] at or below which a sample is at zero slip (the
 /// bank accepts it but learns nothing from it; see [`Rls::update`]).
 const ZERO_SLIP: f64 = 1e-9;
-use crate::error::{ConfigError, check};
-use crate::float::{Float, c};
-use crate::sample::Sample;
 
 /// Which parameters the RLS estimates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]

@@ -242,8 +242,9 @@ fn unit<T: Real>(bits: u64) -> T {
 /// state, seeded with `seed_from_u64`), portable by construction and cheap
 /// on a 32-bit MCU (one 64-bit multiply per draw, where a 128-bit PCG needs
 /// ten 32-bit ones); one 32-bit draw per trial gives the three indices (see
-/// `three_others`), two per member give its initial position (53 bits). No float arithmetic touches the generator, so the
-/// same seed gives the same population and result bits on every platform.
+/// `three_others`), two per member give its initial position (53 bits). No
+/// float arithmetic touches the generator, so the same seed gives the same
+/// population and result bits on every platform.
 /// The stream continues from search to search; [`reset`](Self::reset)
 /// restarts it.
 #[derive(Debug, Clone, PartialEq)]
