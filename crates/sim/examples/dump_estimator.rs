@@ -2,19 +2,10 @@
 //! variation and the range of the slip reference and its estimate (for
 //! inspecting where chattering comes from):
 //! `cargo run --release -p antislip-sim --example dump_estimator -- FILE [key=value …]`.
+mod common;
+
 fn main() {
-    let mut args = std::env::args().skip(1);
-    let file = args
-        .next()
-        .unwrap_or_else(|| "scenarios/paper-straight.toml".into());
-    let overrides: Vec<(String, String)> = args
-        .filter_map(|a| a.split_once('=').map(|(k, v)| (k.to_owned(), v.to_owned())))
-        .collect();
-    let scenario = antislip_sim::Scenario::from_file_with_overrides(&file, &overrides)
-        .unwrap_or_else(|e| {
-            eprintln!("{e}");
-            std::process::exit(1)
-        });
+    let scenario = common::Args::from_env().scenario();
     let mut log = antislip_sim::MemoryRecorder::default();
     antislip_sim::run(&scenario, &mut log);
     if let Ok(at) = std::env::var("PEEK") {

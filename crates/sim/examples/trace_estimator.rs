@@ -1,23 +1,12 @@
 //! Prints every estimator period of a scenario run in a time window:
 //! `cargo run --release -p antislip-sim --example trace_estimator -- FILE FROM TO [key=value …]`.
+mod common;
+
 fn main() {
-    let mut args = std::env::args().skip(1);
-    let file = args
-        .next()
-        .unwrap_or_else(|| "scenarios/paper-straight.toml".into());
-    let from: f64 = args.next().and_then(|s| s.parse().ok()).unwrap_or(0.0);
-    let to: f64 = args
-        .next()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(f64::INFINITY);
-    let overrides: Vec<(String, String)> = args
-        .filter_map(|a| a.split_once('=').map(|(k, v)| (k.to_owned(), v.to_owned())))
-        .collect();
-    let scenario = antislip_sim::Scenario::from_file_with_overrides(&file, &overrides)
-        .unwrap_or_else(|e| {
-            eprintln!("{e}");
-            std::process::exit(1)
-        });
+    let args = common::Args::from_env();
+    let from: f64 = args.number(0, 0.0);
+    let to: f64 = args.number(1, f64::INFINITY);
+    let scenario = args.scenario();
     let mut log = antislip_sim::MemoryRecorder::default();
     antislip_sim::run(&scenario, &mut log);
     let mut k = 0;
