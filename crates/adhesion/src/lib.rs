@@ -9,6 +9,7 @@ mod exp_f32;
 mod polach;
 mod presets;
 mod real;
+mod sliding_floor;
 
 pub use curve::{AdhesionCurve, Peak, numeric_peak};
 pub use double_exponential::{DoubleExponential, DoubleExponentialParams};
@@ -16,3 +17,4 @@ pub use error::ParameterError;
 pub use polach::{DEFAULT_STIFFNESS, MIN_SPEED, Polach, PolachCurve, PolachParams};
 pub use presets::Preset;
 pub use real::Real;
+pub use sliding_floor::{POLACH_SLIDING_RATIO, SlidingFloor};

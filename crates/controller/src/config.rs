@@ -274,9 +274,9 @@ impl Default for Feedforward {
 /// - rates: re-application takes 1.0 s from zero to the full torque
 ///   T_max (EN 14531's worked example brake-cylinder rise time), release
 ///   0.25 s (dump valves act faster than the fill; the factor 4 is a choice);
-/// - below 1.0 m/s the protection is inhibited (brake as demanded, so
-///   the train stops and holds); real systems are inhibited near standstill
-///   too, at a speed not checked here.
+/// - below the cut-out speed ([`LowSpeed::cut_out_speed`], shared with the
+///   sliding laws) the protection is inhibited and the demand re-applied at
+///   the normal rate, so the train stops and holds.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(
@@ -315,9 +315,6 @@ pub struct RuleBasedConfig<T> {
     /// deceleration (computed by differencing successive wheel speeds over
     /// h); 0 uses the raw difference. Default 0.01 s.
     pub deceleration_filter_time: T,
-    /// Vehicle speed [m/s] below which the protection is inhibited and the
-    /// demand applies (re-applied at the normal rate). Default 1.0 m/s.
-    pub min_speed: T,
 }
 
 impl<T: Float> Default for RuleBasedConfig<T> {
@@ -332,7 +329,6 @@ impl<T: Float> Default for RuleBasedConfig<T> {
             release_time: lit(0.25),
             reapply_time: lit(1.0),
             deceleration_filter_time: lit(0.01),
-            min_speed: lit(1.0),
         }
     }
 }
@@ -371,8 +367,78 @@ impl<T: Float> RuleBasedConfig<T> {
         non_negative(
             "rule_based.deceleration_filter_time",
             self.deceleration_filter_time,
-        )?;
-        non_negative("rule_based.min_speed", self.min_speed)
+        )
+    }
+}
+
+/// What anti-slip control does at low speed (issue 12: without it every
+/// sliding law locks the wheel at the end of a stop).
+///
+/// The paper's reference is a slip *velocity* (≈ 1.21 m/s on Table 1
+/// rail): once the vehicle runs slower than that, tracking it means driving
+/// ω to 0, and in paper scenario A run to standstill the wheel was locked
+/// for the last 5.8 s with every law. Real wheel-slide protection has a
+/// low-speed behaviour; this one has two parts:
+///
+/// - the slip reference the sliding laws track is limited to a fraction
+///   of the measured vehicle speed, v_s,ref ≤ η_max·v (its rate is then not
+///   fed forward: the limited reference moves with v, slowly);
+/// - below the cut-out speed anti-slip control stops releasing: every law
+///   commands the demand (the rule-based baseline re-applies it at its
+///   normal rate), so the train stops and stays braked.
+///
+/// [`LowSpeed::OFF`] (cut-out 0, η_max = 1) is the paper-faithful setting:
+/// the reference is never limited below v itself.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(
+        deny_unknown_fields,
+        default,
+        bound(deserialize = "T: Float + serde::Deserialize<'de>")
+    )
+)]
+pub struct LowSpeed<T> {
+    /// v_co [m/s], ≥ 0: below this measured vehicle speed anti-slip control
+    /// is inhibited and the demand applies. Default 1.0 m/s (3.6 km/h): a
+    /// choice, in the "few km/h" at which wheel-slide protection typically
+    /// cuts out (no standard's figure is checked here; set it from the
+    /// system being modelled). It is also the speed above which the
+    /// simulator counts a wheel lock as one that matters. 0 = never.
+    #[cfg_attr(feature = "serde", serde(rename = "cut_out_speed_m_s"))]
+    pub cut_out_speed: T,
+    /// η_max [–], in (0, 1]: the largest slip ratio v_s/v the sliding laws
+    /// are asked to hold; the reference is min(v_s,ref, η_max·v). Default
+    /// 0.2: above the slip ratio of the Table 1 optimum down to 6 m/s
+    /// (1.21/6), so the paper's scenarios above that speed are unchanged,
+    /// and far from a lock (η = 1) when the explicit laws chatter about the
+    /// limited reference. 1 = no limit below v (paper-faithful).
+    pub max_slip_ratio: T,
+}
+
+impl<T: Float> LowSpeed<T> {
+    /// The paper-faithful setting: no cut-out, no slip-ratio limit.
+    pub fn off() -> Self {
+        Self {
+            cut_out_speed: T::zero(),
+            max_slip_ratio: T::one(),
+        }
+    }
+
+    fn validate(&self) -> Result<(), ConfigError> {
+        non_negative("low_speed.cut_out_speed_m_s", self.cut_out_speed)?;
+        unit_interval("low_speed.max_slip_ratio", self.max_slip_ratio)?;
+        positive("low_speed.max_slip_ratio", self.max_slip_ratio)
+    }
+}
+
+impl<T: Float> Default for LowSpeed<T> {
+    fn default() -> Self {
+        Self {
+            cut_out_speed: lit(1.0),
+            max_slip_ratio: lit(0.2),
+        }
     }
 }
 
@@ -411,6 +477,10 @@ pub struct ControllerConfig<T> {
     pub stsmc: SuperTwistingGains<T>,
     /// Rule-based baseline thresholds and rates.
     pub rule_based: RuleBasedConfig<T>,
+    /// Low-speed behaviour of every law: slip-ratio limit of the reference
+    /// and cut-out speed. Default on ([`LowSpeed::default`]);
+    /// [`LowSpeed::off`] is the paper-faithful setting.
+    pub low_speed: LowSpeed<T>,
     /// Feedforward switches. Default: all on.
     pub feedforward: Feedforward,
     /// T_max [N·m]: the brake's torque limit; every output lies in
@@ -429,11 +499,15 @@ pub struct ControllerConfig<T> {
     /// is not checked here).
     pub failsafe_release_time: T,
     /// [–] in [0, 1]: the brake counts as released while
-    /// T_cmd < fraction · T_demand. Default 0.05 (the brake cylinder is
-    /// practically vented): lower than the ratio of the ice-peak holding
-    /// torque to T_max (≈ 0.075), so tracking the ice optimum in an
-    /// emergency brake does not trip the fail-safe; 1 counts every
-    /// reduction.
+    /// T_cmd < fraction · T_demand. Default 0.02 (the brake cylinder is
+    /// practically vented): lower than the ratio to T_max of the torque
+    /// that holds the wheel on Table 1 ice at the low-speed slip limit down
+    /// to the cut-out (μ(0.2 m/s) = 0.011 at v = 1 m/s and η_max = 0.2:
+    /// ≈ 0.026; at the ice peak ≈ 0.075), so tracking the ice optimum, or
+    /// the limited reference near standstill, in an emergency brake does
+    /// not trip the fail-safe. (It was 0.05 until the low-speed rule: 7 s of
+    /// holding the limited reference on ice below 5 m/s then tripped it and
+    /// locked the wheel above the cut-out.) 1 counts every reduction.
     pub failsafe_release_fraction: T,
     /// \[s\]: while an input is not finite, the last good torque (bounded by
     /// the demand) is held this long, then the demand applies until the
@@ -453,10 +527,11 @@ impl<T: Float> Default for ControllerConfig<T> {
             smc: SmcGains::default(),
             stsmc: SuperTwistingGains::default(),
             rule_based: RuleBasedConfig::default(),
+            low_speed: LowSpeed::default(),
             feedforward: Feedforward::default(),
             torque_max: lit(17_000.0),
             failsafe_release_time: lit(7.0),
-            failsafe_release_fraction: lit(0.05),
+            failsafe_release_fraction: lit(0.02),
             fallback_hold_time: lit(0.1),
         }
     }
@@ -485,6 +560,7 @@ impl<T: Float> ControllerConfig<T> {
         non_negative("stsmc.k1", self.stsmc.k1)?;
         non_negative("stsmc.k2", self.stsmc.k2)?;
         self.rule_based.validate()?;
+        self.low_speed.validate()?;
         positive("torque_max", self.torque_max)?;
         positive_or_infinite("failsafe_release_time", self.failsafe_release_time)?;
         unit_interval("failsafe_release_fraction", self.failsafe_release_fraction)?;

@@ -99,6 +99,17 @@ impl<T: Float> State<T> {
     }
 }
 
+/// The slip reference after the low-speed limit.
+#[derive(Debug, Clone, Copy)]
+struct LimitedReference<T> {
+    /// v_s,ref [m/s] the law tracks.
+    value: T,
+    /// Whether η_max·v cut the input reference.
+    limited: bool,
+    /// s = v_s − v_s,ref [m/s] (34).
+    sliding_variable: T,
+}
+
 /// What a law proposes for this period, before the supervisor's limits.
 #[derive(Debug, Clone, Copy)]
 struct Proposal<T> {
@@ -227,6 +238,19 @@ impl<T: Float> Controller<T> {
         (fa + fr) * self.derived.inv_mass + fa * self.derived.r2_over_j
     }
 
+    /// The reference after the low-speed slip-ratio limit
+    /// v_s,ref ≤ η_max·v ([`crate::LowSpeed`]), and s = v_s − v_s,ref (34).
+    fn limited_reference(&self, input: &ControllerInput<T>) -> LimitedReference<T> {
+        let bound = self.config.low_speed.max_slip_ratio * input.vehicle_speed.max(T::zero());
+        let limited = input.reference > bound;
+        let value = if limited { bound } else { input.reference };
+        LimitedReference {
+            value,
+            limited,
+            sliding_variable: input.slip_velocity - value,
+        }
+    }
+
     /// The first input that is not usable, if any.
     fn first_fault(input: &ControllerInput<T>) -> Option<FallbackCause> {
         let checks = [
@@ -274,7 +298,7 @@ impl<T: Float> Controller<T> {
         let zero = T::zero();
         let v = input.vehicle_speed.max(zero);
         let vs = input.slip_velocity;
-        let next = if v < rb.min_speed {
+        let next = if v < self.config.low_speed.cut_out_speed {
             RuleState::Apply
         } else {
             let release_at = rb.release_slip_velocity.min(rb.release_slip_ratio * v);
@@ -305,15 +329,16 @@ impl<T: Float> Controller<T> {
     fn propose(
         &self,
         input: &ControllerInput<T>,
-        s: T,
+        reference: &LimitedReference<T>,
         phi: T,
         demand: T,
         deceleration: T,
     ) -> Proposal<T> {
         let c = &self.config;
         let h = c.period;
+        let s = reference.sliding_variable;
         let implicit = c.discretisation == Discretisation::Implicit;
-        let reference_rate = if c.feedforward.reference_rate {
+        let reference_rate = if c.feedforward.reference_rate && !reference.limited {
             input.reference_rate
         } else {
             T::zero()
@@ -325,8 +350,10 @@ impl<T: Float> Controller<T> {
             switching_term: self.state.switching_term,
             rule_state: self.state.rule_state,
         };
+        let cut_out = input.vehicle_speed < c.low_speed.cut_out_speed;
         match c.kind {
             ControllerKind::None => keep,
+            ControllerKind::Smc | ControllerKind::SuperTwisting if cut_out => keep,
             ControllerKind::Smc => {
                 let u = if implicit {
                     smc_implicit(s, h, &c.smc)
@@ -380,7 +407,8 @@ impl<T: Float> Controller<T> {
 
         let fault = Self::first_fault(input);
         let deceleration = self.track_wheel(input.wheel_speed);
-        let s = input.slip_velocity - input.reference;
+        let reference = self.limited_reference(input);
+        let s = reference.sliding_variable;
         let phi = self.disturbance_estimate(input);
 
         // The fail-safe re-arms when the brake demand is removed.
@@ -392,6 +420,10 @@ impl<T: Float> Controller<T> {
 
         let mut d = Diagnostics {
             sliding_variable: s,
+            reference: reference.value,
+            reference_limited: reference.limited,
+            cut_out: self.config.kind != ControllerKind::None
+                && input.vehicle_speed < self.config.low_speed.cut_out_speed,
             desired_rate: zero,
             switching_term: self.state.switching_term,
             disturbance_estimate: phi,
@@ -412,7 +444,7 @@ impl<T: Float> Controller<T> {
             demand
         } else {
             let proposal = if fault.is_none() {
-                let p = self.propose(input, s, phi, demand, deceleration);
+                let p = self.propose(input, &reference, phi, demand, deceleration);
                 if p.torque.is_finite() && p.switching_term.is_finite() {
                     Some(p)
                 } else {

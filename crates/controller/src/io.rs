@@ -121,6 +121,16 @@ impl fmt::Display for RuleState {
 pub struct Diagnostics<T> {
     /// s = v_s − v_s,ref [m/s], the sliding variable (34).
     pub sliding_variable: T,
+    /// v_s,ref [m/s]: the reference the law tracked, after the low-speed
+    /// slip-ratio limit ([`crate::LowSpeed::max_slip_ratio`]).
+    pub reference: T,
+    /// True when the slip-ratio limit cut the input reference (its rate was
+    /// then not fed forward).
+    pub reference_limited: bool,
+    /// True when the measured vehicle speed is below the cut-out speed
+    /// ([`crate::LowSpeed::cut_out_speed`]): anti-slip control is inhibited
+    /// and the demand applies (always false for [`crate::ControllerKind::None`]).
+    pub cut_out: bool,
     /// u [m/s²]: the ṡ the law asked for (for the implicit laws
     /// (s_{k+1} − s_k)/h). 0 for the pass-through and rule-based laws and
     /// whenever the law did not run (fallback, fail-safe).

@@ -11,8 +11,8 @@ pub mod law;
 mod reference;
 
 pub use config::{
-    ControllerConfig, ControllerKind, Discretisation, Feedforward, PlantModel, RuleBasedConfig,
-    SmcGains, SuperTwistingGains,
+    ControllerConfig, ControllerKind, Discretisation, Feedforward, LowSpeed, PlantModel,
+    RuleBasedConfig, SmcGains, SuperTwistingGains,
 };
 pub use controller::{BrakeController, Controller};
 pub use error::ConfigError;

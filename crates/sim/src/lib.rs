@@ -17,8 +17,8 @@ pub use record::{
 };
 pub use run::{RunResult, StopReason, run, run_with_progress};
 pub use scenario::{
-    Demand, DemandSettings, InitialState, RawCurve, RawPolach, RawScenario, RawSurface, RawTrack,
-    Scenario, ScenarioError, SimulationSettings,
+    AdhesionFeedforward, Demand, DemandSettings, InitialState, RawCurve, RawPolach, RawScenario,
+    RawSurface, RawTrack, Scenario, ScenarioError, SimulationSettings,
 };
 pub use sensors::{Actuator, ActuatorConfig, Measured, SensorConfig, Sensors};
 pub use track::{

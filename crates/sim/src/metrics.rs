@@ -78,6 +78,10 @@ pub struct Metrics {
     pub stopping_distance_extension: Option<f64>,
     /// Time with the wheel locked (ω·r < 5 % of v while v > stop speed) [s].
     pub wheel_lock_time_s: f64,
+    /// Of that, the time while v is above the controller's cut-out speed
+    /// (`controller.low_speed.cut_out_speed_m_s`) [s]: the lock that
+    /// matters. Below the cut-out anti-slip control is inhibited by design.
+    pub wheel_lock_time_above_cut_out_s: f64,
     /// Largest slip velocity [m/s].
     pub max_slip_m_s: f64,
     /// Control updates where the controller fell back to a safe torque.
@@ -88,6 +92,14 @@ pub struct Metrics {
     pub distance_m: f64,
     /// Final vehicle speed [m/s].
     pub final_speed_m_s: f64,
+}
+
+/// Whether the wheel is locked in one control period, and whether the
+/// vehicle is above the cut-out speed then.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Lock {
+    pub locked: bool,
+    pub above_cut_out: bool,
 }
 
 /// Running sums behind [`Metrics`].
@@ -111,7 +123,9 @@ pub(crate) struct Accumulator {
     pub sign_changes: u64,
     pub mu_integral: f64,
     pub mu_star_integral: f64,
-    pub lock_time: f64,
+    pub lock_periods: u64,
+    pub lock_periods_above_cut_out: u64,
+    pub period: f64,
     pub max_slip: f64,
     pub fallbacks: u64,
 }
@@ -129,7 +143,7 @@ impl Accumulator {
         torque: f64,
         mu: f64,
         mu_star: f64,
-        locked: bool,
+        lock: Lock,
         fallback: bool,
     ) {
         self.samples += 1;
@@ -167,8 +181,13 @@ impl Accumulator {
         self.last_torque = Some(torque);
         self.mu_integral += mu * h;
         self.mu_star_integral += mu_star * h;
-        if locked {
-            self.lock_time += h;
+        // Periods are counted, never `time += h` (which drifts).
+        self.period = h;
+        if lock.locked {
+            self.lock_periods += 1;
+            if lock.above_cut_out {
+                self.lock_periods_above_cut_out += 1;
+            }
         }
         self.max_slip = self.max_slip.max(slip);
         if fallback {
@@ -211,7 +230,8 @@ impl Accumulator {
             } else {
                 0.0
             },
-            wheel_lock_time_s: self.lock_time,
+            wheel_lock_time_s: self.lock_periods as f64 * self.period,
+            wheel_lock_time_above_cut_out_s: self.lock_periods_above_cut_out as f64 * self.period,
             max_slip_m_s: self.max_slip,
             controller_fallbacks: self.fallbacks,
             ..Metrics::default()

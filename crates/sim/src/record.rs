@@ -96,7 +96,8 @@ pub struct ControllerSample {
     pub desired_s_dot_m_s2: f64,
     /// Super-twisting integral u_sw [m/s²].
     pub u_sw_m_s2: f64,
-    /// Reference v_s,ref [m/s].
+    /// Reference v_s,ref the law tracked [m/s], after the low-speed
+    /// slip-ratio limit.
     pub reference_m_s: f64,
     /// Controller torque T_ctrl [N·m].
     pub control_torque_n_m: f64,
@@ -110,6 +111,10 @@ pub struct ControllerSample {
     pub fallback: bool,
     /// The release fail-safe restored the demand.
     pub failsafe: bool,
+    /// The low-speed slip-ratio limit cut the reference.
+    pub reference_limited: bool,
+    /// Below the cut-out speed: anti-slip control inhibited, the demand applies.
+    pub cut_out: bool,
 }
 
 /// The track under the train.

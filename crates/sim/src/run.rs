@@ -10,12 +10,12 @@ use antislip_estimator::{
     EstimatorOutput, Measurement, MeasurementInput, MeasurementSide, OnlineEstimator, UpdateStatus,
 };
 
-use crate::metrics::{Accumulator, Convergence, FitError, Metrics};
+use crate::metrics::{Accumulator, Convergence, FitError, Lock, Metrics};
 use crate::plant::{Plant, PlantInput, PlantState};
 use crate::record::{
     ControllerSample, EstimatorSample, PlantSample, Recorder, SensorSample, TrackSample,
 };
-use crate::scenario::{Demand, ReferenceSource, Scenario, whole_multiple};
+use crate::scenario::{AdhesionFeedforward, Demand, ReferenceSource, Scenario, whole_multiple};
 use crate::sensors::{Actuator, Sensors};
 use crate::track::{Surface, TrackCursor};
 
@@ -68,10 +68,15 @@ pub fn run_with_progress(
 
 /// The ideal brake of SPEC §7.1: a point mass decelerated by the full
 /// adhesion peak and the resistances, on the same track.
+///
+/// Its clock counts control periods (t = k·h): accumulating `t += h` drifts
+/// (after 2000 periods of 1 ms it read just under 2 s, so a surface change
+/// at 2 s reached it one period late and the stopping distance came out
+/// 0.12 m short on paper scenario A).
 struct IdealBrake {
     position: f64,
     speed: f64,
-    time: f64,
+    periods: u64,
     cursor: TrackCursor,
     stopped_at: Option<f64>,
 }
@@ -126,7 +131,7 @@ impl<'a> Simulation<'a> {
             ideal: IdealBrake {
                 position: init.position_m,
                 speed: init.speed_m_s,
-                time: 0.0,
+                periods: 0,
                 cursor: scenario.track.cursor(),
                 stopped_at: None,
             },
@@ -158,6 +163,7 @@ impl<'a> Simulation<'a> {
         let w = self.plant.wheelset;
         let weight = w.normal_load();
         let ideal_side = raw.estimator.measurement.side == MeasurementSide::Ideal;
+        let cut_out_speed = raw.controller.low_speed.cut_out_speed;
 
         let mut acc = Accumulator::default();
         let mut curve_estimate: DoubleExponential<f64> = self.estimator.rls().curve();
@@ -296,7 +302,12 @@ impl<'a> Simulation<'a> {
                     slip_velocity: measured_slip,
                     reference,
                     reference_rate,
-                    adhesion_force: curve_estimate.mu(measured_slip) * weight,
+                    adhesion_force: match raw.reference.adhesion_feedforward {
+                        AdhesionFeedforward::EstimatedCurve => curve_estimate.mu(measured_slip),
+                        AdhesionFeedforward::TrueCurve => {
+                            track.surface.mu(measured_slip, measured.speed)
+                        }
+                    } * weight,
                     resistance_force: resistance,
                     demand_torque: demand,
                     vehicle_speed: measured.speed,
@@ -305,6 +316,8 @@ impl<'a> Simulation<'a> {
                 let out = self.controller.update(&input);
                 command = out.torque;
                 let d = out.diagnostics;
+                // The reference the law tracked (after its low-speed limit).
+                let reference = d.reference;
 
                 let forces = self.plant.forces(
                     &self.state,
@@ -326,7 +339,10 @@ impl<'a> Simulation<'a> {
                     self.actuator.applied(),
                     forces.mu,
                     true_peak.mu,
-                    locked,
+                    Lock {
+                        locked,
+                        above_cut_out: self.state.speed > cut_out_speed,
+                    },
                     d.fallback,
                 );
                 recorder.plant(
@@ -377,6 +393,8 @@ impl<'a> Simulation<'a> {
                         },
                         fallback: d.fallback,
                         failsafe: d.failsafe,
+                        reference_limited: d.reference_limited,
+                        cut_out: d.cut_out,
                     },
                 );
                 recorder.track(
@@ -444,10 +462,12 @@ impl<'a> Simulation<'a> {
                     Some((metrics.distance_m - d_ideal) / d_ideal);
             }
         }
+        let mut warnings = self.scenario.warnings();
+        warnings.extend(self.cursor.warnings().iter().cloned());
         RunResult {
             stop_reason,
             metrics,
-            warnings: self.scenario.warnings(),
+            warnings,
             final_time_s: t,
         }
     }
@@ -475,16 +495,22 @@ impl<'a> Simulation<'a> {
         }
     }
 
-    /// Advances the ideal brake by `h` [s] (semi-implicit Euler).
+    /// Advances the ideal brake by one control period `h` [s], exactly for a
+    /// deceleration held over the period (evaluated at its start): with
+    /// d = (μ*·m·g + f + W)/m, x += v·h − d·h²/2 and v −= d·h, and the stop
+    /// at the stop speed placed inside the period where v reaches it. On a
+    /// track whose surfaces change at whole periods and without resistance
+    /// this is the exact piecewise-constant-deceleration stop.
     fn advance_ideal(&mut self, h: f64, weight: f64, stop_speed: f64) {
         let ideal = &mut self.ideal;
         if ideal.stopped_at.is_some() {
             return;
         }
         let w = &self.plant.wheelset;
+        let time = ideal.periods as f64 * h;
         let state = self.scenario.track.state(
             &mut ideal.cursor,
-            ideal.time,
+            time,
             ideal.position,
             w.train_length_m,
             weight,
@@ -492,12 +518,18 @@ impl<'a> Simulation<'a> {
         let peak = state.surface.peak(ideal.speed).mu;
         let force =
             peak * weight + self.plant.resistance.force(ideal.speed) + state.curve_resistance;
-        ideal.speed -= force / w.mass_kg * h;
-        ideal.position += ideal.speed.max(0.0) * h;
-        ideal.time += h;
-        if ideal.speed <= stop_speed {
+        let deceleration = force / w.mass_kg;
+        let next = ideal.speed - deceleration * h;
+        if next <= stop_speed && deceleration > 0.0 {
+            let tau = ((ideal.speed - stop_speed) / deceleration).clamp(0.0, h);
+            ideal.position += ideal.speed * tau - 0.5 * deceleration * tau * tau;
+            ideal.speed = stop_speed;
             ideal.stopped_at = Some(ideal.position - self.scenario.raw.initial.position_m);
+        } else {
+            ideal.position += ideal.speed * h - 0.5 * deceleration * h * h;
+            ideal.speed = next;
         }
+        ideal.periods += 1;
     }
 }
 

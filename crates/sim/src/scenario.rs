@@ -5,7 +5,9 @@
 use std::fmt;
 use std::path::Path;
 
-use antislip_adhesion::{DoubleExponential, DoubleExponentialParams, Polach, PolachParams, Preset};
+use antislip_adhesion::{
+    DoubleExponential, DoubleExponentialParams, Polach, PolachParams, Preset, SlidingFloor,
+};
 use antislip_controller::ControllerConfig;
 use antislip_estimator::EstimatorConfig;
 use serde::{Deserialize, Serialize};
@@ -104,6 +106,21 @@ pub enum ReferenceSource {
     TrueOptimum,
 }
 
+/// Which adhesion curve the controller's feedforward F̂_a = μ(v_s)·m·g is
+/// read from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum AdhesionFeedforward {
+    /// The estimator's curve (the paper's strategy). The default.
+    #[default]
+    EstimatedCurve,
+    /// The plant's true curve (an oracle). With `source = "true-optimum"`
+    /// this is the ideal-knowledge loop of SPEC §6's prototype: only the
+    /// control law differs from a perfect one, so estimator error and
+    /// control-law error can be told apart.
+    TrueCurve,
+}
+
 /// How the estimated optimum becomes the controller's reference.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -111,6 +128,9 @@ pub struct ReferenceSettings {
     /// Where the reference comes from: `"estimator"` (default) or
     /// `"true-optimum"`.
     pub source: ReferenceSource,
+    /// Where the feedforward's adhesion force comes from:
+    /// `"estimated-curve"` (default) or `"true-curve"`.
+    pub adhesion_feedforward: AdhesionFeedforward,
     /// Largest rate of change of the slip reference [m/s²]; 0 = none (the
     /// reference jumps to each new estimate). The rate passes to the
     /// controller's feedforward as v̇_s,ref. Default 5 m/s²: a one-period
@@ -127,6 +147,7 @@ impl Default for ReferenceSettings {
     fn default() -> Self {
         Self {
             source: ReferenceSource::Estimator,
+            adhesion_feedforward: AdhesionFeedforward::EstimatedCurve,
             rate_limit_m_s2: 5.0,
             time_constant_s: 0.05,
         }
@@ -230,6 +251,12 @@ pub struct RawSurface {
     /// Smooth transition from the previous surface: time constant [s]
     /// (for time-started segments) or length constant [m] (position-started).
     pub transition: Option<f64>,
+    /// A sliding floor for a double-exponential surface (`preset` or
+    /// `double_exponential`): A = μ(∞)/μ* in [0, 1), so a locked wheel keeps
+    /// the fraction A of the peak adhesion instead of none (Polach's
+    /// A = 0.4 is the usual value). Absent: the paper's curve, which falls
+    /// to 0. Polach surfaces have their own A.
+    pub sliding_floor: Option<f64>,
 }
 
 /// A Polach set: by name or explicit.
@@ -851,15 +878,18 @@ fn surface_model(path: &str, s: &RawSurface) -> Result<(SurfaceModel, String), I
                 format!("unknown preset `{name}`: use one of {}", names.join(", ")),
             )
         })?;
-        return Ok((
-            SurfaceModel::DoubleExponential(preset.curve()),
-            name.clone(),
-        ));
+        return floored(path, s.sliding_floor, preset.curve(), name.clone());
     }
     if let Some(p) = s.double_exponential {
         let curve = DoubleExponential::from_params(p)
             .map_err(|e| (format!("{path}.double_exponential"), e.to_string()))?;
-        return Ok((SurfaceModel::DoubleExponential(curve), "custom".into()));
+        return floored(path, s.sliding_floor, curve, "custom".into());
+    }
+    if s.sliding_floor.is_some() {
+        return Err((
+            format!("{path}.sliding_floor"),
+            "a Polach surface has its own sliding floor (its A, polach.ratio_infinite); sliding_floor applies to preset and double_exponential surfaces".into(),
+        ));
     }
     let (params, name, field) = match (&s.polach, s.polach_mu0) {
         (Some(RawPolach::Named(n)), _) => {
@@ -885,6 +915,26 @@ fn surface_model(path: &str, s: &RawSurface) -> Result<(SurfaceModel, String), I
     };
     let model = Polach::new(params).map_err(|e| (format!("{path}.{field}"), e.to_string()))?;
     Ok((SurfaceModel::Polach(model), name))
+}
+
+/// A double-exponential surface, with a sliding floor when `ratio` is given.
+fn floored(
+    path: &str,
+    ratio: Option<f64>,
+    curve: DoubleExponential<f64>,
+    name: String,
+) -> Result<(SurfaceModel, String), Invalid> {
+    match ratio {
+        None => Ok((SurfaceModel::DoubleExponential(curve), name)),
+        Some(a) => {
+            let model = SlidingFloor::new(curve, a)
+                .map_err(|e| (format!("{path}.sliding_floor"), e.to_string()))?;
+            Ok((
+                SurfaceModel::SlidingFloor(model),
+                format!("{name}-floor-{a}"),
+            ))
+        }
+    }
 }
 
 fn build_track(raw: &RawScenario) -> Result<Track, Invalid> {

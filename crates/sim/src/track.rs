@@ -1,15 +1,22 @@
 //! The track: rail-surface segments and curves, each starting at a time or
 //! a position (SPEC §7), and the curve resistance of SPEC §2.2.
 
-use antislip_adhesion::{AdhesionCurve, DoubleExponential, Peak, Polach, Real, numeric_peak};
+use antislip_adhesion::{
+    AdhesionCurve, DoubleExponential, Peak, Polach, Real, SlidingFloor, numeric_peak,
+};
 
 /// A rail-surface adhesion model, as the true rail of the plant.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum SurfaceModel {
     /// The double-exponential curve (4).
     DoubleExponential(DoubleExponential<f64>),
-    /// The Polach model, speed-dependent (SPEC §3.2).
+    /// The Polach model, speed-dependent (SPEC §3.2); its own ratio A of
+    /// sliding to maximum friction gives it a sliding floor.
     Polach(Polach<f64>),
+    /// A double-exponential curve with a sliding floor: beyond the peak it
+    /// falls towards A·μ* instead of 0 ([`SlidingFloor`]), so a locked wheel
+    /// keeps a realistic sliding friction.
+    SlidingFloor(SlidingFloor<f64, DoubleExponential<f64>>),
 }
 
 impl SurfaceModel {
@@ -18,6 +25,7 @@ impl SurfaceModel {
         match self {
             Self::DoubleExponential(c) => c.mu(slip),
             Self::Polach(p) => p.at_speed(speed).mu(slip),
+            Self::SlidingFloor(c) => c.mu(slip),
         }
     }
 
@@ -26,6 +34,7 @@ impl SurfaceModel {
         match self {
             Self::DoubleExponential(c) => c.peak(),
             Self::Polach(p) => p.at_speed(speed).peak(),
+            Self::SlidingFloor(c) => c.peak(),
         }
     }
 }
@@ -191,7 +200,22 @@ pub struct TrackState {
 #[derive(Debug, Clone)]
 pub struct TrackCursor {
     segment: usize,
+    /// Where the head entered each curve [m], once it has.
     curve_entries: Vec<Option<f64>>,
+    /// The curve that acts now (the one entered last, until the tail leaves it).
+    acting: Option<usize>,
+    /// What the run should tell its user about the track (curves whose arcs
+    /// overlap in position).
+    warnings: Vec<String>,
+}
+
+impl TrackCursor {
+    /// Warnings found while running: a curve entered while the head was still
+    /// on the previous curve's arc (geometrically impossible; the new curve
+    /// ends the old one, as always).
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
 }
 
 impl Track {
@@ -200,13 +224,24 @@ impl Track {
         TrackCursor {
             segment: 0,
             curve_entries: vec![None; self.curves.len()],
+            acting: None,
+            warnings: Vec::new(),
         }
     }
 
     /// The track state at time `t` [s] and position `x` [m], given the
     /// train length `train_length_m` [m] and weight `weight_n` [N].
-    /// A curve acts while any part of the train is on it: from entry until
-    /// the tail has left, l_r + l_t later.
+    ///
+    /// Curves, one rule for every way of starting them: a curve acts from
+    /// the moment the train's head enters it until its tail has left it
+    /// (l_r + l_t later), or until the head enters another curve, which ends
+    /// it: at most one curve acts at a time, so its resistance W (SPEC §2.2)
+    /// and the logged radius always belong to the same curve. (Adding the
+    /// resistances of two curves would count the train twice: each W assumes
+    /// the whole train, or the part l_r/l_t of it, is on its own curve.) A
+    /// curve entered while the head is still on the previous curve's arc is
+    /// geometrically impossible; the run says so in a warning
+    /// ([`TrackCursor::warnings`]).
     pub fn state(
         &self,
         cursor: &mut TrackCursor,
@@ -237,22 +272,40 @@ impl Track {
                 weight: 1.0,
             },
         };
+        for (i, curve) in self.curves.iter().enumerate() {
+            if cursor.curve_entries[i].is_some() || !curve.start.reached(t, x) {
+                continue;
+            }
+            let entry = match curve.start {
+                Start::Position(p) => p,
+                Start::Time(_) => x,
+            };
+            if let Some(j) = cursor.acting {
+                let (previous, entered) = (&self.curves[j], cursor.curve_entries[j].unwrap_or(x));
+                if entry < entered + previous.length_m {
+                    cursor.warnings.push(format!(
+                        "track.curve[{i}] (R = {} m) was entered at x = {entry:.2} m, while the head was still on the arc of track.curve[{j}] (R = {} m, entered at x = {entered:.2} m, {} m long, so ending at x = {:.2} m): the curves overlap in position; track.curve[{i}] ends track.curve[{j}]",
+                        curve.radius_m,
+                        previous.radius_m,
+                        previous.length_m,
+                        entered + previous.length_m
+                    ));
+                }
+            }
+            cursor.curve_entries[i] = Some(entry);
+            cursor.acting = Some(i);
+        }
         let mut curve_radius = None;
         let mut resistance = 0.0;
-        for (curve, entry) in self.curves.iter().zip(cursor.curve_entries.iter_mut()) {
-            if entry.is_none() && curve.start.reached(t, x) {
-                *entry = Some(match curve.start {
-                    Start::Position(p) => p,
-                    Start::Time(_) => x,
-                });
-            }
-            if let Some(entered) = *entry {
-                let on = x - entered;
-                if (0.0..curve.length_m + train_length_m).contains(&on) {
-                    curve_radius = Some(curve.radius_m);
-                    resistance +=
-                        curve_resistance(curve.radius_m, curve.length_m, train_length_m, weight_n);
-                }
+        if let Some(i) = cursor.acting {
+            let curve = &self.curves[i];
+            let on = x - cursor.curve_entries[i].unwrap_or(x);
+            if (0.0..curve.length_m + train_length_m).contains(&on) {
+                curve_radius = Some(curve.radius_m);
+                resistance =
+                    curve_resistance(curve.radius_m, curve.length_m, train_length_m, weight_n);
+            } else if on >= curve.length_m + train_length_m {
+                cursor.acting = None;
             }
         }
         TrackState {
