@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Prints the README's "Results" tables: paper scenario A under the four
 control laws, with the estimated optimum as the reference and with the true
-optimum (SPEC §6's ideal reference).
+optimum (SPEC §6's ideal reference, and the ideal-knowledge loop that also
+feeds forward the true curve), and scenario A run to standstill.
 
     cargo build --release -p antislip-cli
     python3 scripts/paper-results.py [path/to/antislip]
@@ -56,7 +57,7 @@ def table(header, rows, bold_columns):
 
 def main():
     cli = sys.argv[1] if len(sys.argv) > 1 else str(ROOT / "target" / "release" / "antislip")
-    estimated, ideal = [], []
+    estimated, ideal, stops = [], [], []
     for name, kind, disc in LAWS:
         m = run(cli, kind, disc)
         settle = ", ".join(f"{c['settle_time_s']:.3f}" for c in m["convergence"])
@@ -71,11 +72,18 @@ def main():
         fits = ", ".join(f"{f['surface']} {f['mean_squared_error']:.1e}" for f in m["fit_error"])
         print(f"{name}: tracking starts at {m['tracking_start_s']:.3f} s; fit error {fits}", file=sys.stderr)
         t = run(cli, kind, disc, 'reference.source="true-optimum"')
+        k = run(cli, kind, disc, 'reference.source="true-optimum"',
+                'reference.adhesion_feedforward="true-curve"')
         ideal.append((name, [
             (t["rms_error_to_optimum_m_s"], f"{t['rms_error_to_optimum_m_s']:.5f}"),
             (t["tracking_rms_error_to_optimum_m_s"], f"{t['tracking_rms_error_to_optimum_m_s']:.5f}"),
             (t["torque_total_variation_per_s"], f"{t['torque_total_variation_per_s']:,.0f}"),
+            (k["tracking_rms_error_to_optimum_m_s"], f"{k['tracking_rms_error_to_optimum_m_s']:.5f}"),
         ]))
+        s = run(cli, kind, disc, "simulation.duration_s=120")
+        stops.append((name, stop_cells(s)))
+    s = run(cli, "rule-based", "implicit", "simulation.duration_s=120")
+    stops.append(("rule-based WSP", stop_cells(s)))
     print(table(
         ["controller", "RMS v_s − v_s,ref, tracking [m/s]", "RMS v_s − v_s*, tracking [m/s]",
          "RMS v_s − v_s*, whole run [m/s]", "torque total variation [N·m/s]",
@@ -84,8 +92,26 @@ def main():
     print()
     print(table(
         ["controller", "RMS v_s − v_s*, whole run [m/s]", "RMS v_s − v_s*, tracking [m/s]",
-         "torque total variation [N·m/s]"],
-        ideal, bold_columns=[0, 1, 2]))
+         "torque total variation [N·m/s]", "ideal knowledge: RMS v_s − v_s*, tracking [m/s]"],
+        ideal, bold_columns=[0, 1, 2, 3]))
+    print()
+    print(table(
+        ["controller", "stopping distance [m]", "extension against the ideal stop",
+         "adhesion utilisation", "wheel lock above the cut-out [s]", "wheel lock in total [s]"],
+        stops, bold_columns=[0]))
+
+
+def stop_cells(m):
+    """The cells of the run-to-standstill table."""
+    if m["stopping_distance_m"] is None:
+        return [(float("inf"), "no stop"), (float("inf"), "–"), (0, "–"), (0, "–"), (0, "–")]
+    return [
+        (m["stopping_distance_m"], f"{m['stopping_distance_m']:.1f} (ideal {m['ideal_stopping_distance_m']:.2f})"),
+        (m["stopping_distance_extension"], f"{100 * m['stopping_distance_extension']:.2f} %"),
+        (m["adhesion_utilisation"], f"{m['adhesion_utilisation']:.3f}"),
+        (m["wheel_lock_time_above_cut_out_s"], f"{m['wheel_lock_time_above_cut_out_s']:.3f}"),
+        (m["wheel_lock_time_s"], f"{m['wheel_lock_time_s']:.2f}"),
+    ]
 
 
 if __name__ == "__main__":
