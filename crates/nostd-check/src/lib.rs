@@ -13,6 +13,34 @@ pub extern "C" fn antislip_wet_peak() -> f32 {
     Preset::Wet.curve::<f32>().peak().slip_velocity
 }
 
+/// The cylinder pressure \[Pa\] after 10 ms of venting from full, in f32,
+/// through the default valve modulator's model: references the pneumatic
+/// crate so it is linked.
+pub extern "C" fn antislip_vented_pressure() -> f32 {
+    use antislip_pneumatic::{
+        BrakeCylinderConfig, ModulatorInput, PressureSource, ValveModulator, ValveModulatorConfig,
+        ValveState,
+    };
+    let config = ValveModulatorConfig::<f32> {
+        pressure_source: PressureSource::Model,
+        ..ValveModulatorConfig::default()
+    };
+    let Ok(mut modulator) = ValveModulator::new(config) else {
+        return f32::NAN;
+    };
+    let out = modulator.update(&ModulatorInput {
+        torque_command_n_m: 0.0,
+        demand_pressure_pa: 380_000.0,
+        cylinder_pressure_pa: 0.0,
+    });
+    let cylinder = BrakeCylinderConfig::<f32>::default();
+    if out.valve == ValveState::Vent {
+        cylinder.pressure_after(cylinder.max_pressure_pa, ValveState::Vent, 0.0, 0.01)
+    } else {
+        f32::NAN
+    }
+}
+
 #[panic_handler]
 fn panic(_: &core::panic::PanicInfo<'_>) -> ! {
     loop {}
