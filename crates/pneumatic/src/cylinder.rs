@@ -242,14 +242,22 @@ impl<T: Scalar> BrakeCylinderConfig<T> {
     /// The exact step for sanitised inputs: the one place the equation is
     /// written.
     fn exact_step(&self, p: T, valve: ValveState, p_c: T, dt: T) -> T {
-        let next = match valve {
-            ValveState::Apply => p_c + (p - p_c) * (-dt / self.fill_time_constant_s).exp_libm(),
+        match valve {
+            ValveState::Apply => {
+                let decay = (-dt / self.fill_time_constant_s).exp_libm();
+                if decay >= T::one() {
+                    // Δt = 0 (or too short to show): exactly p, not p to
+                    // the rounding of p_c + (p − p_c)
+                    return p;
+                }
+                // Between p and p_c by construction; the clamp absorbs the
+                // last bit of rounding (and so keeps p in [0, p_max]).
+                (p_c + (p - p_c) * decay).max(p.min(p_c)).min(p.max(p_c))
+            }
             ValveState::Hold => p,
+            // decay ∈ [0, 1]: in [0, p] exactly
             ValveState::Vent => p * (-dt / self.vent_time_constant_s).exp_libm(),
-        };
-        // In range by construction (a convex combination of p and p_c or
-        // of p and 0); the clamp absorbs the last bit of rounding.
-        next.max(T::zero()).min(self.max_pressure_pa)
+        }
     }
 }
 

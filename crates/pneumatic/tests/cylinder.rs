@@ -201,7 +201,9 @@ fn vented_air_matches_the_closed_form_for_a_known_sequence() {
     let p2 = p_max / E;
     let p3 = p_max + (p2 - p_max) / E;
     let p4 = p3 / 2.0;
-    let expected = 1000.0 * cfg.volume_m3 * ((p1 - p2) + (p3 - p4)) / NORMAL_PRESSURE_PA;
+    // p_n = 101 325 Pa (DIN 1343), written out rather than the crate's constant
+    let expected = 1000.0 * cfg.volume_m3 * ((p1 - p2) + (p3 - p4)) / 101_325.0;
+    assert_eq!(NORMAL_PRESSURE_PA, 101_325.0);
     close(air, expected, 1e-9 * expected);
     // 2.5 L × (2.402 + 1.458) bar / 1.01325 bar
     assert!((expected - 9.524).abs() < 0.001, "{expected}");
