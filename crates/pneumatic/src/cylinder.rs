@@ -5,7 +5,7 @@ use crate::error::{ConfigError, non_negative, positive, within};
 use crate::scalar::{Scalar, lit};
 use crate::valve::ValveState;
 
-/// p_n [Pa]: the normal pressure of "normal litres" (DIN 1343: 101 325 Pa,
+/// p_n \[Pa\]: the normal pressure of "normal litres" (DIN 1343: 101 325 Pa,
 /// 0 °C), the unit of the vented-air count.
 pub const NORMAL_PRESSURE_PA: f64 = 101_325.0;
 
@@ -284,7 +284,7 @@ pub struct CylinderOutput<T> {
     pub pressure_pa: T,
     /// T_b [N·m] = K_b·max(p − p_0, 0) at the end of the step.
     pub torque_n_m: T,
-    /// Air vented during the step [NL] (0 unless the valve vented):
+    /// Air vented during the step \[NL\] (0 unless the valve vented):
     /// [`BrakeCylinderConfig::vented_air_nl`] of the pressure drop.
     pub vented_air_nl: T,
     /// True when the demand pressure was NaN or the duration NaN or

@@ -271,7 +271,7 @@ pub struct ModulatorCounters<T> {
     pub watchdog_trips: u32,
     /// Periods in which an input was not usable.
     pub fault_periods: u32,
-    /// Air vented by this valve [NL], from the pressures the modulator
+    /// Air vented by this valve \[NL\], from the pressures the modulator
     /// knows (model or transducer) across each period it vented:
     /// [`BrakeCylinderConfig::vented_air_nl`]. A period is counted at the
     /// next update, once its closing pressure is known; a period whose
