@@ -13,6 +13,20 @@ pub extern "C" fn antislip_wet_peak() -> f32 {
     Preset::Wet.curve::<f32>().peak().slip_velocity
 }
 
+/// The first Kalman reference speed [m/s] from four axle readings [m/s], in
+/// f32 (0 on a configuration error, which the default never is): references
+/// the reference-speed crate so it is linked.
+pub extern "C" fn antislip_reference_speed(axles: &[f32; 4]) -> f32 {
+    use antislip_reference_speed::{ReferenceSpeed, ReferenceSpeedConfig, ReferenceSpeedInput};
+    ReferenceSpeed::new(ReferenceSpeedConfig::<f32>::default())
+        .map(|mut estimator| {
+            estimator
+                .update(&ReferenceSpeedInput::axles(axles))
+                .speed_m_s
+        })
+        .unwrap_or(0.0)
+}
+
 #[panic_handler]
 fn panic(_: &core::panic::PanicInfo<'_>) -> ! {
     loop {}

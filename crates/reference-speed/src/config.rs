@@ -1,0 +1,432 @@
+//! Immutable, validated configuration. State lives in
+//! [`crate::ReferenceSpeed`].
+//!
+//! Every key that is a quantity carries its SI unit as a suffix (`_s`,
+//! `_m_s`, `_m_s2`, …), in Rust and in TOML alike.
+
+use core::fmt;
+use core::str::FromStr;
+
+use num_traits::Float;
+
+use crate::error::{ConfigError, fraction, non_negative, non_negative_or_infinite, positive, wide};
+
+/// The largest number of axles an estimator takes (a car has 2–8).
+pub const MAX_AXLES: usize = 8;
+
+/// g [m/s²]: gravity, as SPEC §1 fixes it (9.81 m/s²).
+pub const GRAVITY_M_S2: f64 = 9.81;
+
+/// `x` as `T` (exact for the constants of this crate; NaN only if `T`
+/// cannot hold `x`, which `f32` and `f64` always can for these values).
+#[inline]
+pub(crate) fn lit<T: Float>(x: f64) -> T {
+    T::from(x).unwrap_or_else(T::nan)
+}
+
+/// Which estimator computes v̂ (SPEC §10).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum EstimatorKind {
+    /// The industry baseline: the fastest plausible axle, its rate bounded
+    /// by `d_max_m_s2` and `a_max_m_s2`. Uses the tachos only.
+    FastestAxle,
+    /// A Kalman filter on (v, b): accelerometer-driven prediction, gated
+    /// axle-speed updates, ground-speed updates. The default.
+    #[default]
+    Kalman,
+}
+
+impl EstimatorKind {
+    /// Both kinds, baseline first.
+    pub const ALL: [Self; 2] = [Self::FastestAxle, Self::Kalman];
+
+    /// The name used in configuration files and on the command line.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::FastestAxle => "fastest-axle",
+            Self::Kalman => "kalman",
+        }
+    }
+}
+
+impl fmt::Display for EstimatorKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for EstimatorKind {
+    type Err = ConfigError;
+    /// Parses `fastest-axle` or `kalman`.
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "fastest-axle" => Ok(Self::FastestAxle),
+            "kalman" => Ok(Self::Kalman),
+            _ => Err(ConfigError::UnknownName {
+                parameter: "kind",
+                expected: "fastest-axle, kalman",
+            }),
+        }
+    }
+}
+
+/// Tacho plausibility rules, shared by both estimators. A tacho that fails
+/// either rule is flagged on its axle ([`crate::AxleFlags::TACHO_LOW`],
+/// [`crate::AxleFlags::TACHO_FROZEN`]) and left out of the estimate until
+/// its reading is plausible again (the flags are not latched).
+///
+/// - **Low**: the reading stays more than `low_reading_m_s` below the
+///   previous estimate v̂ for `low_reading_time_s`. This catches a tacho
+///   that drops to 0, and equally a wheel that stays locked: the wheel
+///   rotation monitoring of EN 15595 (clause 5.1.7) asks for that too.
+///   Both estimators already leave such a reading out of v̂ (it is far below
+///   it); the flag says why.
+/// - **Frozen**: the reading has been equal to its previous value for
+///   `frozen_time_s`, while a reference moved by at least
+///   `frozen_change_m_s` since the freeze began. The references are the
+///   fastest of the other axles that are neither failed nor frozen
+///   themselves, the ground speed, and the estimator's own v̂. A held tacho
+///   reading high would otherwise keep the fastest-axle estimate up.
+///
+/// The defaults are choices, not values from a standard:
+/// - `low_reading_m_s` = 3 m/s, more than twice the slip velocity a WSP
+///   holds a sliding axle at (the paper's optimum is 1.21 m/s), so a
+///   controlled slide is never flagged; `low_reading_time_s` = 1 s, the
+///   time Open Rails lets a slip last before it flags it (REFERENCES.md);
+/// - `frozen_time_s` = 0.2 s and `frozen_change_m_s` = 0.5 m/s: a toothed
+///   wheel of 60 teeth on a 0.45 m wheel gives a pulse every 94 ms at
+///   0.5 m/s, during which the car changes speed by < 0.1 m/s at 1 m/s²,
+///   so a slow tacho that updates only on a pulse is not flagged; at
+///   1 m/s² a held tacho is flagged after 0.5 s.
+///
+/// A tacho frozen near standstill (no pulses at all) can be flagged once the
+/// estimate has fallen by `frozen_change_m_s`; that does not change v̂
+/// (every axle then reads about the same).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(
+        deny_unknown_fields,
+        default,
+        bound(deserialize = "T: Float + serde::Deserialize<'de>")
+    )
+)]
+pub struct TachoCheckConfig<T> {
+    /// [m/s] ≥ 0: a reading this far below the previous estimate counts
+    /// as low. Default 3 m/s.
+    pub low_reading_m_s: T,
+    /// \[s\] ≥ 0 (∞ disables the rule): how long a reading must stay low
+    /// before its tacho is flagged. Default 1 s.
+    pub low_reading_time_s: T,
+    /// \[s\] ≥ 0 (∞ disables the rule): how long a reading must stay
+    /// frozen (equal to its previous value) before it can be flagged.
+    /// Default 0.2 s.
+    pub frozen_time_s: T,
+    /// [m/s] > 0: how far a reference must move during the freeze for a
+    /// frozen reading to be flagged. Default 0.5 m/s.
+    pub frozen_change_m_s: T,
+}
+
+impl<T: Float> Default for TachoCheckConfig<T> {
+    fn default() -> Self {
+        Self {
+            low_reading_m_s: lit(3.0),
+            low_reading_time_s: lit(1.0),
+            frozen_time_s: lit(0.2),
+            frozen_change_m_s: lit(0.5),
+        }
+    }
+}
+
+impl<T: Float> TachoCheckConfig<T> {
+    fn validate(&self) -> Result<(), ConfigError> {
+        non_negative("tacho.low_reading_m_s", self.low_reading_m_s)?;
+        non_negative_or_infinite("tacho.low_reading_time_s", self.low_reading_time_s)?;
+        non_negative_or_infinite("tacho.frozen_time_s", self.frozen_time_s)?;
+        positive("tacho.frozen_change_m_s", self.frozen_change_m_s)
+    }
+}
+
+/// Noise model, gate and accelerometer checks of the Kalman filter on the
+/// state x = (v, b): the car's speed and the accelerometer's bias.
+///
+/// Model, per period h (SPEC §10):
+///
+/// ```text
+/// accelerometer usable:  v⁻ = v + h·(a_m − b − g·sin θ),  b⁻ = b
+///                        Q  = diag((h·σ_a)², σ_b²·h)
+/// no usable reading:     v⁻ = v,                          b⁻ = b
+///                        Q  = diag(q_u·h, σ_b²·h)
+/// axle i:                y_i = v + n_i,  n_i ~ N(0, σ_y²)   (gated)
+/// ground speed:          z   = v + n_g,  n_g ~ N(0, σ_g²)
+/// ```
+///
+/// (the g·sin θ term only when the gradient is given; otherwise b absorbs
+/// it while an axle rolls). The defaults are choices, reasoned as each
+/// field says; tune them to the sensors fitted.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(
+        deny_unknown_fields,
+        default,
+        bound(deserialize = "T: Float + serde::Deserialize<'de>")
+    )
+)]
+pub struct KalmanConfig<T> {
+    /// σ_y [m/s] > 0: standard deviation of one axle-speed reading r̂·ω̃_i
+    /// about the car's speed while the axle rolls. Default 0.05 m/s (a
+    /// choice: speed quantisation of a 60–300-tooth wheel over a few
+    /// milliseconds, plus rolling creep).
+    pub axle_noise_m_s: T,
+    /// σ_g [m/s] > 0: standard deviation of one ground-speed reading.
+    /// Default 0.05 m/s: REFERENCES.md quotes a peak error of ≈ 0.47 km/h
+    /// (0.13 m/s) for cross-correlated radars, taken here as about 3 σ.
+    pub ground_speed_noise_m_s: T,
+    /// σ_a [m/s²] > 0: standard deviation of one accelerometer sample
+    /// (white, per period). Default 0.1 m/s² (a choice: a MEMS sensor's
+    /// noise plus filtered car-body vibration).
+    pub accelerometer_noise_m_s2: T,
+    /// σ_b [m/s²/√s] > 0: the bias b performs a random walk of this
+    /// density. Default 0.001 m/s²/√s (a choice): 10 s of dead reckoning
+    /// then add about σ_b·t^{3/2}/√3 ≈ 0.02 m/s to the speed's standard
+    /// deviation. When the gradient is not given and varies along the
+    /// track, b must follow g·sin θ: raise σ_b.
+    pub bias_walk_m_s2_per_sqrt_s: T,
+    /// q_u [m²/s³] > 0: spectral density of the car's acceleration when no
+    /// accelerometer reading can be used (none fitted, missing, out of
+    /// range or stuck): the prediction then holds v and its variance grows
+    /// by q_u·h. Default 1 m²/s³ (a choice: σ_v grows by 1 m/s in the
+    /// first second without a measurement).
+    pub unmodelled_acceleration_m2_s3: T,
+    /// σ_v,0 [m/s] > 0: standard deviation of the first estimate, which
+    /// is the ground speed or the fastest plausible axle of the first
+    /// period that has one. Default 1 m/s.
+    pub initial_speed_sd_m_s: T,
+    /// σ_b,0 [m/s²] > 0: standard deviation of the initial bias estimate
+    /// b̂ = 0. Default 0.5 m/s² (a choice: a MEMS zero-g offset of a few
+    /// tens of mg plus an unknown gradient of up to 4 %, g·0.04 ≈
+    /// 0.39 m/s²).
+    pub initial_bias_sd_m_s2: T,
+    /// [–] > 0: an axle is gated out when its innovation lies further than
+    /// `gate_sigma`·√S from the prediction (S = P_vv + σ_y²), unless the
+    /// absolute and relative gates of [`ReferenceSpeedConfig`] are wider.
+    /// Default 3.
+    pub gate_sigma: T,
+    /// [m/s²] > 0: a bias estimate |b̂| above this is implausible
+    /// ([`crate::Health::BIAS_IMPLAUSIBLE`]): the accelerometer is still
+    /// used while axles roll (b̂ keeps learning) but not to dead-reckon.
+    /// Default 1 m/s² (a choice: twice the initial bias spread).
+    pub bias_limit_m_s2: T,
+    /// [m/s²] > 0: a reading |a_m| above this is rejected for the period
+    /// ([`crate::Health::ACCELEROMETER_OUT_OF_RANGE`]). Default 5 m/s²
+    /// (a choice: far beyond d_max plus any railway gradient).
+    pub accelerometer_range_m_s2: T,
+    /// \[s\] ≥ 0 (∞ disables the check): a reading equal to the previous
+    /// one for this long is taken as stuck
+    /// ([`crate::Health::ACCELEROMETER_STUCK`]) and not used until it
+    /// changes. Default 0.5 s. A noise-free simulated accelerometer at an
+    /// exactly constant acceleration is flagged too: disable it there.
+    pub accelerometer_frozen_time_s: T,
+}
+
+impl<T: Float> Default for KalmanConfig<T> {
+    fn default() -> Self {
+        Self {
+            axle_noise_m_s: lit(0.05),
+            ground_speed_noise_m_s: lit(0.05),
+            accelerometer_noise_m_s2: lit(0.1),
+            bias_walk_m_s2_per_sqrt_s: lit(1e-3),
+            unmodelled_acceleration_m2_s3: lit(1.0),
+            initial_speed_sd_m_s: lit(1.0),
+            initial_bias_sd_m_s2: lit(0.5),
+            gate_sigma: lit(3.0),
+            bias_limit_m_s2: lit(1.0),
+            accelerometer_range_m_s2: lit(5.0),
+            accelerometer_frozen_time_s: lit(0.5),
+        }
+    }
+}
+
+impl<T: Float> KalmanConfig<T> {
+    fn validate(&self) -> Result<(), ConfigError> {
+        positive("kalman.axle_noise_m_s", self.axle_noise_m_s)?;
+        positive("kalman.ground_speed_noise_m_s", self.ground_speed_noise_m_s)?;
+        positive(
+            "kalman.accelerometer_noise_m_s2",
+            self.accelerometer_noise_m_s2,
+        )?;
+        positive(
+            "kalman.bias_walk_m_s2_per_sqrt_s",
+            self.bias_walk_m_s2_per_sqrt_s,
+        )?;
+        positive(
+            "kalman.unmodelled_acceleration_m2_s3",
+            self.unmodelled_acceleration_m2_s3,
+        )?;
+        positive("kalman.initial_speed_sd_m_s", self.initial_speed_sd_m_s)?;
+        positive("kalman.initial_bias_sd_m_s2", self.initial_bias_sd_m_s2)?;
+        positive("kalman.gate_sigma", self.gate_sigma)?;
+        positive("kalman.bias_limit_m_s2", self.bias_limit_m_s2)?;
+        positive(
+            "kalman.accelerometer_range_m_s2",
+            self.accelerometer_range_m_s2,
+        )?;
+        non_negative_or_infinite(
+            "kalman.accelerometer_frozen_time_s",
+            self.accelerometer_frozen_time_s,
+        )
+    }
+}
+
+/// Everything a [`crate::ReferenceSpeed`] needs, validated once by
+/// [`crate::ReferenceSpeed::new`]. SI units throughout; each key carries
+/// its unit.
+///
+/// The rate bounds `d_max_m_s2` and `a_max_m_s2` are the fastest-axle rule
+/// of SPEC §10; the Kalman filter uses `d_max_m_s2` for its fallback when
+/// it has nothing to predict with. The gates decide which axle is sliding
+/// (both estimators flag it; the Kalman filter leaves it out): an axle is
+/// sliding when its reading lies below the prediction by more than
+/// max(`slide_gate_m_s`, `gate_fraction`·v̂, `kalman.gate_sigma`·√S), and
+/// implausibly fast when it lies above it by more than
+/// max(`fast_gate_m_s`, `gate_fraction`·v̂, `kalman.gate_sigma`·√S).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(
+        deny_unknown_fields,
+        default,
+        bound(deserialize = "T: Float + serde::Deserialize<'de>")
+    )
+)]
+pub struct ReferenceSpeedConfig<T> {
+    /// The estimator. Default: Kalman (`"kalman"`).
+    pub kind: EstimatorKind,
+    /// h \[s\] > 0: the time between two `update` calls. Default 1 ms,
+    /// the controller's default period (SPEC §7).
+    pub period_s: T,
+    /// n in 1..=[`MAX_AXLES`]: the axles whose readings count; entries of
+    /// the input beyond them are ignored. Default 4 (a metro car, SPEC §9).
+    pub axle_count: usize,
+    /// [m/s] > 0: the largest plausible speed. Readings above it count as
+    /// no reading; v̂ and its standard deviation never exceed it. Default
+    /// 100 m/s (360 km/h, a choice above any metro or mainline car).
+    pub max_speed_m_s: T,
+    /// d_max [m/s²] > 0: the largest plausible deceleration of the car:
+    /// v̂ never falls faster than this (fastest axle), and falls at it
+    /// when nothing can be measured or predicted (both). Default 2 m/s²
+    /// (a choice: the commonly quoted emergency deceleration of
+    /// 1.2–1.4 m/s², unchecked in REFERENCES.md, plus g·0.04 ≈ 0.39 m/s²
+    /// for braking up a 4 % gradient, and below the dry-rail adhesion
+    /// limit μ*·g ≈ 2.8 m/s² of the paper's Table 1).
+    pub d_max_m_s2: T,
+    /// a_max [m/s²] > 0: the largest plausible acceleration: the
+    /// fastest-axle v̂ never rises faster. Default 1.5 m/s² (a choice: a
+    /// metro's traction acceleration of about 1 m/s² plus a 4 % down
+    /// gradient).
+    pub a_max_m_s2: T,
+    /// [m/s] ≥ 0: the absolute floor of the sliding gate. Default 0.5 m/s
+    /// (a choice: below the slip a WSP holds a sliding axle at, 1.21 m/s in
+    /// the paper; above the creep of a rolling braked axle, which on the
+    /// paper's dry curve reaches 0.3 m/s at half the peak adhesion).
+    pub slide_gate_m_s: T,
+    /// [m/s] ≥ 0: the absolute floor of the gate on readings above the
+    /// prediction (Kalman only). Default 1 m/s (a choice).
+    pub fast_gate_m_s: T,
+    /// [–] in [0, 1): the relative floor of both gates, as a fraction of
+    /// the prediction. Default 0.02: wheel radii differing from r̂ by up to
+    /// 2 % (r_i = r̂·(1 + δ_i), SPEC §9) keep their axles in the estimate.
+    pub gate_fraction: T,
+    /// Tacho plausibility rules.
+    pub tacho: TachoCheckConfig<T>,
+    /// Kalman filter noise model and accelerometer checks.
+    pub kalman: KalmanConfig<T>,
+}
+
+impl<T: Float> Default for ReferenceSpeedConfig<T> {
+    fn default() -> Self {
+        Self {
+            kind: EstimatorKind::default(),
+            period_s: lit(1e-3),
+            axle_count: 4,
+            max_speed_m_s: lit(100.0),
+            d_max_m_s2: lit(2.0),
+            a_max_m_s2: lit(1.5),
+            slide_gate_m_s: lit(0.5),
+            fast_gate_m_s: lit(1.0),
+            gate_fraction: lit(0.02),
+            tacho: TachoCheckConfig::default(),
+            kalman: KalmanConfig::default(),
+        }
+    }
+}
+
+impl<T: Float> ReferenceSpeedConfig<T> {
+    /// The default configuration with another estimator and axle count.
+    pub fn with_kind(kind: EstimatorKind, axle_count: usize) -> Self {
+        Self {
+            kind,
+            axle_count,
+            ..Self::default()
+        }
+    }
+
+    /// Checks every parameter (of both estimators, whichever is selected).
+    ///
+    /// # Errors
+    /// The first [`ConfigError`] found, naming the field path and range.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        positive("period_s", self.period_s)?;
+        if self.axle_count == 0 || self.axle_count > MAX_AXLES {
+            return Err(ConfigError::OutOfRange {
+                parameter: "axle_count",
+                value: wide(lit::<T>(self.axle_count as f64)),
+                range: "in 1..=8",
+            });
+        }
+        positive("max_speed_m_s", self.max_speed_m_s)?;
+        positive("d_max_m_s2", self.d_max_m_s2)?;
+        positive("a_max_m_s2", self.a_max_m_s2)?;
+        non_negative("slide_gate_m_s", self.slide_gate_m_s)?;
+        non_negative("fast_gate_m_s", self.fast_gate_m_s)?;
+        fraction("gate_fraction", self.gate_fraction)?;
+        self.tacho.validate()?;
+        self.kalman.validate()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_in_both_precisions() {
+        assert!(ReferenceSpeedConfig::<f64>::default().validate().is_ok());
+        assert!(ReferenceSpeedConfig::<f32>::default().validate().is_ok());
+        let c = ReferenceSpeedConfig::<f64>::default();
+        assert_eq!(c.kind, EstimatorKind::Kalman);
+        assert_eq!((c.period_s, c.axle_count), (1e-3, 4));
+        assert_eq!((c.d_max_m_s2, c.a_max_m_s2), (2.0, 1.5));
+    }
+
+    #[test]
+    fn names_round_trip() {
+        for kind in EstimatorKind::ALL {
+            assert_eq!(kind.name().parse::<EstimatorKind>(), Ok(kind));
+            assert_eq!(format!("{kind}"), kind.name());
+        }
+        assert!(matches!(
+            "ideal".parse::<EstimatorKind>(),
+            Err(ConfigError::UnknownName {
+                parameter: "kind",
+                ..
+            })
+        ));
+    }
+}

@@ -1,0 +1,517 @@
+//! The estimator: validated configuration, values derived from it, and the
+//! state `update` changes, apart.
+
+use num_traits::Float;
+
+use crate::config::{GRAVITY_M_S2, MAX_AXLES, lit};
+use crate::error::{ConfigError, finite};
+use crate::io::{AxleFlags, Health, ReferenceSpeedInput, ReferenceSpeedOutput};
+use crate::sqrt_cov::SqrtCov;
+use crate::tacho::{TachoLimits, TachoMonitor};
+use crate::{EstimatorKind, ReferenceSpeedConfig};
+
+/// Values derived once from the configuration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Derived<T> {
+    tacho: TachoLimits<T>,
+    /// d_max·h [m/s].
+    fall_step: T,
+    /// a_max·h [m/s].
+    rise_step: T,
+    /// h·σ_a [m/s]: the accelerometer's noise on v per period.
+    accel_step_sd: T,
+    /// √(q_u·h) [m/s]: the unmodelled acceleration's noise on v per period.
+    unmodelled_step_sd: T,
+    /// σ_b·√h [m/s²]: the bias walk per period.
+    bias_step_sd: T,
+    /// σ_y² [m²/s²].
+    axle_variance: T,
+    /// σ_g² [m²/s²].
+    ground_variance: T,
+    /// The accelerometer is stuck after this many equal readings.
+    accel_frozen_periods: u32,
+    /// g [m/s²].
+    gravity: T,
+}
+
+/// Whole periods in `time` (rounded, at least 1), `u32::MAX` for ∞ or
+/// beyond.
+fn periods<T: Float>(time: T, period: T) -> u32 {
+    let n = (time / period).round();
+    if !n.is_finite() {
+        return u32::MAX;
+    }
+    n.to_u32().unwrap_or(u32::MAX).max(1)
+}
+
+/// Everything that changes from period to period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct State<T> {
+    /// Something has been measured since construction or reset.
+    initialised: bool,
+    /// v̂ [m/s].
+    speed: T,
+    /// b̂ [m/s²] (Kalman).
+    bias: T,
+    /// √P of (v, b) (Kalman).
+    cov: SqrtCov<T>,
+    tacho: TachoMonitor<T>,
+    /// The last finite accelerometer reading [m/s²].
+    last_accel: Option<T>,
+    /// How many consecutive periods it equalled the previous one.
+    accel_same_periods: u32,
+}
+
+impl<T: Float> State<T> {
+    fn new(cov: SqrtCov<T>) -> Self {
+        Self {
+            initialised: false,
+            speed: T::zero(),
+            bias: T::zero(),
+            cov,
+            tacho: TachoMonitor::new(),
+            last_accel: None,
+            accel_same_periods: 0,
+        }
+    }
+}
+
+/// What both estimators start a period from: the readings checked.
+struct Checked<T> {
+    /// The readings that are finite and in [0, max speed] [m/s].
+    readings: [Option<T>; MAX_AXLES],
+    /// Those of them whose tacho has not failed [m/s].
+    usable: [Option<T>; MAX_AXLES],
+    /// The fastest usable reading [m/s].
+    fastest: Option<T>,
+    /// A usable ground speed [m/s].
+    ground: Option<T>,
+    /// sin θ [–] of a usable gradient.
+    sin_gradient: Option<T>,
+}
+
+/// A reference-speed estimator (SPEC §10): called once per period h with
+/// the axle speeds and, optionally, an accelerometer, a ground-speed sensor
+/// and the gradient; returns v̂, its variance and the diagnostics.
+///
+/// `update` is infallible and never allocates; every number it returns is
+/// finite and v̂ lies in [0, `max_speed_m_s`], whatever the input.
+///
+/// Each period:
+/// 1. readings that are not finite, negative or above `max_speed_m_s` are
+///    no readings; the tacho rules ([`crate::TachoCheckConfig`]) flag failed
+///    tachos, which are left out;
+/// 2. [`EstimatorKind::FastestAxle`]:
+///    v̂_k = min(max(max_i y_i, v̂_(k−1) − d_max·h), v̂_(k−1) + a_max·h)
+///    over the usable axles, at least 0;
+/// 3. [`EstimatorKind::Kalman`]: predict with the accelerometer
+///    (v⁻ = v + h·(a_m − b − g·sin θ)) or, without a usable reading, hold v
+///    with the unmodelled-acceleration noise; gate every usable axle
+///    against v⁻ (one-sided: slower by more than the sliding gate is
+///    sliding, faster by more than the fast gate is implausible); update
+///    with the axles that pass, then with the ground speed; with neither,
+///    dead-reckon on the prediction, or, without a usable accelerometer or
+///    with an implausible bias, fall at d_max (the fastest-axle ramp) with
+///    σ_v growing by d_max·h per period.
+///
+/// ```
+/// use antislip_reference_speed::{ReferenceSpeed, ReferenceSpeedConfig, ReferenceSpeedInput};
+///
+/// let mut estimator = ReferenceSpeed::new(ReferenceSpeedConfig::<f64>::default())?;
+/// let out = estimator.update(&ReferenceSpeedInput {
+///     acceleration_m_s2: Some(-1.0),
+///     ..ReferenceSpeedInput::axles(&[20.0, 20.01, 18.5, 19.99])
+/// });
+/// assert!((out.speed_m_s - 20.0).abs() < 0.05);
+/// assert!(!out.axle_used(2)); // sliding: 1.5 m/s below the others
+/// # Ok::<(), antislip_reference_speed::ConfigError>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReferenceSpeed<T> {
+    config: ReferenceSpeedConfig<T>,
+    derived: Derived<T>,
+    state: State<T>,
+}
+
+impl<T: Float> ReferenceSpeed<T> {
+    /// Validates `config` and builds the estimator, in its reset state.
+    ///
+    /// # Errors
+    /// [`ConfigError`] naming the first invalid parameter
+    /// ([`ReferenceSpeedConfig::validate`]), or a relation if a per-period
+    /// noise is not representable in `T` (squares to 0 or overflows).
+    pub fn new(config: ReferenceSpeedConfig<T>) -> Result<Self, ConfigError> {
+        config.validate()?;
+        let h = config.period_s;
+        let k = &config.kalman;
+        let t = &config.tacho;
+        let derived = Derived {
+            tacho: TachoLimits {
+                low_m_s: t.low_reading_m_s,
+                low_periods: periods(t.low_reading_time_s, h),
+                frozen_periods: periods(t.frozen_time_s, h),
+                frozen_change_m_s: t.frozen_change_m_s,
+            },
+            fall_step: config.d_max_m_s2 * h,
+            rise_step: config.a_max_m_s2 * h,
+            accel_step_sd: h * k.accelerometer_noise_m_s2,
+            unmodelled_step_sd: (k.unmodelled_acceleration_m2_s3 * h).sqrt(),
+            bias_step_sd: k.bias_walk_m_s2_per_sqrt_s * h.sqrt(),
+            axle_variance: k.axle_noise_m_s * k.axle_noise_m_s,
+            ground_variance: k.ground_speed_noise_m_s * k.ground_speed_noise_m_s,
+            accel_frozen_periods: periods(k.accelerometer_frozen_time_s, h),
+            gravity: lit(GRAVITY_M_S2),
+        };
+        finite("d_max_m_s2", derived.fall_step)?;
+        finite("a_max_m_s2", derived.rise_step)?;
+        for value in [
+            derived.accel_step_sd,
+            derived.unmodelled_step_sd,
+            derived.bias_step_sd,
+            k.axle_noise_m_s,
+            k.ground_speed_noise_m_s,
+            k.initial_speed_sd_m_s,
+            k.initial_bias_sd_m_s2,
+        ] {
+            let square = value * value;
+            if !(square.is_normal() && (square * lit(1e4)).is_finite()) {
+                return Err(ConfigError::Relation {
+                    requirement: "every kalman noise, scaled to one period_s, squares to a normal number",
+                    reason: "a variance that underflows to 0 or overflows would stall the filter",
+                });
+            }
+        }
+        let cov = SqrtCov::diagonal(k.initial_speed_sd_m_s, k.initial_bias_sd_m_s2);
+        Ok(Self {
+            config,
+            derived,
+            state: State::new(cov),
+        })
+    }
+
+    /// The validated configuration.
+    pub fn config(&self) -> &ReferenceSpeedConfig<T> {
+        &self.config
+    }
+
+    /// The configured estimator.
+    pub fn kind(&self) -> EstimatorKind {
+        self.config.kind
+    }
+
+    /// Forgets all state, as after [`ReferenceSpeed::new`]: the next
+    /// estimate starts from the next reading.
+    pub fn reset(&mut self) {
+        let k = &self.config.kalman;
+        self.state = State::new(SqrtCov::diagonal(
+            k.initial_speed_sd_m_s,
+            k.initial_bias_sd_m_s2,
+        ));
+    }
+
+    /// Runs one period. See the type's documentation for the steps.
+    pub fn update(&mut self, input: &ReferenceSpeedInput<T>) -> ReferenceSpeedOutput<T> {
+        let mut out = ReferenceSpeedOutput {
+            health: Health::empty(),
+            ..ReferenceSpeedOutput::default()
+        };
+        let checked = self.check(input, &mut out);
+        match self.config.kind {
+            EstimatorKind::FastestAxle => self.fastest_axle(&checked, &mut out),
+            EstimatorKind::Kalman => self.kalman(input, &checked, &mut out),
+        }
+        out.speed_m_s = self.state.speed;
+        if !self.state.initialised {
+            // Uniform on [0, max speed]: nothing is known.
+            let m = self.config.max_speed_m_s;
+            out.variance_m2_s2 = m * m / lit(12.0);
+            out.health |= Health::UNINITIALISED;
+        }
+        out
+    }
+
+    /// Step 1: which readings are usable.
+    fn check(
+        &mut self,
+        input: &ReferenceSpeedInput<T>,
+        out: &mut ReferenceSpeedOutput<T>,
+    ) -> Checked<T> {
+        let n = self.config.axle_count;
+        let zero = T::zero();
+        let max_speed = self.config.max_speed_m_s;
+        let plausible = |v: T| v.is_finite() && v >= zero && v <= max_speed;
+        let mut readings = [None; MAX_AXLES];
+        for i in 0..n {
+            let y = input.axle_speeds_m_s[i];
+            if plausible(y) {
+                readings[i] = Some(y);
+            } else {
+                out.axle_flags[i] |= AxleFlags::NO_READING;
+            }
+        }
+        let ground = match input.ground_speed_m_s {
+            Some(z) if plausible(z) => Some(z),
+            Some(_) => {
+                out.health |= Health::INPUT_REJECTED;
+                None
+            }
+            None => None,
+        };
+        let sin_gradient = match input.gradient {
+            Some(t) if t.is_finite() => {
+                // sin θ = tan θ / √(1 + tan²θ), without overflow for large t.
+                let one = T::one();
+                Some(if t.abs() <= one {
+                    t / (one + t * t).sqrt()
+                } else {
+                    t.signum() / (one + one / (t * t)).sqrt()
+                })
+            }
+            Some(_) => {
+                out.health |= Health::INPUT_REJECTED;
+                None
+            }
+            None => None,
+        };
+        let estimate = self.state.initialised.then_some(self.state.speed);
+        let failed = self
+            .state
+            .tacho
+            .check(&self.derived.tacho, &readings, n, ground, estimate);
+        let mut usable = readings;
+        for i in 0..n {
+            if failed[i].intersects(AxleFlags::FAILED) {
+                out.axle_flags[i] |= failed[i];
+                out.health |= Health::TACHO_FAULT;
+                usable[i] = None;
+            }
+        }
+        let fastest = usable.iter().flatten().fold(None, |best: Option<T>, &v| {
+            Some(best.map_or(v, |b| b.max(v)))
+        });
+        // The fastest axle does not use the ground speed.
+        let ground_counts = self.config.kind == EstimatorKind::Kalman && ground.is_some();
+        if fastest.is_none() && !ground_counts {
+            out.health |= Health::NO_MEASUREMENT;
+        }
+        Checked {
+            readings,
+            usable,
+            fastest,
+            ground,
+            sin_gradient,
+        }
+    }
+
+    /// The sliding gate's absolute and relative floors at speed `v` [m/s].
+    fn slide_gate(&self, v: T) -> T {
+        self.config
+            .slide_gate_m_s
+            .max(self.config.gate_fraction * v.abs())
+    }
+
+    /// The fastest-axle rule (SPEC §10).
+    fn fastest_axle(&mut self, c: &Checked<T>, out: &mut ReferenceSpeedOutput<T>) {
+        let n = self.config.axle_count;
+        let zero = T::zero();
+        let st = &mut self.state;
+        let previous = st.speed;
+        if st.initialised {
+            for i in 0..n {
+                if let Some(y) = c.readings[i] {
+                    out.innovations_m_s[i] = y - previous;
+                }
+            }
+        }
+        let Some(fastest) = c.fastest else {
+            if st.initialised {
+                st.speed = (previous - self.derived.fall_step).max(zero);
+                out.health |= Health::DEAD_RECKONING | Health::FALLBACK_RAMP;
+                out.variance_m2_s2 = st.speed * st.speed / lit(12.0);
+            }
+            return;
+        };
+        let mut capped = false;
+        let mut set_by_axle = true;
+        st.speed = if !st.initialised {
+            st.initialised = true;
+            fastest
+        } else {
+            let floor = (previous - self.derived.fall_step).max(zero);
+            let ceiling = (previous + self.derived.rise_step).min(self.config.max_speed_m_s);
+            if fastest < floor {
+                set_by_axle = false;
+                out.health |= Health::DEAD_RECKONING | Health::FALLBACK_RAMP;
+                floor
+            } else if fastest > ceiling {
+                capped = true;
+                ceiling
+            } else {
+                fastest
+            }
+        };
+        let speed = st.speed;
+        let gate = self.slide_gate(speed);
+        for i in 0..n {
+            let Some(y) = c.usable[i] else {
+                continue;
+            };
+            if set_by_axle && y == fastest {
+                out.axles_used |= 1 << i;
+                if capped {
+                    out.axle_flags[i] |= AxleFlags::TOO_FAST;
+                }
+            }
+            if y < speed - gate {
+                out.axle_flags[i] |= AxleFlags::SLIDING;
+            }
+        }
+        let gap = speed - fastest;
+        out.variance_m2_s2 = gap * gap / lit(12.0);
+    }
+
+    /// The accelerometer reading this period, if usable; flags it.
+    fn accelerometer(&mut self, a: Option<T>, health: &mut Health) -> Option<T> {
+        let st = &mut self.state;
+        let Some(a) = a.filter(|a| a.is_finite()) else {
+            st.last_accel = None;
+            st.accel_same_periods = 0;
+            *health |= Health::ACCELEROMETER_MISSING;
+            return None;
+        };
+        st.accel_same_periods = if st.last_accel == Some(a) {
+            st.accel_same_periods.saturating_add(1)
+        } else {
+            0
+        };
+        st.last_accel = Some(a);
+        if a.abs() > self.config.kalman.accelerometer_range_m_s2 {
+            *health |= Health::ACCELEROMETER_OUT_OF_RANGE;
+            None
+        } else if st.accel_same_periods >= self.derived.accel_frozen_periods {
+            *health |= Health::ACCELEROMETER_STUCK;
+            None
+        } else {
+            Some(a)
+        }
+    }
+
+    /// The Kalman filter on (v, b).
+    fn kalman(
+        &mut self,
+        input: &ReferenceSpeedInput<T>,
+        c: &Checked<T>,
+        out: &mut ReferenceSpeedOutput<T>,
+    ) {
+        let accel = self.accelerometer(input.acceleration_m_s2, &mut out.health);
+        let cfg = &self.config;
+        let d = self.derived;
+        let n = cfg.axle_count;
+        let zero = T::zero();
+        let st = &mut self.state;
+        let previous_speed = st.speed;
+        let previous_sd = st.cov.p_vv().sqrt();
+        if !st.initialised {
+            let Some(first) = c.ground.or(c.fastest) else {
+                return;
+            };
+            st.initialised = true;
+            st.speed = first;
+            st.bias = zero;
+            st.cov = SqrtCov::diagonal(
+                cfg.kalman.initial_speed_sd_m_s,
+                cfg.kalman.initial_bias_sd_m_s2,
+            );
+        } else {
+            match accel {
+                Some(a) => {
+                    let g = c.sin_gradient.map_or(zero, |s| d.gravity * s);
+                    st.speed = st.speed + cfg.period_s * (a - st.bias - g);
+                    st.cov
+                        .predict(cfg.period_s, d.accel_step_sd, d.bias_step_sd);
+                }
+                None => st.cov.predict(zero, d.unmodelled_step_sd, d.bias_step_sd),
+            }
+        }
+
+        // Gate every usable axle against the prediction.
+        let predicted = st.speed;
+        let sigma_gate = cfg.kalman.gate_sigma * (st.cov.p_vv() + d.axle_variance).sqrt();
+        let relative = cfg.gate_fraction * predicted.abs();
+        let low_gate = cfg.slide_gate_m_s.max(relative).max(sigma_gate);
+        let high_gate = cfg.fast_gate_m_s.max(relative).max(sigma_gate);
+        let mut accepted = [false; MAX_AXLES];
+        for i in 0..n {
+            let Some(y) = c.readings[i] else {
+                continue;
+            };
+            let nu = y - predicted;
+            out.innovations_m_s[i] = nu;
+            if c.usable[i].is_none() {
+                continue;
+            }
+            if nu < -low_gate {
+                out.axle_flags[i] |= AxleFlags::SLIDING;
+            } else if nu > high_gate {
+                out.axle_flags[i] |= AxleFlags::TOO_FAST;
+            } else {
+                accepted[i] = true;
+            }
+        }
+
+        // Sequential scalar updates: the axles that passed, the ground speed.
+        for i in 0..n {
+            if let (true, Some(y)) = (accepted[i], c.usable[i]) {
+                let nu = y - st.speed;
+                let (kv, kb) = st.cov.update_speed(d.axle_variance);
+                st.speed = st.speed + kv * nu;
+                st.bias = st.bias + kb * nu;
+                out.axles_used |= 1 << i;
+            }
+        }
+        if let Some(z) = c.ground {
+            let nu = z - st.speed;
+            let (kv, kb) = st.cov.update_speed(d.ground_variance);
+            st.speed = st.speed + kv * nu;
+            st.bias = st.bias + kb * nu;
+            out.ground_speed_used = true;
+        }
+
+        let bias_plausible = st.bias.abs() <= cfg.kalman.bias_limit_m_s2;
+        if !bias_plausible {
+            out.health |= Health::BIAS_IMPLAUSIBLE;
+        }
+        if out.axles_used == 0 && !out.ground_speed_used && st.initialised {
+            out.health |= Health::DEAD_RECKONING;
+            if (accel.is_none() || !bias_plausible) && previous_sd > zero {
+                // Nothing to predict with: the fastest-axle ramp, its
+                // standard deviation growing by d_max·h.
+                out.health |= Health::FALLBACK_RAMP;
+                st.speed = (previous_speed - d.fall_step).max(zero);
+                let target = previous_sd + d.fall_step;
+                let now = st.cov.p_vv().sqrt();
+                if target > now {
+                    st.cov.scale_speed(target / now);
+                }
+            }
+        }
+
+        // Keep the state inside its physical range.
+        let max_speed = cfg.max_speed_m_s;
+        let range = cfg.kalman.accelerometer_range_m_s2;
+        st.speed = st.speed.max(zero).min(max_speed);
+        st.bias = st.bias.max(-range).min(range);
+        let sd_v = st.cov.p_vv().sqrt();
+        if sd_v > max_speed {
+            st.cov.scale_speed(max_speed / sd_v);
+        }
+        let sd_b = st.cov.p_bb().sqrt();
+        if sd_b > range {
+            st.cov.scale_bias(range / sd_b);
+        }
+        out.variance_m2_s2 = st.cov.p_vv();
+        out.bias_m_s2 = st.bias;
+        out.bias_variance_m2_s4 = st.cov.p_bb();
+        out.speed_bias_covariance_m2_s3 = st.cov.p_vb();
+    }
+}
