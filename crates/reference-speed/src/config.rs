@@ -179,9 +179,14 @@ impl<T: Float> TachoCheckConfig<T> {
 )]
 pub struct KalmanConfig<T> {
     /// σ_y [m/s] > 0: standard deviation of one axle-speed reading r̂·ω̃_i
-    /// about the car's speed while the axle rolls. Default 0.05 m/s (a
-    /// choice: speed quantisation of a 60–300-tooth wheel over a few
-    /// milliseconds, plus rolling creep).
+    /// about the car's speed while the axle rolls, taken as white. Default
+    /// 0.2 m/s (a choice: tooth-pitch errors of a toothed wheel of 0.5–1 %
+    /// at 20–30 m/s, speed quantisation over one period, rolling creep).
+    /// It sets how fast the axles pull v̂: with σ_a = 0.1 m/s² and four
+    /// axles the filter's time constant is about (σ_y/√n)/σ_a ≈ 1 s, so an
+    /// axle starting to slide drags v̂ little before it is caught; a smaller
+    /// σ_y also makes the CUSUM below leave out axles whose radius differs
+    /// by a fraction of a per cent.
     pub axle_noise_m_s: T,
     /// σ_g [m/s] > 0: standard deviation of one ground-speed reading.
     /// Default 0.05 m/s: REFERENCES.md quotes a peak error of ≈ 0.47 km/h
@@ -192,10 +197,14 @@ pub struct KalmanConfig<T> {
     /// noise plus filtered car-body vibration).
     pub accelerometer_noise_m_s2: T,
     /// σ_b [m/s²/√s] > 0: the bias b performs a random walk of this
-    /// density. Default 0.001 m/s²/√s (a choice): 10 s of dead reckoning
-    /// then add about σ_b·t^{3/2}/√3 ≈ 0.02 m/s to the speed's standard
-    /// deviation. When the gradient is not given and varies along the
-    /// track, b must follow g·sin θ: raise σ_b.
+    /// density. Default 1e-4 m/s²/√s (a choice: a bias instability of the
+    /// order of 10 µg per minute, as industrial MEMS accelerometers have).
+    /// It sets the filter's memory for b, about (σ_y·√(12·h/n)/σ_b)^½ ≈
+    /// 10 s: a slide caught after d seconds moves b̂ by about
+    /// 3·r·(d/T)² for an axle diverging at r m/s², which 10 s of dead
+    /// reckoning multiply by 10 s. When the gradient is not given and varies
+    /// along the track, b must follow g·sin θ: raise σ_b (the memory
+    /// shortens and dead reckoning suffers).
     pub bias_walk_m_s2_per_sqrt_s: T,
     /// q_u [m²/s³] > 0: spectral density of the car's acceleration when no
     /// accelerometer reading can be used (none fitted, missing, out of
@@ -217,6 +226,22 @@ pub struct KalmanConfig<T> {
     /// absolute and relative gates of [`ReferenceSpeedConfig`] are wider.
     /// Default 3.
     pub gate_sigma: T,
+    /// κ [σ] ≥ 0: the slack of each axle's slide detector, a one-sided
+    /// CUSUM (Page 1954) on its normalised innovation z = ν/√S:
+    /// g ← min(2λ, max(0, g − z − κ)), run every period the axle has a
+    /// usable reading. The axle is left out while g ≥ λ. It catches an axle
+    /// whose slip is still inside the gates but growing (the filter follows
+    /// such an axle with a lag, so its innovations stay negative), and keeps
+    /// out an axle deep in a slide even when noise brings a reading inside
+    /// the gate; once the axle rolls again g falls by about κ per period, so
+    /// it is back after λ/κ periods.
+    /// Default 1.
+    pub cusum_slack_sigma: T,
+    /// λ [σ] > 0: the detector's threshold. Default 10: with κ = 1,
+    /// Siegmund's approximation gives about 2.5·10⁹ periods between false
+    /// alarms of a consistent filter (a week at 4 axles and 1 kHz); an axle
+    /// diverging at 3.2 m/s² is caught after ≈ 0.1 s.
+    pub cusum_threshold_sigma: T,
     /// [m/s²] > 0: a bias estimate |b̂| above this is implausible
     /// ([`crate::Health::BIAS_IMPLAUSIBLE`]): the accelerometer is still
     /// used while axles roll (b̂ keeps learning) but not to dead-reckon.
@@ -237,14 +262,16 @@ pub struct KalmanConfig<T> {
 impl<T: Float> Default for KalmanConfig<T> {
     fn default() -> Self {
         Self {
-            axle_noise_m_s: lit(0.05),
+            axle_noise_m_s: lit(0.2),
             ground_speed_noise_m_s: lit(0.05),
             accelerometer_noise_m_s2: lit(0.1),
-            bias_walk_m_s2_per_sqrt_s: lit(1e-3),
+            bias_walk_m_s2_per_sqrt_s: lit(1e-4),
             unmodelled_acceleration_m2_s3: lit(1.0),
             initial_speed_sd_m_s: lit(1.0),
             initial_bias_sd_m_s2: lit(0.5),
             gate_sigma: lit(3.0),
+            cusum_slack_sigma: lit(1.0),
+            cusum_threshold_sigma: lit(10.0),
             bias_limit_m_s2: lit(1.0),
             accelerometer_range_m_s2: lit(5.0),
             accelerometer_frozen_time_s: lit(0.5),
@@ -271,6 +298,8 @@ impl<T: Float> KalmanConfig<T> {
         positive("kalman.initial_speed_sd_m_s", self.initial_speed_sd_m_s)?;
         positive("kalman.initial_bias_sd_m_s2", self.initial_bias_sd_m_s2)?;
         positive("kalman.gate_sigma", self.gate_sigma)?;
+        non_negative("kalman.cusum_slack_sigma", self.cusum_slack_sigma)?;
+        positive("kalman.cusum_threshold_sigma", self.cusum_threshold_sigma)?;
         positive("kalman.bias_limit_m_s2", self.bias_limit_m_s2)?;
         positive(
             "kalman.accelerometer_range_m_s2",

@@ -30,6 +30,7 @@ struct Derived<T> {
     ground_variance: T,
     /// The accelerometer is stuck after this many equal readings.
     accel_frozen_periods: u32,
+
     /// g [m/s²].
     gravity: T,
 }
@@ -60,6 +61,8 @@ struct State<T> {
     last_accel: Option<T>,
     /// How many consecutive periods it equalled the previous one.
     accel_same_periods: u32,
+    /// Each axle's slide-detector statistic g [σ] (Kalman).
+    cusum: [T; MAX_AXLES],
 }
 
 impl<T: Float> State<T> {
@@ -72,6 +75,7 @@ impl<T: Float> State<T> {
             tacho: TachoMonitor::new(),
             last_accel: None,
             accel_same_periods: 0,
+            cusum: [T::zero(); MAX_AXLES],
         }
     }
 }
@@ -108,7 +112,9 @@ struct Checked<T> {
 ///    (v⁻ = v + h·(a_m − b − g·sin θ)) or, without a usable reading, hold v
 ///    with the unmodelled-acceleration noise; gate every usable axle
 ///    against v⁻ (one-sided: slower by more than the sliding gate is
-///    sliding, faster by more than the fast gate is implausible); update
+///    sliding, faster by more than the fast gate is implausible), and leave
+///    out an axle whose slide detector (a CUSUM on its normalised
+///    innovation) has fired; update
 ///    with the axles that pass, then with the ground speed; with neither,
 ///    dead-reckon on the prediction, or, without a usable accelerometer or
 ///    with an implausible bias, fall at d_max (the fastest-axle ramp) with
@@ -434,12 +440,16 @@ impl<T: Float> ReferenceSpeed<T> {
             }
         }
 
-        // Gate every usable axle against the prediction.
+        // Gate every usable axle against the prediction, and run its slide
+        // detector (a one-sided CUSUM on the normalised innovation).
         let predicted = st.speed;
-        let sigma_gate = cfg.kalman.gate_sigma * (st.cov.p_vv() + d.axle_variance).sqrt();
+        let sqrt_s = (st.cov.p_vv() + d.axle_variance).sqrt();
+        let sigma_gate = cfg.kalman.gate_sigma * sqrt_s;
         let relative = cfg.gate_fraction * predicted.abs();
         let low_gate = cfg.slide_gate_m_s.max(relative).max(sigma_gate);
         let high_gate = cfg.fast_gate_m_s.max(relative).max(sigma_gate);
+        let slack = cfg.kalman.cusum_slack_sigma;
+        let threshold = cfg.kalman.cusum_threshold_sigma;
         let mut accepted = [false; MAX_AXLES];
         for i in 0..n {
             let Some(y) = c.readings[i] else {
@@ -448,9 +458,14 @@ impl<T: Float> ReferenceSpeed<T> {
             let nu = y - predicted;
             out.innovations_m_s[i] = nu;
             if c.usable[i].is_none() {
+                st.cusum[i] = zero;
                 continue;
             }
-            if nu < -low_gate {
+            let g = (st.cusum[i] - nu / sqrt_s - slack)
+                .max(zero)
+                .min(threshold + threshold);
+            st.cusum[i] = g;
+            if nu < -low_gate || g >= threshold {
                 out.axle_flags[i] |= AxleFlags::SLIDING;
             } else if nu > high_gate {
                 out.axle_flags[i] |= AxleFlags::TOO_FAST;
