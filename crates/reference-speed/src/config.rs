@@ -87,8 +87,10 @@ impl FromStr for EstimatorKind {
 ///   `frozen_time_s`, while a reference moved by at least
 ///   `frozen_change_m_s` since the freeze began. The references are the
 ///   fastest of the other axles that are neither failed nor frozen
-///   themselves, the ground speed, and the estimator's own v̂. A held tacho
-///   reading high would otherwise keep the fastest-axle estimate up.
+///   themselves (low-passed with a time constant of `frozen_time_s`/4, so
+///   their noise does not seem to move them), the ground speed, and the
+///   estimator's own v̂. A held tacho reading high would otherwise keep the
+///   fastest-axle estimate up.
 ///
 /// The defaults are choices, not values from a standard:
 /// - `low_reading_m_s` = 3 m/s, more than twice the slip velocity a WSP
@@ -209,8 +211,11 @@ pub struct KalmanConfig<T> {
     /// q_u [m²/s³] > 0: spectral density of the car's acceleration when no
     /// accelerometer reading can be used (none fitted, missing, out of
     /// range or stuck): the prediction then holds v and its variance grows
-    /// by q_u·h. Default 1 m²/s³ (a choice: σ_v grows by 1 m/s in the
-    /// first second without a measurement).
+    /// by q_u·h. Default 0.1 m²/s³ (a choice: σ_v grows by 0.32 m/s in the
+    /// first second without a measurement; with four axles of σ_y the
+    /// estimate then lags a constant 1 m/s² by about
+    /// 1/√(q_u·n/(σ_y²·h)) ≈ 1 cm and its noise is about
+    /// (q_u·σ_y²·h/n)^¼ ≈ 3 cm).
     pub unmodelled_acceleration_m2_s3: T,
     /// σ_v,0 [m/s] > 0: standard deviation of the first estimate, which
     /// is the ground speed or the fastest plausible axle of the first
@@ -228,8 +233,9 @@ pub struct KalmanConfig<T> {
     pub gate_sigma: T,
     /// κ [σ] ≥ 0: the slack of each axle's slide detector, a one-sided
     /// CUSUM (Page 1954) on its normalised innovation z = ν/√S:
-    /// g ← min(2λ, max(0, g − z − κ)), run every period the axle has a
-    /// usable reading. The axle is left out while g ≥ λ. It catches an axle
+    /// g ← min(2λ, max(0, g − (ν − ν̄)/√S − κ)), run every period the axle
+    /// has a usable reading, ν̄ the axle's mean innovation (see
+    /// `offset_time_s`). The axle is left out while g ≥ λ. It catches an axle
     /// whose slip is still inside the gates but growing (the filter follows
     /// such an axle with a lag, so its innovations stay negative), and keeps
     /// out an axle deep in a slide even when noise brings a reading inside
@@ -242,6 +248,16 @@ pub struct KalmanConfig<T> {
     /// alarms of a consistent filter (a week at 4 axles and 1 kHz); an axle
     /// diverging at 3.2 m/s² is caught after ≈ 0.1 s.
     pub cusum_threshold_sigma: T,
+    /// \[s\] > 0: time constant of each axle's mean innovation ν̄, learnt
+    /// whenever the axle has a usable reading and subtracted by the slide
+    /// detector, so the detector reacts to a change (a slide's onset) and
+    /// not to a persistent offset (a wheel radius off r̂, steady creep):
+    /// without it, it would leave out an axle whose wheel is 1 % large at
+    /// 25 m/s, then the next lowest, until only the fastest axle remained.
+    /// A slide that lasts is kept out by the gates. Default 2 s (a choice:
+    /// twenty times the time the detector takes to catch a slide, so a
+    /// slide's onset moves ν̄ by a few per cent of itself).
+    pub offset_time_s: T,
     /// [m/s²] > 0: a bias estimate |b̂| above this is implausible
     /// ([`crate::Health::BIAS_IMPLAUSIBLE`]): the accelerometer is still
     /// used while axles roll (b̂ keeps learning) but not to dead-reckon.
@@ -266,12 +282,13 @@ impl<T: Float> Default for KalmanConfig<T> {
             ground_speed_noise_m_s: lit(0.05),
             accelerometer_noise_m_s2: lit(0.1),
             bias_walk_m_s2_per_sqrt_s: lit(1e-4),
-            unmodelled_acceleration_m2_s3: lit(1.0),
+            unmodelled_acceleration_m2_s3: lit(0.1),
             initial_speed_sd_m_s: lit(1.0),
             initial_bias_sd_m_s2: lit(0.5),
             gate_sigma: lit(3.0),
             cusum_slack_sigma: lit(1.0),
             cusum_threshold_sigma: lit(10.0),
+            offset_time_s: lit(2.0),
             bias_limit_m_s2: lit(1.0),
             accelerometer_range_m_s2: lit(5.0),
             accelerometer_frozen_time_s: lit(0.5),
@@ -300,6 +317,7 @@ impl<T: Float> KalmanConfig<T> {
         positive("kalman.gate_sigma", self.gate_sigma)?;
         non_negative("kalman.cusum_slack_sigma", self.cusum_slack_sigma)?;
         positive("kalman.cusum_threshold_sigma", self.cusum_threshold_sigma)?;
+        positive("kalman.offset_time_s", self.offset_time_s)?;
         positive("kalman.bias_limit_m_s2", self.bias_limit_m_s2)?;
         positive(
             "kalman.accelerometer_range_m_s2",
@@ -369,8 +387,11 @@ pub struct ReferenceSpeedConfig<T> {
     /// prediction (Kalman only). Default 1 m/s (a choice).
     pub fast_gate_m_s: T,
     /// [–] in [0, 1): the relative floor of both gates, as a fraction of
-    /// the prediction. Default 0.02: wheel radii differing from r̂ by up to
-    /// 2 % (r_i = r̂·(1 + δ_i), SPEC §9) keep their axles in the estimate.
+    /// the prediction. Default 0.02: wheel radii within about ±1 % of r̂
+    /// (r_i = r̂·(1 + δ_i), SPEC §9) keep their axles in the Kalman estimate
+    /// (the lowest axle lies up to 2δ below an estimate that the others
+    /// pull up); a wheel further off reads like a slide and is left out if
+    /// large, and pulls the estimate up if small.
     pub gate_fraction: T,
     /// Tacho plausibility rules.
     pub tacho: TachoCheckConfig<T>,

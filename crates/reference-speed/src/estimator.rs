@@ -30,6 +30,8 @@ struct Derived<T> {
     ground_variance: T,
     /// The accelerometer is stuck after this many equal readings.
     accel_frozen_periods: u32,
+    /// h/(T_offset + h) [–]: the step of each axle's mean innovation.
+    offset_alpha: T,
 
     /// g [m/s²].
     gravity: T,
@@ -63,6 +65,8 @@ struct State<T> {
     accel_same_periods: u32,
     /// Each axle's slide-detector statistic g [σ] (Kalman).
     cusum: [T; MAX_AXLES],
+    /// Each axle's mean innovation ν̄ [m/s] while used (Kalman).
+    offset: [T; MAX_AXLES],
 }
 
 impl<T: Float> State<T> {
@@ -76,6 +80,7 @@ impl<T: Float> State<T> {
             last_accel: None,
             accel_same_periods: 0,
             cusum: [T::zero(); MAX_AXLES],
+            offset: [T::zero(); MAX_AXLES],
         }
     }
 }
@@ -121,15 +126,20 @@ struct Checked<T> {
 ///    σ_v growing by d_max·h per period.
 ///
 /// ```
-/// use antislip_reference_speed::{ReferenceSpeed, ReferenceSpeedConfig, ReferenceSpeedInput};
+/// use antislip_reference_speed::{AxleFlags, ReferenceSpeed, ReferenceSpeedConfig, ReferenceSpeedInput};
 ///
 /// let mut estimator = ReferenceSpeed::new(ReferenceSpeedConfig::<f64>::default())?;
-/// let out = estimator.update(&ReferenceSpeedInput {
-///     acceleration_m_s2: Some(-1.0),
-///     ..ReferenceSpeedInput::axles(&[20.0, 20.01, 18.5, 19.99])
-/// });
-/// assert!((out.speed_m_s - 20.0).abs() < 0.05);
-/// assert!(!out.axle_used(2)); // sliding: 1.5 m/s below the others
+/// let mut v = 20.0; // m/s
+/// let mut out = estimator.update(&ReferenceSpeedInput::axles(&[v; 4]));
+/// for _ in 0..300 {
+///     v -= 1e-3 * 1.0; // braking at 1 m/s² for h = 1 ms
+///     out = estimator.update(&ReferenceSpeedInput {
+///         acceleration_m_s2: Some(-1.0),
+///         ..ReferenceSpeedInput::axles(&[v, v, v - 1.5, v]) // axle 2 slides
+///     });
+/// }
+/// assert!((out.speed_m_s - v).abs() < 0.01);
+/// assert!(!out.axle_used(2) && out.axle_flags[2].contains(AxleFlags::SLIDING));
 /// # Ok::<(), antislip_reference_speed::ConfigError>(())
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -157,6 +167,7 @@ impl<T: Float> ReferenceSpeed<T> {
                 low_periods: periods(t.low_reading_time_s, h),
                 frozen_periods: periods(t.frozen_time_s, h),
                 frozen_change_m_s: t.frozen_change_m_s,
+                others_alpha: h / (t.frozen_time_s / lit(4.0) + h),
             },
             fall_step: config.d_max_m_s2 * h,
             rise_step: config.a_max_m_s2 * h,
@@ -166,6 +177,7 @@ impl<T: Float> ReferenceSpeed<T> {
             axle_variance: k.axle_noise_m_s * k.axle_noise_m_s,
             ground_variance: k.ground_speed_noise_m_s * k.ground_speed_noise_m_s,
             accel_frozen_periods: periods(k.accelerometer_frozen_time_s, h),
+            offset_alpha: h / (k.offset_time_s + h),
             gravity: lit(GRAVITY_M_S2),
         };
         finite("d_max_m_s2", derived.fall_step)?;
@@ -461,7 +473,7 @@ impl<T: Float> ReferenceSpeed<T> {
                 st.cusum[i] = zero;
                 continue;
             }
-            let g = (st.cusum[i] - nu / sqrt_s - slack)
+            let g = (st.cusum[i] - (nu - st.offset[i]) / sqrt_s - slack)
                 .max(zero)
                 .min(threshold + threshold);
             st.cusum[i] = g;
@@ -472,6 +484,7 @@ impl<T: Float> ReferenceSpeed<T> {
             } else {
                 accepted[i] = true;
             }
+            st.offset[i] = st.offset[i] + d.offset_alpha * (nu - st.offset[i]);
         }
 
         // Sequential scalar updates: the axles that passed, the ground speed.
@@ -504,10 +517,7 @@ impl<T: Float> ReferenceSpeed<T> {
                 out.health |= Health::FALLBACK_RAMP;
                 st.speed = (previous_speed - d.fall_step).max(zero);
                 let target = previous_sd + d.fall_step;
-                let now = st.cov.p_vv().sqrt();
-                if target > now {
-                    st.cov.scale_speed(target / now);
-                }
+                st.cov.scale_speed(target / st.cov.p_vv().sqrt());
             }
         }
 

@@ -18,6 +18,10 @@ pub(crate) struct TachoLimits<T> {
     pub frozen_periods: u32,
     /// [m/s]: how far a reference must move during a freeze.
     pub frozen_change_m_s: T,
+    /// h/(τ + h) [–], τ = frozen time / 4: the step of the low-pass on the
+    /// other axles' fastest reading (its noise would otherwise seem to move
+    /// it).
+    pub others_alpha: T,
 }
 
 /// The number of references a frozen reading is compared with: the other
@@ -34,6 +38,11 @@ struct AxleMonitor<T> {
     /// Each reference [m/s] when the current freeze began (or when it
     /// became available during it).
     anchors: [Option<T>; REFERENCES],
+    /// A reference has moved by the bound during the current freeze (kept
+    /// until the reading changes: the evidence does not go away).
+    moved: bool,
+    /// The other axles' fastest reading, low-passed [m/s].
+    others: Option<T>,
     /// How many consecutive periods the reading was low.
     low_periods: u32,
 }
@@ -44,6 +53,8 @@ impl<T> AxleMonitor<T> {
             last: None,
             frozen_periods: 0,
             anchors: [None, None, None],
+            moved: false,
+            others: None,
             low_periods: 0,
         }
     }
@@ -85,6 +96,7 @@ impl<T: Float> TachoMonitor<T> {
                         monitor.frozen_periods = monitor.frozen_periods.saturating_add(1);
                     } else {
                         monitor.frozen_periods = 0;
+                        monitor.moved = false;
                     }
                     monitor.last = Some(y);
                 }
@@ -106,21 +118,25 @@ impl<T: Float> TachoMonitor<T> {
                 .fold(None, |best: Option<T>, v| {
                     Some(best.map_or(v, |b| b.max(v)))
                 });
-            let references = [others, ground, estimate];
             let monitor = &mut self.axles[i];
-            let mut moved = false;
+            monitor.others = others.map(|r| {
+                monitor
+                    .others
+                    .map_or(r, |s| s + limits.others_alpha * (r - s))
+            });
+            let references = [monitor.others, ground, estimate];
             for (anchor, reference) in monitor.anchors.iter_mut().zip(references) {
                 match reference {
                     None => *anchor = None,
                     Some(r) => match *anchor {
                         Some(a) if monitor.frozen_periods > 0 => {
-                            moved |= (r - a).abs() >= limits.frozen_change_m_s;
+                            monitor.moved |= (r - a).abs() >= limits.frozen_change_m_s;
                         }
                         _ => *anchor = Some(r),
                     },
                 }
             }
-            let frozen = monitor.frozen_periods >= limits.frozen_periods && moved;
+            let frozen = monitor.frozen_periods >= limits.frozen_periods && monitor.moved;
             let low = estimate.is_some_and(|v| y < v - limits.low_m_s);
             monitor.low_periods = if low {
                 monitor.low_periods.saturating_add(1)
@@ -147,6 +163,7 @@ mod tests {
         low_periods: 10,
         frozen_periods: 5,
         frozen_change_m_s: 0.5,
+        others_alpha: 1.0,
     };
 
     fn readings(values: &[f64]) -> [Option<f64>; MAX_AXLES] {
