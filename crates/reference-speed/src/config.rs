@@ -86,11 +86,15 @@ impl FromStr for EstimatorKind {
 /// - **Frozen**: the reading has been equal to its previous value for
 ///   `frozen_time_s`, while a reference moved by at least
 ///   `frozen_change_m_s` since the freeze began. The references are the
-///   fastest of the other axles that are neither failed nor frozen
-///   themselves (low-passed with a time constant of `frozen_time_s`/4, so
-///   their noise does not seem to move them), the ground speed, and the
-///   estimator's own v̂. A held tacho reading high would otherwise keep the
-///   fastest-axle estimate up.
+///   fastest of the other axles whose reading changed this period and whose
+///   tacho has not failed (low-passed with a time constant of
+///   `frozen_time_s`/4, so their noise does not seem to move them), and the
+///   ground speed. Not v̂: it moves towards the readings and would flag a
+///   constant reading it converges to; nor the accelerometer's integral,
+///   which drifts by the bias error while b̂ is being learnt. A held tacho
+///   reading high would otherwise keep the fastest-axle estimate up. With a
+///   single axle and no ground speed nothing reveals a held tacho: the
+///   Kalman filter leaves it out once it lies outside the fast gate.
 ///
 /// The defaults are choices, not values from a standard:
 /// - `low_reading_m_s` = 3 m/s, more than twice the slip velocity a WSP

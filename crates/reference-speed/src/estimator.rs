@@ -63,6 +63,7 @@ struct State<T> {
     last_accel: Option<T>,
     /// How many consecutive periods it equalled the previous one.
     accel_same_periods: u32,
+
     /// Each axle's slide-detector statistic g [σ] (Kalman).
     cusum: [T; MAX_AXLES],
     /// Each axle's mean innovation ν̄ [m/s] while used (Kalman).
@@ -79,6 +80,7 @@ impl<T: Float> State<T> {
             tacho: TachoMonitor::new(),
             last_accel: None,
             accel_same_periods: 0,
+
             cusum: [T::zero(); MAX_AXLES],
             offset: [T::zero(); MAX_AXLES],
         }
@@ -97,6 +99,8 @@ struct Checked<T> {
     ground: Option<T>,
     /// sin θ [–] of a usable gradient.
     sin_gradient: Option<T>,
+    /// A usable accelerometer reading [m/s²] (Kalman).
+    accel: Option<T>,
 }
 
 /// A reference-speed estimator (SPEC §10): called once per period h with
@@ -236,7 +240,7 @@ impl<T: Float> ReferenceSpeed<T> {
         let checked = self.check(input, &mut out);
         match self.config.kind {
             EstimatorKind::FastestAxle => self.fastest_axle(&checked, &mut out),
-            EstimatorKind::Kalman => self.kalman(input, &checked, &mut out),
+            EstimatorKind::Kalman => self.kalman(&checked, &mut out),
         }
         out.speed_m_s = self.state.speed;
         if !self.state.initialised {
@@ -291,9 +295,13 @@ impl<T: Float> ReferenceSpeed<T> {
             }
             None => None,
         };
-        let estimate = self.state.initialised.then_some(self.state.speed);
-        let failed = self
-            .state
+        let accel = match self.config.kind {
+            EstimatorKind::Kalman => self.accelerometer(input.acceleration_m_s2, &mut out.health),
+            EstimatorKind::FastestAxle => None,
+        };
+        let st = &mut self.state;
+        let estimate = st.initialised.then_some(st.speed);
+        let failed = st
             .tacho
             .check(&self.derived.tacho, &readings, n, ground, estimate);
         let mut usable = readings;
@@ -318,6 +326,7 @@ impl<T: Float> ReferenceSpeed<T> {
             fastest,
             ground,
             sin_gradient,
+            accel,
         }
     }
 
@@ -415,13 +424,8 @@ impl<T: Float> ReferenceSpeed<T> {
     }
 
     /// The Kalman filter on (v, b).
-    fn kalman(
-        &mut self,
-        input: &ReferenceSpeedInput<T>,
-        c: &Checked<T>,
-        out: &mut ReferenceSpeedOutput<T>,
-    ) {
-        let accel = self.accelerometer(input.acceleration_m_s2, &mut out.health);
+    fn kalman(&mut self, c: &Checked<T>, out: &mut ReferenceSpeedOutput<T>) {
+        let accel = c.accel;
         let cfg = &self.config;
         let d = self.derived;
         let n = cfg.axle_count;

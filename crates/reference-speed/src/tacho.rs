@@ -25,8 +25,8 @@ pub(crate) struct TachoLimits<T> {
 }
 
 /// The number of references a frozen reading is compared with: the other
-/// axles, the ground speed, the estimate.
-const REFERENCES: usize = 3;
+/// axles, the ground speed.
+const REFERENCES: usize = 2;
 
 /// One axle's history.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -41,7 +41,8 @@ struct AxleMonitor<T> {
     /// A reference has moved by the bound during the current freeze (kept
     /// until the reading changes: the evidence does not go away).
     moved: bool,
-    /// The other axles' fastest reading, low-passed [m/s].
+    /// The fastest of the other axles' readings that moved, low-passed
+    /// [m/s]; `None` when none moved (and the low-pass restarts).
     others: Option<T>,
     /// How many consecutive periods the reading was low.
     low_periods: u32,
@@ -52,7 +53,7 @@ impl<T> AxleMonitor<T> {
         Self {
             last: None,
             frozen_periods: 0,
-            anchors: [None, None, None],
+            anchors: [None, None],
             moved: false,
             others: None,
             low_periods: 0,
@@ -78,7 +79,9 @@ impl<T: Float> TachoMonitor<T> {
     /// Applies both rules to this period's usable readings (`None`: no
     /// reading) of the first `n` axles, and returns each axle's failure
     /// flags ([`AxleFlags::TACHO_LOW`], [`AxleFlags::TACHO_FROZEN`]).
-    /// `estimate` is the previous v̂ (`None` before the first one).
+    /// `estimate` is the previous v̂ (`None` before the first one), for the
+    /// low rule. It is no reference for the frozen rule: it moves towards the
+    /// readings, so it would flag a constant reading it converges to.
     pub(crate) fn check(
         &mut self,
         limits: &TachoLimits<T>,
@@ -108,11 +111,13 @@ impl<T: Float> TachoMonitor<T> {
             let Some(y) = readings[i] else {
                 continue;
             };
+            // The other axles whose reading moved this period (a frozen one is
+            // no evidence of motion) and whose tacho has not failed.
             let others = (0..n)
                 .filter(|&j| {
                     j != i
                         && !self.failed[j].intersects(AxleFlags::FAILED)
-                        && self.axles[j].frozen_periods < limits.frozen_periods
+                        && self.axles[j].frozen_periods == 0
                 })
                 .filter_map(|j| readings[j])
                 .fold(None, |best: Option<T>, v| {
@@ -124,7 +129,7 @@ impl<T: Float> TachoMonitor<T> {
                     .others
                     .map_or(r, |s| s + limits.others_alpha * (r - s))
             });
-            let references = [monitor.others, ground, estimate];
+            let references = [monitor.others, ground];
             for (anchor, reference) in monitor.anchors.iter_mut().zip(references) {
                 match reference {
                     None => *anchor = None,
@@ -194,11 +199,28 @@ mod tests {
         assert_eq!(first_flag, Some(5));
     }
 
+    /// The estimate converging to a constant reading does not flag it.
+    #[test]
+    fn an_estimate_moving_to_a_constant_reading_does_not_flag_it() {
+        let mut m = TachoMonitor::new();
+        for k in 0..100 {
+            let estimate = 10.0 + 0.1 * f64::from(k).min(50.0);
+            let flags = m.check(&LIMITS, &readings(&[15.0]), 1, None, Some(estimate));
+            assert!(flags[0].is_empty(), "{k}");
+        }
+    }
+
     #[test]
     fn a_held_reading_at_a_constant_speed_is_not_flagged() {
         let mut m = TachoMonitor::new();
         for _ in 0..100 {
-            let flags = m.check(&LIMITS, &readings(&[20.0, 20.0]), 2, Some(20.0), Some(20.0));
+            let flags = m.check(
+                &LIMITS,
+                &readings(&[20.0, 20.0]),
+                2,
+                Some(20.0),
+                Some(20.0),
+            );
             assert!(flags.iter().all(|f| f.is_empty()));
         }
     }
@@ -217,21 +239,16 @@ mod tests {
     }
 
     #[test]
-    fn the_ground_speed_or_the_estimate_reveal_a_single_held_tacho() {
-        for (ground, estimate) in [(true, false), (false, true)] {
+    fn the_ground_speed_reveals_a_single_held_tacho() {
+        for ground in [true, false] {
             let mut m = TachoMonitor::new();
             let mut flags = [AxleFlags::empty(); MAX_AXLES];
             for k in 0..20 {
                 let v = 20.0 - 0.2 * f64::from(k);
-                flags = m.check(
-                    &LIMITS,
-                    &readings(&[20.0]),
-                    1,
-                    ground.then_some(v),
-                    estimate.then_some(v),
-                );
+                flags = m.check(&LIMITS, &readings(&[20.0]), 1, ground.then_some(v), Some(v));
             }
-            assert!(flags[0].contains(AxleFlags::TACHO_FROZEN));
+            // without the ground speed nothing tells (the estimate does not)
+            assert_eq!(flags[0].contains(AxleFlags::TACHO_FROZEN), ground);
         }
     }
 
