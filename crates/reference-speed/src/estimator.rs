@@ -263,12 +263,16 @@ impl<T: Float> ReferenceSpeed<T> {
         let max_speed = self.config.max_speed_m_s;
         let plausible = |v: T| v.is_finite() && v >= zero && v <= max_speed;
         let mut readings = [None; MAX_AXLES];
-        for i in 0..n {
-            let y = input.axle_speeds_m_s[i];
+        for ((reading, &y), flags) in readings
+            .iter_mut()
+            .zip(&input.axle_speeds_m_s)
+            .zip(&mut out.axle_flags)
+            .take(n)
+        {
             if plausible(y) {
-                readings[i] = Some(y);
+                *reading = Some(y);
             } else {
-                out.axle_flags[i] |= AxleFlags::NO_READING;
+                *flags |= AxleFlags::NO_READING;
             }
         }
         let ground = match input.ground_speed_m_s {
@@ -466,7 +470,8 @@ impl<T: Float> ReferenceSpeed<T> {
         let high_gate = cfg.fast_gate_m_s.max(relative).max(sigma_gate);
         let slack = cfg.kalman.cusum_slack_sigma;
         let threshold = cfg.kalman.cusum_threshold_sigma;
-        let mut accepted = [false; MAX_AXLES];
+        // Bit i: axle i passed.
+        let mut accepted = 0_u8;
         for i in 0..n {
             let Some(y) = c.readings[i] else {
                 continue;
@@ -486,14 +491,14 @@ impl<T: Float> ReferenceSpeed<T> {
             } else if nu > high_gate {
                 out.axle_flags[i] |= AxleFlags::TOO_FAST;
             } else {
-                accepted[i] = true;
+                accepted |= 1 << i;
             }
             st.offset[i] = st.offset[i] + d.offset_alpha * (nu - st.offset[i]);
         }
 
         // Sequential scalar updates: the axles that passed, the ground speed.
-        for i in 0..n {
-            if let (true, Some(y)) = (accepted[i], c.usable[i]) {
+        for (i, reading) in c.usable.iter().enumerate().take(n) {
+            if let (true, Some(y)) = (accepted & (1 << i) != 0, *reading) {
                 let nu = y - st.speed;
                 let (kv, kb) = st.cov.update_speed(d.axle_variance);
                 st.speed = st.speed + kv * nu;

@@ -214,13 +214,7 @@ mod tests {
     fn a_held_reading_at_a_constant_speed_is_not_flagged() {
         let mut m = TachoMonitor::new();
         for _ in 0..100 {
-            let flags = m.check(
-                &LIMITS,
-                &readings(&[20.0, 20.0]),
-                2,
-                Some(20.0),
-                Some(20.0),
-            );
+            let flags = m.check(&LIMITS, &readings(&[20.0, 20.0]), 2, Some(20.0), Some(20.0));
             assert!(flags.iter().all(|f| f.is_empty()));
         }
     }

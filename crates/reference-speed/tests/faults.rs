@@ -20,15 +20,13 @@ const D_MAX: f64 = 2.0;
 type Period<'a> =
     dyn FnMut(f64, &mut Car, &Sensors, &mut Noise) -> (f64, ReferenceSpeedInput<f64>) + 'a;
 
+/// What a scenario checks each period: the time, the truth, the fastest-axle
+/// and the Kalman outputs.
+type Check<'a> = dyn FnMut(f64, &Car, &ReferenceSpeedOutput<f64>, &ReferenceSpeedOutput<f64>) + 'a;
+
 /// Runs `seconds` of a scenario through both estimators and hands each
 /// period's time, truth and outputs to `check`.
-fn run(
-    seconds: f64,
-    v0: f64,
-    seed: u64,
-    period: &mut Period<'_>,
-    check: &mut dyn FnMut(f64, &Car, &ReferenceSpeedOutput<f64>, &ReferenceSpeedOutput<f64>),
-) {
+fn run(seconds: f64, v0: f64, seed: u64, period: &mut Period<'_>, check: &mut Check<'_>) {
     run_with(Sensors::default(), seconds, v0, seed, period, check);
 }
 
@@ -39,7 +37,7 @@ fn run_with(
     v0: f64,
     seed: u64,
     period: &mut Period<'_>,
-    check: &mut dyn FnMut(f64, &Car, &ReferenceSpeedOutput<f64>, &ReferenceSpeedOutput<f64>),
+    check: &mut Check<'_>,
 ) {
     let mut noise = Noise::new(seed);
     let mut car = Car::new(v0);

@@ -72,7 +72,10 @@ fn not_told_the_bias_absorbs_g_sin_theta() {
     let g_sin = G * -0.03 / (1.0_f64 + 0.03 * 0.03).sqrt();
     for seed in 1..=5 {
         let (bias, worst) = downhill(seed, false);
-        assert!((bias - g_sin).abs() < 0.005, "seed {seed}: b = {bias}, g sin θ = {g_sin}");
+        assert!(
+            (bias - g_sin).abs() < 0.005,
+            "seed {seed}: b = {bias}, g sin θ = {g_sin}"
+        );
         assert!(worst < 0.1, "seed {seed}: worst {worst}");
     }
 }
@@ -104,8 +107,17 @@ fn the_gradient_term_is_g_sin_theta_for_any_gradient() {
             )));
         }
         let out = out.expect("ran");
-        assert!(out.health.contains(Health::DEAD_RECKONING), "{grade}: {}, used {}", out.health, out.axles_used);
+        assert!(
+            out.health.contains(Health::DEAD_RECKONING),
+            "{grade}: {}, used {}",
+            out.health,
+            out.axles_used
+        );
         assert!(out.bias_m_s2.abs() < 1e-6, "{grade}: {}", out.bias_m_s2);
-        assert!((out.speed_m_s - v).abs() < 1e-5, "{grade}: {} vs {v}", out.speed_m_s);
+        assert!(
+            (out.speed_m_s - v).abs() < 1e-5,
+            "{grade}: {} vs {v}",
+            out.speed_m_s
+        );
     }
 }

@@ -46,14 +46,14 @@ fn mean_nees(axles: usize, ground: bool, sensors: Sensors) -> [f64; 3] {
         car.bias = noise.normal(sigma_b0);
         let amplitude = noise.uniform(0.0, 0.5);
         let period = noise.uniform(3.0, 10.0);
-        let phase = noise.uniform(0.0, 6.283);
+        let phase = noise.uniform(0.0, std::f64::consts::TAU);
         let mean = noise.uniform(-0.5, 0.3);
         let mut estimator = ReferenceSpeed::new(config).expect("valid");
         let mut next = 0;
         let steps = (CHECKS[2] / H).round() as usize;
         for k in 1..=steps {
             let t = k as f64 * H;
-            let a = mean + amplitude * (6.283_185_307 * t / period + phase).sin();
+            let a = mean + amplitude * (std::f64::consts::TAU * t / period + phase).sin();
             let am = car.step(a, &sensors, &mut noise);
             let readings: Vec<f64> = (0..axles)
                 .map(|_| car.axle(0.0, &sensors, &mut noise))

@@ -20,7 +20,11 @@ fn inputs(seed: u64) -> Vec<(f64, ReferenceSpeedInput<f64>)> {
     let mut out = Vec::new();
     for k in 0..40_000 {
         let t = k as f64 * H;
-        let a = if (20.0..30.0).contains(&t) { -0.6 } else { -0.4 };
+        let a = if (20.0..30.0).contains(&t) {
+            -0.6
+        } else {
+            -0.4
+        };
         let am = car.step(a, &s, &mut noise);
         let axles: Vec<f64> = (0..4)
             .map(|i| {
@@ -43,10 +47,10 @@ fn inputs(seed: u64) -> Vec<(f64, ReferenceSpeedInput<f64>)> {
 #[test]
 fn f32_and_f64_agree() {
     for kind in EstimatorKind::ALL {
-        let mut e64 = ReferenceSpeed::new(ReferenceSpeedConfig::<f64>::with_kind(kind, 4))
-            .expect("valid");
-        let mut e32 = ReferenceSpeed::new(ReferenceSpeedConfig::<f32>::with_kind(kind, 4))
-            .expect("valid");
+        let mut e64 =
+            ReferenceSpeed::new(ReferenceSpeedConfig::<f64>::with_kind(kind, 4)).expect("valid");
+        let mut e32 =
+            ReferenceSpeed::new(ReferenceSpeedConfig::<f32>::with_kind(kind, 4)).expect("valid");
         let (mut worst, mut worst_sd, mut same_axles, mut n) = (0.0_f64, 0.0_f64, 0, 0);
         for (_, i) in inputs(11) {
             // both see the f32-rounded input

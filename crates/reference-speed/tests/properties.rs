@@ -49,15 +49,26 @@ fn check<T: Float + core::fmt::Debug>(
     let n = config.axle_count;
     let max = config.max_speed_m_s;
     let range = config.kalman.accelerometer_range_m_s2;
-    prop_assert!(out.speed_m_s.is_finite() && out.speed_m_s >= T::zero() && out.speed_m_s <= max, "{out:?}");
-    prop_assert!(out.variance_m2_s2.is_finite() && out.variance_m2_s2 >= T::zero(), "{out:?}");
+    prop_assert!(
+        out.speed_m_s.is_finite() && out.speed_m_s >= T::zero() && out.speed_m_s <= max,
+        "{out:?}"
+    );
+    prop_assert!(
+        out.variance_m2_s2.is_finite() && out.variance_m2_s2 >= T::zero(),
+        "{out:?}"
+    );
     prop_assert!(out.variance_m2_s2 <= max * max, "{out:?}");
-    prop_assert!(out.bias_m_s2.is_finite() && out.bias_m_s2.abs() <= range, "{out:?}");
+    prop_assert!(
+        out.bias_m_s2.is_finite() && out.bias_m_s2.abs() <= range,
+        "{out:?}"
+    );
     prop_assert!(out.bias_variance_m2_s4.is_finite() && out.bias_variance_m2_s4 >= T::zero());
     prop_assert!(out.speed_bias_covariance_m2_s3.is_finite());
     // Cauchy–Schwarz: P is positive semi-definite
     let c = out.speed_bias_covariance_m2_s3;
-    prop_assert!(c * c <= out.variance_m2_s2 * out.bias_variance_m2_s4 * (T::one() + T::epsilon().sqrt()));
+    prop_assert!(
+        c * c <= out.variance_m2_s2 * out.bias_variance_m2_s4 * (T::one() + T::epsilon().sqrt())
+    );
     prop_assert!(out.innovations_m_s.iter().all(|v| v.is_finite()), "{out:?}");
     prop_assert_eq!(u32::from(out.axles_used) >> n, 0);
     for (i, f) in out.axle_flags.iter().enumerate() {
@@ -66,7 +77,9 @@ fn check<T: Float + core::fmt::Debug>(
             prop_assert!(f.is_empty());
         }
         if out.axle_used(i) {
-            prop_assert!(!f.intersects(AxleFlags::NO_READING | AxleFlags::FAILED | AxleFlags::SLIDING));
+            prop_assert!(
+                !f.intersects(AxleFlags::NO_READING | AxleFlags::FAILED | AxleFlags::SLIDING)
+            );
         }
     }
     prop_assert_eq!(out.health, Health::from_bits_truncate(out.health.bits()));
