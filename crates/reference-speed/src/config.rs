@@ -78,8 +78,10 @@ impl FromStr for EstimatorKind {
 /// its reading is plausible again (the flags are not latched).
 ///
 /// - **Low**: the reading stays more than `low_reading_m_s` below the
-///   previous estimate v̂ for `low_reading_time_s`. This catches a tacho
-///   that drops to 0, and equally a wheel that stays locked: the wheel
+///   previous estimate v̂ for `low_reading_time_s`, while another axle's
+///   reading is not that low (when every axle reads low, the estimate is
+///   the suspect). This catches a tacho that drops to 0 while the others
+///   roll, and equally a wheel that stays locked: the wheel
 ///   rotation monitoring of EN 15595 (clause 5.1.7) asks for that too.
 ///   Both estimators already leave such a reading out of v̂ (it is far below
 ///   it); the flag says why.

@@ -66,8 +66,10 @@ struct State<T> {
 
     /// Each axle's slide-detector statistic g [σ] (Kalman).
     cusum: [T; MAX_AXLES],
-    /// Each axle's mean innovation ν̄ [m/s] while used (Kalman).
+    /// Each axle's mean innovation ν̄ [m/s] (Kalman).
     offset: [T; MAX_AXLES],
+    /// The last period fell back to the d_max ramp (Kalman).
+    ramping: bool,
 }
 
 impl<T: Float> State<T> {
@@ -83,6 +85,7 @@ impl<T: Float> State<T> {
 
             cusum: [T::zero(); MAX_AXLES],
             offset: [T::zero(); MAX_AXLES],
+            ramping: false,
         }
     }
 }
@@ -127,7 +130,9 @@ struct Checked<T> {
 ///    with the axles that pass, then with the ground speed; with neither,
 ///    dead-reckon on the prediction, or, without a usable accelerometer or
 ///    with an implausible bias, fall at d_max (the fastest-axle ramp) with
-///    σ_v growing by d_max·h per period.
+///    σ_v growing by d_max·h per period; while on the ramp, a slower axle
+///    re-enters only once the ramp reaches it (the sliding gate without its
+///    σ term), a faster one as soon as it passes the fast gate.
 ///
 /// ```
 /// use antislip_reference_speed::{AxleFlags, ReferenceSpeed, ReferenceSpeedConfig, ReferenceSpeedInput};
@@ -466,7 +471,13 @@ impl<T: Float> ReferenceSpeed<T> {
         let sqrt_s = (st.cov.p_vv() + d.axle_variance).sqrt();
         let sigma_gate = cfg.kalman.gate_sigma * sqrt_s;
         let relative = cfg.gate_fraction * predicted.abs();
-        let low_gate = cfg.slide_gate_m_s.max(relative).max(sigma_gate);
+        // On the ramp the estimate is a bound, not a distribution: as for the
+        // fastest axle, a slower axle re-enters only when the ramp reaches it.
+        let low_gate = if st.ramping {
+            cfg.slide_gate_m_s.max(relative)
+        } else {
+            cfg.slide_gate_m_s.max(relative).max(sigma_gate)
+        };
         let high_gate = cfg.fast_gate_m_s.max(relative).max(sigma_gate);
         let slack = cfg.kalman.cusum_slack_sigma;
         let threshold = cfg.kalman.cusum_threshold_sigma;
@@ -518,9 +529,11 @@ impl<T: Float> ReferenceSpeed<T> {
         if !bias_plausible {
             out.health |= Health::BIAS_IMPLAUSIBLE;
         }
+        st.ramping = false;
         if out.axles_used == 0 && !out.ground_speed_used && st.initialised {
             out.health |= Health::DEAD_RECKONING;
             if (accel.is_none() || !bias_plausible) && previous_sd > zero {
+                st.ramping = true;
                 // Nothing to predict with: the fastest-axle ramp, its
                 // standard deviation growing by d_max·h.
                 out.health |= Health::FALLBACK_RAMP;

@@ -142,7 +142,12 @@ impl<T: Float> TachoMonitor<T> {
                 }
             }
             let frozen = monitor.frozen_periods >= limits.frozen_periods && monitor.moved;
-            let low = estimate.is_some_and(|v| y < v - limits.low_m_s);
+            // Low while another axle is not: when every axle reads low, the
+            // estimate is the suspect.
+            let low_at = |v: T, y: T| y < v - limits.low_m_s;
+            let low = estimate.is_some_and(|v| {
+                low_at(v, y) && (0..n).any(|j| j != i && readings[j].is_some_and(|r| !low_at(v, r)))
+            });
             monitor.low_periods = if low {
                 monitor.low_periods.saturating_add(1)
             } else {
@@ -255,21 +260,39 @@ mod tests {
             } else {
                 20.0 + 1e-3 * f64::from(k)
             };
-            let flags = m.check(&LIMITS, &readings(&[y]), 1, None, Some(20.0));
+            let other = 20.0 - 1e-3 * f64::from(k);
+            let flags = m.check(&LIMITS, &readings(&[y, other]), 2, None, Some(20.0));
             let expected = (9..20).contains(&k);
             assert_eq!(flags[0].contains(AxleFlags::TACHO_LOW), expected, "{k}");
+            assert!(flags[1].is_empty());
+        }
+    }
+
+    /// When every axle reads low the estimate is the suspect: none is
+    /// flagged.
+    #[test]
+    fn every_axle_low_flags_none() {
+        let mut m = TachoMonitor::new();
+        for k in 0..30 {
+            let y = 10.0 - 1e-3 * f64::from(k);
+            let flags = m.check(&LIMITS, &readings(&[y, y - 0.5]), 2, None, Some(20.0));
+            assert!(flags.iter().all(|f| f.is_empty()), "{k}");
         }
     }
 
     #[test]
     fn a_missing_reading_resets_its_history() {
         let mut m = TachoMonitor::new();
+        let mut flags = [AxleFlags::empty(); MAX_AXLES];
         for _ in 0..20 {
-            m.check(&LIMITS, &readings(&[1.0]), 1, None, Some(20.0));
+            flags = m.check(&LIMITS, &readings(&[1.0, 20.0]), 2, None, Some(20.0));
         }
-        let flags = m.check(&LIMITS, &[None; MAX_AXLES], 1, None, Some(20.0));
+        assert!(flags[0].contains(AxleFlags::TACHO_LOW));
+        let mut missing = readings(&[1.0, 20.0]);
+        missing[0] = None;
+        let flags = m.check(&LIMITS, &missing, 2, None, Some(20.0));
         assert!(flags[0].is_empty());
-        let flags = m.check(&LIMITS, &readings(&[1.0]), 1, None, Some(20.0));
+        let flags = m.check(&LIMITS, &readings(&[1.0, 20.0]), 2, None, Some(20.0));
         assert!(flags[0].is_empty());
     }
 }

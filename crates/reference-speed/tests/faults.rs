@@ -386,10 +386,10 @@ fn an_implausible_bias_is_flagged_and_not_dead_reckoned_on() {
             assert!(out.health.contains(Health::BIAS_IMPLAUSIBLE), "{t}");
             assert!((out.speed_m_s - car.v).abs() < 0.1, "{t}");
         }
-        // The ramp falls 1.5 m/s/s faster than the car and its σ grows by
-        // 2 m/s/s: the sliding axles, 3 m/s below, are inside its 3σ gate
-        // after 3/(3·2 + 1.5) = 0.4 s, and the estimate follows them.
-        if (20.01..20.35).contains(&t) {
+        // The ramp falls 1.5 m/s/s faster than the car: it reaches the
+        // sliding axles, 3 m/s below, after 2 s (less the 0.5 m/s gate), and
+        // the estimate then follows them, as the fastest axle would.
+        if (20.01..21.6).contains(&t) {
             let expected = Health::DEAD_RECKONING | Health::FALLBACK_RAMP;
             assert!(out.health.contains(expected), "{t}: {}", out.health);
         }

@@ -121,6 +121,11 @@ proptest! {
         }
     }
 
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
     /// Long stretches of nothing but extremes: the covariance stays bounded
     /// and the state in range (the caps), and a plausible reading is taken
     /// again afterwards.
@@ -136,7 +141,8 @@ proptest! {
             }
             let mut out = ReferenceSpeedOutput::default();
             let y = v as f32;
-            for _ in 0..20_000 {
+            // from up to 100 m/s at d_max = 2 m/s² (the ramp) takes 47.5 s
+            for _ in 0..60_000 {
                 out = e.update(&ReferenceSpeedInput { acceleration_m_s2: Some(1e-3), ..ReferenceSpeedInput::axles(&[y; 4]) });
                 check(&config, &out)?;
             }
