@@ -126,9 +126,9 @@ struct Checked<T> {
 ///    against v⁻ (one-sided: slower by more than the sliding gate is
 ///    sliding, faster by more than the fast gate is implausible), and leave
 ///    out an axle whose slide detector (a CUSUM on its normalised
-///    innovation) has fired; update
-///    with the axles that pass, then with the ground speed; with neither,
-///    dead-reckon on the prediction, or, without a usable accelerometer or
+///    innovation) has fired; update with the axles that pass, then with the
+///    ground speed; with neither, dead-reckon on the prediction, or,
+///    without a usable accelerometer or
 ///    with an implausible bias, fall at d_max (the fastest-axle ramp) with
 ///    σ_v growing by d_max·h per period; while on the ramp, a slower axle
 ///    re-enters only once the ramp reaches it (the sliding gate without its
