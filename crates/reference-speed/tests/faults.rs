@@ -215,6 +215,7 @@ fn with_radii(deltas: [f64; 4]) -> (f64, f64, [f64; 4]) {
 #[test]
 fn wheel_radii_within_one_per_cent_are_averaged() {
     let (fastest, kalman, used) = with_radii([-0.01, 0.0, 0.0, 0.01]);
+    eprintln!("±1 %: fastest {fastest:+.5}, kalman {kalman:+.5}, used {used:?}");
     assert!((fastest - 0.0101).abs() < 0.0005, "fastest {fastest}");
     assert!(kalman.abs() < 0.0008, "kalman {kalman}");
     assert!(used.iter().all(|&u| u > 0.99), "{used:?}");
@@ -227,6 +228,7 @@ fn wheel_radii_within_one_per_cent_are_averaged() {
 #[test]
 fn a_wheel_radius_well_off_is_left_out_or_read_high() {
     let (fastest, kalman, used) = with_radii([0.0, 0.0, 0.0, 0.05]);
+    eprintln!("+5 %: fastest {fastest:+.5}, kalman {kalman:+.5}, used {used:?}");
     assert!(fastest.abs() < 0.0015, "fastest {fastest}");
     assert!(kalman.abs() < 0.0008, "kalman {kalman}");
     assert!(
@@ -234,6 +236,7 @@ fn a_wheel_radius_well_off_is_left_out_or_read_high() {
         "{used:?}"
     );
     let (fastest, kalman, used) = with_radii([-0.03, 0.0, 0.0, 0.0]);
+    eprintln!("−3 %: fastest {fastest:+.5}, kalman {kalman:+.5}, used {used:?}");
     assert!((fastest - 0.0309).abs() < 0.0005, "fastest {fastest}");
     assert!((kalman - 0.0309 / 4.0).abs() < 0.001, "kalman {kalman}");
     assert!(used.iter().all(|&u| u > 0.99), "{used:?}");
@@ -494,5 +497,43 @@ fn before_any_reading_the_estimate_is_a_flagged_placeholder() {
         e.reset();
         let out = e.update(&ReferenceSpeedInput::default());
         assert!(out.health.contains(Health::UNINITIALISED));
+    }
+}
+
+/// Hours without a sensor: the variance is capped at max_speed², the
+/// estimate rests at 0, and the first readings afterwards are taken.
+#[test]
+fn a_long_fallback_stays_bounded_and_recovers() {
+    for kind in EstimatorKind::ALL {
+        let mut e = estimator(kind, 4);
+        e.update(&ReferenceSpeedInput::axles(&[30.0; 4]));
+        let mut out = ReferenceSpeedOutput::default();
+        for _ in 0..80_000 {
+            out = e.update(&ReferenceSpeedInput::default());
+            assert!(
+                out.variance_m2_s2 <= 100.0 * 100.0 * (1.0 + 1e-12),
+                "{kind}: {}",
+                out.variance_m2_s2
+            );
+        }
+        assert_eq!(out.speed_m_s, 0.0);
+        if kind == EstimatorKind::Kalman {
+            assert!(
+                (out.variance_m2_s2 - 100.0 * 100.0).abs() < 1e-6,
+                "capped: {}",
+                out.variance_m2_s2
+            );
+        }
+        let mut v = 12.0;
+        for k in 0..10_000 {
+            v -= 0.5 * H;
+            let axles = [v + 0.01 * f64::from(k % 3); 4];
+            out = e.update(&input(&axles, None, None, None));
+        }
+        assert!(
+            (out.speed_m_s - v).abs() < 0.05,
+            "{kind}: {} vs {v}",
+            out.speed_m_s
+        );
     }
 }
