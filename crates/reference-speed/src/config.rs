@@ -192,9 +192,8 @@ pub struct KalmanConfig<T> {
     /// at 20–30 m/s, speed quantisation over one period, rolling creep).
     /// It sets how fast the axles pull v̂: with σ_a = 0.1 m/s² and four
     /// axles the filter's time constant is about (σ_y/√n)/σ_a ≈ 1 s, so an
-    /// axle starting to slide drags v̂ little before it is caught; a smaller
-    /// σ_y also makes the CUSUM below leave out axles whose radius differs
-    /// by a fraction of a per cent.
+    /// axle starting to slide drags v̂ little before it is caught. It also
+    /// sets the σ term of the gates, 3·√(P_vv + σ_y²) ≈ 0.6 m/s.
     pub axle_noise_m_s: T,
     /// σ_g [m/s] > 0: standard deviation of one ground-speed reading.
     /// Default 0.05 m/s: REFERENCES.md quotes a peak error of ≈ 0.47 km/h
@@ -205,8 +204,10 @@ pub struct KalmanConfig<T> {
     /// noise plus filtered car-body vibration).
     pub accelerometer_noise_m_s2: T,
     /// σ_b [m/s²/√s] > 0: the bias b performs a random walk of this
-    /// density. Default 1e-4 m/s²/√s (a choice: a bias instability of the
-    /// order of 10 µg per minute, as industrial MEMS accelerometers have).
+    /// density. Default 1e-4 m/s²/√s (a choice: the bias wanders by
+    /// σ_b·√60 s ≈ 0.8 mm/s² ≈ 80 µg in a minute, the order of an
+    /// industrial MEMS accelerometer's bias instability; not checked against
+    /// a data sheet).
     /// It sets the filter's memory for b, about (σ_y·√(12·h/n)/σ_b)^½ ≈
     /// 10 s: a slide caught after d seconds moves b̂ by about
     /// 3·r·(d/T)² for an axle diverging at r m/s², which 10 s of dead
@@ -237,7 +238,7 @@ pub struct KalmanConfig<T> {
     /// absolute and relative gates of [`ReferenceSpeedConfig`] are wider.
     /// Default 3.
     pub gate_sigma: T,
-    /// κ [σ] ≥ 0: the slack of each axle's slide detector, a one-sided
+    /// κ \[σ\] ≥ 0: the slack of each axle's slide detector, a one-sided
     /// CUSUM (Page 1954) on its normalised innovation z = ν/√S:
     /// g ← min(2λ, max(0, g − (ν − ν̄)/√S − κ)), run every period the axle
     /// has a usable reading, ν̄ the axle's mean innovation (see
@@ -249,7 +250,7 @@ pub struct KalmanConfig<T> {
     /// it is back after λ/κ periods.
     /// Default 1.
     pub cusum_slack_sigma: T,
-    /// λ [σ] > 0: the detector's threshold. Default 10: with κ = 1,
+    /// λ \[σ\] > 0: the detector's threshold. Default 10: with κ = 1,
     /// Siegmund's approximation gives about 2.5·10⁹ periods between false
     /// alarms of a consistent filter (a week at 4 axles and 1 kHz); an axle
     /// diverging at 3.2 m/s² is caught after ≈ 0.1 s.

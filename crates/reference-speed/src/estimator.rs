@@ -64,7 +64,7 @@ struct State<T> {
     /// How many consecutive periods it equalled the previous one.
     accel_same_periods: u32,
 
-    /// Each axle's slide-detector statistic g [σ] (Kalman).
+    /// Each axle's slide-detector statistic g \[σ\] (Kalman).
     cusum: [T; MAX_AXLES],
     /// Each axle's mean innovation ν̄ [m/s] (Kalman).
     offset: [T; MAX_AXLES],
