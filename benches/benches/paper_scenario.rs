@@ -4,7 +4,7 @@
 
 use std::hint::black_box;
 
-use antislip_sim::{NullRecorder, Scenario, run};
+use antislip_sim::{NullRecorder, Override, Scenario, run};
 use criterion::{Criterion, criterion_group, criterion_main};
 
 fn scenario(searcher: &str) -> Scenario {
@@ -12,7 +12,10 @@ fn scenario(searcher: &str) -> Scenario {
         env!("CARGO_MANIFEST_DIR"),
         "/../scenarios/paper-straight.toml"
     );
-    let overrides = vec![("estimator.searcher.kind".to_owned(), searcher.to_owned())];
+    let overrides = vec![
+        Override::from_key_value("estimator.searcher.kind", searcher, String::new())
+            .unwrap_or_else(|e| panic!("{e}")),
+    ];
     Scenario::from_file_with_overrides(path, &overrides).unwrap_or_else(|e| panic!("{e}"))
 }
 

@@ -13,8 +13,10 @@ pub struct DoubleExponentialParams {
     /// c2 [–]: amplitude of the fast decaying term.
     pub c2: f64,
     /// a [s/m]: decay rate of the c1 term.
+    #[cfg_attr(feature = "serde", serde(rename = "a_s_per_m"))]
     pub a: f64,
     /// b [s/m]: decay rate of the c2 term.
+    #[cfg_attr(feature = "serde", serde(rename = "b_s_per_m"))]
     pub b: f64,
 }
 

@@ -24,6 +24,7 @@ pub struct PolachParams {
     /// A [–]: ratio of the friction coefficient at infinite slip velocity to μ0, in [0, 1].
     pub ratio_infinite: f64,
     /// B [s/m]: rate of the exponential friction decrease with slip velocity.
+    #[cfg_attr(feature = "serde", serde(rename = "decay_s_per_m"))]
     pub decay: f64,
     /// kA [–]: reduction factor in the area of adhesion.
     pub k_adhesion: f64,

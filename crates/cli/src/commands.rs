@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use antislip_adhesion::{AdhesionCurve, DoubleExponential, Preset};
-use antislip_sim::{RunResult, Scenario, StopReason};
+use antislip_sim::{Override, RunResult, Scenario, StopReason};
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
@@ -22,7 +22,12 @@ use crate::table;
 /// # Errors
 /// The simulator's [`antislip_sim::ScenarioError`]: file, line, field, what to change.
 pub fn load(path: &Path, overrides: &[(String, String)]) -> Result<Scenario> {
-    Scenario::from_file_with_overrides(path, overrides).map_err(anyhow::Error::new)
+    let overrides = overrides
+        .iter()
+        .map(|(key, value)| Override::from_key_value(key, value, format!("--set {key}={value}")))
+        .collect::<std::result::Result<Vec<_>, _>>()
+        .map_err(|e| anyhow::anyhow!("{}: --set: {e}", path.display()))?;
+    Scenario::from_file_with_overrides(path, &overrides).map_err(anyhow::Error::new)
 }
 
 /// What one run produced, as `--json` prints it.
@@ -129,13 +134,13 @@ pub fn execute(
     progress: &mut dyn FnMut(f64),
 ) -> Result<Outcome> {
     let meta = RunMetadata {
-        name: scenario.raw.name.clone(),
-        file: scenario.file.clone(),
-        seed: scenario.raw.seed,
-        controller: scenario.raw.controller.kind.to_string(),
-        discretisation: scenario.raw.controller.discretisation.to_string(),
+        name: scenario.name().to_owned(),
+        file: scenario.file().to_owned(),
+        seed: scenario.seed(),
+        controller: scenario.controller().kind.to_string(),
+        discretisation: scenario.controller().discretisation.to_string(),
         overrides: overrides.iter().map(|(k, v)| format!("{k}={v}")).collect(),
-        toml: scenario.source.clone(),
+        toml: scenario.toml_text(),
     };
     let outcome = |result: &RunResult| -> Result<Outcome> {
         Ok(Outcome {
@@ -219,7 +224,7 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
             .unwrap_or_else(|| default_log_name(&args.scenario))
     });
     let mut bar = Progress::new(1);
-    bar.message(scenario.raw.name.clone());
+    bar.message(scenario.name().to_owned());
     let outcome = execute(&scenario, &overrides, output.as_deref(), &mut |f| {
         bar.update(0, f)
     });
@@ -317,7 +322,7 @@ pub fn compare(args: &CompareArgs) -> Result<ExitCode> {
     let mut bar = Progress::new(plan.len());
     let mut outcomes = Vec::new();
     for (i, (scenario, overrides, log)) in plan.iter().enumerate() {
-        bar.message(format!("{} ({}/{})", scenario.raw.name, i + 1, plan.len()));
+        bar.message(format!("{} ({}/{})", scenario.name(), i + 1, plan.len()));
         let outcome = execute(scenario, overrides, log.as_deref(), &mut |f| {
             bar.update(i, f)
         });
@@ -405,20 +410,20 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode> {
                     crate::emit(&format!(
                         "ok: {} ({}: {} surface segment(s), controller {}, {} s)\n",
                         path.display(),
-                        if scenario.raw.name.is_empty() {
+                        if scenario.name().is_empty() {
                             "unnamed"
                         } else {
-                            &scenario.raw.name
+                            scenario.name()
                         },
-                        scenario.track.surfaces.len(),
-                        scenario.raw.controller.kind,
-                        table::number(scenario.raw.simulation.duration_s),
+                        scenario.track().surfaces.len(),
+                        scenario.controller().kind,
+                        table::number(scenario.settings().simulation.duration_s),
                     ))?;
                 }
                 reports.push(json!({
                     "file": path.display().to_string(),
                     "ok": true,
-                    "name": scenario.raw.name,
+                    "name": scenario.name(),
                     "errors": [],
                     "warnings": warnings,
                 }));

@@ -428,7 +428,7 @@ fn fig5<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunData]) -> 
             let name = run
                 .scenario
                 .as_ref()
-                .and_then(|s| s.track.surfaces.get(segment))
+                .and_then(|s| s.track().surfaces.get(segment))
                 .map_or_else(|| format!("segment {segment}"), |s| s.name.clone());
             // The true curve, at the vehicle speed at the end of the segment.
             let v_end = run
@@ -440,7 +440,7 @@ fn fig5<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunData]) -> 
             if let Some(model) = run
                 .scenario
                 .as_ref()
-                .and_then(|s| s.track.surfaces.get(segment))
+                .and_then(|s| s.track().surfaces.get(segment))
                 .map(|s| s.model)
             {
                 let peak = model.peak(v_end);

@@ -32,10 +32,13 @@ pub(crate) fn lit<T: Float>(x: f64) -> T {
 pub struct PlantModel<T> {
     /// m \[kg\]: mass carried by the wheelset, also its normal load. Paper
     /// Table 3: 8000 kg.
+    #[cfg_attr(feature = "serde", serde(rename = "mass_kg"))]
     pub mass: T,
     /// J [kg·m²]: wheelset rotational inertia. Paper Table 3: 240 kg·m².
+    #[cfg_attr(feature = "serde", serde(rename = "inertia_kg_m2"))]
     pub inertia: T,
     /// r \[m\]: wheel radius. Paper Table 3: 0.5 m.
+    #[cfg_attr(feature = "serde", serde(rename = "radius_m"))]
     pub radius: T,
 }
 
@@ -61,9 +64,9 @@ impl<T: Float> PlantModel<T> {
     }
 
     fn validate(&self) -> Result<(), ConfigError> {
-        positive("plant.mass", self.mass)?;
-        positive("plant.inertia", self.inertia)?;
-        positive("plant.radius", self.radius)
+        positive("plant.mass_kg", self.mass)?;
+        positive("plant.inertia_kg_m2", self.inertia)?;
+        positive("plant.radius_m", self.radius)
     }
 }
 
@@ -184,8 +187,10 @@ impl FromStr for Discretisation {
 )]
 pub struct SmcGains<T> {
     /// γ1 [1/s]: exponential reaching gain, ≥ 0. Paper: 36.
+    #[cfg_attr(feature = "serde", serde(rename = "gamma1_per_s"))]
     pub gamma1: T,
     /// γ2 [m/s²]: constant reaching (switching) gain, ≥ 0. Paper: 12.
+    #[cfg_attr(feature = "serde", serde(rename = "gamma2_m_s2"))]
     pub gamma2: T,
 }
 
@@ -214,9 +219,11 @@ impl<T: Float> Default for SmcGains<T> {
 pub struct SuperTwistingGains<T> {
     /// k1 [m^½/s]: gain of the |s|^½ term, ≥ 0 (condition (48) wants
     /// k1 > 2). Paper: 2000.
+    #[cfg_attr(feature = "serde", serde(rename = "k1_sqrt_m_per_s"))]
     pub k1: T,
     /// k2 [m/s³]: integral (twisting) gain, ≥ 0 (condition (48) gives its
     /// lower bound). Paper: 1.5.
+    #[cfg_attr(feature = "serde", serde(rename = "k2_m_s3"))]
     pub k2: T,
 }
 
@@ -290,30 +297,37 @@ impl Default for Feedforward {
 pub struct RuleBasedConfig<T> {
     /// Release when the slip velocity v_s exceeds this [m/s] (or the ratio
     /// threshold, whichever is lower). Default 1.5 m/s.
+    #[cfg_attr(feature = "serde", serde(rename = "release_slip_velocity_m_s"))]
     pub release_slip_velocity: T,
     /// Release when the slip ratio v_s/v exceeds this [–] (or the velocity
     /// threshold is exceeded). Default 0.3.
     pub release_slip_ratio: T,
     /// Re-apply once v_s is at most this [m/s] (and the ratio threshold is
     /// met). Default 0.8 m/s; must be below `release_slip_velocity`.
+    #[cfg_attr(feature = "serde", serde(rename = "reapply_slip_velocity_m_s"))]
     pub reapply_slip_velocity: T,
     /// Re-apply once v_s/v is at most this [–]. Default 0.15; must be below
     /// `release_slip_ratio`.
     pub reapply_slip_ratio: T,
     /// Release when the wheel's circumferential deceleration −r·ω̇ exceeds
     /// this [m/s²]. Default 4.0 m/s².
+    #[cfg_attr(feature = "serde", serde(rename = "release_deceleration_m_s2"))]
     pub release_deceleration: T,
     /// Go from release to hold once the wheel's circumferential acceleration
     /// r·ω̇ exceeds this [m/s²] (the wheel is spinning back up). Default
     /// 0.5 m/s².
+    #[cfg_attr(feature = "serde", serde(rename = "recovery_acceleration_m_s2"))]
     pub recovery_acceleration: T,
     /// Time \[s\] for the release ramp to go from T_max to 0. Default 0.25 s.
+    #[cfg_attr(feature = "serde", serde(rename = "release_time_s"))]
     pub release_time: T,
     /// Time \[s\] for the re-apply ramp to go from 0 to T_max. Default 1.0 s.
+    #[cfg_attr(feature = "serde", serde(rename = "reapply_time_s"))]
     pub reapply_time: T,
     /// Time constant \[s\] of the first-order low-pass filter on the wheel
     /// deceleration (computed by differencing successive wheel speeds over
     /// h); 0 uses the raw difference. Default 0.01 s.
+    #[cfg_attr(feature = "serde", serde(rename = "deceleration_filter_time_s"))]
     pub deceleration_filter_time: T,
 }
 
@@ -336,18 +350,18 @@ impl<T: Float> Default for RuleBasedConfig<T> {
 impl<T: Float> RuleBasedConfig<T> {
     fn validate(&self) -> Result<(), ConfigError> {
         positive(
-            "rule_based.release_slip_velocity",
+            "rule_based.release_slip_velocity_m_s",
             self.release_slip_velocity,
         )?;
         positive("rule_based.release_slip_ratio", self.release_slip_ratio)?;
         non_negative(
-            "rule_based.reapply_slip_velocity",
+            "rule_based.reapply_slip_velocity_m_s",
             self.reapply_slip_velocity,
         )?;
         non_negative("rule_based.reapply_slip_ratio", self.reapply_slip_ratio)?;
         if self.reapply_slip_velocity >= self.release_slip_velocity {
             return Err(ConfigError::Relation {
-                requirement: "rule_based.reapply_slip_velocity < rule_based.release_slip_velocity",
+                requirement: "rule_based.reapply_slip_velocity_m_s < rule_based.release_slip_velocity_m_s",
                 reason: "the re-apply threshold must lie below the release threshold (hysteresis)",
             });
         }
@@ -357,15 +371,18 @@ impl<T: Float> RuleBasedConfig<T> {
                 reason: "the re-apply threshold must lie below the release threshold (hysteresis)",
             });
         }
-        positive("rule_based.release_deceleration", self.release_deceleration)?;
+        positive(
+            "rule_based.release_deceleration_m_s2",
+            self.release_deceleration,
+        )?;
         non_negative(
-            "rule_based.recovery_acceleration",
+            "rule_based.recovery_acceleration_m_s2",
             self.recovery_acceleration,
         )?;
-        positive("rule_based.release_time", self.release_time)?;
-        positive("rule_based.reapply_time", self.reapply_time)?;
+        positive("rule_based.release_time_s", self.release_time)?;
+        positive("rule_based.reapply_time_s", self.reapply_time)?;
         non_negative(
-            "rule_based.deceleration_filter_time",
+            "rule_based.deceleration_filter_time_s",
             self.deceleration_filter_time,
         )
     }
@@ -468,6 +485,7 @@ pub struct ControllerConfig<T> {
     pub discretisation: Discretisation,
     /// h \[s\]: the control period, the time between two `update` calls.
     /// Default 1 ms (the paper's continuous-time gains need h ≤ 1 ms).
+    #[cfg_attr(feature = "serde", serde(rename = "period_s"))]
     pub period: T,
     /// Nominal wheelset model. Default: paper Table 3.
     pub plant: PlantModel<T>,
@@ -490,6 +508,7 @@ pub struct ControllerConfig<T> {
     /// F*·r·(1 + J/(m r²)) ≈ 12 580 N·m, so the actuator is not the binding
     /// limit on any paper surface and the controller can overshoot the peak
     /// and must correct it, as a real brake can.
+    #[cfg_attr(feature = "serde", serde(rename = "torque_max_n_m"))]
     pub torque_max: T,
     /// \[s\]: how long the brake may stay released (T_cmd below
     /// `failsafe_release_fraction` of the demand) before the fail-safe
@@ -497,6 +516,7 @@ pub struct ControllerConfig<T> {
     /// lockout after 7 s of continuous venting in the Open Rails train
     /// simulator (EN 15595 asks for such a time monitoring; its value there
     /// is not checked here).
+    #[cfg_attr(feature = "serde", serde(rename = "failsafe_release_time_s"))]
     pub failsafe_release_time: T,
     /// [–] in [0, 1]: the brake counts as released while
     /// T_cmd < fraction · T_demand. Default 0.02 (the brake cylinder is
@@ -514,6 +534,7 @@ pub struct ControllerConfig<T> {
     /// inputs are good again. Default 0.1 s: covers a glitch lasting a few
     /// 16 ms estimator periods, and is far shorter than the 1 s pneumatic
     /// rise time, so a lasting fault gives the demanded brake.
+    #[cfg_attr(feature = "serde", serde(rename = "fallback_hold_time_s"))]
     pub fallback_hold_time: T,
 }
 
@@ -553,18 +574,18 @@ impl<T: Float> ControllerConfig<T> {
     /// # Errors
     /// The first [`ConfigError`] found, naming the field path.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        positive("period", self.period)?;
+        positive("period_s", self.period)?;
         self.plant.validate()?;
-        non_negative("smc.gamma1", self.smc.gamma1)?;
-        non_negative("smc.gamma2", self.smc.gamma2)?;
-        non_negative("stsmc.k1", self.stsmc.k1)?;
-        non_negative("stsmc.k2", self.stsmc.k2)?;
+        non_negative("smc.gamma1_per_s", self.smc.gamma1)?;
+        non_negative("smc.gamma2_m_s2", self.smc.gamma2)?;
+        non_negative("stsmc.k1_sqrt_m_per_s", self.stsmc.k1)?;
+        non_negative("stsmc.k2_m_s3", self.stsmc.k2)?;
         self.rule_based.validate()?;
         self.low_speed.validate()?;
-        positive("torque_max", self.torque_max)?;
-        positive_or_infinite("failsafe_release_time", self.failsafe_release_time)?;
+        positive("torque_max_n_m", self.torque_max)?;
+        positive_or_infinite("failsafe_release_time_s", self.failsafe_release_time)?;
         unit_interval("failsafe_release_fraction", self.failsafe_release_fraction)?;
-        non_negative_or_infinite("fallback_hold_time", self.fallback_hold_time)
+        non_negative_or_infinite("fallback_hold_time_s", self.fallback_hold_time)
     }
 }
 
@@ -608,7 +629,7 @@ mod tests {
         assert!(matches!(
             c.validate(),
             Err(ConfigError::OutOfRange {
-                parameter: "period",
+                parameter: "period_s",
                 ..
             })
         ));
@@ -617,7 +638,7 @@ mod tests {
         assert_eq!(
             c.validate(),
             Err(ConfigError::NotFinite {
-                parameter: "stsmc.k2"
+                parameter: "stsmc.k2_m_s3"
             })
         );
         let mut c = ControllerConfig::<f64>::default();

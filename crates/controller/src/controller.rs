@@ -196,7 +196,7 @@ impl<T: Float> Controller<T> {
             ("plant", derived.j_over_r),
             ("rule_based", derived.apply_step),
             ("rule_based", derived.release_step),
-            ("rule_based.deceleration_filter_time", derived.decel_alpha),
+            ("rule_based.deceleration_filter_time_s", derived.decel_alpha),
         ] {
             crate::error::finite(parameter, value)?;
         }

@@ -178,14 +178,14 @@ mod tests {
 
     #[test]
     fn messages_name_the_parameter_and_range() {
-        let e = positive("period", -1.0_f64).unwrap_err();
+        let e = positive("period_s", -1.0_f64).unwrap_err();
         let text = format!("{e}");
-        assert!(text.contains("`period`"));
+        assert!(text.contains("`period_s`"));
         assert!(text.contains("> 0"));
         assert!(matches!(
-            finite("smc.gamma1", f64::NAN),
+            finite("smc.gamma1_per_s", f64::NAN),
             Err(ConfigError::NotFinite {
-                parameter: "smc.gamma1"
+                parameter: "smc.gamma1_per_s"
             })
         ));
         assert!(positive_or_infinite("t", f64::INFINITY).is_ok());

@@ -24,14 +24,17 @@ use crate::config::lit;
 )]
 pub struct ReferenceShaperConfig<T> {
     /// Control period h [s], > 0: the time between two `update` calls.
+    #[cfg_attr(feature = "serde", serde(rename = "period_s"))]
     pub period: T,
     /// Largest rate of change of the reference [m/s²], ≥ 0; 0 = none.
     /// Default 5: a one-period outlier of a 16 ms estimate moves the
     /// reference by at most 0.08 m/s, while a real change of the optimum
     /// (about 1 m/s between surfaces) is followed within 0.2 s.
+    #[cfg_attr(feature = "serde", serde(rename = "rate_limit_m_s2"))]
     pub rate_limit: T,
     /// Time constant of the low-pass after the rate limit [s], ≥ 0; 0 = none.
     /// Default 0.05.
+    #[cfg_attr(feature = "serde", serde(rename = "time_constant_s"))]
     pub time_constant: T,
 }
 
@@ -76,13 +79,13 @@ impl<T: Float> ReferenceShaper<T> {
             range,
         };
         if !(config.period.is_finite() && config.period > T::zero()) {
-            return Err(bad("reference.period", config.period, "> 0"));
+            return Err(bad("period_s", config.period, "> 0"));
         }
         if !(config.rate_limit.is_finite() && config.rate_limit >= T::zero()) {
-            return Err(bad("reference.rate_limit", config.rate_limit, ">= 0"));
+            return Err(bad("rate_limit_m_s2", config.rate_limit, ">= 0"));
         }
         if !(config.time_constant.is_finite() && config.time_constant >= T::zero()) {
-            return Err(bad("reference.time_constant", config.time_constant, ">= 0"));
+            return Err(bad("time_constant_s", config.time_constant, ">= 0"));
         }
         let smoothing = if config.time_constant > T::zero() {
             // 1 − e^(−h/τ) by libm, for bit-identical host and MCU results.

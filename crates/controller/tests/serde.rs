@@ -16,14 +16,16 @@ fn a_partial_table_keeps_the_defaults() {
         [controller]
         kind = "smc"
         discretisation = "explicit"
-        period = 5e-4
-        failsafe_release_time = inf
+        period_s = 5e-4
+        failsafe_release_time_s = inf
         [controller.smc]
-        gamma2 = 20.0
+        gamma2_m_s2 = 20.0
         [controller.feedforward]
         adhesion = false
         [controller.rule_based]
-        release_slip_velocity = 2.0
+        release_slip_velocity_m_s = 2.0
+        [controller.low_speed]
+        cut_out_speed_m_s = 0.5
         "#,
     )
     .unwrap();
@@ -37,6 +39,8 @@ fn a_partial_table_keeps_the_defaults() {
     assert_eq!(c.rule_based.release_slip_velocity, 2.0);
     assert_eq!(c.rule_based.reapply_slip_velocity, 0.8);
     assert_eq!(c.stsmc, ControllerConfig::<f64>::default().stsmc);
+    assert_eq!(c.low_speed.cut_out_speed, 0.5);
+    assert_eq!(c.low_speed.max_slip_ratio, 0.2);
     assert!(c.validate().is_ok());
 }
 
@@ -57,6 +61,11 @@ fn kind_names_and_unknown_fields() {
     assert!(err.to_string().contains("gamma1"), "{err}");
     let err = toml::from_str::<File>("[controller.stsmc]\nk3 = 3.0\n").unwrap_err();
     assert!(err.to_string().contains("k3"), "{err}");
+    // Every key that carries a quantity names its unit: the old names are unknown.
+    for old in ["period = 1e-3", "torque_max = 1e4"] {
+        let err = toml::from_str::<File>(&format!("[controller]\n{old}\n")).unwrap_err();
+        assert!(err.to_string().contains("unknown field"), "{old}: {err}");
+    }
 }
 
 #[test]

@@ -87,7 +87,7 @@ def true_curve(surface: dict) -> antislip.DoubleExponential | None:
         return antislip.DoubleExponential.preset(surface["preset"])
     if surface.get("double_exponential"):
         p = surface["double_exponential"]
-        return antislip.DoubleExponential(p["c1"], p["c2"], p["a"], p["b"])
+        return antislip.DoubleExponential(p["c1"], p["c2"], p["a_s_per_m"], p["b_s_per_m"])
     return None  # a Polach surface: no closed-form curve to draw
 
 

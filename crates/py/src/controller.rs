@@ -30,8 +30,9 @@ fn config(kind: Option<&str>, config: Option<&Bound<'_, PyDict>>) -> Result<Cont
 /// are the fields of the ``[controller]`` table (``discretisation``
 /// ``"implicit"`` or ``"explicit"``, ``period`` h [s], ``plant``
 /// (``mass`` [kg], ``inertia`` [kg·m²], ``radius`` [m]), ``smc``
-/// (``gamma1`` [1/s], ``gamma2`` [m/s²]), ``stsmc`` (``k1``, ``k2``),
-/// ``rule_based``, ``feedforward``, ``torque_max`` [N·m], …).
+/// (``gamma1_per_s``, ``gamma2_m_s2``), ``stsmc`` (``k1_sqrt_m_per_s``,
+/// ``k2_m_s3``), ``rule_based``, ``low_speed``, ``feedforward``,
+/// ``torque_max_n_m``, …: the TOML keys, each quantity with its SI unit).
 #[pyclass(module = "antislip", name = "Controller")]
 pub(crate) struct PyController(Controller<f64>);
 

@@ -41,6 +41,8 @@ pub(crate) struct ScenarioDetails {
     pub column: Option<usize>,
     pub path: String,
     pub message: String,
+    /// The override (`with_changes({...})`) that holds the bad value.
+    pub via: Option<String>,
 }
 
 pub(crate) type Result<T, E = Error> = std::result::Result<T, E>;
@@ -83,13 +85,15 @@ impl Error {
                     column,
                     path,
                     message,
+                    via,
                 } = *details;
                 let set = (|| -> PyResult<()> {
                     kwargs.set_item("file", file)?;
                     kwargs.set_item("line", line)?;
                     kwargs.set_item("column", column)?;
                     kwargs.set_item("path", path)?;
-                    kwargs.set_item("detail", message)
+                    kwargs.set_item("detail", message)?;
+                    kwargs.set_item("via", via)
                 })();
                 if let Err(e) = set {
                     return e;
@@ -236,6 +240,7 @@ impl From<antislip_sim::ScenarioError> for Error {
             file: e.file,
             path: e.path,
             message: e.message,
+            via: e.via,
         }))
     }
 }

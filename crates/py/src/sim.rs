@@ -3,9 +3,9 @@
 use std::path::PathBuf;
 
 use antislip_sim::{
-    ControllerSample, EstimatorSample, Plant, PlantInput, PlantSample, PlantState, Recorder,
-    RunningResistance, Scenario, SensorSample, Surface, SurfaceModel, TrackSample, WheelsetParams,
-    run,
+    ControllerSample, EstimatorSample, KeyPath, Override, Plant, PlantInput, PlantSample,
+    PlantState, Recorder, RunningResistance, Scenario, SensorSample, Surface, SurfaceModel,
+    TrackSample, WheelsetParams, run,
 };
 use pyo3::exceptions::PyKeyError;
 use pyo3::prelude::*;
@@ -14,7 +14,7 @@ use pyo3::types::{PyBool, PyDict, PyList, PyString, PyTuple};
 use crate::adhesion::{PyDoubleExponential, PyPeak, PyPolach, preset};
 use crate::columns::Columns;
 use crate::convert::{SerError, from_py, to_py, to_py_dict, to_toml, to_toml_table};
-use crate::error::{Error, Reduce, Result, ScenarioDetails, guard};
+use crate::error::{Error, Reduce, Result, guard};
 
 /// The recorded streams, in the order of the log's channels.
 pub(crate) const STREAMS: [&str; 5] = ["plant", "sensors", "estimator", "controller", "track"];
@@ -97,87 +97,6 @@ fn selection(streams: Option<&Bound<'_, PyAny>>) -> Result<[bool; 5]> {
     Ok(keep)
 }
 
-/// One part of a dotted key path: a name and an optional index.
-fn parts(key: &str) -> Result<Vec<(&str, Option<usize>)>> {
-    key.split('.')
-        .map(|part| {
-            let (name, index) = match part.split_once('[') {
-                Some((name, rest)) => {
-                    let index = rest
-                        .strip_suffix(']')
-                        .and_then(|i| i.parse::<usize>().ok())
-                        .ok_or_else(|| {
-                            Error::config(key, format!("`{part}`: write an index as name[0]"))
-                        })?;
-                    (name, Some(index))
-                }
-                None => (part, None),
-            };
-            if name.is_empty() {
-                return Err(Error::config(key, "empty key segment"));
-            }
-            Ok((name, index))
-        })
-        .collect()
-}
-
-/// Sets (or, for `None`, removes) `key` = `value` in `doc`; `key` is dotted
-/// with optional indices into arrays of tables (`track.surface[1].preset`).
-fn set_key(doc: &mut toml::Table, key: &str, value: Option<toml::Value>) -> Result<()> {
-    let parts = parts(key)?;
-    let mut table = doc;
-    for (n, &(name, index)) in parts.iter().enumerate() {
-        let last = n + 1 == parts.len();
-        match index {
-            None if last => {
-                match value {
-                    Some(v) => table.insert(name.to_owned(), v),
-                    None => table.remove(name),
-                };
-                return Ok(());
-            }
-            None => {
-                let entry = table
-                    .entry(name.to_owned())
-                    .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-                table = entry
-                    .as_table_mut()
-                    .ok_or_else(|| Error::config(key, format!("`{name}` is not a table")))?;
-            }
-            Some(i) => {
-                let array = table
-                    .entry(name.to_owned())
-                    .or_insert_with(|| toml::Value::Array(Vec::new()))
-                    .as_array_mut()
-                    .ok_or_else(|| Error::config(key, format!("`{name}` is not an array")))?;
-                if i == array.len() && value.is_some() {
-                    array.push(toml::Value::Table(toml::Table::new()));
-                }
-                let len = array.len();
-                if i >= len {
-                    return Err(Error::config(
-                        key,
-                        format!("`{name}` has {len} entries: index {i} is out of range"),
-                    ));
-                }
-                if last {
-                    match value {
-                        Some(v) => array[i] = v,
-                        None => {
-                            array.remove(i);
-                        }
-                    }
-                    return Ok(());
-                }
-                table = array[i]
-                    .as_table_mut()
-                    .ok_or_else(|| Error::config(key, format!("`{name}[{i}]` is not a table")))?;
-            }
-        }
-    }
-    Ok(())
-}
-
 /// A validated scenario: plant, track, sensors, estimator and controller
 /// settings, as in a scenario file. Build it with :meth:`from_file`,
 /// :meth:`from_toml` or :meth:`from_dict`; change fields with
@@ -211,77 +130,61 @@ impl PyScenario {
 
     /// Builds the scenario from a dict shaped as the TOML file (nested
     /// dicts for tables, lists of dicts for ``track.surface`` and
-    /// ``track.curve``; ``None`` values mean "the default").
+    /// ``track.curve``; ``None`` values mean "the default"). Errors name the
+    /// field (a dict has no lines).
     #[staticmethod]
     #[pyo3(signature = (data, file = "<dict>"))]
     fn from_dict(data: &Bound<'_, PyDict>, file: &str) -> Result<Self> {
         let table = to_toml_table(data, "")?;
-        let text = toml::to_string(&table)
-            .map_err(|e| Error::config("", format!("cannot write the dict as TOML: {e}")))?;
-        // Line and column would point into the generated text: keep the field path only.
-        Self::from_text(&text, file).map_err(|e| match e {
-            Error::Scenario(mut d) => {
-                d.display = if d.path.is_empty() {
-                    format!("{}: {}", d.file, d.message)
-                } else {
-                    format!("{}: field `{}`: {}", d.file, d.path, d.message)
-                };
-                d.line = None;
-                d.column = None;
-                Error::Scenario(d)
-            }
-            other => other,
-        })
+        guard(|| Ok(Self(Scenario::from_document(table, file)?)))
     }
 
     /// A new scenario with fields changed: ``changes`` maps dotted keys
-    /// (``"controller.period"``, ``"track.surface[1].preset"``) to values;
-    /// ``None`` removes a key (back to its default). As the CLI's ``--set``,
-    /// the nominal models follow the wheelset unless set themselves.
+    /// (``"controller.period_s"``, ``"track.surface[1].preset"``) to values;
+    /// ``None`` removes a key (back to its default). The same overrides as
+    /// the CLI's ``--set`` (the simulator's one implementation): the nominal
+    /// models follow the wheelset unless set themselves, and an error in a
+    /// change names the change.
     fn with_changes(&self, changes: &Bound<'_, PyDict>) -> Result<Self> {
-        let file = &self.0.file;
-        let mut doc: toml::Table = toml::from_str(&self.0.source).map_err(|e| {
-            Error::config("", format!("the scenario's own text does not parse: {e}"))
-        })?;
+        let mut overrides = Vec::with_capacity(changes.len());
         for (key, value) in changes.iter() {
             let key: String = key.extract().map_err(|_| {
                 Error::config(
                     "",
-                    "change keys must be strings such as \"controller.period\"",
+                    "change keys must be strings such as \"controller.period_s\"",
                 )
             })?;
+            let label = format!("with_changes({{{:?}: {}}})", key, value.repr()?);
             let value = if value.is_none() {
                 None
             } else {
                 Some(to_toml(&value, &key)?)
             };
-            set_key(&mut doc, &key, value).map_err(|e| match e {
-                Error::Config { message, path } => Error::Scenario(Box::new(ScenarioDetails {
-                    display: format!("{file}: {message}"),
-                    file: file.clone(),
-                    line: None,
-                    column: None,
-                    path,
-                    message,
-                })),
-                other => other,
-            })?;
+            let path = key
+                .parse::<KeyPath>()
+                .map_err(|message| Error::config(&key, message))?;
+            overrides.push(Override {
+                key: path,
+                value,
+                label,
+            });
         }
-        let text = toml::to_string(&doc)
-            .map_err(|e| Error::config("", format!("cannot write the changes: {e}")))?;
-        Self::from_text(&text, file)
+        guard(|| Ok(Self(self.0.with_overrides(&overrides)?)))
     }
 
     /// Every setting, defaults filled in, as a dict shaped as the TOML file.
     fn to_dict<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
-        to_py_dict(py, &self.0.raw)
+        to_py_dict(py, self.0.settings())
     }
 
-    /// The value at a dotted key (``"controller.stsmc.k1"``,
+    /// The value at a dotted key (``"controller.stsmc.k1_sqrt_m_per_s"``,
     /// ``"track.surface[0].preset"``), defaults filled in.
     fn get<'py>(&self, py: Python<'py>, key: &str) -> Result<Bound<'py, PyAny>> {
-        let mut value = to_py(py, &self.0.raw)?;
-        for (name, index) in parts(key)? {
+        let path = key
+            .parse::<KeyPath>()
+            .map_err(|message| Error::config(key, message))?;
+        let mut value = to_py(py, self.0.settings())?;
+        for segment in path.segments() {
             let missing = || {
                 Error::Python(PyKeyError::new_err(format!(
                     "the scenario has no field `{key}`"
@@ -290,9 +193,9 @@ impl PyScenario {
             value = value
                 .cast::<PyDict>()
                 .map_err(|_| missing())?
-                .get_item(name)?
+                .get_item(&segment.name)?
                 .ok_or_else(missing)?;
-            if let Some(i) = index {
+            if let Some(i) = segment.index {
                 value = value
                     .cast::<PyList>()
                     .map_err(|_| missing())?
@@ -305,32 +208,32 @@ impl PyScenario {
 
     /// The scenario's TOML text (what logs store).
     #[getter]
-    fn toml(&self) -> &str {
-        &self.0.source
+    fn toml(&self) -> String {
+        self.0.toml_text()
     }
 
     /// The file it came from (or ``"<string>"``, ``"<dict>"``).
     #[getter]
     fn file(&self) -> &str {
-        &self.0.file
+        self.0.file()
     }
 
     /// Its short name.
     #[getter]
     fn name(&self) -> &str {
-        &self.0.raw.name
+        self.0.name()
     }
 
     /// What it demonstrates.
     #[getter]
     fn description(&self) -> &str {
-        &self.0.raw.description
+        self.0.description()
     }
 
     /// The seed of every random stream (sensor noise, DE).
     #[getter]
     fn seed(&self) -> u64 {
-        self.0.raw.seed
+        self.0.seed()
     }
 
     /// Gain-check warnings (condition (48), explicit chattering), as the CLI prints them.
@@ -377,14 +280,15 @@ impl PyScenario {
         let me = slf.get();
         Ok((
             slf.get_type().getattr("from_toml")?,
-            (me.0.source.clone(), me.0.file.clone()),
+            (me.0.toml_text(), me.0.file().to_owned()),
         ))
     }
 
     fn __repr__(&self) -> String {
         format!(
             "Scenario(name={:?}, file={:?})",
-            self.0.raw.name, self.0.file
+            self.0.name(),
+            self.0.file()
         )
     }
 }

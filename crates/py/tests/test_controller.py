@@ -60,7 +60,7 @@ class Surrogate:
 
 
 def surrogate_controller(kind: str, discretisation: str = "implicit") -> antislip.Controller:
-    return antislip.Controller(kind, discretisation=discretisation, torque_max=1e9, failsafe_release_time=math.inf)
+    return antislip.Controller(kind, discretisation=discretisation, torque_max_n_m=1e9, failsafe_release_time_s=math.inf)
 
 
 @pytest.mark.parametrize("kind", ["smc", "stsmc"])
@@ -85,7 +85,7 @@ def test_explicit_super_twisting_chatters_with_the_documented_amplitude() -> Non
 
 
 def test_torque_law_is_j_over_r_times_phi_hat_plus_u() -> None:
-    c = antislip.Controller("smc", discretisation="explicit", torque_max=1e9)
+    c = antislip.Controller("smc", discretisation="explicit", torque_max_n_m=1e9)
     d = c.update(**inputs(slip_velocity=1.0, reference=1.2))
     s = 1.0 - 1.2
     u = -36 * s - 12 * math.copysign(1, s)
@@ -102,7 +102,7 @@ def test_demand_and_saturation_limits_are_reported() -> None:
     assert capped["torque"] <= 1000.0 and capped["limit"] == "demand"
     c.reset()
     high = c.update(**inputs(slip_velocity=0.0, reference=5.0, adhesion_force=1e6))
-    assert high["torque"] == c.config["torque_max"] and high["limit"] == "upper"
+    assert high["torque"] == c.config["torque_max_n_m"] and high["limit"] == "upper"
     passthrough = antislip.Controller("none").update(**inputs(demand_torque=4321.0))
     assert passthrough["torque"] == 4321.0
 
@@ -117,7 +117,7 @@ def test_demand_and_saturation_limits_are_reported() -> None:
 )
 def test_outputs_are_finite_and_in_range_whatever_the_inputs(kind: str, values: list) -> None:
     c = antislip.Controller(kind)
-    t_max = c.config["torque_max"]
+    t_max = c.config["torque_max_n_m"]
     names = list(inputs())
     for _ in range(3):
         d = c.update(**dict(zip(names, values)))
@@ -147,7 +147,7 @@ def test_gain_checks_and_tuning() -> None:
     assert antislip.condition_48(2.0, 1.0) is None
     warnings = antislip.gain_warnings()
     assert any("(48)" in w for w in warnings)
-    assert antislip.gain_warnings({"stsmc": {"k1": 100.0, "k2": 1000.0}}) == []
+    assert antislip.gain_warnings({"stsmc": {"k1_sqrt_m_per_s": 100.0, "k2_m_s3": 1000.0}}) == []
     t = antislip.tune_stsmc(100.0, 1e-3)
     assert t["levant"]["k1"] == 15.0 and t["levant"]["k2"] == pytest.approx(110.0)
     assert not t["levant_meets_condition_48"]
@@ -164,8 +164,8 @@ def test_controller_configuration_errors() -> None:
         antislip.Controller(stsmc={"k3": 1.0})
     assert info.value.path == "stsmc.k3"
     with pytest.raises(antislip.ParameterError) as bad:
-        antislip.Controller("smc", period=-1e-3)
-    assert bad.value.parameter == "period" and bad.value.value == -1e-3
+        antislip.Controller("smc", period_s=-1e-3)
+    assert bad.value.parameter == "period_s" and bad.value.value == -1e-3
     with pytest.raises(antislip.ConfigError):
         antislip.gain_warnings({"kind": 3})
     with pytest.raises(TypeError):
@@ -173,9 +173,9 @@ def test_controller_configuration_errors() -> None:
 
 
 def test_configuration_round_trips_through_the_config_dict() -> None:
-    c = antislip.Controller("smc", smc={"gamma1": 40.0}, discretisation="explicit")
+    c = antislip.Controller("smc", smc={"gamma1_per_s": 40.0}, discretisation="explicit")
     config = c.config
-    assert config["kind"] == "smc" and config["smc"]["gamma1"] == 40.0 and config["smc"]["gamma2"] == 12.0
+    assert config["kind"] == "smc" and config["smc"]["gamma1_per_s"] == 40.0 and config["smc"]["gamma2_m_s2"] == 12.0
     again = antislip.Controller(**config)
     assert again.config == config
     assert again.kind == "smc"

@@ -42,7 +42,7 @@ BAD_FILES = [
     ('seed = "one"\n' + GOOD.replace("seed = 1\n", ""), "seed", 1, []),
     (GOOD.replace("duration_s = 0.2", "duration_s = -1.0"), "simulation.duration_s", 4, ["> 0"]),
     (GOOD.replace('"dry"', '"gravel"'), "track.surface[0].preset", None, ["unknown preset", "dry"]),
-    (GOOD + "[controller]\nperiod = 0.00015\n", "controller.period", 9, ["multiple"]),
+    (GOOD + "[controller]\nperiod_s = 0.00015\n", "controller.period_s", 9, ["multiple"]),
     (GOOD + "[estimator.rls]\nforgetting = 2.0\n", "estimator", None, ["rls.forgetting", "(0, 1]"]),
     ("", "", None, ["empty"]),
     ("[simulation]\nduration_s = 1.0\n", "track.surface", None, ["at least one"]),

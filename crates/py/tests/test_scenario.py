@@ -53,7 +53,7 @@ def test_loads_from_a_file_a_string_and_a_dict(short_path: pathlib.Path, short: 
     )
     assert hand_written.get("simulation.duration_s") == 0.5
     assert hand_written.get("track.surface[0].preset") == "wet"
-    assert hand_written.get("controller.plant.mass") == 8000.0  # nominal model follows the wheelset
+    assert hand_written.get("controller.plant.mass_kg") == 8000.0  # nominal model follows the wheelset
 
 
 def test_to_dict_has_every_setting_with_defaults(short: antislip.Scenario) -> None:
@@ -71,7 +71,7 @@ def test_with_changes_is_the_cli_set(short: antislip.Scenario) -> None:
     assert short.get("controller.kind") == "stsmc"  # the original is unchanged
     assert changed.get("controller.kind") == "smc" and changed.seed == 3
     assert changed.get("track.surface[1].preset") == "ice"
-    assert changed.get("controller.plant.mass") == 9000.0  # follows, as with --set
+    assert changed.get("controller.plant.mass_kg") == 9000.0  # follows, as with --set
     reset = changed.with_changes({"seed": None})
     assert reset.seed == 0
     appended = short.with_changes({"track.surface[2]": {"start_s": 1.8, "preset": "ice"}})

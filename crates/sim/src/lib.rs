@@ -1,6 +1,7 @@
 #![forbid(unsafe_code)]
 #![doc = include_str!("../README.md")]
 
+mod document;
 mod metrics;
 mod plant;
 mod record;
@@ -9,6 +10,7 @@ mod scenario;
 mod sensors;
 mod track;
 
+pub use document::{KeyPath, KeySegment, Override};
 pub use metrics::{Convergence, FitError, Metrics};
 pub use plant::{Forces, Plant, PlantInput, PlantState, RunningResistance, WheelsetParams};
 pub use record::{

@@ -97,7 +97,7 @@ struct Simulation<'a> {
 
 impl<'a> Simulation<'a> {
     fn new(scenario: &'a Scenario) -> Self {
-        let raw = &scenario.raw;
+        let raw = &scenario.settings;
         let w = raw.wheelset;
         let init = raw.initial;
         let state = PlantState {
@@ -143,7 +143,7 @@ impl<'a> Simulation<'a> {
     fn demand_torque(&self, speed: f64, curve: f64) -> f64 {
         let w = &self.plant.wheelset;
         match self.scenario.demand {
-            Demand::Maximum => self.scenario.raw.controller.torque_max,
+            Demand::Maximum => self.scenario.settings.controller.torque_max,
             Demand::Torque(t) => t,
             Demand::Deceleration(a) => {
                 let force = w.mass_kg * a - self.plant.resistance.force(speed) - curve;
@@ -153,7 +153,7 @@ impl<'a> Simulation<'a> {
     }
 
     fn run(mut self, recorder: &mut impl Recorder, progress: &mut dyn FnMut(f64)) -> RunResult {
-        let raw = &self.scenario.raw;
+        let raw = &self.scenario.settings;
         let dt = raw.simulation.dt_s;
         let h = raw.controller.period;
         let steps_per_control = whole_multiple(h, dt).unwrap_or(1);
@@ -524,7 +524,7 @@ impl<'a> Simulation<'a> {
             let tau = ((ideal.speed - stop_speed) / deceleration).clamp(0.0, h);
             ideal.position += ideal.speed * tau - 0.5 * deceleration * tau * tau;
             ideal.speed = stop_speed;
-            ideal.stopped_at = Some(ideal.position - self.scenario.raw.initial.position_m);
+            ideal.stopped_at = Some(ideal.position - self.scenario.settings.initial.position_m);
         } else {
             ideal.position += ideal.speed * h - 0.5 * deceleration * h * h;
             ideal.speed = next;

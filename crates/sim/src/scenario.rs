@@ -12,6 +12,7 @@ use antislip_controller::ControllerConfig;
 use antislip_estimator::EstimatorConfig;
 use serde::{Deserialize, Serialize};
 
+use crate::document::{self, KeyPath, Override};
 use crate::plant::{RunningResistance, WheelsetParams};
 use crate::sensors::{ActuatorConfig, SensorConfig};
 use crate::track::{CurveSegment, Start, SurfaceModel, SurfaceSegment, Track, Transition};
@@ -27,6 +28,10 @@ pub struct ScenarioError {
     pub path: String,
     /// What is wrong and what to change.
     pub message: String,
+    /// The override that holds the offending value (`--set
+    /// wheelset.mass_kg=-1`), when an override does: the error then has no
+    /// place in the file.
+    pub via: Option<String>,
 }
 
 impl fmt::Display for ScenarioError {
@@ -34,6 +39,9 @@ impl fmt::Display for ScenarioError {
         write!(f, "{}", self.file)?;
         if let Some((line, column)) = self.location {
             write!(f, ":{line}:{column}")?;
+        }
+        if let Some(via) = &self.via {
+            write!(f, ": {via}")?;
         }
         if !self.path.is_empty() {
             write!(f, ": field `{}`", self.path)?;
@@ -248,9 +256,12 @@ pub struct RawSurface {
     pub polach: Option<RawPolach>,
     /// A Polach set from one zero-slip friction coefficient (Open Rails mapping).
     pub polach_mu0: Option<f64>,
-    /// Smooth transition from the previous surface: time constant [s]
-    /// (for time-started segments) or length constant [m] (position-started).
-    pub transition: Option<f64>,
+    /// Smooth transition from the previous surface, for a time-started
+    /// segment: time constant τ [s] of the blend 1 − e^(−Δt/τ).
+    pub transition_s: Option<f64>,
+    /// Smooth transition from the previous surface, for a position-started
+    /// segment: length constant [m] of the blend 1 − e^(−Δx/λ).
+    pub transition_m: Option<f64>,
     /// A sliding floor for a double-exponential surface (`preset` or
     /// `double_exponential`): A = μ(∞)/μ* in [0, 1), so a locked wheel keeps
     /// the fraction A of the peak adhesion instead of none (Polach's
@@ -296,19 +307,73 @@ pub enum Demand {
     Torque(f64),
 }
 
-/// A validated scenario, ready to run.
+/// Where a scenario's document came from.
+#[derive(Debug, Clone)]
+enum Origin {
+    /// TOML text (a file or a string): errors point at its lines.
+    Text(String),
+    /// A document built in code (Python's `from_dict`): errors name the
+    /// field only.
+    Document(toml::Table),
+}
+
+/// A validated scenario, ready to run: parsed once, defaults resolved (the
+/// nominal models follow the wheelset unless set), every component's
+/// configuration validated and kept. Build it with [`Scenario::from_file`],
+/// [`Scenario::from_toml`] or [`Scenario::from_document`]; change it with
+/// [`Scenario::with_overrides`], which validates again.
 #[derive(Debug, Clone)]
 pub struct Scenario {
-    /// The raw settings, as parsed (after overrides).
-    pub raw: RawScenario,
-    /// The validated track.
-    pub track: Track,
-    /// The demand.
-    pub demand: Demand,
-    /// The TOML text the scenario came from (stored in logs).
-    pub source: String,
-    /// The file it came from.
-    pub file: String,
+    pub(crate) settings: RawScenario,
+    pub(crate) track: Track,
+    pub(crate) demand: Demand,
+    document: toml::Table,
+    origin: Origin,
+    overrides: Vec<Override>,
+    file: String,
+}
+
+/// What a document's errors are reported against: the file's text (for
+/// lines) and the overrides (an error in an override names it).
+struct Place<'a> {
+    file: &'a str,
+    text: Option<&'a str>,
+    overrides: &'a [Override],
+}
+
+impl Place<'_> {
+    /// An error at the dotted `path`: named by the override that holds the
+    /// value when one does, else located in the text.
+    fn at(&self, path: &str, message: String) -> ScenarioError {
+        let parsed: Option<KeyPath> = path.parse().ok();
+        let via = parsed.as_ref().and_then(|p| {
+            self.overrides
+                .iter()
+                .rev()
+                .find(|o| p.starts_with(&o.key) || o.key.starts_with(p))
+        });
+        ScenarioError {
+            file: self.file.to_owned(),
+            location: match via {
+                Some(_) => None,
+                None => self.text.and_then(|t| document::locate(t, path)),
+            },
+            path: path.to_owned(),
+            message,
+            via: via.map(|o| o.label.clone()),
+        }
+    }
+
+    /// An error with no field.
+    fn whole(&self, location: Option<(usize, usize)>, message: String) -> ScenarioError {
+        ScenarioError {
+            file: self.file.to_owned(),
+            location,
+            path: String::new(),
+            message,
+            via: None,
+        }
+    }
 }
 
 impl Scenario {
@@ -320,31 +385,31 @@ impl Scenario {
         Self::from_file_with_overrides(path, &[])
     }
 
-    /// Reads the file at `path`, applies `key=value` overrides (a dotted key
-    /// path and a TOML value, or a bare string), and validates.
+    /// Reads the file at `path`, applies `overrides` (the CLI's `--set`),
+    /// and validates.
     ///
     /// # Errors
-    /// [`ScenarioError`] naming the file, the place and the field.
+    /// [`ScenarioError`] naming the file, the place (or the override) and
+    /// the field.
     pub fn from_file_with_overrides(
         path: impl AsRef<Path>,
-        overrides: &[(String, String)],
+        overrides: &[Override],
     ) -> Result<Self, ScenarioError> {
         let path = path.as_ref();
         let file = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|e| ScenarioError {
+        let whole = |message| ScenarioError {
             file: file.clone(),
             location: None,
             path: String::new(),
-            message: format!("cannot read the file: {e}"),
-        })?;
-        let text = String::from_utf8(bytes).map_err(|e| ScenarioError {
-            file: file.clone(),
-            location: None,
-            path: String::new(),
-            message: format!(
+            message,
+            via: None,
+        };
+        let bytes = std::fs::read(path).map_err(|e| whole(format!("cannot read the file: {e}")))?;
+        let text = String::from_utf8(bytes).map_err(|e| {
+            whole(format!(
                 "not a text file (invalid UTF-8 at byte {}): a scenario is a TOML file",
                 e.utf8_error().valid_up_to()
-            ),
+            ))
         })?;
         Self::from_toml_with_overrides(&text, &file, overrides)
     }
@@ -360,124 +425,156 @@ impl Scenario {
     /// Parses `text`, applies `overrides`, validates.
     ///
     /// # Errors
-    /// [`ScenarioError`] naming the file, the place and the field.
+    /// [`ScenarioError`] naming the file, the place (or the override) and
+    /// the field.
     pub fn from_toml_with_overrides(
         text: &str,
         file: &str,
-        overrides: &[(String, String)],
+        overrides: &[Override],
     ) -> Result<Self, ScenarioError> {
-        let source = if overrides.is_empty() {
-            text.to_owned()
-        } else {
-            apply_overrides(text, file, overrides)?
-        };
-        let mut raw = parse_raw(&source, file)?;
-        fill_nominal_models(&mut raw, &source);
-        Self::from_raw(raw, source, file)
+        Self::build(Origin::Text(text.to_owned()), file, overrides.to_vec())
     }
 
-    /// Validates an already-parsed raw scenario (for example one built from
-    /// Python); `source` is stored in logs.
+    /// Validates a document shaped as a scenario file (tables for tables,
+    /// arrays of tables for `track.surface` and `track.curve`), for example
+    /// one built from a Python dict; `file` names it in errors, which name
+    /// the field (there are no lines).
     ///
     /// # Errors
-    /// [`ScenarioError`] naming the field and what to change.
-    pub fn from_raw(raw: RawScenario, source: String, file: &str) -> Result<Self, ScenarioError> {
-        let fail = |path: &str, message: String| {
-            let location = locate(&source, path);
-            ScenarioError {
-                file: file.to_owned(),
-                location,
-                path: path.to_owned(),
-                message,
-            }
+    /// [`ScenarioError`] naming the field.
+    pub fn from_document(document: toml::Table, file: &str) -> Result<Self, ScenarioError> {
+        Self::build(Origin::Document(document), file, Vec::new())
+    }
+
+    /// This scenario with `overrides` applied after its own, validated
+    /// again. Errors in the file keep pointing at its lines; errors in an
+    /// override name the override.
+    ///
+    /// # Errors
+    /// [`ScenarioError`] naming the override (or the place) and the field.
+    pub fn with_overrides(&self, overrides: &[Override]) -> Result<Self, ScenarioError> {
+        let mut all = self.overrides.clone();
+        all.extend_from_slice(overrides);
+        Self::build(self.origin.clone(), &self.file, all)
+    }
+
+    fn build(origin: Origin, file: &str, overrides: Vec<Override>) -> Result<Self, ScenarioError> {
+        let text = match &origin {
+            Origin::Text(t) => Some(t.as_str()),
+            Origin::Document(_) => None,
         };
-        validate_numbers(&raw).map_err(|(p, m)| fail(&p, m))?;
-        let track = build_track(&raw).map_err(|(p, m)| fail(&p, m))?;
-        let demand = match raw.demand {
-            DemandSettings::Maximum => Demand::Maximum,
-            DemandSettings::Deceleration { deceleration_m_s2 } => {
-                Demand::Deceleration(deceleration_m_s2)
-            }
-            DemandSettings::Torque { torque_n_m } => Demand::Torque(torque_n_m),
+        let place = Place {
+            file,
+            text,
+            overrides: &overrides,
         };
-        // The estimator and controller validate their own configs.
-        check(
-            (raw.estimator.measurement.period - raw.estimator.period).abs() <= 1e-12,
-            "estimator.measurement.period",
-            || format!(
-                "the measurement period {} s differs from the estimation period {} s: leave it out (it follows estimator.period) or make them equal",
-                raw.estimator.measurement.period, raw.estimator.period
-            ),
-        )
-        .map_err(|(p, m)| fail(&p, m))?;
-        antislip_estimator::OnlineEstimator::new(raw.estimator)
-            .map_err(|e| fail("estimator", e.to_string()))?;
-        antislip_controller::Controller::new(raw.controller)
-            .map_err(|e| fail("controller", e.to_string()))?;
+        let mut document = match &origin {
+            Origin::Text(t) => parse_text(t, &place)?,
+            Origin::Document(d) => d.clone(),
+        };
+        for o in &overrides {
+            document::set(&mut document, &o.key, o.value.clone()).map_err(|message| {
+                place.at(&o.key.to_string(), format!("cannot apply it: {message}"))
+            })?;
+        }
+        if let Some((path, new)) = document::find_renamed(&document) {
+            return Err(place.at(
+                &path,
+                format!(
+                    "this key is now `{new}` (every key that carries a quantity names its SI unit); rename it"
+                ),
+            ));
+        }
+        check_tables(&document, &place)?;
+        let mut settings = deserialize(&document, &place)?;
+        resolve_nominal_models(&mut settings, &document);
+        let (track, demand) = validate(&settings, &place)?;
         Ok(Self {
-            raw,
+            settings,
             track,
             demand,
-            source,
+            document,
+            origin,
+            overrides,
             file: file.to_owned(),
         })
     }
-}
 
-/// The nominal models of the controller and the measurement default to the
-/// plant's own parameters (and the measurement period to the estimation
-/// period) unless the file sets them: set them explicitly to study a model
-/// mismatch.
-fn fill_nominal_models(raw: &mut RawScenario, source: &str) {
-    let doc: toml::Table = toml::from_str(source).unwrap_or_default();
-    let given = |table: &str, key: &str| {
-        let mut t = &doc;
-        for part in table.split('.') {
-            match t.get(part).and_then(toml::Value::as_table) {
-                Some(next) => t = next,
-                None => return false,
-            }
+    /// Every setting as validated, defaults filled in and the nominal models
+    /// resolved (shaped as the file: what Python's `to_dict` shows).
+    pub fn settings(&self) -> &RawScenario {
+        &self.settings
+    }
+
+    /// The scenario's name.
+    pub fn name(&self) -> &str {
+        &self.settings.name
+    }
+
+    /// What the scenario demonstrates.
+    pub fn description(&self) -> &str {
+        &self.settings.description
+    }
+
+    /// The seed of every random stream.
+    pub fn seed(&self) -> u64 {
+        self.settings.seed
+    }
+
+    /// The file (or `<string>`, `<dict>`) the scenario came from.
+    pub fn file(&self) -> &str {
+        &self.file
+    }
+
+    /// The overrides applied to the file, in order.
+    pub fn overrides(&self) -> &[Override] {
+        &self.overrides
+    }
+
+    /// The validated track.
+    pub fn track(&self) -> &Track {
+        &self.track
+    }
+
+    /// The validated demand.
+    pub fn demand(&self) -> Demand {
+        self.demand
+    }
+
+    /// The controller's configuration, nominal model resolved.
+    pub fn controller(&self) -> &ControllerConfig<f64> {
+        &self.settings.controller
+    }
+
+    /// The estimator's configuration, measurement model resolved.
+    pub fn estimator(&self) -> &EstimatorConfig<f64> {
+        &self.settings.estimator
+    }
+
+    /// The scenario as TOML text, what logs store and what re-creates it
+    /// (`Scenario::from_toml(scenario.toml_text(), …)` gives the same
+    /// scenario): the file's own text when nothing was overridden, else the
+    /// document with the overrides applied.
+    pub fn toml_text(&self) -> String {
+        match (&self.origin, self.overrides.is_empty()) {
+            (Origin::Text(t), true) => t.clone(),
+            _ => toml::to_string(&self.document).unwrap_or_default(),
         }
-        t.contains_key(key)
-    };
-    let w = raw.wheelset;
-    let plant = &mut raw.controller.plant;
-    if !given("controller.plant", "mass") {
-        plant.mass = w.mass_kg;
     }
-    if !given("controller.plant", "inertia") {
-        plant.inertia = w.inertia_kg_m2;
-    }
-    if !given("controller.plant", "radius") {
-        plant.radius = w.radius_m;
-    }
-    let period = raw.estimator.period;
-    let m = &mut raw.estimator.measurement;
-    if !given("estimator.measurement", "mass") {
-        m.mass = w.mass_kg;
-    }
-    if !given("estimator.measurement", "inertia") {
-        m.inertia = w.inertia_kg_m2;
-    }
-    if !given("estimator.measurement", "radius") {
-        m.radius = w.radius_m;
-    }
-    if !given("estimator.measurement", "gravity") {
-        m.gravity = w.gravity_m_s2;
-    }
-    if !given("estimator.measurement", "period") {
-        m.period = period;
-    }
-}
 
-impl Scenario {
+    /// The document with the overrides applied (shaped as the file; keys the
+    /// file leaves out are absent).
+    pub fn document(&self) -> &toml::Table {
+        &self.document
+    }
+
     /// Δ of (47): a bound on |(ḟ + Ẇ)/m| [m/s³]. ḟ = (μ1 + 2·μ2·v)·v̇ with
     /// v ≤ v(0) and |v̇| ≤ g (μ ≤ 1); W changes stepwise at curve entries,
     /// which no bound on a derivative covers, so Ẇ is left out.
     pub fn disturbance_rate_bound(&self) -> f64 {
-        let r = &self.raw.resistance;
-        let w = &self.raw.wheelset;
-        let v0 = self.raw.initial.speed_m_s;
+        let r = &self.settings.resistance;
+        let w = &self.settings.wheelset;
+        let v0 = self.settings.initial.speed_m_s;
         (r.linear_n_per_m_s + 2.0 * r.quadratic_n_per_m2_s2 * v0) * w.gravity_m_s2 / w.mass_kg
     }
 
@@ -485,28 +582,62 @@ impl Scenario {
     /// (48), discrete-time chattering), with Δ from
     /// [`Scenario::disturbance_rate_bound`].
     pub fn warnings(&self) -> Vec<String> {
-        antislip_controller::check_gains(&self.raw.controller, self.disturbance_rate_bound())
+        antislip_controller::check_gains(&self.settings.controller, self.disturbance_rate_bound())
             .iter()
             .map(ToString::to_string)
             .collect()
     }
 }
 
-fn parse_raw(text: &str, file: &str) -> Result<RawScenario, ScenarioError> {
-    let error = |location, path: String, message: String| ScenarioError {
-        file: file.to_owned(),
-        location,
-        path,
-        message,
+/// The nominal models of the controller and the measurement default to the
+/// plant's own parameters (and the measurement period to the estimation
+/// period) unless the document sets them: set them explicitly to study a
+/// model mismatch.
+fn resolve_nominal_models(raw: &mut RawScenario, document: &toml::Table) {
+    let given = |path: &str| {
+        path.parse::<KeyPath>()
+            .ok()
+            .is_some_and(|p| document::get(document, &p).is_some())
     };
+    let w = raw.wheelset;
+    let plant = &mut raw.controller.plant;
+    if !given("controller.plant.mass_kg") {
+        plant.mass = w.mass_kg;
+    }
+    if !given("controller.plant.inertia_kg_m2") {
+        plant.inertia = w.inertia_kg_m2;
+    }
+    if !given("controller.plant.radius_m") {
+        plant.radius = w.radius_m;
+    }
+    let period = raw.estimator.period;
+    let m = &mut raw.estimator.measurement;
+    if !given("estimator.measurement.mass") {
+        m.mass = w.mass_kg;
+    }
+    if !given("estimator.measurement.inertia") {
+        m.inertia = w.inertia_kg_m2;
+    }
+    if !given("estimator.measurement.radius") {
+        m.radius = w.radius_m;
+    }
+    if !given("estimator.measurement.gravity") {
+        m.gravity = w.gravity_m_s2;
+    }
+    if !given("estimator.measurement.period") {
+        m.period = period;
+    }
+}
+
+/// The one parse of a scenario's text.
+fn parse_text(text: &str, place: &Place<'_>) -> Result<toml::Table, ScenarioError> {
     if text.trim().is_empty() {
-        return Err(error(
+        return Err(place.whole(
             None,
-            String::new(),
             "the file is empty: a scenario needs at least one [[track.surface]]".into(),
         ));
     }
-    let de = toml::Deserializer::parse(text).map_err(|e| {
+    toml::from_str::<toml::Table>(text).map_err(|e| {
         let mut message = clean(e.message());
         // toml names the place of a repeated key, not the key: add it.
         if let (true, Some(span)) = (message == "duplicate key", e.span()) {
@@ -518,34 +649,44 @@ fn parse_raw(text: &str, file: &str) -> Result<RawScenario, ScenarioError> {
                 message = format!("duplicate key `{key}`");
             }
         }
-        error(
-            e.span().map(|s| line_column(text, s.start)),
-            String::new(),
+        place.whole(
+            e.span().map(|s| document::line_column(text, s.start)),
             message,
-        )
-    })?;
-    check_tables(text, file)?;
-    serde_path_to_error::deserialize::<_, RawScenario>(de).map_err(|e| {
-        let path = e.path().to_string();
-        let inner = e.into_inner();
-        let location = inner
-            .span()
-            .map(|s| line_column(text, s.start))
-            .or_else(|| locate(text, &path));
-        error(
-            location,
-            if path == "." { String::new() } else { path },
-            clean(inner.message()),
         )
     })
 }
 
+/// The document into the raw settings, with the field path of any error
+/// (and, for an unknown key, the key itself).
+fn deserialize(document: &toml::Table, place: &Place<'_>) -> Result<RawScenario, ScenarioError> {
+    serde_path_to_error::deserialize::<_, RawScenario>(toml::Value::Table(document.clone()))
+        .map_err(|e| {
+            let mut path = e.path().to_string();
+            if path == "." {
+                path.clear();
+            }
+            let message = clean(&e.into_inner().to_string());
+            // An unknown key: point at it, not at its table.
+            if let Some(key) = message
+                .strip_prefix("unknown field `")
+                .and_then(|rest| rest.split('`').next())
+            {
+                path = if path.is_empty() {
+                    key.to_owned()
+                } else {
+                    format!("{path}.{key}")
+                };
+            }
+            place.at(&path, message)
+        })
+}
+
 /// Every key that is a table in the scenario format must be a table in the
-/// file. serde fills a struct from a sequence too (its fields in order), so
-/// without this `simulation = [1e-4, 2.0]` would be read as dt_s = 1e-4,
-/// duration_s = 2 without a word. The format's tables are those of the
-/// default scenario, serialised.
-fn check_tables(text: &str, file: &str) -> Result<(), ScenarioError> {
+/// document. serde fills a struct from a sequence too (its fields in
+/// order), so without this `simulation = [1e-4, 2.0]` would be read as
+/// dt_s = 1e-4, duration_s = 2 without a word. The format's tables are
+/// those of the default scenario, serialised.
+fn check_tables(document: &toml::Table, place: &Place<'_>) -> Result<(), ScenarioError> {
     fn walk(
         template: &toml::Table,
         doc: &toml::Table,
@@ -571,23 +712,18 @@ fn check_tables(text: &str, file: &str) -> Result<(), ScenarioError> {
         }
         None
     }
-    let (Ok(template), Ok(doc)) = (
-        toml::Table::try_from(RawScenario::default()),
-        toml::from_str::<toml::Table>(text),
-    ) else {
-        return Ok(()); // serde reports what is wrong with the file
-    };
-    match walk(&template, &doc, "") {
+    static TEMPLATE: std::sync::OnceLock<toml::Table> = std::sync::OnceLock::new();
+    let template =
+        TEMPLATE.get_or_init(|| toml::Table::try_from(RawScenario::default()).unwrap_or_default());
+    match walk(template, document, "") {
         None => Ok(()),
-        Some((path, found)) => Err(ScenarioError {
-            file: file.to_owned(),
-            location: locate(text, &path),
-            message: format!(
+        Some((path, found)) => {
+            let message = format!(
                 "`{path}` must be a table ([{path}] or {{ key = value, … }}), not {}",
                 article(found)
-            ),
-            path,
-        }),
+            );
+            Err(place.at(&path, message))
+        }
     }
 }
 
@@ -601,92 +737,56 @@ fn clean(message: &str) -> String {
     message.trim().replace('\n', " ")
 }
 
-/// 1-based (line, column) of byte `offset` in `text`.
-fn line_column(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..offset.min(text.len())];
-    let line = before.matches('\n').count() + 1;
-    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-    (line, column)
+/// The field path of an estimator configuration error (`estimator.…`).
+fn estimator_path(e: &antislip_estimator::ConfigError) -> String {
+    use antislip_estimator::ConfigError as E;
+    match e {
+        E::NotFinite { parameter } | E::OutOfRange { parameter, .. } => {
+            format!("estimator.{parameter}")
+        }
+        E::InitialEstimate(_) => "estimator.rls.initial".into(),
+        _ => "estimator".into(),
+    }
 }
 
-/// Where the value of the dotted `path` (with `[i]` indices) stands in
-/// `text`, found through toml's spanned document.
-fn locate(text: &str, path: &str) -> Option<(usize, usize)> {
-    use toml::de::{DeTable, DeValue};
-    let doc = DeTable::parse(text).ok()?;
-    let mut table = doc.get_ref();
-    let mut span = None;
-    let mut value: Option<&DeValue<'_>> = None;
-    for part in path.split('.') {
-        let (key, index) = match part.split_once('[') {
-            Some((k, rest)) => (k, rest.trim_end_matches(']').parse::<usize>().ok()),
-            None => (part, None),
-        };
-        if let Some(v) = value {
-            match v {
-                DeValue::Table(t) => table = t,
-                _ => break,
-            }
-        }
-        let (k, v) = table.get_key_value(key)?;
-        span = Some(k.span());
-        let mut current = v.get_ref();
-        if let (Some(i), DeValue::Array(items)) = (index, current) {
-            let item = items.get(i)?;
-            span = Some(item.span());
-            current = item.get_ref();
-        }
-        value = Some(current);
+/// The field path of a controller configuration error (`controller.…`).
+fn controller_path(e: &antislip_controller::ConfigError) -> String {
+    use antislip_controller::ConfigError as E;
+    match e {
+        E::NotFinite { parameter }
+        | E::OutOfRange { parameter, .. }
+        | E::UnknownName { parameter, .. } => format!("controller.{parameter}"),
+        _ => "controller".into(),
     }
-    span.map(|s| line_column(text, s.start))
 }
 
-fn apply_overrides(
-    text: &str,
-    file: &str,
-    overrides: &[(String, String)],
-) -> Result<String, ScenarioError> {
-    let mut doc: toml::Table = toml::from_str(text).map_err(|e| ScenarioError {
-        file: file.to_owned(),
-        location: e.span().map(|s| line_column(text, s.start)),
-        path: String::new(),
-        message: clean(e.message()),
-    })?;
-    for (key, value) in overrides {
-        let bad = |message: String| ScenarioError {
-            file: file.to_owned(),
-            location: None,
-            path: key.clone(),
-            message,
-        };
-        let parsed: toml::Value = toml::from_str::<toml::Table>(&format!("v = {value}"))
-            .ok()
-            .and_then(|mut t| t.remove("v"))
-            .unwrap_or_else(|| toml::Value::String(value.clone()));
-        let mut parts = key.split('.').peekable();
-        let mut table = &mut doc;
-        while let Some(part) = parts.next() {
-            if part.is_empty() {
-                return Err(bad(format!("--set {key}={value}: empty key segment")));
-            }
-            if parts.peek().is_none() {
-                table.insert(part.to_owned(), parsed.clone());
-                break;
-            }
-            let entry = table
-                .entry(part.to_owned())
-                .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-            table = entry
-                .as_table_mut()
-                .ok_or_else(|| bad(format!("--set {key}={value}: `{part}` is not a table")))?;
+/// Checks every value and builds the track and the demand.
+fn validate(raw: &RawScenario, place: &Place<'_>) -> Result<(Track, Demand), ScenarioError> {
+    let fail = |(p, m): Invalid| place.at(&p, m);
+    validate_numbers(raw).map_err(fail)?;
+    let track = build_track(raw).map_err(fail)?;
+    let demand = match raw.demand {
+        DemandSettings::Maximum => Demand::Maximum,
+        DemandSettings::Deceleration { deceleration_m_s2 } => {
+            Demand::Deceleration(deceleration_m_s2)
         }
-    }
-    toml::to_string(&doc).map_err(|e| ScenarioError {
-        file: file.to_owned(),
-        location: None,
-        path: String::new(),
-        message: format!("cannot apply the overrides: {e}"),
-    })
+        DemandSettings::Torque { torque_n_m } => Demand::Torque(torque_n_m),
+    };
+    // The estimator and controller validate their own configs.
+    check(
+        (raw.estimator.measurement.period - raw.estimator.period).abs() <= 1e-12,
+        "estimator.measurement.period",
+        || format!(
+            "the measurement period {} s differs from the estimation period {} s: leave it out (it follows estimator.period) or make them equal",
+            raw.estimator.measurement.period, raw.estimator.period
+        ),
+    )
+    .map_err(fail)?;
+    antislip_estimator::OnlineEstimator::new(raw.estimator)
+        .map_err(|e| place.at(&estimator_path(&e), e.to_string()))?;
+    antislip_controller::Controller::new(raw.controller)
+        .map_err(|e| place.at(&controller_path(&e), e.to_string()))?;
+    Ok((track, demand))
 }
 
 type Invalid = (String, String);
@@ -735,12 +835,12 @@ fn validate_numbers(raw: &RawScenario) -> Result<(), Invalid> {
     non_negative("simulation.stop_speed_m_s", s.stop_speed_m_s)?;
 
     let h = raw.controller.period;
-    check(h.is_finite() && h > 0.0, "controller.period", || {
+    check(h.is_finite() && h > 0.0, "controller.period_s", || {
         format!("{h} must be a finite period > 0 s")
     })?;
     check(
         whole_multiple(h, s.dt_s).is_some(),
-        "controller.period",
+        "controller.period_s",
         || {
             format!(
                 "the control period {h} s is not a whole multiple of the plant step dt_s = {} s: make it n·dt_s",
@@ -971,12 +1071,29 @@ fn build_track(raw: &RawScenario) -> Result<Track, Invalid> {
             .or_else(|e| if i == 1 && matches!(prev, Start::Time(t) if t == 0.0) { Ok(()) } else { Err(e) })?;
         }
         let (model, name) = surface_model(&path, s)?;
-        let transition = match s.transition {
-            Some(tau) => {
-                positive(&format!("{path}.transition"), tau)?;
+        let transition = match (start, s.transition_s, s.transition_m) {
+            (_, None, None) => None,
+            (Start::Time(_), Some(tau), None) => {
+                positive(&format!("{path}.transition_s"), tau)?;
                 Some(Transition { constant: tau })
             }
-            None => None,
+            (Start::Position(_), None, Some(length)) => {
+                positive(&format!("{path}.transition_m"), length)?;
+                Some(Transition { constant: length })
+            }
+            (Start::Time(_), _, Some(_)) => {
+                return Err((
+                    format!("{path}.transition_m"),
+                    "a time-started surface (start_s) blends in over a time: write transition_s"
+                        .into(),
+                ));
+            }
+            (Start::Position(_), Some(_), _) => {
+                return Err((
+                    format!("{path}.transition_s"),
+                    "a position-started surface (start_m) blends in over a length: write transition_m".into(),
+                ));
+            }
         };
         surfaces.push(SurfaceSegment {
             start,

@@ -10,9 +10,12 @@ fn scenario(name: &str) -> Scenario {
 
 fn with(name: &str, overrides: &[(&str, &str)]) -> Scenario {
     let path = format!("{}/../../scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
-    let overrides: Vec<(String, String)> = overrides
+    let overrides: Vec<antislip_sim::Override> = overrides
         .iter()
-        .map(|(k, v)| ((*k).to_owned(), (*v).to_owned()))
+        .map(|(k, v)| {
+            antislip_sim::Override::from_key_value(k, v, format!("--set {k}={v}"))
+                .expect("a valid key")
+        })
         .collect();
     Scenario::from_file_with_overrides(&path, &overrides).unwrap_or_else(|e| panic!("{e}"))
 }

@@ -10,14 +10,14 @@ fn scenario(track: &str) -> Scenario {
 #[test]
 fn segments_start_by_position_and_blend_with_their_length_constant() {
     let s = scenario(
-        "[[track.surface]]\nstart_m = 0.0\npreset = \"dry\"\n[[track.surface]]\nstart_m = 10.0\npreset = \"wet\"\ntransition = 2.0\n",
+        "[[track.surface]]\nstart_m = 0.0\npreset = \"dry\"\n[[track.surface]]\nstart_m = 10.0\npreset = \"wet\"\ntransition_m = 2.0\n",
     );
-    let mut cursor = s.track.cursor();
+    let mut cursor = s.track().cursor();
     let weight = 8000.0 * 9.81;
-    let before = s.track.state(&mut cursor, 0.0, 9.0, 136.0, weight);
+    let before = s.track().state(&mut cursor, 0.0, 9.0, 136.0, weight);
     assert_eq!(before.segment, 0);
     assert_eq!(before.surface.previous, None);
-    let after = s.track.state(&mut cursor, 0.1, 12.0, 136.0, weight);
+    let after = s.track().state(&mut cursor, 0.1, 12.0, 136.0, weight);
     assert_eq!(after.segment, 1);
     // 2 m into a 2 m length constant: weight 1 − e^(−1).
     assert!((after.surface.weight - (1.0 - antislip_adhesion::Real::exp(-1.0_f64))).abs() < 1e-12);
@@ -37,29 +37,29 @@ fn a_time_started_curve_acts_until_the_train_has_left_it() {
     let s = scenario(
         "[[track.surface]]\nstart_s = 0.0\npreset = \"dry\"\n[[track.curve]]\nstart_s = 0.5\nradius_m = 400.0\nlength_m = 100.0\n",
     );
-    let mut cursor = s.track.cursor();
+    let mut cursor = s.track().cursor();
     let weight = 8000.0 * 9.81;
     assert_eq!(
-        s.track
+        s.track()
             .state(&mut cursor, 0.4, 5.0, 136.0, weight)
             .curve_radius,
         None
     );
     // Entered at x = 10 m (where the train is at t = 0.5 s).
-    let on = s.track.state(&mut cursor, 0.5, 10.0, 136.0, weight);
+    let on = s.track().state(&mut cursor, 0.5, 10.0, 136.0, weight);
     assert_eq!(on.curve_radius, Some(400.0));
     // l_r = 100 m < l_t = 136 m: w = (600/400)·(100/136) N/kN.
     let expected = 600.0 / 400.0 * (100.0 / 136.0) * weight / 1000.0;
     assert!((on.curve_resistance - expected).abs() < 1e-12);
     // Still on it until x = 10 + 100 + 136.
     assert!(
-        s.track
+        s.track()
             .state(&mut cursor, 1.0, 245.0, 136.0, weight)
             .curve_radius
             .is_some()
     );
     assert!(
-        s.track
+        s.track()
             .state(&mut cursor, 1.1, 246.5, 136.0, weight)
             .curve_radius
             .is_none()

@@ -44,8 +44,10 @@ class ScenarioError(AntislipError, ValueError):
     detail``. The parts are attributes: ``file`` (the file name, or
     ``"<string>"``, ``"<dict>"``), ``line`` and ``column`` (1-based, or
     ``None`` when the problem has no place in a file), ``path`` (the field,
-    such as ``"controller.period"``; empty for the whole file) and
-    ``detail`` (what is wrong and what to change).
+    such as ``"controller.period_s"``; empty for the whole file),
+    ``detail`` (what is wrong and what to change) and ``via`` (the change
+    that holds the bad value, e.g. ``with_changes({'wheelset.mass_kg': -1})``
+    or ``--set wheelset.mass_kg=-1``; ``None`` when the file does).
     """
 
     def __init__(
@@ -57,6 +59,7 @@ class ScenarioError(AntislipError, ValueError):
         column: Optional[int] = None,
         path: str = "",
         detail: str = "",
+        via: Optional[str] = None,
     ) -> None:
         super().__init__(message)
         self.file = file
@@ -64,6 +67,7 @@ class ScenarioError(AntislipError, ValueError):
         self.column = column
         self.path = path
         self.detail = detail or message
+        self.via = via
 
 
 class ConfigError(AntislipError, ValueError):

@@ -47,7 +47,19 @@ impl Args {
 
     /// The scenario with the overrides; prints the error and exits with 1.
     pub fn scenario(&self) -> Scenario {
-        Scenario::from_file_with_overrides(&self.file, &self.overrides).unwrap_or_else(|e| {
+        let overrides: Vec<antislip_sim::Override> = self
+            .overrides
+            .iter()
+            .map(|(k, v)| {
+                antislip_sim::Override::from_key_value(k, v, format!("{k}={v}")).unwrap_or_else(
+                    |e| {
+                        eprintln!("{e}");
+                        std::process::exit(1)
+                    },
+                )
+            })
+            .collect();
+        Scenario::from_file_with_overrides(&self.file, &overrides).unwrap_or_else(|e| {
             eprintln!("{e}");
             std::process::exit(1)
         })

@@ -1,0 +1,504 @@
+//! The scenario document: a TOML table, the dotted key paths that address
+//! its values (with array indices: `track.surface[1].preset`), overrides of
+//! them (the CLI's `--set`, Python's `with_changes`, a sweep's axes), and
+//! where a key path stands in the file's text.
+
+use std::fmt;
+use std::str::FromStr;
+
+/// One step of a [`KeyPath`]: a key, and an index when the key holds an
+/// array of tables.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct KeySegment {
+    /// The key.
+    pub name: String,
+    /// The index into the array the key holds, if any.
+    pub index: Option<usize>,
+}
+
+/// A dotted key path with optional array indices, as scenario errors,
+/// `--set`, Python's `with_changes` and sweep axes write it:
+/// `controller.period_s`, `track.surface[1].preset`.
+///
+/// ```
+/// use antislip_sim::KeyPath;
+///
+/// let path: KeyPath = "track.surface[1].preset".parse()?;
+/// assert_eq!(path.segments().len(), 3);
+/// assert_eq!(path.segments()[1].index, Some(1));
+/// assert_eq!(path.to_string(), "track.surface[1].preset");
+/// assert!("track..preset".parse::<KeyPath>().is_err());
+/// # Ok::<(), String>(())
+/// ```
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct KeyPath(Vec<KeySegment>);
+
+impl KeyPath {
+    /// The steps, outermost first.
+    pub fn segments(&self) -> &[KeySegment] {
+        &self.0
+    }
+
+    /// Whether `self` is `other` or lies inside it (`controller.smc.gamma1_per_s`
+    /// lies inside `controller`).
+    pub fn starts_with(&self, other: &KeyPath) -> bool {
+        other.0.len() <= self.0.len() && self.0[..other.0.len()] == other.0[..]
+    }
+}
+
+impl FromStr for KeyPath {
+    type Err = String;
+
+    fn from_str(key: &str) -> Result<Self, Self::Err> {
+        if key.trim().is_empty() {
+            return Err("the key is empty: write a dotted key such as controller.kind".into());
+        }
+        key.split('.')
+            .map(|part| {
+                let (name, index) = match part.split_once('[') {
+                    Some((name, rest)) => {
+                        let index = rest
+                            .strip_suffix(']')
+                            .and_then(|i| i.parse::<usize>().ok())
+                            .ok_or_else(|| {
+                                format!("`{part}` in `{key}`: write an index as name[0]")
+                            })?;
+                        (name, Some(index))
+                    }
+                    None => (part, None),
+                };
+                if name.is_empty() {
+                    return Err(format!("`{key}` has an empty key segment"));
+                }
+                Ok(KeySegment {
+                    name: name.to_owned(),
+                    index,
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()
+            .map(KeyPath)
+    }
+}
+
+impl fmt::Display for KeyPath {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (i, s) in self.0.iter().enumerate() {
+            if i > 0 {
+                f.write_str(".")?;
+            }
+            f.write_str(&s.name)?;
+            if let Some(index) = s.index {
+                write!(f, "[{index}]")?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One change of a scenario document: a key path and its new value, or
+/// `None` to remove the key (back to its default).
+///
+/// `label` names the change in error messages, as the user wrote it
+/// (`--set wheelset.mass_kg=-1`), so an error in an override never points at
+/// a line of the file that does not hold it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Override {
+    /// Where.
+    pub key: KeyPath,
+    /// The new value; `None` removes the key.
+    pub value: Option<toml::Value>,
+    /// How the user wrote it, for error messages.
+    pub label: String,
+}
+
+impl Override {
+    /// A change from the command line's `KEY=VALUE`: the value is read as a
+    /// TOML value (`1e-3`, `true`, `"ice"`, `[1, 2]`, `{ c1 = 1.0 }`), or
+    /// taken as a bare string when it is not one (`controller.kind=smc`).
+    ///
+    /// # Errors
+    /// A message naming the argument when it is not `KEY=VALUE` or the key
+    /// is not a valid key path.
+    ///
+    /// ```
+    /// use antislip_sim::Override;
+    ///
+    /// let o = Override::from_cli("track.surface[1].preset=ice")?;
+    /// assert_eq!(o.value, Some(toml::Value::String("ice".into())));
+    /// assert_eq!(o.label, "--set track.surface[1].preset=ice");
+    /// let n = Override::from_cli("controller.period_s=1e-3")?;
+    /// assert_eq!(n.value, Some(toml::Value::Float(1e-3)));
+    /// # Ok::<(), String>(())
+    /// ```
+    pub fn from_cli(argument: &str) -> Result<Self, String> {
+        let (key, value) = argument.split_once('=').ok_or_else(|| {
+            format!("`{argument}` is not KEY=VALUE (for example controller.kind=smc)")
+        })?;
+        Self::from_key_value(key.trim(), value.trim(), format!("--set {argument}"))
+    }
+
+    /// A change from a key and a value in TOML syntax (or a bare string),
+    /// named `label` in errors.
+    ///
+    /// # Errors
+    /// A message naming the key when it is not a valid key path.
+    pub fn from_key_value(key: &str, value: &str, label: String) -> Result<Self, String> {
+        let key: KeyPath = key.parse()?;
+        let value = toml::from_str::<toml::Table>(&format!("v = {value}"))
+            .ok()
+            .and_then(|mut t| t.remove("v"))
+            .unwrap_or_else(|| toml::Value::String(value.to_owned()));
+        Ok(Self {
+            key,
+            value: Some(value),
+            label,
+        })
+    }
+}
+
+/// Sets (or, for `None`, removes) the value at `path` in `doc`. Missing
+/// tables on the way are created; an index one past the end of an array of
+/// tables appends a table to it.
+///
+/// # Errors
+/// What is in the way, naming the segment (`controller` is not a table,
+/// `track.surface` has 3 entries, …).
+pub fn set(
+    doc: &mut toml::Table,
+    path: &KeyPath,
+    value: Option<toml::Value>,
+) -> Result<(), String> {
+    let segments = path.segments();
+    let mut table = doc;
+    for (n, segment) in segments.iter().enumerate() {
+        let last = n + 1 == segments.len();
+        let name = segment.name.as_str();
+        match segment.index {
+            None if last => {
+                match value {
+                    Some(v) => table.insert(name.to_owned(), v),
+                    None => table.remove(name),
+                };
+                return Ok(());
+            }
+            None => {
+                let entry = table
+                    .entry(name.to_owned())
+                    .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+                let kind = entry.type_str();
+                table = entry
+                    .as_table_mut()
+                    .ok_or_else(|| format!("`{name}` is {kind}, not a table"))?;
+            }
+            Some(i) => {
+                let entry = table
+                    .entry(name.to_owned())
+                    .or_insert_with(|| toml::Value::Array(Vec::new()));
+                let kind = entry.type_str();
+                let array = entry
+                    .as_array_mut()
+                    .ok_or_else(|| format!("`{name}` is {kind}, not an array of tables"))?;
+                if i == array.len() && value.is_some() {
+                    array.push(toml::Value::Table(toml::Table::new()));
+                }
+                let len = array.len();
+                if i >= len {
+                    return Err(format!(
+                        "`{name}` has {len} entries: index {i} is out of range (0..{len}; {len} appends one)"
+                    ));
+                }
+                if last {
+                    match value {
+                        Some(v) => array[i] = v,
+                        None => {
+                            array.remove(i);
+                        }
+                    }
+                    return Ok(());
+                }
+                let kind = array[i].type_str();
+                table = array[i]
+                    .as_table_mut()
+                    .ok_or_else(|| format!("`{name}[{i}]` is {kind}, not a table"))?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The value at `path` in `doc`, if there is one.
+pub fn get<'a>(doc: &'a toml::Table, path: &KeyPath) -> Option<&'a toml::Value> {
+    let mut table = doc;
+    let mut value: Option<&'a toml::Value> = None;
+    for segment in path.segments() {
+        if let Some(v) = value {
+            table = match v {
+                toml::Value::Table(t) => t,
+                _ => return None,
+            };
+        }
+        let mut v = table.get(&segment.name)?;
+        if let Some(i) = segment.index {
+            v = v.as_array()?.get(i)?;
+        }
+        value = Some(v);
+    }
+    value
+}
+
+/// 1-based (line, column) of byte `offset` in `text`.
+pub(crate) fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}
+
+/// Where the key of the dotted `path` (with `[i]` indices) stands in
+/// `text`: its deepest part that the text holds (a key left out of the file
+/// points at its table).
+pub(crate) fn locate(text: &str, path: &str) -> Option<(usize, usize)> {
+    use toml::de::{DeTable, DeValue};
+    let doc = DeTable::parse(text).ok()?;
+    let mut table = doc.get_ref();
+    let mut span = None;
+    let mut value: Option<&DeValue<'_>> = None;
+    for part in path.split('.') {
+        let (key, index) = match part.split_once('[') {
+            Some((k, rest)) => (k, rest.trim_end_matches(']').parse::<usize>().ok()),
+            None => (part, None),
+        };
+        if let Some(v) = value {
+            match v {
+                DeValue::Table(t) => table = t,
+                _ => break,
+            }
+        }
+        let Some((k, v)) = table.get_key_value(key) else {
+            break;
+        };
+        span = Some(k.span());
+        let mut current = v.get_ref();
+        if let (Some(i), DeValue::Array(items)) = (index, current) {
+            let Some(item) = items.get(i) else { break };
+            span = Some(item.span());
+            current = item.get_ref();
+        }
+        value = Some(current);
+    }
+    span.map(|s| line_column(text, s.start))
+}
+
+/// Keys that were renamed so every quantity's key carries its SI unit (and
+/// keys that moved): the old dotted path (`[]` for any index) and the new
+/// one. A file that uses an old name is refused with a message naming the
+/// new one.
+pub(crate) const RENAMED: &[(&str, &str)] = &[
+    ("controller.period", "controller.period_s"),
+    ("controller.torque_max", "controller.torque_max_n_m"),
+    (
+        "controller.failsafe_release_time",
+        "controller.failsafe_release_time_s",
+    ),
+    (
+        "controller.fallback_hold_time",
+        "controller.fallback_hold_time_s",
+    ),
+    ("controller.plant.mass", "controller.plant.mass_kg"),
+    ("controller.plant.inertia", "controller.plant.inertia_kg_m2"),
+    ("controller.plant.radius", "controller.plant.radius_m"),
+    ("controller.smc.gamma1", "controller.smc.gamma1_per_s"),
+    ("controller.smc.gamma2", "controller.smc.gamma2_m_s2"),
+    ("controller.stsmc.k1", "controller.stsmc.k1_sqrt_m_per_s"),
+    ("controller.stsmc.k2", "controller.stsmc.k2_m_s3"),
+    (
+        "controller.rule_based.release_slip_velocity",
+        "controller.rule_based.release_slip_velocity_m_s",
+    ),
+    (
+        "controller.rule_based.reapply_slip_velocity",
+        "controller.rule_based.reapply_slip_velocity_m_s",
+    ),
+    (
+        "controller.rule_based.release_deceleration",
+        "controller.rule_based.release_deceleration_m_s2",
+    ),
+    (
+        "controller.rule_based.recovery_acceleration",
+        "controller.rule_based.recovery_acceleration_m_s2",
+    ),
+    (
+        "controller.rule_based.release_time",
+        "controller.rule_based.release_time_s",
+    ),
+    (
+        "controller.rule_based.reapply_time",
+        "controller.rule_based.reapply_time_s",
+    ),
+    (
+        "controller.rule_based.deceleration_filter_time",
+        "controller.rule_based.deceleration_filter_time_s",
+    ),
+    (
+        "controller.rule_based.min_speed",
+        "controller.low_speed.cut_out_speed_m_s",
+    ),
+    (
+        "track.surface[].double_exponential.a",
+        "track.surface[].double_exponential.a_s_per_m",
+    ),
+    (
+        "track.surface[].double_exponential.b",
+        "track.surface[].double_exponential.b_s_per_m",
+    ),
+    (
+        "track.surface[].polach.decay",
+        "track.surface[].polach.decay_s_per_m",
+    ),
+    (
+        "track.surface[].transition",
+        "track.surface[].transition_s (a time-started surface) or transition_m (a position-started one)",
+    ),
+];
+
+/// The first renamed key that `doc` still uses: its path as written
+/// (with indices) and the new name.
+pub(crate) fn find_renamed(doc: &toml::Table) -> Option<(String, &'static str)> {
+    fn walk(table: &toml::Table, written: &str, pattern: &str) -> Option<(String, &'static str)> {
+        for (key, value) in table {
+            let written = join(written, key);
+            let pattern = join(pattern, key);
+            if let Some((_, new)) = RENAMED.iter().find(|(old, _)| *old == pattern) {
+                return Some((written, new));
+            }
+            match value {
+                toml::Value::Table(t) => {
+                    if let Some(found) = walk(t, &written, &pattern) {
+                        return Some(found);
+                    }
+                }
+                toml::Value::Array(items) => {
+                    for (i, item) in items.iter().enumerate() {
+                        if let toml::Value::Table(t) = item
+                            && let Some(found) =
+                                walk(t, &format!("{written}[{i}]"), &format!("{pattern}[]"))
+                        {
+                            return Some(found);
+                        }
+                    }
+                }
+                _ => {}
+            }
+        }
+        None
+    }
+    fn join(prefix: &str, key: &str) -> String {
+        if prefix.is_empty() {
+            key.to_owned()
+        } else {
+            format!("{prefix}.{key}")
+        }
+    }
+    walk(doc, "", "")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn path(s: &str) -> KeyPath {
+        s.parse().expect("valid path")
+    }
+
+    #[test]
+    fn set_get_and_remove_through_tables_and_arrays() {
+        let mut doc: toml::Table = toml::from_str(
+            "[[track.surface]]\nstart_s = 0.0\npreset = \"dry\"\n[[track.surface]]\nstart_s = 2.0\npreset = \"wet\"\n",
+        )
+        .expect("toml");
+        set(
+            &mut doc,
+            &path("track.surface[1].preset"),
+            Some("ice".into()),
+        )
+        .expect("set");
+        assert_eq!(
+            get(&doc, &path("track.surface[1].preset")),
+            Some(&"ice".into())
+        );
+        set(&mut doc, &path("controller.stsmc.k1"), Some(100.into())).expect("creates tables");
+        assert_eq!(get(&doc, &path("controller.stsmc.k1")), Some(&100.into()));
+        // One past the end appends a table.
+        set(
+            &mut doc,
+            &path("track.surface[2].start_s"),
+            Some(4.0.into()),
+        )
+        .expect("append");
+        assert_eq!(doc["track"]["surface"].as_array().map(Vec::len), Some(3));
+        let e = set(&mut doc, &path("track.surface[9].preset"), Some("x".into())).unwrap_err();
+        assert!(e.contains("3 entries") && e.contains("index 9"), "{e}");
+        let e = set(&mut doc, &path("track.surface.preset"), Some("x".into())).unwrap_err();
+        assert!(e.contains("`surface` is array, not a table"), "{e}");
+        set(&mut doc, &path("track.surface[2]"), None).expect("remove");
+        assert_eq!(doc["track"]["surface"].as_array().map(Vec::len), Some(2));
+        assert_eq!(get(&doc, &path("track.curve[0]")), None);
+    }
+
+    #[test]
+    fn key_paths_round_trip_and_bad_ones_say_why() {
+        for s in ["a", "a.b", "track.surface[12].preset", "x[0]"] {
+            assert_eq!(path(s).to_string(), s);
+        }
+        for (bad, why) in [
+            ("", "empty"),
+            ("a..b", "empty key segment"),
+            ("a[x].b", "index"),
+            ("a[1", "index"),
+        ] {
+            let e = bad.parse::<KeyPath>().unwrap_err();
+            assert!(e.contains(why), "{bad}: {e}");
+        }
+        assert!(path("controller.smc.gamma1_per_s").starts_with(&path("controller")));
+        assert!(!path("controller").starts_with(&path("controller.smc")));
+    }
+
+    #[test]
+    fn cli_values_are_toml_or_bare_strings() {
+        let o = Override::from_cli("a.b = [1, 2]").expect("ok");
+        assert_eq!(o.value, Some(toml::Value::Array(vec![1.into(), 2.into()])));
+        let o = Override::from_cli("controller.kind=smc").expect("ok");
+        assert_eq!(o.value, Some("smc".into()));
+        assert!(
+            Override::from_cli("no-equals")
+                .unwrap_err()
+                .contains("KEY=VALUE")
+        );
+    }
+
+    #[test]
+    fn renamed_keys_are_found_with_their_indices() {
+        let doc: toml::Table = toml::from_str(
+            "[controller]\nkind = \"smc\"\n[[track.surface]]\nstart_s = 0.0\n[[track.surface]]\nstart_s = 1.0\ndouble_exponential = { c1 = 1.0, c2 = 1.0, a = 0.5, b_s_per_m = 1.2 }\n",
+        )
+        .expect("toml");
+        assert_eq!(
+            find_renamed(&doc),
+            Some((
+                "track.surface[1].double_exponential.a".into(),
+                "track.surface[].double_exponential.a_s_per_m"
+            ))
+        );
+        let clean: toml::Table = toml::from_str("[controller]\nperiod_s = 1e-3\n").expect("toml");
+        assert_eq!(find_renamed(&clean), None);
+    }
+
+    #[test]
+    fn locate_points_at_the_deepest_key_the_text_holds() {
+        let text = "seed = 1\n\n[controller]\nkind = \"smc\"\n\n[[track.surface]]\nstart_s = 0.0\n";
+        assert_eq!(locate(text, "controller.kind"), Some((4, 1)));
+        assert_eq!(locate(text, "controller.period_s"), Some((3, 2)));
+        assert_eq!(locate(text, "track.surface[0].start_s"), Some((7, 1)));
+        assert_eq!(locate(text, "nothing"), None);
+    }
+}
