@@ -9,6 +9,7 @@ mod run;
 mod scenario;
 mod sensors;
 mod track;
+mod vehicle;
 
 pub use document::{KeyPath, KeySegment, Override};
 pub use metrics::{Convergence, FitError, Metrics};
@@ -26,4 +27,8 @@ pub use sensors::{Actuator, ActuatorConfig, Measured, SensorConfig, Sensors};
 pub use track::{
     CURVE_RESISTANCE_COEFFICIENT, CurveSegment, Start, Surface, SurfaceModel, SurfaceSegment,
     Track, TrackState, Transition, curve_resistance,
+};
+pub use vehicle::{
+    AxleContact, AxleForces, AxleParams, Bogie, Grade, MAX_AXLES, Vehicle, VehicleError,
+    VehicleForces, VehicleInput, VehicleParams, VehiclePreset, VehicleState,
 };

@@ -1,0 +1,761 @@
+//! The car of SPEC §9: n axles (1–8) on one body, each with its own rotation,
+//! normal load and adhesion; load transfer under braking; the gradient;
+//! per-axle wheel radii. The single wheelset of SPEC §2 is the case n = 1.
+
+use serde::{Deserialize, Serialize};
+
+use crate::plant::RunningResistance;
+use crate::track::Surface;
+
+/// The most axles a vehicle has (a const so per-axle state lives in arrays).
+pub const MAX_AXLES: usize = 8;
+
+/// Which bogie an axle belongs to, for the load transfer under braking.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Bogie {
+    /// The leading bogie: braking loads it.
+    #[default]
+    Front,
+    /// The trailing bogie: braking unloads it.
+    Rear,
+}
+
+/// One axle as a scenario gives it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AxleParams {
+    /// d_i [m]: distance behind the leading axle, ≥ 0 (the first axle: 0).
+    pub offset_m: f64,
+    /// w_i [–]: static load share, > 0; the shares are normalised so that
+    /// Σ w_i = n (1 on every axle: an equal share).
+    pub load_share: f64,
+    /// J_i [kg·m²]: inertia of the axle and everything that turns with it.
+    pub inertia_kg_m2: f64,
+    /// δ_i [–]: the true wheel radius is r_i = r̂·(1 + δ_i) (wear,
+    /// calibration); the brake control uses r̂. In (−0.2, 0.2).
+    pub radius_error: f64,
+    /// The bogie the axle sits in (load transfer).
+    pub bogie: Bogie,
+}
+
+impl Default for AxleParams {
+    fn default() -> Self {
+        Self {
+            offset_m: 0.0,
+            load_share: 1.0,
+            inertia_kg_m2: 240.0,
+            radius_error: 0.0,
+            bogie: Bogie::Front,
+        }
+    }
+}
+
+/// A documented vehicle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum VehiclePreset {
+    /// A four-axle metro car on two bogies (Bo'Bo' or 2'2'), as SPEC §9
+    /// describes a typical one. Sources and choices:
+    /// - axle load 15.5 t, so M = 62 t: Delhi Metro RS-3 axle loads of
+    ///   15.4–15.8 t (REFERENCES.md); an Indore metro car of 22 m weighs
+    ///   60 t (a news report seen through the search tool);
+    /// - wheelbase 2.5 m: the Bombardier FLEXX Metro 3000 bogie of the Delhi
+    ///   MOVIA cars (its data sheet, seen through the search tool);
+    /// - bogie pivots 15.0 m apart, car length 22 m: a choice inside SPEC
+    ///   §9's 12.6–15.7 m for a 22 m car;
+    /// - wheel radius 0.43 m (Ø 860 mm): a choice inside SPEC §9's
+    ///   0.42–0.46 m;
+    /// - centre of gravity 1.4 m above the rail: an assumption (no source
+    ///   here);
+    /// - axle inertia 240 kg·m²: the paper's Table 3 value, kept so the axle
+    ///   dynamics stay the paper's (an assumption for a metro axle with its
+    ///   brake discs and drive).
+    Metro4,
+}
+
+impl VehiclePreset {
+    /// Every preset.
+    pub const ALL: [Self; 1] = [Self::Metro4];
+
+    /// The name scenario files use.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Metro4 => "metro-4",
+        }
+    }
+
+    /// The preset's parameters.
+    pub fn params(self) -> VehicleParams {
+        match self {
+            Self::Metro4 => {
+                let axle = |offset_m, bogie| AxleParams {
+                    offset_m,
+                    bogie,
+                    ..AxleParams::default()
+                };
+                VehicleParams {
+                    preset: Some(self),
+                    mass_kg: 62_000.0,
+                    wheel_radius_m: 0.43,
+                    gravity_m_s2: 9.81,
+                    cog_height_m: 1.4,
+                    bogie_pivot_distance_m: 15.0,
+                    length_m: 22.0,
+                    axles: vec![
+                        axle(0.0, Bogie::Front),
+                        axle(2.5, Bogie::Front),
+                        axle(15.0, Bogie::Rear),
+                        axle(17.5, Bogie::Rear),
+                    ],
+                }
+            }
+        }
+    }
+}
+
+/// The vehicle as a scenario's `[vehicle]` table gives it. Without the
+/// table the vehicle is the paper's single wheelset (`[wheelset]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct VehicleParams {
+    /// A documented vehicle to start from; the other keys of the table
+    /// change it.
+    pub preset: Option<VehiclePreset>,
+    /// M [kg]: the whole car (body, bogies, wheelsets).
+    pub mass_kg: f64,
+    /// r̂ [m]: the nominal wheel radius the brake control uses.
+    pub wheel_radius_m: f64,
+    /// g [m/s²].
+    pub gravity_m_s2: f64,
+    /// h [m]: height of the centre of gravity above the rail; 0 turns the
+    /// load transfer off.
+    pub cog_height_m: f64,
+    /// L_p [m]: distance between the bogie pivots (a two-axle vehicle
+    /// without bogies: its wheelbase).
+    pub bogie_pivot_distance_m: f64,
+    /// l_t [m]: the length the curve resistance uses (SPEC §2.2).
+    pub length_m: f64,
+    /// The axles, leading first.
+    pub axles: Vec<AxleParams>,
+}
+
+impl Default for VehicleParams {
+    fn default() -> Self {
+        VehiclePreset::Metro4.params()
+    }
+}
+
+/// sin θ and cos θ of the track gradient under the vehicle, θ positive
+/// uphill.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Grade {
+    /// sin θ [–].
+    pub sin: f64,
+    /// cos θ [–].
+    pub cos: f64,
+}
+
+impl Grade {
+    /// Level track.
+    pub const LEVEL: Self = Self { sin: 0.0, cos: 1.0 };
+
+    /// The gradient of rise over run `grade` [–] (tan θ; a 3 % downhill is
+    /// −0.03).
+    pub fn from_rise_over_run(grade: f64) -> Self {
+        let hypotenuse = antislip_adhesion::Real::sqrt(1.0 + grade * grade);
+        Self {
+            sin: grade / hypotenuse,
+            cos: 1.0 / hypotenuse,
+        }
+    }
+}
+
+/// The validated vehicle, with what is derived from it once.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Vehicle {
+    /// The parameters it was built from.
+    pub params: VehicleParams,
+    /// Running resistance of the car (7).
+    pub resistance: RunningResistance,
+    axles: usize,
+    /// r_i [m], the true radii.
+    radius: [f64; MAX_AXLES],
+    /// J_i [kg·m²].
+    inertia: [f64; MAX_AXLES],
+    /// w_i / n [–], normalised so Σ = 1.
+    share: [f64; MAX_AXLES],
+    /// ±1/(axles on the bogie): how the transferred load ΔN spreads.
+    transfer: [f64; MAX_AXLES],
+}
+
+/// An invalid vehicle: the field (relative to `[vehicle]`) and what is wrong.
+pub type VehicleError = (String, String);
+
+impl Vehicle {
+    /// Validates `params`.
+    ///
+    /// # Errors
+    /// The field path under `vehicle` and what to change.
+    pub fn new(params: VehicleParams, resistance: RunningResistance) -> Result<Self, VehicleError> {
+        let bad = |path: &str, message: String| Err((path.to_owned(), message));
+        let n = params.axles.len();
+        if !(1..=MAX_AXLES).contains(&n) {
+            return bad(
+                "axles",
+                format!("{n} axles: a vehicle has 1 to {MAX_AXLES} axles ([[vehicle.axles]])"),
+            );
+        }
+        for (path, value, low) in [
+            ("mass_kg", params.mass_kg, 0.0),
+            ("wheel_radius_m", params.wheel_radius_m, 0.0),
+            ("gravity_m_s2", params.gravity_m_s2, 0.0),
+            ("bogie_pivot_distance_m", params.bogie_pivot_distance_m, 0.0),
+            ("length_m", params.length_m, 0.0),
+        ] {
+            if !(value.is_finite() && value > low) {
+                return bad(
+                    path,
+                    format!("{value} is out of range: it must be a finite number > 0"),
+                );
+            }
+        }
+        if !(params.cog_height_m.is_finite() && params.cog_height_m >= 0.0) {
+            return bad(
+                "cog_height_m",
+                format!(
+                    "{} is out of range: it must be a finite number >= 0",
+                    params.cog_height_m
+                ),
+            );
+        }
+        let total_share: f64 = params.axles.iter().map(|a| a.load_share).sum();
+        let fronts = params
+            .axles
+            .iter()
+            .filter(|a| a.bogie == Bogie::Front)
+            .count();
+        let rears = n - fronts;
+        let mut v = Self {
+            resistance,
+            axles: n,
+            radius: [0.0; MAX_AXLES],
+            inertia: [0.0; MAX_AXLES],
+            share: [0.0; MAX_AXLES],
+            transfer: [0.0; MAX_AXLES],
+            params: params.clone(),
+        };
+        let mut previous_offset = f64::NEG_INFINITY;
+        for (i, a) in params.axles.iter().enumerate() {
+            let at = |key: &str| format!("axles[{i}].{key}");
+            if !(a.offset_m.is_finite() && a.offset_m >= 0.0 && a.offset_m >= previous_offset) {
+                return bad(
+                    &at("offset_m"),
+                    format!(
+                        "{} m is out of range: offsets are ≥ 0 and ordered, leading axle first",
+                        a.offset_m
+                    ),
+                );
+            }
+            previous_offset = a.offset_m;
+            if !(a.load_share.is_finite() && a.load_share > 0.0) {
+                return bad(
+                    &at("load_share"),
+                    format!(
+                        "{} is out of range: it must be a finite number > 0",
+                        a.load_share
+                    ),
+                );
+            }
+            if !(a.inertia_kg_m2.is_finite() && a.inertia_kg_m2 > 0.0) {
+                return bad(
+                    &at("inertia_kg_m2"),
+                    format!(
+                        "{} is out of range: it must be a finite number > 0",
+                        a.inertia_kg_m2
+                    ),
+                );
+            }
+            if !(a.radius_error.is_finite() && a.radius_error.abs() < 0.2) {
+                return bad(
+                    &at("radius_error"),
+                    format!(
+                        "{} is out of range: it must be in (-0.2, 0.2)",
+                        a.radius_error
+                    ),
+                );
+            }
+            v.radius[i] = params.wheel_radius_m * (1.0 + a.radius_error);
+            v.inertia[i] = a.inertia_kg_m2;
+            // Σ share = 1; for one axle exactly 1.
+            v.share[i] = a.load_share / total_share;
+            v.transfer[i] = match a.bogie {
+                Bogie::Front => 1.0 / fronts as f64,
+                Bogie::Rear => -1.0 / rears as f64,
+            };
+        }
+        if params.cog_height_m > 0.0 && (fronts == 0 || rears == 0) {
+            return bad(
+                "axles",
+                "with cog_height_m > 0 the load moves from the rear bogie to the front one: give each at least one axle (bogie = \"front\" / \"rear\")".into(),
+            );
+        }
+        Ok(v)
+    }
+
+    /// The paper's single wheelset (SPEC §2) as a one-axle vehicle: the
+    /// wheelset's mass, inertia and radius, no load transfer.
+    pub fn single_wheelset(
+        wheelset: &crate::plant::WheelsetParams,
+        resistance: RunningResistance,
+    ) -> Self {
+        let params = VehicleParams {
+            preset: None,
+            mass_kg: wheelset.mass_kg,
+            wheel_radius_m: wheelset.radius_m,
+            gravity_m_s2: wheelset.gravity_m_s2,
+            cog_height_m: 0.0,
+            bogie_pivot_distance_m: 1.0,
+            length_m: wheelset.train_length_m,
+            axles: vec![AxleParams {
+                inertia_kg_m2: wheelset.inertia_kg_m2,
+                ..AxleParams::default()
+            }],
+        };
+        let mut v = Self {
+            resistance,
+            axles: 1,
+            radius: [0.0; MAX_AXLES],
+            inertia: [0.0; MAX_AXLES],
+            share: [0.0; MAX_AXLES],
+            transfer: [0.0; MAX_AXLES],
+            params,
+        };
+        v.radius[0] = wheelset.radius_m;
+        v.inertia[0] = wheelset.inertia_kg_m2;
+        v.share[0] = 1.0;
+        v.transfer[0] = 1.0;
+        v
+    }
+
+    /// n, the number of axles.
+    pub fn axles(&self) -> usize {
+        self.axles
+    }
+
+    /// r_i [m]: the true radius of axle `i`.
+    pub fn radius(&self, i: usize) -> f64 {
+        self.radius[i]
+    }
+
+    /// J_i [kg·m²].
+    pub fn inertia(&self, i: usize) -> f64 {
+        self.inertia[i]
+    }
+
+    /// w_i/Σw [–]: axle `i`'s share of the static load (and of the demand).
+    pub fn share(&self, i: usize) -> f64 {
+        self.share[i]
+    }
+
+    /// M [kg].
+    pub fn mass(&self) -> f64 {
+        self.params.mass_kg
+    }
+
+    /// M·g [N].
+    pub fn weight(&self) -> f64 {
+        self.params.mass_kg * self.params.gravity_m_s2
+    }
+
+    /// N_i [N] (SPEC §9): (M g cos θ)·w_i/Σw + ΔN_i, with the load ΔN =
+    /// M·d·h/L_p moved from the rear bogie to the front one at deceleration
+    /// `deceleration` = −v̇ [m/s²], shared equally by each bogie's axles.
+    pub fn normal_load(&self, i: usize, grade: Grade, deceleration: f64) -> f64 {
+        let p = &self.params;
+        let transferred = p.mass_kg * deceleration * p.cog_height_m / p.bogie_pivot_distance_m;
+        p.mass_kg * p.gravity_m_s2 * grade.cos * self.share[i] + transferred * self.transfer[i]
+    }
+
+    /// The forces at `state` under `input`.
+    pub fn forces(&self, state: &VehicleState, input: &VehicleInput) -> VehicleForces {
+        let mut f = VehicleForces {
+            running_resistance: self.resistance.force(state.speed),
+            curve_resistance: if state.speed > 0.0 {
+                input.curve_resistance
+            } else {
+                0.0
+            },
+            gravity: self.weight() * input.grade.sin,
+            ..VehicleForces::default()
+        };
+        let speed = state.speed.max(0.0);
+        for i in 0..self.axles {
+            let slip = state.speed - self.radius[i] * state.wheel_speeds[i];
+            let mu = input.axles[i].mu(slip, speed);
+            let normal = self.normal_load(i, input.grade, input.deceleration);
+            f.axles[i] = AxleForces {
+                mu,
+                normal_load: normal,
+                adhesion: mu * normal,
+            };
+        }
+        f
+    }
+
+    /// The state derivative (SPEC §9) at `state` under `input`, into `dx`.
+    ///
+    /// ẋ = v; M·v̇ = −Σ F_a,i − f − W − M·g·sin θ; J_i·ω̇_i = F_a,i·r_i − T_b,i.
+    /// A locked axle (ω_i = 0 with T_b,i ≥ F_a,i·r_i) stays locked; at v ≤ 0
+    /// nothing moves the vehicle.
+    pub fn derivative(&self, state: &VehicleState, input: &VehicleInput, dx: &mut VehicleState) {
+        let f = self.forces(state, input);
+        let mut adhesion = 0.0;
+        for a in &f.axles[..self.axles] {
+            adhesion += a.adhesion;
+        }
+        dx.position = state.speed.max(0.0);
+        dx.speed = if state.speed > 0.0 {
+            -(adhesion + f.running_resistance + f.curve_resistance + f.gravity) / self.mass()
+        } else {
+            0.0
+        };
+        for i in 0..self.axles {
+            let spin = f.axles[i].adhesion * self.radius[i] - input.brake_torques[i];
+            dx.wheel_speeds[i] = if state.wheel_speeds[i] <= 0.0 && spin <= 0.0 {
+                0.0 // locked: static brake torque holds the wheel
+            } else {
+                spin / self.inertia[i]
+            };
+        }
+    }
+
+    /// One classic RK4 step of `dt` [s], stages on the stack, then the
+    /// constraints (ω_i ≥ 0, v ≥ 0).
+    pub fn step(&self, state: &VehicleState, input: &VehicleInput, dt: f64) -> VehicleState {
+        let mut k1 = VehicleState::default();
+        let mut k2 = VehicleState::default();
+        let mut k3 = VehicleState::default();
+        let mut k4 = VehicleState::default();
+        self.derivative(state, input, &mut k1);
+        self.derivative(&state.axpy(0.5 * dt, &k1, self.axles), input, &mut k2);
+        self.derivative(&state.axpy(0.5 * dt, &k2, self.axles), input, &mut k3);
+        self.derivative(&state.axpy(dt, &k3, self.axles), input, &mut k4);
+        let combine =
+            |x: f64, a: f64, b: f64, c: f64, d: f64| x + dt / 6.0 * (a + 2.0 * b + 2.0 * c + d);
+        let mut next = VehicleState {
+            position: combine(
+                state.position,
+                k1.position,
+                k2.position,
+                k3.position,
+                k4.position,
+            ),
+            speed: combine(state.speed, k1.speed, k2.speed, k3.speed, k4.speed),
+            wheel_speeds: [0.0; MAX_AXLES],
+        };
+        for i in 0..self.axles {
+            next.wheel_speeds[i] = combine(
+                state.wheel_speeds[i],
+                k1.wheel_speeds[i],
+                k2.wheel_speeds[i],
+                k3.wheel_speeds[i],
+                k4.wheel_speeds[i],
+            )
+            .max(0.0);
+        }
+        next.speed = next.speed.max(0.0);
+        next
+    }
+}
+
+/// The vehicle's state: position x of the leading axle [m], speed v [m/s],
+/// and each axle's angular speed ω_i [rad/s] (the first n are used).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct VehicleState {
+    /// x [m]: position of the leading axle along the track.
+    pub position: f64,
+    /// v [m/s]: vehicle speed.
+    pub speed: f64,
+    /// ω_i [rad/s], never negative.
+    pub wheel_speeds: [f64; MAX_AXLES],
+}
+
+impl VehicleState {
+    /// v_s,i = v − r_i·ω_i [m/s] of axle `i` with true radius `radius` [m].
+    pub fn slip_velocity(&self, i: usize, radius: f64) -> f64 {
+        self.speed - radius * self.wheel_speeds[i]
+    }
+
+    fn axpy(&self, k: f64, d: &Self, axles: usize) -> Self {
+        let mut out = Self {
+            position: self.position + k * d.position,
+            speed: self.speed + k * d.speed,
+            wheel_speeds: [0.0; MAX_AXLES],
+        };
+        for i in 0..axles {
+            out.wheel_speeds[i] = self.wheel_speeds[i] + k * d.wheel_speeds[i];
+        }
+        out
+    }
+}
+
+/// What an axle's wheels run on during one plant step: the surface under
+/// it, and the adhesion gain of the cleaning effect (1: none), capped by
+/// the dry curve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AxleContact {
+    /// The rail surface under the axle.
+    pub surface: Surface,
+    /// 1 + g_max·(1 − e^(−q/q₀)) [–] (SPEC §9 "cleaning effect"); 1 off.
+    pub gain: f64,
+    /// The curve the gain may not lift μ above (the dry rail), when the
+    /// gain is above 1.
+    pub cap: Option<Surface>,
+}
+
+impl AxleContact {
+    /// The contact with `surface`, without cleaning.
+    pub fn plain(surface: Surface) -> Self {
+        Self {
+            surface,
+            gain: 1.0,
+            cap: None,
+        }
+    }
+
+    /// μ [–] at slip `slip` [m/s] and vehicle speed `speed` [m/s].
+    pub fn mu(&self, slip: f64, speed: f64) -> f64 {
+        let mu = self.surface.mu(slip, speed);
+        if self.gain == 1.0 {
+            return mu;
+        }
+        let lifted = mu * self.gain;
+        match self.cap {
+            Some(cap) => {
+                let limit = cap.mu(slip, speed).abs().max(mu.abs());
+                lifted.clamp(-limit, limit)
+            }
+            None => lifted,
+        }
+    }
+}
+
+/// The inputs held constant over one plant step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VehicleInput {
+    /// T_b,i [N·m]: applied brake torque of each axle, ≥ 0.
+    pub brake_torques: [f64; MAX_AXLES],
+    /// What each axle runs on.
+    pub axles: [AxleContact; MAX_AXLES],
+    /// W [N]: curve resistance of the car.
+    pub curve_resistance: f64,
+    /// The gradient under the car.
+    pub grade: Grade,
+    /// d = −v̇ [m/s²] of the previous plant step, for the load transfer
+    /// (the one-step lag avoids an algebraic loop: N_i depends on v̇, which
+    /// depends on N_i).
+    pub deceleration: f64,
+}
+
+/// The forces on one axle.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct AxleForces {
+    /// μ_i [–].
+    pub mu: f64,
+    /// N_i [N].
+    pub normal_load: f64,
+    /// F_a,i = μ_i·N_i [N].
+    pub adhesion: f64,
+}
+
+/// The forces of one evaluation, for logging and the momentum balance.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct VehicleForces {
+    /// Per axle (the first n).
+    pub axles: [AxleForces; MAX_AXLES],
+    /// f [N]: running resistance of the car.
+    pub running_resistance: f64,
+    /// W [N]: curve resistance.
+    pub curve_resistance: f64,
+    /// M·g·sin θ [N]: the gradient's pull (negative downhill).
+    pub gravity: f64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plant::{Plant, PlantInput, PlantState, WheelsetParams};
+    use crate::track::SurfaceModel;
+    use antislip_adhesion::Preset;
+
+    fn surface(preset: Preset) -> Surface {
+        Surface {
+            previous: None,
+            current: SurfaceModel::DoubleExponential(preset.curve()),
+            weight: 1.0,
+        }
+    }
+
+    fn input(vehicle: &Vehicle, torque: f64, preset: Preset) -> VehicleInput {
+        let mut brake_torques = [0.0; MAX_AXLES];
+        brake_torques[..vehicle.axles()].fill(torque);
+        VehicleInput {
+            brake_torques,
+            axles: [AxleContact::plain(surface(preset)); MAX_AXLES],
+            curve_resistance: 0.0,
+            grade: Grade::LEVEL,
+            deceleration: 0.0,
+        }
+    }
+
+    #[test]
+    fn one_axle_is_the_single_wheelset_bit_for_bit() {
+        let w = WheelsetParams::default();
+        let r = RunningResistance::default();
+        let plant = Plant {
+            wheelset: w,
+            resistance: r,
+        };
+        let vehicle = Vehicle::single_wheelset(&w, r);
+        let mut a = PlantState {
+            position: 0.0,
+            speed: 20.0,
+            wheel_speed: 39.0,
+        };
+        let mut b = VehicleState {
+            position: 0.0,
+            speed: 20.0,
+            ..VehicleState::default()
+        };
+        b.wheel_speeds[0] = 39.0;
+        let s = surface(Preset::Wet);
+        for k in 0..20_000 {
+            let torque = if k < 10_000 { 4000.0 } else { 2500.0 };
+            a = plant.step(
+                &a,
+                &PlantInput {
+                    brake_torque: torque,
+                    curve_resistance: 58.86,
+                    surface: &s,
+                },
+                1e-4,
+            );
+            let mut i = input(&vehicle, torque, Preset::Wet);
+            i.curve_resistance = 58.86;
+            b = vehicle.step(&b, &i, 1e-4);
+            assert_eq!(a.position, b.position, "step {k}");
+            assert_eq!(a.speed, b.speed, "step {k}");
+            assert_eq!(a.wheel_speed, b.wheel_speeds[0], "step {k}");
+        }
+    }
+
+    #[test]
+    fn the_normal_loads_sum_to_the_weight_and_transfer_as_the_closed_form() {
+        let v = Vehicle::new(VehiclePreset::Metro4.params(), RunningResistance::default())
+            .expect("valid");
+        let p = &v.params;
+        for grade in [0.0, -0.03, 0.04] {
+            let g = Grade::from_rise_over_run(grade);
+            for d in [0.0, 0.5, 1.2, 2.8] {
+                let loads: Vec<f64> = (0..4).map(|i| v.normal_load(i, g, d)).collect();
+                let total: f64 = loads.iter().sum();
+                let weight = p.mass_kg * p.gravity_m_s2 * g.cos;
+                assert!(
+                    (total - weight).abs() < 1e-9 * weight,
+                    "{grade} {d}: {total}"
+                );
+                // Front axles gain M·d·h/L_p / 2 each, rear axles lose it.
+                let shift = p.mass_kg * d * p.cog_height_m / p.bogie_pivot_distance_m / 2.0;
+                for (i, &n) in loads.iter().enumerate() {
+                    let expected = weight / 4.0 + if i < 2 { shift } else { -shift };
+                    assert!(
+                        (n - expected).abs() < 1e-9 * weight,
+                        "axle {i}: {n} vs {expected}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn momentum_and_each_axle_s_angular_momentum_balance() {
+        let mut params = VehiclePreset::Metro4.params();
+        params.axles[2].radius_error = -0.02;
+        let v = Vehicle::new(params, RunningResistance::default()).expect("valid");
+        let mut s = VehicleState {
+            speed: 22.0,
+            ..VehicleState::default()
+        };
+        for i in 0..4 {
+            s.wheel_speeds[i] = 22.0 / v.radius(i);
+        }
+        let dt = 1e-4;
+        let mut i = input(&v, 5000.0, Preset::Wet);
+        i.grade = Grade::from_rise_over_run(-0.03);
+        i.curve_resistance = 400.0;
+        let (v0, w0) = (s.speed, s.wheel_speeds);
+        // ∫ forces dt by the trapezoid rule over small steps, held input.
+        let mut impulse = 0.0;
+        let mut spin = [0.0; 4];
+        for _ in 0..5000 {
+            let before = v.forces(&s, &i);
+            let next = v.step(&s, &i, dt);
+            let after = v.forces(&next, &i);
+            let total = |f: &VehicleForces| {
+                f.axles[..4].iter().map(|a| a.adhesion).sum::<f64>()
+                    + f.running_resistance
+                    + f.curve_resistance
+                    + f.gravity
+            };
+            impulse += 0.5 * dt * (total(&before) + total(&after));
+            for (k, spin) in spin.iter_mut().enumerate() {
+                let torque = |f: &VehicleForces| f.axles[k].adhesion * v.radius(k) - 5000.0;
+                *spin += 0.5 * dt * (torque(&before) + torque(&after));
+            }
+            s = next;
+        }
+        let lhs = v.mass() * (s.speed - v0);
+        assert!(
+            (lhs + impulse).abs() < 1e-6 * impulse.abs(),
+            "{lhs} vs {}",
+            -impulse
+        );
+        for k in 0..4 {
+            let l = v.inertia(k) * (s.wheel_speeds[k] - w0[k]);
+            assert!(
+                (l - spin[k]).abs() < 1e-6 * spin[k].abs(),
+                "axle {k}: {l} vs {}",
+                spin[k]
+            );
+        }
+    }
+
+    #[test]
+    fn invalid_vehicles_name_the_field_and_range() {
+        let mut p = VehiclePreset::Metro4.params();
+        p.axles[1].offset_m = -1.0;
+        let e = Vehicle::new(p, RunningResistance::default()).unwrap_err();
+        assert_eq!(e.0, "axles[1].offset_m");
+        let mut p = VehiclePreset::Metro4.params();
+        p.axles = vec![AxleParams::default(); 9];
+        assert!(
+            Vehicle::new(p, RunningResistance::default())
+                .unwrap_err()
+                .1
+                .contains("1 to 8")
+        );
+        let mut p = VehiclePreset::Metro4.params();
+        p.axles[3].radius_error = 0.5;
+        assert_eq!(
+            Vehicle::new(p, RunningResistance::default()).unwrap_err().0,
+            "axles[3].radius_error"
+        );
+        let mut p = VehiclePreset::Metro4.params();
+        p.mass_kg = f64::NAN;
+        assert_eq!(
+            Vehicle::new(p, RunningResistance::default()).unwrap_err().0,
+            "mass_kg"
+        );
+    }
+}
