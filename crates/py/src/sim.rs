@@ -148,21 +148,28 @@ impl PyScenario {
     fn with_changes(&self, changes: &Bound<'_, PyDict>) -> Result<Self> {
         let mut overrides = Vec::with_capacity(changes.len());
         for (key, value) in changes.iter() {
+            let key_repr = key.repr()?.to_string();
             let key: String = key.extract().map_err(|_| {
                 Error::config(
                     "",
                     "change keys must be strings such as \"controller.period_s\"",
                 )
             })?;
-            let label = format!("with_changes({{{:?}: {}}})", key, value.repr()?);
+            let label = format!("with_changes({{{}: {}}})", key_repr, value.repr()?);
             let value = if value.is_none() {
                 None
             } else {
                 Some(to_toml(&value, &key)?)
             };
-            let path = key
-                .parse::<KeyPath>()
-                .map_err(|message| Error::config(&key, message))?;
+            let path = key.parse::<KeyPath>().map_err(|message| {
+                Error::from(ScenarioError {
+                    file: self.0.file().to_owned(),
+                    location: None,
+                    path: key.clone(),
+                    message,
+                    via: Some(label.clone()),
+                })
+            })?;
             overrides.push(Override {
                 key: path,
                 value,

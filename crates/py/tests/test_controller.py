@@ -149,9 +149,9 @@ def test_gain_checks_and_tuning() -> None:
     assert any("(48)" in w for w in warnings)
     assert antislip.gain_warnings({"stsmc": {"k1_sqrt_m_per_s": 100.0, "k2_m_s3": 1000.0}}) == []
     t = antislip.tune_stsmc(100.0, 1e-3)
-    assert t["levant"]["k1"] == 15.0 and t["levant"]["k2"] == pytest.approx(110.0)
+    assert t["levant"]["k1_sqrt_m_per_s"] == 15.0 and t["levant"]["k2_m_s3"] == pytest.approx(110.0)
     assert not t["levant_meets_condition_48"]
-    assert t["condition_48"]["k2"] > antislip.condition_48(t["condition_48"]["k1"], 100.0)
+    assert t["condition_48"]["k2_m_s3"] > antislip.condition_48(t["condition_48"]["k1_sqrt_m_per_s"], 100.0)
     with pytest.raises(antislip.ParameterError):
         antislip.tune_stsmc(-1.0, 1e-3)
 

@@ -43,7 +43,7 @@ BAD_FILES = [
     (GOOD.replace("duration_s = 0.2", "duration_s = -1.0"), "simulation.duration_s", 4, ["> 0"]),
     (GOOD.replace('"dry"', '"gravel"'), "track.surface[0].preset", None, ["unknown preset", "dry"]),
     (GOOD + "[controller]\nperiod_s = 0.00015\n", "controller.period_s", 9, ["multiple"]),
-    (GOOD + "[estimator.rls]\nforgetting = 2.0\n", "estimator", None, ["rls.forgetting", "(0, 1]"]),
+    (GOOD + "[estimator.rls]\nforgetting = 2.0\n", "estimator.rls.forgetting", 9, ["rls.forgetting", "(0, 1]"]),
     ("", "", None, ["empty"]),
     ("[simulation]\nduration_s = 1.0\n", "track.surface", None, ["at least one"]),
 ]
@@ -104,6 +104,9 @@ def test_bad_changes(short: antislip.Scenario) -> None:
     with pytest.raises(antislip.ScenarioError) as info:
         short.with_changes({"controller.kind": "pid"})
     assert info.value.path == "controller.kind"
+    # The error names the change, not a line of the file that does not hold it.
+    assert info.value.line is None and info.value.via == "with_changes({'controller.kind': 'pid'})"
+    assert str(info.value).startswith(f"{short.file}: with_changes({{'controller.kind': 'pid'}}): field `controller.kind`")
     with pytest.raises(antislip.ConfigError):
         short.with_changes({3: 1})  # type: ignore[dict-item]
     with pytest.raises(KeyError):

@@ -1,7 +1,9 @@
 #![forbid(unsafe_code)]
 #![doc = include_str!("../README.md")]
 
+mod cleaning;
 mod document;
+mod faults;
 mod metrics;
 mod plant;
 mod record;
@@ -11,7 +13,9 @@ mod sensors;
 mod track;
 mod vehicle;
 
+pub use cleaning::{CleaningConfig, RailCleaning};
 pub use document::{KeyPath, KeySegment, Override};
+pub use faults::{DropoutMode, Fault, Faults};
 pub use metrics::{Convergence, FitError, Metrics};
 pub use plant::{Forces, Plant, PlantInput, PlantState, RunningResistance, WheelsetParams};
 pub use record::{

@@ -57,16 +57,22 @@ pub struct RunningResistance {
 
 impl Default for RunningResistance {
     fn default() -> Self {
-        let share = 8000.0 / 390_000.0;
+        Self::osrd_commuter_share(8000.0)
+    }
+}
+
+impl RunningResistance {
+    /// The OSRD commuter train (390 t: A = 3003 N, B = 129.2 N/(m/s),
+    /// C = 8.59 N/(m/s)², REFERENCES.md) scaled by mass to `mass_kg` [kg].
+    pub fn osrd_commuter_share(mass_kg: f64) -> Self {
+        let share = mass_kg / 390_000.0;
         Self {
             constant_n: 3003.0 * share,
             linear_n_per_m_s: 129.2 * share,
             quadratic_n_per_m2_s2: 8.59 * share,
         }
     }
-}
 
-impl RunningResistance {
     /// f(v) [N] at vehicle speed `speed` [m/s]; 0 at and below standstill,
     /// so it never pushes the vehicle backwards.
     pub fn force(&self, speed: f64) -> f64 {

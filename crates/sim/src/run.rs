@@ -145,6 +145,9 @@ impl<'a> Simulation<'a> {
         match self.scenario.demand {
             Demand::Maximum => self.scenario.settings.controller.torque_max,
             Demand::Torque(t) => t,
+            Demand::Force(force) => {
+                force * w.radius_m + w.inertia_kg_m2 * (force / w.mass_kg) / w.radius_m
+            }
             Demand::Deceleration(a) => {
                 let force = w.mass_kg * a - self.plant.resistance.force(speed) - curve;
                 (force * w.radius_m + w.inertia_kg_m2 * a / w.radius_m).max(0.0)

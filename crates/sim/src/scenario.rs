@@ -12,10 +12,16 @@ use antislip_controller::ControllerConfig;
 use antislip_estimator::EstimatorConfig;
 use serde::{Deserialize, Serialize};
 
+use crate::cleaning::CleaningConfig;
 use crate::document::{self, KeyPath, Override};
+use crate::faults::{Fault, Faults};
 use crate::plant::{RunningResistance, WheelsetParams};
 use crate::sensors::{ActuatorConfig, SensorConfig};
-use crate::track::{CurveSegment, Start, SurfaceModel, SurfaceSegment, Track, Transition};
+use crate::track::{
+    CurveSegment, GradientSegment, Start, SurfaceModel, SurfaceSegment, Track, Transition,
+};
+use crate::vehicle::{Vehicle, VehicleParams};
+use antislip_reference_speed::ReferenceSpeedConfig;
 
 /// A scenario file that cannot be used, with where and what to change.
 #[derive(Debug, Clone, PartialEq)]
@@ -100,6 +106,22 @@ pub struct RawScenario {
     /// The brake controller.
     #[serde(default)]
     pub controller: ControllerConfig<f64>,
+    /// The vehicle (SPEC §9): several axles on one body. Without it the
+    /// vehicle is the paper's single wheelset of `[wheelset]`.
+    #[serde(default)]
+    pub vehicle: Option<VehicleParams>,
+    /// The reference-speed estimator (SPEC §10) that gives every axle's
+    /// anti-slip unit the vehicle speed. Without it the units get the
+    /// measured vehicle speed of `[sensors]` (the paper's assumption:
+    /// "ideal").
+    #[serde(default)]
+    pub speed_estimator: Option<ReferenceSpeedConfig<f64>>,
+    /// The adhesion recovery along the car (SPEC §9); off by default.
+    #[serde(default)]
+    pub cleaning: CleaningConfig,
+    /// Sensor faults, each with its start time (SPEC §10).
+    #[serde(default)]
+    pub faults: Vec<Fault>,
 }
 
 /// Where the slip reference comes from.
@@ -220,10 +242,16 @@ pub enum DemandSettings {
         /// Demanded deceleration [m/s²], > 0.
         deceleration_m_s2: f64,
     },
-    /// A constant brake torque [N·m].
+    /// A constant brake torque on every axle [N·m].
     Torque {
         /// Demanded torque [N·m], ≥ 0.
         torque_n_m: f64,
+    },
+    /// A brake force of the whole vehicle at the rails [N], shared among
+    /// the axles by their static loads.
+    Force {
+        /// Demanded force [N], ≥ 0.
+        force_n: f64,
     },
 }
 
@@ -237,6 +265,19 @@ pub struct RawTrack {
     /// Curves.
     #[serde(default)]
     pub curve: Vec<RawCurve>,
+    /// Gradients by position; level before the first.
+    #[serde(default)]
+    pub gradient: Vec<RawGradient>,
+}
+
+/// One stretch of constant gradient as written.
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawGradient {
+    /// Where it begins [m].
+    pub start_m: f64,
+    /// Rise over run (tan θ) [–], positive uphill: a 3 % downhill is −0.03.
+    pub grade: f64,
 }
 
 /// One surface segment as written: a start (`start_s` or `start_m`) and one
@@ -303,8 +344,10 @@ pub enum Demand {
     Maximum,
     /// A deceleration [m/s²].
     Deceleration(f64),
-    /// A torque [N·m].
+    /// A torque on every axle [N·m].
     Torque(f64),
+    /// A force of the vehicle [N].
+    Force(f64),
 }
 
 /// Where a scenario's document came from.
@@ -327,6 +370,9 @@ pub struct Scenario {
     pub(crate) settings: RawScenario,
     pub(crate) track: Track,
     pub(crate) demand: Demand,
+    pub(crate) vehicle: Vehicle,
+    pub(crate) faults: Faults,
+    pub(crate) nominal: NominalGiven,
     document: toml::Table,
     origin: Origin,
     overrides: Vec<Override>,
@@ -487,12 +533,15 @@ impl Scenario {
         }
         check_tables(&document, &place)?;
         let mut settings = deserialize(&document, &place)?;
-        resolve_nominal_models(&mut settings, &document);
-        let (track, demand) = validate(&settings, &place)?;
+        let nominal = resolve_defaults(&mut settings, &document);
+        let (track, demand, vehicle, faults) = validate(&settings, &place)?;
         Ok(Self {
             settings,
             track,
             demand,
+            vehicle,
+            faults,
+            nominal,
             document,
             origin,
             overrides,
@@ -539,6 +588,23 @@ impl Scenario {
     /// The validated demand.
     pub fn demand(&self) -> Demand {
         self.demand
+    }
+
+    /// The validated vehicle (the single wheelset when the scenario has no
+    /// `[vehicle]`).
+    pub fn vehicle(&self) -> &Vehicle {
+        &self.vehicle
+    }
+
+    /// The sensor faults.
+    pub fn faults(&self) -> &Faults {
+        &self.faults
+    }
+
+    /// Whether the document sets the nominal models itself (the rest follow
+    /// each axle).
+    pub(crate) fn nominal_given(&self) -> NominalGiven {
+        self.nominal
     }
 
     /// The controller's configuration, nominal model resolved.
@@ -589,16 +655,67 @@ impl Scenario {
     }
 }
 
-/// The nominal models of the controller and the measurement default to the
-/// plant's own parameters (and the measurement period to the estimation
-/// period) unless the document sets them: set them explicitly to study a
-/// model mismatch.
-fn resolve_nominal_models(raw: &mut RawScenario, document: &toml::Table) {
+/// Which parts of the nominal axle model the document sets itself (the
+/// rest follows each axle of the vehicle).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub(crate) struct NominalGiven {
+    pub controller_mass: bool,
+    pub controller_inertia: bool,
+    pub controller_radius: bool,
+    pub measurement_mass: bool,
+    pub measurement_inertia: bool,
+    pub measurement_radius: bool,
+    pub measurement_gravity: bool,
+}
+
+/// Resolves the defaults that depend on other settings. The nominal models
+/// of the controller and the measurement default to the plant's own
+/// parameters (and the measurement period to the estimation period) unless
+/// the document sets them: set them explicitly to study a model mismatch.
+/// A vehicle's running resistance defaults to the OSRD commuter train scaled
+/// to its mass; the reference-speed estimator's period and axle count follow
+/// the controller and the vehicle.
+fn resolve_defaults(raw: &mut RawScenario, document: &toml::Table) -> NominalGiven {
     let given = |path: &str| {
         path.parse::<KeyPath>()
             .ok()
             .is_some_and(|p| document::get(document, &p).is_some())
     };
+    let nominal = NominalGiven {
+        controller_mass: given("controller.plant.mass_kg"),
+        controller_inertia: given("controller.plant.inertia_kg_m2"),
+        controller_radius: given("controller.plant.radius_m"),
+        measurement_mass: given("estimator.measurement.mass"),
+        measurement_inertia: given("estimator.measurement.inertia"),
+        measurement_radius: given("estimator.measurement.radius"),
+        measurement_gravity: given("estimator.measurement.gravity"),
+    };
+    if let Some(vehicle) = &raw.vehicle {
+        if !given("resistance") {
+            raw.resistance = RunningResistance::osrd_commuter_share(vehicle.mass_kg);
+        }
+        if let Some(speed) = &mut raw.speed_estimator {
+            if !given("speed_estimator.axle_count") {
+                speed.axle_count = vehicle.axles.len();
+            }
+        }
+    } else if let Some(speed) = &mut raw.speed_estimator
+        && !given("speed_estimator.axle_count")
+    {
+        speed.axle_count = 1;
+    }
+    if let Some(speed) = &mut raw.speed_estimator
+        && !given("speed_estimator.period_s")
+    {
+        speed.period_s = raw.controller.period;
+    }
+    resolve_nominal_models(raw, &given);
+    nominal
+}
+
+/// The single wheelset's nominal models (the vehicle's follow each axle at
+/// run time, see `NominalGiven`).
+fn resolve_nominal_models(raw: &mut RawScenario, given: &dyn Fn(&str) -> bool) {
     let w = raw.wheelset;
     let plant = &mut raw.controller.plant;
     if !given("controller.plant.mass_kg") {
@@ -670,6 +787,7 @@ fn deserialize(document: &toml::Table, place: &Place<'_>) -> Result<RawScenario,
             if let Some(key) = message
                 .strip_prefix("unknown field `")
                 .and_then(|rest| rest.split('`').next())
+                .filter(|key| path.rsplit('.').next() != Some(key))
             {
                 path = if path.is_empty() {
                     key.to_owned()
@@ -760,8 +878,12 @@ fn controller_path(e: &antislip_controller::ConfigError) -> String {
     }
 }
 
-/// Checks every value and builds the track and the demand.
-fn validate(raw: &RawScenario, place: &Place<'_>) -> Result<(Track, Demand), ScenarioError> {
+/// Checks every value and builds the track, the demand, the vehicle and
+/// the faults.
+fn validate(
+    raw: &RawScenario,
+    place: &Place<'_>,
+) -> Result<(Track, Demand, Vehicle, Faults), ScenarioError> {
     let fail = |(p, m): Invalid| place.at(&p, m);
     validate_numbers(raw).map_err(fail)?;
     let track = build_track(raw).map_err(fail)?;
@@ -771,6 +893,7 @@ fn validate(raw: &RawScenario, place: &Place<'_>) -> Result<(Track, Demand), Sce
             Demand::Deceleration(deceleration_m_s2)
         }
         DemandSettings::Torque { torque_n_m } => Demand::Torque(torque_n_m),
+        DemandSettings::Force { force_n } => Demand::Force(force_n),
     };
     // The estimator and controller validate their own configs.
     check(
@@ -786,7 +909,58 @@ fn validate(raw: &RawScenario, place: &Place<'_>) -> Result<(Track, Demand), Sce
         .map_err(|e| place.at(&estimator_path(&e), e.to_string()))?;
     antislip_controller::Controller::new(raw.controller)
         .map_err(|e| place.at(&controller_path(&e), e.to_string()))?;
-    Ok((track, demand))
+    let vehicle = match &raw.vehicle {
+        None => Vehicle::single_wheelset(&raw.wheelset, raw.resistance),
+        Some(params) => {
+            if place
+                .text
+                .is_some_and(|t| document::locate(t, "wheelset").is_some())
+            {
+                return Err(place.at(
+                    "wheelset",
+                    "give either [wheelset] (the paper's single wheelset) or [vehicle] (a car with axles), not both".into(),
+                ));
+            }
+            Vehicle::new(params.clone(), raw.resistance)
+                .map_err(|(p, m)| place.at(&format!("vehicle.{p}"), m))?
+        }
+    };
+    for (i, fault) in raw.faults.iter().enumerate() {
+        fault
+            .validate(vehicle.axles())
+            .map_err(|(p, m)| place.at(&format!("faults[{i}].{p}"), m))?;
+    }
+    if let Some(speed) = &raw.speed_estimator {
+        check(
+            speed.axle_count == vehicle.axles(),
+            "speed_estimator.axle_count",
+            || {
+                format!(
+                    "{} axles, but the vehicle has {}: leave it out (it follows the vehicle)",
+                    speed.axle_count,
+                    vehicle.axles()
+                )
+            },
+        )
+        .map_err(fail)?;
+        antislip_reference_speed::ReferenceSpeed::new(*speed)
+            .map_err(|e| place.at(&reference_speed_path(&e), e.to_string()))?;
+    }
+    raw.cleaning
+        .validate()
+        .map_err(|(p, m)| place.at(&format!("cleaning.{p}"), m))?;
+    Ok((track, demand, vehicle, Faults::new(raw.faults.clone())))
+}
+
+/// The field path of a reference-speed configuration error.
+fn reference_speed_path(e: &antislip_reference_speed::ConfigError) -> String {
+    use antislip_reference_speed::ConfigError as E;
+    match e {
+        E::NotFinite { parameter }
+        | E::OutOfRange { parameter, .. }
+        | E::UnknownName { parameter, .. } => format!("speed_estimator.{parameter}"),
+        _ => "speed_estimator".into(),
+    }
 }
 
 type Invalid = (String, String);
@@ -905,6 +1079,7 @@ fn validate_numbers(raw: &RawScenario) -> Result<(), Invalid> {
             )?;
         }
         DemandSettings::Torque { torque_n_m } => non_negative("demand.torque_n_m", torque_n_m)?,
+        DemandSettings::Force { force_n } => non_negative("demand.force_n", force_n)?,
     }
 
     let se = &raw.sensors;
@@ -1133,5 +1308,35 @@ fn build_track(raw: &RawScenario) -> Result<Track, Invalid> {
             length_m: c.length_m,
         });
     }
-    Ok(Track { surfaces, curves })
+    let mut gradients: Vec<GradientSegment> = Vec::new();
+    for (i, g) in raw.track.gradient.iter().enumerate() {
+        let path = format!("track.gradient[{i}]");
+        check(g.start_m.is_finite(), &format!("{path}.start_m"), || {
+            "must be finite".into()
+        })?;
+        check(
+            g.grade.is_finite() && g.grade.abs() <= 0.1,
+            &format!("{path}.grade"),
+            || {
+                format!(
+                    "{} is out of range: a gradient is rise over run in [-0.1, 0.1] (metros run at most about 0.04–0.06)",
+                    g.grade
+                )
+            },
+        )?;
+        if let Some(prev) = gradients.last() {
+            check(g.start_m > prev.start_m, &format!("{path}.start_m"), || {
+                "gradients must start in order, each after the previous one".into()
+            })?;
+        }
+        gradients.push(GradientSegment {
+            start_m: g.start_m,
+            grade: g.grade,
+        });
+    }
+    Ok(Track {
+        surfaces,
+        curves,
+        gradients,
+    })
 }

@@ -172,14 +172,25 @@ impl AdhesionCurve<f64> for FrozenSurface<'_> {
     }
 }
 
+/// A stretch of constant gradient, from a position to the next stretch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GradientSegment {
+    /// Where it begins [m].
+    pub start_m: f64,
+    /// Rise over run (tan θ) [–], positive uphill.
+    pub grade: f64,
+}
+
 /// The validated track: surface segments in order (the first starts at
-/// time 0) and curves.
+/// time 0), curves, and gradients by position.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Track {
     /// Surface segments, in the order they begin.
     pub surfaces: Vec<SurfaceSegment>,
     /// Curves, in the order they begin.
     pub curves: Vec<CurveSegment>,
+    /// Gradients, in the order they begin; level before the first.
+    pub gradients: Vec<GradientSegment>,
 }
 
 /// What the track looks like to the train at one instant.
@@ -195,11 +206,17 @@ pub struct TrackState {
     pub curve_resistance: f64,
 }
 
+/// Which surface segment one point of the train (an axle) has reached.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct SurfaceCursor {
+    segment: usize,
+}
+
 /// The run-time tracker of which segment and curve the train is on. Curves
 /// that start at a time are entered at the position the train has then.
 #[derive(Debug, Clone)]
 pub struct TrackCursor {
-    segment: usize,
+    surfaces: SurfaceCursor,
     /// Where the head entered each curve [m], once it has.
     curve_entries: Vec<Option<f64>>,
     /// The curve that acts now (the one entered last, until the tail leaves it).
@@ -219,10 +236,51 @@ impl TrackCursor {
 }
 
 impl Track {
+    /// The gradient [–] (rise over run, positive uphill) at position `x` [m]:
+    /// that of the last stretch begun at or before `x`, level before any.
+    pub fn grade_at(&self, x: f64) -> f64 {
+        let n = self.gradients.partition_point(|g| g.start_m <= x);
+        n.checked_sub(1).map_or(0.0, |i| self.gradients[i].grade)
+    }
+
+    /// The surface segment that applies at time `t` [s] and position `x`
+    /// [m] on its own (for an axle at its own position), without the
+    /// curve bookkeeping of [`Track::state`].
+    pub fn surface_at(&self, cursor: &mut SurfaceCursor, t: f64, x: f64) -> (usize, Surface) {
+        while cursor.segment + 1 < self.surfaces.len()
+            && self.surfaces[cursor.segment + 1].start.reached(t, x)
+        {
+            cursor.segment += 1;
+        }
+        (cursor.segment, self.blend(cursor.segment, t, x))
+    }
+
+    /// The surface of segment `i` at `t`, `x`, blended with the previous
+    /// one while its transition runs.
+    fn blend(&self, i: usize, t: f64, x: f64) -> Surface {
+        let seg = &self.surfaces[i];
+        match seg.transition {
+            Some(tr) if i > 0 => {
+                let progress = seg.start.progress(t, x).max(0.0);
+                let weight = 1.0 - Real::exp(-progress / tr.constant);
+                Surface {
+                    previous: Some(self.surfaces[i - 1].model),
+                    current: seg.model,
+                    weight,
+                }
+            }
+            _ => Surface {
+                previous: None,
+                current: seg.model,
+                weight: 1.0,
+            },
+        }
+    }
+
     /// A tracker at the start of the track.
     pub fn cursor(&self) -> TrackCursor {
         TrackCursor {
-            segment: 0,
+            surfaces: SurfaceCursor::default(),
             curve_entries: vec![None; self.curves.len()],
             acting: None,
             warnings: Vec::new(),
@@ -250,28 +308,7 @@ impl Track {
         train_length_m: f64,
         weight_n: f64,
     ) -> TrackState {
-        while cursor.segment + 1 < self.surfaces.len()
-            && self.surfaces[cursor.segment + 1].start.reached(t, x)
-        {
-            cursor.segment += 1;
-        }
-        let seg = &self.surfaces[cursor.segment];
-        let surface = match (seg.transition, cursor.segment) {
-            (Some(tr), i) if i > 0 => {
-                let progress = seg.start.progress(t, x).max(0.0);
-                let weight = 1.0 - Real::exp(-progress / tr.constant);
-                Surface {
-                    previous: Some(self.surfaces[i - 1].model),
-                    current: seg.model,
-                    weight,
-                }
-            }
-            _ => Surface {
-                previous: None,
-                current: seg.model,
-                weight: 1.0,
-            },
-        };
+        let (_, surface) = self.surface_at(&mut cursor.surfaces, t, x);
         for (i, curve) in self.curves.iter().enumerate() {
             if cursor.curve_entries[i].is_some() || !curve.start.reached(t, x) {
                 continue;
@@ -309,7 +346,7 @@ impl Track {
             }
         }
         TrackState {
-            segment: cursor.segment,
+            segment: cursor.surfaces.segment,
             surface,
             curve_radius,
             curve_resistance: resistance,
