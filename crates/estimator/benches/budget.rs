@@ -106,6 +106,15 @@ fn jobs() -> Vec<Job> {
                     black_box(mu_15000(&dry, &xs));
                 }),
             ));
+            // The scalar reference first, then the search (8 trials in
+            // lanes), so that the summary can print their ratio.
+            let mut de = DifferentialEvolution::<$t>::new(DeConfig::paper()).expect("valid");
+            jobs.push((
+                format!("de_paper_scalar/{}", $name),
+                Box::new(move || {
+                    black_box(de.search_scalar(black_box(&dry)));
+                }),
+            ));
             let mut de = DifferentialEvolution::<$t>::new(DeConfig::paper()).expect("valid");
             jobs.push((
                 format!("de_paper/{}", $name),
@@ -113,16 +122,27 @@ fn jobs() -> Vec<Job> {
                     black_box(de.search(black_box(&dry)));
                 }),
             ));
-            let mut fast = DifferentialEvolution::<$t>::new(DeConfig::fast()).expect("valid");
-            let curves = drifting::<$t>();
-            let mut k = 0;
-            jobs.push((
-                format!("de_fast_drifting/{}", $name),
-                Box::new(move || {
-                    k = (k + 1) % curves.len();
-                    black_box(fast.search(black_box(&curves[k])));
-                }),
-            ));
+            for scalar in [true, false] {
+                let mut fast = DifferentialEvolution::<$t>::new(DeConfig::fast()).expect("valid");
+                let curves = drifting::<$t>();
+                let mut k = 0;
+                jobs.push((
+                    format!(
+                        "de_fast_drifting{}/{}",
+                        if scalar { "_scalar" } else { "" },
+                        $name
+                    ),
+                    Box::new(move || {
+                        k = (k + 1) % curves.len();
+                        let curve = black_box(&curves[k]);
+                        black_box(if scalar {
+                            fast.search_scalar(curve)
+                        } else {
+                            fast.search(curve)
+                        });
+                    }),
+                ));
+            }
             let mut golden = GoldenSection::<$t>::new(BracketConfig::default()).expect("valid");
             jobs.push((
                 format!("golden/{}", $name),
@@ -265,6 +285,8 @@ fn main() {
     }
     println!("\n{:<34} {:>12} {:>14}", "benchmark", "time", "of 400 ms");
     let mut bare = [0.0_f64; 2];
+    // (prefix, precision, time) of each `*_scalar` benchmark.
+    let mut scalar: Vec<(String, usize, f64)> = Vec::new();
     for (name, job) in &mut jobs {
         if !selected(name) {
             continue;
@@ -273,16 +295,24 @@ fn main() {
         if name.starts_with("mu_15000") {
             bare[usize::from(name.ends_with("f32"))] = t;
         }
-        let ratio = if name.starts_with("de_paper") {
-            let b = bare[usize::from(name.ends_with("f32"))];
-            if b > 0.0 {
-                format!("  ({:.2}× the bare μ cost)", t / b)
-            } else {
-                String::new()
-            }
+        let precision = usize::from(name.ends_with("f32"));
+        if let Some(kind) = name.strip_suffix(if precision == 1 {
+            "_scalar/f32"
         } else {
-            String::new()
-        };
+            "_scalar/f64"
+        }) {
+            scalar.push((format!("{kind}/"), precision, t));
+        }
+        let mut ratio = String::new();
+        if name.starts_with("de_paper") && bare[precision] > 0.0 {
+            ratio = format!("  ({:.2}× the bare μ cost)", t / bare[precision]);
+        }
+        if let Some(&(_, _, s)) = scalar
+            .iter()
+            .find(|(kind, p, _)| name.starts_with(kind.as_str()) && *p == precision)
+        {
+            ratio.push_str(&format!("  ({:.2}× faster than the scalar path)", s / t));
+        }
         println!(
             "{name:<34} {:>9.1} ns {:>13.2e}{ratio}",
             t * 1e9,

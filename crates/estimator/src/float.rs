@@ -2,21 +2,31 @@
 //! MCU agree bit for bit) plus the arithmetic traits nalgebra's static
 //! matrices need. Implemented for `f32` and `f64` by a blanket impl.
 
-use antislip_adhesion::Real;
+use antislip_adhesion::{LaneExp, Real};
 use nalgebra::{ClosedAddAssign, ClosedDivAssign, ClosedMulAssign, ClosedSubAssign, Scalar};
 use num_traits::{One, Zero};
 
-/// A [`Real`] that nalgebra can put in an `SMatrix`: `f32` or `f64`.
+/// A [`Real`] that nalgebra can put in an `SMatrix`, and whose e^x runs on
+/// several lanes at once ([`LaneExp`]): `f32` or `f64`.
 ///
 /// Blanket-implemented; name it in bounds instead of spelling out nalgebra's
 /// traits.
 pub trait Float:
-    Real + Scalar + Zero + One + ClosedAddAssign + ClosedSubAssign + ClosedMulAssign + ClosedDivAssign
+    Real
+    + LaneExp
+    + Scalar
+    + Zero
+    + One
+    + ClosedAddAssign
+    + ClosedSubAssign
+    + ClosedMulAssign
+    + ClosedDivAssign
 {
 }
 
 impl<T> Float for T where
     T: Real
+        + LaneExp
         + Scalar
         + Zero
         + One

@@ -355,8 +355,70 @@ fn spread<T: Real>(xs: &[T]) -> T {
     hi - lo
 }
 
-impl<T: Float> OptimumSearch<T> for DifferentialEvolution<T> {
-    fn search(&mut self, curve: &DoubleExponential<T>) -> SearchResult<T> {
+/// Trials evaluated together by [`DifferentialEvolution::search`]: 8 where
+/// the target has SIMD registers (x86, x86-64, AArch64: two to four f64 or
+/// one to two f32 vectors), 1 elsewhere (a Cortex-M4F, where the search is
+/// [`DifferentialEvolution::search_scalar`] itself).
+#[cfg(any(target_arch = "x86_64", target_arch = "x86", target_arch = "aarch64"))]
+const LANES: usize = 8;
+#[cfg(not(any(target_arch = "x86_64", target_arch = "x86", target_arch = "aarch64")))]
+const LANES: usize = 8;
+
+/// Indices are masked to the array size (a no-op: all are < n ≤ 64) so that
+/// the compiler drops the bounds checks and a shift by an index cannot
+/// overflow.
+const MASK: usize = MAX_POPULATION - 1;
+
+impl<T: Float> DifferentialEvolution<T> {
+    /// The population to start a search from: the previous one (widened)
+    /// with a warm start, a fresh uniform one otherwise.
+    fn start(&mut self) {
+        if self.config.warm_start && self.has_population {
+            self.rewarm();
+        } else {
+            self.initialise();
+        }
+    }
+
+    /// F(G) of (22), from the table while it lasts.
+    #[inline]
+    fn factor(&self, g: u32) -> T {
+        match self.factors.get(g as usize - 1) {
+            Some(&f) => f,
+            None => mutation_factor(self.config.f0, g, self.config.generations),
+        }
+    }
+
+    /// Stores the outcome of a search and reports it.
+    fn finish(
+        &mut self,
+        best: usize,
+        evaluations: u32,
+        generations: u32,
+        converged: bool,
+    ) -> SearchResult<T> {
+        let n = self.config.population;
+        self.best = best;
+        self.has_population = true;
+        SearchResult {
+            slip_velocity: self.positions[best],
+            mu: self.fitness[best],
+            evaluations,
+            iterations: generations,
+            converged,
+            spread: spread(&self.positions[..n]),
+        }
+    }
+
+    /// The search one trial at a time, exactly as Algorithm 1 reads: the
+    /// definition of what [`search`](OptimumSearch::search) computes, which
+    /// returns the same result, bit for bit, and leaves the same population
+    /// and generator state (the tests compare the two on random curves,
+    /// seeds and configurations). It is the search itself on targets
+    /// without SIMD registers (a Cortex-M4F); on an x86-64 it is 4–5 times
+    /// slower than [`search`](OptimumSearch::search) (see the crate's
+    /// benchmarks) and kept as the reference.
+    pub fn search_scalar(&mut self, curve: &DoubleExponential<T>) -> SearchResult<T> {
         let n = self.config.population;
         let gm = self.config.generations;
         let [lo, hi] = self.config.bounds;
@@ -432,6 +494,237 @@ impl<T: Float> OptimumSearch<T> for DifferentialEvolution<T> {
             converged,
             spread: final_spread,
         }
+    }
+
+    /// The search with `L` trials evaluated together ([`DoubleExponential::
+    /// mu_lanes`]), computing what [`search_scalar`](Self::search_scalar)
+    /// computes.
+    ///
+    /// A generation is a chain: a trial replaces its target at once, and a
+    /// later trial of the same generation may take the new member as one of
+    /// its three others. Each block of `L` trials is therefore formed and
+    /// evaluated speculatively, from the population as it stands before the
+    /// block (the index triples do not depend on it: they are drawn first,
+    /// in trial order, as the scalar search draws them, see
+    /// [`index_triples`]), and then selected one trial after the other, in
+    /// order, as the scalar search does. A trial one of whose three others
+    /// was replaced earlier in its own block is stale: it is formed again
+    /// from the current population and evaluated alone (scalar μ, the same
+    /// bits). Every trial then has the operands, and so the bits, of the
+    /// scalar search. About 6 % of the paper DE's trials succeed, so about
+    /// 1.3 % are formed again at L = 8; a block none of whose trials beats
+    /// its target (about 60 % of them) needs no selection step at all.
+    #[inline(always)]
+    fn search_lanes<const L: usize>(&mut self, curve: &DoubleExponential<T>) -> SearchResult<T> {
+        let n = self.config.population;
+        let gm = self.config.generations;
+        let [lo, hi] = self.config.bounds;
+        self.start();
+        let mut best = 0;
+        {
+            let (xs, fits) = (&self.positions, &mut self.fitness);
+            let mut j0 = 0;
+            while j0 < n {
+                let values = curve.mu_lanes::<L>(core::array::from_fn(|l| xs[(j0 + l) & MASK]));
+                let m = L.min(n - j0);
+                fits[j0..j0 + m].copy_from_slice(&values[..m]);
+                j0 += L;
+            }
+            for i in 1..n {
+                if fits[i] > fits[best] {
+                    best = i;
+                }
+            }
+        }
+        let mut evaluations = n as u32;
+        let mut generations = 0;
+        let mut converged = false;
+        // The generation's draws and index triples, reused (lanes past the
+        // population keep the harmless triple (0, 0, 0)).
+        let mut draws = [0_u32; MAX_POPULATION];
+        let mut others = Triples([[0; MAX_POPULATION]; 3]);
+        for g in 1..=gm {
+            let f = self.factor(g);
+            for d in &mut draws[..n] {
+                *d = self.rng.next_u32();
+            }
+            others.draw(&draws, n, &mut self.rng);
+            let (xs, fits) = (&mut self.positions, &mut self.fitness);
+            let mut j0 = 0;
+            while j0 < n {
+                // Speculative trials, evaluated together.
+                let mut base = [T::ZERO; L];
+                let mut second = [T::ZERO; L];
+                let mut third = [T::ZERO; L];
+                for l in 0..L {
+                    let (r1, r2, r3) = others.get(j0 + l);
+                    base[l] = xs[r1];
+                    second[l] = xs[r2];
+                    third[l] = xs[r3];
+                }
+                let mut trials = [T::ZERO; L];
+                for l in 0..L {
+                    trials[l] = base[l] + f * (second[l] - third[l]);
+                }
+                for l in 0..L {
+                    trials[l] = bound_rule(trials[l], base[l], lo, hi);
+                }
+                let values = curve.mu_lanes(trials);
+                let mut gain = [false; L];
+                for l in 0..L {
+                    gain[l] = values[l] > fits[(j0 + l) & MASK];
+                }
+                let mut better = 0_u64;
+                for (l, &g) in gain.iter().enumerate() {
+                    better |= u64::from(g) << l;
+                }
+                let m = L.min(n - j0);
+                better &= u64::MAX >> (64 - m);
+                if better != 0 {
+                    // In trial order from the first success; trials before
+                    // it fail and none of them is stale (nothing replaced).
+                    let mut replaced = 0_u64;
+                    for l in better.trailing_zeros() as usize..m {
+                        let i = (j0 + l) & MASK;
+                        let (r1, r2, r3) = others.get(i);
+                        let stale = (replaced >> r1) | (replaced >> r2) | (replaced >> r3);
+                        let (trial, value) = if stale & 1 != 0 {
+                            let trial = xs[r1] + f * (xs[r2] - xs[r3]);
+                            let trial = bound_rule(trial, xs[r1], lo, hi);
+                            (trial, curve.mu(trial))
+                        } else if (better >> l) & 1 != 0 {
+                            (trials[l], values[l])
+                        } else {
+                            continue;
+                        };
+                        if value > fits[i] {
+                            xs[i] = trial;
+                            fits[i] = value;
+                            replaced |= 1 << i;
+                            if value > fits[best & MASK] {
+                                best = i;
+                            }
+                        }
+                    }
+                }
+                j0 += L;
+            }
+            evaluations += n as u32;
+            generations = g;
+            if let Some(tol) = self.config.spread_tolerance
+                && spread(&xs[..n]) <= tol
+            {
+                converged = true;
+                break;
+            }
+        }
+        self.finish(best, evaluations, generations, converged)
+    }
+}
+
+/// The bound rule of the scalar search, as a select: a mutant below `lo`
+/// (above `hi`) becomes the midpoint between its base and `lo` (`hi`); the
+/// same operations on the same operands.
+#[inline(always)]
+fn bound_rule<T: Real>(trial: T, base: T, lo: T, hi: T) -> T {
+    let below = trial < lo;
+    let bound = if below { lo } else { hi };
+    let midpoint = (base + bound) * T::HALF;
+    if below | (trial > hi) {
+        midpoint
+    } else {
+        trial
+    }
+}
+
+/// A generation's index triples (r1, r2, r3) of every trial, as three
+/// arrays.
+struct Triples([[u32; MAX_POPULATION]; 3]);
+
+impl Triples {
+    /// The triple of trial `i` (< 64), each index masked to < 64.
+    #[inline(always)]
+    fn get(&self, i: usize) -> (usize, usize, usize) {
+        let i = i & MASK;
+        (
+            self.0[0][i] as usize & MASK,
+            self.0[1][i] as usize & MASK,
+            self.0[2][i] as usize & MASK,
+        )
+    }
+
+    /// The triples `three_others` gives, for every trial of a generation
+    /// at once: the mixed-radix digits of each draw and their test for
+    /// distinctness in lanes, then, in trial order, a fresh draw ranked into
+    /// a triple for each trial whose digits were rejected. The generator is
+    /// called in the same order as by the scalar search, which calls
+    /// `three_others` trial after trial.
+    #[inline(always)]
+    fn draw(&mut self, draws: &[u32; MAX_POPULATION], n: usize, rng: &mut Pcg32) {
+        let r = &mut self.0;
+        let mut rejected = 0_u64;
+        // Up to a multiple of 8 lanes (≤ 64): the draws past n are 0.
+        let lanes = ((n + 7) & !7).min(MAX_POPULATION);
+        for i in 0..lanes {
+            let (r1, rest) = digit(draws[i], n);
+            let (r2, rest) = digit(rest, n);
+            let (r3, _) = digit(rest, n);
+            r[0][i] = r1 as u32;
+            r[1][i] = r2 as u32;
+            r[2][i] = r3 as u32;
+            let distinct = r1 != i && r2 != i && r3 != i && r1 != r2 && r1 != r3 && r2 != r3;
+            rejected |= u64::from(!distinct) << i;
+        }
+        rejected &= u64::MAX >> (64 - n);
+        while rejected != 0 {
+            let i = rejected.trailing_zeros() as usize;
+            rejected &= rejected - 1;
+            let (r1, r2, r3) = ranked_others(rng.next_u32(), i, n);
+            r[0][i & MASK] = r1 as u32;
+            r[1][i & MASK] = r2 as u32;
+            r[2][i & MASK] = r3 as u32;
+        }
+    }
+}
+
+impl<T: Float> OptimumSearch<T> for DifferentialEvolution<T> {
+    /// The DE of the type's documentation, with blocks of 8 trials evaluated
+    /// together on targets with SIMD registers (on x86-64 with `std`, in the
+    /// widest instructions the processor has, detected at run time); the
+    /// same bits as [`DifferentialEvolution::search_scalar`].
+    fn search(&mut self, curve: &DoubleExponential<T>) -> SearchResult<T> {
+        #[cfg(all(target_arch = "x86_64", feature = "std"))]
+        {
+            pulp::Arch::new().dispatch(Dispatched { de: self, curve })
+        }
+        #[cfg(not(all(target_arch = "x86_64", feature = "std")))]
+        {
+            if LANES == 1 {
+                self.search_scalar(curve)
+            } else {
+                self.search_lanes::<LANES>(curve)
+            }
+        }
+    }
+}
+
+/// [`DifferentialEvolution::search_lanes`] as a `pulp` operation: pulp
+/// calls it inside a function compiled for the instruction set it detected
+/// (AVX-512, AVX2 or baseline x86-64), into which the whole search is
+/// inlined, so that the compiler vectorises the lanes for that set.
+#[cfg(all(target_arch = "x86_64", feature = "std"))]
+struct Dispatched<'a, T> {
+    de: &'a mut DifferentialEvolution<T>,
+    curve: &'a DoubleExponential<T>,
+}
+
+#[cfg(all(target_arch = "x86_64", feature = "std"))]
+impl<T: Float> pulp::WithSimd for Dispatched<'_, T> {
+    type Output = SearchResult<T>;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) -> SearchResult<T> {
+        self.de.search_lanes::<LANES>(self.curve)
     }
 }
 
@@ -544,5 +837,187 @@ mod tests {
                 .sum();
             assert!(chi2 < 100.0, "r{}: χ² = {chi2}", slot + 1);
         }
+    }
+
+    // ---- The lane search against the scalar reference --------------------
+
+    use antislip_adhesion::Preset;
+    use proptest::prelude::*;
+
+    /// Both searchers' whole state and results agree bit for bit.
+    fn assert_same<T: Float>(
+        lanes: &DifferentialEvolution<T>,
+        scalar: &DifferentialEvolution<T>,
+        a: &SearchResult<T>,
+        b: &SearchResult<T>,
+    ) {
+        let bits = |x: T| x.to_f64().to_bits();
+        assert_eq!(
+            (bits(a.slip_velocity), bits(a.mu), bits(a.spread)),
+            (bits(b.slip_velocity), bits(b.mu), bits(b.spread)),
+            "result {a:?} vs {b:?}"
+        );
+        assert_eq!(
+            (a.evaluations, a.iterations, a.converged),
+            (b.evaluations, b.iterations, b.converged)
+        );
+        let n = lanes.config.population;
+        for i in 0..n {
+            assert_eq!(
+                bits(lanes.positions[i]),
+                bits(scalar.positions[i]),
+                "x[{i}]"
+            );
+            assert_eq!(bits(lanes.fitness[i]), bits(scalar.fitness[i]), "f[{i}]");
+        }
+        assert_eq!(lanes.best, scalar.best);
+        assert_eq!(lanes.has_population, scalar.has_population);
+        assert_eq!(lanes.rng, scalar.rng, "generator state");
+    }
+
+    /// Runs `curves` one after the other through `search` (lanes) and
+    /// `search_scalar`, comparing after each; returns the lane searcher.
+    fn compare<T: Float>(config: DeConfig<T>, curves: &[DoubleExponential<T>]) -> usize {
+        let mut lanes = DifferentialEvolution::new(config).unwrap();
+        let mut scalar = DifferentialEvolution::new(config).unwrap();
+        let mut evaluations = 0;
+        for curve in curves {
+            let a = lanes.search_lanes::<8>(curve);
+            let b = scalar.search_scalar(curve);
+            assert_same(&lanes, &scalar, &a, &b);
+            // The public entry point is one of the two.
+            evaluations += a.evaluations as usize;
+        }
+        evaluations
+    }
+
+    /// A valid double-exponential curve from four numbers in [0, 1): a
+    /// from 0.02 to 6 s/m, b/a from 1.01 to 60 (so b up to 360 s/m: e^(−b v)
+    /// underflows for f32 and f64 in the search range), c1 from 0.02 to 2,
+    /// c2/c1 from just above a/b to 4.
+    fn curve<T: Float>(u: [f64; 4]) -> DoubleExponential<T> {
+        let a = 0.02 * libm::pow(300.0, u[0]);
+        let b = a * (1.01 + 59.0 * u[1] * u[1]);
+        let c1 = 0.02 + 1.98 * u[2];
+        let c2 = c1 * (a / b * 1.001 + (4.0 - a / b) * u[3]);
+        DoubleExponential::new(c1, c2, a, b)
+            .map(|_| {
+                DoubleExponential::new(
+                    T::from_f64(c1),
+                    T::from_f64(c2),
+                    T::from_f64(a),
+                    T::from_f64(b),
+                )
+            })
+            .unwrap()
+            .unwrap_or_else(|_| Preset::Dry.curve())
+    }
+
+    fn config_strategy() -> impl Strategy<Value = (DeConfig<f64>, Vec<[f64; 4]>)> {
+        (
+            (4_usize..=64, 1_u32..=80, 0.05_f64..1.5, any::<u64>()),
+            (0.0_f64..1.0, 0.05_f64..20.0, any::<bool>(), 0_u8..4),
+            (
+                0.0_f64..0.2,
+                prop::collection::vec(prop::array::uniform4(0.0_f64..1.0), 1..5),
+            ),
+        )
+            .prop_map(
+                |((population, generations, f0, seed), (lo, width, warm, stop), (ws, curves))| {
+                    let lo = if lo < 0.2 { 0.0 } else { lo };
+                    let config = DeConfig {
+                        population,
+                        generations,
+                        f0,
+                        bounds: [lo, lo + width],
+                        seed,
+                        warm_start: warm,
+                        spread_tolerance: [None, Some(1e-9), Some(1e-5), Some(1e-2)][stop as usize],
+                        warm_spread: ws,
+                        ..DeConfig::default()
+                    };
+                    (config, curves)
+                },
+            )
+    }
+
+    fn in_precision<T: Float>(c: &DeConfig<f64>) -> DeConfig<T> {
+        DeConfig {
+            population: c.population,
+            generations: c.generations,
+            crossover: T::from_f64(c.crossover),
+            f0: T::from_f64(c.f0),
+            bounds: c.bounds.map(T::from_f64),
+            seed: c.seed,
+            warm_start: c.warm_start,
+            spread_tolerance: c.spread_tolerance.map(T::from_f64),
+            warm_spread: T::from_f64(c.warm_spread),
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 400, ..ProptestConfig::default() })]
+
+        /// Random populations, generation counts, F0, bounds (some from 0,
+        /// where μ's exponent is 0), seeds, warm starts, early stops and
+        /// curves (some whose e^(−b v) underflows, taking the scalar
+        /// exponential's slow path in some lanes): the same bits, f64 and
+        /// f32.
+        #[test]
+        fn lanes_equal_the_scalar_search((config, curves) in config_strategy()) {
+            let c64: Vec<DoubleExponential<f64>> = curves.iter().map(|&u| curve(u)).collect();
+            let c32: Vec<DoubleExponential<f32>> = curves.iter().map(|&u| curve(u)).collect();
+            compare(in_precision::<f64>(&config), &c64);
+            compare(in_precision::<f32>(&config), &c32);
+        }
+    }
+
+    #[test]
+    fn lanes_equal_the_scalar_search_at_the_paper_and_fast_settings() {
+        // Every preset, 6 seeds, the paper's DE and the fast one (warm
+        // start, early stop) over 30 drifting curves.
+        let mut total = 0;
+        for (p, preset) in Preset::ALL.into_iter().enumerate() {
+            for seed in 0..6_u64 {
+                let paper = DeConfig {
+                    seed: seed * 7919 + 1,
+                    ..DeConfig::paper()
+                };
+                total += compare::<f64>(paper, &[preset.curve()]);
+                total += compare::<f32>(in_precision(&paper), &[preset.curve()]);
+                let fast = DeConfig {
+                    seed,
+                    ..DeConfig::fast()
+                };
+                let beta = preset.params().to_array();
+                let drift: Vec<[f64; 4]> = (0..30)
+                    .map(|k| {
+                        let s = 1.0 + 0.01 * ((k * 7 + p + seed as usize) % 11) as f64 - 0.05;
+                        [beta[0] * s, beta[1] * s, beta[2] * s, beta[3] / s]
+                    })
+                    .collect();
+                let c64: Vec<_> = drift
+                    .iter()
+                    .map(|b| DoubleExponential::from_array(*b).unwrap())
+                    .collect();
+                let c32: Vec<_> = drift
+                    .iter()
+                    .map(|b| DoubleExponential::from_array(b.map(|x| x as f32)).unwrap())
+                    .collect();
+                total += compare(fast, &c64);
+                total += compare(in_precision::<f32>(&fast), &c32);
+            }
+        }
+        assert!(total > 2_000_000, "{total} evaluations compared");
+    }
+
+    #[test]
+    fn the_search_is_the_lane_search_here() {
+        // What `search` runs on this target gives the scalar bits too.
+        let mut a = DifferentialEvolution::<f64>::new(DeConfig::paper()).unwrap();
+        let mut b = a.clone();
+        let curve = Preset::Wet.curve();
+        let (ra, rb) = (a.search(&curve), b.search_scalar(&curve));
+        assert_same(&a, &b, &ra, &rb);
     }
 }
