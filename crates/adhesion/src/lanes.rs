@@ -285,7 +285,7 @@ mod tests {
         let mut bits = 0_u32;
         loop {
             let x = f32::from_bits(bits);
-            if (f32_common(x) && bits % stride == 0) || bits % 4093 == 0 {
+            if (f32_common(x) && bits.is_multiple_of(stride)) || bits.is_multiple_of(4093) {
                 batch[fill] = x;
                 fill += 1;
                 count += 1;

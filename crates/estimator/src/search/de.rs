@@ -355,14 +355,18 @@ fn spread<T: Real>(xs: &[T]) -> T {
     hi - lo
 }
 
-/// Trials evaluated together by [`DifferentialEvolution::search`]: 8 where
-/// the target has SIMD registers (x86, x86-64, AArch64: two to four f64 or
-/// one to two f32 vectors), 1 elsewhere (a Cortex-M4F, where the search is
-/// [`DifferentialEvolution::search_scalar`] itself).
-#[cfg(any(target_arch = "x86_64", target_arch = "x86", target_arch = "aarch64"))]
-const LANES: usize = 8;
-#[cfg(not(any(target_arch = "x86_64", target_arch = "x86", target_arch = "aarch64")))]
-const LANES: usize = 8;
+/// Whether [`DifferentialEvolution::search`] evaluates trials together, in
+/// blocks of [`block`] trials: on targets with SIMD registers (x86, x86-64,
+/// AArch64). Elsewhere (a Cortex-M4F) the search is
+/// [`DifferentialEvolution::search_scalar`] itself.
+const IN_LANES: bool = cfg!(any(
+    target_arch = "x86_64",
+    target_arch = "x86",
+    target_arch = "aarch64"
+));
+
+/// Lanes formed and evaluated together inside a block of the lane search.
+const CHUNK: usize = 16;
 
 /// Indices are masked to the array size (a no-op: all are < n ≤ 64) so that
 /// the compiler drops the bounds checks and a shift by an index cannot
@@ -509,13 +513,15 @@ impl<T: Float> DifferentialEvolution<T> {
     /// [`index_triples`]), and then selected one trial after the other, in
     /// order, as the scalar search does. A trial one of whose three others
     /// was replaced earlier in its own block is stale: it is formed again
-    /// from the current population and evaluated alone (scalar μ, the same
-    /// bits). Every trial then has the operands, and so the bits, of the
-    /// scalar search. About 6 % of the paper DE's trials succeed, so about
-    /// 1.3 % are formed again at L = 8; a block none of whose trials beats
-    /// its target (about 60 % of them) needs no selection step at all.
+    /// from the current population and evaluated alone (one lane of
+    /// [`DoubleExponential::mu_lanes`], the bits of μ). Every trial then has
+    /// the operands, and so the bits, of the scalar search. About 6 % of the
+    /// paper DE's trials succeed, so 4.3 % of them are formed again in
+    /// blocks of 32 (measured on the dry curve; 1.3 % in blocks of 8); a
+    /// block none of whose trials beats its target needs no selection step.
     #[inline(always)]
     fn search_lanes<const L: usize>(&mut self, curve: &DoubleExponential<T>) -> SearchResult<T> {
+        const { assert!(L.is_multiple_of(CHUNK) && L <= MAX_POPULATION) };
         let n = self.config.population;
         let gm = self.config.generations;
         let [lo, hi] = self.config.bounds;
@@ -552,31 +558,36 @@ impl<T: Float> DifferentialEvolution<T> {
             let (xs, fits) = (&mut self.positions, &mut self.fitness);
             let mut j0 = 0;
             while j0 < n {
-                // Speculative trials, evaluated together.
-                let mut base = [T::ZERO; L];
-                let mut second = [T::ZERO; L];
-                let mut third = [T::ZERO; L];
-                for l in 0..L {
-                    let (r1, r2, r3) = others.get(j0 + l);
-                    base[l] = xs[r1];
-                    second[l] = xs[r2];
-                    third[l] = xs[r3];
-                }
+                // Speculative trials, formed and evaluated in chunks of
+                // `CHUNK` lanes (one or two SIMD registers: the compiler
+                // keeps a chunk in registers, where a whole block would
+                // spill).
                 let mut trials = [T::ZERO; L];
-                for l in 0..L {
-                    trials[l] = base[l] + f * (second[l] - third[l]);
-                }
-                for l in 0..L {
-                    trials[l] = bound_rule(trials[l], base[l], lo, hi);
-                }
-                let values = curve.mu_lanes(trials);
-                let mut gain = [false; L];
-                for l in 0..L {
-                    gain[l] = values[l] > fits[(j0 + l) & MASK];
-                }
+                let mut values = [T::ZERO; L];
                 let mut better = 0_u64;
-                for (l, &g) in gain.iter().enumerate() {
-                    better |= u64::from(g) << l;
+                for c in (0..L).step_by(CHUNK) {
+                    let mut base = [T::ZERO; CHUNK];
+                    let mut second = [T::ZERO; CHUNK];
+                    let mut third = [T::ZERO; CHUNK];
+                    for l in 0..CHUNK {
+                        let (r1, r2, r3) = others.get(j0 + c + l);
+                        base[l] = xs[r1];
+                        second[l] = xs[r2];
+                        third[l] = xs[r3];
+                    }
+                    let mut chunk = [T::ZERO; CHUNK];
+                    for l in 0..CHUNK {
+                        chunk[l] = base[l] + f * (second[l] - third[l]);
+                    }
+                    for l in 0..CHUNK {
+                        chunk[l] = bound_rule(chunk[l], base[l], lo, hi);
+                    }
+                    let mu = curve.mu_lanes(chunk);
+                    for l in 0..CHUNK {
+                        better |= u64::from(mu[l] > fits[(j0 + c + l) & MASK]) << (c + l);
+                    }
+                    trials[c..c + CHUNK].copy_from_slice(&chunk);
+                    values[c..c + CHUNK].copy_from_slice(&mu);
                 }
                 let m = L.min(n - j0);
                 better &= u64::MAX >> (64 - m);
@@ -591,7 +602,7 @@ impl<T: Float> DifferentialEvolution<T> {
                         let (trial, value) = if stale & 1 != 0 {
                             let trial = xs[r1] + f * (xs[r2] - xs[r3]);
                             let trial = bound_rule(trial, xs[r1], lo, hi);
-                            (trial, curve.mu(trial))
+                            (trial, curve.mu_lanes([trial])[0])
                         } else if (better >> l) & 1 != 0 {
                             (trials[l], values[l])
                         } else {
@@ -627,13 +638,16 @@ impl<T: Float> DifferentialEvolution<T> {
 /// same operations on the same operands.
 #[inline(always)]
 fn bound_rule<T: Real>(trial: T, base: T, lo: T, hi: T) -> T {
-    let below = trial < lo;
-    let bound = if below { lo } else { hi };
-    let midpoint = (base + bound) * T::HALF;
-    if below | (trial > hi) {
-        midpoint
+    // Two selects (at most one applies): no branch, no mask arithmetic.
+    let low = if trial < lo {
+        (base + lo) * T::HALF
     } else {
         trial
+    };
+    if trial > hi {
+        (base + hi) * T::HALF
+    } else {
+        low
     }
 }
 
@@ -665,14 +679,22 @@ impl Triples {
         let mut rejected = 0_u64;
         // Up to a multiple of 8 lanes (≤ 64): the draws past n are 0.
         let lanes = ((n + 7) & !7).min(MAX_POPULATION);
+        // `digit` with the radix known to fit 32 bits: the same products,
+        // one 32 × 32 → 64-bit multiply per lane.
+        let radix = u64::from(n as u32);
+        let digit = |bits: u64| {
+            let product = bits * radix;
+            (product >> 32, product & 0xffff_ffff)
+        };
         for i in 0..lanes {
-            let (r1, rest) = digit(draws[i], n);
-            let (r2, rest) = digit(rest, n);
-            let (r3, _) = digit(rest, n);
+            let (r1, rest) = digit(u64::from(draws[i]));
+            let (r2, rest) = digit(rest);
+            let (r3, _) = digit(rest);
             r[0][i] = r1 as u32;
             r[1][i] = r2 as u32;
             r[2][i] = r3 as u32;
-            let distinct = r1 != i && r2 != i && r3 != i && r1 != r2 && r1 != r3 && r2 != r3;
+            let me = i as u64;
+            let distinct = r1 != me && r2 != me && r3 != me && r1 != r2 && r1 != r3 && r2 != r3;
             rejected |= u64::from(!distinct) << i;
         }
         rejected &= u64::MAX >> (64 - n);
@@ -688,22 +710,38 @@ impl Triples {
 }
 
 impl<T: Float> OptimumSearch<T> for DifferentialEvolution<T> {
-    /// The DE of the type's documentation, with blocks of 8 trials evaluated
+    /// The DE of the type's documentation, with blocks of trials evaluated
     /// together on targets with SIMD registers (on x86-64 with `std`, in the
     /// widest instructions the processor has, detected at run time); the
     /// same bits as [`DifferentialEvolution::search_scalar`].
     fn search(&mut self, curve: &DoubleExponential<T>) -> SearchResult<T> {
+        if !IN_LANES {
+            return self.search_scalar(curve);
+        }
+        // Blocks of 16 trials for populations of up to 16 (one block per
+        // generation), of 32 above: measured, larger blocks hide more of the
+        // exponentials' latency, at the cost of more stale trials and of
+        // unused lanes in the last block.
+        if self.config.population <= 16 {
+            self.dispatch::<16>(curve)
+        } else {
+            self.dispatch::<32>(curve)
+        }
+    }
+}
+
+impl<T: Float> DifferentialEvolution<T> {
+    /// [`search_lanes`](Self::search_lanes) in the instruction set the
+    /// processor has (x86-64 with `std`), or as compiled.
+    #[inline]
+    fn dispatch<const L: usize>(&mut self, curve: &DoubleExponential<T>) -> SearchResult<T> {
         #[cfg(all(target_arch = "x86_64", feature = "std"))]
         {
-            pulp::Arch::new().dispatch(Dispatched { de: self, curve })
+            pulp::Arch::new().dispatch(Dispatched::<T, L> { de: self, curve })
         }
         #[cfg(not(all(target_arch = "x86_64", feature = "std")))]
         {
-            if LANES == 1 {
-                self.search_scalar(curve)
-            } else {
-                self.search_lanes::<LANES>(curve)
-            }
+            self.search_lanes::<L>(curve)
         }
     }
 }
@@ -713,18 +751,18 @@ impl<T: Float> OptimumSearch<T> for DifferentialEvolution<T> {
 /// (AVX-512, AVX2 or baseline x86-64), into which the whole search is
 /// inlined, so that the compiler vectorises the lanes for that set.
 #[cfg(all(target_arch = "x86_64", feature = "std"))]
-struct Dispatched<'a, T> {
+struct Dispatched<'a, T, const L: usize> {
     de: &'a mut DifferentialEvolution<T>,
     curve: &'a DoubleExponential<T>,
 }
 
 #[cfg(all(target_arch = "x86_64", feature = "std"))]
-impl<T: Float> pulp::WithSimd for Dispatched<'_, T> {
+impl<T: Float, const L: usize> pulp::WithSimd for Dispatched<'_, T, L> {
     type Output = SearchResult<T>;
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _: S) -> SearchResult<T> {
-        self.de.search_lanes::<LANES>(self.curve)
+        self.de.search_lanes::<L>(self.curve)
     }
 }
 
@@ -875,18 +913,25 @@ mod tests {
         assert_eq!(lanes.rng, scalar.rng, "generator state");
     }
 
-    /// Runs `curves` one after the other through `search` (lanes) and
-    /// `search_scalar`, comparing after each; returns the lane searcher.
+    /// Runs `curves` one after the other through `search_scalar` and through
+    /// the lane search in blocks of 16, 32 and 64 and as `search` runs it
+    /// (dispatched), comparing after each; returns the evaluations compared.
     fn compare<T: Float>(config: DeConfig<T>, curves: &[DoubleExponential<T>]) -> usize {
-        let mut lanes = DifferentialEvolution::new(config).unwrap();
         let mut scalar = DifferentialEvolution::new(config).unwrap();
+        let mut lanes = [(); 4].map(|()| DifferentialEvolution::new(config).unwrap());
         let mut evaluations = 0;
         for curve in curves {
-            let a = lanes.search_lanes::<8>(curve);
             let b = scalar.search_scalar(curve);
-            assert_same(&lanes, &scalar, &a, &b);
-            // The public entry point is one of the two.
-            evaluations += a.evaluations as usize;
+            for (k, de) in lanes.iter_mut().enumerate() {
+                let a = match k {
+                    0 => de.search_lanes::<16>(curve),
+                    1 => de.search_lanes::<32>(curve),
+                    2 => de.search_lanes::<64>(curve),
+                    _ => de.search(curve),
+                };
+                assert_same(de, &scalar, &a, &b);
+            }
+            evaluations += b.evaluations as usize;
         }
         evaluations
     }
