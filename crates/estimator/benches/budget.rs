@@ -242,6 +242,7 @@ fn time(job: &mut dyn FnMut()) -> Duration {
 }
 
 fn main() {
+    check_same_bits();
     let mut criterion = Criterion::default().configure_from_args();
     // The positional arguments are name filters, as criterion's.
     let mut filter: Vec<String> = Vec::new();
@@ -285,8 +286,6 @@ fn main() {
     }
     println!("\n{:<34} {:>12} {:>14}", "benchmark", "time", "of 400 ms");
     let mut bare = [0.0_f64; 2];
-    // (prefix, precision, time) of each `*_scalar` benchmark.
-    let mut scalar: Vec<(String, usize, f64)> = Vec::new();
     for (name, job) in &mut jobs {
         if !selected(name) {
             continue;
@@ -296,27 +295,121 @@ fn main() {
             bare[usize::from(name.ends_with("f32"))] = t;
         }
         let precision = usize::from(name.ends_with("f32"));
-        if let Some(kind) = name.strip_suffix(if precision == 1 {
-            "_scalar/f32"
-        } else {
-            "_scalar/f64"
-        }) {
-            scalar.push((format!("{kind}/"), precision, t));
-        }
         let mut ratio = String::new();
         if name.starts_with("de_paper") && bare[precision] > 0.0 {
             ratio = format!("  ({:.2}× the bare μ cost)", t / bare[precision]);
-        }
-        if let Some(&(_, _, s)) = scalar
-            .iter()
-            .find(|(kind, p, _)| name.starts_with(kind.as_str()) && *p == precision)
-        {
-            ratio.push_str(&format!("  ({:.2}× faster than the scalar path)", s / t));
         }
         println!(
             "{name:<34} {:>9.1} ns {:>13.2e}{ratio}",
             t * 1e9,
             t / BUDGET
         );
+    }
+    // Each `*_scalar` job against its lane search, batches alternating.
+    println!(
+        "\n{:<34} {:>12} {:>12} {:>8}",
+        "scalar path vs search", "scalar", "search", "ratio"
+    );
+    let names: Vec<String> = jobs.iter().map(|(n, _)| n.clone()).collect();
+    for (ia, name) in names.iter().enumerate() {
+        let Some(partner) = name.split_once("_scalar/").map(|(k, p)| format!("{k}/{p}")) else {
+            continue;
+        };
+        let Some(ib) = names.iter().position(|n| *n == partner) else {
+            continue;
+        };
+        if !selected(name) || !selected(&partner) {
+            continue;
+        }
+        let (a, b) = if ia < ib {
+            let (l, r) = jobs.split_at_mut(ib);
+            (&mut l[ia].1, &mut r[0].1)
+        } else {
+            let (l, r) = jobs.split_at_mut(ia);
+            (&mut r[0].1, &mut l[ib].1)
+        };
+        let (ta, tb) = side_by_side(a.as_mut(), b.as_mut());
+        println!(
+            "{partner:<34} {:>9.1} µs {:>9.1} µs {:>7.2}×",
+            ta * 1e6,
+            tb * 1e6,
+            ta / tb
+        );
+    }
+}
+
+/// The fastest batch of each of two jobs over 40 batches each, the batches
+/// alternating so that both see the same load on a shared machine.
+fn side_by_side(a: &mut dyn FnMut(), b: &mut dyn FnMut()) -> (f64, f64) {
+    let start = Instant::now();
+    let mut calls = 0_u32;
+    while start.elapsed() < Duration::from_millis(5) {
+        a();
+        calls += 1;
+    }
+    let batch = |job: &mut dyn FnMut()| {
+        let t = Instant::now();
+        for _ in 0..calls {
+            job();
+        }
+        t.elapsed().as_secs_f64() / f64::from(calls)
+    };
+    let mut best = [f64::INFINITY; 2];
+    for _ in 0..40 {
+        best[0] = best[0].min(batch(&mut *a));
+        best[1] = best[1].min(batch(&mut *b));
+    }
+    (best[0], best[1])
+}
+
+/// The lane search and the scalar reference give the same bits in this
+/// optimised build (the tests check it too, in the test profile): every
+/// preset, 4 seeds, 3 searches in a row, the paper's and the fast settings,
+/// f64 and f32.
+fn check_same_bits() {
+    fn same<T: Float>(config: DeConfig<T>, curve: &DoubleExponential<T>) {
+        let mut a = DifferentialEvolution::new(config).expect("valid");
+        let mut b = a.clone();
+        for _ in 0..3 {
+            let (x, y) = (a.search(curve), b.search_scalar(curve));
+            let bits = |r: &antislip_estimator::SearchResult<T>| {
+                [r.slip_velocity, r.mu, r.spread].map(|v| v.to_f64().to_bits())
+            };
+            assert_eq!(bits(&x), bits(&y));
+            assert_eq!((x.evaluations, x.iterations), (y.evaluations, y.iterations));
+            assert!(a == b, "population or generator state differs");
+        }
+    }
+    for preset in Preset::ALL {
+        for seed in 0..4 {
+            same::<f64>(
+                DeConfig {
+                    seed,
+                    ..DeConfig::paper()
+                },
+                &preset.curve(),
+            );
+            same::<f32>(
+                DeConfig {
+                    seed,
+                    ..DeConfig::paper()
+                },
+                &preset.curve(),
+            );
+            same::<f64>(
+                DeConfig {
+                    seed,
+                    ..DeConfig::fast()
+                },
+                &preset.curve(),
+            );
+            same::<f32>(
+                DeConfig {
+                    seed,
+                    ..DeConfig::fast()
+                },
+                &preset.curve(),
+            );
+        }
     }
 }

@@ -365,9 +365,6 @@ const IN_LANES: bool = cfg!(any(
     target_arch = "aarch64"
 ));
 
-/// Lanes formed and evaluated together inside a block of the lane search.
-const CHUNK: usize = 16;
-
 /// Indices are masked to the array size (a no-op: all are < n ≤ 64) so that
 /// the compiler drops the bounds checks and a shift by an index cannot
 /// overflow.
@@ -520,8 +517,11 @@ impl<T: Float> DifferentialEvolution<T> {
     /// blocks of 32 (measured on the dry curve; 1.3 % in blocks of 8); a
     /// block none of whose trials beats its target needs no selection step.
     #[inline(always)]
-    fn search_lanes<const L: usize>(&mut self, curve: &DoubleExponential<T>) -> SearchResult<T> {
-        const { assert!(L.is_multiple_of(CHUNK) && L <= MAX_POPULATION) };
+    fn search_lanes<const L: usize, const C: usize>(
+        &mut self,
+        curve: &DoubleExponential<T>,
+    ) -> SearchResult<T> {
+        const { assert!(L.is_power_of_two() && L.is_multiple_of(C) && L <= MAX_POPULATION) };
         let n = self.config.population;
         let gm = self.config.generations;
         let [lo, hi] = self.config.bounds;
@@ -558,38 +558,38 @@ impl<T: Float> DifferentialEvolution<T> {
             let (xs, fits) = (&mut self.positions, &mut self.fitness);
             let mut j0 = 0;
             while j0 < n {
-                // Speculative trials, formed and evaluated in chunks of
-                // `CHUNK` lanes (one or two SIMD registers: the compiler
-                // keeps a chunk in registers, where a whole block would
-                // spill).
+                // Speculative trials, formed and evaluated in chunks of `C`
+                // lanes (one or two SIMD registers: the compiler keeps a
+                // chunk in registers, where a whole block would spill), up
+                // to the chunk that holds the population's last member.
                 let mut trials = [T::ZERO; L];
                 let mut values = [T::ZERO; L];
                 let mut better = 0_u64;
-                for c in (0..L).step_by(CHUNK) {
-                    let mut base = [T::ZERO; CHUNK];
-                    let mut second = [T::ZERO; CHUNK];
-                    let mut third = [T::ZERO; CHUNK];
-                    for l in 0..CHUNK {
+                let m = L.min(n - j0);
+                for c in (0..m.div_ceil(C)).map(|k| k * C) {
+                    let mut base = [T::ZERO; C];
+                    let mut second = [T::ZERO; C];
+                    let mut third = [T::ZERO; C];
+                    for l in 0..C {
                         let (r1, r2, r3) = others.get(j0 + c + l);
                         base[l] = xs[r1];
                         second[l] = xs[r2];
                         third[l] = xs[r3];
                     }
-                    let mut chunk = [T::ZERO; CHUNK];
-                    for l in 0..CHUNK {
+                    let mut chunk = [T::ZERO; C];
+                    for l in 0..C {
                         chunk[l] = base[l] + f * (second[l] - third[l]);
                     }
-                    for l in 0..CHUNK {
+                    for l in 0..C {
                         chunk[l] = bound_rule(chunk[l], base[l], lo, hi);
                     }
                     let mu = curve.mu_lanes(chunk);
-                    for l in 0..CHUNK {
-                        better |= u64::from(mu[l] > fits[(j0 + c + l) & MASK]) << (c + l);
+                    for l in 0..C {
+                        better |= u64::from(mu[l] > fits[(j0 + c + l) & MASK]) << ((c + l) & MASK);
                     }
-                    trials[c..c + CHUNK].copy_from_slice(&chunk);
-                    values[c..c + CHUNK].copy_from_slice(&mu);
+                    trials[c & (L - 1)..][..C].copy_from_slice(&chunk);
+                    values[c & (L - 1)..][..C].copy_from_slice(&mu);
                 }
-                let m = L.min(n - j0);
                 better &= u64::MAX >> (64 - m);
                 if better != 0 {
                     // In trial order from the first success; trials before
@@ -722,10 +722,13 @@ impl<T: Float> OptimumSearch<T> for DifferentialEvolution<T> {
         // generation), of 32 above: measured, larger blocks hide more of the
         // exponentials' latency, at the cost of more stale trials and of
         // unused lanes in the last block.
-        if self.config.population <= 16 {
-            self.dispatch::<16>(curve)
-        } else {
-            self.dispatch::<32>(curve)
+        // Chunks of 8 f64 or 16 f32 (one AVX-512 register).
+        let double = core::mem::size_of::<T>() == 8;
+        match (self.config.population <= 16, double) {
+            (true, true) => self.dispatch::<16, 8>(curve),
+            (true, false) => self.dispatch::<16, 16>(curve),
+            (false, true) => self.dispatch::<32, 8>(curve),
+            (false, false) => self.dispatch::<32, 16>(curve),
         }
     }
 }
@@ -734,14 +737,17 @@ impl<T: Float> DifferentialEvolution<T> {
     /// [`search_lanes`](Self::search_lanes) in the instruction set the
     /// processor has (x86-64 with `std`), or as compiled.
     #[inline]
-    fn dispatch<const L: usize>(&mut self, curve: &DoubleExponential<T>) -> SearchResult<T> {
+    fn dispatch<const L: usize, const C: usize>(
+        &mut self,
+        curve: &DoubleExponential<T>,
+    ) -> SearchResult<T> {
         #[cfg(all(target_arch = "x86_64", feature = "std"))]
         {
-            pulp::Arch::new().dispatch(Dispatched::<T, L> { de: self, curve })
+            pulp::Arch::new().dispatch(Dispatched::<T, L, C> { de: self, curve })
         }
         #[cfg(not(all(target_arch = "x86_64", feature = "std")))]
         {
-            self.search_lanes::<L>(curve)
+            self.search_lanes::<L, C>(curve)
         }
     }
 }
@@ -751,18 +757,18 @@ impl<T: Float> DifferentialEvolution<T> {
 /// (AVX-512, AVX2 or baseline x86-64), into which the whole search is
 /// inlined, so that the compiler vectorises the lanes for that set.
 #[cfg(all(target_arch = "x86_64", feature = "std"))]
-struct Dispatched<'a, T, const L: usize> {
+struct Dispatched<'a, T, const L: usize, const C: usize> {
     de: &'a mut DifferentialEvolution<T>,
     curve: &'a DoubleExponential<T>,
 }
 
 #[cfg(all(target_arch = "x86_64", feature = "std"))]
-impl<T: Float, const L: usize> pulp::WithSimd for Dispatched<'_, T, L> {
+impl<T: Float, const L: usize, const C: usize> pulp::WithSimd for Dispatched<'_, T, L, C> {
     type Output = SearchResult<T>;
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _: S) -> SearchResult<T> {
-        self.de.search_lanes::<L>(self.curve)
+        self.de.search_lanes::<L, C>(self.curve)
     }
 }
 
@@ -924,9 +930,9 @@ mod tests {
             let b = scalar.search_scalar(curve);
             for (k, de) in lanes.iter_mut().enumerate() {
                 let a = match k {
-                    0 => de.search_lanes::<16>(curve),
-                    1 => de.search_lanes::<32>(curve),
-                    2 => de.search_lanes::<64>(curve),
+                    0 => de.search_lanes::<16, 8>(curve),
+                    1 => de.search_lanes::<32, 16>(curve),
+                    2 => de.search_lanes::<64, 8>(curve),
                     _ => de.search(curve),
                 };
                 assert_same(de, &scalar, &a, &b);
