@@ -17,7 +17,7 @@ step() { printf '\n=== %s\n' "$*"; }
 loud() { printf '\n!!!!!!!! %s !!!!!!!!\n\n' "$*"; }
 
 export CARGO_TERM_COLOR="${CARGO_TERM_COLOR:-never}"
-CORE_CRATES=(antislip-adhesion antislip-estimator antislip-controller antislip-pneumatic)
+CORE_CRATES=(antislip-adhesion antislip-estimator antislip-controller antislip-pneumatic antislip-wsp)
 TARGET=thumbv7em-none-eabihf
 
 step "toolchain"

@@ -41,6 +41,23 @@ pub extern "C" fn antislip_vented_pressure() -> f32 {
     }
 }
 
+/// The torque [N·m] the default anti-slip unit commands in its first
+/// period, in f32: references the unit crate so it is linked.
+pub extern "C" fn antislip_unit_first_torque() -> f32 {
+    use antislip_wsp::{AntiSlipUnit, UnitConfig, UnitInput};
+    let Ok(mut unit) = AntiSlipUnit::new(UnitConfig::<f32>::default()) else {
+        return f32::NAN;
+    };
+    unit.update(&UnitInput {
+        wheel_speed_rad_s: 39.0,
+        vehicle_speed_m_s: 20.0,
+        demand_torque_n_m: 10_000.0,
+        applied_torque_n_m: None,
+        resistance_force_n: 0.0,
+    })
+    .torque_n_m
+}
+
 #[panic_handler]
 fn panic(_: &core::panic::PanicInfo<'_>) -> ! {
     loop {}

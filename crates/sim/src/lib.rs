@@ -2,6 +2,7 @@
 #![doc = include_str!("../README.md")]
 
 mod metrics;
+mod oracle;
 mod plant;
 mod record;
 mod run;

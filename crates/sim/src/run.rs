@@ -3,14 +3,12 @@
 //! hold in between (SPEC §7).
 
 use antislip_adhesion::{AdhesionCurve, DoubleExponential};
-use antislip_controller::{
-    ActiveLimit, Controller, ControllerInput, ReferenceShaper, ReferenceShaperConfig,
-};
-use antislip_estimator::{
-    EstimatorOutput, Measurement, MeasurementInput, MeasurementSide, OnlineEstimator, UpdateStatus,
-};
+use antislip_controller::{ActiveLimit, ReferenceShaperConfig};
+use antislip_estimator::UpdateStatus;
+use antislip_wsp::{AntiSlipUnit, EstimationStep, UnitConfig, UnitInput};
 
 use crate::metrics::{Accumulator, Convergence, FitError, Lock, Metrics};
+use crate::oracle::SimOracle;
 use crate::plant::{Plant, PlantInput, PlantState};
 use crate::record::{
     ControllerSample, EstimatorSample, PlantSample, Recorder, SensorSample, TrackSample,
@@ -87,10 +85,9 @@ struct Simulation<'a> {
     state: PlantState,
     sensors: Sensors,
     actuator: Actuator,
-    /// Turns sensor readings into adhesion samples (SPEC §4).
-    measurement: Measurement<f64>,
-    estimator: OnlineEstimator<f64>,
-    controller: Controller<f64>,
+    /// The axle's anti-slip unit: measurement, estimator, reference shaper
+    /// and controller (the paper's Figure 4).
+    unit: AntiSlipUnit<f64>,
     cursor: TrackCursor,
     ideal: IdealBrake,
 }
@@ -106,13 +103,9 @@ impl<'a> Simulation<'a> {
             wheel_speed: (init.speed_m_s - init.slip_m_s) / w.radius_m,
         };
         let dt = raw.simulation.dt_s;
-        // Validated in `Scenario::from_raw`: these cannot fail here.
-        let measurement = Measurement::new(raw.estimator.measurement)
-            .unwrap_or_else(|e| unreachable!("validated measurement: {e}"));
-        let estimator = OnlineEstimator::new(raw.estimator)
-            .unwrap_or_else(|e| unreachable!("validated estimator: {e}"));
-        let controller = Controller::new(raw.controller)
-            .unwrap_or_else(|e| unreachable!("validated controller: {e}"));
+        // Validated in `Scenario::from_raw`: this cannot fail here.
+        let unit = AntiSlipUnit::new(unit_config(scenario))
+            .unwrap_or_else(|e| unreachable!("validated anti-slip unit: {e}"));
         let mut sensors = Sensors::new(raw.sensors, dt, raw.seed);
         sensors.observe(0.0, dt, &state);
         Self {
@@ -124,9 +117,7 @@ impl<'a> Simulation<'a> {
             state,
             sensors,
             actuator: Actuator::new(raw.actuator, 0.0),
-            measurement,
-            estimator,
-            controller,
+            unit,
             cursor: scenario.track.cursor(),
             ideal: IdealBrake {
                 position: init.position_m,
@@ -157,28 +148,14 @@ impl<'a> Simulation<'a> {
         let dt = raw.simulation.dt_s;
         let h = raw.controller.period;
         let steps_per_control = whole_multiple(h, dt).unwrap_or(1);
-        let controls_per_estimate = whole_multiple(raw.estimator.period, h).unwrap_or(1);
         let max_steps = (raw.simulation.duration_s / dt).round() as u64;
         let stop_speed = raw.simulation.stop_speed_m_s;
         let w = self.plant.wheelset;
         let weight = w.normal_load();
-        let ideal_side = raw.estimator.measurement.side == MeasurementSide::Ideal;
         let cut_out_speed = raw.controller.low_speed.cut_out_speed;
+        let noise = (raw.sensors.ideal_slip_noise_m_s, raw.sensors.ideal_mu_noise);
 
         let mut acc = Accumulator::default();
-        let mut curve_estimate: DoubleExponential<f64> = self.estimator.rls().curve();
-        // The estimator's optimum, and the reference the controller tracks:
-        // the optimum through the controller crate's reference shaper.
-        let mut estimate = curve_estimate.peak().slip_velocity;
-        let mut shaper = ReferenceShaper::new(
-            ReferenceShaperConfig {
-                period: h,
-                rate_limit: raw.reference.rate_limit_m_s2,
-                time_constant: raw.reference.time_constant_s,
-            },
-            estimate,
-        )
-        .unwrap_or_else(|e| unreachable!("validated reference settings: {e}"));
         let mut command = 0.0;
         let mut convergence: Vec<Convergence> = Vec::new();
         let mut fit_error: Vec<FitError> = Vec::new();
@@ -188,7 +165,6 @@ impl<'a> Simulation<'a> {
         let mut last_progress = 0u64;
         let mut stop_reason = StopReason::TimeLimit;
         let mut step: u64 = 0;
-        let mut control_index: u64 = 0;
         let mut t;
         let mut track = self.scenario.track.state(
             &mut self.cursor,
@@ -210,7 +186,7 @@ impl<'a> Simulation<'a> {
                     weight,
                 );
                 if track.segment != last_segment {
-                    fit_error.push(self.fit_error(last_segment, &curve_estimate, &last_surface));
+                    fit_error.push(self.fit_error(last_segment, &self.unit.curve(), &last_surface));
                     close_convergence(&mut convergence, in_band_since);
                     convergence.push(Convergence {
                         change_time_s: t,
@@ -223,28 +199,32 @@ impl<'a> Simulation<'a> {
                 last_surface = track.surface;
                 let true_peak = track.surface.peak(self.state.speed);
                 let measured = self.sensors.read(t);
-                let measured_slip = measured.speed - w.radius_m * measured.wheel_speed;
-                let truth = self.sensors.delayed_truth();
                 let resistance =
                     self.plant.resistance.force(measured.speed) + track.curve_resistance;
+                let input = UnitInput {
+                    wheel_speed_rad_s: measured.wheel_speed,
+                    vehicle_speed_m_s: measured.speed,
+                    demand_torque_n_m: self.demand_torque(measured.speed, track.curve_resistance),
+                    applied_torque_n_m: None,
+                    resistance_force_n: resistance,
+                };
+                let mut oracle = SimOracle {
+                    sensors: &mut self.sensors,
+                    surface: &track.surface,
+                    radius: w.radius_m,
+                    noise,
+                    true_optimum: (raw.reference.source == ReferenceSource::TrueOptimum)
+                        .then_some(true_peak.slip_velocity),
+                    true_curve_at: (raw.reference.adhesion_feedforward
+                        == AdhesionFeedforward::TrueCurve)
+                        .then_some(measured.speed),
+                    answers: Default::default(),
+                };
+                let out = self.unit.update_with(&input, &mut oracle);
+                command = out.torque_n_m;
+                let measured_slip = out.slip_velocity_m_s;
 
-                if control_index.is_multiple_of(controls_per_estimate) {
-                    let sample = if ideal_side {
-                        let slip = truth.slip_velocity(w.radius_m)
-                            + self.sensors.gaussian(raw.sensors.ideal_slip_noise_m_s);
-                        let mu = track
-                            .surface
-                            .mu(truth.slip_velocity(w.radius_m), truth.speed)
-                            + self.sensors.gaussian(raw.sensors.ideal_mu_noise);
-                        self.measurement.ideal(slip, mu)
-                    } else {
-                        self.measurement.update(&MeasurementInput {
-                            vehicle_speed: measured.speed,
-                            wheel_speed: measured.wheel_speed,
-                            brake_torque: command,
-                            resistance_force: resistance,
-                        })
-                    };
+                if out.estimation.is_estimation_period() {
                     let mut record = EstimatorSample {
                         true_optimal_slip_m_s: true_peak.slip_velocity,
                         true_peak_mu: true_peak.mu,
@@ -252,33 +232,31 @@ impl<'a> Simulation<'a> {
                     };
                     // While the measurement filter settles there is no sample:
                     // the estimate and the reference stay as they were.
-                    if let Some(sample) = sample {
-                        let out: EstimatorOutput<f64> = self.estimator.update(sample);
-                        curve_estimate = self.estimator.rls().curve();
-                        estimate = out.optimal_slip;
-                        rejected_total = u64::from(out.rls.rejected);
+                    if let EstimationStep::Updated(sample) = out.estimation {
+                        let e = &out.estimator;
+                        rejected_total = u64::from(e.rls.rejected);
                         record.has_sample = true;
                         record.sample_slip_m_s = sample.slip_velocity;
                         record.sample_mu = sample.mu;
-                        record.prior_error = out.rls.prior_error;
-                        record.gain_norm = out.rls.gain_norm;
-                        record.covariance_trace = out.rls.covariance_trace;
-                        record.accepted = out.rls.status == UpdateStatus::Accepted;
-                        record.evaluations = out.search.evaluations;
-                        record.healthy = out.health.is_healthy();
+                        record.prior_error = e.rls.prior_error;
+                        record.gain_norm = e.rls.gain_norm;
+                        record.covariance_trace = e.rls.covariance_trace;
+                        record.accepted = e.rls.status == UpdateStatus::Accepted;
+                        record.evaluations = e.search.evaluations;
+                        record.healthy = e.health.is_healthy();
                     }
-                    let [c1, c2, a, b] = curve_estimate.to_array();
-                    let estimated = curve_estimate.peak();
+                    let [c1, c2, a, b] = out.estimator.parameters;
+                    let estimate = out.optimum_m_s;
                     record.c1 = c1;
                     record.c2 = c2;
                     record.a = a;
                     record.b = b;
                     record.optimal_slip_m_s = estimate;
-                    record.peak_mu = estimated.mu;
+                    record.peak_mu = out.peak.mu;
                     record.rejected_total = rejected_total;
                     acc.estimate(
                         estimate - true_peak.slip_velocity,
-                        estimated.mu - true_peak.mu,
+                        out.peak.mu - true_peak.mu,
                     );
                     let within = (estimate - true_peak.slip_velocity).abs()
                         <= 0.05 * true_peak.slip_velocity.abs();
@@ -290,32 +268,7 @@ impl<'a> Simulation<'a> {
                     recorder.estimator(t, &record);
                 }
 
-                let target = match raw.reference.source {
-                    ReferenceSource::Estimator => estimate,
-                    ReferenceSource::TrueOptimum => true_peak.slip_velocity,
-                };
-                // The controller tracks `reference` now and feeds forward the
-                // rate to where the shaper takes it next.
-                let (reference, reference_rate) = shaper.update(target);
-                let demand = self.demand_torque(measured.speed, track.curve_resistance);
-                let input = ControllerInput {
-                    slip_velocity: measured_slip,
-                    reference,
-                    reference_rate,
-                    adhesion_force: match raw.reference.adhesion_feedforward {
-                        AdhesionFeedforward::EstimatedCurve => curve_estimate.mu(measured_slip),
-                        AdhesionFeedforward::TrueCurve => {
-                            track.surface.mu(measured_slip, measured.speed)
-                        }
-                    } * weight,
-                    resistance_force: resistance,
-                    demand_torque: demand,
-                    vehicle_speed: measured.speed,
-                    wheel_speed: measured.wheel_speed,
-                };
-                let out = self.controller.update(&input);
-                command = out.torque;
-                let d = out.diagnostics;
+                let d = out.controller;
                 // The reference the law tracked (after its low-speed limit).
                 let reference = d.reference;
 
@@ -407,7 +360,6 @@ impl<'a> Simulation<'a> {
                     },
                 );
                 self.advance_ideal(h, weight, stop_speed);
-                control_index += 1;
 
                 if self.state.speed <= stop_speed {
                     stop_reason = StopReason::Standstill;
@@ -437,7 +389,7 @@ impl<'a> Simulation<'a> {
         }
         progress(1.0);
 
-        fit_error.push(self.fit_error(last_segment, &curve_estimate, &last_surface));
+        fit_error.push(self.fit_error(last_segment, &self.unit.curve(), &last_surface));
         close_convergence(&mut convergence, in_band_since);
         // Finish the ideal brake's stop if the real one stopped first.
         if stop_reason == StopReason::Standstill {
@@ -530,6 +482,21 @@ impl<'a> Simulation<'a> {
             ideal.speed = next;
         }
         ideal.periods += 1;
+    }
+}
+
+/// The anti-slip unit of `scenario`: its estimator and controller tables,
+/// and the reference shaper at the control period.
+fn unit_config(scenario: &Scenario) -> UnitConfig<f64> {
+    let raw = &scenario.raw;
+    UnitConfig {
+        estimator: raw.estimator,
+        reference: ReferenceShaperConfig {
+            period: raw.controller.period,
+            rate_limit: raw.reference.rate_limit_m_s2,
+            time_constant: raw.reference.time_constant_s,
+        },
+        controller: raw.controller,
     }
 }
 

@@ -1,0 +1,78 @@
+//! The simulator's [`Oracle`]: what only a simulation knows, given to the
+//! anti-slip unit when the scenario asks for it (SPEC §4's ideal
+//! measurement, `reference.source = "true-optimum"`,
+//! `reference.adhesion_feedforward = "true-curve"`).
+
+use antislip_estimator::Sample;
+use antislip_wsp::Oracle;
+
+use crate::plant::PlantState;
+use crate::sensors::Sensors;
+use crate::track::Surface;
+
+/// The plant's truth for one control period.
+///
+/// The ideal sample is the delayed true (v_s, μ) the sensors see, with the
+/// scenario's Gaussian noise drawn from the sensors' seeded stream (slip
+/// first, then μ) when the unit asks for it: on estimation periods only.
+pub(crate) struct SimOracle<'a> {
+    /// The sensors: their delayed truth and their random stream.
+    pub(crate) sensors: &'a mut Sensors,
+    /// The plant's current surface.
+    pub(crate) surface: &'a Surface,
+    /// The wheel radius r \[m\] of the true slip v − r·ω.
+    pub(crate) radius: f64,
+    /// Noise standard deviations of the ideal sample: slip \[m/s\], μ \[–\].
+    pub(crate) noise: (f64, f64),
+    /// The true optimum \[m/s\] when the scenario's reference is the true
+    /// optimum.
+    pub(crate) true_optimum: Option<f64>,
+    /// The measured vehicle speed \[m/s\] at which the true curve is read,
+    /// when the scenario feeds the true curve forward.
+    pub(crate) true_curve_at: Option<f64>,
+    /// What the oracle answered this period (for recorders).
+    pub(crate) answers: OracleAnswers,
+}
+
+/// What the simulator's oracle answered in one control period: a replay of
+/// these through an oracle gives the unit exactly the same inputs (the
+/// firmware's input table is recorded from them).
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct OracleAnswers {
+    /// The ideal sample, when the unit asked for one (estimation periods
+    /// with the ideal measurement side).
+    pub ideal_sample: Option<Sample<f64>>,
+    /// The true optimum \[m/s\], when the scenario's reference is it.
+    pub true_optimum_m_s: Option<f64>,
+    /// The true μ \[–\] at the measured slip, when the scenario feeds the
+    /// true curve forward.
+    pub true_mu: Option<f64>,
+}
+
+impl Oracle<f64> for SimOracle<'_> {
+    fn ideal_sample(&mut self) -> Option<Sample<f64>> {
+        let truth: PlantState = self.sensors.delayed_truth();
+        let (slip_noise, mu_noise) = self.noise;
+        let slip = truth.slip_velocity(self.radius) + self.sensors.gaussian(slip_noise);
+        let mu = self
+            .surface
+            .mu(truth.slip_velocity(self.radius), truth.speed)
+            + self.sensors.gaussian(mu_noise);
+        let sample = Sample::new(slip, mu);
+        self.answers.ideal_sample = Some(sample);
+        Some(sample)
+    }
+
+    fn true_optimum(&mut self) -> Option<f64> {
+        self.answers.true_optimum_m_s = self.true_optimum;
+        self.true_optimum
+    }
+
+    fn true_mu(&mut self, slip_velocity: f64) -> Option<f64> {
+        let mu = self
+            .true_curve_at
+            .map(|speed| self.surface.mu(slip_velocity, speed));
+        self.answers.true_mu = mu;
+        mu
+    }
+}

@@ -1,0 +1,172 @@
+//! The unit's configuration: the estimator, the reference shaper and the
+//! controller, validated together once. State lives in
+//! [`crate::AntiSlipUnit`].
+
+use antislip_controller::{ControllerConfig, ReferenceShaper, ReferenceShaperConfig};
+use antislip_estimator::{EstimatorConfig, Real};
+
+use crate::{ConfigError, Scalar};
+
+/// Relative tolerance of the period relations: a ratio of two periods is
+/// taken as whole when it is within this fraction of a whole number (f32
+/// periods such as 0.016/0.001 come out a few ulp off).
+const PERIOD_TOLERANCE: f64 = 1e-6;
+
+/// Everything an [`AntiSlipUnit`](crate::AntiSlipUnit) needs, validated once
+/// by [`AntiSlipUnit::new`](crate::AntiSlipUnit::new). SI units throughout.
+///
+/// The unit takes every number from these three tables and has none of its
+/// own:
+///
+/// - the control period h is `controller.period`; the reference shaper runs
+///   at it too (`reference.period` must equal it);
+/// - the estimation period is `estimator.period` (= its
+///   `measurement.period`), a whole multiple N ≥ 1 of h: the estimator runs
+///   on the first control period and then every N-th;
+/// - the measured slip is v − r̂·ω with r̂ = `controller.plant.radius`, the
+///   radius of the model the controller inverts;
+/// - the weight in the feedforward F̂_a = μ(v_s; β̂)·m·g is
+///   `estimator.measurement.mass` × `estimator.measurement.gravity`: the
+///   m·g the measurement divided the force by to make the samples μ̂, so the
+///   feedforward inverts exactly what the estimated curve was fitted to.
+///
+/// To state each fact once, set the nominal axle with
+/// [`UnitConfig::with_nominal_axle`] and the periods with
+/// [`UnitConfig::with_periods`].
+///
+/// `Default` is the defaults of the three parts: h = 1 ms, the estimator
+/// every 16 ms (N = 16, the paper's sampling period), the paper's Table 3
+/// axle (m = 8000 kg, J = 240 kg·m², r = 0.5 m, g = 9.81 m/s²), the
+/// estimator's default RLS and the paper's DE, the implicit super-twisting
+/// law with the paper's gains.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(
+        default,
+        deny_unknown_fields,
+        bound(deserialize = "T: Scalar + serde::Deserialize<'de>")
+    )
+)]
+pub struct UnitConfig<T> {
+    /// The online estimator: the adhesion measurement (SPEC §4), the RLS
+    /// (§5.1) and the optimum searcher (§5.2), run every `estimator.period`.
+    pub estimator: EstimatorConfig<T>,
+    /// The reference shaper between the optimum and the controller (rate
+    /// limit and low-pass), run every control period; `reference.period`
+    /// must equal `controller.period`.
+    pub reference: ReferenceShaperConfig<T>,
+    /// The controller and the supervisor every law shares (SPEC §6); its
+    /// `period` is the unit's control period h.
+    pub controller: ControllerConfig<T>,
+}
+
+impl<T: Scalar> Default for UnitConfig<T> {
+    fn default() -> Self {
+        Self {
+            estimator: EstimatorConfig::default(),
+            reference: ReferenceShaperConfig::default(),
+            controller: ControllerConfig::default(),
+        }
+    }
+}
+
+impl<T: Scalar> UnitConfig<T> {
+    /// This configuration with the nominal axle m \[kg\] (the mass the axle
+    /// carries, also its normal load), J [kg·m²], r \[m\] and g [m/s²] set
+    /// everywhere the parts use them: `controller.plant` and
+    /// `estimator.measurement`.
+    #[must_use]
+    pub fn with_nominal_axle(mut self, mass: T, inertia: T, radius: T, gravity: T) -> Self {
+        let plant = &mut self.controller.plant;
+        plant.mass = mass;
+        plant.inertia = inertia;
+        plant.radius = radius;
+        let m = &mut self.estimator.measurement;
+        m.mass = mass;
+        m.inertia = inertia;
+        m.radius = radius;
+        m.gravity = gravity;
+        self
+    }
+
+    /// This configuration with the control period h \[s\] (`controller.period`,
+    /// `reference.period`) and the estimation period \[s\]
+    /// (`estimator.period`, `estimator.measurement.period`) set.
+    #[must_use]
+    pub fn with_periods(mut self, control: T, estimation: T) -> Self {
+        self.controller.period = control;
+        self.reference.period = control;
+        self.estimator.period = estimation;
+        self.estimator.measurement.period = estimation;
+        self
+    }
+
+    /// Checks the three tables and the relations between them.
+    ///
+    /// # Errors
+    /// The first [`ConfigError`] found, naming the key path.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        self.derive().map(|_| ())
+    }
+
+    /// Validates and returns the values the unit derives once.
+    pub(crate) fn derive(&self) -> Result<Derived<T>, ConfigError> {
+        self.estimator.validate()?;
+        self.controller
+            .validate()
+            .map_err(ConfigError::Controller)?;
+        ReferenceShaper::new(self.reference, T::ZERO).map_err(ConfigError::Reference)?;
+        let h = self.controller.period.to_f64();
+        let reference = self.reference.period.to_f64();
+        if (reference - h).abs() > PERIOD_TOLERANCE * h {
+            return Err(ConfigError::Relation {
+                parameter: "reference.period",
+                value: reference,
+                requirement: "equal to",
+                other: "controller.period",
+                other_value: h,
+            });
+        }
+        let estimation = self.estimator.period.to_f64();
+        let ratio = estimation / h;
+        let n = libm::round(ratio);
+        if !(n >= 1.0 && n <= f64::from(u32::MAX) && (ratio - n).abs() <= PERIOD_TOLERANCE * n) {
+            return Err(ConfigError::Relation {
+                parameter: "estimator.period",
+                value: estimation,
+                requirement: "a whole multiple (≥ 1) of",
+                other: "controller.period",
+                other_value: h,
+            });
+        }
+        let m = &self.estimator.measurement;
+        let weight = m.mass * m.gravity;
+        if !Real::is_finite(weight) {
+            return Err(ConfigError::Relation {
+                parameter: "estimator.measurement.gravity",
+                value: m.gravity.to_f64(),
+                requirement: "small enough for a finite weight m·g with",
+                other: "estimator.measurement.mass",
+                other_value: m.mass.to_f64(),
+            });
+        }
+        Ok(Derived {
+            estimation_every: n as u32,
+            weight,
+            radius: self.controller.plant.radius,
+        })
+    }
+}
+
+/// Values derived once from the configuration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Derived<T> {
+    /// N: control periods per estimation period.
+    pub(crate) estimation_every: u32,
+    /// m·g \[N\] of the feedforward F̂_a = μ·m·g.
+    pub(crate) weight: T,
+    /// r̂ \[m\] of the measured slip v − r̂·ω.
+    pub(crate) radius: T,
+}

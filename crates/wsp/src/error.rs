@@ -1,0 +1,97 @@
+use core::fmt;
+
+/// A configuration the anti-slip unit cannot run with.
+///
+/// Names the parameter by its key path in a [`UnitConfig`](crate::UnitConfig)
+/// (`estimator.rls.forgetting`, `controller.period`, `reference.rate_limit`)
+/// and its valid range, so a user knows what to change. Returned once, by
+/// [`AntiSlipUnit::new`](crate::AntiSlipUnit::new) and
+/// [`UnitConfig::validate`](crate::UnitConfig::validate); `update` never
+/// fails.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ConfigError {
+    /// The `estimator` table is invalid (its own error, keys relative to it).
+    Estimator(antislip_estimator::ConfigError),
+    /// The `controller` table is invalid (its own error, keys relative to it).
+    Controller(antislip_controller::ConfigError),
+    /// The `reference` table (the reference shaper) is invalid (its error
+    /// names the key with its `reference.` prefix).
+    Reference(antislip_controller::ConfigError),
+    /// Each table is valid but a relation between two of them fails.
+    Relation {
+        /// Key path of the parameter to change.
+        parameter: &'static str,
+        /// Its value (widened to `f64`).
+        value: f64,
+        /// What it must be relative to `other`, written out ("equal to",
+        /// "a whole multiple (≥ 1) of").
+        requirement: &'static str,
+        /// Key path of the parameter it is compared with.
+        other: &'static str,
+        /// That parameter's value (widened to `f64`).
+        other_value: f64,
+    },
+}
+
+/// Writes a sub-crate's error with the key prefixed by `prefix`.
+macro_rules! prefixed {
+    ($f:expr, $prefix:expr, $e:expr, $Error:path) => {{
+        use $Error as E;
+        match $e {
+            E::NotFinite { parameter } => write!(
+                $f,
+                "anti-slip unit parameter `{}{parameter}` must be a finite number",
+                $prefix
+            ),
+            E::OutOfRange {
+                parameter,
+                value,
+                range,
+            } => write!(
+                $f,
+                "anti-slip unit parameter `{}{parameter}` = {value} is out of range: it must be {range}",
+                $prefix
+            ),
+            other => write!($f, "anti-slip unit: {other}"),
+        }
+    }};
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Estimator(e) => prefixed!(f, "estimator.", e, antislip_estimator::ConfigError),
+            Self::Controller(e) => {
+                prefixed!(f, "controller.", e, antislip_controller::ConfigError)
+            }
+            Self::Reference(e) => prefixed!(f, "", e, antislip_controller::ConfigError),
+            Self::Relation {
+                parameter,
+                value,
+                requirement,
+                other,
+                other_value,
+            } => write!(
+                f,
+                "anti-slip unit parameter `{parameter}` = {value} is out of range: it must be \
+                 {requirement} `{other}` = {other_value}"
+            ),
+        }
+    }
+}
+
+impl core::error::Error for ConfigError {
+    fn source(&self) -> Option<&(dyn core::error::Error + 'static)> {
+        match self {
+            Self::Estimator(e) => Some(e),
+            Self::Controller(e) | Self::Reference(e) => Some(e),
+            Self::Relation { .. } => None,
+        }
+    }
+}
+
+impl From<antislip_estimator::ConfigError> for ConfigError {
+    fn from(e: antislip_estimator::ConfigError) -> Self {
+        Self::Estimator(e)
+    }
+}

@@ -1,0 +1,248 @@
+//! The anti-slip unit of one axle: the paper's Figure 4 composed once.
+
+use antislip_adhesion::{AdhesionCurve, DoubleExponential, Peak};
+use antislip_controller::{Controller, ControllerInput, ReferenceShaper};
+use antislip_estimator::{
+    EstimatorOutput, Measurement, MeasurementInput, MeasurementSide, OnlineEstimator,
+};
+
+use crate::config::Derived;
+use crate::{
+    ConfigError, EstimationStep, NoOracle, Oracle, Scalar, UnitConfig, UnitHealth, UnitInput,
+    UnitOutput,
+};
+
+/// One axle's anti-slip control (SPEC §4–§6; the paper's Figure 4):
+/// measurement → RLS → optimum search → reference shaper → controller →
+/// supervisor, updated once per control period h.
+///
+/// Each call of [`update`](Self::update) is one control period. In order:
+///
+/// 1. the measured slip v_s = v − r̂·ω̃ (r̂ = `controller.plant.radius`);
+/// 2. on an estimation period (the first call, then every N-th, N =
+///    `estimator.period` / `controller.period`): the adhesion measurement
+///    turns the inputs into a sample (v̂_s, μ̂) — wheel or body side, fed
+///    the applied torque or else the previous period's command; on the
+///    ideal side the oracle's sample — and, if there is one, the estimator
+///    runs on it (RLS, then the search of the updated curve). Its output is
+///    the only thing the unit reads from it: β̂ (the curve) and v̂_s*;
+/// 3. the reference shaper moves one period towards the latest optimum
+///    (before any sample: the exact peak of β₀), or the oracle's true
+///    optimum;
+/// 4. the controller (law and supervisor) gets v_s, the shaped reference and
+///    its rate, F̂_a = μ(v_s; β̂)·m·g (or the oracle's true μ times m·g), the
+///    resistance, the demand, v and ω̃, and returns the torque command.
+///
+/// `update` is infallible and never allocates; its torque is finite, inside
+/// [0, T_max] and never above the demand, whatever the input (NaN and
+/// infinities included: the controller falls back and says so).
+///
+/// ```
+/// use antislip_wsp::{AntiSlipUnit, UnitConfig, UnitInput};
+///
+/// let mut unit = AntiSlipUnit::new(UnitConfig::<f64>::default())?;
+/// let out = unit.update(&UnitInput {
+///     wheel_speed_rad_s: (20.0 - 1.5) / 0.5,
+///     vehicle_speed_m_s: 20.0,
+///     demand_torque_n_m: 15_000.0,
+///     applied_torque_n_m: None,
+///     resistance_force_n: 180.0,
+/// });
+/// assert!(out.torque_n_m >= 0.0 && out.torque_n_m <= 15_000.0);
+/// assert!(out.estimation.is_estimation_period()); // the first period is one
+/// # Ok::<(), antislip_wsp::ConfigError>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct AntiSlipUnit<T: Scalar> {
+    config: UnitConfig<T>,
+    derived: Derived<T>,
+    state: State<T>,
+}
+
+/// Everything that changes from period to period.
+#[derive(Debug, Clone, PartialEq)]
+struct State<T: Scalar> {
+    /// Turns measured speeds and torques into samples (SPEC §4).
+    measurement: Measurement<T>,
+    estimator: OnlineEstimator<T>,
+    shaper: ReferenceShaper<T>,
+    controller: Controller<T>,
+    /// The estimated curve β̂ the feedforward reads.
+    curve: DoubleExponential<T>,
+    /// Its exact peak.
+    peak: Peak<T>,
+    /// The shaper's target from the estimator [m/s].
+    optimum: T,
+    /// The estimator's latest output.
+    estimate: EstimatorOutput<T>,
+    /// Control periods since the last estimation period (0: this one is).
+    phase: u32,
+    /// The torque commanded last period [N·m].
+    last_command: T,
+}
+
+impl<T: Scalar> State<T> {
+    fn new(config: &UnitConfig<T>) -> Result<Self, ConfigError> {
+        let estimator = OnlineEstimator::new(config.estimator)?;
+        let estimate = *estimator.output();
+        let curve = DoubleExponential::from_array(estimate.parameters)
+            .map_err(|e| ConfigError::Estimator(e.into()))?;
+        let peak = curve.peak();
+        Ok(Self {
+            measurement: Measurement::new(config.estimator.measurement)?,
+            estimator,
+            shaper: ReferenceShaper::new(config.reference, peak.slip_velocity)
+                .map_err(ConfigError::Reference)?,
+            controller: Controller::new(config.controller).map_err(ConfigError::Controller)?,
+            curve,
+            peak,
+            optimum: peak.slip_velocity,
+            estimate,
+            phase: 0,
+            last_command: T::ZERO,
+        })
+    }
+
+    /// Step 2 of an estimation period: measurement, then the estimator if
+    /// there is a sample.
+    fn estimate(&mut self, input: &UnitInput<T>, oracle: &mut impl Oracle<T>) -> EstimationStep<T> {
+        let sample = if self.measurement.config().side == MeasurementSide::Ideal {
+            oracle
+                .ideal_sample()
+                .and_then(|s| self.measurement.ideal(s.slip_velocity, s.mu))
+        } else {
+            self.measurement.update(&MeasurementInput {
+                vehicle_speed: input.vehicle_speed_m_s,
+                wheel_speed: input.wheel_speed_rad_s,
+                brake_torque: input.applied_torque_n_m.unwrap_or(self.last_command),
+                resistance_force: input.resistance_force_n,
+            })
+        };
+        let Some(sample) = sample else {
+            return EstimationStep::NoSample;
+        };
+        let out = self.estimator.update(sample);
+        // β̂ is projected onto the physical set after every update, so this
+        // always succeeds; otherwise the previous curve is kept.
+        if let Ok(curve) = DoubleExponential::from_array(out.parameters) {
+            self.curve = curve;
+            self.peak = curve.peak();
+        }
+        self.optimum = out.optimal_slip;
+        self.estimate = out;
+        EstimationStep::Updated(sample)
+    }
+}
+
+impl<T: Scalar> AntiSlipUnit<T> {
+    /// Validates `config` ([`UnitConfig::validate`]) and builds every part,
+    /// in the reset state.
+    ///
+    /// # Errors
+    /// [`ConfigError`] naming the first invalid parameter by its key path.
+    pub fn new(config: UnitConfig<T>) -> Result<Self, ConfigError> {
+        let derived = config.derive()?;
+        let state = State::new(&config)?;
+        Ok(Self {
+            config,
+            derived,
+            state,
+        })
+    }
+
+    /// The validated configuration.
+    pub fn config(&self) -> &UnitConfig<T> {
+        &self.config
+    }
+
+    /// N: control periods per estimation period.
+    pub fn estimation_every(&self) -> u32 {
+        self.derived.estimation_every
+    }
+
+    /// The estimated adhesion curve β̂ the feedforward reads now.
+    pub fn curve(&self) -> DoubleExponential<T> {
+        self.state.curve
+    }
+
+    /// Forgets all state (measurement filter, estimate, reference,
+    /// controller, period count, last command), as after [`AntiSlipUnit::new`].
+    pub fn reset(&mut self) {
+        // The configuration was validated in `new`: this cannot fail.
+        if let Ok(state) = State::new(&self.config) {
+            self.state = state;
+        }
+    }
+
+    /// Runs one control period with what a brake controller has. See the
+    /// type's documentation for the steps.
+    pub fn update(&mut self, input: &UnitInput<T>) -> UnitOutput<T> {
+        self.update_with(input, &mut NoOracle)
+    }
+
+    /// Runs one control period, asking `oracle` for what only a simulation
+    /// knows (the ideal sample, the true optimum, the true curve); where it
+    /// answers `None`, as [`update`](Self::update).
+    pub fn update_with(
+        &mut self,
+        input: &UnitInput<T>,
+        oracle: &mut impl Oracle<T>,
+    ) -> UnitOutput<T> {
+        let derived = self.derived;
+        let st = &mut self.state;
+        let vehicle_speed = input.vehicle_speed_m_s;
+        let wheel_speed = input.wheel_speed_rad_s;
+        let slip = vehicle_speed - derived.radius * wheel_speed;
+
+        let estimation = if st.phase == 0 {
+            st.estimate(input, oracle)
+        } else {
+            EstimationStep::Skipped
+        };
+        st.phase += 1;
+        if st.phase >= derived.estimation_every {
+            st.phase = 0;
+        }
+
+        let target = oracle.true_optimum().unwrap_or(st.optimum);
+        // The controller tracks `reference` now and feeds forward the rate to
+        // where the shaper takes it next.
+        let (reference, reference_rate) = st.shaper.update(target);
+        let mu = match oracle.true_mu(slip) {
+            Some(mu) => mu,
+            None => st.curve.mu(slip),
+        };
+        let adhesion_force = mu * derived.weight;
+        let out = st.controller.update(&ControllerInput {
+            slip_velocity: slip,
+            reference,
+            reference_rate,
+            adhesion_force,
+            resistance_force: input.resistance_force_n,
+            demand_torque: input.demand_torque_n_m,
+            vehicle_speed,
+            wheel_speed,
+        });
+        st.last_command = out.torque;
+        let d = out.diagnostics;
+        UnitOutput {
+            torque_n_m: out.torque,
+            slip_velocity_m_s: slip,
+            target_m_s: target,
+            reference_m_s: reference,
+            reference_rate_m_s2: reference_rate,
+            adhesion_force_n: adhesion_force,
+            optimum_m_s: st.optimum,
+            peak: st.peak,
+            estimation,
+            estimator: st.estimate,
+            controller: d,
+            health: UnitHealth {
+                estimator: st.estimate.health,
+                fallback: d.fallback,
+                failsafe: d.failsafe,
+                cut_out: d.cut_out,
+            },
+        }
+    }
+}

@@ -1,0 +1,329 @@
+//! The unit's schedule (multi-rate), its oracle, its configuration errors
+//! and its reset.
+
+mod common;
+
+use antislip_controller::ControllerKind;
+use antislip_estimator::{Measurement, MeasurementInput, SearcherConfig};
+use antislip_wsp::{
+    AdhesionCurve, AntiSlipUnit, ConfigError, EstimationStep, MeasurementSide, NoOracle, Oracle,
+    Sample, Scalar, UnitConfig, UnitInput,
+};
+use common::{closed_loop, lit};
+
+fn input<T: Scalar>(k: usize) -> UnitInput<T> {
+    let v = 20.0 - 0.002 * k as f64;
+    let slip = 0.2 + 0.5 * (k as f64 * 0.01).sin().abs();
+    UnitInput {
+        wheel_speed_rad_s: lit((v - slip) / 0.5),
+        vehicle_speed_m_s: lit(v),
+        demand_torque_n_m: lit(12_000.0),
+        applied_torque_n_m: None,
+        resistance_force_n: lit(180.0),
+    }
+}
+
+/// Counts what the unit asks, and answers with a fixed sample.
+#[derive(Default)]
+struct Counting {
+    /// (period, method) in call order.
+    calls: Vec<(usize, &'static str)>,
+    period: usize,
+    optimum: Option<f64>,
+    mu: Option<f64>,
+}
+
+impl<T: Scalar> Oracle<T> for Counting {
+    fn ideal_sample(&mut self) -> Option<Sample<T>> {
+        self.calls.push((self.period, "ideal_sample"));
+        let v = 0.3 + 0.05 * (self.period % 40) as f64;
+        let curve = antislip_adhesion::Preset::Wet.curve::<f64>();
+        Some(Sample::new(lit(v), lit(curve.mu(v))))
+    }
+    fn true_optimum(&mut self) -> Option<T> {
+        self.calls.push((self.period, "true_optimum"));
+        self.optimum.map(lit)
+    }
+    fn true_mu(&mut self, _: T) -> Option<T> {
+        self.calls.push((self.period, "true_mu"));
+        self.mu.map(lit)
+    }
+}
+
+fn closed_form<T: Scalar>() -> UnitConfig<T> {
+    let mut c = UnitConfig::<T>::default();
+    c.estimator.searcher = SearcherConfig::ClosedForm(Default::default());
+    c
+}
+
+#[test]
+fn the_estimator_runs_on_the_first_period_and_every_nth_after() {
+    for (control, estimation, n) in [
+        (1e-3, 16e-3, 16),
+        (1e-3, 1e-3, 1),
+        (2e-3, 6e-3, 3),
+        (5e-4, 16e-3, 32),
+    ] {
+        let mut config = closed_form::<f64>().with_periods(control, estimation);
+        config.estimator.measurement.side = MeasurementSide::Ideal;
+        config.estimator.excitation_window = 64.0 * estimation;
+        config.estimator.measurement.cutoff_frequency = 0.25 / estimation;
+        let mut unit = AntiSlipUnit::new(config).unwrap();
+        assert_eq!(unit.estimation_every(), n);
+        let mut oracle = Counting::default();
+        let mut accepted = 0;
+        for k in 0..10 * n as usize + 3 {
+            oracle.period = k;
+            let out = unit.update_with(&input(k), &mut oracle);
+            let due = k % n as usize == 0;
+            assert_eq!(
+                out.estimation.is_estimation_period(),
+                due,
+                "n = {n}, k = {k}"
+            );
+            assert_eq!(matches!(out.estimation, EstimationStep::Updated(_)), due);
+            // The RLS counts its samples: exactly one more on each due period.
+            let now = out.estimator.rls.accepted;
+            assert_eq!(now, accepted + u32::from(due), "n = {n}, k = {k}");
+            accepted = now;
+        }
+        let asked: Vec<usize> = oracle
+            .calls
+            .iter()
+            .filter(|c| c.1 == "ideal_sample")
+            .map(|c| c.0)
+            .collect();
+        let expected: Vec<usize> = (0..10 * n as usize + 3).step_by(n as usize).collect();
+        assert_eq!(asked, expected, "n = {n}");
+    }
+}
+
+#[test]
+fn f32_periods_are_whole_multiples_too() {
+    let unit = AntiSlipUnit::new(UnitConfig::<f32>::default()).unwrap();
+    assert_eq!(unit.estimation_every(), 16);
+    let c = UnitConfig::<f32>::default().with_periods(0.001, 0.01);
+    assert_eq!(AntiSlipUnit::new(c).unwrap().estimation_every(), 10);
+}
+
+#[test]
+fn the_oracle_is_asked_in_order_and_only_for_the_ideal_side() {
+    for side in [
+        MeasurementSide::Ideal,
+        MeasurementSide::Wheel,
+        MeasurementSide::Body,
+    ] {
+        let mut config = closed_form::<f64>();
+        config.estimator.measurement.side = side;
+        let mut unit = AntiSlipUnit::new(config).unwrap();
+        let mut oracle = Counting::default();
+        for k in 0..40 {
+            oracle.period = k;
+            unit.update_with(&input(k), &mut oracle);
+        }
+        let mut expected = Vec::new();
+        for k in 0..40 {
+            if side == MeasurementSide::Ideal && k % 16 == 0 {
+                expected.push((k, "ideal_sample"));
+            }
+            expected.push((k, "true_optimum"));
+            expected.push((k, "true_mu"));
+        }
+        assert_eq!(oracle.calls, expected, "{side:?}");
+    }
+}
+
+#[test]
+fn an_oracles_answers_replace_the_estimates() {
+    let config = closed_form::<f64>();
+    let weight = config.estimator.measurement.mass * config.estimator.measurement.gravity;
+    let mut unit = AntiSlipUnit::new(config).unwrap();
+    let mut oracle = Counting {
+        optimum: Some(0.75),
+        mu: Some(0.123),
+        ..Counting::default()
+    };
+    let out = unit.update_with(&input(0), &mut oracle);
+    assert_eq!(out.target_m_s, 0.75);
+    assert_ne!(out.optimum_m_s, 0.75);
+    assert_eq!(out.adhesion_force_n, 0.123 * weight);
+    // Without answers: the estimate and the estimated curve.
+    let mut unit = AntiSlipUnit::new(config).unwrap();
+    let out = unit.update_with(&input(0), &mut NoOracle);
+    assert_eq!(out.target_m_s, out.optimum_m_s);
+    assert_eq!(
+        out.adhesion_force_n,
+        unit.curve().mu(out.slip_velocity_m_s) * weight
+    );
+    // Before any sample the target is the exact peak of β₀ (dry).
+    let dry = antislip_adhesion::Preset::Dry.curve::<f64>().peak();
+    assert_eq!(out.optimum_m_s, dry.slip_velocity);
+    assert_eq!(out.peak, dry);
+}
+
+#[test]
+fn the_applied_torque_feeds_the_wheel_side_measurement() {
+    // With a measured applied torque the wheel-side samples are those of a
+    // measurement fed that torque; without one, the unit's last command.
+    for applied in [Some(4321.0), None] {
+        let config = closed_form::<f64>();
+        let mut unit = AntiSlipUnit::new(config).unwrap();
+        let mut measurement = Measurement::new(config.estimator.measurement).unwrap();
+        let mut last_command = 0.0;
+        let mut samples = 0;
+        for k in 0..400 {
+            let i = UnitInput {
+                applied_torque_n_m: applied,
+                ..input::<f64>(k)
+            };
+            let out = unit.update(&i);
+            if k % 16 == 0 {
+                let expected = measurement.update(&MeasurementInput {
+                    vehicle_speed: i.vehicle_speed_m_s,
+                    wheel_speed: i.wheel_speed_rad_s,
+                    brake_torque: applied.unwrap_or(last_command),
+                    resistance_force: i.resistance_force_n,
+                });
+                assert_eq!(out.estimation.sample(), expected, "k = {k}");
+                samples += usize::from(expected.is_some());
+            }
+            last_command = out.torque_n_m;
+        }
+        assert!(samples > 10);
+    }
+}
+
+#[test]
+fn reset_gives_a_fresh_unit() {
+    let mut config = UnitConfig::<f64>::default();
+    config.estimator.measurement.side = MeasurementSide::Wheel;
+    let mut fresh = AntiSlipUnit::new(config).unwrap();
+    let mut used = AntiSlipUnit::new(config).unwrap();
+    for k in 0..123 {
+        used.update(&input(k));
+    }
+    used.reset();
+    assert_eq!(used, fresh);
+    for k in 0..100 {
+        assert_eq!(used.update(&input(k)), fresh.update(&input(k)), "k = {k}");
+    }
+}
+
+#[test]
+fn config_errors_name_the_key_and_the_range() {
+    let d = UnitConfig::<f64>::default();
+    let message = |c: UnitConfig<f64>| {
+        let e = AntiSlipUnit::new(c).unwrap_err();
+        assert_eq!(c.validate(), Err(e));
+        e.to_string()
+    };
+    type Change = fn(&mut UnitConfig<f64>);
+    let cases: [(Change, &[&str]); 8] = [
+        (
+            |c| c.estimator.rls.forgetting = 2.0,
+            &["`estimator.rls.forgetting` = 2", "(0, 1]"],
+        ),
+        (
+            |c| c.controller.period = -1e-3,
+            &["`controller.period` = -0.001", "> 0"],
+        ),
+        (
+            |c| c.controller.stsmc.k1 = f64::NAN,
+            &["`controller.stsmc.k1`", "finite"],
+        ),
+        (
+            |c| c.reference.rate_limit = -1.0,
+            &["`reference.rate_limit` = -1", ">= 0"],
+        ),
+        (
+            |c| c.reference.period = 2e-3,
+            &[
+                "`reference.period` = 0.002",
+                "equal to `controller.period` = 0.001",
+            ],
+        ),
+        (
+            |c| *c = c.with_periods(1e-3, 15.5e-3),
+            &[
+                "`estimator.period` = 0.0155",
+                "whole multiple (≥ 1) of `controller.period` = 0.001",
+            ],
+        ),
+        (
+            |c| *c = c.with_periods(16e-3, 8e-3),
+            &["`estimator.period` = 0.008", "whole multiple"],
+        ),
+        (
+            |c| c.estimator.measurement.period = 0.01,
+            &["measurement.period == period"],
+        ),
+    ];
+    for (change, expected) in cases {
+        let mut c = d;
+        change(&mut c);
+        let m = message(c);
+        for part in expected {
+            assert!(m.contains(part), "{m:?} should contain {part:?}");
+        }
+    }
+    let c = UnitConfig::<f32>::default().with_nominal_axle(1e30, 240.0, 0.5, 1e10);
+    let e = AntiSlipUnit::new(c).unwrap_err();
+    assert!(matches!(
+        e,
+        ConfigError::Relation {
+            parameter: "estimator.measurement.gravity",
+            ..
+        }
+    ));
+}
+
+#[test]
+fn the_nominal_axle_and_the_periods_are_set_everywhere() {
+    let c = UnitConfig::<f64>::default()
+        .with_nominal_axle(7000.0, 200.0, 0.45, 9.80665)
+        .with_periods(2e-3, 20e-3);
+    assert_eq!(
+        (
+            c.controller.plant.mass,
+            c.controller.plant.inertia,
+            c.controller.plant.radius
+        ),
+        (7000.0, 200.0, 0.45)
+    );
+    let m = c.estimator.measurement;
+    assert_eq!(
+        (m.mass, m.inertia, m.radius, m.gravity),
+        (7000.0, 200.0, 0.45, 9.80665)
+    );
+    assert_eq!((c.controller.period, c.reference.period), (2e-3, 2e-3));
+    assert_eq!((c.estimator.period, m.period), (20e-3, 20e-3));
+    let mut unit = AntiSlipUnit::new(c).unwrap();
+    assert_eq!(unit.estimation_every(), 10);
+    // The measured slip uses r̂ = 0.45 m; F̂_a uses m·g = 7000 · 9.80665.
+    let out = unit.update(&UnitInput {
+        wheel_speed_rad_s: 40.0,
+        vehicle_speed_m_s: 19.0,
+        demand_torque_n_m: 10_000.0,
+        applied_torque_n_m: None,
+        resistance_force_n: 0.0,
+    });
+    assert_eq!(out.slip_velocity_m_s, 19.0 - 0.45 * 40.0);
+    assert_eq!(
+        out.adhesion_force_n,
+        unit.curve().mu(out.slip_velocity_m_s) * (7000.0 * 9.80665)
+    );
+}
+
+#[test]
+fn every_law_runs_in_the_unit() {
+    for kind in ControllerKind::ALL {
+        let mut config = closed_form::<f64>();
+        config.estimator.measurement.side = MeasurementSide::Ideal;
+        config.controller.kind = kind;
+        let log = closed_loop(config, 600);
+        assert!(log.iter().all(|p| p.output.torque_n_m.is_finite()));
+        assert!(log.iter().all(
+            |p| p.output.controller.rule_state.is_some() == (kind == ControllerKind::RuleBased)
+        ));
+    }
+}
