@@ -5,6 +5,7 @@ mod cleaning;
 mod document;
 mod faults;
 mod metrics;
+mod oracle;
 mod plant;
 mod record;
 mod run;
