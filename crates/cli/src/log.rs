@@ -249,17 +249,25 @@ impl<W: Write + Seek> LogWriter<W> {
 }
 
 impl<W: Write + Seek> Recorder for LogWriter<W> {
-    fn plant(&mut self, t: f64, sample: &PlantSample) {
-        self.write(Stream::Plant, t, sample);
+    fn plant(&mut self, t: f64, axle: usize, sample: &PlantSample) {
+        if axle == 0 {
+            self.write(Stream::Plant, t, sample);
+        }
     }
-    fn sensors(&mut self, t: f64, sample: &SensorSample) {
-        self.write(Stream::Sensors, t, sample);
+    fn sensors(&mut self, t: f64, axle: usize, sample: &SensorSample) {
+        if axle == 0 {
+            self.write(Stream::Sensors, t, sample);
+        }
     }
-    fn estimator(&mut self, t: f64, sample: &EstimatorSample) {
-        self.write(Stream::Estimator, t, sample);
+    fn estimator(&mut self, t: f64, axle: usize, sample: &EstimatorSample) {
+        if axle == 0 {
+            self.write(Stream::Estimator, t, sample);
+        }
     }
-    fn controller(&mut self, t: f64, sample: &ControllerSample) {
-        self.write(Stream::Controller, t, sample);
+    fn controller(&mut self, t: f64, axle: usize, sample: &ControllerSample) {
+        if axle == 0 {
+            self.write(Stream::Controller, t, sample);
+        }
     }
     fn track(&mut self, t: f64, sample: &TrackSample) {
         self.write(Stream::Track, t, sample);

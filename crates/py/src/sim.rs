@@ -46,17 +46,25 @@ impl ColumnRecorder {
 }
 
 impl Recorder for ColumnRecorder {
-    fn plant(&mut self, t: f64, sample: &PlantSample) {
-        self.push(0, t, sample);
+    fn plant(&mut self, t: f64, axle: usize, sample: &PlantSample) {
+        if axle == 0 {
+            self.push(0, t, sample);
+        }
     }
-    fn sensors(&mut self, t: f64, sample: &SensorSample) {
-        self.push(1, t, sample);
+    fn sensors(&mut self, t: f64, axle: usize, sample: &SensorSample) {
+        if axle == 0 {
+            self.push(1, t, sample);
+        }
     }
-    fn estimator(&mut self, t: f64, sample: &EstimatorSample) {
-        self.push(2, t, sample);
+    fn estimator(&mut self, t: f64, axle: usize, sample: &EstimatorSample) {
+        if axle == 0 {
+            self.push(2, t, sample);
+        }
     }
-    fn controller(&mut self, t: f64, sample: &ControllerSample) {
-        self.push(3, t, sample);
+    fn controller(&mut self, t: f64, axle: usize, sample: &ControllerSample) {
+        if axle == 0 {
+            self.push(3, t, sample);
+        }
     }
     fn track(&mut self, t: f64, sample: &TrackSample) {
         self.push(4, t, sample);

@@ -10,10 +10,10 @@ fn main() {
     antislip_sim::run(&scenario, &mut log);
     if let Ok(at) = std::env::var("PEEK") {
         let at: f64 = at.parse().unwrap_or(2.3);
-        for ((t, p), (_, c)) in log
+        for ((t, p), (_, c)) in log.axles[0]
             .plant
             .iter()
-            .zip(&log.controller)
+            .zip(&log.axles[0].controller)
             .filter(|(p, _)| p.0 >= at && p.0 < at + 0.05)
         {
             println!(
@@ -33,19 +33,19 @@ fn main() {
     }
     let window = 0.25;
     let mut start = 0.0;
-    while start < log.plant.last().map_or(0.0, |p| p.0) {
+    while start < log.axles[0].plant.last().map_or(0.0, |p| p.0) {
         let end = start + window;
-        let plant: Vec<_> = log
+        let plant: Vec<_> = log.axles[0]
             .plant
             .iter()
             .filter(|(t, _)| *t >= start && *t < end)
             .collect();
-        let ctrl: Vec<_> = log
+        let ctrl: Vec<_> = log.axles[0]
             .controller
             .iter()
             .filter(|(t, _)| *t >= start && *t < end)
             .collect();
-        let est: Vec<_> = log
+        let est: Vec<_> = log.axles[0]
             .estimator
             .iter()
             .filter(|(t, _)| *t >= start && *t < end)

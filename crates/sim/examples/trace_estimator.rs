@@ -10,11 +10,18 @@ fn main() {
     let mut log = antislip_sim::MemoryRecorder::default();
     antislip_sim::run(&scenario, &mut log);
     let mut k = 0;
-    for (t, e) in log.estimator.iter().filter(|(t, _)| *t >= from && *t < to) {
-        while k + 1 < log.plant.len() && log.plant[k + 1].0 <= *t {
+    for (t, e) in log.axles[0]
+        .estimator
+        .iter()
+        .filter(|(t, _)| *t >= from && *t < to)
+    {
+        while k + 1 < log.axles[0].plant.len() && log.axles[0].plant[k + 1].0 <= *t {
             k += 1;
         }
-        let x = log.plant.get(k).map_or(f64::NAN, |p| p.1.position_m);
+        let x = log.axles[0]
+            .plant
+            .get(k)
+            .map_or(f64::NAN, |p| p.1.position_m);
         println!(
             "{t:.3} x={x:6.2} vs={:.4} mu={:.5} xi={:+.5} c=[{:.4},{:.4}] a={:.4} b={:.4} opt={:.3} pk={:.4} true=({:.3},{:.4})",
             e.sample_slip_m_s,

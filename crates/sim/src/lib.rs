@@ -17,11 +17,11 @@ mod vehicle;
 pub use cleaning::{CleaningConfig, RailCleaning};
 pub use document::{KeyPath, KeySegment, Override};
 pub use faults::{DropoutMode, Fault, Faults};
-pub use metrics::{Convergence, FitError, Metrics};
+pub use metrics::{AxleMetrics, Convergence, FitError, Metrics};
 pub use plant::{Forces, Plant, PlantInput, PlantState, RunningResistance, WheelsetParams};
 pub use record::{
-    ControllerSample, EstimatorSample, MemoryRecorder, NullRecorder, PlantSample, Recorder,
-    SensorSample, TrackSample,
+    AxleLog, ControllerSample, EstimatorSample, MemoryRecorder, NullRecorder, PlantSample,
+    Recorder, SensorSample, SpeedSample, TrackSample, VehicleSample,
 };
 pub use run::{RunResult, StopReason, run, run_with_progress};
 pub use scenario::{

@@ -92,6 +92,42 @@ pub struct Metrics {
     pub distance_m: f64,
     /// Final vehicle speed [m/s].
     pub final_speed_m_s: f64,
+    /// RMS of v̂ − v over the control periods [m/s]: the speed the
+    /// anti-slip units were given against the truth (SPEC §10).
+    pub speed_estimate_rms_error_m_s: f64,
+    /// Max |v̂ − v| [m/s].
+    pub speed_estimate_max_error_m_s: f64,
+    /// Time with |v̂ − v| > 0.28 m/s (1 km/h) [s].
+    pub speed_estimate_off_by_1kmh_s: f64,
+    /// Per axle, leading first. For a car the metrics above pool the axles:
+    /// RMS errors over every axle's samples, the largest slip of any axle,
+    /// the torque variation summed, utilisation as Σ∫μ_i dt / Σ∫μ*_i dt,
+    /// lock time while any axle is locked, and the estimator's settling and
+    /// fit of the leading axle.
+    pub axles: Vec<AxleMetrics>,
+}
+
+/// One axle's metrics.
+#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+pub struct AxleMetrics {
+    /// ∫ μ_i dt / ∫ μ*_i dt [–].
+    pub adhesion_utilisation: f64,
+    /// Time locked (ω·r < 5 % of v while v > stop speed) [s].
+    pub wheel_lock_time_s: f64,
+    /// Of that, while v is above the cut-out speed [s].
+    pub wheel_lock_time_above_cut_out_s: f64,
+    /// Largest slip velocity [m/s].
+    pub max_slip_m_s: f64,
+    /// Total variation of the applied torque per second [N·m/s].
+    pub torque_total_variation_per_s: f64,
+    /// RMS of v_s − v_s*,true [m/s].
+    pub rms_error_to_optimum_m_s: f64,
+    /// RMS of v_s − v_s*,true over the tracking phase [m/s].
+    pub tracking_rms_error_to_optimum_m_s: f64,
+    /// RMS of v̂_s* − v_s*,true over the estimator updates [m/s].
+    pub rms_optimum_estimate_error_m_s: f64,
+    /// Control updates where the controller fell back to a safe torque.
+    pub controller_fallbacks: u64,
 }
 
 /// Whether the wheel is locked in one control period, and whether the
@@ -102,7 +138,7 @@ pub(crate) struct Lock {
     pub above_cut_out: bool,
 }
 
-/// Running sums behind [`Metrics`].
+/// Running sums behind one axle's share of [`Metrics`].
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Accumulator {
     pub samples: u64,
@@ -200,6 +236,58 @@ impl Accumulator {
         self.est_samples += 1;
         self.sq_est_opt += optimum_error * optimum_error;
         self.sq_est_peak += peak_error * peak_error;
+    }
+
+    /// This axle's metrics over a run of `duration` [s].
+    pub fn axle_metrics(&self, duration: f64) -> AxleMetrics {
+        let m = self.finish(duration);
+        AxleMetrics {
+            adhesion_utilisation: m.adhesion_utilisation,
+            wheel_lock_time_s: m.wheel_lock_time_s,
+            wheel_lock_time_above_cut_out_s: m.wheel_lock_time_above_cut_out_s,
+            max_slip_m_s: m.max_slip_m_s,
+            torque_total_variation_per_s: m.torque_total_variation_per_s,
+            rms_error_to_optimum_m_s: m.rms_error_to_optimum_m_s,
+            tracking_rms_error_to_optimum_m_s: m.tracking_rms_error_to_optimum_m_s,
+            rms_optimum_estimate_error_m_s: m.rms_optimum_estimate_error_m_s,
+            controller_fallbacks: m.controller_fallbacks,
+        }
+    }
+
+    /// The sums of `axles` pooled: squares and samples added, maxima of the
+    /// maxima, integrals added; the lock periods are the car's (`car_lock`,
+    /// `car_lock_above_cut_out`: periods with any axle locked). With one
+    /// axle this is that axle's accumulator.
+    pub fn pooled(axles: &[Accumulator], car_lock: u64, car_lock_above_cut_out: u64) -> Self {
+        let mut p = axles.first().cloned().unwrap_or_default();
+        for a in axles.iter().skip(1) {
+            p.samples += a.samples;
+            p.tracking_samples += a.tracking_samples;
+            p.tracking_start = match (p.tracking_start, a.tracking_start) {
+                (Some(x), Some(y)) => Some(x.min(y)),
+                (x, y) => x.or(y),
+            };
+            p.sq_err_tracking += a.sq_err_tracking;
+            p.sq_err_tracking_ref += a.sq_err_tracking_ref;
+            p.sq_err_opt += a.sq_err_opt;
+            p.max_err_opt = p.max_err_opt.max(a.max_err_opt);
+            p.sq_err_ref += a.sq_err_ref;
+            p.max_err_ref = p.max_err_ref.max(a.max_err_ref);
+            p.est_samples += a.est_samples;
+            p.sq_est_opt += a.sq_est_opt;
+            p.sq_est_peak += a.sq_est_peak;
+            p.total_variation += a.total_variation;
+            p.sign_changes += a.sign_changes;
+            p.mu_integral += a.mu_integral;
+            p.mu_star_integral += a.mu_star_integral;
+            p.max_slip = p.max_slip.max(a.max_slip);
+            p.fallbacks += a.fallbacks;
+        }
+        if axles.len() > 1 {
+            p.lock_periods = car_lock;
+            p.lock_periods_above_cut_out = car_lock_above_cut_out;
+        }
+        p
     }
 
     pub fn finish(&self, duration: f64) -> Metrics {

@@ -6,7 +6,6 @@
 use antislip_estimator::Sample;
 use antislip_wsp::Oracle;
 
-use crate::plant::PlantState;
 use crate::sensors::Sensors;
 use crate::track::Surface;
 
@@ -18,9 +17,11 @@ use crate::track::Surface;
 pub(crate) struct SimOracle<'a> {
     /// The sensors: their delayed truth and their random stream.
     pub(crate) sensors: &'a mut Sensors,
-    /// The plant's current surface.
+    /// The surface under the axle.
     pub(crate) surface: &'a Surface,
-    /// The wheel radius r \[m\] of the true slip v − r·ω.
+    /// The axle (0 = the leading one).
+    pub(crate) axle: usize,
+    /// The axle's true wheel radius r_i \[m\] of the true slip v − r_i·ω_i.
     pub(crate) radius: f64,
     /// Noise standard deviations of the ideal sample: slip \[m/s\], μ \[–\].
     pub(crate) noise: (f64, f64),
@@ -51,13 +52,11 @@ pub struct OracleAnswers {
 
 impl Oracle<f64> for SimOracle<'_> {
     fn ideal_sample(&mut self) -> Option<Sample<f64>> {
-        let truth: PlantState = self.sensors.delayed_truth();
+        let truth = self.sensors.delayed_truth();
+        let true_slip = truth.slip_velocity(self.axle, self.radius);
         let (slip_noise, mu_noise) = self.noise;
-        let slip = truth.slip_velocity(self.radius) + self.sensors.gaussian(slip_noise);
-        let mu = self
-            .surface
-            .mu(truth.slip_velocity(self.radius), truth.speed)
-            + self.sensors.gaussian(mu_noise);
+        let slip = true_slip + self.sensors.gaussian(slip_noise);
+        let mu = self.surface.mu(true_slip, truth.speed) + self.sensors.gaussian(mu_noise);
         let sample = Sample::new(slip, mu);
         self.answers.ideal_sample = Some(sample);
         Some(sample)

@@ -4,12 +4,12 @@
 
 use serde::Serialize;
 
-/// The plant's true state and forces, every control period.
+/// One axle's true state and forces, every control period.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
 pub struct PlantSample {
-    /// x [m].
+    /// x_i [m]: the axle's position (the leading axle's minus its offset).
     pub position_m: f64,
-    /// v [m/s].
+    /// v [m/s]: the vehicle speed.
     pub speed_m_s: f64,
     /// ω [rad/s].
     pub wheel_speed_rad_s: f64,
@@ -21,10 +21,14 @@ pub struct PlantSample {
     pub mu: f64,
     /// F_a [N].
     pub adhesion_force_n: f64,
-    /// f [N].
-    pub running_resistance_n: f64,
-    /// W [N].
-    pub curve_resistance_n: f64,
+    /// N [N]: the axle's normal load (static share plus load transfer).
+    pub normal_load_n: f64,
+    /// Index of the surface segment under the axle.
+    pub surface_segment: u32,
+    /// Weight of the current surface during a transition, in [0, 1].
+    pub transition_weight: f64,
+    /// The cleaning effect's adhesion gain at the axle (1: none).
+    pub cleaning_gain: f64,
     /// Applied brake torque T_b [N·m].
     pub applied_torque_n_m: f64,
     /// The true optimal slip v_s*,true [m/s].
@@ -35,14 +39,69 @@ pub struct PlantSample {
     pub wheel_locked: bool,
 }
 
-/// The sensor readings the controller and estimator see.
+/// The vehicle's true state and the forces on it, every control period.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
-pub struct SensorSample {
+pub struct VehicleSample {
+    /// x [m]: position of the leading axle.
+    pub position_m: f64,
+    /// v [m/s].
+    pub speed_m_s: f64,
+    /// v̇ [m/s²] over the last plant step.
+    pub acceleration_m_s2: f64,
+    /// Rise over run of the track under the car [–].
+    pub grade: f64,
+    /// Σ F_a,i [N]: the adhesion forces of all axles.
+    pub adhesion_force_n: f64,
+    /// f [N]: running resistance.
+    pub running_resistance_n: f64,
+    /// W [N]: curve resistance.
+    pub curve_resistance_n: f64,
+    /// M·g·sin θ [N]: the gradient's pull (negative downhill).
+    pub gravity_force_n: f64,
+    /// The speed the anti-slip units were given [m/s]: the reference-speed
+    /// estimate, or the measured speed (ideal).
+    pub speed_estimate_m_s: f64,
+    /// v̂ − v [m/s].
+    pub speed_error_m_s: f64,
+}
+
+/// The reference-speed estimator (SPEC §10), every control period of a
+/// scenario that has one.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct SpeedSample {
     /// v̂ [m/s].
     pub speed_m_s: f64,
-    /// ω̂ [rad/s].
+    /// Var v̂ [m²/s²].
+    pub variance_m2_s2: f64,
+    /// The accelerometer bias estimate [m/s²] (Kalman filter; 0 otherwise).
+    pub bias_m_s2: f64,
+    /// Bit i set: axle i + 1 updated the estimate this period.
+    pub axles_used: u8,
+    /// Bit i set: axle i + 1 was taken as sliding and left out.
+    pub axles_sliding: u8,
+    /// Bit i set: axle i + 1's tacho was found faulty (low, frozen).
+    pub tacho_faults: u8,
+    /// The ground-speed reading updated the estimate.
+    pub ground_speed_used: bool,
+    /// The estimator's health flags (`antislip_reference_speed::Health` bits).
+    pub health: u16,
+    /// Every axle left out and no ground speed: dead reckoning.
+    pub dead_reckoning: bool,
+    /// The accelerometer reading [m/s²] (0 without one).
+    pub accelerometer_m_s2: f64,
+    /// The ground-speed reading [m/s] (0 without one or during a dropout).
+    pub ground_speed_m_s: f64,
+}
+
+/// What one axle's anti-slip unit was given, every control period.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct SensorSample {
+    /// v̂ [m/s]: the vehicle speed given to the unit (measured or
+    /// estimated).
+    pub speed_m_s: f64,
+    /// ω̃ [rad/s]: the axle's tacho reading.
     pub wheel_speed_rad_s: f64,
-    /// v̂_s = v̂ − r·ω̂ [m/s].
+    /// v̂_s = v̂ − r̂·ω̃ [m/s].
     pub slip_m_s: f64,
 }
 
@@ -117,12 +176,12 @@ pub struct ControllerSample {
     pub cut_out: bool,
 }
 
-/// The track under the train.
+/// The track under the train (its leading axle), every control period.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
 pub struct TrackSample {
-    /// Index of the surface segment.
+    /// Index of the surface segment under the leading axle.
     pub segment: u32,
-    /// Weight of the current surface during a transition [0, 1].
+    /// Weight of its current surface during a transition [0, 1].
     pub transition_weight: f64,
     /// Curve radius [m], 0 on straight track.
     pub curve_radius_m: f64,
@@ -131,23 +190,36 @@ pub struct TrackSample {
 }
 
 /// Receives every sample of a run. Every method defaults to doing nothing.
-/// `t` is the simulated time [s].
+/// `t` is the simulated time [s]; `axle` counts from 0 (the leading axle).
 pub trait Recorder {
-    /// The plant, every control period.
-    fn plant(&mut self, t: f64, sample: &PlantSample) {
+    /// Before the first sample: the number of axles the run has.
+    fn start(&mut self, axles: usize) {
+        let _ = axles;
+    }
+    /// The vehicle, every control period.
+    fn vehicle(&mut self, t: f64, sample: &VehicleSample) {
         let _ = (t, sample);
     }
-    /// The sensors, every control period.
-    fn sensors(&mut self, t: f64, sample: &SensorSample) {
+    /// The reference-speed estimator, every control period (scenarios
+    /// with one).
+    fn speed(&mut self, t: f64, sample: &SpeedSample) {
         let _ = (t, sample);
     }
-    /// The estimator, every estimation period.
-    fn estimator(&mut self, t: f64, sample: &EstimatorSample) {
-        let _ = (t, sample);
+    /// One axle's plant, every control period.
+    fn plant(&mut self, t: f64, axle: usize, sample: &PlantSample) {
+        let _ = (t, axle, sample);
     }
-    /// The controller, every control period.
-    fn controller(&mut self, t: f64, sample: &ControllerSample) {
-        let _ = (t, sample);
+    /// One axle's sensors, every control period.
+    fn sensors(&mut self, t: f64, axle: usize, sample: &SensorSample) {
+        let _ = (t, axle, sample);
+    }
+    /// One axle's estimator, every estimation period.
+    fn estimator(&mut self, t: f64, axle: usize, sample: &EstimatorSample) {
+        let _ = (t, axle, sample);
+    }
+    /// One axle's controller, every control period.
+    fn controller(&mut self, t: f64, axle: usize, sample: &ControllerSample) {
+        let _ = (t, axle, sample);
     }
     /// The track, every control period.
     fn track(&mut self, t: f64, sample: &TrackSample) {
@@ -161,9 +233,9 @@ pub struct NullRecorder;
 
 impl Recorder for NullRecorder {}
 
-/// A recorder that keeps every sample in memory, stamped with its time.
+/// One axle's samples, stamped with their times.
 #[derive(Debug, Clone, Default)]
-pub struct MemoryRecorder {
+pub struct AxleLog {
     /// Plant samples.
     pub plant: Vec<(f64, PlantSample)>,
     /// Sensor samples.
@@ -172,22 +244,51 @@ pub struct MemoryRecorder {
     pub estimator: Vec<(f64, EstimatorSample)>,
     /// Controller samples.
     pub controller: Vec<(f64, ControllerSample)>,
+}
+
+/// A recorder that keeps every sample in memory, stamped with its time.
+#[derive(Debug, Clone, Default)]
+pub struct MemoryRecorder {
+    /// Vehicle samples.
+    pub vehicle: Vec<(f64, VehicleSample)>,
+    /// Reference-speed samples.
+    pub speed: Vec<(f64, SpeedSample)>,
+    /// Per axle, leading first.
+    pub axles: Vec<AxleLog>,
     /// Track samples.
     pub track: Vec<(f64, TrackSample)>,
 }
 
+impl MemoryRecorder {
+    fn axle(&mut self, axle: usize) -> &mut AxleLog {
+        if self.axles.len() <= axle {
+            self.axles.resize_with(axle + 1, AxleLog::default);
+        }
+        &mut self.axles[axle]
+    }
+}
+
 impl Recorder for MemoryRecorder {
-    fn plant(&mut self, t: f64, s: &PlantSample) {
-        self.plant.push((t, *s));
+    fn start(&mut self, axles: usize) {
+        self.axle(axles.saturating_sub(1));
     }
-    fn sensors(&mut self, t: f64, s: &SensorSample) {
-        self.sensors.push((t, *s));
+    fn vehicle(&mut self, t: f64, s: &VehicleSample) {
+        self.vehicle.push((t, *s));
     }
-    fn estimator(&mut self, t: f64, s: &EstimatorSample) {
-        self.estimator.push((t, *s));
+    fn speed(&mut self, t: f64, s: &SpeedSample) {
+        self.speed.push((t, *s));
     }
-    fn controller(&mut self, t: f64, s: &ControllerSample) {
-        self.controller.push((t, *s));
+    fn plant(&mut self, t: f64, axle: usize, s: &PlantSample) {
+        self.axle(axle).plant.push((t, *s));
+    }
+    fn sensors(&mut self, t: f64, axle: usize, s: &SensorSample) {
+        self.axle(axle).sensors.push((t, *s));
+    }
+    fn estimator(&mut self, t: f64, axle: usize, s: &EstimatorSample) {
+        self.axle(axle).estimator.push((t, *s));
+    }
+    fn controller(&mut self, t: f64, axle: usize, s: &ControllerSample) {
+        self.axle(axle).controller.push((t, *s));
     }
     fn track(&mut self, t: f64, s: &TrackSample) {
         self.track.push((t, *s));

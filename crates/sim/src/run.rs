@@ -1,21 +1,25 @@
-//! The closed loop: plant (RK4 at dt), sensors, estimator (every
-//! estimation period) and controller (every control period), zero-order
-//! hold in between (SPEC §7).
+//! The closed loop: the vehicle (RK4 at dt), sensors, the reference-speed
+//! estimator and one anti-slip unit per axle (each running its estimator
+//! every estimation period and its controller every control period),
+//! zero-order hold in between (SPEC §7, §9, §10).
 
-use antislip_adhesion::{AdhesionCurve, DoubleExponential};
+use antislip_adhesion::{AdhesionCurve, DoubleExponential, Preset};
 use antislip_controller::{ActiveLimit, ReferenceShaperConfig};
 use antislip_estimator::UpdateStatus;
-use antislip_wsp::{AntiSlipUnit, EstimationStep, UnitConfig, UnitInput};
+use antislip_reference_speed::{AxleFlags, Health, ReferenceSpeed, ReferenceSpeedInput};
+use antislip_wsp::{AntiSlipUnit, EstimationStep, UnitConfig, UnitInput, UnitOutput};
 
+use crate::cleaning::RailCleaning;
 use crate::metrics::{Accumulator, Convergence, FitError, Lock, Metrics};
 use crate::oracle::SimOracle;
-use crate::plant::{Plant, PlantInput, PlantState};
 use crate::record::{
-    ControllerSample, EstimatorSample, PlantSample, Recorder, SensorSample, TrackSample,
+    ControllerSample, EstimatorSample, PlantSample, Recorder, SensorSample, SpeedSample,
+    TrackSample, VehicleSample,
 };
 use crate::scenario::{AdhesionFeedforward, Demand, ReferenceSource, Scenario, whole_multiple};
-use crate::sensors::{Actuator, Sensors};
-use crate::track::{Surface, TrackCursor};
+use crate::sensors::{Actuator, Measured, Sensors};
+use crate::track::{Surface, SurfaceCursor, SurfaceModel, TrackCursor};
+use crate::vehicle::{AxleContact, Grade, MAX_AXLES, Vehicle, VehicleInput, VehicleState};
 
 /// Why a run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -41,7 +45,7 @@ impl std::fmt::Display for StopReason {
 pub struct RunResult {
     /// Why the run ended.
     pub stop_reason: StopReason,
-    /// The metrics of SPEC §7.1.
+    /// The metrics of SPEC §7.1 (and §10 for the speed estimate).
     pub metrics: Metrics,
     /// Gain-check and configuration warnings, for a user to read.
     pub warnings: Vec<String>,
@@ -64,8 +68,9 @@ pub fn run_with_progress(
     Simulation::new(scenario).run(recorder, progress)
 }
 
-/// The ideal brake of SPEC §7.1: a point mass decelerated by the full
-/// adhesion peak and the resistances, on the same track.
+/// The ideal brake of SPEC §7.1 for the car: every axle uses the full
+/// adhesion peak of the surface under it all the time, with the
+/// resistances and the gradient, on the same track.
 ///
 /// Its clock counts control periods (t = k·h): accumulating `t += h` drifts
 /// (after 2000 periods of 1 ms it read just under 2 s, so a surface change
@@ -74,76 +79,181 @@ pub fn run_with_progress(
 struct IdealBrake {
     position: f64,
     speed: f64,
+    /// Its deceleration of the previous period [m/s²] (load transfer).
+    deceleration: f64,
     periods: u64,
     cursor: TrackCursor,
+    axle_cursors: [SurfaceCursor; MAX_AXLES],
     stopped_at: Option<f64>,
+}
+
+/// One axle's share of the run.
+struct Axle {
+    /// Its anti-slip unit: measurement, estimator, reference shaper and
+    /// controller (the paper's Figure 4).
+    unit: AntiSlipUnit<f64>,
+    actuator: Actuator,
+    cursor: SurfaceCursor,
+    /// The unit's last command [N·m], held until the next control period.
+    command: f64,
+    acc: Accumulator,
+    convergence: Vec<Convergence>,
+    fit_error: Vec<FitError>,
+    segment: usize,
+    surface: Surface,
+    in_band_since: Option<f64>,
+    rejected_total: u64,
 }
 
 struct Simulation<'a> {
     scenario: &'a Scenario,
-    plant: Plant,
-    state: PlantState,
+    vehicle: Vehicle,
+    state: VehicleState,
+    /// v̇ of the last plant step [m/s²].
+    acceleration: f64,
     sensors: Sensors,
-    actuator: Actuator,
-    /// The axle's anti-slip unit: measurement, estimator, reference shaper
-    /// and controller (the paper's Figure 4).
-    unit: AntiSlipUnit<f64>,
+    axles: Vec<Axle>,
+    speed_estimator: Option<ReferenceSpeed<f64>>,
+    cleaning: RailCleaning,
     cursor: TrackCursor,
     ideal: IdealBrake,
+}
+
+/// The dry rail, the curve the cleaning effect may not lift μ above.
+fn dry_rail() -> Surface {
+    Surface {
+        previous: None,
+        current: SurfaceModel::DoubleExponential(Preset::Dry.curve()),
+        weight: 1.0,
+    }
 }
 
 impl<'a> Simulation<'a> {
     fn new(scenario: &'a Scenario) -> Self {
         let raw = &scenario.settings;
-        let w = raw.wheelset;
+        let vehicle = scenario.vehicle.clone();
         let init = raw.initial;
-        let state = PlantState {
+        let n = vehicle.axles();
+        let mut state = VehicleState {
             position: init.position_m,
             speed: init.speed_m_s,
-            wheel_speed: (init.speed_m_s - init.slip_m_s) / w.radius_m,
+            ..VehicleState::default()
         };
+        for i in 0..n {
+            state.wheel_speeds[i] = (init.speed_m_s - init.slip_m_s) / vehicle.radius(i);
+        }
         let dt = raw.simulation.dt_s;
-        // Validated in `Scenario::from_raw`: this cannot fail here.
-        let unit = AntiSlipUnit::new(unit_config(scenario))
-            .unwrap_or_else(|e| unreachable!("validated anti-slip unit: {e}"));
-        let mut sensors = Sensors::new(raw.sensors, dt, raw.seed);
-        sensors.observe(0.0, dt, &state);
+        let mut sensors = Sensors::new(raw.sensors, n, vehicle.params.gravity_m_s2, dt, raw.seed);
+        sensors.observe(0.0, dt, &state, 0.0, Grade::LEVEL.sin);
+        let axles = (0..n)
+            .map(|i| Axle {
+                // Validated with the scenario: this cannot fail here.
+                unit: AntiSlipUnit::new(unit_config(scenario, i))
+                    .unwrap_or_else(|e| unreachable!("validated anti-slip unit: {e}")),
+                actuator: Actuator::new(raw.actuator, 0.0),
+                cursor: SurfaceCursor::default(),
+                command: 0.0,
+                acc: Accumulator::default(),
+                convergence: Vec::new(),
+                fit_error: Vec::new(),
+                segment: 0,
+                surface: dry_rail(),
+                in_band_since: None,
+                rejected_total: 0,
+            })
+            .collect();
+        let speed_estimator = raw.speed_estimator.map(|config| {
+            ReferenceSpeed::new(config)
+                .unwrap_or_else(|e| unreachable!("validated reference-speed estimator: {e}"))
+        });
         Self {
             scenario,
-            plant: Plant {
-                wheelset: w,
-                resistance: raw.resistance,
-            },
             state,
+            acceleration: 0.0,
             sensors,
-            actuator: Actuator::new(raw.actuator, 0.0),
-            unit,
+            axles,
+            speed_estimator,
+            cleaning: RailCleaning::new(raw.cleaning, init.position_m - 1000.0),
             cursor: scenario.track.cursor(),
             ideal: IdealBrake {
                 position: init.position_m,
                 speed: init.speed_m_s,
+                deceleration: 0.0,
                 periods: 0,
                 cursor: scenario.track.cursor(),
+                axle_cursors: [SurfaceCursor::default(); MAX_AXLES],
                 stopped_at: None,
             },
+            vehicle,
         }
     }
 
-    /// The brake torque the demand asks for at measured speed `speed` [m/s]
-    /// with curve resistance `curve` [N].
-    fn demand_torque(&self, speed: f64, curve: f64) -> f64 {
-        let w = &self.plant.wheelset;
+    /// The brake torque the demand asks of axle `i` at the vehicle speed
+    /// `speed` [m/s] the brake control knows, with curve resistance `curve`
+    /// [N]: the vehicle's demand shared by static load (SPEC §9), through
+    /// the nominal radius r̂ and the axle's inertia.
+    fn demand_torque(&self, i: usize, speed: f64, curve: f64) -> f64 {
+        let v = &self.vehicle;
+        let (share, r, inertia) = (v.share(i), v.params.wheel_radius_m, v.inertia(i));
         match self.scenario.demand {
             Demand::Maximum => self.scenario.settings.controller.torque_max,
             Demand::Torque(t) => t,
-            Demand::Force(force) => {
-                force * w.radius_m + w.inertia_kg_m2 * (force / w.mass_kg) / w.radius_m
-            }
+            Demand::Force(force) => share * force * r + inertia * (force / v.mass()) / r,
             Demand::Deceleration(a) => {
-                let force = w.mass_kg * a - self.plant.resistance.force(speed) - curve;
-                (force * w.radius_m + w.inertia_kg_m2 * a / w.radius_m).max(0.0)
+                let force = v.mass() * a - v.resistance.force(speed) - curve;
+                (share * force * r + inertia * a / r).max(0.0)
             }
         }
+    }
+
+    /// The vehicle speed the units are given: the reference-speed
+    /// estimate, or (without an estimator) the measured speed.
+    fn speed_for_units(
+        &mut self,
+        measured: &Measured,
+        t: f64,
+        recorder: &mut impl Recorder,
+    ) -> f64 {
+        let Some(estimator) = &mut self.speed_estimator else {
+            return measured.speed;
+        };
+        let mut input = ReferenceSpeedInput::<f64> {
+            acceleration_m_s2: measured.acceleration,
+            ground_speed_m_s: measured.ground_speed,
+            ..ReferenceSpeedInput::default()
+        };
+        let r = self.vehicle.params.wheel_radius_m;
+        for i in 0..self.vehicle.axles() {
+            input.axle_speeds_m_s[i] = r * measured.wheel_speeds[i];
+        }
+        let out = estimator.update(&input);
+        let mask = |flag: AxleFlags| {
+            out.axle_flags
+                .iter()
+                .take(self.vehicle.axles())
+                .enumerate()
+                .fold(
+                    0u8,
+                    |m, (i, f)| if f.intersects(flag) { m | 1 << i } else { m },
+                )
+        };
+        recorder.speed(
+            t,
+            &SpeedSample {
+                speed_m_s: out.speed_m_s,
+                variance_m2_s2: out.variance_m2_s2,
+                bias_m_s2: out.bias_m_s2,
+                axles_used: out.axles_used,
+                axles_sliding: mask(AxleFlags::SLIDING),
+                tacho_faults: mask(AxleFlags::FAILED),
+                ground_speed_used: out.ground_speed_used,
+                health: out.health.bits(),
+                dead_reckoning: out.health.contains(Health::DEAD_RECKONING),
+                accelerometer_m_s2: measured.acceleration.unwrap_or(0.0),
+                ground_speed_m_s: measured.ground_speed.unwrap_or(0.0),
+            },
+        );
+        out.speed_m_s
     }
 
     fn run(mut self, recorder: &mut impl Recorder, progress: &mut dyn FnMut(f64)) -> RunResult {
@@ -153,216 +263,223 @@ impl<'a> Simulation<'a> {
         let steps_per_control = whole_multiple(h, dt).unwrap_or(1);
         let max_steps = (raw.simulation.duration_s / dt).round() as u64;
         let stop_speed = raw.simulation.stop_speed_m_s;
-        let w = self.plant.wheelset;
-        let weight = w.normal_load();
+        let n = self.vehicle.axles();
+        let length = self.vehicle.params.length_m;
+        let weight = self.vehicle.weight();
         let cut_out_speed = raw.controller.low_speed.cut_out_speed;
         let noise = (raw.sensors.ideal_slip_noise_m_s, raw.sensors.ideal_mu_noise);
+        let offsets: Vec<f64> = self
+            .vehicle
+            .params
+            .axles
+            .iter()
+            .map(|a| a.offset_m)
+            .collect();
+        // The gradient acts at the car's middle (between its end axles).
+        let middle = offsets.last().copied().unwrap_or(0.0) / 2.0;
+        let cleaning_on = raw.cleaning.is_on();
+        let dry = dry_rail();
+        recorder.start(n);
 
-        let mut acc = Accumulator::default();
-        let mut command = 0.0;
-        let mut convergence: Vec<Convergence> = Vec::new();
-        let mut fit_error: Vec<FitError> = Vec::new();
-        let mut last_segment = 0usize;
-        let mut in_band_since: Option<f64> = None;
-        let mut rejected_total = 0u64;
         let mut last_progress = 0u64;
         let mut stop_reason = StopReason::TimeLimit;
         let mut step: u64 = 0;
         let mut t;
-        let mut track = self.scenario.track.state(
-            &mut self.cursor,
-            0.0,
-            self.state.position,
-            w.train_length_m,
-            weight,
-        );
-        let mut last_surface = track.surface;
+        let mut car_lock = 0u64;
+        let mut car_lock_above_cut_out = 0u64;
+        let mut speed_error = (0u64, 0.0_f64, 0.0_f64, 0u64);
+        let mut input = VehicleInput {
+            brake_torques: [0.0; MAX_AXLES],
+            axles: [AxleContact::plain(dry); MAX_AXLES],
+            curve_resistance: 0.0,
+            grade: Grade::LEVEL,
+            deceleration: 0.0,
+        };
+        for (i, axle) in self.axles.iter_mut().enumerate() {
+            let (segment, surface) = self.scenario.track.surface_at(
+                &mut axle.cursor,
+                0.0,
+                self.state.position - offsets[i],
+            );
+            axle.segment = segment;
+            axle.surface = surface;
+        }
 
         loop {
             t = step as f64 * dt;
             if step.is_multiple_of(steps_per_control) {
-                track = self.scenario.track.state(
+                let track = self.scenario.track.state(
                     &mut self.cursor,
                     t,
                     self.state.position,
-                    w.train_length_m,
+                    length,
                     weight,
                 );
-                if track.segment != last_segment {
-                    fit_error.push(self.fit_error(last_segment, &self.unit.curve(), &last_surface));
-                    close_convergence(&mut convergence, in_band_since);
-                    convergence.push(Convergence {
-                        change_time_s: t,
-                        segment: track.segment,
-                        settle_time_s: None,
-                    });
-                    in_band_since = None;
-                    last_segment = track.segment;
-                }
-                last_surface = track.surface;
-                let true_peak = track.surface.peak(self.state.speed);
-                let measured = self.sensors.read(t);
-                let resistance =
-                    self.plant.resistance.force(measured.speed) + track.curve_resistance;
-                let input = UnitInput {
-                    wheel_speed_rad_s: measured.wheel_speed,
-                    vehicle_speed_m_s: measured.speed,
-                    demand_torque_n_m: self.demand_torque(measured.speed, track.curve_resistance),
-                    applied_torque_n_m: None,
-                    resistance_force_n: resistance,
-                };
-                let mut oracle = SimOracle {
-                    sensors: &mut self.sensors,
-                    surface: &track.surface,
-                    radius: w.radius_m,
-                    noise,
-                    true_optimum: (raw.reference.source == ReferenceSource::TrueOptimum)
-                        .then_some(true_peak.slip_velocity),
-                    true_curve_at: (raw.reference.adhesion_feedforward
-                        == AdhesionFeedforward::TrueCurve)
-                        .then_some(measured.speed),
-                    answers: Default::default(),
-                };
-                let out = self.unit.update_with(&input, &mut oracle);
-                command = out.torque_n_m;
-                let measured_slip = out.slip_velocity_m_s;
-
-                if out.estimation.is_estimation_period() {
-                    let mut record = EstimatorSample {
-                        true_optimal_slip_m_s: true_peak.slip_velocity,
-                        true_peak_mu: true_peak.mu,
-                        ..EstimatorSample::default()
+                let grade = Grade::from_rise_over_run(
+                    self.scenario.track.grade_at(self.state.position - middle),
+                );
+                let measured = self.sensors.read(t, &self.scenario.faults);
+                let speed = self.speed_for_units(&measured, t, recorder);
+                let resistance = self.vehicle.resistance.force(speed) + track.curve_resistance;
+                let mut adhesion_total = 0.0;
+                let mut any_locked = (false, false);
+                for i in 0..n {
+                    let x = self.state.position - offsets[i];
+                    let (segment, surface) = {
+                        let axle = &mut self.axles[i];
+                        self.scenario.track.surface_at(&mut axle.cursor, t, x)
                     };
-                    // While the measurement filter settles there is no sample:
-                    // the estimate and the reference stay as they were.
-                    if let EstimationStep::Updated(sample) = out.estimation {
-                        let e = &out.estimator;
-                        rejected_total = u64::from(e.rls.rejected);
-                        record.has_sample = true;
-                        record.sample_slip_m_s = sample.slip_velocity;
-                        record.sample_mu = sample.mu;
-                        record.prior_error = e.rls.prior_error;
-                        record.gain_norm = e.rls.gain_norm;
-                        record.covariance_trace = e.rls.covariance_trace;
-                        record.accepted = e.rls.status == UpdateStatus::Accepted;
-                        record.evaluations = e.search.evaluations;
-                        record.healthy = e.health.is_healthy();
+                    if segment != self.axles[i].segment {
+                        self.close_segment(i, t, segment);
                     }
-                    let [c1, c2, a, b] = out.estimator.parameters;
-                    let estimate = out.optimum_m_s;
-                    record.c1 = c1;
-                    record.c2 = c2;
-                    record.a = a;
-                    record.b = b;
-                    record.optimal_slip_m_s = estimate;
-                    record.peak_mu = out.peak.mu;
-                    record.rejected_total = rejected_total;
-                    acc.estimate(
-                        estimate - true_peak.slip_velocity,
-                        out.peak.mu - true_peak.mu,
-                    );
-                    let within = (estimate - true_peak.slip_velocity).abs()
-                        <= 0.05 * true_peak.slip_velocity.abs();
-                    in_band_since = match (within, in_band_since) {
-                        (true, None) => Some(t),
-                        (true, since) => since,
-                        (false, _) => None,
+                    self.axles[i].surface = surface;
+                    let true_peak = surface.peak(self.state.speed);
+                    let unit_input = UnitInput {
+                        wheel_speed_rad_s: measured.wheel_speeds[i],
+                        vehicle_speed_m_s: speed,
+                        demand_torque_n_m: self.demand_torque(i, speed, track.curve_resistance),
+                        applied_torque_n_m: None,
+                        resistance_force_n: self.vehicle.share(i) * resistance,
                     };
-                    recorder.estimator(t, &record);
+                    let mut oracle = SimOracle {
+                        sensors: &mut self.sensors,
+                        surface: &surface,
+                        axle: i,
+                        radius: self.vehicle.radius(i),
+                        noise,
+                        true_optimum: (raw.reference.source == ReferenceSource::TrueOptimum)
+                            .then_some(true_peak.slip_velocity),
+                        true_curve_at: (raw.reference.adhesion_feedforward
+                            == AdhesionFeedforward::TrueCurve)
+                            .then_some(speed),
+                        answers: Default::default(),
+                    };
+                    let out = self.axles[i].unit.update_with(&unit_input, &mut oracle);
+                    self.axles[i].command = out.torque_n_m;
+                    if out.estimation.is_estimation_period() {
+                        self.record_estimate(i, t, &out, true_peak, recorder);
+                    }
+
+                    // The plant's side of this period.
+                    let gain = if cleaning_on {
+                        self.cleaning.gain_at(x)
+                    } else {
+                        1.0
+                    };
+                    input.axles[i] = AxleContact {
+                        surface,
+                        gain,
+                        cap: cleaning_on.then_some(dry),
+                    };
+                    input.curve_resistance = track.curve_resistance;
+                    input.grade = grade;
+                    let radius = self.vehicle.radius(i);
+                    let slip = self.state.slip_velocity(i, radius);
+                    let normal = self.vehicle.normal_load(i, grade, input.deceleration);
+                    let mu = input.axles[i].mu(slip, self.state.speed.max(0.0));
+                    let adhesion = mu * normal;
+                    adhesion_total += adhesion;
+                    if cleaning_on {
+                        self.cleaning.deposit(x, (adhesion * slip).abs() * h);
+                    }
+                    let wheel = self.state.wheel_speeds[i];
+                    let locked =
+                        self.state.speed > stop_speed && wheel * radius < 0.05 * self.state.speed;
+                    let above_cut_out = self.state.speed > cut_out_speed;
+                    any_locked.0 |= locked;
+                    any_locked.1 |= locked && above_cut_out;
+                    let applied = self.axles[i].actuator.applied();
+                    let d = out.controller;
+                    // The reference the law tracked (after its low-speed limit).
+                    let reference = d.reference;
+                    self.axles[i].acc.control(
+                        t,
+                        h,
+                        slip,
+                        true_peak.slip_velocity,
+                        reference,
+                        applied,
+                        mu,
+                        true_peak.mu,
+                        Lock {
+                            locked,
+                            above_cut_out,
+                        },
+                        d.fallback,
+                    );
+                    recorder.plant(
+                        t,
+                        i,
+                        &PlantSample {
+                            position_m: x,
+                            speed_m_s: self.state.speed,
+                            wheel_speed_rad_s: wheel,
+                            slip_m_s: slip,
+                            slip_ratio: if self.state.speed > 0.0 {
+                                slip / self.state.speed
+                            } else {
+                                0.0
+                            },
+                            mu,
+                            adhesion_force_n: adhesion,
+                            normal_load_n: normal,
+                            surface_segment: segment as u32,
+                            transition_weight: surface.weight,
+                            cleaning_gain: gain,
+                            applied_torque_n_m: applied,
+                            true_optimal_slip_m_s: true_peak.slip_velocity,
+                            true_peak_mu: true_peak.mu,
+                            wheel_locked: locked,
+                        },
+                    );
+                    recorder.sensors(
+                        t,
+                        i,
+                        &SensorSample {
+                            speed_m_s: speed,
+                            wheel_speed_rad_s: measured.wheel_speeds[i],
+                            slip_m_s: out.slip_velocity_m_s,
+                        },
+                    );
+                    recorder.controller(t, i, &controller_sample(&out));
                 }
-
-                let d = out.controller;
-                // The reference the law tracked (after its low-speed limit).
-                let reference = d.reference;
-
-                let forces = self.plant.forces(
-                    &self.state,
-                    &PlantInput {
-                        brake_torque: self.actuator.applied(),
-                        curve_resistance: track.curve_resistance,
-                        surface: &track.surface,
-                    },
-                );
-                let slip = self.state.slip_velocity(w.radius_m);
-                let locked = self.state.speed > stop_speed
-                    && self.state.wheel_speed * w.radius_m < 0.05 * self.state.speed;
-                acc.control(
+                car_lock += u64::from(any_locked.0);
+                car_lock_above_cut_out += u64::from(any_locked.1);
+                let error = speed - self.state.speed;
+                speed_error.0 += 1;
+                speed_error.1 += error * error;
+                speed_error.2 = speed_error.2.max(error.abs());
+                speed_error.3 += u64::from(error.abs() > 0.28);
+                recorder.vehicle(
                     t,
-                    h,
-                    slip,
-                    true_peak.slip_velocity,
-                    reference,
-                    self.actuator.applied(),
-                    forces.mu,
-                    true_peak.mu,
-                    Lock {
-                        locked,
-                        above_cut_out: self.state.speed > cut_out_speed,
-                    },
-                    d.fallback,
-                );
-                recorder.plant(
-                    t,
-                    &PlantSample {
+                    &VehicleSample {
                         position_m: self.state.position,
                         speed_m_s: self.state.speed,
-                        wheel_speed_rad_s: self.state.wheel_speed,
-                        slip_m_s: slip,
-                        slip_ratio: if self.state.speed > 0.0 {
-                            slip / self.state.speed
+                        acceleration_m_s2: self.acceleration,
+                        grade: self.scenario.track.grade_at(self.state.position - middle),
+                        adhesion_force_n: adhesion_total,
+                        running_resistance_n: self.vehicle.resistance.force(self.state.speed),
+                        curve_resistance_n: if self.state.speed > 0.0 {
+                            track.curve_resistance
                         } else {
                             0.0
                         },
-                        mu: forces.mu,
-                        adhesion_force_n: forces.adhesion,
-                        running_resistance_n: forces.running_resistance,
-                        curve_resistance_n: forces.curve_resistance,
-                        applied_torque_n_m: self.actuator.applied(),
-                        true_optimal_slip_m_s: true_peak.slip_velocity,
-                        true_peak_mu: true_peak.mu,
-                        wheel_locked: locked,
+                        gravity_force_n: weight * grade.sin,
+                        speed_estimate_m_s: speed,
+                        speed_error_m_s: error,
                     },
                 );
-                recorder.sensors(
-                    t,
-                    &SensorSample {
-                        speed_m_s: measured.speed,
-                        wheel_speed_rad_s: measured.wheel_speed,
-                        slip_m_s: measured_slip,
-                    },
-                );
-                recorder.controller(
-                    t,
-                    &ControllerSample {
-                        s_m_s: d.sliding_variable,
-                        desired_s_dot_m_s2: d.desired_rate,
-                        u_sw_m_s2: d.switching_term,
-                        reference_m_s: reference,
-                        control_torque_n_m: d.controller_torque,
-                        demand_torque_n_m: d.demand_torque,
-                        command_torque_n_m: d.commanded_torque,
-                        limit: match d.limit {
-                            ActiveLimit::None => 0,
-                            ActiveLimit::Demand => 1,
-                            ActiveLimit::Upper => 2,
-                            ActiveLimit::Lower => 3,
-                        },
-                        fallback: d.fallback,
-                        failsafe: d.failsafe,
-                        reference_limited: d.reference_limited,
-                        cut_out: d.cut_out,
-                    },
-                );
+                let lead = &self.axles[0];
                 recorder.track(
                     t,
                     &TrackSample {
-                        segment: track.segment as u32,
-                        transition_weight: track.surface.weight,
+                        segment: lead.segment as u32,
+                        transition_weight: lead.surface.weight,
                         curve_radius_m: track.curve_radius.unwrap_or(0.0),
                         curve_resistance_n: track.curve_resistance,
                     },
                 );
-                self.advance_ideal(h, weight, stop_speed);
+                self.advance_ideal(h, stop_speed);
 
                 if self.state.speed <= stop_speed {
                     stop_reason = StopReason::Standstill;
@@ -377,37 +494,57 @@ impl<'a> Simulation<'a> {
                     progress(percent as f64 / 100.0);
                 }
             }
-            let applied = self.actuator.update(command, dt);
-            self.state = self.plant.step(
-                &self.state,
-                &PlantInput {
-                    brake_torque: applied,
-                    curve_resistance: track.curve_resistance,
-                    surface: &track.surface,
-                },
-                dt,
-            );
+            for (i, axle) in self.axles.iter_mut().enumerate() {
+                input.brake_torques[i] = axle.actuator.update(axle.command, dt);
+            }
+            let before = self.state.speed;
+            self.state = self.vehicle.step(&self.state, &input, dt);
+            self.acceleration = (self.state.speed - before) / dt;
+            // The load transfer of the next step uses this step's v̇ (SPEC §9).
+            input.deceleration = -self.acceleration;
             step += 1;
-            self.sensors.observe(step as f64 * dt, dt, &self.state);
+            self.sensors.observe(
+                step as f64 * dt,
+                dt,
+                &self.state,
+                self.acceleration,
+                input.grade.sin,
+            );
         }
         progress(1.0);
 
-        fit_error.push(self.fit_error(last_segment, &self.unit.curve(), &last_surface));
-        close_convergence(&mut convergence, in_band_since);
+        for i in 0..n {
+            let surface = self.axles[i].surface;
+            let segment = self.axles[i].segment;
+            let fit = self.fit_error(segment, &self.axles[i].unit.curve(), &surface);
+            let axle = &mut self.axles[i];
+            axle.fit_error.push(fit);
+            close_convergence(&mut axle.convergence, axle.in_band_since);
+        }
         // Finish the ideal brake's stop if the real one stopped first.
         if stop_reason == StopReason::Standstill {
             let mut guard = 0;
             while self.ideal.stopped_at.is_none() && guard < 10_000_000 {
-                self.advance_ideal(h, weight, stop_speed);
+                self.advance_ideal(h, stop_speed);
                 guard += 1;
             }
         }
-        let mut metrics = acc.finish(t);
-        metrics.convergence = convergence;
-        metrics.fit_error = fit_error;
-        metrics.rejected_samples = rejected_total;
+        let accumulators: Vec<Accumulator> = self.axles.iter().map(|a| a.acc.clone()).collect();
+        let mut metrics =
+            Accumulator::pooled(&accumulators, car_lock, car_lock_above_cut_out).finish(t);
+        let lead = &self.axles[0];
+        metrics.convergence = lead.convergence.clone();
+        metrics.fit_error = lead.fit_error.clone();
+        metrics.rejected_samples = self.axles.iter().map(|a| a.rejected_total).sum();
         metrics.distance_m = self.state.position - raw.initial.position_m;
         metrics.final_speed_m_s = self.state.speed;
+        let (count, squares, max, off) = speed_error;
+        if count > 0 {
+            metrics.speed_estimate_rms_error_m_s = (squares / count as f64).sqrt();
+        }
+        metrics.speed_estimate_max_error_m_s = max;
+        metrics.speed_estimate_off_by_1kmh_s = off as f64 * h;
+        metrics.axles = accumulators.iter().map(|a| a.axle_metrics(t)).collect();
         if stop_reason == StopReason::Standstill {
             metrics.stopping_distance_m = Some(metrics.distance_m);
             metrics.stopping_time_s = Some(t);
@@ -425,6 +562,76 @@ impl<'a> Simulation<'a> {
             warnings,
             final_time_s: t,
         }
+    }
+
+    /// The surface under axle `i` changed to `segment` at `t`: the fit
+    /// error of the segment it left, and the settling after the change.
+    fn close_segment(&mut self, i: usize, t: f64, segment: usize) {
+        let (left, surface) = (self.axles[i].segment, self.axles[i].surface);
+        let fit = self.fit_error(left, &self.axles[i].unit.curve(), &surface);
+        let axle = &mut self.axles[i];
+        axle.fit_error.push(fit);
+        close_convergence(&mut axle.convergence, axle.in_band_since);
+        axle.convergence.push(Convergence {
+            change_time_s: t,
+            segment,
+            settle_time_s: None,
+        });
+        axle.in_band_since = None;
+        axle.segment = segment;
+    }
+
+    /// Logs axle `i`'s estimation period and scores its estimate.
+    fn record_estimate(
+        &mut self,
+        i: usize,
+        t: f64,
+        out: &UnitOutput<f64>,
+        true_peak: antislip_adhesion::Peak<f64>,
+        recorder: &mut impl Recorder,
+    ) {
+        let axle = &mut self.axles[i];
+        let mut record = EstimatorSample {
+            true_optimal_slip_m_s: true_peak.slip_velocity,
+            true_peak_mu: true_peak.mu,
+            ..EstimatorSample::default()
+        };
+        // While the measurement filter settles there is no sample: the
+        // estimate and the reference stay as they were.
+        if let EstimationStep::Updated(sample) = out.estimation {
+            let e = &out.estimator;
+            axle.rejected_total = u64::from(e.rls.rejected);
+            record.has_sample = true;
+            record.sample_slip_m_s = sample.slip_velocity;
+            record.sample_mu = sample.mu;
+            record.prior_error = e.rls.prior_error;
+            record.gain_norm = e.rls.gain_norm;
+            record.covariance_trace = e.rls.covariance_trace;
+            record.accepted = e.rls.status == UpdateStatus::Accepted;
+            record.evaluations = e.search.evaluations;
+            record.healthy = e.health.is_healthy();
+        }
+        let [c1, c2, a, b] = out.estimator.parameters;
+        let estimate = out.optimum_m_s;
+        record.c1 = c1;
+        record.c2 = c2;
+        record.a = a;
+        record.b = b;
+        record.optimal_slip_m_s = estimate;
+        record.peak_mu = out.peak.mu;
+        record.rejected_total = axle.rejected_total;
+        axle.acc.estimate(
+            estimate - true_peak.slip_velocity,
+            out.peak.mu - true_peak.mu,
+        );
+        let within =
+            (estimate - true_peak.slip_velocity).abs() <= 0.05 * true_peak.slip_velocity.abs();
+        axle.in_band_since = match (within, axle.in_band_since) {
+            (true, None) => Some(t),
+            (true, since) => since,
+            (false, _) => None,
+        };
+        recorder.estimator(t, i, &record);
     }
 
     /// Mean of (μ̂ − μ)² over v_s ∈ [0, v_s*] at 200 points (SPEC §7.1).
@@ -452,28 +659,44 @@ impl<'a> Simulation<'a> {
 
     /// Advances the ideal brake by one control period `h` [s], exactly for a
     /// deceleration held over the period (evaluated at its start): with
-    /// d = (μ*·m·g + f + W)/m, x += v·h − d·h²/2 and v −= d·h, and the stop
-    /// at the stop speed placed inside the period where v reaches it. On a
-    /// track whose surfaces change at whole periods and without resistance
-    /// this is the exact piecewise-constant-deceleration stop.
-    fn advance_ideal(&mut self, h: f64, weight: f64, stop_speed: f64) {
+    /// d = (Σ μ*_i·N_i + f + W + M·g·sin θ)/M, x += v·h − d·h²/2 and v −= d·h,
+    /// and the stop at the stop speed placed inside the period where v
+    /// reaches it. On a track whose surfaces change at whole periods and
+    /// without resistance this is the exact piecewise-constant-deceleration
+    /// stop.
+    fn advance_ideal(&mut self, h: f64, stop_speed: f64) {
         let ideal = &mut self.ideal;
         if ideal.stopped_at.is_some() {
             return;
         }
-        let w = &self.plant.wheelset;
+        let v = &self.vehicle;
         let time = ideal.periods as f64 * h;
         let state = self.scenario.track.state(
             &mut ideal.cursor,
             time,
             ideal.position,
-            w.train_length_m,
-            weight,
+            v.params.length_m,
+            v.weight(),
         );
-        let peak = state.surface.peak(ideal.speed).mu;
-        let force =
-            peak * weight + self.plant.resistance.force(ideal.speed) + state.curve_resistance;
-        let deceleration = force / w.mass_kg;
+        let offsets = v.params.axles.iter().map(|a| a.offset_m);
+        let middle = v.params.axles.last().map_or(0.0, |a| a.offset_m) / 2.0;
+        let grade =
+            Grade::from_rise_over_run(self.scenario.track.grade_at(ideal.position - middle));
+        let mut adhesion = 0.0;
+        for (i, offset) in offsets.enumerate() {
+            let (_, surface) = self.scenario.track.surface_at(
+                &mut ideal.axle_cursors[i],
+                time,
+                ideal.position - offset,
+            );
+            adhesion += surface.peak(ideal.speed).mu * v.normal_load(i, grade, ideal.deceleration);
+        }
+        let force = adhesion
+            + v.resistance.force(ideal.speed)
+            + state.curve_resistance
+            + v.weight() * grade.sin;
+        let deceleration = force / v.mass();
+        ideal.deceleration = deceleration;
         let next = ideal.speed - deceleration * h;
         if next <= stop_speed && deceleration > 0.0 {
             let tau = ((ideal.speed - stop_speed) / deceleration).clamp(0.0, h);
@@ -488,18 +711,77 @@ impl<'a> Simulation<'a> {
     }
 }
 
-/// The anti-slip unit of `scenario`: its estimator and controller tables,
-/// and the reference shaper at the control period.
-fn unit_config(scenario: &Scenario) -> UnitConfig<f64> {
+/// The controller's part of a unit's output, as logged.
+fn controller_sample(out: &UnitOutput<f64>) -> ControllerSample {
+    let d = &out.controller;
+    ControllerSample {
+        s_m_s: d.sliding_variable,
+        desired_s_dot_m_s2: d.desired_rate,
+        u_sw_m_s2: d.switching_term,
+        reference_m_s: d.reference,
+        control_torque_n_m: d.controller_torque,
+        demand_torque_n_m: d.demand_torque,
+        command_torque_n_m: d.commanded_torque,
+        limit: match d.limit {
+            ActiveLimit::None => 0,
+            ActiveLimit::Demand => 1,
+            ActiveLimit::Upper => 2,
+            ActiveLimit::Lower => 3,
+        },
+        fallback: d.fallback,
+        failsafe: d.failsafe,
+        reference_limited: d.reference_limited,
+        cut_out: d.cut_out,
+    }
+}
+
+/// The anti-slip unit of axle `i` of `scenario`: the scenario's estimator,
+/// reference-shaper and controller settings, the reference shaper at the
+/// control period, and the nominal model of the axle (its static share of
+/// the car's mass, its inertia, the nominal radius r̂, g) wherever the
+/// scenario does not set the nominal model itself.
+pub(crate) fn unit_config(scenario: &Scenario, i: usize) -> UnitConfig<f64> {
     let raw = &scenario.settings;
+    let v = &scenario.vehicle;
+    let given = scenario.nominal_given();
+    let mut estimator = raw.estimator;
+    let mut controller = raw.controller;
+    let (mass, inertia, radius, gravity) = (
+        v.mass() * v.share(i),
+        v.inertia(i),
+        v.params.wheel_radius_m,
+        v.params.gravity_m_s2,
+    );
+    if !given.controller_mass {
+        controller.plant.mass = mass;
+    }
+    if !given.controller_inertia {
+        controller.plant.inertia = inertia;
+    }
+    if !given.controller_radius {
+        controller.plant.radius = radius;
+    }
+    let m = &mut estimator.measurement;
+    if !given.measurement_mass {
+        m.mass = mass;
+    }
+    if !given.measurement_inertia {
+        m.inertia = inertia;
+    }
+    if !given.measurement_radius {
+        m.radius = radius;
+    }
+    if !given.measurement_gravity {
+        m.gravity = gravity;
+    }
     UnitConfig {
-        estimator: raw.estimator,
+        estimator,
         reference: ReferenceShaperConfig {
             period: raw.controller.period,
             rate_limit: raw.reference.rate_limit_m_s2,
             time_constant: raw.reference.time_constant_s,
         },
-        controller: raw.controller,
+        controller,
     }
 }
 

@@ -53,27 +53,24 @@ fn same_scenario_and_seed_give_the_same_bits_and_another_seed_other_noise() {
     let r1 = run(&a, &mut first);
     let r2 = run(&a, &mut second);
     assert_eq!(format!("{:?}", r1), format!("{:?}", r2));
-    assert_eq!(format!("{:?}", first.plant), format!("{:?}", second.plant));
+    assert_eq!(format!("{:?}", first.axles), format!("{:?}", second.axles));
     assert_eq!(
-        format!("{:?}", first.estimator),
-        format!("{:?}", second.estimator)
+        format!("{:?}", first.vehicle),
+        format!("{:?}", second.vehicle)
     );
-    assert_eq!(
-        format!("{:?}", first.controller),
-        format!("{:?}", second.controller)
-    );
+    assert_eq!(format!("{:?}", first.track), format!("{:?}", second.track));
 
     let b = with("noisy-sensors-16ms", &[("seed", "8")]);
     let mut third = MemoryRecorder::default();
     run(&b, &mut third);
-    let differ = first
+    let differ = first.axles[0]
         .sensors
         .iter()
-        .zip(&third.sensors)
+        .zip(&third.axles[0].sensors)
         .filter(|(x, y)| x.1.speed_m_s != y.1.speed_m_s)
         .count();
     assert!(
-        differ > first.sensors.len() / 2,
+        differ > first.axles[0].sensors.len() / 2,
         "another seed changes the noise ({differ} samples differ)"
     );
 }

@@ -3,22 +3,23 @@
 // std's exp is an independent reference to the crate's libm here.
 #![allow(clippy::disallowed_methods)]
 
-use antislip_sim::{Actuator, ActuatorConfig, PlantState, SensorConfig, Sensors};
+use antislip_sim::{Actuator, ActuatorConfig, Faults, SensorConfig, Sensors, VehicleState};
+
+fn state(speed: f64, wheel_speed: f64) -> VehicleState {
+    let mut s = VehicleState {
+        speed,
+        ..VehicleState::default()
+    };
+    s.wheel_speeds[0] = wheel_speed;
+    s
+}
 
 fn feed(sensors: &mut Sensors, omega: impl Fn(f64) -> f64, until: f64, dt: f64) {
     let steps = (until / dt).round() as usize;
     for k in 1..=steps {
         let t = k as f64 * dt;
         let w = omega(t);
-        sensors.observe(
-            t,
-            dt,
-            &PlantState {
-                position: 0.0,
-                speed: 0.5 * w,
-                wheel_speed: w,
-            },
-        );
+        sensors.observe(t, dt, &state(0.5 * w, w), 0.0, 0.0);
     }
 }
 
@@ -28,9 +29,9 @@ fn tacho_reads_a_constant_wheel_speed_to_the_timer_resolution() {
         pulses_per_revolution: 120,
         ..SensorConfig::default()
     };
-    let mut s = Sensors::new(config, 1e-4, 1);
+    let mut s = Sensors::new(config, 1, 9.81, 1e-4, 1);
     feed(&mut s, |_| 40.0, 1.0, 1e-4);
-    let read = s.read(1.0).wheel_speed;
+    let read = s.read(1.0, &Faults::default()).wheel_speeds[0];
     // One edge every 2π/(120·40) = 1.31 ms; a 1 µs timer gives about 1e-3
     // relative error per interval, averaged over the window.
     assert!((read - 40.0).abs() < 40.0 * 2e-3, "{read}");
@@ -42,15 +43,15 @@ fn tacho_reports_zero_for_a_locked_wheel_and_follows_a_ramp_with_half_a_window_o
         pulses_per_revolution: 120,
         ..SensorConfig::default()
     };
-    let mut s = Sensors::new(config, 1e-4, 1);
+    let mut s = Sensors::new(config, 1, 9.81, 1e-4, 1);
     // ω falls linearly from 40 rad/s at 20 rad/s².
     feed(&mut s, |t| 40.0 - 20.0 * t, 1.0, 1e-4);
-    let read = s.read(1.0).wheel_speed;
+    let read = s.read(1.0, &Faults::default()).wheel_speeds[0];
     let expected = 40.0 - 20.0 * (1.0 - 0.008); // mid-window
     assert!((read - expected).abs() < 0.1, "{read} vs {expected}");
-    let mut locked = Sensors::new(config, 1e-4, 1);
+    let mut locked = Sensors::new(config, 1, 9.81, 1e-4, 1);
     feed(&mut locked, |_| 0.0, 0.5, 1e-4);
-    assert_eq!(locked.read(0.5).wheel_speed, 0.0);
+    assert_eq!(locked.read(0.5, &Faults::default()).wheel_speeds[0], 0.0);
 }
 
 #[test]
@@ -59,20 +60,16 @@ fn noise_has_the_configured_standard_deviation_and_a_seed_repeats_it() {
         speed_noise_m_s: 0.05,
         ..SensorConfig::default()
     };
-    let mut a = Sensors::new(config, 1e-3, 42);
-    let mut b = Sensors::new(config, 1e-3, 42);
-    let state = PlantState {
-        position: 0.0,
-        speed: 10.0,
-        wheel_speed: 20.0,
-    };
-    a.observe(0.0, 1e-3, &state);
-    b.observe(0.0, 1e-3, &state);
+    let mut a = Sensors::new(config, 1, 9.81, 1e-3, 42);
+    let mut b = Sensors::new(config, 1, 9.81, 1e-3, 42);
+    let truth = state(10.0, 20.0);
+    a.observe(0.0, 1e-3, &truth, 0.0, 0.0);
+    b.observe(0.0, 1e-3, &truth, 0.0, 0.0);
     let n = 20_000;
     let (mut sum, mut sq) = (0.0, 0.0);
     for _ in 0..n {
-        let x = a.read(0.0).speed;
-        assert_eq!(x, b.read(0.0).speed);
+        let x = a.read(0.0, &Faults::default()).speed;
+        assert_eq!(x, b.read(0.0, &Faults::default()).speed);
         sum += x - 10.0;
         sq += (x - 10.0) * (x - 10.0);
     }
@@ -89,13 +86,13 @@ fn delay_returns_the_state_of_that_long_ago() {
         ..SensorConfig::default()
     };
     let dt = 1e-4;
-    let mut s = Sensors::new(config, dt, 1);
+    let mut s = Sensors::new(config, 1, 9.81, dt, 1);
     feed(&mut s, |t| 10.0 * t, 0.1, dt);
     // ω(t) = 10·t: 2 ms ago it was 10·0.098.
     assert!(
-        (s.read(0.1).wheel_speed - 0.98).abs() < 1e-9,
+        (s.read(0.1, &Faults::default()).wheel_speeds[0] - 0.98).abs() < 1e-9,
         "{}",
-        s.read(0.1).wheel_speed
+        s.read(0.1, &Faults::default()).wheel_speeds[0]
     );
 }
 

@@ -107,7 +107,7 @@ fn position_started_curves_follow_the_same_rule() {
     let result = run(&s, &mut log);
     let w800 = curve_resistance(800.0, 20.0, 136.0, WEIGHT);
     let w400 = curve_resistance(400.0, 300.0, 136.0, WEIGHT);
-    for ((t, track), (_, plant)) in log.track.iter().zip(&log.plant) {
+    for ((t, track), (_, plant)) in log.track.iter().zip(&log.axles[0].plant) {
         let x = plant.position_m;
         let expected = if x < 30.0 {
             0.0
@@ -204,7 +204,7 @@ fn a_sliding_wheel_keeps_the_floor_friction() {
     let m = run(&s, &mut log).metrics;
     let ice = Preset::Ice.curve::<f64>().peak().mu;
     // Locked from 1.81 s (the scenario's comment says so).
-    let first_lock = log
+    let first_lock = log.axles[0]
         .plant
         .iter()
         .find(|(_, p)| p.wheel_locked)
@@ -212,7 +212,7 @@ fn a_sliding_wheel_keeps_the_floor_friction() {
         .expect("the wheel locks");
     assert!((first_lock - 1.81).abs() < 0.005, "{first_lock}");
     assert!((m.wheel_lock_time_s - (4.0 - first_lock)).abs() < 0.01);
-    let (_, end) = log.plant.last().expect("samples");
+    let (_, end) = log.axles[0].plant.last().expect("samples");
     // Before the fix μ(14 m/s) = 5e-5: no friction while sliding.
     assert!(
         (end.mu - 0.4 * ice).abs() < 0.005 * ice,
@@ -222,12 +222,12 @@ fn a_sliding_wheel_keeps_the_floor_friction() {
     );
     // The car decelerates at (A·μ*·m·g + f)/m while the wheel slides: the
     // speed change over the last second against the forces (momentum).
-    let window: Vec<_> = log.plant.iter().filter(|(t, _)| *t >= 3.0).collect();
+    let window: Vec<_> = log.vehicle.iter().filter(|(t, _)| *t >= 3.0).collect();
     let (t0, p0) = window[0];
     let (t1, p1) = window[window.len() - 1];
     let mean_force: f64 = window
         .iter()
-        .map(|(_, p)| p.adhesion_force_n + p.running_resistance_n)
+        .map(|(_, v)| v.adhesion_force_n + v.running_resistance_n)
         .sum::<f64>()
         / window.len() as f64;
     let deceleration = (p0.speed_m_s - p1.speed_m_s) / (t1 - t0);
