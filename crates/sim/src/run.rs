@@ -192,7 +192,10 @@ impl<'a> Simulation<'a> {
     /// `speed` [m/s] the brake control knows, with curve resistance `curve`
     /// [N]: the vehicle's demand shared by static load (SPEC §9), through
     /// the nominal radius r̂ and the axle's inertia.
-    fn demand_torque(&self, i: usize, speed: f64, curve: f64) -> f64 {
+    fn demand_torque(&self, i: usize, t: f64, speed: f64, curve: f64) -> f64 {
+        if t < self.scenario.settings.demand.start_s() {
+            return 0.0;
+        }
         let v = &self.vehicle;
         let (share, r, inertia) = (v.share(i), v.params.wheel_radius_m, v.inertia(i));
         match self.scenario.demand {
@@ -337,7 +340,7 @@ impl<'a> Simulation<'a> {
                     let unit_input = UnitInput {
                         wheel_speed_rad_s: measured.wheel_speeds[i],
                         vehicle_speed_m_s: speed,
-                        demand_torque_n_m: self.demand_torque(i, speed, track.curve_resistance),
+                        demand_torque_n_m: self.demand_torque(i, t, speed, track.curve_resistance),
                         applied_torque_n_m: None,
                         resistance_force_n: self.vehicle.share(i) * resistance,
                     };
@@ -682,8 +685,9 @@ impl<'a> Simulation<'a> {
         let middle = v.params.axles.last().map_or(0.0, |a| a.offset_m) / 2.0;
         let grade =
             Grade::from_rise_over_run(self.scenario.track.grade_at(ideal.position - middle));
+        let braking = time >= self.scenario.settings.demand.start_s();
         let mut adhesion = 0.0;
-        for (i, offset) in offsets.enumerate() {
+        for (i, offset) in offsets.enumerate().filter(|_| braking) {
             let (_, surface) = self.scenario.track.surface_at(
                 &mut ideal.axle_cursors[i],
                 time,

@@ -228,31 +228,62 @@ impl Default for InitialState {
     }
 }
 
-/// The braking demand: what the driver or the ATO asks for.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+/// The braking demand: what the driver or the ATO asks for, and when.
+/// Before `start_s` the brake is released (the car coasts).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, tag = "kind", rename_all = "kebab-case")]
 pub enum DemandSettings {
     /// Emergency: the controller's torque limit is the demand, so the
     /// anti-slip controller tracks the optimum. The default.
-    #[default]
-    Maximum,
+    Maximum {
+        /// When the brake is applied [s] (0).
+        #[serde(default)]
+        start_s: f64,
+    },
     /// A deceleration [m/s²], converted with the nominal model:
     /// T = (m·a − f − W)·r + J·a/r.
     Deceleration {
         /// Demanded deceleration [m/s²], > 0.
         deceleration_m_s2: f64,
+        /// When the brake is applied [s] (0).
+        #[serde(default)]
+        start_s: f64,
     },
     /// A constant brake torque on every axle [N·m].
     Torque {
         /// Demanded torque [N·m], ≥ 0.
         torque_n_m: f64,
+        /// When the brake is applied [s] (0).
+        #[serde(default)]
+        start_s: f64,
     },
     /// A brake force of the whole vehicle at the rails [N], shared among
     /// the axles by their static loads.
     Force {
         /// Demanded force [N], ≥ 0.
         force_n: f64,
+        /// When the brake is applied [s] (0).
+        #[serde(default)]
+        start_s: f64,
     },
+}
+
+impl Default for DemandSettings {
+    fn default() -> Self {
+        Self::Maximum { start_s: 0.0 }
+    }
+}
+
+impl DemandSettings {
+    /// When the brake is applied [s].
+    pub fn start_s(&self) -> f64 {
+        match *self {
+            Self::Maximum { start_s }
+            | Self::Deceleration { start_s, .. }
+            | Self::Torque { start_s, .. }
+            | Self::Force { start_s, .. } => start_s,
+        }
+    }
 }
 
 /// Surfaces and curves as written.
@@ -690,6 +721,34 @@ fn resolve_defaults(raw: &mut RawScenario, document: &toml::Table) -> NominalGiv
         measurement_radius: given("estimator.measurement.radius"),
         measurement_gravity: given("estimator.measurement.gravity"),
     };
+    if let Some(vehicle) = &mut raw.vehicle
+        && let Some(preset) = vehicle.preset
+    {
+        // The preset's values, changed by the keys the table sets.
+        let mut params = preset.params();
+        if given("vehicle.mass_kg") {
+            params.mass_kg = vehicle.mass_kg;
+        }
+        if given("vehicle.wheel_radius_m") {
+            params.wheel_radius_m = vehicle.wheel_radius_m;
+        }
+        if given("vehicle.gravity_m_s2") {
+            params.gravity_m_s2 = vehicle.gravity_m_s2;
+        }
+        if given("vehicle.cog_height_m") {
+            params.cog_height_m = vehicle.cog_height_m;
+        }
+        if given("vehicle.bogie_pivot_distance_m") {
+            params.bogie_pivot_distance_m = vehicle.bogie_pivot_distance_m;
+        }
+        if given("vehicle.length_m") {
+            params.length_m = vehicle.length_m;
+        }
+        if given("vehicle.axles") {
+            params.axles = std::mem::take(&mut vehicle.axles);
+        }
+        *vehicle = params;
+    }
     if let Some(vehicle) = &raw.vehicle {
         if !given("resistance") {
             raw.resistance = RunningResistance::osrd_commuter_share(vehicle.mass_kg);
@@ -888,12 +947,12 @@ fn validate(
     validate_numbers(raw).map_err(fail)?;
     let track = build_track(raw).map_err(fail)?;
     let demand = match raw.demand {
-        DemandSettings::Maximum => Demand::Maximum,
-        DemandSettings::Deceleration { deceleration_m_s2 } => {
-            Demand::Deceleration(deceleration_m_s2)
-        }
-        DemandSettings::Torque { torque_n_m } => Demand::Torque(torque_n_m),
-        DemandSettings::Force { force_n } => Demand::Force(force_n),
+        DemandSettings::Maximum { .. } => Demand::Maximum,
+        DemandSettings::Deceleration {
+            deceleration_m_s2, ..
+        } => Demand::Deceleration(deceleration_m_s2),
+        DemandSettings::Torque { torque_n_m, .. } => Demand::Torque(torque_n_m),
+        DemandSettings::Force { force_n, .. } => Demand::Force(force_n),
     };
     // The estimator and controller validate their own configs.
     check(
@@ -1069,8 +1128,10 @@ fn validate_numbers(raw: &RawScenario) -> Result<(), Invalid> {
     })?;
 
     match raw.demand {
-        DemandSettings::Maximum => {}
-        DemandSettings::Deceleration { deceleration_m_s2 } => {
+        DemandSettings::Maximum { .. } => {}
+        DemandSettings::Deceleration {
+            deceleration_m_s2, ..
+        } => {
             positive("demand.deceleration_m_s2", deceleration_m_s2)?;
             check(
                 deceleration_m_s2 <= 20.0,
@@ -1078,9 +1139,17 @@ fn validate_numbers(raw: &RawScenario) -> Result<(), Invalid> {
                 || format!("{deceleration_m_s2} m/s² is out of range: (0, 20]"),
             )?;
         }
-        DemandSettings::Torque { torque_n_m } => non_negative("demand.torque_n_m", torque_n_m)?,
-        DemandSettings::Force { force_n } => non_negative("demand.force_n", force_n)?,
+        DemandSettings::Torque { torque_n_m, .. } => {
+            non_negative("demand.torque_n_m", torque_n_m)?;
+        }
+        DemandSettings::Force { force_n, .. } => non_negative("demand.force_n", force_n)?,
     }
+    let start = raw.demand.start_s();
+    check(
+        start.is_finite() && start >= 0.0 && start < s.duration_s,
+        "demand.start_s",
+        || format!("{start} s is out of range: the brake must be applied in [0, simulation.duration_s)"),
+    )?;
 
     let se = &raw.sensors;
     non_negative("sensors.speed_noise_m_s", se.speed_noise_m_s)?;

@@ -71,6 +71,7 @@ pub enum VehiclePreset {
     /// - axle inertia 240 kg·m²: the paper's Table 3 value, kept so the axle
     ///   dynamics stay the paper's (an assumption for a metro axle with its
     ///   brake discs and drive).
+    #[serde(rename = "metro-4")]
     Metro4,
 }
 
