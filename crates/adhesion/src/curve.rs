@@ -1,4 +1,4 @@
-use crate::Real;
+use crate::{Real, golden_section_max};
 
 /// The peak of an adhesion curve: the optimal slip velocity and the
 /// adhesion coefficient there.
@@ -48,8 +48,8 @@ impl<T: Real, C: AdhesionCurve<T> + ?Sized> AdhesionCurve<T> for &C {
 
 /// The maximum of `curve` on `[lo, hi]` [m/s], robust for any curve that
 /// rises then falls (unimodal) and safe for any other: a coarse scan of 64
-/// cells brackets the best grid point, then golden-section refines it to the
-/// precision of `T`.
+/// cells brackets the best grid point, then golden-section
+/// ([`golden_section_max`]) refines it to the precision of `T`.
 ///
 /// Costs 64 + about 50 (f64) evaluations of μ. Returns the better end point
 /// when the curve is monotone on the interval.
@@ -66,30 +66,10 @@ pub fn numeric_peak<T: Real, C: AdhesionCurve<T> + ?Sized>(curve: &C, lo: T, hi:
             best_mu = mu;
         }
     }
-    let mut a = at(best.saturating_sub(1));
-    let mut b = at((best + 1).min(CELLS));
-    // Golden-section on the bracket [a, b].
-    let inv_phi = T::from_f64(0.618_033_988_749_894_8);
-    let mut x1 = b - inv_phi * (b - a);
-    let mut x2 = a + inv_phi * (b - a);
-    let mut f1 = curve.mu(x1);
-    let mut f2 = curve.mu(x2);
+    let bracket = [at(best.saturating_sub(1)), at((best + 1).min(CELLS))];
     let tolerance = T::EPSILON.sqrt() * (T::ONE + hi.abs());
-    while b - a > tolerance {
-        if f1 < f2 {
-            a = x1;
-            x1 = x2;
-            f1 = f2;
-            x2 = a + inv_phi * (b - a);
-            f2 = curve.mu(x2);
-        } else {
-            b = x2;
-            x2 = x1;
-            f2 = f1;
-            x1 = b - inv_phi * (b - a);
-            f1 = curve.mu(x1);
-        }
-    }
+    let g = golden_section_max(|v| curve.mu(v), bracket, tolerance, u32::MAX);
+    let (a, b) = (g.lower, g.upper);
     let mid = (a + b) * T::HALF;
     let mid_mu = curve.mu(mid);
     if mid_mu >= best_mu {

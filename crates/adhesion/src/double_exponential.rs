@@ -136,10 +136,53 @@ impl<T: Real> DoubleExponential<T> {
         self.b
     }
 
-    /// μ and the two exponentials at |v_s|, shared by value, slope and gradient.
+    /// The two exponentials e^(−a·|v_s|), e^(−b·|v_s|), shared by value,
+    /// slope and gradient.
     #[inline]
     fn exponentials(&self, magnitude: T) -> (T, T) {
         ((-self.a * magnitude).exp(), (-self.b * magnitude).exp())
+    }
+
+    /// Equation (4) for v_s ≥ 0 from its two exponentials: the one place μ
+    /// is written.
+    #[inline]
+    fn value_from(&self, ea: T, eb: T) -> T {
+        self.c1 * ea - self.c2 * eb
+    }
+
+    /// ∂μ/∂β for v_s = `magnitude` ≥ 0 from its two exponentials: the one
+    /// place the gradient is written.
+    #[inline]
+    fn gradient_from(&self, magnitude: T, ea: T, eb: T) -> [T; 4] {
+        [ea, -eb, -self.c1 * magnitude * ea, self.c2 * magnitude * eb]
+    }
+
+    /// μ(v_s) [–] and its gradient ∂μ/∂β (see
+    /// [`parameter_gradient`](Self::parameter_gradient)) at slip velocity
+    /// `slip_velocity` [m/s], from one pair of exponentials: what the
+    /// extended RLS needs per sample (its prior error and its regressor).
+    /// Bit for bit the values of [`AdhesionCurve::mu`] and
+    /// [`parameter_gradient`](Self::parameter_gradient).
+    ///
+    /// ```
+    /// use antislip_adhesion::{AdhesionCurve, Preset};
+    ///
+    /// let dry = Preset::Dry.curve::<f64>();
+    /// let (mu, gradient) = dry.value_and_gradient(-0.8);
+    /// assert_eq!(mu, dry.mu(-0.8));
+    /// assert_eq!(gradient, dry.parameter_gradient(-0.8));
+    /// ```
+    #[inline]
+    pub fn value_and_gradient(&self, slip_velocity: T) -> (T, [T; 4]) {
+        let v = slip_velocity.abs();
+        let (ea, eb) = self.exponentials(v);
+        let mu = self.value_from(ea, eb);
+        let g = self.gradient_from(v, ea, eb);
+        if slip_velocity < T::ZERO {
+            (-mu, g.map(|x| -x))
+        } else {
+            (mu, g)
+        }
     }
 
     /// The gradient ∂μ/∂β at slip velocity `slip_velocity` [m/s], for
@@ -150,14 +193,7 @@ impl<T: Real> DoubleExponential<T> {
     /// in units [1, 1, m/s, m/s]. For v_s < 0 it is the gradient of the odd
     /// extension, −φ(−v_s).
     pub fn parameter_gradient(&self, slip_velocity: T) -> [T; 4] {
-        let v = slip_velocity.abs();
-        let (ea, eb) = self.exponentials(v);
-        let g = [ea, -eb, -self.c1 * v * ea, self.c2 * v * eb];
-        if slip_velocity < T::ZERO {
-            g.map(|x| -x)
-        } else {
-            g
-        }
+        self.value_and_gradient(slip_velocity).1
     }
 }
 
@@ -167,7 +203,7 @@ impl<T: Real> AdhesionCurve<T> for DoubleExponential<T> {
     fn mu(&self, slip_velocity: T) -> T {
         let v = slip_velocity.abs();
         let (ea, eb) = self.exponentials(v);
-        let mu = self.c1 * ea - self.c2 * eb;
+        let mu = self.value_from(ea, eb);
         if slip_velocity < T::ZERO { -mu } else { mu }
     }
 

@@ -28,7 +28,9 @@ use antislip_adhesion::{AdhesionCurve, DoubleExponential, Real};
 use crate::error::{ConfigError, check};
 use crate::float::{Float, c};
 
-use crate::rls::Projection;
+use crate::projection::Projection;
+use crate::rls::RlsConfig;
+use crate::sample::Sample;
 
 /// Most rates of the grid.
 pub const BANK_RATES: usize = 40;
@@ -210,6 +212,15 @@ impl<T: Real> BankConfig<T> {
     }
 }
 
+/// Slip velocities \[m/s\] at or below which a sample is at zero slip: the
+/// bank accepts it but learns nothing from it (every curve has μ(0) = 0,
+/// which the origin pseudo-sample already holds).
+const ZERO_SLIP: f64 = 1e-9;
+
+/// Samples kept for the change detector's replay (the most
+/// `change_samples` may be).
+pub(crate) const RECENT: usize = 8;
+
 /// Sufficient statistics of one candidate: S = [[s11, s12], [s12, s22]], t.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 struct Stats<T> {
@@ -232,9 +243,90 @@ pub(crate) struct BankEstimate<T> {
     pub covariance: [[T; 2]; 2],
 }
 
-/// The bank. Its arithmetic is `f64` whatever `T`: a candidate's cost is
-/// a difference of sums of squares (Σ μ̂² − cᵀt), which loses too many
-/// digits in `f32` to rank candidates whose costs differ by 1e-7 of it.
+/// What one sample did to the bank.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum BankUpdate<T> {
+    /// A sample at zero slip: accepted, not learnt from.
+    Ignored,
+    /// Learnt from; `change`: the change detector fired (the past was
+    /// forgotten and the samples that signalled it replayed); `estimate`:
+    /// the new choice, `None` if no candidate was finite.
+    Learnt {
+        change: bool,
+        estimate: Option<BankEstimate<T>>,
+    },
+}
+
+/// The change detector's state: the last accepted samples and the current
+/// streak of large prior errors.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct ChangeDetector<T> {
+    /// The last accepted samples, newest at `(head + RECENT − 1) % RECENT`.
+    recent: [Sample<T>; RECENT],
+    head: usize,
+    /// Consecutive accepted samples with |ξ| > change_threshold.
+    streak: u32,
+    /// Changes detected since construction or [`Bank::reset_all`].
+    changes: u32,
+}
+
+/// The bank's state: what [`Bank::update`] mutates.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct BankState<T> {
+    yy: f64,
+    stats: [[Stats<f64>; BANK_RATIOS]; BANK_RATES],
+    cost: [[f64; BANK_RATIOS]; BANK_RATES],
+    /// The data part of `cost` (without the ridge's pull).
+    misfit: [[f64; BANK_RATIOS]; BANK_RATES],
+    coeff: [[[f64; 2]; BANK_RATIOS]; BANK_RATES],
+    exps: [f64; BANK_RATES],
+    /// The candidate chosen last, kept unless another is clearly better.
+    selected: Option<(usize, usize)>,
+    /// Updates since construction or a full reset (the change detector's
+    /// `forget` keeps it).
+    seen: u32,
+    /// N_eff = Σ λ^(n−i), the weight of the samples.
+    weight: f64,
+    detector: ChangeDetector<T>,
+}
+
+impl<T: Float> BankState<T> {
+    /// Forgets every sample and the choice (not the change detector).
+    pub(crate) fn reset(&mut self) {
+        self.forget();
+        self.selected = None;
+        self.seen = 0;
+    }
+
+    /// [`reset`](Self::reset), and the change detector's streak and count.
+    pub(crate) fn reset_all(&mut self) {
+        self.reset();
+        self.detector.streak = 0;
+        self.detector.changes = 0;
+    }
+
+    /// Forgets every sample and the coefficients the ridge pulls towards,
+    /// but keeps the choice (the change detector: a new surface often keeps
+    /// the old shape, Table 1 changes only the scale).
+    fn forget(&mut self) {
+        self.yy = 0.0;
+        self.weight = 0.0;
+        self.stats = [[Stats::default(); BANK_RATIOS]; BANK_RATES];
+        self.coeff = [[[0.0; 2]; BANK_RATIOS]; BANK_RATES];
+    }
+
+    /// Changes of surface detected since construction or
+    /// [`reset_all`](Self::reset_all).
+    pub(crate) fn changes(&self) -> u32 {
+        self.detector.changes
+    }
+}
+
+/// The bank's configuration, validated, and the values derived from it
+/// once (the grid, the change detector's settings, the projection in
+/// `f64`). Its arithmetic is `f64` whatever `T`: a candidate's cost is a
+/// difference of sums of squares (Σ μ̂² − cᵀt), which loses too many digits
+/// in `f32` to rank candidates whose costs differ by 1e-7 of it.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct Bank<T> {
     rates: [f64; BANK_RATES],
@@ -249,36 +341,31 @@ pub(crate) struct Bank<T> {
     /// Weight w of the pseudo-sample μ(0) = 0: w·[[1, −1], [−1, 1]] added
     /// to every S.
     origin_weight: f64,
-    yy: f64,
-    stats: [[Stats<f64>; BANK_RATIOS]; BANK_RATES],
-    cost: [[f64; BANK_RATIOS]; BANK_RATES],
-    /// The data part of `cost` (without the ridge's pull).
-    misfit: [[f64; BANK_RATIOS]; BANK_RATES],
-    coeff: [[[f64; 2]; BANK_RATIOS]; BANK_RATES],
-    exps: [f64; BANK_RATES],
-    /// The candidate chosen last, kept unless another is clearly better.
-    selected: Option<(usize, usize)>,
-    /// Updates since construction or a full reset (the change detector's
-    /// `forget` keeps it), and how many make the warm-up of the hysteresis.
-    seen: u32,
+    /// Updates that make the warm-up of the hysteresis.
     warm_up: u32,
-    /// switch_tolerance², and N_eff = Σ λ^(n−i), the weight of the samples.
+    /// switch_tolerance².
     switch_tolerance_sq: f64,
-    weight: f64,
     switch_ratio: f64,
-    _scalar: core::marker::PhantomData<T>,
+    /// The change detector: `change_samples` consecutive |ξ| above
+    /// `change_threshold` (0 disables).
+    change_threshold: T,
+    change_samples: u32,
+    projection: Projection<f64>,
 }
 
 impl<T: Float> Bank<T> {
-    pub(crate) fn new(config: &BankConfig<T>, lambda: T) -> Self {
-        let n_rates = config.rates().min(BANK_RATES);
-        let lo = config.rate_range[0].to_f64();
-        let q = config.rate_step.to_f64();
+    /// The grid and settings of `config.bank`, with the forgetting factor,
+    /// the change detector and the projection of `config` (validated).
+    pub(crate) fn new(config: &RlsConfig<T>) -> Self {
+        let (bank, lambda) = (&config.bank, config.forgetting);
+        let n_rates = bank.rates().min(BANK_RATES);
+        let lo = bank.rate_range[0].to_f64();
+        let q = bank.rate_step.to_f64();
         let mut rates = [0.0; BANK_RATES];
         for (k, r) in rates.iter_mut().take(n_rates).enumerate() {
             *r = lo * libm::pow(q, k as f64);
         }
-        let [m_lo, m_hi] = config.ratio_steps;
+        let [m_lo, m_hi] = bank.ratio_steps;
         Self {
             rates,
             ln_step: libm::log(q),
@@ -287,8 +374,20 @@ impl<T: Float> Bank<T> {
             m_lo: m_lo as usize,
             n_ratios: ((m_hi - m_lo) as usize + 1).min(BANK_RATIOS),
             lambda: lambda.to_f64(),
-            ridge: config.ridge.to_f64(),
-            origin_weight: config.origin_weight.to_f64(),
+            ridge: bank.ridge.to_f64(),
+            origin_weight: bank.origin_weight.to_f64(),
+            warm_up: libm::ceil(1.0 / (1.0 - lambda.to_f64()).max(1e-6)).min(1e6) as u32,
+            switch_tolerance_sq: bank.switch_tolerance.to_f64() * bank.switch_tolerance.to_f64(),
+            switch_ratio: bank.switch_ratio.to_f64(),
+            change_threshold: config.change_threshold,
+            change_samples: config.change_samples,
+            projection: config.projection.to_f64(),
+        }
+    }
+
+    /// The state before any sample.
+    pub(crate) fn initial_state(&self) -> BankState<T> {
+        BankState {
             yy: 0.0,
             stats: [[Stats::default(); BANK_RATIOS]; BANK_RATES],
             cost: [[f64::INFINITY; BANK_RATIOS]; BANK_RATES],
@@ -297,30 +396,14 @@ impl<T: Float> Bank<T> {
             exps: [0.0; BANK_RATES],
             selected: None,
             seen: 0,
-            switch_tolerance_sq: config.switch_tolerance.to_f64()
-                * config.switch_tolerance.to_f64(),
             weight: 0.0,
-            warm_up: libm::ceil(1.0 / (1.0 - lambda.to_f64()).max(1e-6)).min(1e6) as u32,
-            switch_ratio: config.switch_ratio.to_f64(),
-            _scalar: core::marker::PhantomData,
+            detector: ChangeDetector {
+                recent: [Sample::default(); RECENT],
+                head: 0,
+                streak: 0,
+                changes: 0,
+            },
         }
-    }
-
-    /// Forgets every sample and the choice.
-    pub(crate) fn reset(&mut self) {
-        self.forget();
-        self.selected = None;
-        self.seen = 0;
-    }
-
-    /// Forgets every sample and the coefficients the ridge pulls towards,
-    /// but keeps the choice (the change detector: a new surface often keeps
-    /// the old shape, Table 1 changes only the scale).
-    pub(crate) fn forget(&mut self) {
-        self.yy = 0.0;
-        self.weight = 0.0;
-        self.stats = [[Stats::default(); BANK_RATIOS]; BANK_RATES];
-        self.coeff = [[[0.0; 2]; BANK_RATIOS]; BANK_RATES];
     }
 
     /// Candidates (i, j) exist for i + m_lo + j < n_rates.
@@ -331,24 +414,72 @@ impl<T: Float> Bank<T> {
             .min(self.n_ratios)
     }
 
+    /// One accepted sample with its prior error ξ against the current
+    /// estimate: the change detector, then every candidate's update, then a
+    /// new choice.
+    pub(crate) fn update(
+        &self,
+        state: &mut BankState<T>,
+        sample: Sample<T>,
+        prior_error: T,
+    ) -> BankUpdate<T> {
+        // At zero slip every curve gives μ = 0, which the bank's origin
+        // pseudo-sample already holds: the sample says nothing about the
+        // shape, and in the statistics it only let the first fit of a run
+        // from rest take any shape (the grid's first, optimum 9.8 m/s, for
+        // one period). Accepted, not used.
+        if sample.slip_velocity.abs() <= c::<T>(ZERO_SLIP) {
+            return BankUpdate::Ignored;
+        }
+        // Change detection, on accepted samples only.
+        let d = &mut state.detector;
+        d.recent[d.head] = sample;
+        d.head = (d.head + 1) % RECENT;
+        let threshold = self.change_threshold;
+        d.streak = if threshold > T::ZERO && prior_error.abs() > threshold {
+            d.streak + 1
+        } else {
+            0
+        };
+        let change = d.streak >= self.change_samples;
+        if change {
+            d.streak = 0;
+            d.changes = d.changes.saturating_add(1);
+            // Forget the past (not the choice), replay the samples that
+            // signalled the change.
+            state.forget();
+            for k in (1..=self.change_samples as usize).rev() {
+                let s = state.detector.recent[(state.detector.head + RECENT - k) % RECENT];
+                self.learn(state, s.slip_velocity, s.mu);
+            }
+        } else {
+            self.learn(state, sample.slip_velocity, sample.mu);
+        }
+        let settled = state.detector.streak == 0;
+        BankUpdate::Learnt {
+            change,
+            estimate: self.estimate(state, settled),
+        }
+    }
+
     /// Adds one sample (v̂_s \[m/s\], μ̂ \[–\]) to every candidate.
-    pub(crate) fn update(&mut self, slip: T, mu: T) {
+    fn learn(&self, state: &mut BankState<T>, slip: T, mu: T) {
         let (slip, mu) = (slip.to_f64(), mu.to_f64());
         let v = slip.abs();
         let y = if slip < 0.0 { -mu } else { mu }; // odd curve: fit (|v|, sign·μ)
         for k in 0..self.n_rates {
-            self.exps[k] = Real::exp(-self.rates[k] * v);
+            state.exps[k] = Real::exp(-self.rates[k] * v);
         }
         let l = self.lambda;
-        self.yy = l * self.yy + y * y;
-        self.weight = l * self.weight + 1.0;
-        self.seen = self.seen.saturating_add(1);
+        state.yy = l * state.yy + y * y;
+        state.weight = l * state.weight + 1.0;
+        state.seen = state.seen.saturating_add(1);
         for i in 0..self.n_rates {
-            let p = self.exps[i];
+            let p = state.exps[i];
             let (py, pp) = (p * y, p * p);
             for j in 0..self.ratios_at(i) {
-                let q = -self.exps[i + self.m_lo + j];
-                let s = &mut self.stats[i][j];
+                let q = -state.exps[i + self.m_lo + j];
+                let s = &mut state.stats[i][j];
                 s.s11 = l * s.s11 + pp;
                 s.s12 = l * s.s12 + p * q;
                 s.s22 = l * s.s22 + q * q;
@@ -362,12 +493,8 @@ impl<T: Float> Bank<T> {
     /// `settled`: no large prior error is pending (the change detector's
     /// streak is empty), so a poor fit of the kept candidate is not a change
     /// of surface the detector is about to handle.
-    pub(crate) fn estimate(
-        &mut self,
-        projection: &Projection<T>,
-        settled: bool,
-    ) -> Option<BankEstimate<T>> {
-        let projection = projection.to_f64();
+    fn estimate(&self, state: &mut BankState<T>, settled: bool) -> Option<BankEstimate<T>> {
+        let projection = &self.projection;
         // Regularised cost J(c) = Σλ^(n−i)(μ̂ − φᵀc)² + ρ‖c − c_prev‖²,
         // with the constant ridge ρ that bounds the covariance, towards the
         // candidate's own previous coefficients: where the samples say
@@ -388,8 +515,8 @@ impl<T: Float> Bank<T> {
             let a = self.rates[i];
             for j in 0..self.ratios_at(i) {
                 let b = self.rates[i + self.m_lo + j];
-                let s = self.stats[i][j];
-                let [p1, p2] = self.coeff[i][j];
+                let s = state.stats[i][j];
+                let [p1, p2] = state.coeff[i][j];
                 let [a11, a12, a22, det] = self.regularised(&s);
                 let (u1, u2) = (s.t1 + r1 * p1, s.t2 + r2 * p2);
                 let c1 = (a22 * u1 - a12 * u2) / det;
@@ -398,15 +525,15 @@ impl<T: Float> Bank<T> {
                 projection.apply(&mut beta);
                 let [c1, c2, _, _] = beta;
                 // Data misfit only (the hysteresis compares these).
-                let cost = self.yy - 2.0 * (c1 * s.t1 + c2 * s.t2)
+                let cost = state.yy - 2.0 * (c1 * s.t1 + c2 * s.t2)
                     + c1 * c1 * s.s11
                     + 2.0 * c1 * c2 * s.s12
                     + c2 * c2 * s.s22
                     + w0 * (c1 - c2) * (c1 - c2);
                 let penalty = r1 * (c1 - p1) * (c1 - p1) + r2 * (c2 - p2) * (c2 - p2);
-                self.cost[i][j] = cost + penalty;
-                self.misfit[i][j] = cost;
-                self.coeff[i][j] = [c1, c2];
+                state.cost[i][j] = cost + penalty;
+                state.misfit[i][j] = cost;
+                state.coeff[i][j] = [c1, c2];
                 if cost + penalty < best_cost {
                     best_cost = cost + penalty;
                     best = Some((i, j));
@@ -417,23 +544,23 @@ impl<T: Float> Bank<T> {
         // Hysteresis: keep the last choice unless the best is clearly better.
         // The ratio compares the data misfits, without the ridge's ρ‖c‖²
         // (which would put a floor under every cost).
-        if let Some((si, sj)) = self.selected.filter(|_| self.seen >= self.warm_up) {
-            let kept = self.misfit[si][sj];
-            let fresh = self.misfit[i][j];
+        if let Some((si, sj)) = state.selected.filter(|_| state.seen >= self.warm_up) {
+            let kept = state.misfit[si][sj];
+            let fresh = state.misfit[i][j];
             // Leave it when clearly beaten, or when it fits badly in absolute
             // terms (RMS misfit per sample above switch_tolerance) and
             // another fits at least twice as well.
-            let clearly = fresh < self.switch_ratio * kept - 1e-9 * self.yy;
+            let clearly = fresh < self.switch_ratio * kept - 1e-9 * state.yy;
             let poor =
-                settled && kept > self.switch_tolerance_sq * self.weight && fresh < 0.5 * kept;
+                settled && kept > self.switch_tolerance_sq * state.weight && fresh < 0.5 * kept;
             if kept.is_finite() && !clearly && !poor {
                 (i, j) = (si, sj);
-                best_cost = self.cost[si][sj];
+                best_cost = state.cost[si][sj];
             }
         }
-        self.selected = Some((i, j));
-        let beta = self.refine(i, j, &projection).map(T::from_f64);
-        let [a11, a12, a22, det] = self.regularised(&self.stats[i][j]);
+        state.selected = Some((i, j));
+        let beta = self.refine(state, i, j).map(T::from_f64);
+        let [a11, a12, a22, det] = self.regularised(&state.stats[i][j]);
         let covariance = [[a22 / det, -a12 / det], [-a12 / det, a11 / det]];
         Some(BankEstimate {
             beta,
@@ -453,10 +580,17 @@ impl<T: Float> Bank<T> {
 
     /// Cost of candidate (i + di, j + dj), if it exists.
     #[inline]
-    fn cost_at(&self, i: usize, j: usize, di: isize, dj: isize) -> Option<f64> {
+    fn cost_at(
+        &self,
+        state: &BankState<T>,
+        i: usize,
+        j: usize,
+        di: isize,
+        dj: isize,
+    ) -> Option<f64> {
         let i = i.checked_add_signed(di)?;
         let j = j.checked_add_signed(dj)?;
-        (i < self.n_rates && j < self.ratios_at(i)).then(|| self.cost[i][j])
+        (i < self.n_rates && j < self.ratios_at(i)).then(|| state.cost[i][j])
     }
 
     /// One Newton step on the quadratic through the 3 × 3 costs around the
@@ -475,20 +609,20 @@ impl<T: Float> Bank<T> {
     /// the unclamped step give the optimum to 0.05 % there. Tried and
     /// worse: a bilinear peak at the clamped step (3.6 %), the quadratic's
     /// minimum over the half-cell box (3.8 % on dry).
-    fn refine(&self, i: usize, j: usize, projection: &Projection<f64>) -> [f64; 4] {
-        let j0 = self.cost[i][j];
+    fn refine(&self, state: &BankState<T>, i: usize, j: usize) -> [f64; 4] {
+        let j0 = state.cost[i][j];
         let axis = |di: isize, dj: isize| -> Option<(f64, f64)> {
-            let plus = self.cost_at(i, j, di, dj)?;
-            let minus = self.cost_at(i, j, -di, -dj)?;
+            let plus = self.cost_at(state, i, j, di, dj)?;
+            let minus = self.cost_at(state, i, j, -di, -dj)?;
             Some(((plus - minus) * 0.5, plus - 2.0 * j0 + minus))
         };
         let (gi, hi) = axis(1, 0).unwrap_or((0.0, 0.0));
         let (gj, hj) = axis(0, 1).unwrap_or((0.0, 0.0));
         let hij = match (
-            self.cost_at(i, j, 1, 1),
-            self.cost_at(i, j, 1, -1),
-            self.cost_at(i, j, -1, 1),
-            self.cost_at(i, j, -1, -1),
+            self.cost_at(state, i, j, 1, 1),
+            self.cost_at(state, i, j, 1, -1),
+            self.cost_at(state, i, j, -1, 1),
+            self.cost_at(state, i, j, -1, -1),
         ) {
             (Some(pp), Some(pm), Some(mp), Some(mm)) => (pp - pm - mp + mm) * 0.25,
             _ => 0.0,
@@ -511,9 +645,9 @@ impl<T: Float> Bank<T> {
         let at = |a: isize, b: isize| -> Option<[f64; 2]> {
             let ii = i.checked_add_signed(a)?;
             let jj = j.checked_add_signed(b)?;
-            (ii < self.n_rates && jj < self.ratios_at(ii)).then(|| self.coeff[ii][jj])
+            (ii < self.n_rates && jj < self.ratios_at(ii)).then(|| state.coeff[ii][jj])
         };
-        let c00 = self.coeff[i][j];
+        let c00 = state.coeff[i][j];
         let (wi, wj) = (di.abs(), dj.abs());
         let (c10, c01, c11) = (at(si, 0), at(0, sj), at(si, sj));
         let (wi, wj) = (
@@ -541,9 +675,12 @@ impl<T: Float> Bank<T> {
         // nearly linear in (i, j), so it is extrapolated linearly to the
         // unclamped Newton step; the refined shape (b/a, c2/c1) is then
         // scaled and stretched to put its peak there.
-        if let Some(p00) = self.peak_at(i, j, 0, 0) {
+        if let Some(p00) = self.peak_at(state, i, j, 0, 0) {
             let grad = |di: isize, dj: isize| -> (f64, f64) {
-                match (self.peak_at(i, j, di, dj), self.peak_at(i, j, -di, -dj)) {
+                match (
+                    self.peak_at(state, i, j, di, dj),
+                    self.peak_at(state, i, j, -di, -dj),
+                ) {
                     (Some(p), Some(m)) => ((p.0 - m.0) * 0.5, (p.1 - m.1) * 0.5),
                     (Some(p), None) => (p.0 - p00.0, p.1 - p00.1),
                     (None, Some(m)) => (p00.0 - m.0, p00.1 - m.1),
@@ -577,18 +714,25 @@ impl<T: Float> Bank<T> {
                 }
             }
         }
-        projection.apply(&mut beta);
+        self.projection.apply(&mut beta);
         beta
     }
 
     /// The peak of candidate (i + di, j + dj), if it exists and has one.
-    fn peak_at(&self, i: usize, j: usize, di: isize, dj: isize) -> Option<(f64, f64)> {
+    fn peak_at(
+        &self,
+        state: &BankState<T>,
+        i: usize,
+        j: usize,
+        di: isize,
+        dj: isize,
+    ) -> Option<(f64, f64)> {
         let ii = i.checked_add_signed(di)?;
         let jj = j.checked_add_signed(dj)?;
         if ii >= self.n_rates || jj >= self.ratios_at(ii) {
             return None;
         }
-        let [c1, c2] = self.coeff[ii][jj];
+        let [c1, c2] = state.coeff[ii][jj];
         Self::peak_of(c1, c2, self.rates[ii], self.rates[ii + self.m_lo + jj])
     }
 

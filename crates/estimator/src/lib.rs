@@ -7,6 +7,7 @@ mod error;
 mod estimator;
 mod float;
 mod measurement;
+mod projection;
 mod rls;
 mod sample;
 pub mod search;
@@ -16,9 +17,10 @@ pub use error::ConfigError;
 pub use estimator::{EstimatorConfig, EstimatorOutput, Health, MAX_WINDOW, OnlineEstimator};
 pub use float::Float;
 pub use measurement::{Measurement, MeasurementConfig, MeasurementInput, MeasurementSide};
+pub use projection::Projection;
 pub use rls::{
-    InitialEstimate, Projection, Rejection, RejectionCounts, Rls, RlsConfig, RlsDiagnostics,
-    RlsVariant, UpdateStatus,
+    InitialEstimate, Rejection, RejectionCounts, Rls, RlsConfig, RlsDiagnostics, RlsVariant,
+    UpdateStatus,
 };
 pub use sample::Sample;
 pub use search::{

@@ -100,14 +100,11 @@
 use antislip_adhesion::{DoubleExponential, Preset, Real};
 use nalgebra::{SMatrix, SVector};
 
-use crate::bank::{Bank, BankConfig};
+use crate::bank::{Bank, BankConfig, BankState, BankUpdate, RECENT};
 use crate::error::{ConfigError, check};
 use crate::float::{Float, c};
+use crate::projection::Projection;
 use crate::sample::Sample;
-
-/// Slip velocities \[m/s\] at or below which a sample is at zero slip (the
-/// bank accepts it but learns nothing from it; see [`Rls::update`]).
-const ZERO_SLIP: f64 = 1e-9;
 
 /// Which parameters the RLS estimates.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
@@ -162,130 +159,6 @@ impl<T: Real> InitialEstimate<T> {
 impl<T> Default for InitialEstimate<T> {
     fn default() -> Self {
         Self::Preset(Preset::Dry)
-    }
-}
-
-/// The physical set that β is projected onto after every update, with its
-/// margins (SPEC §3.1: c1, c2 > 0, 0 < a < b, c2 b > c1 a).
-#[derive(Debug, Clone, Copy, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(
-    feature = "serde",
-    serde(
-        default,
-        deny_unknown_fields,
-        bound(deserialize = "T: Real + serde::Deserialize<'de>")
-    )
-)]
-pub struct Projection<T> {
-    /// [min, max] of c1 and of c2 \[–\]; default [1e-3, 10].
-    pub coefficient_range: [T; 2],
-    /// [min, max] of a and of b \[s/m\]; default [1e-3, 100].
-    pub rate_range: [T; 2],
-    /// Minimum b/a \[–\], > 1; default 1.05 (the c2 term decays at least 5 %
-    /// faster).
-    pub rate_ratio: T,
-    /// Minimum c2 b / (c1 a) \[–\], > 1 and ≤ `rate_ratio`; default 1.01 (the
-    /// curve rises at zero slip with at least 1 % of margin, so the peak is
-    /// at v_s* ≥ ln 1.01 / (b − a)).
-    pub rise_ratio: T,
-}
-
-impl<T: Real> Default for Projection<T> {
-    fn default() -> Self {
-        Self {
-            coefficient_range: [c(1e-3), c(10.0)],
-            rate_range: [c(1e-3), c(100.0)],
-            rate_ratio: c(1.5),
-            rise_ratio: c(1.01),
-        }
-    }
-}
-
-impl<T: Real> Projection<T> {
-    fn validate(&self) -> Result<(), ConfigError> {
-        let [c_lo, c_hi] = self.coefficient_range.map(Real::to_f64);
-        check::positive("rls.projection.coefficient_range[0]", c_lo)?;
-        check::finite("rls.projection.coefficient_range[1]", c_hi)?;
-        let [r_lo, r_hi] = self.rate_range.map(Real::to_f64);
-        check::positive("rls.projection.rate_range[0]", r_lo)?;
-        check::finite("rls.projection.rate_range[1]", r_hi)?;
-        let rate = check::range(
-            "rls.projection.rate_ratio",
-            self.rate_ratio.to_f64(),
-            "> 1",
-            |x| x > 1.0,
-        )?;
-        let rise = check::range(
-            "rls.projection.rise_ratio",
-            self.rise_ratio.to_f64(),
-            "> 1 and ≤ rate_ratio",
-            |x| x > 1.0 && x <= rate,
-        )?;
-        check::relation(
-            c_hi > c_lo * rise,
-            "rls.projection: coefficient_range[1] > coefficient_range[0]·rise_ratio",
-        )?;
-        check::relation(
-            r_hi > r_lo * rate,
-            "rls.projection: rate_range[1] > rate_range[0]·rate_ratio",
-        )?;
-        Ok(())
-    }
-
-    /// The same set in `f64`.
-    pub fn to_f64(&self) -> Projection<f64> {
-        Projection {
-            coefficient_range: self.coefficient_range.map(Real::to_f64),
-            rate_range: self.rate_range.map(Real::to_f64),
-            rate_ratio: self.rate_ratio.to_f64(),
-            rise_ratio: self.rise_ratio.to_f64(),
-        }
-    }
-
-    /// Brings β = [c1, c2, a, b] into the physical set; returns whether it moved.
-    pub fn apply(&self, beta: &mut [T; 4]) -> bool {
-        let before = *beta;
-        let [c_lo, c_hi] = self.coefficient_range;
-        let [r_lo, r_hi] = self.rate_range;
-        let [mut c1, mut c2, mut a, mut b] = *beta;
-        c1 = c1.clamp(c_lo, c_hi);
-        c2 = c2.clamp(c_lo, c_hi);
-        // a ∈ [r_lo, r_hi/rate_ratio], dividing only when a is too large.
-        if a < r_lo {
-            a = r_lo;
-        }
-        if a * self.rate_ratio > r_hi {
-            a = r_hi / self.rate_ratio;
-        }
-        b = b.clamp(a * self.rate_ratio, r_hi);
-        if c2 * b < self.rise_ratio * c1 * a {
-            let raised = self.rise_ratio * c1 * a / b;
-            if raised <= c_hi {
-                c2 = raised;
-            } else {
-                c2 = c_hi;
-                c1 = c2 * b / (self.rise_ratio * a);
-            }
-        }
-        *beta = [c1, c2, a, b];
-        *beta != before
-    }
-
-    /// Whether β satisfies every bound and relation (to rounding: the
-    /// relations are checked with a relative slack of 1e-6).
-    pub fn contains(&self, beta: &[T; 4]) -> bool {
-        let [c1, c2, a, b] = *beta;
-        let [c_lo, c_hi] = self.coefficient_range;
-        let [r_lo, r_hi] = self.rate_range;
-        let slack = T::ONE - c(1e-6);
-        beta.iter().all(|x| x.is_finite())
-            && (c_lo..=c_hi).contains(&c1)
-            && (c_lo..=c_hi).contains(&c2)
-            && (r_lo..=r_hi).contains(&a)
-            && (r_lo..=r_hi).contains(&b)
-            && b >= slack * self.rate_ratio * a
-            && c2 * b >= slack * self.rise_ratio * c1 * a
     }
 }
 
@@ -457,9 +330,6 @@ impl<T: Real> RlsConfig<T> {
         Ok(())
     }
 }
-
-/// Samples kept for the change detector's replay.
-const RECENT: usize = 8;
 
 /// Why a sample was rejected (it changed neither β nor P).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -643,21 +513,31 @@ fn covariance_step<T: Float, const N: usize>(
 #[derive(Debug, Clone, PartialEq)]
 pub struct Rls<T: Float> {
     config: RlsConfig<T>,
+    derived: Derived<T>,
+    state: State<T>,
+}
+
+/// Values derived once from the configuration.
+#[derive(Debug, Clone, PartialEq)]
+struct Derived<T: Float> {
+    /// 1/λ.
+    inv_lambda: T,
+    /// The bank's grid and settings ([`RlsVariant::Bank`] only; always
+    /// present).
+    bank: Bank<T>,
+}
+
+/// What [`Rls::update`] mutates.
+#[derive(Debug, Clone, PartialEq)]
+struct State<T: Float> {
     beta: [T; 4],
     covariance: Covariance<T>,
     accepted: u32,
     rejections: RejectionCounts,
     last_trace: T,
-    /// The shape bank ([`RlsVariant::Bank`] only; a few kB, always present).
-    bank: Bank<T>,
-    /// The last accepted samples, newest at `(recent_head + RECENT − 1) % RECENT`.
-    recent: [Sample<T>; RECENT],
-    recent_head: usize,
-    /// Consecutive accepted samples with |ξ| > change_threshold.
-    streak: u32,
-    /// 1/λ.
-    inv_lambda: T,
-    changes: u32,
+    /// The bank's statistics, choice and change detector
+    /// ([`RlsVariant::Bank`] only; a few kB, always present).
+    bank: BankState<T>,
 }
 
 impl<T: Float> Rls<T> {
@@ -669,20 +549,22 @@ impl<T: Float> Rls<T> {
     pub fn new(config: RlsConfig<T>) -> Result<Self, ConfigError> {
         config.validate()?;
         let beta = config.initial.curve()?.to_array();
-        let bank = Bank::new(&config.bank, config.forgetting);
-        let mut rls = Self {
-            config,
+        let bank = Bank::new(&config);
+        let state = State {
             beta,
             covariance: Covariance::Linear(SMatrix::zeros()),
             accepted: 0,
             rejections: RejectionCounts::default(),
             last_trace: T::ZERO,
-            bank,
-            recent: [Sample::default(); RECENT],
-            recent_head: 0,
-            streak: 0,
-            inv_lambda: T::ONE / config.forgetting,
-            changes: 0,
+            bank: bank.initial_state(),
+        };
+        let mut rls = Self {
+            config,
+            derived: Derived {
+                inv_lambda: T::ONE / config.forgetting,
+                bank,
+            },
+            state,
         };
         rls.reset_covariance();
         Ok(rls)
@@ -697,14 +579,12 @@ impl<T: Float> Rls<T> {
     pub fn reset(&mut self) {
         // Validated in `new`.
         if let Ok(curve) = self.config.initial.curve() {
-            self.beta = curve.to_array();
+            self.state.beta = curve.to_array();
         }
         self.reset_covariance();
-        self.bank.reset();
-        self.accepted = 0;
-        self.rejections = RejectionCounts::default();
-        self.streak = 0;
-        self.changes = 0;
+        self.state.bank.reset_all();
+        self.state.accepted = 0;
+        self.state.rejections = RejectionCounts::default();
     }
 
     /// Resets P to P_0 = diag(1/σ) (bounded), keeping β: restarts the
@@ -716,7 +596,7 @@ impl<T: Float> Rls<T> {
             RlsVariant::Linear | RlsVariant::Bank => 2,
         };
         if self.config.variant == RlsVariant::Bank {
-            self.bank.reset();
+            self.state.bank.reset();
         }
         let diagonal = self.config.regularisation.map(|s| T::ONE / s);
         let mut trace = diagonal[..n].iter().fold(T::ZERO, |acc, &x| acc + x);
@@ -727,7 +607,7 @@ impl<T: Float> Rls<T> {
         } else {
             T::ONE
         };
-        self.covariance = match self.config.variant {
+        self.state.covariance = match self.config.variant {
             RlsVariant::Full => {
                 Covariance::Full(SMatrix::from_diagonal(&SVector::from(diagonal)) * scale)
             }
@@ -735,7 +615,7 @@ impl<T: Float> Rls<T> {
                 SMatrix::from_diagonal(&SVector::from([diagonal[0], diagonal[1]])) * scale,
             ),
         };
-        self.last_trace = trace;
+        self.state.last_trace = trace;
     }
 
     /// Restarts the recursion from `beta` (projected onto the physical set;
@@ -744,21 +624,21 @@ impl<T: Float> Rls<T> {
         if beta.iter().all(|x| x.is_finite()) {
             let mut beta = beta;
             self.config.projection.apply(&mut beta);
-            self.beta = beta;
+            self.state.beta = beta;
         }
         self.reset_covariance();
     }
 
     /// The estimate β = [c1 \[–\], c2 \[–\], a \[s/m\], b \[s/m\]]; always physical.
     pub fn parameters(&self) -> [T; 4] {
-        self.beta
+        self.state.beta
     }
 
     /// The estimated curve.
     pub fn curve(&self) -> DoubleExponential<T> {
         // β is projected after every update, so this never fails; the
         // fallback keeps the function total.
-        DoubleExponential::from_array(self.beta).unwrap_or_else(|_| Preset::Dry.curve())
+        DoubleExponential::from_array(self.state.beta).unwrap_or_else(|_| Preset::Dry.curve())
     }
 
     /// P as a 4 × 4 array over [c1, c2, a, b]. Zero a, b rows and columns
@@ -767,7 +647,7 @@ impl<T: Float> Rls<T> {
     /// (S + R)⁻¹.
     pub fn covariance(&self) -> [[T; 4]; 4] {
         let mut out = [[T::ZERO; 4]; 4];
-        match &self.covariance {
+        match &self.state.covariance {
             Covariance::Full(p) => {
                 for (i, row) in out.iter_mut().enumerate() {
                     for (j, x) in row.iter_mut().enumerate() {
@@ -788,22 +668,22 @@ impl<T: Float> Rls<T> {
 
     /// tr P \[–\].
     pub fn covariance_trace(&self) -> T {
-        self.last_trace
+        self.state.last_trace
     }
 
     /// Samples accepted since construction or [`reset`](Self::reset).
     pub fn accepted(&self) -> u32 {
-        self.accepted
+        self.state.accepted
     }
 
     /// Changes of surface detected since construction or reset.
     pub fn changes_detected(&self) -> u32 {
-        self.changes
+        self.state.bank.changes()
     }
 
     /// Samples rejected since construction or reset, per reason.
     pub fn rejections(&self) -> RejectionCounts {
-        self.rejections
+        self.state.rejections
     }
 
     /// Diagnostics for a period without a sample (β and P unchanged).
@@ -812,17 +692,17 @@ impl<T: Float> Rls<T> {
             status: UpdateStatus::NoSample,
             prior_error: T::ZERO,
             gain_norm: T::ZERO,
-            covariance_trace: self.last_trace,
+            covariance_trace: self.state.last_trace,
             covariance_clipped: false,
             projected: false,
             change_detected: false,
-            accepted: self.accepted,
-            rejected: self.rejections.total(),
+            accepted: self.state.accepted,
+            rejected: self.state.rejections.total(),
         }
     }
 
     fn reject(&mut self, reason: Rejection, prior_error: T) -> RlsDiagnostics<T> {
-        self.rejections.count(reason);
+        self.state.rejections.count(reason);
         RlsDiagnostics {
             status: UpdateStatus::Rejected(reason),
             prior_error,
@@ -845,13 +725,8 @@ impl<T: Float> Rls<T> {
         if !(measured >= cfg.mu_range[0] && measured <= cfg.mu_range[1]) {
             return self.reject(Rejection::MuOutOfRange, T::ZERO);
         }
-        // μ(β, v) and ∂μ/∂β, sharing the two exponentials; odd in v.
-        let [c1, c2, a, b] = self.beta;
-        let magnitude = v.abs();
-        let ea = (-a * magnitude).exp();
-        let eb = (-b * magnitude).exp();
-        let sign = if v < T::ZERO { -T::ONE } else { T::ONE };
-        let model = sign * (c1 * ea - c2 * eb);
+        // μ(β, v) and ∂μ/∂β from one pair of exponentials.
+        let (model, gradient) = self.curve().value_and_gradient(v);
         let prior_error = measured - model;
         if prior_error.is_nan() || prior_error.abs() > cfg.max_prior_error {
             return self.reject(Rejection::PriorErrorTooLarge, prior_error);
@@ -862,47 +737,15 @@ impl<T: Float> Rls<T> {
             prior_error
         };
         if cfg.variant == RlsVariant::Bank {
-            // At zero slip every curve gives μ = 0, which the bank's origin
-            // pseudo-sample already holds: the sample says nothing about
-            // the shape, and in the statistics it only let the first fit
-            // of a run from rest take any shape (the grid's first, optimum
-            // 9.8 m/s, for one period). Accepted, not used.
-            if magnitude <= c::<T>(ZERO_SLIP) {
-                self.accepted = self.accepted.saturating_add(1);
-                return RlsDiagnostics {
-                    status: UpdateStatus::Accepted,
-                    prior_error,
-                    ..self.idle_diagnostics()
-                };
-            }
-            // Change detection, on accepted samples only.
-            let (threshold, needed) = (cfg.change_threshold, cfg.change_samples);
-            self.recent[self.recent_head] = sample;
-            self.recent_head = (self.recent_head + 1) % RECENT;
-            self.streak = if threshold > T::ZERO && prior_error.abs() > threshold {
-                self.streak + 1
-            } else {
-                0
-            };
-            let change = self.streak >= needed;
-            if change {
-                self.streak = 0;
-                self.changes = self.changes.saturating_add(1);
-            }
-            return self.update_bank(v, measured, prior_error, change);
+            return self.update_bank(sample, prior_error);
         }
         let (lambda, floor, bound) = (cfg.forgetting, cfg.covariance_floor, cfg.trace_bound);
-        let inv_lambda = self.inv_lambda;
-        let mut beta = self.beta;
+        let inv_lambda = self.derived.inv_lambda;
+        let mut beta = self.state.beta;
         // P is written only when the whole step is finite.
-        let outcome = match &mut self.covariance {
+        let outcome = match &mut self.state.covariance {
             Covariance::Full(p) => {
-                let phi = SVector::<T, 4>::new(
-                    sign * ea,
-                    -sign * eb,
-                    -sign * c1 * magnitude * ea,
-                    sign * c2 * magnitude * eb,
-                );
+                let phi = SVector::<T, 4>::from(gradient);
                 covariance_step(p, &phi, lambda, inv_lambda, floor, bound).and_then(
                     |(next, step)| {
                         for (x, g) in beta.iter_mut().zip(step.gain.iter()) {
@@ -917,7 +760,7 @@ impl<T: Float> Rls<T> {
             }
             Covariance::Linear(p) => {
                 // a, b fixed: the exact regressor of (c1, c2).
-                let phi = SVector::<T, 2>::new(sign * ea, -sign * eb);
+                let phi = SVector::<T, 2>::new(gradient[0], gradient[1]);
                 covariance_step(p, &phi, lambda, inv_lambda, floor, bound).and_then(
                     |(next, step)| {
                         beta[0] += step.gain[0] * xi;
@@ -934,9 +777,9 @@ impl<T: Float> Rls<T> {
             return self.reject(Rejection::Numerical, prior_error);
         };
         let projected = self.config.projection.apply(&mut beta);
-        self.beta = beta;
-        self.last_trace = trace;
-        self.accepted = self.accepted.saturating_add(1);
+        self.state.beta = beta;
+        self.state.last_trace = trace;
+        self.state.accepted = self.state.accepted.saturating_add(1);
         RlsDiagnostics {
             status: UpdateStatus::Accepted,
             prior_error,
@@ -945,34 +788,29 @@ impl<T: Float> Rls<T> {
             covariance_clipped: clipped,
             projected,
             change_detected: false,
-            accepted: self.accepted,
-            rejected: self.rejections.total(),
+            accepted: self.state.accepted,
+            rejected: self.state.rejections.total(),
         }
     }
 
-    fn update_bank(
-        &mut self,
-        v: T,
-        measured: T,
-        prior_error: T,
-        change: bool,
-    ) -> RlsDiagnostics<T> {
-        if change {
-            // Forget the past (not the choice), replay the samples that
-            // signalled the change.
-            self.bank.forget();
-            let n = self.config.change_samples as usize;
-            for k in (1..=n).rev() {
-                let s = self.recent[(self.recent_head + RECENT - k) % RECENT];
-                self.bank.update(s.slip_velocity, s.mu);
-            }
-        } else {
-            self.bank.update(v, measured);
-        }
-        let Some(mut estimate) = self
-            .bank
-            .estimate(&self.config.projection, self.streak == 0)
-        else {
+    fn update_bank(&mut self, sample: Sample<T>, prior_error: T) -> RlsDiagnostics<T> {
+        let (change, estimate) =
+            match self
+                .derived
+                .bank
+                .update(&mut self.state.bank, sample, prior_error)
+            {
+                BankUpdate::Ignored => {
+                    self.state.accepted = self.state.accepted.saturating_add(1);
+                    return RlsDiagnostics {
+                        status: UpdateStatus::Accepted,
+                        prior_error,
+                        ..self.idle_diagnostics()
+                    };
+                }
+                BankUpdate::Learnt { change, estimate } => (change, estimate),
+            };
+        let Some(mut estimate) = estimate else {
             return self.reject(Rejection::Numerical, prior_error);
         };
         // The bank works in f64: rounding to T may leave the set by an ulp.
@@ -991,16 +829,17 @@ impl<T: Float> Rls<T> {
             trace = bound;
         }
         let step = self
+            .state
             .beta
             .iter()
             .zip(&estimate.beta)
             .fold(T::ZERO, |acc, (&x, &y)| acc + (y - x) * (y - x))
             .sqrt();
-        self.beta = estimate.beta;
-        self.covariance =
+        self.state.beta = estimate.beta;
+        self.state.covariance =
             Covariance::Linear(SMatrix::<T, 2, 2>::new(p[0][0], p[0][1], p[1][0], p[1][1]));
-        self.last_trace = trace;
-        self.accepted = self.accepted.saturating_add(1);
+        self.state.last_trace = trace;
+        self.state.accepted = self.state.accepted.saturating_add(1);
         RlsDiagnostics {
             status: UpdateStatus::Accepted,
             prior_error,
@@ -1013,8 +852,8 @@ impl<T: Float> Rls<T> {
             covariance_clipped: clipped,
             projected: false,
             change_detected: change,
-            accepted: self.accepted,
-            rejected: self.rejections.total(),
+            accepted: self.state.accepted,
+            rejected: self.state.rejections.total(),
         }
     }
 }

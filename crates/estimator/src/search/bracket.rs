@@ -1,4 +1,4 @@
-use antislip_adhesion::{AdhesionCurve, DoubleExponential, Real};
+use antislip_adhesion::{AdhesionCurve, DoubleExponential, Real, golden_section_max};
 
 use super::{OptimumSearch, SearchResult, paper_bounds, validate_bounds};
 use crate::error::{ConfigError, check};
@@ -57,11 +57,12 @@ impl<T: Real> BracketConfig<T> {
     }
 }
 
-/// Golden-section search for the maximum of a unimodal curve: each
+/// Golden-section search for the maximum of a unimodal curve
+/// ([`golden_section_max`], the adhesion crate's one implementation): each
 /// iteration keeps the sub-bracket holding the better interior point and
 /// reuses the other, shrinking the bracket by 1/φ ≈ 0.618 for one
-/// evaluation. Stops when the bracket is narrower than `tolerance`; returns
-/// the best point evaluated.
+/// evaluation. Stops when the bracket is no wider than `tolerance` (or after
+/// `max_iterations`); returns the better of the two final interior points.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GoldenSection<T> {
     config: BracketConfig<T>,
@@ -85,38 +86,19 @@ impl<T: Float> GoldenSection<T> {
 
 impl<T: Float> OptimumSearch<T> for GoldenSection<T> {
     fn search(&mut self, curve: &DoubleExponential<T>) -> SearchResult<T> {
-        let inv_phi: T = c(0.618_033_988_749_894_8);
-        let [mut a, mut b] = self.config.bounds;
-        let mut x1 = b - inv_phi * (b - a);
-        let mut x2 = a + inv_phi * (b - a);
-        let mut f1 = curve.mu(x1);
-        let mut f2 = curve.mu(x2);
-        let mut evaluations = 2;
-        let mut iterations = 0;
-        while b - a > self.config.tolerance && iterations < self.config.max_iterations {
-            iterations += 1;
-            if f1 < f2 {
-                a = x1;
-                x1 = x2;
-                f1 = f2;
-                x2 = a + inv_phi * (b - a);
-                f2 = curve.mu(x2);
-            } else {
-                b = x2;
-                x2 = x1;
-                f2 = f1;
-                x1 = b - inv_phi * (b - a);
-                f1 = curve.mu(x1);
-            }
-            evaluations += 1;
-        }
-        let (slip_velocity, mu) = if f1 >= f2 { (x1, f1) } else { (x2, f2) };
-        let spread = b - a;
+        let g = golden_section_max(
+            |v| curve.mu(v),
+            self.config.bounds,
+            self.config.tolerance,
+            self.config.max_iterations,
+        );
+        let (slip_velocity, mu) = g.best();
+        let spread = g.width();
         SearchResult {
             slip_velocity,
             mu,
-            evaluations,
-            iterations,
+            evaluations: g.evaluations,
+            iterations: g.iterations,
             converged: spread <= self.config.tolerance,
             spread,
         }
