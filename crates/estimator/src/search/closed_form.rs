@@ -29,14 +29,13 @@ impl<T: Real> Default for ClosedFormConfig<T> {
     }
 }
 
-/// The double exponential's peak in closed form (SPEC §3.1), clamped to the
-/// bounds:
+/// The double exponential's peak in closed form (SPEC §3.1),
+/// [`DoubleExponential::peak`](AdhesionCurve::peak), clamped to the bounds:
 ///
-/// v_s* = ln(c2 b / (c1 a)) / (b − a),  μ* = c1 (1 − a/b) e^(−a v_s*)
+/// v_s* = ln(c2 b / (c1 a)) / (b − a),  μ* = μ(v_s*)
 ///
-/// (at the peak a c1 e^(−a v) = b c2 e^(−b v), so μ* needs one exponential,
-/// not two). When the peak lies outside the bounds, the nearer bound and μ
-/// there. One logarithm and one exponential: the cost floor of any search.
+/// When the peak lies outside the bounds, the nearer bound and μ there. One
+/// logarithm and two exponentials: the cost floor of any search.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ClosedForm<T> {
     config: ClosedFormConfig<T>,
@@ -61,14 +60,14 @@ impl<T: Float> ClosedForm<T> {
 impl<T: Float> OptimumSearch<T> for ClosedForm<T> {
     #[inline]
     fn search(&mut self, curve: &DoubleExponential<T>) -> SearchResult<T> {
-        let (c1, c2, a, b) = (curve.c1(), curve.c2(), curve.a(), curve.b());
+        let peak = curve.peak();
         let [lo, hi] = self.config.bounds;
-        let peak = (c2 * b / (c1 * a)).ln() / (b - a);
-        let (slip_velocity, mu) = if peak < lo || peak > hi {
-            let v = peak.clamp(lo, hi);
+        let v = peak.slip_velocity;
+        let (slip_velocity, mu) = if v < lo || v > hi {
+            let v = v.clamp(lo, hi);
             (v, curve.mu(v))
         } else {
-            (peak, c1 * (T::ONE - a / b) * (-a * peak).exp())
+            (v, peak.mu)
         };
         SearchResult {
             slip_velocity,
