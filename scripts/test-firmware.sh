@@ -3,7 +3,8 @@
 # runs it under qemu (mps2-an386, Cortex-M4F, -icount shift=0), and fails
 # unless every checksum it prints equals the host's, in f32 and in f64.
 # Prints the instruction counts (an emulator's, not cycles on silicon) and
-# the firmware's flash and RAM.
+# the firmware's flash and RAM, and fails unless the instruction budgets
+# of issues 8 and 13 hold in f32.
 #
 # Installs qemu-system-arm (Debian's apt) when missing; when it cannot, says
 # so loudly and skips (exit 0). Same for the thumbv7em-none-eabihf target.
@@ -111,31 +112,46 @@ awk -v budget=2688000 '
         mean[key, $4] = $8; max[key, $4] = $10
     }
     END {
-        printf "%-4s %-24s %10s %12s %12s %8s %12s %12s  %s\n", "prec", "pipeline", "rls", "search mean", "search max", "stsmc", "period mean", "period max", "max period fits 16 ms @ 168 MHz?"
+        printf "%-4s %-24s %10s %10s %12s %12s %8s %12s %12s  %s\n", "prec", "pipeline", "rls", "rls max", "search mean", "search max", "stsmc", "period mean", "period max", "max period fits 16 ms @ 168 MHz?"
         for (i = 0; i < n; i++) {
             k = order[i]; split(k, a, " ")
             s = (k, "search") in mean ? "search" : "estimator"
             r = (k, "rls") in mean ? mean[k, "rls"] : "(incl.)"
+            rm = (k, "rls") in max ? max[k, "rls"] : "(incl.)"
             fits = (max[k, "period"] + 0 <= budget) ? "yes" : "NO"
-            printf "%-4s %-24s %10s %12s %12s %8s %12s %12s  %s\n", a[1], a[2], r, mean[k, s], max[k, s], mean[k, "stsmc"], mean[k, "period"], max[k, "period"], fits
+            printf "%-4s %-24s %10s %10s %12s %12s %8s %12s %12s  %s\n", a[1], a[2], r, rm, mean[k, s], max[k, s], mean[k, "stsmc"], mean[k, "period"], max[k, "period"], fits
         }
     }' "$out/qemu.txt"
 echo "(period = RLS + search + 16 STSMC updates of 1 ms; budget 2 688 000 cycles; instructions per cycle on silicon vary)"
 grep '^kernel' "$out/qemu.txt" | awk '{ printf "kernel %s: e^x %s (libm %s), one mu evaluation %s instructions per call (mean of %s calls)\n", $2, $6, $10, $8, $4 }'
-# The issue's two goals, enforced in f32 (the precision of a Cortex-M4F's
+# The issues' goals, enforced in f32 (the precision of a Cortex-M4F's
 # FPU). qemu's instruction counts are deterministic for a given binary, so
 # this is a budget check like a size limit, not a timing test.
+# - issue 8: the paper-faithful period within the 16 ms budget, the
+#   closed-form period under 10 000;
+# - issue 13: one update of the default RLS (the bank) within 150 000 at
+#   worst (its change periods replay samples), and the default unit's
+#   period (bank + paper DE + 16 STSMC updates) within 0.85 of the budget,
+#   bounded above by the sum of the three stages' worst cases (the bank's
+#   over all 375 periods, the DE's and the STSMC's over the paper-DE run).
 goals=$(awk '
-    $1 == "icount" && $2 == "f32" && $5 == "calls" && $4 == "period" { max[$3] = $10; mean[$3] = $8 }
+    $1 == "icount" && $2 == "f32" && $5 == "calls" { mean[$3, $4] = $8; max[$3, $4] = $10 }
     END {
-        ok = 1
-        if (!("de-paper" in max) || !("closed-form" in max)) { print "FAIL: no f32 period counts for de-paper or closed-form"; exit 1 }
-        de = (max["de-paper"] <= 2688000)
-        cf = (max["closed-form"] < 10000)
-        printf "goal: paper-faithful period (f32: paper RLS + paper DE + 16 STSMC) within 2 688 000: %s (mean %d, max %d, %.2f of the budget)\n", (de ? "yes" : "NO"), mean["de-paper"], max["de-paper"], max["de-paper"] / 2688000
-        printf "goal: closed-form period (f32: paper RLS + closed form + 16 STSMC) under 10 000: %s (mean %d, max %d)\n", (cf ? "yes" : "NO"), mean["closed-form"], max["closed-form"]
-        if (!de || !cf) exit 1
-    }' "$out/qemu.txt") || { echo "$goals"; echo "FAIL: an instruction budget of issue 8 is exceeded (above)" >&2; exit 1; }
+        if (!(("de-paper", "period") in max) || !(("closed-form", "period") in max) || !(("closed-form-default-rls", "rls") in max)) {
+            print "FAIL: no f32 counts for de-paper, closed-form or closed-form-default-rls"; exit 1
+        }
+        de = (max["de-paper", "period"] <= 2688000)
+        cf = (max["closed-form", "period"] < 10000)
+        bank = max["closed-form-default-rls", "rls"]
+        bk = (bank <= 150000)
+        unit = bank + max["de-paper", "search"] + 16 * max["de-paper", "stsmc"]
+        un = (unit <= 0.85 * 2688000)
+        printf "goal: paper-faithful period (f32: paper RLS + paper DE + 16 STSMC) within 2 688 000: %s (mean %d, max %d, %.2f of the budget)\n", (de ? "yes" : "NO"), mean["de-paper", "period"], max["de-paper", "period"], max["de-paper", "period"] / 2688000
+        printf "goal: closed-form period (f32: paper RLS + closed form + 16 STSMC) under 10 000: %s (mean %d, max %d)\n", (cf ? "yes" : "NO"), mean["closed-form", "period"], max["closed-form", "period"]
+        printf "goal: bank update (f32: the default RLS) within 150 000: %s (mean %d, max %d)\n", (bk ? "yes" : "NO"), mean["closed-form-default-rls", "rls"], bank
+        printf "goal: default unit period (f32: bank + paper DE + 16 STSMC, sum of the worst cases) within 0.85 of 2 688 000: %s (%d, %.2f of the budget)\n", (un ? "yes" : "NO"), unit, unit / 2688000
+        if (!de || !cf || !bk || !un) exit 1
+    }' "$out/qemu.txt") || { echo "$goals"; echo "FAIL: an instruction budget of issue 8 or 13 is exceeded (above)" >&2; exit 1; }
 echo "$goals"
 
 step "flash and RAM of $ELF"

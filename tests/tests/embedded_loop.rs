@@ -110,6 +110,7 @@ fn run_loop(single_precision: bool) -> Vec<f64> {
 fn the_embedded_loop_holds_the_optimum_without_locking() {
     let f64_slips = run_loop(false);
     let f32_slips = run_loop(true);
+    let mut apart: f64 = 0.0;
     for (k, (&v64, &v32)) in f64_slips.iter().zip(&f32_slips).enumerate() {
         assert!(
             v64 < 5.0 && v32 < 5.0,
@@ -122,17 +123,22 @@ fn the_embedded_loop_holds_the_optimum_without_locking() {
                 (v64 - 1.2099).abs() < 0.0605,
                 "f64 slip {v64} m/s at {k} ms"
             );
-            // f32: the same 5 %, and it follows the f64 loop closely
-            // (measured 2.3e-4 m/s apart at worst; before the bank's ridge
-            // stopped depending on the precision's trace bound, 0.42 m/s).
+            // f32: the same 5 %, and it follows the f64 loop closely. The
+            // bank computes in f32 there: measured 1.3e-4 m/s apart at
+            // worst (2.3e-4 when the f32 bank computed in f64; 9.4e-3 when
+            // its first fit after the change detector's reset was recentred
+            // from Σ μ̂², in f32; 0.42 m/s before the bank's ridge stopped
+            // depending on the precision's trace bound).
             assert!(
                 (v32 - 1.2099).abs() < 0.0605,
                 "f32 slip {v32} m/s at {k} ms"
             );
+            apart = apart.max((v32 - v64).abs());
             assert!(
-                (v32 - v64).abs() < 2e-3,
+                (v32 - v64).abs() < 1e-3,
                 "f32 {v32} and f64 {v64} m/s apart at {k} ms"
             );
         }
     }
+    println!("f32 and f64 slips at most {apart:.1e} m/s apart");
 }

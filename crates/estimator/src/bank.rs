@@ -4,14 +4,23 @@
 //! For fixed rates (a, b) the double exponential is linear in (c1, c2), and
 //! the exponentially weighted least-squares problem (14) has an exact
 //! recursive solution: the linear variant. The bank runs that exact
-//! recursion for every (a, b) of a grid at once, as sufficient statistics
-//! (the information matrix S = Σ λ^(n−i) φφᵀ, the vector t = Σ λ^(n−i) φ μ̂
-//! and Σ λ^(n−i) μ̂², shared), so each candidate's best (c1, c2) and its
-//! weighted cost J are exact at every period. The estimate is the candidate
-//! of least cost, refined between grid points: one Newton step on a
-//! quadratic fitted to the costs of its 3 × 3 neighbours gives the shape,
-//! and the peak (v*, μ*) is extrapolated from the neighbours' peaks to that
-//! step (see `refine`).
+//! recursion for every (a, b) of a grid at once, as statistics about each
+//! candidate's own coefficients c (its information S = Σ λ^(n−i) φφᵀ, and
+//! the gradient g = Σ λ^(n−i) φ r and misfit e = Σ λ^(n−i) r² of its
+//! residuals r = μ̂ − φᵀc, recentred on the new c every period), so each
+//! candidate's best (c1, c2) and its weighted cost J are exact at every
+//! period, and accurate in f32 as in f64: J is e plus small corrections,
+//! never the difference Σ μ̂² − 2cᵀt + cᵀSc of sums that agree to 1e-7 (see
+//! `BankState`). The estimate is the candidate of least cost, refined
+//! between grid points: one Newton step on a quadratic fitted to the costs
+//! of its 3 × 3 neighbours gives the shape, and the peak (v*, μ*) is
+//! extrapolated from the neighbours' peaks to that step (see `refine`).
+//!
+//! Everything is computed in `T` (f32 natively on a Cortex-M4F's FPU), and
+//! the per-candidate loops are flat arrays that compile to SIMD code on a
+//! host: one update costs about 33 000 instructions on average (85 000 at
+//! most, a change of surface's replay) in f32 on a Cortex-M4F under qemu,
+//! where computing in f64 cost 1.5 M (software floating point).
 //!
 //! Because the search over (a, b) is global on the grid, the bank has no
 //! local minima and cannot diverge; the extended RLS over all of β
@@ -84,9 +93,11 @@ pub struct BankConfig<T> {
     pub switch_tolerance: T,
     /// Ridge ρ \[–\], > 0 and finite, added to every candidate's
     /// information matrix S: each candidate minimises
-    /// Σ λ^(n−i) (μ̂ − φᵀc)² + ρ‖c‖² ((14) for a fixed shape). Default
-    /// 2e-6 in both precisions (the bank computes in f64 whatever `T`): the
-    /// smallest pull that keeps S + ρI invertible. A larger ridge pulls
+    /// Σ λ^(n−i) (μ̂ − φᵀc)² + ρ‖c − c_prev‖² ((14) for a fixed shape, the
+    /// pull towards its own previous coefficients). Default 2e-6 in both
+    /// precisions (the bank computes in `T`, with a formulation that keeps
+    /// f32 as accurate as the choice needs, see `BankState`): the smallest
+    /// pull that keeps S + ρI invertible. A larger ridge pulls
     /// (c1, c2) towards 0 along the model's sloppy valley while the samples
     /// sit at one slip (the controller at the optimum): ρ = 2e-3, the value
     /// 2/trace_bound gave f32 before this field existed, walked the f32
@@ -105,8 +116,12 @@ pub struct BankConfig<T> {
     /// with c2 ≫ c1 and its peak far out, which the slip then held there
     /// cannot contradict (the simulator's `adhesion-drop-recovery.toml`:
     /// c = [3.3, 7.9], optimum 3.58 m/s, true 1.21). Default 100, five
-    /// memories' worth: c1 = c2 to about 1e-3 of c in practice while
-    /// S + R stays well conditioned in f64. 0 disables it.
+    /// memories' worth: c1 = c2 to about 1e-3 of c in practice, and the
+    /// 2 × 2 system each candidate solves stays well conditioned in f32
+    /// (the pseudo-sample is diagonal in the coordinates it is solved in).
+    /// 0 disables it; in f32 a slip held still then leaves that system
+    /// near singular, and a candidate whose determinant rounds to zero
+    /// keeps its coefficients for the period.
     pub origin_weight: T,
 }
 
@@ -221,24 +236,38 @@ const ZERO_SLIP: f64 = 1e-9;
 /// `change_samples` may be).
 pub(crate) const RECENT: usize = 8;
 
-/// Sufficient statistics of one candidate: S = [[s11, s12], [s12, s22]], t.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-struct Stats<T> {
-    s11: T,
-    s12: T,
-    s22: T,
-    t1: T,
-    t2: T,
+/// `x`, or `lo` if `x` is below it (NaN stays NaN): a compare and a select,
+/// which vectorises, where `Real::max` is a call of libm's `fmax`.
+#[inline(always)]
+fn at_least<T: Real>(x: T, lo: T) -> T {
+    if x < lo { lo } else { x }
 }
+
+/// `x`, or `hi` if `x` is above it (NaN stays NaN), likewise.
+#[inline(always)]
+fn at_most<T: Real>(x: T, hi: T) -> T {
+    if x > hi { hi } else { x }
+}
+
+/// Candidates the grid holds at most (BANK_RATES × BANK_RATIOS), a
+/// multiple of [`LANES`].
+const CANDIDATES: usize = BANK_RATES * BANK_RATIOS;
+
+/// The per-candidate loops run over a multiple of 4 candidates (one f32x4
+/// or two f64x2 SIMD registers on a host), so they compile to straight
+/// vector code; the padding candidates compute on finite copies of the last
+/// row's values and are never chosen.
+const LANES: usize = 4;
+
+/// One value per candidate, in row-major order of (rate i, ratio step j).
+type PerCandidate<T> = [T; CANDIDATES];
 
 /// The bank's estimate at one period.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct BankEstimate<T> {
     /// Refined β = [c1, c2, a, b], projected.
     pub beta: [T; 4],
-    /// Weighted cost of the best grid candidate.
-    pub cost: T,
-    /// (S + R)⁻¹ of the best grid candidate: its (c1, c2) covariance per
+    /// (S + R)⁻¹ of the chosen grid candidate: its (c1, c2) covariance per
     /// unit noise variance.
     pub covariance: [[T; 2]; 2],
 }
@@ -266,27 +295,58 @@ struct ChangeDetector<T> {
     head: usize,
     /// Consecutive accepted samples with |ξ| > change_threshold.
     streak: u32,
-    /// Changes detected since construction or [`Bank::reset_all`].
+    /// Changes detected since construction or [`BankState::reset_all`].
     changes: u32,
 }
 
-/// The bank's state: what [`Bank::update`] mutates.
+/// The bank's state: what [`Bank::update`] mutates, all in `T`.
+///
+/// Each candidate (a, b) = (ρ_i, ρ_k), k = i + m_lo + j, with regressor
+/// φ = [p, −q], p = e^(−ρ_i v), q = e^(−ρ_k v), keeps its coefficients c,
+/// its information S = Σ λ^(n−i) φφᵀ = [[s11, −m], [−m, s22]] and its
+/// statistics *about c* (recentred): g = Σ λ^(n−i) φ r = [g1, −h2] and
+/// e = Σ λ^(n−i) r², r = μ̂ − φᵀc, the data misfit at c itself. A cost is
+/// then e plus small corrections, never a difference of two sums of squares
+/// of μ̂ (Σ μ̂² − 2cᵀt + cᵀSc), which in `f32` would lose the 1e-7 relative
+/// differences that the choice depends on.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct BankState<T> {
-    yy: f64,
-    stats: [[Stats<f64>; BANK_RATIOS]; BANK_RATES],
-    cost: [[f64; BANK_RATIOS]; BANK_RATES],
-    /// The data part of `cost` (without the ridge's pull).
-    misfit: [[f64; BANK_RATIOS]; BANK_RATES],
-    coeff: [[[f64; 2]; BANK_RATIOS]; BANK_RATES],
-    exps: [f64; BANK_RATES],
-    /// The candidate chosen last, kept unless another is clearly better.
-    selected: Option<(usize, usize)>,
+    /// Σ λ^(n−i) μ̂² (the hysteresis' rounding floor).
+    yy: T,
+    /// N_eff = Σ λ^(n−i), the weight of the samples.
+    weight: T,
+    /// e^(−ρ_k v) of the current sample, per rate (zero beyond the rates,
+    /// so that a row's width can be copied from any rate).
+    exps: [T; BANK_RATES + BANK_RATIOS],
+    /// p and q of the current sample, per candidate (copied from `exps`,
+    /// a row's width at a time).
+    p: [T; CANDIDATES + BANK_RATIOS],
+    q: [T; CANDIDATES + BANK_RATIOS],
+    /// Σ λ^(n−i) e^(−2ρ_k v) per rate (zero beyond the rates), and copied
+    /// from it like p and q: S's diagonal, s11 = Σ λ^(n−i) p²,
+    /// s22 = Σ λ^(n−i) q².
+    diagonal: [T; BANK_RATES + BANK_RATIOS],
+    s11: [T; CANDIDATES + BANK_RATIOS],
+    s22: [T; CANDIDATES + BANK_RATIOS],
+    /// m = Σ λ^(n−i) p q (S's off-diagonal is −m).
+    m: PerCandidate<T>,
+    g1: PerCandidate<T>,
+    /// h2 = Σ λ^(n−i) q r (g's second entry is −h2).
+    h2: PerCandidate<T>,
+    /// e, the data misfit at c (without the origin term).
+    misfit: PerCandidate<T>,
+    /// The coefficients (c1, c2) of the last estimate: the point the
+    /// statistics are centred on and the ridge pulls towards.
+    c1: PerCandidate<T>,
+    c2: PerCandidate<T>,
+    /// The regularised cost at c: e + w (c1 − c2)² + ρ‖Δc‖².
+    cost: PerCandidate<T>,
+    /// The candidate chosen last (its index), kept unless another is
+    /// clearly better.
+    selected: Option<usize>,
     /// Updates since construction or a full reset (the change detector's
     /// `forget` keeps it).
     seen: u32,
-    /// N_eff = Σ λ^(n−i), the weight of the samples.
-    weight: f64,
     detector: ChangeDetector<T>,
 }
 
@@ -309,10 +369,16 @@ impl<T: Float> BankState<T> {
     /// but keeps the choice (the change detector: a new surface often keeps
     /// the old shape, Table 1 changes only the scale).
     fn forget(&mut self) {
-        self.yy = 0.0;
-        self.weight = 0.0;
-        self.stats = [[Stats::default(); BANK_RATIOS]; BANK_RATES];
-        self.coeff = [[[0.0; 2]; BANK_RATIOS]; BANK_RATES];
+        let zero = [T::ZERO; CANDIDATES];
+        self.yy = T::ZERO;
+        self.weight = T::ZERO;
+        self.diagonal = [T::ZERO; BANK_RATES + BANK_RATIOS];
+        self.m = zero;
+        self.g1 = zero;
+        self.h2 = zero;
+        self.misfit = zero;
+        self.c1 = zero;
+        self.c2 = zero;
     }
 
     /// Changes of surface detected since construction or
@@ -323,34 +389,39 @@ impl<T: Float> BankState<T> {
 }
 
 /// The bank's configuration, validated, and the values derived from it
-/// once (the grid, the change detector's settings, the projection in
-/// `f64`). Its arithmetic is `f64` whatever `T`: a candidate's cost is a
-/// difference of sums of squares (Σ μ̂² − cᵀt), which loses too many digits
-/// in `f32` to rank candidates whose costs differ by 1e-7 of it.
+/// once (the grid, the change detector's settings, the projection), in `T`.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct Bank<T> {
-    rates: [f64; BANK_RATES],
-    ln_step: f64,
-    rate_lo: f64,
+    rates: [T; BANK_RATES],
+    /// Index of candidate (i, j): `row_start[i] + j`, for j < `ratios_at(i)`.
+    row_start: [usize; BANK_RATES + 1],
+    /// Candidates, and the loops' length (a multiple of [`LANES`]).
+    candidates: usize,
+    padded: usize,
+    /// rise_ratio · ρ_i / ρ_k: the projection's c2 b ≥ rise_ratio · c1 a of
+    /// each candidate, as c2 ≥ κ c1.
+    rise: PerCandidate<T>,
+    ln_step: T,
+    rate_lo: T,
     n_rates: usize,
     m_lo: usize,
     n_ratios: usize,
-    lambda: f64,
+    lambda: T,
     /// Ridge ρ added to every S (bounds tr (S + ρI)⁻¹ by 2/ρ).
-    ridge: f64,
+    ridge: T,
     /// Weight w of the pseudo-sample μ(0) = 0: w·[[1, −1], [−1, 1]] added
     /// to every S.
-    origin_weight: f64,
+    origin_weight: T,
     /// Updates that make the warm-up of the hysteresis.
     warm_up: u32,
     /// switch_tolerance².
-    switch_tolerance_sq: f64,
-    switch_ratio: f64,
+    switch_tolerance_sq: T,
+    switch_ratio: T,
     /// The change detector: `change_samples` consecutive |ξ| above
     /// `change_threshold` (0 disables).
     change_threshold: T,
     change_samples: u32,
-    projection: Projection<f64>,
+    projection: Projection<T>,
 }
 
 impl<T: Float> Bank<T> {
@@ -361,42 +432,69 @@ impl<T: Float> Bank<T> {
         let n_rates = bank.rates().min(BANK_RATES);
         let lo = bank.rate_range[0].to_f64();
         let q = bank.rate_step.to_f64();
-        let mut rates = [0.0; BANK_RATES];
+        let mut rates = [T::ZERO; BANK_RATES];
         for (k, r) in rates.iter_mut().take(n_rates).enumerate() {
-            *r = lo * libm::pow(q, k as f64);
+            *r = T::from_f64(lo * libm::pow(q, k as f64));
         }
         let [m_lo, m_hi] = bank.ratio_steps;
+        let (m_lo, n_ratios) = (m_lo as usize, ((m_hi - m_lo) as usize + 1).min(BANK_RATIOS));
+        let ratios_at = |i: usize| n_rates.saturating_sub(i + m_lo + 1).min(n_ratios);
+        let mut row_start = [0; BANK_RATES + 1];
+        let mut rise = [T::ZERO; CANDIDATES];
+        let mut next = 0;
+        for i in 0..BANK_RATES {
+            row_start[i] = next;
+            for j in 0..ratios_at(i) {
+                rise[next] = config.projection.rise_ratio * rates[i] / rates[i + m_lo + j];
+                next += 1;
+            }
+        }
+        row_start[BANK_RATES] = next;
+        let tolerance = bank.switch_tolerance;
         Self {
             rates,
-            ln_step: libm::log(q),
-            rate_lo: lo,
+            row_start,
+            candidates: next,
+            padded: next.div_ceil(LANES) * LANES,
+            rise,
+            ln_step: T::from_f64(libm::log(q)),
+            rate_lo: T::from_f64(lo),
             n_rates,
-            m_lo: m_lo as usize,
-            n_ratios: ((m_hi - m_lo) as usize + 1).min(BANK_RATIOS),
-            lambda: lambda.to_f64(),
-            ridge: bank.ridge.to_f64(),
-            origin_weight: bank.origin_weight.to_f64(),
+            m_lo,
+            n_ratios,
+            lambda,
+            ridge: bank.ridge,
+            origin_weight: bank.origin_weight,
             warm_up: libm::ceil(1.0 / (1.0 - lambda.to_f64()).max(1e-6)).min(1e6) as u32,
-            switch_tolerance_sq: bank.switch_tolerance.to_f64() * bank.switch_tolerance.to_f64(),
-            switch_ratio: bank.switch_ratio.to_f64(),
+            switch_tolerance_sq: tolerance * tolerance,
+            switch_ratio: bank.switch_ratio,
             change_threshold: config.change_threshold,
             change_samples: config.change_samples,
-            projection: config.projection.to_f64(),
+            projection: config.projection,
         }
     }
 
     /// The state before any sample.
     pub(crate) fn initial_state(&self) -> BankState<T> {
+        let zero = [T::ZERO; CANDIDATES];
         BankState {
-            yy: 0.0,
-            stats: [[Stats::default(); BANK_RATIOS]; BANK_RATES],
-            cost: [[f64::INFINITY; BANK_RATIOS]; BANK_RATES],
-            misfit: [[f64::INFINITY; BANK_RATIOS]; BANK_RATES],
-            coeff: [[[0.0; 2]; BANK_RATIOS]; BANK_RATES],
-            exps: [0.0; BANK_RATES],
+            yy: T::ZERO,
+            weight: T::ZERO,
+            exps: [T::ZERO; BANK_RATES + BANK_RATIOS],
+            p: [T::ZERO; CANDIDATES + BANK_RATIOS],
+            q: [T::ZERO; CANDIDATES + BANK_RATIOS],
+            diagonal: [T::ZERO; BANK_RATES + BANK_RATIOS],
+            s11: [T::ZERO; CANDIDATES + BANK_RATIOS],
+            s22: [T::ZERO; CANDIDATES + BANK_RATIOS],
+            m: zero,
+            g1: zero,
+            h2: zero,
+            misfit: zero,
+            c1: zero,
+            c2: zero,
+            cost: [T::INFINITY; CANDIDATES],
             selected: None,
             seen: 0,
-            weight: 0.0,
             detector: ChangeDetector {
                 recent: [Sample::default(); RECENT],
                 head: 0,
@@ -412,6 +510,20 @@ impl<T: Float> Bank<T> {
         self.n_rates
             .saturating_sub(i + self.m_lo + 1)
             .min(self.n_ratios)
+    }
+
+    /// The index of candidate (i + di, j + dj), if it exists.
+    #[inline]
+    fn index(&self, i: usize, j: usize, di: isize, dj: isize) -> Option<usize> {
+        let i = i.checked_add_signed(di)?;
+        let j = j.checked_add_signed(dj)?;
+        (i < self.n_rates && j < self.ratios_at(i)).then(|| self.row_start[i] + j)
+    }
+
+    /// The grid position (i, j) of candidate `index`.
+    fn position(&self, index: usize) -> (usize, usize) {
+        let i = self.row_start[1..].partition_point(|&start| start <= index);
+        (i, index - self.row_start[i])
     }
 
     /// One accepted sample with its prior error ξ against the current
@@ -442,155 +554,303 @@ impl<T: Float> Bank<T> {
             0
         };
         let change = d.streak >= self.change_samples;
-        if change {
+        let last = if change {
             d.streak = 0;
             d.changes = d.changes.saturating_add(1);
             // Forget the past (not the choice), replay the samples that
-            // signalled the change.
+            // signalled the change (the last of them is this one).
             state.forget();
-            for k in (1..=self.change_samples as usize).rev() {
+            for k in (2..=self.change_samples as usize).rev() {
                 let s = state.detector.recent[(state.detector.head + RECENT - k) % RECENT];
-                self.learn(state, s.slip_velocity, s.mu);
+                self.pass::<false>(state, s);
             }
+            state.detector.recent[(state.detector.head + RECENT - 1) % RECENT]
         } else {
-            self.learn(state, sample.slip_velocity, sample.mu);
+            sample
+        };
+        self.pass::<true>(state, last);
+        if change {
+            let n = self.change_samples as usize;
+            let mut replayed = [Sample::default(); RECENT];
+            for (k, s) in replayed[..n].iter_mut().enumerate() {
+                *s = state.detector.recent[(state.detector.head + RECENT - n + k) % RECENT];
+            }
+            self.recompute_residuals(state, &replayed[..n]);
         }
         let settled = state.detector.streak == 0;
         BankUpdate::Learnt {
             change,
-            estimate: self.estimate(state, settled),
+            estimate: self.choose(state, settled),
         }
     }
 
-    /// Adds one sample (v̂_s \[m/s\], μ̂ \[–\]) to every candidate.
-    fn learn(&self, state: &mut BankState<T>, slip: T, mu: T) {
-        let (slip, mu) = (slip.to_f64(), mu.to_f64());
-        let v = slip.abs();
-        let y = if slip < 0.0 { -mu } else { mu }; // odd curve: fit (|v|, sign·μ)
-        for k in 0..self.n_rates {
-            state.exps[k] = Real::exp(-self.rates[k] * v);
+    /// The sample's exponentials e^(−ρ_k v) and every candidate's p and q:
+    /// a row of one rate i, with the rates i + m_lo + j after it, copied a
+    /// whole row's width at a time (the next row overwrites the excess; the
+    /// last row's lands in the padding, finite and never chosen). Returns
+    /// the sample's μ̂ with the sign of its slip (the curve is odd: the fit
+    /// is of (|v|, sign·μ̂)).
+    fn prepare(&self, state: &mut BankState<T>, sample: Sample<T>) -> T {
+        let v = sample.slip_velocity.abs();
+        let n = self.n_rates;
+        for (x, &rate) in state.exps[..n].iter_mut().zip(&self.rates[..n]) {
+            *x = (-rate * v).exp();
+        }
+        for i in 0..n {
+            let start = self.row_start[i];
+            if start == self.row_start[i + 1] {
+                break;
+            }
+            let (row, k) = (
+                start..start + BANK_RATIOS,
+                i + self.m_lo..i + self.m_lo + BANK_RATIOS,
+            );
+            state.p[row.clone()].fill(state.exps[i]);
+            state.q[row].copy_from_slice(&state.exps[k]);
+        }
+        if sample.slip_velocity < T::ZERO {
+            -sample.mu
+        } else {
+            sample.mu
+        }
+    }
+
+    /// After a change (the statistics forgotten, the detector's samples
+    /// replayed and a first estimate from c = 0): the statistics about the
+    /// new c computed afresh from those samples, e = Σ λ^(n−i) r² and g,
+    /// rather than recentred by e − Δᵀ(g + g_new) from Σ μ̂², the one step
+    /// whose Δ is a whole c (its rounding, about ε·Σ μ̂², would otherwise
+    /// decide between shapes that fit the few samples equally well); then
+    /// every cost again.
+    fn recompute_residuals(&self, state: &mut BankState<T>, samples: &[Sample<T>]) {
+        let len = self.padded;
+        for x in [&mut state.g1, &mut state.h2, &mut state.misfit] {
+            x[..len].fill(T::ZERO);
         }
         let l = self.lambda;
-        state.yy = l * state.yy + y * y;
-        state.weight = l * state.weight + 1.0;
-        state.seen = state.seen.saturating_add(1);
-        for i in 0..self.n_rates {
-            let p = state.exps[i];
-            let (py, pp) = (p * y, p * p);
-            for j in 0..self.ratios_at(i) {
-                let q = -state.exps[i + self.m_lo + j];
-                let s = &mut state.stats[i][j];
-                s.s11 = l * s.s11 + pp;
-                s.s12 = l * s.s12 + p * q;
-                s.s22 = l * s.s22 + q * q;
-                s.t1 = l * s.t1 + py;
-                s.t2 = l * s.t2 + q * y;
+        for &sample in samples {
+            let y = self.prepare(state, sample);
+            let (p, q) = (&state.p[..len], &state.q[..len]);
+            let (c1, c2) = (&state.c1[..len], &state.c2[..len]);
+            let (g1, h2) = (&mut state.g1[..len], &mut state.h2[..len]);
+            let e = &mut state.misfit[..len];
+            for j in 0..len {
+                let (p, q) = (p[j], q[j]);
+                let r = y - p * c1[j] + q * c2[j];
+                g1[j] = l * g1[j] + p * r;
+                h2[j] = l * h2[j] + q * r;
+                e[j] = l * e[j] + r * r;
             }
+        }
+        // The step of this period was from c = 0.
+        let (rho, w0) = (self.ridge, self.origin_weight);
+        for j in 0..len {
+            let (c1, c2) = (state.c1[j], state.c2[j]);
+            let dn = c1 - c2;
+            state.cost[j] = state.misfit[j] + w0 * dn * dn + rho * (c1 * c1 + c2 * c2);
         }
     }
 
-    /// The least-cost candidate, refined; `None` if no candidate is finite.
-    /// `settled`: no large prior error is pending (the change detector's
-    /// streak is empty), so a poor fit of the kept candidate is not a change
-    /// of surface the detector is about to handle.
-    fn estimate(&self, state: &mut BankState<T>, settled: bool) -> Option<BankEstimate<T>> {
-        let projection = &self.projection;
-        // Regularised cost J(c) = Σλ^(n−i)(μ̂ − φᵀc)² + ρ‖c − c_prev‖²,
-        // with the constant ridge ρ that bounds the covariance, towards the
-        // candidate's own previous coefficients: where the samples say
-        // nothing (the slip held at one point, so S is rank one and fading
-        // with λ), c stays where it was instead of sliding to the
-        // minimum-norm fit (a ridge towards 0 made the held-slip estimate
-        // degenerate within 4 s). No prior towards β₀: in the model's
-        // sloppy valley any lasting pull on c chooses the shape (a prior at
-        // dry's c = 1 makes a wet fit pick b → a). The pseudo-sample
-        // μ(0) = 0 of weight w adds w (c1 − c2)² to the cost, in the data
-        // part (it is a measurement: no creep force at zero creep), so the
-        // hysteresis compares it too.
-        let (r1, r2) = (self.ridge, self.ridge);
-        let w0 = self.origin_weight;
-        let mut best: Option<(usize, usize)> = None;
-        let mut best_cost = f64::INFINITY;
-        for i in 0..self.n_rates {
-            let a = self.rates[i];
-            for j in 0..self.ratios_at(i) {
-                let b = self.rates[i + self.m_lo + j];
-                let s = state.stats[i][j];
-                let [p1, p2] = state.coeff[i][j];
-                let [a11, a12, a22, det] = self.regularised(&s);
-                let (u1, u2) = (s.t1 + r1 * p1, s.t2 + r2 * p2);
-                let c1 = (a22 * u1 - a12 * u2) / det;
-                let c2 = (a11 * u2 - a12 * u1) / det;
-                let mut beta = [c1, c2, a, b];
-                projection.apply(&mut beta);
-                let [c1, c2, _, _] = beta;
-                // Data misfit only (the hysteresis compares these).
-                let cost = state.yy - 2.0 * (c1 * s.t1 + c2 * s.t2)
-                    + c1 * c1 * s.s11
-                    + 2.0 * c1 * c2 * s.s12
-                    + c2 * c2 * s.s22
-                    + w0 * (c1 - c2) * (c1 - c2);
-                let penalty = r1 * (c1 - p1) * (c1 - p1) + r2 * (c2 - p2) * (c2 - p2);
-                state.cost[i][j] = cost + penalty;
-                state.misfit[i][j] = cost;
-                state.coeff[i][j] = [c1, c2];
-                if cost + penalty < best_cost {
-                    best_cost = cost + penalty;
-                    best = Some((i, j));
+    /// Adds one sample (v̂_s \[m/s\], μ̂ \[–\]) to every candidate's
+    /// statistics, about its current coefficients, and if `ESTIMATE`, then
+    /// gives every candidate its new coefficients and cost, in the same pass.
+    ///
+    /// The estimate: regularised cost
+    /// J(c) = Σλ^(n−i)(μ̂ − φᵀc)² + w (c1 − c2)² + ρ‖c − c_prev‖², with the
+    /// constant ridge ρ that bounds
+    /// the covariance, towards the candidate's own previous coefficients:
+    /// where the samples say nothing (the slip held at one point, so S is
+    /// rank one and fading with λ), c stays where it was instead of sliding
+    /// to the minimum-norm fit (a ridge towards 0 made the held-slip
+    /// estimate degenerate within 4 s). No prior towards β₀: in the model's
+    /// sloppy valley any lasting pull on c chooses the shape (a prior at
+    /// dry's c = 1 makes a wet fit pick b → a). The pseudo-sample μ(0) = 0
+    /// of weight w adds w (c1 − c2)² to the cost, in the data part (it is a
+    /// measurement: no creep force at zero creep), so the hysteresis
+    /// compares it too.
+    ///
+    /// About c_prev,
+    /// J(c_prev + Δ) = e − 2Δᵀg + ΔᵀSΔ + w (dc + Δ1 − Δ2)² + ρ‖Δ‖², minimised
+    /// by (S + R) Δ = g − w dc [1, −1] (dc = c1 − c2),
+    /// solved in the coordinates s = (c1 + c2)/2, D = (c1 − c2)/2
+    /// (c1 = s + D, c2 = s − D), where the pseudo-sample is diagonal (4w D²)
+    /// and the 2 × 2 system is well conditioned whatever the precision:
+    /// with u = p − q and v = p + q the regressors of s and D,
+    /// S_uu = s11 + s22 − 2m, S_uv = s11 − s22, S_vv = s11 + s22 + 2m and
+    /// A = [[S_uu + 2ρ, S_uv], [S_uv, S_vv + 4w + 2ρ]] (its determinant
+    /// has no cancellation: S_uv² ≤ S_uu S_vv). Then c + Δ is projected, and
+    /// the statistics are recentred on it.
+    fn pass<const ESTIMATE: bool>(&self, state: &mut BankState<T>, sample: Sample<T>) {
+        let y = self.prepare(state, sample);
+        let n = self.n_rates;
+        let l = self.lambda;
+        state.yy = l * state.yy + y * y;
+        state.weight = l * state.weight + T::ONE;
+        state.seen = state.seen.saturating_add(1);
+        for (d, &x) in state.diagonal[..n].iter_mut().zip(&state.exps[..n]) {
+            *d = l * *d + x * x;
+        }
+        if ESTIMATE {
+            // s11 and s22 of every candidate, copied like p and q.
+            for i in 0..n {
+                let start = self.row_start[i];
+                if start == self.row_start[i + 1] {
+                    break;
                 }
+                let (row, k) = (
+                    start..start + BANK_RATIOS,
+                    i + self.m_lo..i + self.m_lo + BANK_RATIOS,
+                );
+                state.s11[row.clone()].fill(state.diagonal[i]);
+                state.s22[row].copy_from_slice(&state.diagonal[k]);
             }
         }
-        let (mut i, mut j) = best?;
+        let len = self.padded;
+        let (rho, w0) = (self.ridge, self.origin_weight);
+        let (two_rho, two_w) = (rho + rho, w0 + w0);
+        let four_w_two_rho = two_w + two_w + two_rho;
+        let [c_lo, c_hi] = self.projection.coefficient_range;
+        let (p, q, rise) = (&state.p[..len], &state.q[..len], &self.rise[..len]);
+        let (s11, s22) = (&state.s11[..len], &state.s22[..len]);
+        let (m, g1, h2) = (
+            &mut state.m[..len],
+            &mut state.g1[..len],
+            &mut state.h2[..len],
+        );
+        let (e, cost) = (&mut state.misfit[..len], &mut state.cost[..len]);
+        let (c1, c2) = (&mut state.c1[..len], &mut state.c2[..len]);
+        for j in 0..len {
+            let (p, q) = (p[j], q[j]);
+            let (c1_j, c2_j) = (c1[j], c2[j]);
+            // The residual about the candidate's own coefficients.
+            let r = y - p * c1_j + q * c2_j;
+            let m_j = l * m[j] + p * q;
+            let g1_j = l * g1[j] + p * r;
+            let h2_j = l * h2[j] + q * r;
+            let e_j = l * e[j] + r * r;
+            m[j] = m_j;
+            if !ESTIMATE {
+                g1[j] = g1_j;
+                h2[j] = h2_j;
+                e[j] = e_j;
+                continue;
+            }
+            let (s11_j, s22_j) = (s11[j], s22[j]);
+            let sum = s11_j + s22_j;
+            let s_uu = at_least(sum - (m_j + m_j), T::ZERO);
+            let s_uv = s11_j - s22_j;
+            let s_vv = sum + (m_j + m_j);
+            // g = [g1, −h2] about c; h = g − W c in (s, D): h_s = g1 − h2,
+            // h_D = g1 + h2 − 2w (c1 − c2).
+            let h_s = g1_j - h2_j;
+            let h_d = g1_j + h2_j - two_w * (c1_j - c2_j);
+            let a_ss = s_uu + two_rho;
+            let a_dd = s_vv + four_w_two_rho;
+            let det = a_ss * a_dd - s_uv * s_uv;
+            // A singular system (only without the pseudo-sample, in f32)
+            // keeps c.
+            let inv = if det > T::ZERO { T::ONE / det } else { T::ZERO };
+            let ds = (a_dd * h_s - s_uv * h_d) * inv;
+            let dd = (a_ss * h_d - s_uv * h_s) * inv;
+            // The projection onto the physical set, for a grid shape:
+            // c1, c2 in the coefficient range and c2 b ≥ rise·c1 a.
+            let n1 = at_least(at_most(c1_j + ds + dd, c_hi), c_lo);
+            let n2 = at_least(at_most(c2_j + ds - dd, c_hi), c_lo);
+            let n2 = at_least(n2, rise[j] * n1);
+            let (d1, d2) = (n1 - c1_j, n2 - c2_j);
+            // Recentre on the new c: g ← g − SΔ, e ← e − Δᵀ(g + g_new).
+            let g1_new = g1_j - s11_j * d1 + m_j * d2;
+            let h2_new = h2_j - m_j * d1 + s22_j * d2;
+            let e_new = at_least(e_j - d1 * (g1_j + g1_new) + d2 * (h2_j + h2_new), T::ZERO);
+            let dn = n1 - n2;
+            g1[j] = g1_new;
+            h2[j] = h2_new;
+            e[j] = e_new;
+            c1[j] = n1;
+            c2[j] = n2;
+            cost[j] = e_new + w0 * dn * dn + rho * (d1 * d1 + d2 * d2);
+        }
+    }
+
+    /// The choice after an estimating [`pass`](Self::pass): the least-cost
+    /// candidate, or the one chosen last (hysteresis), refined; `None` if
+    /// no candidate is finite. `settled`: no large prior error is pending
+    /// (the change detector's streak is empty), so a poor fit of the kept
+    /// candidate is not a change of surface the detector is about to handle.
+    fn choose(&self, state: &mut BankState<T>, settled: bool) -> Option<BankEstimate<T>> {
+        // The least cost: four running minima (a vector's worth), then the
+        // first candidate that has it.
+        let costs = &state.cost[..self.candidates];
+        let mut lanes = [T::INFINITY; LANES];
+        let mut chunks = costs.chunks_exact(LANES);
+        for chunk in &mut chunks {
+            for (low, &x) in lanes.iter_mut().zip(chunk) {
+                *low = if x < *low { x } else { *low };
+            }
+        }
+        let least = chunks
+            .remainder()
+            .iter()
+            .chain(&lanes)
+            .fold(T::INFINITY, |low, &x| if x < low { x } else { low });
+        let mut chosen = costs.iter().position(|&x| x == least)?;
         // Hysteresis: keep the last choice unless the best is clearly better.
-        // The ratio compares the data misfits, without the ridge's ρ‖c‖²
+        // The ratio compares the data misfits, without the ridge's pull
         // (which would put a floor under every cost).
-        if let Some((si, sj)) = state.selected.filter(|_| state.seen >= self.warm_up) {
-            let kept = state.misfit[si][sj];
-            let fresh = state.misfit[i][j];
+        if let Some(kept_index) = state.selected.filter(|_| state.seen >= self.warm_up) {
+            let kept = self.data_misfit(state, kept_index);
+            let fresh = self.data_misfit(state, chosen);
             // Leave it when clearly beaten, or when it fits badly in absolute
             // terms (RMS misfit per sample above switch_tolerance) and
             // another fits at least twice as well.
-            let clearly = fresh < self.switch_ratio * kept - 1e-9 * state.yy;
+            let clearly = fresh < self.switch_ratio * kept - c::<T>(1e-9) * state.yy;
             let poor =
-                settled && kept > self.switch_tolerance_sq * state.weight && fresh < 0.5 * kept;
+                settled && kept > self.switch_tolerance_sq * state.weight && fresh < T::HALF * kept;
             if kept.is_finite() && !clearly && !poor {
-                (i, j) = (si, sj);
-                best_cost = state.cost[si][sj];
+                chosen = kept_index;
             }
         }
-        state.selected = Some((i, j));
-        let beta = self.refine(state, i, j).map(T::from_f64);
-        let [a11, a12, a22, det] = self.regularised(&state.stats[i][j]);
-        let covariance = [[a22 / det, -a12 / det], [-a12 / det, a11 / det]];
+        state.selected = Some(chosen);
+        let (i, j) = self.position(chosen);
         Some(BankEstimate {
-            beta,
-            cost: T::from_f64(best_cost),
-            covariance: covariance.map(|row| row.map(T::from_f64)),
+            beta: self.refine(state, i, j),
+            covariance: self.covariance(state, chosen),
         })
     }
 
-    /// A candidate's S + R, with R the ridge ρI and the origin
-    /// pseudo-sample w·[[1, −1], [−1, 1]]: [a11, a12, a22, det].
+    /// The data misfit of candidate `index` at its coefficients, with the
+    /// origin pseudo-sample: e + w (c1 − c2)².
     #[inline]
-    fn regularised(&self, s: &Stats<f64>) -> [f64; 4] {
-        let (r, w0) = (self.ridge, self.origin_weight);
-        let (a11, a12, a22) = (s.s11 + r + w0, s.s12 - w0, s.s22 + r + w0);
-        [a11, a12, a22, a11 * a22 - a12 * a12]
+    fn data_misfit(&self, state: &BankState<T>, index: usize) -> T {
+        let dc = state.c1[index] - state.c2[index];
+        state.misfit[index] + self.origin_weight * dc * dc
+    }
+
+    /// (S + R)⁻¹ of candidate `index` in (c1, c2), with R the ridge ρI and
+    /// the origin pseudo-sample w·[[1, −1], [−1, 1]]; computed as M A⁻¹ Mᵀ
+    /// from the well-conditioned (s, D) form A (see [`pass`](Self::pass)),
+    /// with c = M [s, D], M = [[1, 1], [1, −1]].
+    fn covariance(&self, state: &BankState<T>, index: usize) -> [[T; 2]; 2] {
+        let (s11, s22, m) = (state.s11[index], state.s22[index], state.m[index]);
+        let (rho, w0) = (self.ridge, self.origin_weight);
+        let four_w = (w0 + w0) + (w0 + w0);
+        let a_ss = at_least(s11 + s22 - (m + m), T::ZERO) + rho + rho;
+        let a_dd = s11 + s22 + (m + m) + four_w + rho + rho;
+        let s_uv = s11 - s22;
+        let det = a_ss * a_dd - s_uv * s_uv;
+        // A⁻¹ = [[b11, b12], [b12, b22]].
+        let (b11, b12, b22) = (a_dd / det, -s_uv / det, a_ss / det);
+        let p12 = b11 - b22;
+        [
+            [b11 + (b12 + b12) + b22, p12],
+            [p12, b11 - (b12 + b12) + b22],
+        ]
     }
 
     /// Cost of candidate (i + di, j + dj), if it exists.
     #[inline]
-    fn cost_at(
-        &self,
-        state: &BankState<T>,
-        i: usize,
-        j: usize,
-        di: isize,
-        dj: isize,
-    ) -> Option<f64> {
-        let i = i.checked_add_signed(di)?;
-        let j = j.checked_add_signed(dj)?;
-        (i < self.n_rates && j < self.ratios_at(i)).then(|| state.cost[i][j])
+    fn cost_at(&self, state: &BankState<T>, i: usize, j: usize, di: isize, dj: isize) -> Option<T> {
+        self.index(i, j, di, dj).map(|k| state.cost[k])
     }
 
     /// One Newton step on the quadratic through the 3 × 3 costs around the
@@ -609,82 +869,83 @@ impl<T: Float> Bank<T> {
     /// the unclamped step give the optimum to 0.05 % there. Tried and
     /// worse: a bilinear peak at the clamped step (3.6 %), the quadratic's
     /// minimum over the half-cell box (3.8 % on dry).
-    fn refine(&self, state: &BankState<T>, i: usize, j: usize) -> [f64; 4] {
-        let j0 = state.cost[i][j];
-        let axis = |di: isize, dj: isize| -> Option<(f64, f64)> {
+    fn refine(&self, state: &BankState<T>, i: usize, j: usize) -> [T; 4] {
+        let j0 = state.cost[self.row_start[i] + j];
+        let axis = |di: isize, dj: isize| -> Option<(T, T)> {
             let plus = self.cost_at(state, i, j, di, dj)?;
             let minus = self.cost_at(state, i, j, -di, -dj)?;
-            Some(((plus - minus) * 0.5, plus - 2.0 * j0 + minus))
+            Some(((plus - minus) * T::HALF, plus - T::TWO * j0 + minus))
         };
-        let (gi, hi) = axis(1, 0).unwrap_or((0.0, 0.0));
-        let (gj, hj) = axis(0, 1).unwrap_or((0.0, 0.0));
+        let (gi, hi) = axis(1, 0).unwrap_or((T::ZERO, T::ZERO));
+        let (gj, hj) = axis(0, 1).unwrap_or((T::ZERO, T::ZERO));
         let hij = match (
             self.cost_at(state, i, j, 1, 1),
             self.cost_at(state, i, j, 1, -1),
             self.cost_at(state, i, j, -1, 1),
             self.cost_at(state, i, j, -1, -1),
         ) {
-            (Some(pp), Some(pm), Some(mp), Some(mm)) => (pp - pm - mp + mm) * 0.25,
-            _ => 0.0,
+            (Some(pp), Some(pm), Some(mp), Some(mm)) => (pp - pm - mp + mm) * T::HALF * T::HALF,
+            _ => T::ZERO,
         };
         let det = hi * hj - hij * hij;
-        let (di, dj) = if hi > 0.0 && hj > 0.0 && det > 0.0 {
+        let (di, dj) = if hi > T::ZERO && hj > T::ZERO && det > T::ZERO {
             ((hij * gj - hj * gi) / det, (hij * gi - hi * gj) / det)
         } else {
             (
-                if hi > 0.0 { -gi / hi } else { 0.0 },
-                if hj > 0.0 { -gj / hj } else { 0.0 },
+                if hi > T::ZERO { -gi / hi } else { T::ZERO },
+                if hj > T::ZERO { -gj / hj } else { T::ZERO },
             )
         };
-        let step_i = if di.is_finite() { di } else { 0.0 };
-        let step_j = if dj.is_finite() { dj } else { 0.0 };
-        let (di, dj) = (step_i.clamp(-0.5, 0.5), step_j.clamp(-0.5, 0.5));
+        let step_i = if di.is_finite() { di } else { T::ZERO };
+        let step_j = if dj.is_finite() { dj } else { T::ZERO };
+        let (di, dj) = (
+            step_i.clamp(-T::HALF, T::HALF),
+            step_j.clamp(-T::HALF, T::HALF),
+        );
         // Bilinear c between (i, j), (i + si, j), (i, j + sj), (i + si, j + sj).
-        let si: isize = if di < 0.0 { -1 } else { 1 };
-        let sj: isize = if dj < 0.0 { -1 } else { 1 };
-        let at = |a: isize, b: isize| -> Option<[f64; 2]> {
-            let ii = i.checked_add_signed(a)?;
-            let jj = j.checked_add_signed(b)?;
-            (ii < self.n_rates && jj < self.ratios_at(ii)).then(|| state.coeff[ii][jj])
+        let si: isize = if di < T::ZERO { -1 } else { 1 };
+        let sj: isize = if dj < T::ZERO { -1 } else { 1 };
+        let at = |a: isize, b: isize| -> Option<[T; 2]> {
+            self.index(i, j, a, b).map(|k| [state.c1[k], state.c2[k]])
         };
-        let c00 = state.coeff[i][j];
+        let c00 = at(0, 0).unwrap_or([T::ONE; 2]);
         let (wi, wj) = (di.abs(), dj.abs());
         let (c10, c01, c11) = (at(si, 0), at(0, sj), at(si, sj));
         let (wi, wj) = (
-            if c10.is_some() { wi } else { 0.0 },
-            if c01.is_some() { wj } else { 0.0 },
+            if c10.is_some() { wi } else { T::ZERO },
+            if c01.is_some() { wj } else { T::ZERO },
         );
         let c10 = c10.unwrap_or(c00);
         let c01 = c01.unwrap_or(c00);
         let c11 = c11.unwrap_or(c00);
-        let mut coeffs = [0.0; 2];
+        let mut coeffs = [T::ZERO; 2];
         for (k, x) in coeffs.iter_mut().enumerate() {
-            *x = (1.0 - wi) * (1.0 - wj) * c00[k]
-                + wi * (1.0 - wj) * c10[k]
-                + (1.0 - wi) * wj * c01[k]
+            *x = (T::ONE - wi) * (T::ONE - wj) * c00[k]
+                + wi * (T::ONE - wj) * c10[k]
+                + (T::ONE - wi) * wj * c01[k]
                 + wi * wj * c11[k];
         }
-        let di = if wi > 0.0 { di } else { 0.0 };
-        let dj = if wj > 0.0 { dj } else { 0.0 };
-        let ki = i as f64 + di;
-        let km = (i + self.m_lo + j) as f64 + di + dj;
-        let a = self.rate_lo * Real::exp(ki * self.ln_step);
-        let b = self.rate_lo * Real::exp(km * self.ln_step);
+        let di = if wi > T::ZERO { di } else { T::ZERO };
+        let dj = if wj > T::ZERO { dj } else { T::ZERO };
+        let ki = c::<T>(i as f64) + di;
+        let km = c::<T>((i + self.m_lo + j) as f64) + di + dj;
+        let a = self.rate_lo * (ki * self.ln_step).exp();
+        let b = self.rate_lo * (km * self.ln_step).exp();
         let mut beta = [coeffs[0], coeffs[1], a, b];
         // The peak: the 3 × 3 candidates' peaks (v*, μ*) are smooth and
         // nearly linear in (i, j), so it is extrapolated linearly to the
         // unclamped Newton step; the refined shape (b/a, c2/c1) is then
         // scaled and stretched to put its peak there.
         if let Some(p00) = self.peak_at(state, i, j, 0, 0) {
-            let grad = |di: isize, dj: isize| -> (f64, f64) {
+            let grad = |di: isize, dj: isize| -> (T, T) {
                 match (
                     self.peak_at(state, i, j, di, dj),
                     self.peak_at(state, i, j, -di, -dj),
                 ) {
-                    (Some(p), Some(m)) => ((p.0 - m.0) * 0.5, (p.1 - m.1) * 0.5),
+                    (Some(p), Some(m)) => ((p.0 - m.0) * T::HALF, (p.1 - m.1) * T::HALF),
                     (Some(p), None) => (p.0 - p00.0, p.1 - p00.1),
                     (None, Some(m)) => (p00.0 - m.0, p00.1 - m.1),
-                    (None, None) => (0.0, 0.0),
+                    (None, None) => (T::ZERO, T::ZERO),
                 }
             };
             let (gvi, gmi) = grad(1, 0);
@@ -695,21 +956,23 @@ impl<T: Float> Bank<T> {
             // noise the Newton step is noisy, and half a cell let the
             // noisy test's dry v* err by 8 % (a quarter: 3.5 %, an eighth:
             // 1.3 % but too near the 0.11).
+            let quarter = T::HALF * T::HALF;
             let (dv, dm) = (
-                0.25 * (gvi.abs() + gvj.abs()),
-                0.25 * (gmi.abs() + gmj.abs()),
+                quarter * (gvi.abs() + gvj.abs()),
+                quarter * (gmi.abs() + gmj.abs()),
             );
             let v_star = p00.0 + (gvi * step_i + gvj * step_j).clamp(-dv, dv);
             let mu_star = p00.1 + (gmi * step_i + gmj * step_j).clamp(-dm, dm);
             let [c1, c2, a, b] = beta;
             let (r, k) = (b / a, c2 / c1);
-            let lr = libm::log(r * k);
-            if v_star > 0.0 && mu_star > 0.0 && r > 1.0 && lr > 0.0 && lr.is_finite() {
-                let a = lr / (v_star * (r - 1.0));
+            let lr = (r * k).ln();
+            if v_star > T::ZERO && mu_star > T::ZERO && r > T::ONE && lr > T::ZERO && lr.is_finite()
+            {
+                let a = lr / (v_star * (r - T::ONE));
                 let b = r * a;
-                let c1 = mu_star / (Real::exp(-a * v_star) - k * Real::exp(-b * v_star));
+                let c1 = mu_star / ((-a * v_star).exp() - k * (-b * v_star).exp());
                 let fitted = [c1, k * c1, a, b];
-                if fitted.iter().all(|x| x.is_finite() && *x > 0.0) {
+                if fitted.iter().all(|x| x.is_finite() && *x > T::ZERO) {
                     beta = fitted;
                 }
             }
@@ -726,22 +989,19 @@ impl<T: Float> Bank<T> {
         j: usize,
         di: isize,
         dj: isize,
-    ) -> Option<(f64, f64)> {
-        let ii = i.checked_add_signed(di)?;
-        let jj = j.checked_add_signed(dj)?;
-        if ii >= self.n_rates || jj >= self.ratios_at(ii) {
-            return None;
-        }
-        let [c1, c2] = state.coeff[ii][jj];
+    ) -> Option<(T, T)> {
+        let k = self.index(i, j, di, dj)?;
+        let (ii, jj) = (i.wrapping_add_signed(di), j.wrapping_add_signed(dj));
+        let (c1, c2) = (state.c1[k], state.c2[k]);
         Self::peak_of(c1, c2, self.rates[ii], self.rates[ii + self.m_lo + jj])
     }
 
     /// The peak (v*, μ*) of c1 e^(−a v) − c2 e^(−b v), if the parameters are
     /// a physical curve ([`DoubleExponential::new`]) and the peak is finite
     /// and positive.
-    fn peak_of(c1: f64, c2: f64, a: f64, b: f64) -> Option<(f64, f64)> {
+    fn peak_of(c1: T, c2: T, a: T, b: T) -> Option<(T, T)> {
         let peak = DoubleExponential::new(c1, c2, a, b).ok()?.peak();
         let (v, mu) = (peak.slip_velocity, peak.mu);
-        (v.is_finite() && mu.is_finite() && mu > 0.0).then_some((v, mu))
+        (v.is_finite() && mu.is_finite() && mu > T::ZERO).then_some((v, mu))
     }
 }

@@ -92,10 +92,14 @@
 //! of a grid (see [`BankConfig`] for the grid and the refinement), with a
 //! constant ridge (`bank.ridge`) on each candidate's information matrix
 //! instead of P's trace bound and floor, and no pull towards β_0 (in the
-//! sloppy valley any pull on c picks the shape). Its change detector:
-//! `change_samples` consecutive prior errors above `change_threshold` clear
-//! the statistics and replay those samples. The shared rejection,
-//! projection and diagnostics apply; `gain_norm` is ‖Δβ‖/|ξ| there.
+//! sloppy valley any pull on c picks the shape), computed in `T` (f32
+//! natively) with statistics recentred on each candidate's coefficients so
+//! that f32 ranks the candidates as f64 does. Its change detector (part of
+//! the bank): `change_samples` consecutive prior errors above
+//! `change_threshold` clear the statistics and replay those samples. The
+//! shared rejection, projection and diagnostics apply; `gain_norm` is
+//! ‖Δβ‖/|ξ| there, and the reported covariance is (S + R)⁻¹ of the chosen
+//! candidate, scaled to the trace bound, plus the covariance floor.
 
 use antislip_adhesion::{DoubleExponential, Preset, Real};
 use nalgebra::{SMatrix, SVector};
@@ -200,7 +204,9 @@ pub struct RlsConfig<T> {
     /// q ≥ 0, added to P's diagonal after every accepted update (its
     /// eigenvalue floor, see the module docs); default 1e-8 for f64 and
     /// 1e-3 for f32 (about 50 and 10 times the rounding of P at the default
-    /// trace bound in each precision). Unused by the bank.
+    /// trace bound in each precision). For the bank, added to the diagonal of
+    /// the reported covariance, after its scaling to the trace bound (which
+    /// keeps it positive definite in f32).
     pub covariance_floor: T,
     /// The paper's one-sided prior error (18): ξ ← max(ξ, 0); default false.
     pub one_sided_error: bool,
@@ -530,7 +536,8 @@ struct Derived<T: Float> {
 /// What [`Rls::update`] mutates.
 #[derive(Debug, Clone, PartialEq)]
 struct State<T: Float> {
-    beta: [T; 4],
+    /// The estimate β, always a physical curve (projected, validated).
+    curve: DoubleExponential<T>,
     covariance: Covariance<T>,
     accepted: u32,
     rejections: RejectionCounts,
@@ -548,10 +555,10 @@ impl<T: Float> Rls<T> {
     /// [`ConfigError`] from [`RlsConfig::validate`].
     pub fn new(config: RlsConfig<T>) -> Result<Self, ConfigError> {
         config.validate()?;
-        let beta = config.initial.curve()?.to_array();
+        let curve = config.initial.curve()?;
         let bank = Bank::new(&config);
         let state = State {
-            beta,
+            curve,
             covariance: Covariance::Linear(SMatrix::zeros()),
             accepted: 0,
             rejections: RejectionCounts::default(),
@@ -579,7 +586,7 @@ impl<T: Float> Rls<T> {
     pub fn reset(&mut self) {
         // Validated in `new`.
         if let Ok(curve) = self.config.initial.curve() {
-            self.state.beta = curve.to_array();
+            self.state.curve = curve;
         }
         self.reset_covariance();
         self.state.bank.reset_all();
@@ -624,21 +631,21 @@ impl<T: Float> Rls<T> {
         if beta.iter().all(|x| x.is_finite()) {
             let mut beta = beta;
             self.config.projection.apply(&mut beta);
-            self.state.beta = beta;
+            if let Ok(curve) = DoubleExponential::from_array(beta) {
+                self.state.curve = curve;
+            }
         }
         self.reset_covariance();
     }
 
     /// The estimate β = [c1 \[–\], c2 \[–\], a \[s/m\], b \[s/m\]]; always physical.
     pub fn parameters(&self) -> [T; 4] {
-        self.state.beta
+        self.state.curve.to_array()
     }
 
     /// The estimated curve.
     pub fn curve(&self) -> DoubleExponential<T> {
-        // β is projected after every update, so this never fails; the
-        // fallback keeps the function total.
-        DoubleExponential::from_array(self.state.beta).unwrap_or_else(|_| Preset::Dry.curve())
+        self.state.curve
     }
 
     /// P as a 4 × 4 array over [c1, c2, a, b]. Zero a, b rows and columns
@@ -726,7 +733,7 @@ impl<T: Float> Rls<T> {
             return self.reject(Rejection::MuOutOfRange, T::ZERO);
         }
         // μ(β, v) and ∂μ/∂β from one pair of exponentials.
-        let (model, gradient) = self.curve().value_and_gradient(v);
+        let (model, gradient) = self.state.curve.value_and_gradient(v);
         let prior_error = measured - model;
         if prior_error.is_nan() || prior_error.abs() > cfg.max_prior_error {
             return self.reject(Rejection::PriorErrorTooLarge, prior_error);
@@ -741,8 +748,8 @@ impl<T: Float> Rls<T> {
         }
         let (lambda, floor, bound) = (cfg.forgetting, cfg.covariance_floor, cfg.trace_bound);
         let inv_lambda = self.derived.inv_lambda;
-        let mut beta = self.state.beta;
-        // P is written only when the whole step is finite.
+        let mut beta = self.state.curve.to_array();
+        // P is written only when the whole step is finite and β physical.
         let outcome = match &mut self.state.covariance {
             Covariance::Full(p) => {
                 let phi = SVector::<T, 4>::from(gradient);
@@ -777,7 +784,11 @@ impl<T: Float> Rls<T> {
             return self.reject(Rejection::Numerical, prior_error);
         };
         let projected = self.config.projection.apply(&mut beta);
-        self.state.beta = beta;
+        // Projected, so physical; a failure would be a numerical one.
+        let Ok(curve) = DoubleExponential::from_array(beta) else {
+            return self.reject(Rejection::Numerical, prior_error);
+        };
+        self.state.curve = curve;
         self.state.last_trace = trace;
         self.state.accepted = self.state.accepted.saturating_add(1);
         RlsDiagnostics {
@@ -810,32 +821,46 @@ impl<T: Float> Rls<T> {
                 }
                 BankUpdate::Learnt { change, estimate } => (change, estimate),
             };
-        let Some(mut estimate) = estimate else {
+        // The bank's β is projected, so physical; a failure would be a
+        // numerical one.
+        let Some((estimate, curve)) = estimate.and_then(|e| {
+            DoubleExponential::from_array(e.beta)
+                .ok()
+                .map(|curve| (e, curve))
+        }) else {
             return self.reject(Rejection::Numerical, prior_error);
         };
-        // The bank works in f64: rounding to T may leave the set by an ulp.
-        self.config.projection.apply(&mut estimate.beta);
         let mut p = estimate.covariance;
         let mut trace = p[0][0] + p[1][1];
-        if !(estimate.beta.iter().all(|x| x.is_finite()) && trace.is_finite()) {
+        if !trace.is_finite() {
             return self.reject(Rejection::Numerical, prior_error);
         }
-        // (S + ρI)⁻¹ has trace up to 2/ρ; report it within the trace bound.
-        let bound = self.config.trace_bound;
+        // (S + ρI)⁻¹ has trace up to 2/ρ; report it within the trace bound,
+        // with the covariance floor q added to its diagonal after the
+        // scaling: its condition number can exceed 1/ε of f32 (the
+        // direction c1 = c2 may be seen only through the ridge, c1 − c2
+        // through the pseudo-sample), and the floor keeps the reported P
+        // positive definite in T.
+        let floor = self.config.covariance_floor;
+        let bound = self.config.trace_bound - (floor + floor);
         let clipped = trace > bound;
         if clipped {
             let scale = bound / trace;
             p = p.map(|row| row.map(|x| x * scale));
             trace = bound;
         }
+        p[0][0] += floor;
+        p[1][1] += floor;
+        trace = trace + floor + floor;
         let step = self
             .state
-            .beta
+            .curve
+            .to_array()
             .iter()
             .zip(&estimate.beta)
             .fold(T::ZERO, |acc, (&x, &y)| acc + (y - x) * (y - x))
             .sqrt();
-        self.state.beta = estimate.beta;
+        self.state.curve = curve;
         self.state.covariance =
             Covariance::Linear(SMatrix::<T, 2, 2>::new(p[0][0], p[0][1], p[1][0], p[1][1]));
         self.state.last_trace = trace;

@@ -3,7 +3,10 @@
 //! held at the optimum is shown in closed loop, by the simulator's paper
 //! scenario test: settling within 0.5 s after each change.)
 
-use antislip_estimator::{AdhesionCurve, Preset, Rls, RlsConfig, Sample};
+mod common;
+
+use antislip_estimator::{AdhesionCurve, Float, Preset, Rls, RlsConfig};
+use common::{name, sample};
 
 /// A triangle wave in [−1, 1] with a period of 20 samples.
 fn wobble(k: u32) -> f64 {
@@ -17,14 +20,14 @@ fn wobble(k: u32) -> f64 {
 
 /// Feeds `n` noise-free samples of `preset` at slips `centre` ± 0.01 m/s;
 /// returns the range of the estimated optimum over the last `tail` samples.
-fn hold(rls: &mut Rls<f64>, preset: Preset, centre: f64, n: u32, tail: u32) -> (f64, f64) {
+fn hold<T: Float>(rls: &mut Rls<T>, preset: Preset, centre: f64, n: u32, tail: u32) -> (f64, f64) {
     let curve = preset.curve::<f64>();
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for k in 0..n {
         let v = centre + 0.01 * wobble(k);
-        rls.update(Sample::new(v, curve.mu(v)));
+        rls.update(sample::<T>(v, curve.mu(v)));
         if k + tail >= n {
-            let optimum = rls.curve().peak().slip_velocity;
+            let optimum = rls.curve().peak().slip_velocity.to_f64();
             lo = lo.min(optimum);
             hi = hi.max(optimum);
         }
@@ -32,21 +35,21 @@ fn hold(rls: &mut Rls<f64>, preset: Preset, centre: f64, n: u32, tail: u32) -> (
     (lo, hi)
 }
 
-fn bank(switch_ratio: f64) -> Rls<f64> {
-    let mut config = RlsConfig::<f64>::default();
-    config.bank.switch_ratio = switch_ratio;
+fn bank<T: Float>(switch_ratio: f64) -> Rls<T> {
+    let mut config = RlsConfig::<T>::default();
+    config.bank.switch_ratio = T::from_f64(switch_ratio);
     Rls::new(config).expect("the default config is valid")
 }
 
-#[test]
-fn a_real_change_of_the_optimum_still_moves_the_estimate() {
-    // Dry-moving → ice-moving (optimum 1.21 → 2.42 m/s), sampled across the
-    // new curve's rising part as a controller's search would.
-    let mut rls = bank(0.01);
+/// Dry-moving → ice-moving (optimum 1.21 → 2.42 m/s), sampled across the
+/// new curve's rising part as a controller's search would; in both
+/// precisions with the same limit.
+fn a_real_change_of_the_optimum_still_moves_the_estimate<T: Float>() {
+    let mut rls = bank::<T>(0.01);
     let dry = Preset::DryMoving.curve::<f64>();
     for k in 0..=40 {
         let v = 0.03 * f64::from(k);
-        rls.update(Sample::new(v, dry.mu(v)));
+        rls.update(sample::<T>(v, dry.mu(v)));
     }
     hold(&mut rls, Preset::DryMoving, 1.21, 60, 1);
     let mut last = 0.0;
@@ -55,6 +58,17 @@ fn a_real_change_of_the_optimum_still_moves_the_estimate() {
     }
     assert!(
         (last - 2.4198).abs() < 0.05 * 2.4198,
-        "estimated optimum {last} m/s, truth 2.42"
+        "{}: estimated optimum {last} m/s, truth 2.42",
+        name::<T>()
     );
+}
+
+#[test]
+fn a_real_change_of_the_optimum_still_moves_the_estimate_f64() {
+    a_real_change_of_the_optimum_still_moves_the_estimate::<f64>();
+}
+
+#[test]
+fn a_real_change_of_the_optimum_still_moves_the_estimate_f32() {
+    a_real_change_of_the_optimum_still_moves_the_estimate::<f32>();
 }

@@ -6,10 +6,10 @@
 mod common;
 
 use antislip_estimator::{
-    AdhesionCurve, EstimatorConfig, MeasurementInput, OnlineEstimator, Preset, RlsConfig,
+    AdhesionCurve, EstimatorConfig, Float, MeasurementInput, OnlineEstimator, Preset, RlsConfig,
     RlsVariant, Sample, SearcherConfig, SearcherKind,
 };
-use common::{rel, triangle};
+use common::{name, rel, sample, triangle};
 
 const H: f64 = 0.016;
 
@@ -18,8 +18,8 @@ const H: f64 = 0.016;
 /// after the switch at which the estimated optimum entered the 5 % band of
 /// the new truth for good (checked up to 2 s after the switch), and the
 /// worst relative error over the last second before the switch.
-fn settle(
-    estimator: &mut OnlineEstimator<f64>,
+fn settle<T: Float>(
+    estimator: &mut OnlineEstimator<T>,
     before: Preset,
     after: Preset,
     switch: usize,
@@ -31,8 +31,8 @@ fn settle(
         let truth = if k < switch { before } else { after }.curve::<f64>();
         let v_star = truth.peak().slip_velocity;
         let v = excitation(k);
-        let out = estimator.update(Sample::new(v, truth.mu(v)));
-        let e = rel(out.optimal_slip, v_star);
+        let out = estimator.update(sample::<T>(v, truth.mu(v)));
+        let e = rel(out.optimal_slip.to_f64(), v_star);
         if k < switch {
             if k + 62 >= switch {
                 before_worst = before_worst.max(e);
@@ -51,14 +51,13 @@ fn settle(
 /// with the moving-optimum presets (dry-moving v* = 1.21 m/s → wet-moving
 /// 1.61 m/s → ice-moving 2.42 m/s) and Table 1's (dry → wet → ice, one
 /// optimum, three peaks), default estimator (bank, λ = 0.95, change
-/// detection, the paper's DE).
+/// detection, the paper's DE), in both precisions with the same limits.
 ///
 /// Excitation assumed: the slip sweeps a triangle between 0.1 and 3.5 m/s
 /// every 16 samples (0.256 s), ideal (noise-free) samples every 16 ms. The
 /// sweep must pass the peak: from the rising part alone the optimum is an
 /// extrapolation (see the RLS tests).
-#[test]
-fn optimum_follows_a_change_of_surface_within_half_a_second() {
+fn optimum_follows_a_change_of_surface_within_half_a_second<T: Float>() {
     let excitation = |k| triangle(k, 16, 0.1, 3.5);
     for (before, after) in [
         (Preset::DryMoving, Preset::WetMoving),
@@ -67,13 +66,27 @@ fn optimum_follows_a_change_of_surface_within_half_a_second() {
         (Preset::Dry, Preset::Wet),
         (Preset::Wet, Preset::Ice),
     ] {
-        let mut estimator = OnlineEstimator::new(EstimatorConfig::default()).unwrap();
+        let mut estimator =
+            OnlineEstimator::<T>::new(EstimatorConfig::default()).expect("default config");
         let (time, before_worst) = settle(&mut estimator, before, after, 125, excitation);
-        println!("{before} → {after}: within 5 % after {time:?} s (before: {before_worst:.3})");
+        println!(
+            "{} {before} → {after}: within 5 % after {time:?} s (before: {before_worst:.3})",
+            name::<T>()
+        );
         assert!(before_worst < 0.05, "{before}: {before_worst}");
         let time = time.unwrap_or(f64::INFINITY);
-        assert!(time < 0.5, "{before} → {after}: {time} s");
+        assert!(time < 0.5, "{} {before} → {after}: {time} s", name::<T>());
     }
+}
+
+#[test]
+fn optimum_follows_a_change_of_surface_within_half_a_second_f64() {
+    optimum_follows_a_change_of_surface_within_half_a_second::<f64>();
+}
+
+#[test]
+fn optimum_follows_a_change_of_surface_within_half_a_second_f32() {
+    optimum_follows_a_change_of_surface_within_half_a_second::<f32>();
 }
 
 /// The same step, through every searcher (the search never limits the
@@ -88,7 +101,7 @@ fn every_searcher_gives_the_same_optimum() {
         SearcherKind::Brent,
         SearcherKind::ClosedForm,
     ] {
-        let mut estimator = OnlineEstimator::new(EstimatorConfig {
+        let mut estimator = OnlineEstimator::<f64>::new(EstimatorConfig {
             searcher: SearcherConfig::of_kind(kind),
             ..EstimatorConfig::default()
         })
@@ -113,7 +126,7 @@ fn every_searcher_gives_the_same_optimum() {
 /// documented here, not a requirement (the crate README explains why).
 #[test]
 fn extended_rls_is_slow_on_the_same_step() {
-    let mut estimator = OnlineEstimator::new(EstimatorConfig {
+    let mut estimator = OnlineEstimator::<f64>::new(EstimatorConfig {
         rls: RlsConfig {
             variant: RlsVariant::Full,
             ..RlsConfig::default()
@@ -180,11 +193,12 @@ fn health_flags() {
 
 /// The measured path: wheel-side reconstruction from a plant-consistent
 /// trajectory (slip sweeping 0.2–3 m/s at 0.25 Hz on the dry curve, the train
-/// braking at the adhesion it gets), then the estimator on its samples.
-#[test]
-fn measured_path_finds_the_optimum() {
+/// braking at the adhesion it gets), then the estimator on its samples, in
+/// both precisions with the same limits.
+fn measured_path_finds_the_optimum<T: Float>() {
     let curve = Preset::Dry.curve::<f64>();
-    let mut estimator = OnlineEstimator::new(EstimatorConfig::default()).unwrap();
+    let mut estimator =
+        OnlineEstimator::<T>::new(EstimatorConfig::default()).expect("default config");
     let (m, j, r, g) = (8000.0, 240.0, 0.5, 9.81);
     let w = 0.5 * core::f64::consts::PI;
     let mut out = *estimator.output();
@@ -196,24 +210,35 @@ fn measured_path_finds_the_optimum() {
         let v = 30.0 + dv * t;
         let force = curve.mu(vs) * m * g;
         let input = MeasurementInput {
-            vehicle_speed: v,
-            wheel_speed: (v - vs) / r,
-            brake_torque: force * r - j * (dv - dvs) / r,
-            resistance_force: -m * dv - force,
+            vehicle_speed: T::from_f64(v),
+            wheel_speed: T::from_f64((v - vs) / r),
+            brake_torque: T::from_f64(force * r - j * (dv - dvs) / r),
+            resistance_force: T::from_f64(-m * dv - force),
         };
         out = estimator.update_measured(&input);
         if k < 12 {
             assert_eq!(out.rls.status, antislip_estimator::UpdateStatus::NoSample);
         } else if k > 250 {
-            settled = settled.max((rel(out.optimal_slip, 1.2099) * 1e4) as u32);
+            settled = settled.max((rel(out.optimal_slip.to_f64(), 1.2099) * 1e4) as u32);
         }
     }
     println!(
-        "measured path: worst error after 4 s {:.2} %",
+        "{} measured path: worst error after 4 s {:.2} %",
+        name::<T>(),
         f64::from(settled) / 100.0
     );
-    assert!(rel(out.optimal_slip, 1.2099) < 0.05, "{out:?}");
-    assert!(settled < 500, "{settled}");
+    assert!(rel(out.optimal_slip.to_f64(), 1.2099) < 0.05, "{out:?}");
+    assert!(settled < 500, "{} {settled}", name::<T>());
+}
+
+#[test]
+fn measured_path_finds_the_optimum_f64() {
+    measured_path_finds_the_optimum::<f64>();
+}
+
+#[test]
+fn measured_path_finds_the_optimum_f32() {
+    measured_path_finds_the_optimum::<f32>();
 }
 
 #[test]
@@ -234,22 +259,4 @@ fn invalid_estimator_configs_are_refused() {
             .to_string()
             .contains("excitation_window")
     );
-}
-
-/// f32 end to end.
-#[test]
-fn f32_estimator_follows_the_step() {
-    let mut estimator = OnlineEstimator::<f32>::new(EstimatorConfig::default()).unwrap();
-    let mut out = *estimator.output();
-    for k in 0..250 {
-        let truth = if k < 125 {
-            Preset::DryMoving
-        } else {
-            Preset::WetMoving
-        }
-        .curve::<f32>();
-        let v = triangle(k, 16, 0.1, 3.5) as f32;
-        out = estimator.update(Sample::new(v, truth.mu(v)));
-    }
-    assert!((out.optimal_slip - 1.6131).abs() / 1.6131 < 0.05, "{out:?}");
 }

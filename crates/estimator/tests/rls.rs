@@ -6,10 +6,10 @@
 mod common;
 
 use antislip_estimator::{
-    AdhesionCurve, DoubleExponential, InitialEstimate, Preset, Rejection, Rls, RlsConfig,
+    AdhesionCurve, DoubleExponential, Float, InitialEstimate, Preset, Rejection, Rls, RlsConfig,
     RlsVariant, Sample, UpdateStatus,
 };
-use common::{Gauss, positive_definite, rel, triangle};
+use common::{Gauss, name, positive_definite, rel, sample, triangle};
 
 /// The preset to start from: dry for every other surface, wet-moving for
 /// the dry ones (so no run starts at its truth).
@@ -91,57 +91,85 @@ fn linear_rls_recovers_table_1_to_1e9() {
 
 /// The bank (default variant), noise-free, slip sweeping [0.05, 2 v*]:
 /// the optimum within 1 % for every preset after 200 samples (measured:
-/// 0.18–0.36 %, the grid refinement's error).
-#[test]
-fn bank_finds_every_optimum_noise_free() {
+/// 0.05–0.29 %, the grid refinement's error), in both precisions.
+fn bank_finds_every_optimum_noise_free<T: Float>() {
     for preset in Preset::ALL {
         let truth = preset.curve::<f64>();
         let v_star = truth.peak().slip_velocity;
-        let mut rls = Rls::new(RlsConfig::default()).unwrap();
+        let mut rls = Rls::<T>::new(RlsConfig::default()).expect("default config");
         for k in 0..200 {
             let v = triangle(k, 32, 0.05, 2.0 * v_star);
-            rls.update(Sample::new(v, truth.mu(v)));
+            rls.update(sample::<T>(v, truth.mu(v)));
         }
-        let found = rls.curve().peak().slip_velocity;
+        let found = rls.curve().peak().slip_velocity.to_f64();
         println!(
-            "{preset}: bank v* relative error {:.2e}",
+            "{} {preset}: bank v* relative error {:.2e}",
+            name::<T>(),
             rel(found, v_star)
         );
         assert!(
             rel(found, v_star) < 0.01,
-            "{preset}: v* {found} vs {v_star}"
+            "{} {preset}: v* {found} vs {v_star}",
+            name::<T>()
         );
     }
 }
 
+#[test]
+fn bank_finds_every_optimum_noise_free_f64() {
+    bank_finds_every_optimum_noise_free::<f64>();
+}
+
+#[test]
+fn bank_finds_every_optimum_noise_free_f32() {
+    bank_finds_every_optimum_noise_free::<f32>();
+}
+
 /// With noise (σ of μ̂ = 0.002, Gaussian, seeded) the estimated optimum
 /// stays within 5 % of the true one, at every sample from the third to the
-/// tenth second, for every preset. Excitation: slip sweeping [0.05, 2 v*]
-/// (a triangle of 32 samples, 0.51 s). Settings: the default bank with
-/// λ = 0.995 (memory 3.2 s; the default 0.95 trades noise for speed, and
-/// the ice curves' peak, 0.029, is only 14 σ above zero).
-#[test]
-fn noisy_optimum_within_5_percent() {
+/// tenth second, for every preset, in both precisions (the same noise).
+/// Excitation: slip sweeping [0.05, 2 v*] (a triangle of 32 samples,
+/// 0.51 s). Settings: the default bank with λ = 0.995 (memory 3.2 s; the
+/// default 0.95 trades noise for speed, and the ice curves' peak, 0.029, is
+/// only 14 σ above zero).
+fn noisy_optimum_within_5_percent<T: Float>() {
     for (n, preset) in Preset::ALL.into_iter().enumerate() {
         let truth = preset.curve::<f64>();
         let v_star = truth.peak().slip_velocity;
-        let mut rls = Rls::new(RlsConfig {
-            forgetting: 0.995,
+        let mut rls = Rls::<T>::new(RlsConfig {
+            forgetting: T::from_f64(0.995),
             ..RlsConfig::default()
         })
-        .unwrap();
+        .expect("valid config");
         let mut noise = Gauss::new(100 + n as u64);
         let mut worst: f64 = 0.0;
         for k in 0..625 {
             let v = triangle(k, 32, 0.05, 2.0 * v_star);
-            rls.update(Sample::new(v, truth.mu(v) + 0.002 * noise.sample()));
+            rls.update(sample::<T>(v, truth.mu(v) + 0.002 * noise.sample()));
             if k >= 188 {
-                worst = worst.max(rel(rls.curve().peak().slip_velocity, v_star));
+                worst = worst.max(rel(rls.curve().peak().slip_velocity.to_f64(), v_star));
             }
         }
-        println!("{preset}: worst relative error of v* with noise {worst:.4}");
-        assert!(worst < 0.05, "{preset}: worst relative error {worst}");
+        println!(
+            "{} {preset}: worst relative error of v* with noise {worst:.4}",
+            name::<T>()
+        );
+        assert!(
+            worst < 0.05,
+            "{} {preset}: worst relative error {worst}",
+            name::<T>()
+        );
     }
+}
+
+#[test]
+fn noisy_optimum_within_5_percent_f64() {
+    noisy_optimum_within_5_percent::<f64>();
+}
+
+#[test]
+fn noisy_optimum_within_5_percent_f32() {
+    noisy_optimum_within_5_percent::<f32>();
 }
 
 #[test]
@@ -308,19 +336,6 @@ fn invalid_configs_name_the_parameter() {
     }
 }
 
-/// f32 runs the same code: the bank still finds the wet optimum.
-#[test]
-fn f32_bank_finds_the_wet_optimum() {
-    let truth = Preset::WetMoving.curve::<f32>();
-    let mut rls = Rls::<f32>::new(RlsConfig::default()).unwrap();
-    for k in 0..200 {
-        let v = triangle(k, 32, 0.05, 3.2) as f32;
-        rls.update(Sample::new(v, truth.mu(v)));
-    }
-    let found = rls.curve().peak().slip_velocity;
-    assert!((found - 1.6131).abs() / 1.6131 < 0.025, "{found}");
-}
-
 /// Samples held at one slip (the controller at the optimum, no noise) say
 /// nothing about the shape, so they must not move the estimate, in either
 /// precision, for 6.4 s (400 periods, 20 memories of λ = 0.95). Two faults
@@ -328,8 +343,11 @@ fn f32_bank_finds_the_wet_optimum() {
 /// against f64's 2e-6; the f32 optimum walked from 1.21 to below 1 m/s
 /// within a second), and the ridge pulled towards c = 0 (the f64 optimum
 /// fell to 0.003 m/s after 4 s, as the fading information let the
-/// minimum-norm fit take over). The bank computes in f64 either way, so the
-/// f32 estimate must also follow the f64 one.
+/// minimum-norm fit take over). The f32 bank computes in f32 with the same
+/// formulation, so its estimate must also follow the f64 one (measured:
+/// 2.9e-4 m/s apart at worst, after 5 s of held slip, when the shape's
+/// information has faded by 1e-7; 3.0e-4 when the f32 bank computed in
+/// f64).
 #[test]
 fn held_slip_keeps_the_estimate_in_both_precisions() {
     let truth = Preset::Dry.curve::<f64>();
@@ -356,6 +374,7 @@ fn held_slip_keeps_the_estimate_in_both_precisions() {
             assert!((b - v_star).abs() < 0.02 * v_star, "f32 optimum {b} at {k}");
         }
     }
+    println!("held slip: f32 and f64 optima at most {worst:.1e} m/s apart");
     assert!(worst < 1e-3, "f32 and f64 optima {worst} m/s apart");
 }
 

@@ -3,7 +3,7 @@
 #![allow(clippy::needless_range_loop)]
 #![allow(dead_code)]
 
-use antislip_estimator::Real;
+use antislip_estimator::{Real, Sample};
 use rand_pcg::Pcg64Mcg;
 use rand_pcg::rand_core::{Rng, SeedableRng};
 
@@ -69,4 +69,18 @@ pub fn positive_definite(p: &[[f64; 4]; 4], n: usize) -> bool {
 /// Relative error |x − y| / |y|.
 pub fn rel(x: f64, y: f64) -> f64 {
     (x - y).abs() / y.abs()
+}
+
+/// A sample (v̂_s \[m/s\], μ̂ \[–\]) computed in f64, in precision `T`.
+pub fn sample<T: Real>(slip_velocity: f64, mu: f64) -> Sample<T> {
+    Sample::new(T::from_f64(slip_velocity), T::from_f64(mu))
+}
+
+/// `"f32"` or `"f64"`.
+pub fn name<T: Real>() -> &'static str {
+    if T::EPSILON.to_f64() > 1e-10 {
+        "f32"
+    } else {
+        "f64"
+    }
 }
