@@ -249,9 +249,19 @@ fn at_most<T: Real>(x: T, hi: T) -> T {
     if x > hi { hi } else { x }
 }
 
-/// Candidates the grid holds at most (BANK_RATES × BANK_RATIOS), a
-/// multiple of [`LANES`].
-const CANDIDATES: usize = BANK_RATES * BANK_RATIOS;
+/// Candidates the grid holds at most, rounded up to a multiple of
+/// [`LANES`]: rows of at most BANK_RATIOS candidates (i, i + m_lo + j)
+/// with every rate below BANK_RATES and m_lo ≥ 1 (276).
+const CANDIDATES: usize = {
+    let mut total = 0;
+    let mut i = 0;
+    while i + 2 < BANK_RATES {
+        let row = BANK_RATES - 2 - i;
+        total += if row < BANK_RATIOS { row } else { BANK_RATIOS };
+        i += 1;
+    }
+    total.div_ceil(LANES) * LANES
+};
 
 /// The per-candidate loops run over a multiple of 4 candidates (one f32x4
 /// or two f64x2 SIMD registers on a host), so they compile to straight

@@ -399,3 +399,29 @@ fn a_sample_at_zero_slip_leaves_the_initial_estimate() {
     assert_eq!(d.status, UpdateStatus::Accepted);
     assert_ne!(rls.parameters(), start);
 }
+
+/// The largest grid the bank holds (40 rates, ratio steps 1 to 8: 276
+/// candidates) runs in both precisions, and its estimate stays physical.
+fn largest_grid_runs<T: Float>() {
+    let mut config = RlsConfig::<T>::default();
+    config.projection.rate_ratio = T::from_f64(1.1);
+    config.bank.ratio_steps = [1, 8];
+    assert_eq!(config.bank.rates(), antislip_estimator::BANK_RATES);
+    let projection = config.projection;
+    let mut rls = Rls::new(config).expect("the largest grid is valid");
+    let truth = Preset::WetMoving.curve::<f64>();
+    for k in 0..300 {
+        let v = triangle(k, 32, 0.05, 3.2);
+        let d = rls.update(sample::<T>(v, truth.mu(v)));
+        assert_eq!(d.status, UpdateStatus::Accepted, "{}", name::<T>());
+        assert!(projection.contains(&rls.parameters()), "{}", name::<T>());
+    }
+    let found = rls.curve().peak().slip_velocity.to_f64();
+    assert!(rel(found, 1.6131) < 0.05, "{}: {found}", name::<T>());
+}
+
+#[test]
+fn largest_grid_runs_in_both_precisions() {
+    largest_grid_runs::<f64>();
+    largest_grid_runs::<f32>();
+}
