@@ -564,28 +564,25 @@ impl<T: Float> Bank<T> {
             0
         };
         let change = d.streak >= self.change_samples;
-        let last = if change {
+        if change {
             d.streak = 0;
             d.changes = d.changes.saturating_add(1);
             // Forget the past (not the choice), replay the samples that
-            // signalled the change (the last of them is this one).
-            state.forget();
-            for k in (2..=self.change_samples as usize).rev() {
-                let s = state.detector.recent[(state.detector.head + RECENT - k) % RECENT];
-                self.pass::<false>(state, s);
-            }
-            state.detector.recent[(state.detector.head + RECENT - 1) % RECENT]
-        } else {
-            sample
-        };
-        self.pass::<true>(state, last);
-        if change {
+            // signalled the change (the last of them is this one), oldest
+            // first.
             let n = self.change_samples as usize;
             let mut replayed = [Sample::default(); RECENT];
             for (k, s) in replayed[..n].iter_mut().enumerate() {
-                *s = state.detector.recent[(state.detector.head + RECENT - n + k) % RECENT];
+                *s = d.recent[(d.head + RECENT - n + k) % RECENT];
             }
+            state.forget();
+            for &s in &replayed[..n - 1] {
+                self.pass::<false>(state, s);
+            }
+            self.pass::<true>(state, replayed[n - 1]);
             self.recompute_residuals(state, &replayed[..n]);
+        } else {
+            self.pass::<true>(state, sample);
         }
         let settled = state.detector.streak == 0;
         BankUpdate::Learnt {
