@@ -23,7 +23,10 @@ fn main() {
             .map(|a| {
                 let (_, p) = a.plant[k];
                 let (_, c) = a.controller[k];
-                format!("slip {:6.3} T {:7.0} ref {:5.3}", p.slip_m_s, c.command_torque_n_m, c.reference_m_s)
+                format!(
+                    "slip {:6.3} T {:7.0} ref {:5.3}",
+                    p.slip_m_s, c.command_torque_n_m, c.reference_m_s
+                )
             })
             .collect();
         println!(

@@ -1148,7 +1148,11 @@ fn validate_numbers(raw: &RawScenario) -> Result<(), Invalid> {
     check(
         start.is_finite() && start >= 0.0 && start < s.duration_s,
         "demand.start_s",
-        || format!("{start} s is out of range: the brake must be applied in [0, simulation.duration_s)"),
+        || {
+            format!(
+                "{start} s is out of range: the brake must be applied in [0, simulation.duration_s)"
+            )
+        },
     )?;
 
     let se = &raw.sensors;
