@@ -68,6 +68,10 @@ struct State<T> {
     cusum: [T; MAX_AXLES],
     /// Each axle's mean innovation ν̄ [m/s] (Kalman).
     offset: [T; MAX_AXLES],
+    /// Bit i: axle i was taken as sliding last period (Kalman). A sliding
+    /// axle re-enters only through the absolute and relative gates, not
+    /// the σ gate, which widens while the filter dead-reckons.
+    sliding: u8,
     /// The last period fell back to the d_max ramp (Kalman).
     ramping: bool,
 }
@@ -85,6 +89,7 @@ impl<T: Float> State<T> {
 
             cusum: [T::zero(); MAX_AXLES],
             offset: [T::zero(); MAX_AXLES],
+            sliding: 0,
             ramping: false,
         }
     }
@@ -473,10 +478,11 @@ impl<T: Float> ReferenceSpeed<T> {
         let relative = cfg.gate_fraction * predicted.abs();
         // On the ramp the estimate is a bound, not a distribution: as for the
         // fastest axle, a slower axle re-enters only when the ramp reaches it.
-        let low_gate = if st.ramping {
-            cfg.slide_gate_m_s.max(relative)
+        let floor_gate = cfg.slide_gate_m_s.max(relative);
+        let open_gate = if st.ramping {
+            floor_gate
         } else {
-            cfg.slide_gate_m_s.max(relative).max(sigma_gate)
+            floor_gate.max(sigma_gate)
         };
         let high_gate = cfg.fast_gate_m_s.max(relative).max(sigma_gate);
         let slack = cfg.kalman.cusum_slack_sigma;
@@ -491,17 +497,31 @@ impl<T: Float> ReferenceSpeed<T> {
             out.innovations_m_s[i] = nu;
             if c.usable[i].is_none() {
                 st.cusum[i] = zero;
+                st.sliding &= !(1 << i);
                 continue;
             }
             let g = (st.cusum[i] - (nu - st.offset[i]) / sqrt_s - slack)
                 .max(zero)
                 .min(threshold + threshold);
             st.cusum[i] = g;
+            // While dead reckoning √S grows, and a σ gate would take back
+            // every sliding axle at a slip of about 3√S (all of them at
+            // once when they slide together on a low-adhesion rail, pulling
+            // v̂ down to them): an axle found sliding re-enters only within
+            // the absolute and relative gates.
+            let low_gate = if st.sliding & (1 << i) != 0 {
+                floor_gate
+            } else {
+                open_gate
+            };
             if nu < -low_gate || g >= threshold {
+                st.sliding |= 1 << i;
                 out.axle_flags[i] |= AxleFlags::SLIDING;
             } else if nu > high_gate {
+                st.sliding &= !(1 << i);
                 out.axle_flags[i] |= AxleFlags::TOO_FAST;
             } else {
+                st.sliding &= !(1 << i);
                 accepted |= 1 << i;
             }
             st.offset[i] = st.offset[i] + d.offset_alpha * (nu - st.offset[i]);

@@ -120,7 +120,7 @@ impl RailCleaning {
     /// energy/cell [J/m], which over the periods the axle needs to cross the
     /// cell adds up to F_a·|v_s|/v.
     pub fn deposit(&mut self, position: f64, energy_j: f64) {
-        if !self.config.is_on() || !(energy_j > 0.0) {
+        if !self.config.is_on() || energy_j.is_nan() || energy_j <= 0.0 {
             return;
         }
         let Some(c) = self.cell(position) else { return };
@@ -156,7 +156,7 @@ mod tests {
         // q = q₀ gives 1 − 1/e of g_max.
         let g = rail.gain_at(5.0);
         assert!(
-            (g - (1.0 + 0.5 * (1.0 - (-1.0_f64).exp()))).abs() < 0.02,
+            (g - (1.0 + 0.5 * (1.0 - Real::exp(-1.0_f64)))).abs() < 0.02,
             "{g}"
         );
         assert_eq!(rail.gain_at(50.0), 1.0);

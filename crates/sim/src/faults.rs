@@ -159,7 +159,7 @@ impl Faults {
                 } if axle == i + 1 && t >= start_s => Some(error),
                 _ => None,
             })
-            .last()
+            .next_back()
             .unwrap_or(static_error)
     }
 

@@ -326,8 +326,8 @@ impl<'a> Simulation<'a> {
                 let resistance = self.vehicle.resistance.force(speed) + track.curve_resistance;
                 let mut adhesion_total = 0.0;
                 let mut any_locked = (false, false);
-                for i in 0..n {
-                    let x = self.state.position - offsets[i];
+                for (i, offset) in offsets.iter().enumerate().take(n) {
+                    let x = self.state.position - offset;
                     let (segment, surface) = {
                         let axle = &mut self.axles[i];
                         self.scenario.track.surface_at(&mut axle.cursor, t, x)

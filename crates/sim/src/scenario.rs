@@ -753,10 +753,10 @@ fn resolve_defaults(raw: &mut RawScenario, document: &toml::Table) -> NominalGiv
         if !given("resistance") {
             raw.resistance = RunningResistance::osrd_commuter_share(vehicle.mass_kg);
         }
-        if let Some(speed) = &mut raw.speed_estimator {
-            if !given("speed_estimator.axle_count") {
-                speed.axle_count = vehicle.axles.len();
-            }
+        if let Some(speed) = &mut raw.speed_estimator
+            && !given("speed_estimator.axle_count")
+        {
+            speed.axle_count = vehicle.axles.len();
         }
     } else if let Some(speed) = &mut raw.speed_estimator
         && !given("speed_estimator.axle_count")

@@ -21,7 +21,7 @@ fn a_partial_table_keeps_the_defaults() {
         side = "body"
         period = 0.008
         [unit.reference]
-        rate_limit = 3.0
+        rate_limit_m_s2 = 3.0
         [unit.controller]
         kind = "smc"
         [unit.controller.low_speed]
