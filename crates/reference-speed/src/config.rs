@@ -390,6 +390,15 @@ pub struct ReferenceSpeedConfig<T> {
     /// the paper; above the creep of a rolling braked axle, which on the
     /// paper's dry curve reaches 0.3 m/s at half the peak adhesion).
     pub slide_gate_m_s: T,
+    /// [m/s] in [0, `slide_gate_m_s`]: an axle found sliding rejoins the
+    /// Kalman estimate only when its reading lies less than
+    /// max(`rejoin_gate_m_s`, `gate_fraction`·v̂) below the prediction (a
+    /// hysteresis on the sliding gate). Default 0.2 m/s (a choice: the
+    /// controller's low-speed rule holds the slip of a controlled axle at
+    /// most at 0.2·v, which is under 0.2 m/s only below its 1 m/s
+    /// cut-out, so an axle the WSP holds sliding near the end of a stop
+    /// does not rejoin and pull v̂ down to it; far above the tacho noise).
+    pub rejoin_gate_m_s: T,
     /// [m/s] ≥ 0: the absolute floor of the gate on readings above the
     /// prediction (Kalman only). Default 1 m/s (a choice).
     pub fast_gate_m_s: T,
@@ -416,6 +425,7 @@ impl<T: Float> Default for ReferenceSpeedConfig<T> {
             d_max_m_s2: lit(2.0),
             a_max_m_s2: lit(1.5),
             slide_gate_m_s: lit(0.5),
+            rejoin_gate_m_s: lit(0.2),
             fast_gate_m_s: lit(1.0),
             gate_fraction: lit(0.02),
             tacho: TachoCheckConfig::default(),
@@ -451,6 +461,13 @@ impl<T: Float> ReferenceSpeedConfig<T> {
         positive("d_max_m_s2", self.d_max_m_s2)?;
         positive("a_max_m_s2", self.a_max_m_s2)?;
         non_negative("slide_gate_m_s", self.slide_gate_m_s)?;
+        if !(self.rejoin_gate_m_s >= T::zero() && self.rejoin_gate_m_s <= self.slide_gate_m_s) {
+            return Err(ConfigError::OutOfRange {
+                parameter: "rejoin_gate_m_s",
+                value: wide(self.rejoin_gate_m_s),
+                range: "in [0, slide_gate_m_s]",
+            });
+        }
         non_negative("fast_gate_m_s", self.fast_gate_m_s)?;
         fraction("gate_fraction", self.gate_fraction)?;
         self.tacho.validate()?;

@@ -484,6 +484,7 @@ impl<T: Float> ReferenceSpeed<T> {
         } else {
             floor_gate.max(sigma_gate)
         };
+        let rejoin_gate = cfg.rejoin_gate_m_s.max(relative);
         let high_gate = cfg.fast_gate_m_s.max(relative).max(sigma_gate);
         let slack = cfg.kalman.cusum_slack_sigma;
         let threshold = cfg.kalman.cusum_threshold_sigma;
@@ -505,12 +506,13 @@ impl<T: Float> ReferenceSpeed<T> {
                 .min(threshold + threshold);
             st.cusum[i] = g;
             // While dead reckoning √S grows, and a σ gate would take back
-            // every sliding axle at a slip of about 3√S (all of them at
-            // once when they slide together on a low-adhesion rail, pulling
-            // v̂ down to them): an axle found sliding re-enters only within
-            // the absolute and relative gates.
+            // every sliding axle at a slip of about 3√S; the slide gate
+            // would take back every axle the WSP holds at a small slip near
+            // the end of a stop (all of them at once when they slide
+            // together on a low-adhesion rail, pulling v̂ down to them): an
+            // axle found sliding rejoins only within the rejoin gate.
             let low_gate = if st.sliding & (1 << i) != 0 {
-                floor_gate
+                rejoin_gate
             } else {
                 open_gate
             };

@@ -65,7 +65,8 @@ pub struct Metrics {
     pub torque_total_variation_n_m: f64,
     /// Sign changes of the torque increments (chattering count).
     pub torque_increment_sign_changes: u64,
-    /// ∫ μ(v_s) dt / ∫ μ*_true dt [–].
+    /// ∫ μ(v_s) dt / ∫ μ*_true dt [–] while the brake is demanded (from
+    /// the demand's `start_s`).
     pub adhesion_utilisation: f64,
     /// Stopping distance [m], when the run reached standstill.
     pub stopping_distance_m: Option<f64>,
@@ -110,7 +111,8 @@ pub struct Metrics {
 /// One axle's metrics.
 #[derive(Debug, Clone, PartialEq, Serialize, Default)]
 pub struct AxleMetrics {
-    /// ∫ μ_i dt / ∫ μ*_i dt [–].
+    /// ∫ μ_i dt / ∫ μ*_i dt [–] while the brake is demanded (from the
+    /// demand's `start_s`).
     pub adhesion_utilisation: f64,
     /// Time locked (ω·r < 5 % of v while v > stop speed) [s].
     pub wheel_lock_time_s: f64,
@@ -130,12 +132,14 @@ pub struct AxleMetrics {
     pub controller_fallbacks: u64,
 }
 
-/// Whether the wheel is locked in one control period, and whether the
-/// vehicle is above the cut-out speed then.
+/// The wheel's condition in one control period: locked or not, the
+/// vehicle above the cut-out speed or not, the brake demanded or not
+/// (before the demand's `start_s` the car coasts).
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct Lock {
+pub(crate) struct WheelCondition {
     pub locked: bool,
     pub above_cut_out: bool,
+    pub braking: bool,
 }
 
 /// Running sums behind one axle's share of [`Metrics`].
@@ -179,7 +183,7 @@ impl Accumulator {
         torque: f64,
         mu: f64,
         mu_star: f64,
-        lock: Lock,
+        condition: WheelCondition,
         fallback: bool,
     ) {
         self.samples += 1;
@@ -215,13 +219,17 @@ impl Accumulator {
             }
         }
         self.last_torque = Some(torque);
-        self.mu_integral += mu * h;
-        self.mu_star_integral += mu_star * h;
+        // Utilisation is of the adhesion the brake could have used: a
+        // coasting car uses none and was asked for none.
+        if condition.braking {
+            self.mu_integral += mu * h;
+            self.mu_star_integral += mu_star * h;
+        }
         // Periods are counted, never `time += h` (which drifts).
         self.period = h;
-        if lock.locked {
+        if condition.locked {
             self.lock_periods += 1;
-            if lock.above_cut_out {
+            if condition.above_cut_out {
                 self.lock_periods_above_cut_out += 1;
             }
         }

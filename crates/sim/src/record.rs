@@ -103,6 +103,12 @@ pub struct SensorSample {
     pub wheel_speed_rad_s: f64,
     /// v̂_s = v̂ − r̂·ω̃ [m/s].
     pub slip_m_s: f64,
+    /// The reference-speed estimator found this axle's tacho faulty.
+    pub tacho_failed: bool,
+    /// The axle (1-based) whose unit's command this axle follows because
+    /// its own tacho failed (its bogie partner's, scaled by load); 0: its
+    /// own unit's.
+    pub follows_axle: u32,
 }
 
 /// One estimator period.

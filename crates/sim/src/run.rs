@@ -10,7 +10,7 @@ use antislip_reference_speed::{AxleFlags, Health, ReferenceSpeed, ReferenceSpeed
 use antislip_wsp::{AntiSlipUnit, EstimationStep, UnitConfig, UnitInput, UnitOutput};
 
 use crate::cleaning::RailCleaning;
-use crate::metrics::{Accumulator, Convergence, FitError, Lock, Metrics};
+use crate::metrics::{Accumulator, Convergence, FitError, Metrics, WheelCondition};
 use crate::oracle::SimOracle;
 use crate::record::{
     ControllerSample, EstimatorSample, PlantSample, Recorder, SensorSample, SpeedSample,
@@ -216,9 +216,9 @@ impl<'a> Simulation<'a> {
         measured: &Measured,
         t: f64,
         recorder: &mut impl Recorder,
-    ) -> f64 {
+    ) -> (f64, u8) {
         let Some(estimator) = &mut self.speed_estimator else {
-            return measured.speed;
+            return (measured.speed, 0);
         };
         let mut input = ReferenceSpeedInput::<f64> {
             acceleration_m_s2: measured.acceleration,
@@ -256,7 +256,22 @@ impl<'a> Simulation<'a> {
                 ground_speed_m_s: measured.ground_speed.unwrap_or(0.0),
             },
         );
-        out.speed_m_s
+        (out.speed_m_s, mask(AxleFlags::FAILED))
+    }
+
+    /// The axle whose unit's command axle `i` follows: once the
+    /// reference-speed estimator has found axle `i`'s tacho faulty (bit i of
+    /// `failed`), its unit measures nothing it can control, and the axle
+    /// takes the command of the first healthy axle of its bogie, scaled by
+    /// the load shares (a substitute a car's brake control has, as bogie
+    /// valves do); without one it keeps its own unit's command.
+    fn command_partner(&self, i: usize, failed: u8) -> Option<usize> {
+        if failed & (1 << i) == 0 {
+            return None;
+        }
+        let axles = &self.vehicle.params.axles;
+        (0..self.vehicle.axles())
+            .find(|&k| k != i && failed & (1 << k) == 0 && axles[k].bogie == axles[i].bogie)
     }
 
     fn run(mut self, recorder: &mut impl Recorder, progress: &mut dyn FnMut(f64)) -> RunResult {
@@ -322,7 +337,7 @@ impl<'a> Simulation<'a> {
                     self.scenario.track.grade_at(self.state.position - middle),
                 );
                 let measured = self.sensors.read(t, &self.scenario.faults);
-                let speed = self.speed_for_units(&measured, t, recorder);
+                let (speed, failed_tachos) = self.speed_for_units(&measured, t, recorder);
                 let resistance = self.vehicle.resistance.force(speed) + track.curve_resistance;
                 let mut adhesion_total = 0.0;
                 let mut any_locked = (false, false);
@@ -389,6 +404,7 @@ impl<'a> Simulation<'a> {
                     let locked =
                         self.state.speed > stop_speed && wheel * radius < 0.05 * self.state.speed;
                     let above_cut_out = self.state.speed > cut_out_speed;
+                    let braking = t >= self.scenario.settings.demand.start_s();
                     any_locked.0 |= locked;
                     any_locked.1 |= locked && above_cut_out;
                     let applied = self.axles[i].actuator.applied();
@@ -404,9 +420,10 @@ impl<'a> Simulation<'a> {
                         applied,
                         mu,
                         true_peak.mu,
-                        Lock {
+                        WheelCondition {
                             locked,
                             above_cut_out,
+                            braking,
                         },
                         d.fallback,
                     );
@@ -442,9 +459,20 @@ impl<'a> Simulation<'a> {
                             speed_m_s: speed,
                             wheel_speed_rad_s: measured.wheel_speeds[i],
                             slip_m_s: out.slip_velocity_m_s,
+                            tacho_failed: failed_tachos & (1 << i) != 0,
+                            follows_axle: self
+                                .command_partner(i, failed_tachos)
+                                .map_or(0, |k| k as u32 + 1),
                         },
                     );
                     recorder.controller(t, i, &controller_sample(&out));
+                }
+                // An axle whose tacho failed follows its bogie partner.
+                for i in 0..n {
+                    if let Some(k) = self.command_partner(i, failed_tachos) {
+                        self.axles[i].command =
+                            self.axles[k].command * self.vehicle.share(i) / self.vehicle.share(k);
+                    }
                 }
                 car_lock += u64::from(any_locked.0);
                 car_lock_above_cut_out += u64::from(any_locked.1);

@@ -113,7 +113,7 @@ pub struct RawScenario {
     /// The reference-speed estimator (SPEC §10) that gives every axle's
     /// anti-slip unit the vehicle speed. Without it the units get the
     /// measured vehicle speed of `[sensors]` (the paper's assumption:
-    /// "ideal").
+    /// "ideal"; `kind = "ideal"` says so explicitly).
     #[serde(default)]
     pub speed_estimator: Option<ReferenceSpeedConfig<f64>>,
     /// The adhesion recovery along the car (SPEC §9); off by default.
@@ -834,28 +834,39 @@ fn parse_text(text: &str, place: &Place<'_>) -> Result<toml::Table, ScenarioErro
 
 /// The document into the raw settings, with the field path of any error
 /// (and, for an unknown key, the key itself).
+/// `speed_estimator.kind = "ideal"` is the table left out: the units get the
+/// measured vehicle speed (its other keys are then unused, so that one file
+/// or sweep can switch between the estimators and the ideal speed).
 fn deserialize(document: &toml::Table, place: &Place<'_>) -> Result<RawScenario, ScenarioError> {
-    serde_path_to_error::deserialize::<_, RawScenario>(toml::Value::Table(document.clone()))
-        .map_err(|e| {
-            let mut path = e.path().to_string();
-            if path == "." {
-                path.clear();
-            }
-            let message = clean(&e.into_inner().to_string());
-            // An unknown key: point at it, not at its table.
-            if let Some(key) = message
-                .strip_prefix("unknown field `")
-                .and_then(|rest| rest.split('`').next())
-                .filter(|key| path.rsplit('.').next() != Some(key))
-            {
-                path = if path.is_empty() {
-                    key.to_owned()
-                } else {
-                    format!("{path}.{key}")
-                };
-            }
-            place.at(&path, message)
-        })
+    let mut document = document.clone();
+    let ideal = document
+        .get("speed_estimator")
+        .and_then(|s| s.get("kind"))
+        .and_then(toml::Value::as_str)
+        == Some("ideal");
+    if ideal {
+        document.remove("speed_estimator");
+    }
+    serde_path_to_error::deserialize::<_, RawScenario>(toml::Value::Table(document)).map_err(|e| {
+        let mut path = e.path().to_string();
+        if path == "." {
+            path.clear();
+        }
+        let message = clean(&e.into_inner().to_string());
+        // An unknown key: point at it, not at its table.
+        if let Some(key) = message
+            .strip_prefix("unknown field `")
+            .and_then(|rest| rest.split('`').next())
+            .filter(|key| path.rsplit('.').next() != Some(key))
+        {
+            path = if path.is_empty() {
+                key.to_owned()
+            } else {
+                format!("{path}.{key}")
+            };
+        }
+        place.at(&path, message)
+    })
 }
 
 /// Every key that is a table in the scenario format must be a table in the

@@ -1,0 +1,268 @@
+//! The four-axle car in closed loop (issue 14), checked against
+//! independent truths from its log: the momentum balance of the body and of
+//! every axle, the normal loads against the weight, the paper's strategy on
+//! low adhesion with the Kalman reference speed, and every sensor fault of
+//! SPEC §10 (the car keeps braking and no axle locks above the cut-out, or
+//! the estimator says it fell back).
+
+use antislip_sim::{MemoryRecorder, NullRecorder, Override, RunResult, Scenario, StopReason, run};
+
+fn scenario(name: &str, overrides: &[(&str, &str)]) -> Scenario {
+    let path = format!("{}/../../scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let overrides: Vec<Override> = overrides
+        .iter()
+        .map(|(k, v)| Override::from_key_value(k, v, format!("--set {k}={v}")).expect("a key"))
+        .collect();
+    Scenario::from_file_with_overrides(&path, &overrides).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The low-adhesion car from 12 m/s with the closed-form optimum search
+/// (the same pipeline otherwise; fast enough for a debug-build test).
+fn short_stop(extra: &[(&str, &str)]) -> Scenario {
+    let mut o = vec![
+        ("initial.speed_m_s", "12.0"),
+        ("estimator.searcher.kind", "\"closed-form\""),
+    ];
+    o.extend_from_slice(extra);
+    scenario("metro-4-low-adhesion-kalman", &o)
+}
+
+fn trapezoid(samples: &[(f64, f64)]) -> f64 {
+    samples
+        .windows(2)
+        .map(|w| 0.5 * (w[1].0 - w[0].0) * (w[0].1 + w[1].1))
+        .sum()
+}
+
+#[test]
+fn momentum_of_the_body_and_of_each_axle_balance_over_a_logged_run() {
+    // 3 % downhill, ideal speed, a curve: every force of (SPEC §9) acts.
+    let s = short_stop(&[
+        ("speed_estimator.kind", "\"ideal\""),
+        ("track.gradient", "[{ start_m = 0.0, grade = -0.03 }]"),
+        ("simulation.duration_s", "12.0"),
+    ]);
+    let mut log = MemoryRecorder::default();
+    run(&s, &mut log);
+    let mass = s.vehicle().mass();
+    let forces: Vec<(f64, f64)> = log
+        .vehicle
+        .iter()
+        .map(|(t, v)| {
+            (
+                *t,
+                v.adhesion_force_n
+                    + v.running_resistance_n
+                    + v.curve_resistance_n
+                    + v.gravity_force_n,
+            )
+        })
+        .collect();
+    let (first, last) = (log.vehicle[0].1, log.vehicle.last().expect("samples").1);
+    let impulse = trapezoid(&forces);
+    let momentum = mass * (last.speed_m_s - first.speed_m_s);
+    let rel = (momentum + impulse).abs() / impulse.abs();
+    assert!(
+        rel < 1e-3,
+        "M·Δv = {momentum} N·s, −∫ΣF dt = {} N·s",
+        -impulse
+    );
+    // Each axle: J·Δω = ∫(F_a·r − T_b) dt.
+    for (i, axle) in log.axles.iter().enumerate() {
+        let r = s.vehicle().radius(i);
+        let spin: Vec<(f64, f64)> = axle
+            .plant
+            .iter()
+            .map(|(t, p)| (*t, p.adhesion_force_n * r - p.applied_torque_n_m))
+            .collect();
+        let (w0, w1) = (
+            axle.plant[0].1.wheel_speed_rad_s,
+            axle.plant.last().expect("samples").1.wheel_speed_rad_s,
+        );
+        let angular = s.vehicle().inertia(i) * (w1 - w0);
+        let integral = trapezoid(&spin);
+        let scale = trapezoid(
+            &axle
+                .plant
+                .iter()
+                .map(|(t, p)| (*t, p.applied_torque_n_m.abs()))
+                .collect::<Vec<_>>(),
+        );
+        assert!(
+            (angular - integral).abs() < 1e-3 * scale,
+            "axle {}: J·Δω = {angular}, ∫(F_a·r − T_b) dt = {integral}",
+            i + 1
+        );
+    }
+}
+
+#[test]
+fn the_normal_loads_sum_to_the_weight_on_a_gradient_at_every_sample() {
+    let s = short_stop(&[
+        (
+            "track.gradient",
+            "[{ start_m = 0.0, grade = 0.0 }, { start_m = 40.0, grade = -0.03 }]",
+        ),
+        ("simulation.duration_s", "10.0"),
+    ]);
+    let mut log = MemoryRecorder::default();
+    run(&s, &mut log);
+    let weight = s.vehicle().weight();
+    let mut on_the_gradient = 0;
+    for (k, (_, v)) in log.vehicle.iter().enumerate() {
+        let cos = 1.0 / (1.0 + v.grade * v.grade).sqrt();
+        let sum: f64 = log.axles.iter().map(|a| a.plant[k].1.normal_load_n).sum();
+        assert!(
+            (sum - weight * cos).abs() < 1e-9 * weight,
+            "sample {k}: ΣN = {sum} N, M·g·cos θ = {} N",
+            weight * cos
+        );
+        if v.grade != 0.0 {
+            on_the_gradient += 1;
+        }
+    }
+    assert!(on_the_gradient > 100, "the car reached the gradient");
+}
+
+fn assert_keeps_braking_without_lock(name: &str, r: &RunResult, max_lock_above_cut_out_s: f64) {
+    let m = &r.metrics;
+    assert_eq!(r.stop_reason, StopReason::Standstill, "{name}: stops");
+    assert!(
+        m.wheel_lock_time_above_cut_out_s <= max_lock_above_cut_out_s,
+        "{name}: locked {} s above the cut-out",
+        m.wheel_lock_time_above_cut_out_s
+    );
+    let ext = m.stopping_distance_extension.expect("a stop");
+    assert!(
+        ext < 0.25,
+        "{name}: the stop is {:.1} % longer",
+        100.0 * ext
+    );
+}
+
+/// Lock time above the cut-out that the speed estimate's own error at the
+/// end of a stop explains: every axle slides for the whole stop, v̂ dead
+/// reckons on the accelerometer and is some 0.05–0.1 m/s low at the 1 m/s
+/// cut-out, so the units stop releasing that much early; at ≈ 0.5 m/s²
+/// that is up to 0.2 s (measured 0.12 s on the shipped car).
+const END_OF_STOP_LOCK_S: f64 = 0.2;
+
+#[test]
+fn the_paper_strategy_with_the_kalman_speed_uses_nine_tenths_of_the_adhesion() {
+    let s = scenario("metro-4-low-adhesion-kalman", &[]);
+    let r = run(&s, &mut NullRecorder);
+    assert_keeps_braking_without_lock("kalman", &r, END_OF_STOP_LOCK_S);
+    assert!(
+        r.metrics.adhesion_utilisation >= 0.9,
+        "utilisation {}",
+        r.metrics.adhesion_utilisation
+    );
+    assert!(r.metrics.speed_estimate_max_error_m_s < 0.5);
+    assert_eq!(r.metrics.axles.len(), 4);
+    for (i, a) in r.metrics.axles.iter().enumerate() {
+        assert!(
+            a.adhesion_utilisation >= 0.9,
+            "axle {}: {}",
+            i + 1,
+            a.adhesion_utilisation
+        );
+    }
+}
+
+#[test]
+fn every_sensor_fault_keeps_the_car_braking_without_a_lock() {
+    let faults = [
+        (
+            "tacho of axle 2 reads 0",
+            r#"[{ kind = "tacho-dropout", axle = 2, start_s = 7.0 }]"#,
+        ),
+        (
+            "axle 3 radius 1.5 % small",
+            r#"[{ kind = "wheel-radius", axle = 3, start_s = 0.0, error = -0.015 }]"#,
+        ),
+        // Learnt while the axles roll (the brake is applied at 5 s).
+        (
+            "accelerometer bias 0.1 m/s²",
+            r#"[{ kind = "accelerometer-bias", start_s = 1.0, bias_m_s2 = 0.1 }]"#,
+        ),
+    ];
+    for (name, fault) in faults {
+        let s = short_stop(&[("faults", fault)]);
+        let r = run(&s, &mut NullRecorder);
+        assert_keeps_braking_without_lock(name, &r, END_OF_STOP_LOCK_S);
+    }
+    // A tacho that holds its last reading: the frozen rule flags it after
+    // about 1 s, by when its unit (seeing a slip that only falls) has
+    // locked the wheel; from then on the axle follows its bogie partner's
+    // command, which does not release a wheel locked on a rail whose
+    // sliding friction is below it. Measured and left as a finding: the car
+    // stops, the fault is flagged, the other three axles do not lock.
+    let s = short_stop(&[(
+        "faults",
+        r#"[{ kind = "tacho-dropout", axle = 1, start_s = 7.0, mode = "hold" }]"#,
+    )]);
+    let mut log = MemoryRecorder::default();
+    let r = run(&s, &mut log);
+    assert_eq!(r.stop_reason, StopReason::Standstill);
+    let flagged = log.axles[0]
+        .sensors
+        .iter()
+        .find(|(_, s)| s.tacho_failed)
+        .map(|(t, _)| *t)
+        .expect("the held tacho is flagged");
+    assert!((7.0..8.5).contains(&flagged), "flagged at {flagged} s");
+    assert!(
+        log.axles[0]
+            .sensors
+            .iter()
+            .all(|(t, s)| (*t < flagged) == (s.follows_axle == 0))
+    );
+    assert!(
+        log.axles[0]
+            .sensors
+            .iter()
+            .filter(|(t, _)| *t >= flagged)
+            .all(|(_, s)| s.follows_axle == 2)
+    );
+    for (i, a) in r.metrics.axles.iter().enumerate().skip(1) {
+        assert!(
+            a.wheel_lock_time_above_cut_out_s <= END_OF_STOP_LOCK_S,
+            "axle {}: locked {} s",
+            i + 1,
+            a.wheel_lock_time_above_cut_out_s
+        );
+    }
+
+    // An accelerometer that sticks while every axle slides leaves nothing to
+    // estimate v with: the filter falls back to the d_max ramp and says so
+    // in its health flags (measured: that ramp under-estimates v on this
+    // rail and the axles lock, 18.6 s above the cut-out; a finding, not the
+    // safe side SPEC §10 claims). So does a bias that changes mid-slide
+    // (unobservable then; 0.05 m/s² locks 1.6 s).
+    let s = short_stop(&[(
+        "faults",
+        r#"[{ kind = "accelerometer-stuck", start_s = 7.0 }]"#,
+    )]);
+    let mut log = MemoryRecorder::default();
+    let r = run(&s, &mut log);
+    assert_eq!(r.stop_reason, StopReason::Standstill);
+    let ramp = antislip_reference_speed::Health::FALLBACK_RAMP.bits();
+    let first = log
+        .speed
+        .iter()
+        .find(|(_, s)| s.health & ramp != 0)
+        .map(|(t, _)| *t)
+        .expect("the stuck accelerometer is reported");
+    assert!((7.0..8.0).contains(&first), "fallback from {first} s");
+
+    // A ground-speed sensor (radar) that drops out mid-stop.
+    let s = short_stop(&[
+        ("sensors.ground_speed", "true"),
+        (
+            "faults",
+            r#"[{ kind = "ground-speed-dropout", start_s = 7.0, end_s = 9.0 }]"#,
+        ),
+    ]);
+    let r = run(&s, &mut NullRecorder);
+    assert_keeps_braking_without_lock("ground speed drops out", &r, END_OF_STOP_LOCK_S);
+}
