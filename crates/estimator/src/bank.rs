@@ -61,6 +61,7 @@ pub struct BankConfig<T> {
     /// [ρ_lo, ρ_hi], the range of the rates a and b \[s/m\]; default
     /// [0.08, 8] (with c1 = c2 and b/a ≈ 2.2 the peak then lies between
     /// about 0.1 and 8 m/s).
+    #[cfg_attr(feature = "serde", serde(rename = "rate_range_s_per_m"))]
     pub rate_range: [T; 2],
     /// q, the ratio between neighbouring rates \[–\], > 1.01; default 1.125
     /// (40 rates over the default range, the most the grid holds).
@@ -152,9 +153,12 @@ impl<T: Real> BankConfig<T> {
 
     pub(crate) fn validate(&self, projection: &Projection<T>) -> Result<(), ConfigError> {
         let [lo, hi] = self.rate_range.map(Real::to_f64);
-        check::positive("rls.bank.rate_range[0]", lo)?;
-        check::finite("rls.bank.rate_range[1]", hi)?;
-        check::relation(hi > lo, "rls.bank.rate_range[0] < rls.bank.rate_range[1]")?;
+        check::positive("rls.bank.rate_range_s_per_m[0]", lo)?;
+        check::finite("rls.bank.rate_range_s_per_m[1]", hi)?;
+        check::relation(
+            hi > lo,
+            "rls.bank.rate_range_s_per_m[0] < rls.bank.rate_range_s_per_m[1]",
+        )?;
         let q = check::range(
             "rls.bank.rate_step",
             self.rate_step.to_f64(),
@@ -162,7 +166,7 @@ impl<T: Real> BankConfig<T> {
             |q| q > 1.01,
         )?;
         check::count(
-            "rls.bank.rate_range",
+            "rls.bank.rate_range_s_per_m",
             self.rates(),
             3,
             BANK_RATES,
@@ -221,7 +225,7 @@ impl<T: Real> BankConfig<T> {
         )?;
         check::relation(
             lo >= projection.rate_range[0].to_f64() && hi <= projection.rate_range[1].to_f64(),
-            "rls.bank.rate_range inside rls.projection.rate_range",
+            "rls.bank.rate_range_s_per_m inside rls.projection.rate_range_s_per_m",
         )?;
         Ok(())
     }

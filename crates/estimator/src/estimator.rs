@@ -28,6 +28,7 @@ pub const MAX_WINDOW: usize = 64;
 pub struct EstimatorConfig<T> {
     /// Estimation period h \[s\], > 0; default 0.016 (the paper's 16 ms). Must
     /// equal `measurement.period`.
+    #[cfg_attr(feature = "serde", serde(rename = "period_s"))]
     pub period: T,
     /// The adhesion measurement, used by [`OnlineEstimator::update_measured`].
     pub measurement: MeasurementConfig<T>,
@@ -37,11 +38,13 @@ pub struct EstimatorConfig<T> {
     pub searcher: SearcherConfig<T>,
     /// Length of the health window \[s\], > 0, at most 64 periods; default 0.5
     /// (the paper's convergence claim).
+    #[cfg_attr(feature = "serde", serde(rename = "excitation_window_s"))]
     pub excitation_window: T,
     /// Excitation threshold \[m/s\], ≥ 0: the fit is flagged as poorly
     /// excited when the accepted slips in the window span less than this;
     /// default 0.1. A proxy for persistent excitation: the four parameters
     /// are identifiable only from samples at several slips.
+    #[cfg_attr(feature = "serde", serde(rename = "min_slip_spread_m_s"))]
     pub min_slip_spread: T,
 }
 
@@ -64,22 +67,22 @@ impl<T: Real> EstimatorConfig<T> {
     /// # Errors
     /// [`ConfigError`] naming the first invalid field.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let h = check::positive("period", self.period.to_f64())?;
+        let h = check::positive("period_s", self.period.to_f64())?;
         self.measurement.validate()?;
         check::relation(
             (self.measurement.period.to_f64() - h).abs() <= 1e-9 * h,
-            "measurement.period == period",
+            "measurement.period_s == period_s",
         )?;
         self.rls.validate()?;
         self.searcher.validate()?;
         check::range(
-            "excitation_window",
+            "excitation_window_s",
             self.excitation_window.to_f64(),
             "> 0 and ≤ 64 periods",
             |w| w > 0.0 && w / h <= MAX_WINDOW as f64 + 0.5,
         )?;
         check::range(
-            "min_slip_spread",
+            "min_slip_spread_m_s",
             self.min_slip_spread.to_f64(),
             "≥ 0",
             |x| x >= 0.0,

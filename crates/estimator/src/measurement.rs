@@ -73,17 +73,23 @@ pub struct MeasurementConfig<T> {
     pub side: MeasurementSide,
     /// Cut-off frequency f_c of the derivative filter \[Hz\], ω_c = 2π f_c;
     /// default 5 Hz. Valid: > 0 and at most the Nyquist frequency 1/(2h).
+    #[cfg_attr(feature = "serde", serde(rename = "cutoff_frequency_hz"))]
     pub cutoff_frequency: T,
     /// Sample period h \[s\]; default 0.016 (the paper's 16 ms).
+    #[cfg_attr(feature = "serde", serde(rename = "period_s"))]
     pub period: T,
     /// Nominal mass m carried by the wheelset, also its normal load \[kg\];
     /// default 8000 (Table 3).
+    #[cfg_attr(feature = "serde", serde(rename = "mass_kg"))]
     pub mass: T,
     /// Nominal wheelset rotational inertia J \[kg·m²\]; default 240 (Table 3).
+    #[cfg_attr(feature = "serde", serde(rename = "inertia_kg_m2"))]
     pub inertia: T,
     /// Nominal wheel radius r \[m\]; default 0.5 (Table 3).
+    #[cfg_attr(feature = "serde", serde(rename = "radius_m"))]
     pub radius: T,
     /// Gravitational acceleration g \[m/s²\]; default 9.81.
+    #[cfg_attr(feature = "serde", serde(rename = "gravity_m_s2"))]
     pub gravity: T,
 }
 
@@ -107,17 +113,17 @@ impl<T: antislip_adhesion::Real> MeasurementConfig<T> {
     /// # Errors
     /// [`ConfigError`] naming the first invalid field.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let h = check::positive("measurement.period", self.period.to_f64())?;
+        let h = check::positive("measurement.period_s", self.period.to_f64())?;
         check::range(
-            "measurement.cutoff_frequency",
+            "measurement.cutoff_frequency_hz",
             self.cutoff_frequency.to_f64(),
             "> 0 and ≤ the Nyquist frequency 1/(2·period)",
             |f| f > 0.0 && f * h <= 0.5,
         )?;
-        check::positive("measurement.mass", self.mass.to_f64())?;
-        check::positive("measurement.inertia", self.inertia.to_f64())?;
-        check::positive("measurement.radius", self.radius.to_f64())?;
-        check::positive("measurement.gravity", self.gravity.to_f64())?;
+        check::positive("measurement.mass_kg", self.mass.to_f64())?;
+        check::positive("measurement.inertia_kg_m2", self.inertia.to_f64())?;
+        check::positive("measurement.radius_m", self.radius.to_f64())?;
+        check::positive("measurement.gravity_m_s2", self.gravity.to_f64())?;
         Ok(())
     }
 }

@@ -22,6 +22,7 @@ pub struct Projection<T> {
     /// [min, max] of c1 and of c2 \[–\]; default [1e-3, 10].
     pub coefficient_range: [T; 2],
     /// [min, max] of a and of b \[s/m\]; default [1e-3, 100].
+    #[cfg_attr(feature = "serde", serde(rename = "rate_range_s_per_m"))]
     pub rate_range: [T; 2],
     /// Minimum b/a \[–\], > 1; default 1.05 (the c2 term decays at least 5 %
     /// faster).
@@ -49,8 +50,8 @@ impl<T: Real> Projection<T> {
         check::positive("rls.projection.coefficient_range[0]", c_lo)?;
         check::finite("rls.projection.coefficient_range[1]", c_hi)?;
         let [r_lo, r_hi] = self.rate_range.map(Real::to_f64);
-        check::positive("rls.projection.rate_range[0]", r_lo)?;
-        check::finite("rls.projection.rate_range[1]", r_hi)?;
+        check::positive("rls.projection.rate_range_s_per_m[0]", r_lo)?;
+        check::finite("rls.projection.rate_range_s_per_m[1]", r_hi)?;
         let rate = check::range(
             "rls.projection.rate_ratio",
             self.rate_ratio.to_f64(),
@@ -69,7 +70,7 @@ impl<T: Real> Projection<T> {
         )?;
         check::relation(
             r_hi > r_lo * rate,
-            "rls.projection: rate_range[1] > rate_range[0]·rate_ratio",
+            "rls.projection: rate_range_s_per_m[1] > rate_range_s_per_m[0]·rate_ratio",
         )?;
         Ok(())
     }

@@ -213,6 +213,7 @@ pub struct RlsConfig<T> {
     /// Accepted slip velocities [min, max] \[m/s\]; default [0, 10] (braking,
     /// up to the search range's end). A negative minimum admits a wheel
     /// faster than the vehicle (the curve's odd extension).
+    #[cfg_attr(feature = "serde", serde(rename = "slip_range_m_s"))]
     pub slip_range: [T; 2],
     /// Accepted adhesion coefficients [min, max] \[–\]; default [−0.1, 1]
     /// (steel on steel stays below about 0.6; the negative margin admits
@@ -296,9 +297,9 @@ impl<T: Real> RlsConfig<T> {
             "rls: 4·covariance_floor < trace_bound",
         )?;
         let [s_lo, s_hi] = self.slip_range.map(Real::to_f64);
-        check::finite("rls.slip_range[0]", s_lo)?;
-        check::finite("rls.slip_range[1]", s_hi)?;
-        check::relation(s_lo < s_hi, "rls.slip_range[0] < rls.slip_range[1]")?;
+        check::finite("rls.slip_range_m_s[0]", s_lo)?;
+        check::finite("rls.slip_range_m_s[1]", s_hi)?;
+        check::relation(s_lo < s_hi, "rls.slip_range_m_s[0] < rls.slip_range_m_s[1]")?;
         let [m_lo, m_hi] = self.mu_range.map(Real::to_f64);
         check::finite("rls.mu_range[0]", m_lo)?;
         check::finite("rls.mu_range[1]", m_hi)?;

@@ -248,7 +248,7 @@ fn invalid_estimator_configs_are_refused() {
         ..EstimatorConfig::<f64>::default()
     };
     let e = OnlineEstimator::new(bad).unwrap_err().to_string();
-    assert!(e.contains("measurement.period == period"), "{e}");
+    assert!(e.contains("measurement.period_s == period_s"), "{e}");
     let bad = EstimatorConfig {
         excitation_window: 2.0,
         ..EstimatorConfig::<f64>::default()

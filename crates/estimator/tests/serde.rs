@@ -26,25 +26,25 @@ fn full_table() {
     let config = parse(
         r#"
         [estimator]
-        period = 0.016
-        excitation_window = 0.4
-        min_slip_spread = 0.2
+        period_s = 0.016
+        excitation_window_s = 0.4
+        min_slip_spread_m_s = 0.2
 
         [estimator.measurement]
         side = "body"
-        cutoff_frequency = 4.0
+        cutoff_frequency_hz = 4.0
 
         [estimator.rls]
         variant = "full"
         forgetting = 0.97
         initial = "wet-moving"
-        slip_range = [0.0, 8.0]
+        slip_range_m_s = [0.0, 8.0]
         projection = { rate_ratio = 1.3 }
 
         [estimator.searcher]
         kind = "de"
         warm_start = true
-        spread_tolerance = 1e-7
+        spread_tolerance_m_s = 1e-7
         population = 16
         "#,
     )
@@ -77,7 +77,7 @@ fn explicit_initial_and_other_searchers() {
         bank = { rate_step = 1.2, ratio_steps = [3, 5] }
         [estimator.searcher]
         kind = "brent"
-        tolerance = 1e-9
+        tolerance_m_s = 1e-9
         "#,
     )
     .unwrap();

@@ -182,8 +182,8 @@ struct Beta {
 /// The adhesion measurement (SPEC §4): filtered derivatives of the measured
 /// speeds turned into samples (v̂_s [m/s], μ̂ [–]). Keyword arguments: the
 /// fields of ``[estimator.measurement]`` (``side`` ``"wheel"``, ``"body"``
-/// or ``"ideal"``, ``cutoff_frequency`` [Hz], ``period`` [s], ``mass``
-/// [kg], ``inertia`` [kg·m²], ``radius`` [m], ``gravity`` [m/s²]).
+/// or ``"ideal"``, ``cutoff_frequency_hz``, ``period_s``, ``mass_kg``,
+/// ``inertia_kg_m2``, ``radius_m``, ``gravity_m_s2``).
 #[pyclass(module = "antislip", name = "Measurement")]
 pub(crate) struct PyMeasurement(Measurement<f64>);
 

@@ -294,6 +294,58 @@ pub(crate) fn locate(text: &str, path: &str) -> Option<(usize, usize)> {
 /// one. A file that uses an old name is refused with a message naming the
 /// new one.
 pub(crate) const RENAMED: &[(&str, &str)] = &[
+    ("estimator.period", "estimator.period_s"),
+    (
+        "estimator.excitation_window",
+        "estimator.excitation_window_s",
+    ),
+    ("estimator.min_slip_spread", "estimator.min_slip_spread_m_s"),
+    (
+        "estimator.measurement.period",
+        "estimator.measurement.period_s",
+    ),
+    (
+        "estimator.measurement.cutoff_frequency",
+        "estimator.measurement.cutoff_frequency_hz",
+    ),
+    (
+        "estimator.measurement.mass",
+        "estimator.measurement.mass_kg",
+    ),
+    (
+        "estimator.measurement.inertia",
+        "estimator.measurement.inertia_kg_m2",
+    ),
+    (
+        "estimator.measurement.radius",
+        "estimator.measurement.radius_m",
+    ),
+    (
+        "estimator.measurement.gravity",
+        "estimator.measurement.gravity_m_s2",
+    ),
+    ("estimator.rls.slip_range", "estimator.rls.slip_range_m_s"),
+    (
+        "estimator.rls.bank.rate_range",
+        "estimator.rls.bank.rate_range_s_per_m",
+    ),
+    (
+        "estimator.rls.projection.rate_range",
+        "estimator.rls.projection.rate_range_s_per_m",
+    ),
+    ("estimator.searcher.bounds", "estimator.searcher.bounds_m_s"),
+    (
+        "estimator.searcher.tolerance",
+        "estimator.searcher.tolerance_m_s",
+    ),
+    (
+        "estimator.searcher.spread_tolerance",
+        "estimator.searcher.spread_tolerance_m_s",
+    ),
+    (
+        "estimator.searcher.warm_spread",
+        "estimator.searcher.warm_spread_m_s",
+    ),
     ("controller.period", "controller.period_s"),
     ("controller.torque_max", "controller.torque_max_n_m"),
     (

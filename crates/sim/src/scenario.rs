@@ -716,10 +716,10 @@ fn resolve_defaults(raw: &mut RawScenario, document: &toml::Table) -> NominalGiv
         controller_mass: given("controller.plant.mass_kg"),
         controller_inertia: given("controller.plant.inertia_kg_m2"),
         controller_radius: given("controller.plant.radius_m"),
-        measurement_mass: given("estimator.measurement.mass"),
-        measurement_inertia: given("estimator.measurement.inertia"),
-        measurement_radius: given("estimator.measurement.radius"),
-        measurement_gravity: given("estimator.measurement.gravity"),
+        measurement_mass: given("estimator.measurement.mass_kg"),
+        measurement_inertia: given("estimator.measurement.inertia_kg_m2"),
+        measurement_radius: given("estimator.measurement.radius_m"),
+        measurement_gravity: given("estimator.measurement.gravity_m_s2"),
     };
     if let Some(vehicle) = &mut raw.vehicle
         && let Some(preset) = vehicle.preset
@@ -788,19 +788,19 @@ fn resolve_nominal_models(raw: &mut RawScenario, given: &dyn Fn(&str) -> bool) {
     }
     let period = raw.estimator.period;
     let m = &mut raw.estimator.measurement;
-    if !given("estimator.measurement.mass") {
+    if !given("estimator.measurement.mass_kg") {
         m.mass = w.mass_kg;
     }
-    if !given("estimator.measurement.inertia") {
+    if !given("estimator.measurement.inertia_kg_m2") {
         m.inertia = w.inertia_kg_m2;
     }
-    if !given("estimator.measurement.radius") {
+    if !given("estimator.measurement.radius_m") {
         m.radius = w.radius_m;
     }
-    if !given("estimator.measurement.gravity") {
+    if !given("estimator.measurement.gravity_m_s2") {
         m.gravity = w.gravity_m_s2;
     }
-    if !given("estimator.measurement.period") {
+    if !given("estimator.measurement.period_s") {
         m.period = period;
     }
 }
@@ -968,9 +968,9 @@ fn validate(
     // The estimator and controller validate their own configs.
     check(
         (raw.estimator.measurement.period - raw.estimator.period).abs() <= 1e-12,
-        "estimator.measurement.period",
+        "estimator.measurement.period_s",
         || format!(
-            "the measurement period {} s differs from the estimation period {} s: leave it out (it follows estimator.period) or make them equal",
+            "the measurement period {} s differs from the estimation period {} s: leave it out (it follows estimator.period_s) or make them equal",
             raw.estimator.measurement.period, raw.estimator.period
         ),
     )
@@ -1093,14 +1093,20 @@ fn validate_numbers(raw: &RawScenario) -> Result<(), Invalid> {
         },
     )?;
     let te = raw.estimator.period;
-    check(te.is_finite() && te >= h, "estimator.period", || {
+    check(te.is_finite() && te >= h, "estimator.period_s", || {
         format!(
             "the estimation period {te} s is shorter than the control period {h} s: make it at least {h} s"
         )
     })?;
-    check(whole_multiple(te, h).is_some(), "estimator.period", || {
-        format!("the estimation period {te} s is not a whole multiple of the control period {h} s")
-    })?;
+    check(
+        whole_multiple(te, h).is_some(),
+        "estimator.period_s",
+        || {
+            format!(
+                "the estimation period {te} s is not a whole multiple of the control period {h} s"
+            )
+        },
+    )?;
 
     let w = &raw.wheelset;
     positive("wheelset.mass_kg", w.mass_kg)?;

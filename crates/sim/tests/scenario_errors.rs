@@ -60,8 +60,8 @@ fn a_control_period_not_a_multiple_of_dt_is_refused() {
 
 #[test]
 fn an_estimation_period_shorter_than_the_control_period_is_refused() {
-    let e = error(&format!("{GOOD}\n[estimator]\nperiod = 0.0005\n"));
-    assert!(e.contains("estimator.period"), "{e}");
+    let e = error(&format!("{GOOD}\n[estimator]\nperiod_s = 0.0005\n"));
+    assert!(e.contains("estimator.period_s"), "{e}");
     assert!(e.contains("shorter than the control period"), "{e}");
 }
 

@@ -20,13 +20,13 @@ const PERIOD_TOLERANCE: f64 = 1e-6;
 ///
 /// - the control period h is `controller.period`; the reference shaper runs
 ///   at it too (`reference.period` must equal it);
-/// - the estimation period is `estimator.period` (= its
+/// - the estimation period is `estimator.period_s` (= its
 ///   `measurement.period`), a whole multiple N ≥ 1 of h: the estimator runs
 ///   on the first control period and then every N-th;
 /// - the measured slip is v − r̂·ω with r̂ = `controller.plant.radius`, the
 ///   radius of the model the controller inverts;
 /// - the weight in the feedforward F̂_a = μ(v_s; β̂)·m·g is
-///   `estimator.measurement.mass` × `estimator.measurement.gravity`: the
+///   `estimator.measurement.mass_kg` × `estimator.measurement.gravity_m_s2`: the
 ///   m·g the measurement divided the force by to make the samples μ̂, so the
 ///   feedforward inverts exactly what the estimated curve was fitted to.
 ///
@@ -51,7 +51,7 @@ const PERIOD_TOLERANCE: f64 = 1e-6;
 )]
 pub struct UnitConfig<T> {
     /// The online estimator: the adhesion measurement (SPEC §4), the RLS
-    /// (§5.1) and the optimum searcher (§5.2), run every `estimator.period`.
+    /// (§5.1) and the optimum searcher (§5.2), run every `estimator.period_s`.
     pub estimator: EstimatorConfig<T>,
     /// The reference shaper between the optimum and the controller (rate
     /// limit and low-pass), run every control period; `reference.period`
@@ -93,7 +93,7 @@ impl<T: Scalar> UnitConfig<T> {
 
     /// This configuration with the control period h \[s\] (`controller.period`,
     /// `reference.period`) and the estimation period \[s\]
-    /// (`estimator.period`, `estimator.measurement.period`) set.
+    /// (`estimator.period_s`, `estimator.measurement.period_s`) set.
     #[must_use]
     pub fn with_periods(mut self, control: T, estimation: T) -> Self {
         self.controller.period = control;
@@ -122,10 +122,10 @@ impl<T: Scalar> UnitConfig<T> {
         let reference = self.reference.period.to_f64();
         if (reference - h).abs() > PERIOD_TOLERANCE * h {
             return Err(ConfigError::Relation {
-                parameter: "reference.period",
+                parameter: "reference.period_s",
                 value: reference,
                 requirement: "equal to",
-                other: "controller.period",
+                other: "controller.period_s",
                 other_value: h,
             });
         }
@@ -134,10 +134,10 @@ impl<T: Scalar> UnitConfig<T> {
         let n = libm::round(ratio);
         if !(n >= 1.0 && n <= f64::from(u32::MAX) && (ratio - n).abs() <= PERIOD_TOLERANCE * n) {
             return Err(ConfigError::Relation {
-                parameter: "estimator.period",
+                parameter: "estimator.period_s",
                 value: estimation,
                 requirement: "a whole multiple (≥ 1) of",
-                other: "controller.period",
+                other: "controller.period_s",
                 other_value: h,
             });
         }
@@ -145,10 +145,10 @@ impl<T: Scalar> UnitConfig<T> {
         let weight = m.mass * m.gravity;
         if !Real::is_finite(weight) {
             return Err(ConfigError::Relation {
-                parameter: "estimator.measurement.gravity",
+                parameter: "estimator.measurement.gravity_m_s2",
                 value: m.gravity.to_f64(),
                 requirement: "small enough for a finite weight m·g with",
-                other: "estimator.measurement.mass",
+                other: "estimator.measurement.mass_kg",
                 other_value: m.mass.to_f64(),
             });
         }

@@ -3,7 +3,7 @@ use core::fmt;
 /// A configuration the anti-slip unit cannot run with.
 ///
 /// Names the parameter by its key path in a [`UnitConfig`](crate::UnitConfig)
-/// (`estimator.rls.forgetting`, `controller.period`, `reference.rate_limit`)
+/// (`estimator.rls.forgetting`, `controller.period_s`, `reference.rate_limit_m_s2`)
 /// and its valid range, so a user knows what to change. Returned once, by
 /// [`AntiSlipUnit::new`](crate::AntiSlipUnit::new) and
 /// [`UnitConfig::validate`](crate::UnitConfig::validate); `update` never
@@ -64,7 +64,7 @@ impl fmt::Display for ConfigError {
             Self::Controller(e) => {
                 prefixed!(f, "controller.", e, antislip_controller::ConfigError)
             }
-            Self::Reference(e) => prefixed!(f, "", e, antislip_controller::ConfigError),
+            Self::Reference(e) => prefixed!(f, "reference.", e, antislip_controller::ConfigError),
             Self::Relation {
                 parameter,
                 value,

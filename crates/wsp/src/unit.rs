@@ -20,7 +20,7 @@ use crate::{
 ///
 /// 1. the measured slip v_s = v − r̂·ω̃ (r̂ = `controller.plant.radius`);
 /// 2. on an estimation period (the first call, then every N-th, N =
-///    `estimator.period` / `controller.period`): the adhesion measurement
+///    `estimator.period_s` / `controller.period_s`): the adhesion measurement
 ///    turns the inputs into a sample (v̂_s, μ̂) — wheel or body side, fed
 ///    the applied torque or else the previous period's command; on the
 ///    ideal side the oracle's sample — and, if there is one, the estimator

@@ -16,10 +16,10 @@ fn a_partial_table_keeps_the_defaults() {
     let file: File = toml::from_str(
         r#"
         [unit.estimator]
-        period = 0.008
+        period_s = 0.008
         [unit.estimator.measurement]
         side = "body"
-        period = 0.008
+        period_s = 0.008
         [unit.reference]
         rate_limit_m_s2 = 3.0
         [unit.controller]

@@ -225,37 +225,37 @@ fn config_errors_name_the_key_and_the_range() {
         ),
         (
             |c| c.controller.period = -1e-3,
-            &["`controller.period` = -0.001", "> 0"],
+            &["`controller.period_s` = -0.001", "> 0"],
         ),
         (
             |c| c.controller.stsmc.k1 = f64::NAN,
-            &["`controller.stsmc.k1`", "finite"],
+            &["`controller.stsmc.k1_sqrt_m_per_s`", "finite"],
         ),
         (
             |c| c.reference.rate_limit = -1.0,
-            &["`reference.rate_limit` = -1", ">= 0"],
+            &["`reference.rate_limit_m_s2` = -1", ">= 0"],
         ),
         (
             |c| c.reference.period = 2e-3,
             &[
-                "`reference.period` = 0.002",
-                "equal to `controller.period` = 0.001",
+                "`reference.period_s` = 0.002",
+                "equal to `controller.period_s` = 0.001",
             ],
         ),
         (
             |c| *c = c.with_periods(1e-3, 15.5e-3),
             &[
-                "`estimator.period` = 0.0155",
-                "whole multiple (≥ 1) of `controller.period` = 0.001",
+                "`estimator.period_s` = 0.0155",
+                "whole multiple (≥ 1) of `controller.period_s` = 0.001",
             ],
         ),
         (
             |c| *c = c.with_periods(16e-3, 8e-3),
-            &["`estimator.period` = 0.008", "whole multiple"],
+            &["`estimator.period_s` = 0.008", "whole multiple"],
         ),
         (
             |c| c.estimator.measurement.period = 0.01,
-            &["measurement.period == period"],
+            &["measurement.period_s == period_s"],
         ),
     ];
     for (change, expected) in cases {
@@ -271,7 +271,7 @@ fn config_errors_name_the_key_and_the_range() {
     assert!(matches!(
         e,
         ConfigError::Relation {
-            parameter: "estimator.measurement.gravity",
+            parameter: "estimator.measurement.gravity_m_s2",
             ..
         }
     ));

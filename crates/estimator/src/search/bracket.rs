@@ -17,11 +17,13 @@ use crate::float::{Float, c};
 )]
 pub struct BracketConfig<T> {
     /// Slip range [lower, upper] \[m/s\]; default the paper's [0.01, 10] (20).
+    #[cfg_attr(feature = "serde", serde(rename = "bounds_m_s"))]
     pub bounds: [T; 2],
     /// Absolute tolerance on the slip velocity \[m/s\], > 0; default √ε of
     /// `T` (1.5e-8 for f64, 3.5e-4 for f32), the resolution of a
     /// comparison-based search near a smooth maximum. Brent adds the
     /// relative tolerance √ε·|v|.
+    #[cfg_attr(feature = "serde", serde(rename = "tolerance_m_s"))]
     pub tolerance: T,
     /// Iteration limit, ≥ 1; default 100 (golden-section needs 42 for f64's
     /// default tolerance over [0.01, 10]).
@@ -45,7 +47,7 @@ impl<T: Real> BracketConfig<T> {
     /// [`ConfigError`] naming the first invalid field.
     pub fn validate(&self) -> Result<(), ConfigError> {
         validate_bounds(self.bounds)?;
-        check::positive("searcher.tolerance", self.tolerance.to_f64())?;
+        check::positive("searcher.tolerance_m_s", self.tolerance.to_f64())?;
         check::count(
             "searcher.max_iterations",
             self.max_iterations as usize,

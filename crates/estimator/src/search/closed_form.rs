@@ -18,6 +18,7 @@ use crate::float::Float;
 pub struct ClosedFormConfig<T> {
     /// Slip range [lower, upper] \[m/s\] the peak is clamped to; default the
     /// paper's [0.01, 10] (20).
+    #[cfg_attr(feature = "serde", serde(rename = "bounds_m_s"))]
     pub bounds: [T; 2],
 }
 

@@ -37,6 +37,7 @@ pub struct DeConfig<T> {
     /// 2·F0 at G = 1 to F0·2^(e^(1−G_m)) ≈ F0 at G = G_m.
     pub f0: T,
     /// Search range [lower, upper] of v_s \[m/s\]; default [0.01, 10] (20).
+    #[cfg_attr(feature = "serde", serde(rename = "bounds_m_s"))]
     pub bounds: [T; 2],
     /// Seed of the PCG32 generator; the same seed gives the same bits on
     /// every platform. Default 2020.
@@ -48,11 +49,13 @@ pub struct DeConfig<T> {
     /// Stop early once the population's spread max − min of v_s \[m/s\] is at
     /// most this, checked after every generation; default `None` (always run
     /// G_m generations, as the paper).
+    #[cfg_attr(feature = "serde", serde(rename = "spread_tolerance_m_s"))]
     pub spread_tolerance: Option<T>,
     /// Minimum spread \[m/s\] of a warm-started population, ≥ 0; default 0.05.
     /// An early-stopped population has collapsed to `spread_tolerance`; DE
     /// cannot move a collapsed population fast, so a warm start first scales
     /// it about its best member (keeping its shape) to this spread.
+    #[cfg_attr(feature = "serde", serde(rename = "warm_spread_m_s"))]
     pub warm_spread: T,
 }
 
@@ -123,12 +126,15 @@ impl<T: Real> DeConfig<T> {
         check::positive("searcher.f0", self.f0.to_f64())?;
         validate_bounds(self.bounds)?;
         if let Some(tol) = self.spread_tolerance {
-            check::range("searcher.spread_tolerance", tol.to_f64(), "≥ 0", |x| {
-                x >= 0.0
-            })?;
+            check::range(
+                "searcher.spread_tolerance_m_s",
+                tol.to_f64(),
+                "≥ 0",
+                |x| x >= 0.0,
+            )?;
         }
         check::range(
-            "searcher.warm_spread",
+            "searcher.warm_spread_m_s",
             self.warm_spread.to_f64(),
             "≥ 0",
             |x| x >= 0.0,

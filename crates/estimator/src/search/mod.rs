@@ -175,9 +175,9 @@ pub(crate) fn paper_bounds<T: Real>() -> [T; 2] {
 
 pub(crate) fn validate_bounds<T: Real>(bounds: [T; 2]) -> Result<(), ConfigError> {
     let [lo, hi] = bounds.map(Real::to_f64);
-    check::range("searcher.bounds[0]", lo, "≥ 0", |x| x >= 0.0)?;
-    check::finite("searcher.bounds[1]", hi)?;
-    check::relation(lo < hi, "searcher.bounds[0] < searcher.bounds[1]")
+    check::range("searcher.bounds_m_s[0]", lo, "≥ 0", |x| x >= 0.0)?;
+    check::finite("searcher.bounds_m_s[1]", hi)?;
+    check::relation(lo < hi, "searcher.bounds_m_s[0] < searcher.bounds_m_s[1]")
 }
 
 /// Any searcher, dispatched by `match` (no allocation, no `dyn`).

@@ -1,0 +1,67 @@
+#!/usr/bin/env python3
+"""Prints the README's four-axle table: the metro car's 80 km/h stop on low
+adhesion (scenarios/metro-4-low-adhesion-kalman.toml) for the paper's STSMC,
+the SMC and the rule-based WSP, each given the car's speed by the Kalman
+reference-speed estimator, by the fastest-axle estimator, and ideally (the
+true speed).
+
+    cargo build --release -p antislip-cli
+    python3 scripts/vehicle-results.py [path/to/antislip]
+
+Standard library only; every number comes from `antislip run --json`.
+"""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+SCENARIO = ROOT / "scenarios" / "metro-4-low-adhesion-kalman.toml"
+LAWS = [
+    ("STSMC, implicit (paper)", ["controller.kind=\"stsmc\"", "controller.discretisation=\"implicit\""]),
+    ("SMC, implicit", ["controller.kind=\"smc\"", "controller.discretisation=\"implicit\""]),
+    ("rule-based WSP", ["controller.kind=\"rule-based\""]),
+]
+SPEEDS = [
+    ("Kalman", "kalman"),
+    ("fastest axle", "fastest-axle"),
+    ("ideal", "ideal"),
+]
+
+
+def run(cli, settings):
+    args = [cli, "run", str(SCENARIO), "--json", "--no-log"]
+    for setting in settings:
+        args += ["--set", setting]
+    out = subprocess.run(args, check=True, capture_output=True, text=True)
+    return json.loads(out.stdout)["metrics"]
+
+
+def main():
+    cli = sys.argv[1] if len(sys.argv) > 1 else str(ROOT / "target" / "release" / "antislip")
+    header = [
+        "law", "speed", "stop [m]", "extension", "utilisation",
+        "lock above cut-out [s]", "|v̂ − v| max [m/s]", "torque TV [kN·m/s]",
+    ]
+    print("| " + " | ".join(header) + " |")
+    print("|" + "---|" * len(header))
+    for law, law_settings in LAWS:
+        for speed, kind in SPEEDS:
+            m = run(cli, law_settings + [f"speed_estimator.kind=\"{kind}\""])
+            distance = m.get("stopping_distance_m")
+            extension = m.get("stopping_distance_extension")
+            cells = [
+                law, speed,
+                f"{distance:.1f}" if distance is not None else "no stop",
+                f"{100 * extension:.2f} %" if extension is not None else "–",
+                f"{m['adhesion_utilisation']:.3f}",
+                f"{m['wheel_lock_time_above_cut_out_s']:.2f}",
+                f"{m['speed_estimate_max_error_m_s']:.2f}",
+                f"{m['torque_total_variation_per_s'] / 1000:.1f}",
+            ]
+            print("| " + " | ".join(cells) + " |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
