@@ -1,6 +1,7 @@
 #![forbid(unsafe_code)]
 #![doc = include_str!("../README.md")]
 
+mod document;
 mod metrics;
 mod oracle;
 mod plant;
@@ -9,7 +10,9 @@ mod run;
 mod scenario;
 mod sensors;
 mod track;
+mod vehicle;
 
+pub use document::{KeyPath, KeySegment, Override};
 pub use metrics::{Convergence, FitError, Metrics};
 pub use plant::{Forces, Plant, PlantInput, PlantState, RunningResistance, WheelsetParams};
 pub use record::{
@@ -25,4 +28,8 @@ pub use sensors::{Actuator, ActuatorConfig, Measured, SensorConfig, Sensors};
 pub use track::{
     CURVE_RESISTANCE_COEFFICIENT, CurveSegment, Start, Surface, SurfaceModel, SurfaceSegment,
     Track, TrackState, Transition, curve_resistance,
+};
+pub use vehicle::{
+    AxleContact, AxleForces, AxleParams, Bogie, Grade, MAX_AXLES, Vehicle, VehicleError,
+    VehicleForces, VehicleInput, VehicleParams, VehiclePreset, VehicleState,
 };

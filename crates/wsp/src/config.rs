@@ -18,12 +18,12 @@ const PERIOD_TOLERANCE: f64 = 1e-6;
 /// The unit takes every number from these three tables and has none of its
 /// own:
 ///
-/// - the control period h is `controller.period`; the reference shaper runs
-///   at it too (`reference.period` must equal it);
+/// - the control period h is `controller.period_s`; the reference shaper runs
+///   at it too (`reference.period_s` must equal it);
 /// - the estimation period is `estimator.period` (= its
 ///   `measurement.period`), a whole multiple N ≥ 1 of h: the estimator runs
 ///   on the first control period and then every N-th;
-/// - the measured slip is v − r̂·ω with r̂ = `controller.plant.radius`, the
+/// - the measured slip is v − r̂·ω with r̂ = `controller.plant.radius_m`, the
 ///   radius of the model the controller inverts;
 /// - the weight in the feedforward F̂_a = μ(v_s; β̂)·m·g is
 ///   `estimator.measurement.mass` × `estimator.measurement.gravity`: the
@@ -54,11 +54,11 @@ pub struct UnitConfig<T> {
     /// (§5.1) and the optimum searcher (§5.2), run every `estimator.period`.
     pub estimator: EstimatorConfig<T>,
     /// The reference shaper between the optimum and the controller (rate
-    /// limit and low-pass), run every control period; `reference.period`
-    /// must equal `controller.period`.
+    /// limit and low-pass), run every control period; `reference.period_s`
+    /// must equal `controller.period_s`.
     pub reference: ReferenceShaperConfig<T>,
     /// The controller and the supervisor every law shares (SPEC §6); its
-    /// `period` is the unit's control period h.
+    /// `period_s` is the unit's control period h.
     pub controller: ControllerConfig<T>,
 }
 
@@ -91,8 +91,8 @@ impl<T: Scalar> UnitConfig<T> {
         self
     }
 
-    /// This configuration with the control period h \[s\] (`controller.period`,
-    /// `reference.period`) and the estimation period \[s\]
+    /// This configuration with the control period h \[s\] (`controller.period_s`,
+    /// `reference.period_s`) and the estimation period \[s\]
     /// (`estimator.period`, `estimator.measurement.period`) set.
     #[must_use]
     pub fn with_periods(mut self, control: T, estimation: T) -> Self {
@@ -122,10 +122,10 @@ impl<T: Scalar> UnitConfig<T> {
         let reference = self.reference.period.to_f64();
         if (reference - h).abs() > PERIOD_TOLERANCE * h {
             return Err(ConfigError::Relation {
-                parameter: "reference.period",
+                parameter: "reference.period_s",
                 value: reference,
                 requirement: "equal to",
-                other: "controller.period",
+                other: "controller.period_s",
                 other_value: h,
             });
         }
@@ -137,7 +137,7 @@ impl<T: Scalar> UnitConfig<T> {
                 parameter: "estimator.period",
                 value: estimation,
                 requirement: "a whole multiple (≥ 1) of",
-                other: "controller.period",
+                other: "controller.period_s",
                 other_value: h,
             });
         }

@@ -3,7 +3,8 @@ use core::fmt;
 /// A configuration the anti-slip unit cannot run with.
 ///
 /// Names the parameter by its key path in a [`UnitConfig`](crate::UnitConfig)
-/// (`estimator.rls.forgetting`, `controller.period`, `reference.rate_limit`)
+/// (`estimator.rls.forgetting`, `controller.period_s`,
+/// `reference.rate_limit_m_s2`)
 /// and its valid range, so a user knows what to change. Returned once, by
 /// [`AntiSlipUnit::new`](crate::AntiSlipUnit::new) and
 /// [`UnitConfig::validate`](crate::UnitConfig::validate); `update` never
@@ -14,8 +15,8 @@ pub enum ConfigError {
     Estimator(antislip_estimator::ConfigError),
     /// The `controller` table is invalid (its own error, keys relative to it).
     Controller(antislip_controller::ConfigError),
-    /// The `reference` table (the reference shaper) is invalid (its error
-    /// names the key with its `reference.` prefix).
+    /// The `reference` table (the reference shaper) is invalid (its own
+    /// error, keys relative to it).
     Reference(antislip_controller::ConfigError),
     /// Each table is valid but a relation between two of them fails.
     Relation {
@@ -64,7 +65,9 @@ impl fmt::Display for ConfigError {
             Self::Controller(e) => {
                 prefixed!(f, "controller.", e, antislip_controller::ConfigError)
             }
-            Self::Reference(e) => prefixed!(f, "", e, antislip_controller::ConfigError),
+            Self::Reference(e) => {
+                prefixed!(f, "reference.", e, antislip_controller::ConfigError)
+            }
             Self::Relation {
                 parameter,
                 value,

@@ -18,9 +18,9 @@ use crate::{
 ///
 /// Each call of [`update`](Self::update) is one control period. In order:
 ///
-/// 1. the measured slip v_s = v − r̂·ω̃ (r̂ = `controller.plant.radius`);
+/// 1. the measured slip v_s = v − r̂·ω̃ (r̂ = `controller.plant.radius_m`);
 /// 2. on an estimation period (the first call, then every N-th, N =
-///    `estimator.period` / `controller.period`): the adhesion measurement
+///    `estimator.period` / `controller.period_s`): the adhesion measurement
 ///    turns the inputs into a sample (v̂_s, μ̂) — wheel or body side, fed
 ///    the applied torque or else the previous period's command; on the
 ///    ideal side the oracle's sample — and, if there is one, the estimator
