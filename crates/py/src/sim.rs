@@ -4,8 +4,8 @@ use std::path::PathBuf;
 
 use antislip_sim::{
     ControllerSample, EstimatorSample, KeyPath, Override, Plant, PlantInput, PlantSample,
-    PlantState, Recorder, RunningResistance, Scenario, SensorSample, Surface, SurfaceModel,
-    TrackSample, WheelsetParams, run,
+    PlantState, Recorder, RunningResistance, Scenario, ScenarioError, SensorSample, Surface,
+    SurfaceModel, TrackSample, WheelsetParams, run,
 };
 use pyo3::exceptions::PyKeyError;
 use pyo3::prelude::*;
