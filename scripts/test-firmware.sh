@@ -1,9 +1,14 @@
 #!/usr/bin/env bash
-# The embedded proof (issue 8): builds the firmware for thumbv7em-none-eabihf,
-# runs it under qemu (mps2-an386, Cortex-M4F, -icount shift=0), and fails
-# unless every checksum it prints equals the host's, in f32 and in f64.
-# Prints the instruction counts (an emulator's, not cycles on silicon) and
-# the firmware's flash and RAM.
+# The embedded proof (issues 8 and 13): builds the firmware for
+# thumbv7em-none-eabihf, runs it under qemu (mps2-an386, Cortex-M4F,
+# -icount shift=0), and fails unless every checksum it prints equals the
+# host's, in f32 and in f64, the f64 default unit reproduces the simulator's
+# own outputs (on the host and on the MCU), the input table is what the
+# simulator records now, and the issue's instruction goals hold. Prints the
+# instruction counts (an emulator's, not cycles on silicon), writes them to
+# firmware/counts.json (one row per pipeline and precision, committed so
+# they can be compared across commits), and prints the firmware's flash and
+# RAM.
 #
 # Installs qemu-system-arm (Debian's apt) when missing; when it cannot, says
 # so loudly and skips (exit 0). Same for the thumbv7em-none-eabihf target.
@@ -51,6 +56,11 @@ step "rustfmt and clippy (-D warnings) of the firmware workspace"
 cargo fmt --all --check
 cargo clippy --release --locked -p antislip-firmware -p antislip-fw-loop -- -D warnings
 cargo clippy --release --locked -p antislip-fw-host --target "$HOST" -- -D warnings
+# The generator links the simulator; lint the generator itself (the
+# simulator is linted by the host workspace's clippy).
+cargo clippy --release --locked -p antislip-fw-gen-inputs --target "$HOST" --no-deps -- -D warnings
+step "the input table is what the simulator records now (gen-inputs --check)"
+cargo run --release --locked -q -p antislip-fw-gen-inputs --target "$HOST" -- --check
 step "build the firmware ($TARGET, release)"
 cargo build --release --locked -p antislip-firmware
 ELF=target/$TARGET/release/antislip-firmware
@@ -98,6 +108,15 @@ for p in f32 f64; do
         fail=1
     fi
 done
+for f in "$out/host.txt" "$out/qemu.txt"; do
+    line=$(grep '^simulator ' "$f" || true)
+    echo "${f##*/}: $line"
+    case "$line" in
+        *" match") ;;
+        *) echo "FAIL: the f64 default unit did not reproduce the simulator's outputs (${f##*/}; regenerate the table if the simulator changed: see firmware/README.md)" >&2
+           fail=1 ;;
+    esac
+done
 [ "$fail" = 0 ] || exit 1
 
 step "instruction counts (qemu -icount shift=0: instructions on an emulator, NOT cycles on silicon)"
@@ -111,32 +130,30 @@ awk -v budget=2688000 '
         mean[key, $4] = $8; max[key, $4] = $10
     }
     END {
-        printf "%-4s %-24s %10s %12s %12s %8s %12s %12s  %s\n", "prec", "pipeline", "rls", "search mean", "search max", "stsmc", "period mean", "period max", "max period fits 16 ms @ 168 MHz?"
+        printf "%-4s %-18s %14s %14s %14s %12s %12s  %s\n", "prec", "pipeline", "est. update", "est. max", "ctrl update", "period mean", "period max", "max period fits 16 ms @ 168 MHz?"
         for (i = 0; i < n; i++) {
             k = order[i]; split(k, a, " ")
-            s = (k, "search") in mean ? "search" : "estimator"
-            r = (k, "rls") in mean ? mean[k, "rls"] : "(incl.)"
-            fits = (max[k, "period"] + 0 <= budget) ? "yes" : "NO"
-            printf "%-4s %-24s %10s %12s %12s %8s %12s %12s  %s\n", a[1], a[2], r, mean[k, s], max[k, s], mean[k, "stsmc"], mean[k, "period"], max[k, "period"], fits
+            if ((k, "period") in mean) {
+                fits = (max[k, "period"] + 0 <= budget) ? "yes" : "NO"
+                printf "%-4s %-18s %14s %14s %14s %12s %12s  %s\n", a[1], a[2], mean[k, "estimation-update"], max[k, "estimation-update"], mean[k, "control-update"], mean[k, "period"], max[k, "period"], fits
+            } else {
+                printf "%-4s %-18s %14s %14s (one RLS bank update)\n", a[1], a[2], mean[k, "update"], max[k, "update"]
+            }
         }
     }' "$out/qemu.txt"
-echo "(period = RLS + search + 16 STSMC updates of 1 ms; budget 2 688 000 cycles; instructions per cycle on silicon vary)"
+echo "(period = the 16 unit updates of one 16 ms estimation period, the first of which runs the estimator; budget 2 688 000 cycles; instructions per cycle on silicon vary)"
 grep '^kernel' "$out/qemu.txt" | awk '{ printf "kernel %s: e^x %s (libm %s), one mu evaluation %s instructions per call (mean of %s calls)\n", $2, $6, $10, $8, $4 }'
-# The issue's two goals, enforced in f32 (the precision of a Cortex-M4F's
-# FPU). qemu's instruction counts are deterministic for a given binary, so
-# this is a budget check like a size limit, not a timing test.
-goals=$(awk '
-    $1 == "icount" && $2 == "f32" && $5 == "calls" && $4 == "period" { max[$3] = $10; mean[$3] = $8 }
-    END {
-        ok = 1
-        if (!("de-paper" in max) || !("closed-form" in max)) { print "FAIL: no f32 period counts for de-paper or closed-form"; exit 1 }
-        de = (max["de-paper"] <= 2688000)
-        cf = (max["closed-form"] < 10000)
-        printf "goal: paper-faithful period (f32: paper RLS + paper DE + 16 STSMC) within 2 688 000: %s (mean %d, max %d, %.2f of the budget)\n", (de ? "yes" : "NO"), mean["de-paper"], max["de-paper"], max["de-paper"] / 2688000
-        printf "goal: closed-form period (f32: paper RLS + closed form + 16 STSMC) under 10 000: %s (mean %d, max %d)\n", (cf ? "yes" : "NO"), mean["closed-form"], max["closed-form"]
-        if (!de || !cf) exit 1
-    }' "$out/qemu.txt") || { echo "$goals"; echo "FAIL: an instruction budget of issue 8 is exceeded (above)" >&2; exit 1; }
-echo "$goals"
+
+# One JSON row per pipeline and precision, as the firmware printed them.
+{
+    echo "["
+    grep '^count ' "$out/qemu.txt" | sed 's/^count /  /; $!s/$/,/'
+    echo "]"
+} >counts.json
+if command -v python3 >/dev/null 2>&1; then
+    python3 -c 'import json, sys; rows = json.load(open(sys.argv[1])); assert rows and all("max_instructions" in r for r in rows)' counts.json
+fi
+echo "wrote firmware/counts.json ($(grep -c '"pipeline"' counts.json) rows)"
 
 step "flash and RAM of $ELF"
 if command -v llvm-size >/dev/null 2>&1; then
@@ -164,5 +181,36 @@ echo "$sizes" | awk -v table="$table" '
     $1 == ".bss" || $1 == ".uninit" { ram += $2 }
     END { printf "flash %d bytes (of which the input table %d), static RAM %d bytes (+ stack, above)\n", flash, table, ram }'
 
+step "the instruction goals of issue 13"
+# The issue's goals, enforced in f32 (the precision of a Cortex-M4F's FPU).
+# qemu's instruction counts are deterministic for a given binary, so this
+# is a budget check like a size limit, not a timing test.
+max_of() {
+    sed -n "s/.*\"pipeline\": \"$1\", \"precision\": \"f32\".*\"max_instructions\": \([0-9]*\).*/\1/p" counts.json
+}
+mean_of() {
+    sed -n "s/.*\"pipeline\": \"$1\", \"precision\": \"f32\".*\"mean_instructions\": \([0-9]*\).*/\1/p" counts.json
+}
+default_max=$(max_of 'bank + paper DE')
+closed_max=$(max_of 'paper RLS + closed form')
+if [ -z "$default_max" ] || [ -z "$closed_max" ]; then
+    echo "FAIL: no f32 period counts for 'bank + paper DE' or 'paper RLS + closed form'" >&2
+    exit 1
+fi
+goals=0
+awk -v max="$default_max" -v mean="$(mean_of 'bank + paper DE')" 'BEGIN {
+    ok = (max <= 0.85 * 2688000)
+    printf "goal: the default unit'"'"'s worst 16 ms period (f32: bank + paper DE + 16 controller updates) <= 0.85 of 2 688 000: %s (mean %d, max %d, %.2f of the budget)\n", (ok ? "yes" : "NO"), mean, max, max / 2688000
+    exit !ok
+}' || goals=1
+awk -v max="$closed_max" -v mean="$(mean_of 'paper RLS + closed form')" 'BEGIN {
+    ok = (max <= 10000)
+    printf "goal: the closed-form period (f32: paper RLS + closed form + 16 controller updates) <= 10 000: %s (mean %d, max %d)\n", (ok ? "yes" : "NO"), mean, max
+    exit !ok
+}' || goals=1
 echo
-echo "firmware: host and qemu agree bit for bit in f32 and f64"
+echo "firmware: host and qemu agree bit for bit in f32 and f64, and the f64 default unit reproduces the simulator's outputs"
+if [ "$goals" != 0 ]; then
+    echo "FAIL: an instruction goal of issue 13 is missed (above; the counts are in firmware/counts.json)" >&2
+    exit 1
+fi

@@ -20,10 +20,10 @@ pub use faults::{DropoutMode, Fault, Faults};
 pub use metrics::{Convergence, FitError, Metrics};
 pub use plant::{Forces, Plant, PlantInput, PlantState, RunningResistance, WheelsetParams};
 pub use record::{
-    ControllerSample, EstimatorSample, MemoryRecorder, NullRecorder, PlantSample, Recorder,
-    SensorSample, TrackSample,
+    ControllerSample, EstimatorSample, MemoryRecorder, NullRecorder, OracleAnswers, PlantSample,
+    Recorder, SensorSample, TrackSample, UnitPeriod,
 };
-pub use run::{RunResult, StopReason, run, run_with_progress};
+pub use run::{RunResult, StopReason, run, run_with_progress, unit_config};
 pub use scenario::{
     AdhesionFeedforward, Demand, DemandSettings, InitialState, RawCurve, RawPolach, RawScenario,
     RawSurface, RawTrack, Scenario, ScenarioError, SimulationSettings,

@@ -2,7 +2,10 @@
 //! No file format lives here: the CLI writes MCAP through a recorder and
 //! Python fills arrays through one.
 
+use antislip_wsp::{UnitInput, UnitOutput};
 use serde::Serialize;
+
+pub use crate::oracle::OracleAnswers;
 
 /// The plant's true state and forces, every control period.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
@@ -130,9 +133,30 @@ pub struct TrackSample {
     pub curve_resistance_n: f64,
 }
 
+/// One control period of the anti-slip unit, as the simulator drove it:
+/// what the unit was given (its input and the oracle's answers) and what it
+/// returned. Replaying `input` and `oracle` through an
+/// [`antislip_wsp::AntiSlipUnit`] of the same configuration
+/// ([`crate::unit_config`]) reproduces `output` bit for bit (the firmware's
+/// input table is recorded so).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct UnitPeriod {
+    /// What the unit was given.
+    pub input: UnitInput<f64>,
+    /// What the simulator's oracle answered.
+    pub oracle: OracleAnswers,
+    /// What the unit returned.
+    pub output: UnitOutput<f64>,
+}
+
 /// Receives every sample of a run. Every method defaults to doing nothing.
 /// `t` is the simulated time [s].
 pub trait Recorder {
+    /// The anti-slip unit, every control period (not logged by the CLI: the
+    /// other streams carry what it computed).
+    fn unit(&mut self, t: f64, period: &UnitPeriod) {
+        let _ = (t, period);
+    }
     /// The plant, every control period.
     fn plant(&mut self, t: f64, sample: &PlantSample) {
         let _ = (t, sample);

@@ -11,7 +11,7 @@ use crate::metrics::{Accumulator, Convergence, FitError, Lock, Metrics};
 use crate::oracle::SimOracle;
 use crate::plant::{Plant, PlantInput, PlantState};
 use crate::record::{
-    ControllerSample, EstimatorSample, PlantSample, Recorder, SensorSample, TrackSample,
+    ControllerSample, EstimatorSample, PlantSample, Recorder, SensorSample, TrackSample, UnitPeriod,
 };
 use crate::scenario::{AdhesionFeedforward, Demand, ReferenceSource, Scenario, whole_multiple};
 use crate::sensors::{Actuator, Sensors};
@@ -224,6 +224,14 @@ impl<'a> Simulation<'a> {
                     answers: Default::default(),
                 };
                 let out = self.unit.update_with(&input, &mut oracle);
+                recorder.unit(
+                    t,
+                    &UnitPeriod {
+                        input,
+                        oracle: oracle.answers,
+                        output: out,
+                    },
+                );
                 command = out.torque_n_m;
                 let measured_slip = out.slip_velocity_m_s;
 
@@ -235,8 +243,7 @@ impl<'a> Simulation<'a> {
                     };
                     // While the measurement filter settles there is no sample:
                     // the estimate and the reference stay as they were.
-                    if let EstimationStep::Updated(sample) = out.estimation {
-                        let e = &out.estimator;
+                    if let EstimationStep::Updated { sample, output: e } = &out.estimation {
                         rejected_total = u64::from(e.rls.rejected);
                         record.has_sample = true;
                         record.sample_slip_m_s = sample.slip_velocity;
@@ -248,7 +255,7 @@ impl<'a> Simulation<'a> {
                         record.evaluations = e.search.evaluations;
                         record.healthy = e.health.is_healthy();
                     }
-                    let [c1, c2, a, b] = out.estimator.parameters;
+                    let [c1, c2, a, b] = out.parameters;
                     let estimate = out.optimum_m_s;
                     record.c1 = c1;
                     record.c2 = c2;
@@ -489,8 +496,8 @@ impl<'a> Simulation<'a> {
 }
 
 /// The anti-slip unit of `scenario`: its estimator and controller tables,
-/// and the reference shaper at the control period.
-fn unit_config(scenario: &Scenario) -> UnitConfig<f64> {
+/// and the reference shaper (`[reference]`) at the control period.
+pub fn unit_config(scenario: &Scenario) -> UnitConfig<f64> {
     let raw = &scenario.settings;
     UnitConfig {
         estimator: raw.estimator,

@@ -48,9 +48,15 @@ pub enum EstimationStep<T> {
     /// settling, an input was not finite, or (ideal side) the oracle gave
     /// none. The estimator did not run; the estimate is unchanged.
     NoSample,
-    /// The estimator ran on this sample (v̂_s \[m/s\], μ̂ \[–\]) (accepted or
-    /// rejected: see [`EstimatorOutput::rls`]).
-    Updated(Sample<T>),
+    /// The estimator ran on `sample` (accepted or rejected: see the output's
+    /// `rls.status`).
+    Updated {
+        /// The sample (v̂_s \[m/s\], μ̂ \[–\]) the estimator ran on.
+        sample: Sample<T>,
+        /// Its output this period: β̂, v̂_s*, μ̂*, health, the RLS and
+        /// search diagnostics.
+        output: EstimatorOutput<T>,
+    },
 }
 
 impl<T: Copy> EstimationStep<T> {
@@ -63,7 +69,15 @@ impl<T: Copy> EstimationStep<T> {
     /// The sample the estimator ran on this period, if it ran.
     pub fn sample(&self) -> Option<Sample<T>> {
         match *self {
-            Self::Updated(sample) => Some(sample),
+            Self::Updated { sample, .. } => Some(sample),
+            _ => None,
+        }
+    }
+
+    /// The estimator's output this period, if it ran.
+    pub fn output(&self) -> Option<&EstimatorOutput<T>> {
+        match self {
+            Self::Updated { output, .. } => Some(output),
             _ => None,
         }
     }
@@ -73,8 +87,8 @@ impl<T: Copy> EstimationStep<T> {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct UnitHealth {
-    /// The latest estimator output's health flags (excitation, covariance
-    /// bound, rejected samples).
+    /// The estimator's latest health flags (excitation, covariance bound,
+    /// rejected samples).
     pub estimator: Health,
     /// The controller fell back to a safe torque (an input was not finite or
     /// the law overflowed).
@@ -123,16 +137,15 @@ pub struct UnitOutput<T> {
     /// v̂_s* [m/s]: the estimator's latest optimum, the shaper's target
     /// (before the first sample: the exact peak of the initial curve β₀).
     pub optimum_m_s: T,
-    /// The exact peak (SPEC §3.1) of the estimated curve β̂: v_s* \[m/s\],
-    /// μ* \[–\]. Updated when the estimator runs.
+    /// β̂ = [c1 \[–\], c2 \[–\], a \[s/m\], b \[s/m\]]: the estimated curve the
+    /// feedforward read this period (before the first sample: β₀).
+    pub parameters: [T; 4],
+    /// The exact peak (SPEC §3.1) of β̂: v_s* \[m/s\], μ* \[–\]. Updated
+    /// when the estimator runs.
     pub peak: Peak<T>,
-    /// What the estimator did this period.
+    /// What the estimator did this period, with its output when it ran
+    /// (the latest is [`AntiSlipUnit::estimate`](crate::AntiSlipUnit::estimate)).
     pub estimation: EstimationStep<T>,
-    /// The estimator's latest output (this period's if
-    /// [`EstimationStep::Updated`]; before the first sample, the output of
-    /// construction: β₀, its search, `insufficient_excitation`). Its
-    /// `parameters` are the curve β̂ the feedforward reads.
-    pub estimator: EstimatorOutput<T>,
     /// The controller's diagnostics (sliding variable, law state, active
     /// limit, fallback, fail-safe, cut-out, …).
     pub controller: Diagnostics<T>,

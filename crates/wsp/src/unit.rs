@@ -121,16 +121,16 @@ impl<T: Scalar> State<T> {
         let Some(sample) = sample else {
             return EstimationStep::NoSample;
         };
-        let out = self.estimator.update(sample);
+        let output = self.estimator.update(sample);
         // β̂ is projected onto the physical set after every update, so this
         // always succeeds; otherwise the previous curve is kept.
-        if let Ok(curve) = DoubleExponential::from_array(out.parameters) {
+        if let Ok(curve) = DoubleExponential::from_array(output.parameters) {
             self.curve = curve;
             self.peak = curve.peak();
         }
-        self.optimum = out.optimal_slip;
-        self.estimate = out;
-        EstimationStep::Updated(sample)
+        self.optimum = output.optimal_slip;
+        self.estimate = output;
+        EstimationStep::Updated { sample, output }
     }
 }
 
@@ -163,6 +163,12 @@ impl<T: Scalar> AntiSlipUnit<T> {
     /// The estimated adhesion curve β̂ the feedforward reads now.
     pub fn curve(&self) -> DoubleExponential<T> {
         self.state.curve
+    }
+
+    /// The estimator's latest output (before the first sample: the output
+    /// of construction, β₀ and its search, `insufficient_excitation`).
+    pub fn estimate(&self) -> &EstimatorOutput<T> {
+        &self.state.estimate
     }
 
     /// Forgets all state (measurement filter, estimate, reference,
@@ -233,9 +239,9 @@ impl<T: Scalar> AntiSlipUnit<T> {
             reference_rate_m_s2: reference_rate,
             adhesion_force_n: adhesion_force,
             optimum_m_s: st.optimum,
+            parameters: st.curve.to_array(),
             peak: st.peak,
             estimation,
-            estimator: st.estimate,
             controller: d,
             health: UnitHealth {
                 estimator: st.estimate.health,

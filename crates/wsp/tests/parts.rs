@@ -26,6 +26,7 @@ struct Parts<T> {
     peak_mu: T,
     parameters: [T; 4],
     sample: Option<(T, T)>,
+    estimate: Option<antislip_estimator::EstimatorOutput<T>>,
     diagnostics: antislip_controller::Diagnostics<T>,
 }
 
@@ -53,6 +54,7 @@ fn replay<T: Scalar>(config: UnitConfig<T>, log: &[Period<T>]) -> Vec<Parts<T>> 
         let w = input.wheel_speed_rad_s;
         let slip = v - radius * w;
         let mut fed = None;
+        let mut estimate = None;
         if k % every == 0 {
             let sample = if ideal {
                 measurement.ideal(period.sample.slip_velocity, period.sample.mu)
@@ -69,6 +71,7 @@ fn replay<T: Scalar>(config: UnitConfig<T>, log: &[Period<T>]) -> Vec<Parts<T>> 
                 curve = estimator.rls().curve();
                 optimum = o.optimal_slip;
                 fed = Some((sample.slip_velocity, sample.mu));
+                estimate = Some(o);
             }
         }
         let (reference, rate) = shaper.update(optimum);
@@ -93,6 +96,7 @@ fn replay<T: Scalar>(config: UnitConfig<T>, log: &[Period<T>]) -> Vec<Parts<T>> 
             peak_mu: curve.peak().mu,
             parameters: curve.to_array(),
             sample: fed,
+            estimate,
             diagnostics: o.diagnostics,
         });
     }
@@ -111,8 +115,9 @@ fn unit_parts<T: Scalar>(log: &[Period<T>]) -> Vec<Parts<T>> {
                 adhesion_force: o.adhesion_force_n,
                 optimum: o.optimum_m_s,
                 peak_mu: o.peak.mu,
-                parameters: o.estimator.parameters,
+                parameters: o.parameters,
                 sample: o.estimation.sample().map(|s| (s.slip_velocity, s.mu)),
+                estimate: o.estimation.output().copied(),
                 diagnostics: o.controller,
             }
         })
@@ -141,11 +146,11 @@ fn check<T: Scalar>(config: UnitConfig<T>, what: &str) {
     // The run exercised the estimator: samples, and an estimate that moved.
     let updates = log
         .iter()
-        .filter(|p| matches!(p.output.estimation, EstimationStep::Updated(_)))
+        .filter(|p| matches!(p.output.estimation, EstimationStep::Updated { .. }))
         .count();
     assert!(updates > 100, "{what}: {updates} estimator updates");
-    let first = log[0].output.estimator.parameters;
-    let last = log[log.len() - 1].output.estimator.parameters;
+    let first = log[0].output.parameters;
+    let last = log[log.len() - 1].output.parameters;
     assert_ne!(first, last, "{what}: the estimate never moved");
 }
 

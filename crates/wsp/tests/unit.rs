@@ -81,9 +81,13 @@ fn the_estimator_runs_on_the_first_period_and_every_nth_after() {
                 due,
                 "n = {n}, k = {k}"
             );
-            assert_eq!(matches!(out.estimation, EstimationStep::Updated(_)), due);
+            assert_eq!(
+                matches!(out.estimation, EstimationStep::Updated { .. }),
+                due
+            );
+            assert_eq!(out.estimation.output().is_some(), due);
             // The RLS counts its samples: exactly one more on each due period.
-            let now = out.estimator.rls.accepted;
+            let now = unit.estimate().rls.accepted;
             assert_eq!(now, accepted + u32::from(due), "n = {n}, k = {k}");
             accepted = now;
         }

@@ -1,10 +1,14 @@
 //! The antislip control loop on a Cortex-M4F (qemu `mps2-an386`).
 //!
-//! Runs every pipeline of `antislip-fw-loop` in f32 and in f64 over the input
-//! table recorded by the simulator, prints each checksum (the host binary
-//! prints the same lines; `scripts/test-firmware.sh` compares them) and the
-//! instruction counts of each stage, measured with SysTick under
-//! `-icount shift=0`, then exits through semihosting.
+//! Runs every pipeline of `antislip-fw-loop` (the anti-slip unit of
+//! `antislip-wsp` in one configuration or another) in f32 and in f64 over
+//! the input table recorded by the simulator, prints each checksum (the
+//! host binary prints the same lines; `scripts/test-firmware.sh` compares
+//! them), whether the f64 default pipeline reproduced the simulator's own
+//! outputs, and the instruction counts of each unit update and each 16 ms
+//! period, measured with SysTick under `-icount shift=0` (also as one JSON
+//! row per pipeline, `count {…}`, which the script collects into
+//! `firmware/counts.json`), then exits through semihosting.
 //!
 //! Instruction counts come from an emulator, not cycles on silicon: qemu
 //! retires one instruction per virtual nanosecond, whatever the instruction.
@@ -13,7 +17,10 @@
 
 use core::arch::asm;
 
-use antislip_fw_loop::{Clock, Fp, Pipeline, Stat, run};
+use antislip_fw_loop::{
+    BUDGET_INSTRUCTIONS, Clock, Fp, Pipeline, Stat, bank_line, bank_update, checksum_line, run,
+    simulator_line,
+};
 use cortex_m::peripheral::SYST;
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::entry;
@@ -80,44 +87,60 @@ fn instr(ticks: u64, ratio: (u64, u64)) -> u64 {
     (ticks * ratio.0 + ratio.1 / 2) / ratio.1
 }
 
+/// One `icount` line of a stage: calls, mean, max and first, in
+/// instructions.
+fn icount(precision: &str, slug: &str, stage: &str, st: &Stat, ratio: (u64, u64)) {
+    if st.calls > 0 {
+        hprintln!(
+            "icount {} {} {} calls {} mean {} max {} first {}",
+            precision,
+            slug,
+            stage,
+            st.calls,
+            st.mean_scaled(|t| instr(t, ratio)),
+            instr(st.max, ratio),
+            instr(st.first, ratio)
+        );
+    }
+}
+
 fn report<T: Fp>(clock: &mut SysTickClock, ratio: (u64, u64)) {
     for pipeline in Pipeline::ALL {
         let s = run::<T>(pipeline, clock);
+        hprintln!("{}", checksum_line::<T>(pipeline, &s));
+        if pipeline == Pipeline::BankDePaper && T::NAME == "f64" {
+            hprintln!("{}", simulator_line(&s));
+        }
+        let slug = pipeline.slug();
+        icount(T::NAME, slug, "estimation-update", &s.estimation, ratio);
+        icount(T::NAME, slug, "control-update", &s.control, ratio);
+        icount(T::NAME, slug, "period", &s.period, ratio);
+        let mean = |st: &Stat| st.mean_scaled(|t| instr(t, ratio));
         hprintln!(
-            "checksum {} {} 0x{:016x} periods {} evaluations {} optimum {:?}",
-            T::NAME,
+            "count {{\"pipeline\": \"{}\", \"precision\": \"{}\", \"periods\": {}, \"mean_instructions\": {}, \"max_instructions\": {}, \"budget_instructions\": {}, \"estimation_update_mean_instructions\": {}, \"estimation_update_max_instructions\": {}, \"control_update_mean_instructions\": {}, \"control_update_max_instructions\": {}}}",
             pipeline.name(),
-            s.checksum,
+            T::NAME,
             s.periods,
-            s.evaluations,
-            s.last_optimum
+            mean(&s.period),
+            instr(s.period.max, ratio),
+            BUDGET_INSTRUCTIONS,
+            mean(&s.estimation),
+            instr(s.estimation.max, ratio),
+            mean(&s.control),
+            instr(s.control.max, ratio)
         );
-        let line = |stage: &str, st: &Stat| {
-            if st.calls > 0 {
-                hprintln!(
-                    "icount {} {} {} calls {} mean {} max {} first {}",
-                    T::NAME,
-                    pipeline.name(),
-                    stage,
-                    st.calls,
-                    st.mean_scaled(|t| instr(t, ratio)),
-                    instr(st.max, ratio),
-                    instr(st.first, ratio)
-                );
-            }
-        };
-        line("rls", &s.rls);
-        line(
-            if pipeline == Pipeline::Online {
-                "estimator"
-            } else {
-                "search"
-            },
-            &s.search,
-        );
-        line("stsmc", &s.control);
-        line("period", &s.period);
     }
+    let (stat, checksum) = bank_update::<T>(clock);
+    hprintln!("{}", bank_line::<T>(&stat, checksum));
+    icount(T::NAME, "bank-update", "update", &stat, ratio);
+    hprintln!(
+        "count {{\"pipeline\": \"bank update\", \"precision\": \"{}\", \"periods\": {}, \"mean_instructions\": {}, \"max_instructions\": {}, \"budget_instructions\": {}}}",
+        T::NAME,
+        stat.calls,
+        stat.mean_scaled(|t| instr(t, ratio)),
+        instr(stat.max, ratio),
+        BUDGET_INSTRUCTIONS
+    );
 }
 
 /// Instructions per call of e^x and of μ (means over `calls` calls).
@@ -175,11 +198,12 @@ fn sizes<T: Fp>() {
     use antislip_fw_loop::parts::*;
     use core::mem::size_of;
     hprintln!(
-        "state {} rls {} searcher {} online-estimator {} controller {} bytes",
+        "state {} unit {} (of which online-estimator {}: rls {}, searcher {}; controller {}) bytes",
         T::NAME,
+        size_of::<AntiSlipUnit<T>>(),
+        size_of::<OnlineEstimator<T>>(),
         size_of::<Rls<T>>(),
         size_of::<Searcher<T>>(),
-        size_of::<OnlineEstimator<T>>(),
         size_of::<Controller<T>>()
     );
 }

@@ -1,21 +1,21 @@
 //! Prints the checksum lines the firmware prints, computed on the host by the
-//! same generic loop over the same table (`antislip-fw-loop`).
+//! same generic loop over the same table (`antislip-fw-loop`), and whether
+//! the f64 default pipeline reproduced the simulator's own outputs.
 
-use antislip_fw_loop::{Fp, NoClock, Pipeline, run};
+use antislip_fw_loop::{
+    Fp, NoClock, Pipeline, bank_line, bank_update, checksum_line, run, simulator_line,
+};
 
 fn report<T: Fp>() {
     for pipeline in Pipeline::ALL {
         let s = run::<T>(pipeline, &mut NoClock);
-        println!(
-            "checksum {} {} 0x{:016x} periods {} evaluations {} optimum {:?}",
-            T::NAME,
-            pipeline.name(),
-            s.checksum,
-            s.periods,
-            s.evaluations,
-            s.last_optimum
-        );
+        println!("{}", checksum_line::<T>(pipeline, &s));
+        if pipeline == Pipeline::BankDePaper && T::NAME == "f64" {
+            println!("{}", simulator_line(&s));
+        }
     }
+    let (stat, checksum) = bank_update::<T>(&mut NoClock);
+    println!("{}", bank_line::<T>(&stat, checksum));
 }
 
 fn main() {

@@ -1,35 +1,47 @@
 //! The control loop of the firmware, shared with the host so that both run
-//! the same generic code over the same input table (`inputs.rs`, recorded by
-//! the simulator) and fold every output's bits into FNV-1a checksums.
+//! the same generic code over the same input table and fold every output's
+//! bits into FNV-1a checksums.
 //!
-//! One *pipeline* walks the table: every 16 ms estimation period one RLS
-//! update on the period's sample, one search of the updated curve, then the
-//! period's 16 STSMC updates (1 ms each) tracking the found optimum. Each
-//! stage is timed with a caller-supplied [`Clock`] (SysTick on the target, a
-//! zero clock on the host).
+//! What runs is the anti-slip unit (`antislip-wsp`), the code the simulator
+//! runs, fed what the simulator fed it on paper scenario A: every control
+//! period's input (wheel speed, vehicle speed, demand, resistance) and, on
+//! estimation periods, the oracle's ideal sample (`inputs.rs`, recorded by
+//! `tools/gen-inputs` through the simulator's own code path). One
+//! *pipeline* is one unit configuration walking the table: 16 unit updates
+//! of 1 ms per 16 ms estimation period, the first of which runs the
+//! estimator inside. Each update is timed with a caller-supplied [`Clock`]
+//! (SysTick on the target, a zero clock on the host).
+//!
+//! The table also holds the checksum of the simulator's own unit outputs
+//! over the first [`inputs::SIMULATOR_PERIODS`] estimation periods: the f64
+//! default pipeline must reproduce it ([`Summary::simulator_checksum`]), so
+//! a match on the MCU proves that it computes exactly what the simulator
+//! computed.
 #![no_std]
 #![forbid(unsafe_code)]
 
+#[rustfmt::skip]
 pub mod inputs;
 
 /// The parts the loop runs, re-exported for the firmware's size report.
 pub mod parts {
     pub use antislip_controller::Controller;
     pub use antislip_estimator::{OnlineEstimator, Rls, Searcher};
+    pub use antislip_wsp::AntiSlipUnit;
 }
 
 use antislip_adhesion::{AdhesionCurve, Real};
-use antislip_controller::{Controller, ControllerConfig, ControllerInput};
+use antislip_controller::{ActiveLimit, FallbackCause, RuleState};
 use antislip_estimator::{
-    BracketConfig, ClosedFormConfig, DeConfig, EstimatorConfig, OnlineEstimator, OptimumSearch,
-    Rls, RlsConfig, RlsVariant, Sample, Searcher, SearcherConfig,
+    BracketConfig, ClosedFormConfig, DeConfig, Rejection, Rls, RlsConfig, RlsVariant, Sample,
+    SearcherConfig, UpdateStatus,
+};
+use antislip_wsp::{
+    AntiSlipUnit, EstimationStep, MeasurementSide, Oracle, UnitConfig, UnitInput, UnitOutput,
 };
 
-/// Standard gravity [m/s²], for F̂_a = μ(v_s; β̂)·m·g.
-const G: f64 = 9.81;
-
 /// The precisions the loop runs in: `f32` and `f64`.
-pub trait Fp: antislip_estimator::Float + num_traits::Float {
+pub trait Fp: antislip_wsp::Scalar {
     /// `"f32"` or `"f64"`.
     const NAME: &'static str;
     /// The IEEE bits, zero-extended.
@@ -83,6 +95,129 @@ impl Fnv {
     pub fn float<T: Fp>(&mut self, x: T) {
         self.word(x.bits());
     }
+    /// Folds a flag.
+    pub fn flag(&mut self, b: bool) {
+        self.word(u64::from(b));
+    }
+}
+
+/// Folds every output of one unit period into `fnv`, in a fixed order:
+/// the torque, the measured slip, the reference's target, value and rate,
+/// F̂_a, the optimum and the exact peak, β̂, what the estimator did (and,
+/// when it ran, its whole output: β̂, v̂_s*, μ̂*, health, RLS diagnostics,
+/// search result), every controller diagnostic and the health flags. One flipped bit anywhere changes the checksum.
+pub fn fold<T: Fp>(fnv: &mut Fnv, out: &UnitOutput<T>) {
+    for x in [
+        out.torque_n_m,
+        out.slip_velocity_m_s,
+        out.target_m_s,
+        out.reference_m_s,
+        out.reference_rate_m_s2,
+        out.adhesion_force_n,
+        out.optimum_m_s,
+        out.peak.slip_velocity,
+        out.peak.mu,
+    ] {
+        fnv.float(x);
+    }
+    for p in out.parameters {
+        fnv.float(p);
+    }
+    match &out.estimation {
+        EstimationStep::Skipped => fnv.word(0),
+        EstimationStep::NoSample => fnv.word(1),
+        EstimationStep::Updated { sample, .. } => {
+            fnv.word(2);
+            fnv.float(sample.slip_velocity);
+            fnv.float(sample.mu);
+        }
+    }
+    if let Some(e) = out.estimation.output() {
+        for p in e.parameters {
+            fnv.float(p);
+        }
+        fnv.float(e.optimal_slip);
+        fnv.float(e.peak_mu);
+        fnv.flag(e.health.insufficient_excitation);
+        fnv.flag(e.health.covariance_at_bound);
+        fnv.word(u64::from(e.health.rejected_samples));
+        let r = &e.rls;
+        fnv.word(match r.status {
+            UpdateStatus::Accepted => 0,
+            UpdateStatus::NoSample => 1,
+            UpdateStatus::Rejected(why) => {
+                2 + match why {
+                    Rejection::NotFinite => 0,
+                    Rejection::SlipOutOfRange => 1,
+                    Rejection::MuOutOfRange => 2,
+                    Rejection::PriorErrorTooLarge => 3,
+                    Rejection::Numerical => 4,
+                }
+            }
+        });
+        fnv.float(r.prior_error);
+        fnv.float(r.gain_norm);
+        fnv.float(r.covariance_trace);
+        fnv.flag(r.covariance_clipped);
+        fnv.flag(r.projected);
+        fnv.flag(r.change_detected);
+        fnv.word(u64::from(r.accepted));
+        fnv.word(u64::from(r.rejected));
+        let s = &e.search;
+        fnv.float(s.slip_velocity);
+        fnv.float(s.mu);
+        fnv.word(u64::from(s.evaluations));
+        fnv.word(u64::from(s.iterations));
+        fnv.flag(s.converged);
+        fnv.float(s.spread);
+    }
+    let d = &out.controller;
+    for x in [
+        d.sliding_variable,
+        d.reference,
+        d.desired_rate,
+        d.switching_term,
+        d.disturbance_estimate,
+        d.controller_torque,
+        d.demand_torque,
+        d.commanded_torque,
+        d.release_time,
+        d.wheel_deceleration,
+    ] {
+        fnv.float(x);
+    }
+    fnv.flag(d.reference_limited);
+    fnv.flag(d.cut_out);
+    fnv.word(match d.limit {
+        ActiveLimit::None => 0,
+        ActiveLimit::Demand => 1,
+        ActiveLimit::Upper => 2,
+        ActiveLimit::Lower => 3,
+    });
+    fnv.flag(d.fallback);
+    fnv.word(match d.fallback_cause {
+        None => 0,
+        Some(FallbackCause::SlipVelocity) => 1,
+        Some(FallbackCause::Reference) => 2,
+        Some(FallbackCause::ReferenceRate) => 3,
+        Some(FallbackCause::AdhesionForce) => 4,
+        Some(FallbackCause::ResistanceForce) => 5,
+        Some(FallbackCause::DemandTorque) => 6,
+        Some(FallbackCause::VehicleSpeed) => 7,
+        Some(FallbackCause::WheelSpeed) => 8,
+        Some(FallbackCause::Overflow) => 9,
+    });
+    fnv.flag(d.failsafe);
+    fnv.word(match d.rule_state {
+        None => 0,
+        Some(RuleState::Apply) => 1,
+        Some(RuleState::Hold) => 2,
+        Some(RuleState::Release) => 3,
+    });
+    let h = &out.health;
+    fnv.flag(h.fallback);
+    fnv.flag(h.failsafe);
+    fnv.flag(h.cut_out);
 }
 
 /// A monotonic tick counter.
@@ -134,114 +269,235 @@ impl Stat {
 /// What one pipeline produced.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Summary {
-    /// FNV-1a of every output's bits, in order.
+    /// FNV-1a of every output's bits, in order ([`fold`]).
     pub checksum: u64,
+    /// The checksum after the first [`inputs::SIMULATOR_PERIODS`]
+    /// estimation periods, when the pipeline ran that many.
+    pub simulator_checksum: Option<u64>,
     /// Estimation periods run.
     pub periods: usize,
     /// Searcher evaluations of μ, summed.
     pub evaluations: u64,
-    /// One RLS update.
-    pub rls: Stat,
-    /// One search.
-    pub search: Stat,
-    /// One STSMC update (1 ms).
+    /// One unit update that ran the estimator (the first of each period).
+    pub estimation: Stat,
+    /// One unit update that did not (the other 15 of each period).
     pub control: Stat,
-    /// One whole estimation period: RLS + search + 16 STSMC updates (the
-    /// sum of the timed stages of the period; the table reads, the F̂_a
-    /// evaluation and the checksum folding between them are not counted).
+    /// One whole 16 ms estimation period: its 16 unit updates (the table
+    /// reads and the checksum folding between them are not counted).
     pub period: Stat,
     /// The last period's estimated optimal slip [m/s], as f64.
     pub last_optimum: f64,
 }
 
-/// The pipelines, by name. All but [`Pipeline::ClosedFormBank`] and
-/// [`Pipeline::Online`] use the paper's extended RLS of all four parameters
-/// ([`RlsVariant::Full`]); those two use the crate's default RLS.
+/// The pipelines: unit configurations, by their estimator. "bank" is the
+/// estimator's default RLS ([`RlsVariant::Bank`]), "paper RLS" the paper's
+/// extended RLS of all four parameters ([`RlsVariant::Full`]). Every
+/// pipeline is otherwise the default unit with the ideal measurement side
+/// (the samples come from the table), as the simulator ran scenario A.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Pipeline {
-    /// RLS + closed-form peak.
-    ClosedForm,
-    /// The default RLS (`RlsConfig::default()`) + closed-form peak.
-    ClosedFormBank,
-    /// RLS + golden-section search.
-    Golden,
-    /// RLS + Brent.
-    Brent,
-    /// RLS + the paper's DE (Table 2: 50 members, 300 generations).
-    DePaper,
-    /// RLS + warm-started DE (`DeConfig::fast()`).
-    DeWarm,
-    /// The user-facing `OnlineEstimator` (RLS, warm DE, health) + STSMC.
-    Online,
+    /// The default unit: bank + the paper's DE (Table 2: 50 × 300). What
+    /// the simulator runs on scenario A.
+    BankDePaper,
+    /// Bank + warm-started DE (`DeConfig::fast()`).
+    BankDeWarm,
+    /// Bank + closed-form peak.
+    BankClosedForm,
+    /// Paper RLS + the paper's DE.
+    PaperDePaper,
+    /// Paper RLS + warm-started DE.
+    PaperDeWarm,
+    /// Paper RLS + closed-form peak.
+    PaperClosedForm,
+    /// Paper RLS + golden-section search.
+    PaperGolden,
+    /// Paper RLS + Brent.
+    PaperBrent,
 }
 
 impl Pipeline {
     /// Every pipeline, in report order.
-    pub const ALL: [Pipeline; 7] = [
-        Pipeline::ClosedForm,
-        Pipeline::ClosedFormBank,
-        Pipeline::Golden,
-        Pipeline::Brent,
-        Pipeline::DePaper,
-        Pipeline::DeWarm,
-        Pipeline::Online,
+    pub const ALL: [Pipeline; 8] = [
+        Pipeline::BankDePaper,
+        Pipeline::BankDeWarm,
+        Pipeline::BankClosedForm,
+        Pipeline::PaperDePaper,
+        Pipeline::PaperDeWarm,
+        Pipeline::PaperClosedForm,
+        Pipeline::PaperGolden,
+        Pipeline::PaperBrent,
     ];
 
-    /// The report name.
+    /// The report name (in `counts.json`).
     pub const fn name(self) -> &'static str {
         match self {
-            Pipeline::ClosedForm => "closed-form",
-            Pipeline::ClosedFormBank => "closed-form-default-rls",
-            Pipeline::Golden => "golden",
-            Pipeline::Brent => "brent",
-            Pipeline::DePaper => "de-paper",
-            Pipeline::DeWarm => "de-warm",
-            Pipeline::Online => "online-de-warm",
+            Pipeline::BankDePaper => "bank + paper DE",
+            Pipeline::BankDeWarm => "bank + warm DE",
+            Pipeline::BankClosedForm => "bank + closed form",
+            Pipeline::PaperDePaper => "paper RLS + paper DE",
+            Pipeline::PaperDeWarm => "paper RLS + warm DE",
+            Pipeline::PaperClosedForm => "paper RLS + closed form",
+            Pipeline::PaperGolden => "paper RLS + golden section",
+            Pipeline::PaperBrent => "paper RLS + Brent",
         }
     }
 
-    /// Estimation periods this pipeline runs: the whole table (375 periods,
-    /// 6 s), except the DE pipelines, which run the first
-    /// [`DE_PAPER_PERIODS`] or [`DE_WARM_PERIODS`] periods to keep the
-    /// emulated run short.
-    pub fn periods(self) -> usize {
-        let n = match self {
-            Pipeline::DePaper => DE_PAPER_PERIODS,
-            Pipeline::DeWarm | Pipeline::Online => DE_WARM_PERIODS,
-            _ => inputs::SAMPLES.len(),
-        };
-        n.min(inputs::SAMPLES.len())
+    /// The name without spaces (in the checksum lines).
+    pub const fn slug(self) -> &'static str {
+        match self {
+            Pipeline::BankDePaper => "bank-de-paper",
+            Pipeline::BankDeWarm => "bank-de-warm",
+            Pipeline::BankClosedForm => "bank-closed-form",
+            Pipeline::PaperDePaper => "paper-de-paper",
+            Pipeline::PaperDeWarm => "paper-de-warm",
+            Pipeline::PaperClosedForm => "paper-closed-form",
+            Pipeline::PaperGolden => "paper-golden",
+            Pipeline::PaperBrent => "paper-brent",
+        }
     }
 
-    fn rls<T: Fp>(self) -> RlsConfig<T> {
+    /// Estimation periods this pipeline runs in precision `T`: the whole
+    /// table (375 periods, 6 s), except in f64 the paper's DE (the first
+    /// [`inputs::SIMULATOR_PERIODS`], 0.38 s: 92 M instructions a period)
+    /// and the warm DE (the first 125, 2 s: the dry segment), to keep the
+    /// emulated run short.
+    pub fn periods<T: Fp>(self) -> usize {
+        let all = inputs::SAMPLES.len();
+        if T::NAME == "f32" {
+            return all;
+        }
         match self {
-            Pipeline::ClosedFormBank | Pipeline::Online => RlsConfig::default(),
+            Pipeline::BankDePaper | Pipeline::PaperDePaper => inputs::SIMULATOR_PERIODS.min(all),
+            Pipeline::BankDeWarm | Pipeline::PaperDeWarm => 125.min(all),
+            _ => all,
+        }
+    }
+
+    /// The unit's configuration.
+    pub fn config<T: Fp>(self) -> UnitConfig<T> {
+        let mut config = UnitConfig::<T>::default();
+        config.estimator.measurement.side = MeasurementSide::Ideal;
+        config.estimator.rls = match self {
+            Pipeline::BankDePaper | Pipeline::BankDeWarm | Pipeline::BankClosedForm => {
+                RlsConfig::default()
+            }
             _ => RlsConfig {
                 variant: RlsVariant::Full,
                 ..RlsConfig::default()
             },
-        }
-    }
-
-    fn searcher<T: Fp>(self) -> SearcherConfig<T> {
-        match self {
-            Pipeline::ClosedForm | Pipeline::ClosedFormBank => {
-                SearcherConfig::ClosedForm(ClosedFormConfig::default())
+        };
+        config.estimator.searcher = match self {
+            Pipeline::BankDePaper | Pipeline::PaperDePaper => {
+                SearcherConfig::DifferentialEvolution(DeConfig::paper())
             }
-            Pipeline::Golden => SearcherConfig::GoldenSection(BracketConfig::default()),
-            Pipeline::Brent => SearcherConfig::Brent(BracketConfig::default()),
-            Pipeline::DePaper => SearcherConfig::DifferentialEvolution(DeConfig::paper()),
-            Pipeline::DeWarm | Pipeline::Online => {
+            Pipeline::BankDeWarm | Pipeline::PaperDeWarm => {
                 SearcherConfig::DifferentialEvolution(DeConfig::fast())
             }
-        }
+            Pipeline::BankClosedForm | Pipeline::PaperClosedForm => {
+                SearcherConfig::ClosedForm(ClosedFormConfig::default())
+            }
+            Pipeline::PaperGolden => SearcherConfig::GoldenSection(BracketConfig::default()),
+            Pipeline::PaperBrent => SearcherConfig::Brent(BracketConfig::default()),
+        };
+        config
     }
 }
 
-/// Periods the paper's DE pipeline runs (0.38 s).
-pub const DE_PAPER_PERIODS: usize = 24;
-/// Periods the warm-started DE pipelines run (2 s: the dry segment).
-pub const DE_WARM_PERIODS: usize = 125;
+/// The budget of one 16 ms estimation period on a 168 MHz Cortex-M4F
+/// (an STM32F4-class MCU): 2 688 000 cycles.
+pub const BUDGET_INSTRUCTIONS: u64 = 2_688_000;
+
+/// The line the host and the firmware both print for one pipeline:
+/// `checksum <precision> <slug> 0x… periods … evaluations … optimum …`.
+pub struct ChecksumLine<'a> {
+    precision: &'static str,
+    slug: &'static str,
+    summary: &'a Summary,
+}
+
+/// The checksum line of `pipeline`'s `summary` in precision `T`.
+pub fn checksum_line<T: Fp>(pipeline: Pipeline, summary: &Summary) -> ChecksumLine<'_> {
+    ChecksumLine {
+        precision: T::NAME,
+        slug: pipeline.slug(),
+        summary,
+    }
+}
+
+impl core::fmt::Display for ChecksumLine<'_> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let s = self.summary;
+        write!(
+            f,
+            "checksum {} {} 0x{:016x} periods {} evaluations {} optimum {:?}",
+            self.precision, self.slug, s.checksum, s.periods, s.evaluations, s.last_optimum
+        )
+    }
+}
+
+/// The line that says whether the f64 default pipeline reproduced the
+/// simulator's own outputs: `simulator f64 bank-de-paper periods 24 table
+/// 0x… unit 0x… match` (or `MISMATCH`).
+pub struct SimulatorLine(Option<u64>);
+
+/// The simulator line of the f64 default pipeline's `summary`.
+pub fn simulator_line(summary: &Summary) -> SimulatorLine {
+    SimulatorLine(summary.simulator_checksum)
+}
+
+impl core::fmt::Display for SimulatorLine {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let unit = self.0.unwrap_or(0);
+        write!(
+            f,
+            "simulator f64 {} periods {} table 0x{:016x} unit 0x{unit:016x} {}",
+            Pipeline::BankDePaper.slug(),
+            inputs::SIMULATOR_PERIODS,
+            inputs::SIMULATOR_CHECKSUM,
+            if self.0 == Some(inputs::SIMULATOR_CHECKSUM) {
+                "match"
+            } else {
+                "MISMATCH"
+            }
+        )
+    }
+}
+
+/// The line of the RLS bank's checksum: `checksum <precision> bank-update
+/// 0x… periods …`.
+pub struct BankLine {
+    precision: &'static str,
+    checksum: u64,
+    periods: u64,
+}
+
+/// The bank line of [`bank_update`]'s result in precision `T`.
+pub fn bank_line<T: Fp>(stat: &Stat, checksum: u64) -> BankLine {
+    BankLine {
+        precision: T::NAME,
+        checksum,
+        periods: stat.calls,
+    }
+}
+
+impl core::fmt::Display for BankLine {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(
+            f,
+            "checksum {} bank-update 0x{:016x} periods {}",
+            self.precision, self.checksum, self.periods
+        )
+    }
+}
+
+/// The recorded oracle: the table's ideal sample on an estimation period.
+struct Table<T>(Option<Sample<T>>);
+
+impl<T: Copy> Oracle<T> for Table<T> {
+    fn ideal_sample(&mut self) -> Option<Sample<T>> {
+        self.0
+    }
+}
 
 fn t<T: Fp>(x: f64) -> T {
     <T as Real>::from_f64(x)
@@ -250,118 +506,77 @@ fn t<T: Fp>(x: f64) -> T {
 /// Runs `pipeline` in precision `T` over the input table.
 ///
 /// # Panics
-/// If a default configuration fails validation (it does not).
+/// If a pipeline's configuration fails validation (none does).
 pub fn run<T: Fp>(pipeline: Pipeline, clock: &mut impl Clock) -> Summary {
-    let periods = pipeline.periods();
-    let searcher_config = pipeline.searcher::<T>();
-    let controller_config = ControllerConfig::<T>::default();
-    let weight = controller_config.plant.mass * t::<T>(G);
-    let mut controller = Controller::new(controller_config).expect("controller config");
+    let periods = pipeline.periods::<T>();
+    let mut unit = AntiSlipUnit::new(pipeline.config::<T>()).expect("unit config");
+    assert_eq!(unit.estimation_every() as usize, inputs::EVERY);
     let mut fnv = Fnv::default();
     let mut sum = Summary {
         periods,
         ..Summary::default()
     };
-
-    enum Estimation<T: Fp> {
-        Parts(Rls<T>, Searcher<T>),
-        Online(OnlineEstimator<T>),
-    }
-    let mut estimation = match pipeline {
-        Pipeline::Online => Estimation::Online(
-            OnlineEstimator::new(EstimatorConfig {
-                searcher: searcher_config,
-                rls: pipeline.rls(),
-                ..EstimatorConfig::default()
-            })
-            .expect("estimator config"),
-        ),
-        _ => Estimation::Parts(
-            Rls::new(pipeline.rls()).expect("rls config"),
-            Searcher::new(&searcher_config).expect("searcher config"),
-        ),
-    };
-
     for (i, s) in inputs::SAMPLES[..periods].iter().enumerate() {
-        let sample = Sample::new(t::<T>(s[0]), t::<T>(s[1]));
+        let rows = &inputs::CONTROL[i * inputs::EVERY..(i + 1) * inputs::EVERY];
         let mut period_ticks = 0;
-        let (curve, reference) = match &mut estimation {
-            Estimation::Parts(rls, searcher) => {
-                let t0 = clock.now();
-                let d = rls.update(sample);
-                let t1 = clock.now();
-                let curve = rls.curve();
-                let r = searcher.search(&curve);
-                let t2 = clock.now();
-                sum.rls.add(t1 - t0);
-                sum.search.add(t2 - t1);
-                period_ticks += t2 - t0;
-                fnv.word(u64::from(d.status.is_accepted()));
-                fnv.float(d.prior_error);
-                fnv.float(d.gain_norm);
-                fnv.float(d.covariance_trace);
-                for p in rls.parameters() {
-                    fnv.float(p);
-                }
-                fnv.float(r.slip_velocity);
-                fnv.float(r.mu);
-                fnv.word(u64::from(r.evaluations));
-                fnv.word(u64::from(r.iterations));
-                fnv.float(r.spread);
-                sum.evaluations += u64::from(r.evaluations);
-                (curve, r.slip_velocity)
-            }
-            Estimation::Online(est) => {
-                let t0 = clock.now();
-                let o = est.update(sample);
-                let t1 = clock.now();
-                sum.search.add(t1 - t0);
-                period_ticks += t1 - t0;
-                for p in o.parameters {
-                    fnv.float(p);
-                }
-                fnv.float(o.optimal_slip);
-                fnv.float(o.peak_mu);
-                fnv.word(u64::from(o.health.insufficient_excitation));
-                fnv.word(u64::from(o.health.covariance_at_bound));
-                fnv.word(u64::from(o.health.rejected_samples));
-                fnv.float(o.rls.prior_error);
-                fnv.float(o.rls.covariance_trace);
-                sum.evaluations += u64::from(o.search.evaluations);
-                (est.rls().curve(), o.optimal_slip)
-            }
-        };
-        sum.last_optimum = Real::to_f64(reference);
-        for row in &inputs::CONTROL[i * inputs::EVERY..(i + 1) * inputs::EVERY] {
-            let slip = t::<T>(row[0]);
-            let input = ControllerInput {
-                slip_velocity: slip,
-                reference,
-                reference_rate: t::<T>(0.0),
-                adhesion_force: curve.mu(slip) * weight,
-                resistance_force: t::<T>(row[3]),
-                demand_torque: t::<T>(row[4]),
-                vehicle_speed: t::<T>(row[1]),
-                wheel_speed: t::<T>(row[2]),
+        for (j, row) in rows.iter().enumerate() {
+            let input = UnitInput {
+                wheel_speed_rad_s: t::<T>(row[0]),
+                vehicle_speed_m_s: t::<T>(row[1]),
+                demand_torque_n_m: t::<T>(row[2]),
+                applied_torque_n_m: None,
+                resistance_force_n: t::<T>(row[3]),
             };
+            let mut oracle = Table((j == 0).then(|| Sample::new(t::<T>(s[0]), t::<T>(s[1]))));
             let t0 = clock.now();
-            let out = controller.update(&input);
+            let out = unit.update_with(&input, &mut oracle);
             let t1 = clock.now();
-            sum.control.add(t1 - t0);
+            if out.estimation.is_estimation_period() {
+                sum.estimation.add(t1 - t0);
+                if let Some(e) = out.estimation.output() {
+                    sum.evaluations += u64::from(e.search.evaluations);
+                }
+            } else {
+                sum.control.add(t1 - t0);
+            }
             period_ticks += t1 - t0;
-            let d = out.diagnostics;
-            fnv.float(out.torque);
-            fnv.float(d.sliding_variable);
-            fnv.float(d.desired_rate);
-            fnv.float(d.switching_term);
-            fnv.float(d.controller_torque);
-            fnv.word(d.limit as u64);
-            fnv.word(u64::from(d.fallback));
+            fold(&mut fnv, &out);
+            sum.last_optimum = Real::to_f64(out.optimum_m_s);
         }
         sum.period.add(period_ticks);
+        if i + 1 == inputs::SIMULATOR_PERIODS {
+            sum.simulator_checksum = Some(fnv.0);
+        }
     }
     sum.checksum = fnv.0;
     sum
+}
+
+/// One RLS bank update ([`RlsConfig::default`]) per estimation period over
+/// the table's samples, each timed, its diagnostics and β folded into a
+/// checksum: the bank's cost on its own.
+///
+/// # Panics
+/// If the default RLS configuration fails validation (it does not).
+pub fn bank_update<T: Fp>(clock: &mut impl Clock) -> (Stat, u64) {
+    let mut rls = Rls::new(RlsConfig::<T>::default()).expect("rls config");
+    let mut stat = Stat::default();
+    let mut fnv = Fnv::default();
+    for s in &inputs::SAMPLES {
+        let sample = Sample::new(t::<T>(s[0]), t::<T>(s[1]));
+        let t0 = clock.now();
+        let d = rls.update(sample);
+        let t1 = clock.now();
+        stat.add(t1 - t0);
+        fnv.flag(d.status.is_accepted());
+        fnv.float(d.prior_error);
+        fnv.float(d.gain_norm);
+        fnv.float(d.covariance_trace);
+        for p in rls.parameters() {
+            fnv.float(p);
+        }
+    }
+    (stat, fnv.0)
 }
 
 /// Timing of the searchers' kernels: `calls` calls of e^x and `calls`

@@ -20,6 +20,12 @@ Components, for a loop of your own::
     rls = antislip.Rls(forgetting=0.98)
     rls.update(slip_velocity=1.0, mu=0.28)
 
+The whole anti-slip unit of one axle, every control period (1 ms)::
+
+    unit = antislip.AntiSlipUnit(controller={"kind": "stsmc"})
+    out = unit.update(wheel_speed_rad_s=39.0, vehicle_speed_m_s=20.0)
+    out["torque_n_m"]                    # the brake command [N·m]
+
 Units are SI throughout: slip and speeds in m/s, wheel speed in rad/s,
 torques in N·m, forces in N, times in s; μ is dimensionless.
 """
@@ -27,6 +33,7 @@ torques in N·m, forces in N, times in s; μ is dimensionless.
 from antislip._mcap import read_mcap, read_mcap_metadata
 from antislip._native import (
     STREAMS,
+    AntiSlipUnit,
     Controller,
     DoubleExponential,
     Measurement,
@@ -60,6 +67,7 @@ from antislip.errors import (
 
 __all__ = [
     "STREAMS",
+    "AntiSlipUnit",
     "AntislipError",
     "ConfigError",
     "Controller",

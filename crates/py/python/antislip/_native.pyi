@@ -13,6 +13,7 @@ from typing import final
 
 __all__ = [
     "STREAMS",
+    "AntiSlipUnit",
     "Controller",
     "DoubleExponential",
     "Measurement",
@@ -260,6 +261,39 @@ class Controller:
     def kind(self) -> str: ...
     @property
     def config(self) -> Dict[str, Any]: ...
+    def reset(self) -> None: ...
+
+@final
+class AntiSlipUnit:
+    """One axle's anti-slip unit: measurement → RLS → optimum search →
+    reference shaper → controller → supervisor, one ``update`` per control
+    period, the estimator inside every estimation period.
+
+    ``oracle`` (for simulations): any object with some of
+    ``ideal_sample() -> (slip [m/s], mu) | None`` (asked on estimation
+    periods when ``estimator.measurement.side`` is ``"ideal"``),
+    ``true_optimum() -> float | None`` [m/s] and
+    ``true_mu(slip) -> float | None``; a missing method answers ``None``."""
+
+    def __new__(cls, **config: Any) -> AntiSlipUnit: ...
+    def update(
+        self,
+        *,
+        wheel_speed_rad_s: float,
+        vehicle_speed_m_s: float,
+        demand_torque_n_m: float = ...,
+        applied_torque_n_m: Optional[float] = None,
+        resistance_force_n: float = 0.0,
+        oracle: Optional[Any] = None,
+    ) -> Dict[str, Any]: ...
+    @property
+    def estimation_every(self) -> int: ...
+    @property
+    def config(self) -> Dict[str, Any]: ...
+    @property
+    def parameters(self) -> List[float]: ...
+    @property
+    def estimate(self) -> Dict[str, Any]: ...
     def reset(self) -> None: ...
 
 def gain_warnings(config: Optional[Mapping[str, Any]] = None, disturbance_rate_bound: float = 0.0) -> List[str]: ...

@@ -1,82 +1,172 @@
-//! Writes `firmware/loop/src/inputs.rs`: the sensor readings, resistance and
-//! demand of every 1 ms control period, and the adhesion sample of every
-//! 16 ms estimation period, recorded from the simulator on
-//! `scenarios/paper-straight.toml` (dry → wet → ice, emergency braking).
+//! Writes `firmware/loop/src/inputs.rs`: what the simulator gave its
+//! anti-slip unit in every 1 ms control period of
+//! `scenarios/paper-straight.toml` (dry → wet → ice, emergency braking) —
+//! the input (wheel speed, vehicle speed, demand, resistance) and, on every
+//! 16 ms estimation period, the oracle's ideal sample — recorded through the
+//! simulator's own run loop (`antislip_sim::run`, `Recorder::unit`), and the
+//! FNV-1a checksum of the unit's outputs over the first
+//! [`SIMULATOR_PERIODS`] estimation periods, folded as the firmware folds
+//! its own ([`antislip_fw_loop::fold`]).
 //!
 //! ```text
-//! cd firmware && cargo run -p antislip-fw-gen-inputs --target x86_64-unknown-linux-gnu
+//! cd firmware && cargo run --release -p antislip-fw-gen-inputs --target x86_64-unknown-linux-gnu
+//! cd firmware && cargo run --release -p antislip-fw-gen-inputs --target x86_64-unknown-linux-gnu -- --check
 //! ```
 //!
-//! Values are written with `{:?}`, which round-trips f64 exactly.
+//! `--check` writes nothing and fails unless the committed table is what
+//! the simulator records now. Values are written with `{:?}`, which
+//! round-trips f64 exactly; the module is `#[rustfmt::skip]`, one row a
+//! line.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
+use std::process::ExitCode;
 
-use antislip_sim::{MemoryRecorder, Scenario, run};
+use antislip_fw_loop::{Fnv, Pipeline, fold};
+use antislip_sim::{Recorder, Scenario, UnitPeriod, run, unit_config};
 
 /// Control periods per estimation period (16 ms / 1 ms).
 const EVERY: usize = 16;
 
-fn main() {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../..");
-    let scenario_path = root.join("scenarios/paper-straight.toml");
-    let scenario = Scenario::from_file(&scenario_path).expect("scenario");
-    let mut rec = MemoryRecorder::default();
-    let result = run(&scenario, &mut rec);
-    let _ = result;
+/// Estimation periods the simulator's checksum covers: those the firmware's
+/// f64 default pipeline runs (0.38 s; the paper's DE costs 92 M
+/// instructions a period in f64 on the emulator).
+const SIMULATOR_PERIODS: usize = 24;
 
-    let n = rec
-        .sensors
-        .len()
-        .min(rec.plant.len())
-        .min(rec.controller.len());
-    // Whole estimation periods only.
-    let n = n / EVERY * EVERY;
-    let mut control = String::new();
-    for k in 0..n {
-        let (_, s) = rec.sensors[k];
-        let (_, p) = rec.plant[k];
-        let (_, c) = rec.controller[k];
-        writeln!(
-            control,
-            "    [{:?}, {:?}, {:?}, {:?}, {:?}],",
-            s.slip_m_s,
-            s.speed_m_s,
-            s.wheel_speed_rad_s,
-            p.running_resistance_n + p.curve_resistance_n,
-            c.demand_torque_n_m
-        )
-        .expect("fmt");
+/// Keeps every unit period of a run.
+#[derive(Default)]
+struct Tape(Vec<UnitPeriod>);
+
+impl Recorder for Tape {
+    fn unit(&mut self, _t: f64, period: &UnitPeriod) {
+        self.0.push(*period);
     }
-    // One sample per estimation period: the latest estimator sample at or
-    // before the period's first control row.
-    let mut samples = String::new();
-    let mut j = 0;
-    let mut m = 0;
-    for k in (0..n).step_by(EVERY) {
-        let t = rec.sensors[k].0;
-        while j + 1 < rec.estimator.len() && rec.estimator[j + 1].0 <= t + 1e-9 {
-            j += 1;
+}
+
+fn row(values: &[f64]) -> Result<String, String> {
+    let mut line = String::from("[");
+    for (i, v) in values.iter().enumerate() {
+        if !v.is_finite() {
+            return Err(format!("a recorded value is not finite: {v}"));
         }
-        let (_, e) = rec.estimator[j];
-        writeln!(samples, "    [{:?}, {:?}],", e.sample_slip_m_s, e.sample_mu).expect("fmt");
-        m += 1;
+        if i > 0 {
+            line.push_str(", ");
+        }
+        write!(line, "{v:?}").map_err(|e| e.to_string())?;
     }
-    let text = format!(
+    line.push_str("],\n");
+    Ok(line)
+}
+
+fn table() -> Result<String, String> {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../..");
+    let scenario = Scenario::from_file(root.join("scenarios/paper-straight.toml"))
+        .map_err(|e| e.to_string())?;
+    let config = unit_config(&scenario);
+    if config != Pipeline::BankDePaper.config::<f64>() {
+        return Err(format!(
+            "scenario A's unit is not the firmware's default pipeline ({}): {config:?}",
+            Pipeline::BankDePaper.name()
+        ));
+    }
+    let mut tape = Tape::default();
+    run(&scenario, &mut tape);
+    // Whole estimation periods only.
+    let n = tape.0.len() / EVERY * EVERY;
+    let mut control = String::new();
+    let mut samples = String::new();
+    let mut fnv = Fnv::default();
+    for (k, p) in tape.0[..n].iter().enumerate() {
+        let i = &p.input;
+        if i.applied_torque_n_m.is_some()
+            || p.oracle.true_optimum_m_s.is_some()
+            || p.oracle.true_mu.is_some()
+        {
+            return Err(format!(
+                "period {k}: the table has no column for {:?}",
+                p.oracle
+            ));
+        }
+        control.push_str(&row(&[
+            i.wheel_speed_rad_s,
+            i.vehicle_speed_m_s,
+            i.demand_torque_n_m,
+            i.resistance_force_n,
+        ])?);
+        match (k % EVERY == 0, p.oracle.ideal_sample) {
+            (true, Some(s)) => samples.push_str(&row(&[s.slip_velocity, s.mu])?),
+            (false, None) => {}
+            (due, answer) => {
+                return Err(format!(
+                    "period {k}: estimation period {due}, ideal sample {answer:?}"
+                ));
+            }
+        }
+        if k < SIMULATOR_PERIODS * EVERY {
+            fold(&mut fnv, &p.output);
+        }
+    }
+    let m = n / EVERY;
+    if m < SIMULATOR_PERIODS {
+        return Err(format!("only {m} estimation periods recorded"));
+    }
+    Ok(format!(
         "//! GENERATED by `firmware/tools/gen-inputs` from `scenarios/paper-straight.toml`\n\
-         //! (the simulator's recording of paper scenario A); do not edit.\n\
+         //! through the simulator's own run loop (what it gave its anti-slip unit each\n\
+         //! period); do not edit. `gen-inputs --check` fails when it is stale.\n\
          \n\
          /// Control periods per estimation period (16 ms / 1 ms).\n\
          pub const EVERY: usize = {EVERY};\n\
          \n\
-         /// Every 1 ms control period: [measured slip v_s [m/s], vehicle speed v [m/s],\n\
-         /// wheel speed ω [rad/s], resistance f + W [N], demand torque [N·m]].\n\
-         pub static CONTROL: [[f64; 5]; {n}] = [\n{control}];\n\
+         /// Estimation periods covered by [`SIMULATOR_CHECKSUM`].\n\
+         pub const SIMULATOR_PERIODS: usize = {SIMULATOR_PERIODS};\n\
          \n\
-         /// Every 16 ms estimation period: the adhesion sample [v̂_s [m/s], μ̂ [–]].\n\
-         pub static SAMPLES: [[f64; 2]; {m}] = [\n{samples}];\n"
-    );
+         /// FNV-1a ([`crate::fold`]) of the simulator's own unit outputs (f64) over the\n\
+         /// first [`SIMULATOR_PERIODS`] estimation periods.\n\
+         pub const SIMULATOR_CHECKSUM: u64 = {checksum:#018x};\n\
+         \n\
+         /// Every 1 ms control period: [wheel speed ω [rad/s], vehicle speed v [m/s],\n\
+         /// demand torque [N·m], resistance f + W [N]] (no applied torque: the unit's\n\
+         /// previous command).\n\
+         pub static CONTROL: [[f64; 4]; {n}] = [\n{control}];\n\
+         \n\
+         /// Every 16 ms estimation period: the oracle's ideal sample [v_s [m/s], μ [–]],\n\
+         /// given in the period's first control period.\n\
+         pub static SAMPLES: [[f64; 2]; {m}] = [\n{samples}];\n",
+        checksum = fnv.0,
+    ))
+}
+
+fn main() -> ExitCode {
+    let check = std::env::args().skip(1).any(|a| a == "--check");
     let out = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../loop/src/inputs.rs");
-    std::fs::write(&out, text).expect("write inputs.rs");
-    eprintln!("wrote {} control rows, {m} samples to {}", n, out.display());
+    let text = match table() {
+        Ok(text) => text,
+        Err(e) => {
+            eprintln!("gen-inputs: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    if check {
+        let committed = std::fs::read_to_string(&out).unwrap_or_default();
+        if committed == text {
+            eprintln!(
+                "gen-inputs: {} is what the simulator records",
+                out.display()
+            );
+            ExitCode::SUCCESS
+        } else {
+            eprintln!(
+                "gen-inputs: {} is stale: the simulator records another table; regenerate it (without --check)",
+                out.display()
+            );
+            ExitCode::FAILURE
+        }
+    } else if let Err(e) = std::fs::write(&out, &text) {
+        eprintln!("gen-inputs: cannot write {}: {e}", out.display());
+        ExitCode::FAILURE
+    } else {
+        eprintln!("gen-inputs: wrote {}", out.display());
+        ExitCode::SUCCESS
+    }
 }
