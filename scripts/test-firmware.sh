@@ -4,11 +4,11 @@
 # -icount shift=0), and fails unless every checksum it prints equals the
 # host's, in f32 and in f64, the f64 default unit reproduces the simulator's
 # own outputs (on the host and on the MCU), the input table is what the
-# simulator records now, and the issue's instruction goals hold. Prints the
-# instruction counts (an emulator's, not cycles on silicon), writes them to
-# firmware/counts.json (one row per pipeline and precision, committed so
-# they can be compared across commits), and prints the firmware's flash and
-# RAM.
+# simulator records now, and the instruction goals of issues 8 and 13 hold
+# in f32. Prints the instruction counts (an emulator's, not cycles on
+# silicon), writes them to firmware/counts.json (one row per pipeline and
+# precision, committed so they can be compared across commits), and prints
+# the firmware's flash and RAM.
 #
 # Installs qemu-system-arm (Debian's apt) when missing; when it cannot, says
 # so loudly and skips (exit 0). Same for the thumbv7em-none-eabihf target.
@@ -181,36 +181,43 @@ echo "$sizes" | awk -v table="$table" '
     $1 == ".bss" || $1 == ".uninit" { ram += $2 }
     END { printf "flash %d bytes (of which the input table %d), static RAM %d bytes (+ stack, above)\n", flash, table, ram }'
 
-step "the instruction goals of issue 13"
-# The issue's goals, enforced in f32 (the precision of a Cortex-M4F's FPU).
-# qemu's instruction counts are deterministic for a given binary, so this
-# is a budget check like a size limit, not a timing test.
+step "the instruction goals of issues 8 and 13"
+# The goals, enforced in f32 (the precision of a Cortex-M4F's FPU), each on
+# the worst period (or update) measured over the whole input table. qemu's
+# instruction counts are deterministic for a given binary, so this is a
+# budget check like a size limit, not a timing test.
 max_of() {
     sed -n "s/.*\"pipeline\": \"$1\", \"precision\": \"f32\".*\"max_instructions\": \([0-9]*\).*/\1/p" counts.json
 }
 mean_of() {
     sed -n "s/.*\"pipeline\": \"$1\", \"precision\": \"f32\".*\"mean_instructions\": \([0-9]*\).*/\1/p" counts.json
 }
-default_max=$(max_of 'bank + paper DE')
-closed_max=$(max_of 'paper RLS + closed form')
-if [ -z "$default_max" ] || [ -z "$closed_max" ]; then
-    echo "FAIL: no f32 period counts for 'bank + paper DE' or 'paper RLS + closed form'" >&2
-    exit 1
-fi
 goals=0
-awk -v max="$default_max" -v mean="$(mean_of 'bank + paper DE')" 'BEGIN {
-    ok = (max <= 0.85 * 2688000)
-    printf "goal: the default unit'"'"'s worst 16 ms period (f32: bank + paper DE + 16 controller updates) <= 0.85 of 2 688 000: %s (mean %d, max %d, %.2f of the budget)\n", (ok ? "yes" : "NO"), mean, max, max / 2688000
-    exit !ok
-}' || goals=1
-awk -v max="$closed_max" -v mean="$(mean_of 'paper RLS + closed form')" 'BEGIN {
-    ok = (max <= 10000)
-    printf "goal: the closed-form period (f32: paper RLS + closed form + 16 controller updates) <= 10 000: %s (mean %d, max %d)\n", (ok ? "yes" : "NO"), mean, max
-    exit !ok
-}' || goals=1
+# goal NAME PIPELINE LIMIT: fails unless the f32 max of PIPELINE <= LIMIT.
+goal() {
+    local max mean
+    max=$(max_of "$2")
+    mean=$(mean_of "$2")
+    if [ -z "$max" ]; then
+        echo "FAIL: no f32 count for '$2' in counts.json" >&2
+        goals=1
+        return
+    fi
+    awk -v name="$1" -v max="$max" -v mean="$mean" -v limit="$3" 'BEGIN {
+        ok = (max <= limit)
+        printf "goal: %s <= %d: %s (mean %d, max %d, %.2f of the limit, %.2f of 2 688 000)\n", name, limit, (ok ? "yes" : "NO"), mean, max, max / limit, max / 2688000
+        exit !ok
+    }' || goals=1
+}
+# Issue 13.
+goal "one bank update (f32: the default RLS, worst case)" "bank update" 150000
+goal "the default unit's 16 ms period (f32: bank + paper DE + 16 controller updates) within 0.85 of 2 688 000" "bank + paper DE" 2284800
+goal "the closed-form period (f32: paper RLS + closed form + 16 controller updates)" "paper RLS + closed form" 10000
+# Issue 8.
+goal "the paper-faithful period (f32: paper RLS + paper DE + 16 controller updates)" "paper RLS + paper DE" 2688000
 echo
 echo "firmware: host and qemu agree bit for bit in f32 and f64, and the f64 default unit reproduces the simulator's outputs"
 if [ "$goals" != 0 ]; then
-    echo "FAIL: an instruction goal of issue 13 is missed (above; the counts are in firmware/counts.json)" >&2
+    echo "FAIL: an instruction goal of issue 8 or 13 is missed (above; the counts are in firmware/counts.json)" >&2
     exit 1
 fi

@@ -17,11 +17,11 @@ mod vehicle;
 pub use cleaning::{CleaningConfig, RailCleaning};
 pub use document::{KeyPath, KeySegment, Override};
 pub use faults::{DropoutMode, Fault, Faults};
-pub use metrics::{Convergence, FitError, Metrics};
+pub use metrics::{AxleMetrics, Convergence, FitError, Metrics};
 pub use plant::{Forces, Plant, PlantInput, PlantState, RunningResistance, WheelsetParams};
 pub use record::{
-    ControllerSample, EstimatorSample, MemoryRecorder, NullRecorder, OracleAnswers, PlantSample,
-    Recorder, SensorSample, TrackSample, UnitPeriod,
+    AxleLog, ControllerSample, EstimatorSample, MemoryRecorder, NullRecorder, OracleAnswers,
+    PlantSample, Recorder, SensorSample, SpeedSample, TrackSample, UnitPeriod, VehicleSample,
 };
 pub use run::{RunResult, StopReason, run, run_with_progress, unit_config};
 pub use scenario::{

@@ -3,8 +3,9 @@
 //! `scenarios/paper-straight.toml` (dry → wet → ice, emergency braking) —
 //! the input (wheel speed, vehicle speed, demand, resistance) and, on every
 //! 16 ms estimation period, the oracle's ideal sample — recorded through the
-//! simulator's own run loop (`antislip_sim::run`, `Recorder::unit`), and the
-//! FNV-1a checksum of the unit's outputs over the first
+//! simulator's own run loop (`antislip_sim::run`, `Recorder::unit` of the
+//! scenario's one axle), and the FNV-1a checksum of the unit's outputs over
+//! the first
 //! [`SIMULATOR_PERIODS`] estimation periods, folded as the firmware folds
 //! its own ([`antislip_fw_loop::fold`]).
 //!
@@ -33,13 +34,19 @@ const EVERY: usize = 16;
 /// instructions a period in f64 on the emulator).
 const SIMULATOR_PERIODS: usize = 24;
 
-/// Keeps every unit period of a run.
+/// Keeps every period of the leading axle's unit (axle 0), and how many
+/// axles the run had.
 #[derive(Default)]
-struct Tape(Vec<UnitPeriod>);
+struct Tape(Vec<UnitPeriod>, usize);
 
 impl Recorder for Tape {
-    fn unit(&mut self, _t: f64, period: &UnitPeriod) {
-        self.0.push(*period);
+    fn start(&mut self, axles: usize) {
+        self.1 = axles;
+    }
+    fn unit(&mut self, _t: f64, axle: usize, period: &UnitPeriod) {
+        if axle == 0 {
+            self.0.push(*period);
+        }
     }
 }
 
@@ -62,7 +69,7 @@ fn table() -> Result<String, String> {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../..");
     let scenario = Scenario::from_file(root.join("scenarios/paper-straight.toml"))
         .map_err(|e| e.to_string())?;
-    let config = unit_config(&scenario);
+    let config = unit_config(&scenario, 0);
     if config != Pipeline::BankDePaper.config::<f64>() {
         return Err(format!(
             "scenario A's unit is not the firmware's default pipeline ({}): {config:?}",
@@ -71,6 +78,12 @@ fn table() -> Result<String, String> {
     }
     let mut tape = Tape::default();
     run(&scenario, &mut tape);
+    if tape.1 != 1 {
+        return Err(format!(
+            "scenario A has {} axles; the firmware runs one unit",
+            tape.1
+        ));
+    }
     // Whole estimation periods only.
     let n = tape.0.len() / EVERY * EVERY;
     let mut control = String::new();
