@@ -6,6 +6,7 @@ use num_traits::Float;
 
 use crate::config::lit;
 use crate::law::{smc_explicit, smc_implicit, super_twisting_explicit, super_twisting_implicit};
+use crate::minmax::MinMax;
 use crate::{
     ActiveLimit, ConfigError, ControllerConfig, ControllerInput, ControllerKind, ControllerOutput,
     Diagnostics, Discretisation, FallbackCause, RuleState,
@@ -241,7 +242,7 @@ impl<T: Float> Controller<T> {
     /// The reference after the low-speed slip-ratio limit
     /// v_s,ref ≤ η_max·v ([`crate::LowSpeed`]), and s = v_s − v_s,ref (34).
     fn limited_reference(&self, input: &ControllerInput<T>) -> LimitedReference<T> {
-        let bound = self.config.low_speed.max_slip_ratio * input.vehicle_speed.max(T::zero());
+        let bound = self.config.low_speed.max_slip_ratio * input.vehicle_speed.max_num(T::zero());
         let limited = input.reference > bound;
         let value = if limited { bound } else { input.reference };
         LimitedReference {
@@ -251,25 +252,25 @@ impl<T: Float> Controller<T> {
         }
     }
 
-    /// The first input that is not usable, if any.
+    /// The first input that is not usable, if any: the demand (NaN or
+    /// −∞), then the slip, the reference and its rate, F̂_a, the
+    /// resistance, the vehicle speed and the wheel speed (not finite).
     fn first_fault(input: &ControllerInput<T>) -> Option<FallbackCause> {
-        let checks = [
-            (input.slip_velocity, FallbackCause::SlipVelocity),
-            (input.reference, FallbackCause::Reference),
-            (input.reference_rate, FallbackCause::ReferenceRate),
-            (input.adhesion_force, FallbackCause::AdhesionForce),
-            (input.resistance_force, FallbackCause::ResistanceForce),
-            (input.vehicle_speed, FallbackCause::VehicleSpeed),
-            (input.wheel_speed, FallbackCause::WheelSpeed),
-        ];
         let d = input.demand_torque;
         if d.is_nan() || d == T::neg_infinity() {
             return Some(FallbackCause::DemandTorque);
         }
-        checks
-            .into_iter()
-            .find(|(value, _)| !value.is_finite())
-            .map(|(_, cause)| cause)
+        // A chain of tests, not a search over an array of pairs: that array
+        // was built on the stack every period (about 70 instructions on the
+        // Cortex-M4F, this about 25).
+        let fault = |value: T, cause| (!value.is_finite()).then_some(cause);
+        fault(input.slip_velocity, FallbackCause::SlipVelocity)
+            .or_else(|| fault(input.reference, FallbackCause::Reference))
+            .or_else(|| fault(input.reference_rate, FallbackCause::ReferenceRate))
+            .or_else(|| fault(input.adhesion_force, FallbackCause::AdhesionForce))
+            .or_else(|| fault(input.resistance_force, FallbackCause::ResistanceForce))
+            .or_else(|| fault(input.vehicle_speed, FallbackCause::VehicleSpeed))
+            .or_else(|| fault(input.wheel_speed, FallbackCause::WheelSpeed))
     }
 
     /// Updates the wheel-deceleration estimate from a new wheel speed.
@@ -296,13 +297,13 @@ impl<T: Float> Controller<T> {
     fn rule_based(&self, input: &ControllerInput<T>, deceleration: T) -> (RuleState, T) {
         let rb = &self.config.rule_based;
         let zero = T::zero();
-        let v = input.vehicle_speed.max(zero);
+        let v = input.vehicle_speed.max_num(zero);
         let vs = input.slip_velocity;
         let next = if v < self.config.low_speed.cut_out_speed {
             RuleState::Apply
         } else {
-            let release_at = rb.release_slip_velocity.min(rb.release_slip_ratio * v);
-            let reapply_at = rb.reapply_slip_velocity.min(rb.reapply_slip_ratio * v);
+            let release_at = rb.release_slip_velocity.min_num(rb.release_slip_ratio * v);
+            let reapply_at = rb.reapply_slip_velocity.min_num(rb.reapply_slip_ratio * v);
             let sliding = vs > release_at || deceleration > rb.release_deceleration;
             let recovered = vs <= reapply_at && deceleration <= rb.release_deceleration;
             let recovering = -deceleration > rb.recovery_acceleration;
@@ -320,7 +321,7 @@ impl<T: Float> Controller<T> {
         let torque = match next {
             RuleState::Apply => last + self.derived.apply_step,
             RuleState::Hold => last,
-            RuleState::Release => (last - self.derived.release_step).max(zero),
+            RuleState::Release => (last - self.derived.release_step).max_num(zero),
         };
         (next, torque)
     }
@@ -401,7 +402,7 @@ impl<T: Float> Controller<T> {
         let demand = if raw_demand.is_nan() {
             self.state.last_demand
         } else {
-            raw_demand.max(zero).min(t_max)
+            raw_demand.max_num(zero).min_num(t_max)
         };
         self.state.last_demand = demand;
 
@@ -486,7 +487,7 @@ impl<T: Float> Controller<T> {
                     // demand) for the hold time, then give the demand.
                     let hold = self.state.fallback_periods < self.derived.fallback_periods;
                     let t = if hold {
-                        self.state.last_good_torque.min(demand)
+                        self.state.last_good_torque.min_num(demand)
                     } else {
                         demand
                     };

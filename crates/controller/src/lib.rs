@@ -8,6 +8,7 @@ mod error;
 mod gains;
 mod io;
 pub mod law;
+mod minmax;
 mod reference;
 
 pub use config::{

@@ -10,6 +10,7 @@ use num_traits::Float;
 
 use crate::ConfigError;
 use crate::config::lit;
+use crate::minmax::MinMax;
 
 /// Settings of the [`ReferenceShaper`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -112,7 +113,10 @@ impl<T: Float> ReferenceShaper<T> {
         let period_step = self.step;
         if target.is_finite() {
             self.limited = if period_step > T::zero() {
-                self.limited + (target - self.limited).max(-period_step).min(period_step)
+                self.limited
+                    + (target - self.limited)
+                        .max_num(-period_step)
+                        .min_num(period_step)
             } else {
                 target
             };

@@ -296,8 +296,17 @@ impl<T: Float> OnlineEstimator<T> {
             match *slot {
                 Slot::Accepted(v) => {
                     accepted += 1;
-                    lo = lo.min(v);
-                    hi = hi.max(v);
+                    // Comparisons, not libm's fmin/fmax: an accepted slip is
+                    // finite (the RLS rejects a sample that is not), so there
+                    // is no NaN to lose, and this scan runs over the whole
+                    // window every period (on the Cortex-M4F the libm pair
+                    // cost about 17 instructions a slot).
+                    if v < lo {
+                        lo = v;
+                    }
+                    if v > hi {
+                        hi = v;
+                    }
                 }
                 Slot::Rejected => rejected += 1,
                 Slot::Empty => {}

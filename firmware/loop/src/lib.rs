@@ -30,6 +30,8 @@ pub mod parts {
     pub use antislip_wsp::AntiSlipUnit;
 }
 
+use core::hint::black_box;
+
 use antislip_adhesion::{AdhesionCurve, Real};
 use antislip_controller::{ActiveLimit, FallbackCause, RuleState};
 use antislip_estimator::{
@@ -520,14 +522,20 @@ pub fn run<T: Fp>(pipeline: Pipeline, clock: &mut impl Clock) -> Summary {
         let rows = &inputs::CONTROL[i * inputs::EVERY..(i + 1) * inputs::EVERY];
         let mut period_ticks = 0;
         for (j, row) in rows.iter().enumerate() {
-            let input = UnitInput {
+            // Through `black_box`, so that the optimiser cannot fold the
+            // table's f64 → T conversions into the unit (in f32 it turned a
+            // comparison of the vehicle speed into a software f64 one inside
+            // the timed update): the unit sees values as from its sensors.
+            let input = black_box(UnitInput {
                 wheel_speed_rad_s: t::<T>(row[0]),
                 vehicle_speed_m_s: t::<T>(row[1]),
                 demand_torque_n_m: t::<T>(row[2]),
                 applied_torque_n_m: None,
                 resistance_force_n: t::<T>(row[3]),
-            };
-            let mut oracle = Table((j == 0).then(|| Sample::new(t::<T>(s[0]), t::<T>(s[1]))));
+            });
+            let mut oracle = Table(black_box(
+                (j == 0).then(|| Sample::new(t::<T>(s[0]), t::<T>(s[1]))),
+            ));
             let t0 = clock.now();
             let out = unit.update_with(&input, &mut oracle);
             let t1 = clock.now();
@@ -563,7 +571,7 @@ pub fn bank_update<T: Fp>(clock: &mut impl Clock) -> (Stat, u64) {
     let mut stat = Stat::default();
     let mut fnv = Fnv::default();
     for s in &inputs::SAMPLES {
-        let sample = Sample::new(t::<T>(s[0]), t::<T>(s[1]));
+        let sample = black_box(Sample::new(t::<T>(s[0]), t::<T>(s[1])));
         let t0 = clock.now();
         let d = rls.update(sample);
         let t1 = clock.now();
@@ -616,23 +624,23 @@ pub fn kernels<T: Fp>(clock: &mut impl Clock, calls: u32) -> Kernels {
     let mut x = t::<T>(0.0);
     let t0 = clock.now();
     for _ in 0..calls {
-        acc += exp_call(core::hint::black_box(-x));
+        acc += exp_call(black_box(-x));
         x += step;
     }
     let t1 = clock.now();
     x = t::<T>(0.0);
     for _ in 0..calls {
-        acc += mu_call(&curve, core::hint::black_box(x));
+        acc += mu_call(&curve, black_box(x));
         x += step;
     }
     let t2 = clock.now();
     x = t::<T>(0.0);
     for _ in 0..calls {
-        acc += T::libm_exp(core::hint::black_box(-x));
+        acc += T::libm_exp(black_box(-x));
         x += step;
     }
     let t3 = clock.now();
-    core::hint::black_box(acc);
+    black_box(acc);
     Kernels {
         calls,
         exp: t1 - t0,
