@@ -205,13 +205,13 @@ goal() {
     fi
     awk -v name="$1" -v max="$max" -v mean="$mean" -v limit="$3" 'BEGIN {
         ok = (max <= limit)
-        printf "goal: %s <= %d: %s (mean %d, max %d, %.2f of the limit, %.2f of 2 688 000)\n", name, limit, (ok ? "yes" : "NO"), mean, max, max / limit, max / 2688000
+        printf "goal: %s <= %d: %s (mean %d, max %d, %.2f of the limit)\n", name, limit, (ok ? "yes" : "NO"), mean, max, max / limit
         exit !ok
     }' || goals=1
 }
 # Issue 13.
 goal "one bank update (f32: the default RLS, worst case)" "bank update" 150000
-goal "the default unit's 16 ms period (f32: bank + paper DE + 16 controller updates) within 0.85 of 2 688 000" "bank + paper DE" 2284800
+goal "the default unit's 16 ms period (f32: bank + paper DE + 16 controller updates), 0.85 of the budget of 2 688 000" "bank + paper DE" 2284800
 goal "the closed-form period (f32: paper RLS + closed form + 16 controller updates)" "paper RLS + closed form" 10000
 # Issue 8.
 goal "the paper-faithful period (f32: paper RLS + paper DE + 16 controller updates)" "paper RLS + paper DE" 2688000
