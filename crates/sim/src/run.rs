@@ -14,7 +14,7 @@ use crate::metrics::{Accumulator, Convergence, FitError, Metrics, WheelCondition
 use crate::oracle::SimOracle;
 use crate::record::{
     ControllerSample, EstimatorSample, PlantSample, Recorder, SensorSample, SpeedSample,
-    TrackSample, VehicleSample,
+    TrackSample, UnitPeriod, VehicleSample,
 };
 use crate::scenario::{AdhesionFeedforward, Demand, ReferenceSource, Scenario, whole_multiple};
 use crate::sensors::{Actuator, Measured, Sensors};
@@ -373,6 +373,15 @@ impl<'a> Simulation<'a> {
                         answers: Default::default(),
                     };
                     let out = self.axles[i].unit.update_with(&unit_input, &mut oracle);
+                    recorder.unit(
+                        t,
+                        i,
+                        &UnitPeriod {
+                            input: unit_input,
+                            oracle: oracle.answers,
+                            output: out,
+                        },
+                    );
                     self.axles[i].command = out.torque_n_m;
                     if out.estimation.is_estimation_period() {
                         self.record_estimate(i, t, &out, true_peak, recorder);
@@ -629,8 +638,7 @@ impl<'a> Simulation<'a> {
         };
         // While the measurement filter settles there is no sample: the
         // estimate and the reference stay as they were.
-        if let EstimationStep::Updated(sample) = out.estimation {
-            let e = &out.estimator;
+        if let EstimationStep::Updated { sample, output: e } = &out.estimation {
             axle.rejected_total = u64::from(e.rls.rejected);
             record.has_sample = true;
             record.sample_slip_m_s = sample.slip_velocity;
@@ -642,7 +650,7 @@ impl<'a> Simulation<'a> {
             record.evaluations = e.search.evaluations;
             record.healthy = e.health.is_healthy();
         }
-        let [c1, c2, a, b] = out.estimator.parameters;
+        let [c1, c2, a, b] = out.parameters;
         let estimate = out.optimum_m_s;
         record.c1 = c1;
         record.c2 = c2;
@@ -772,7 +780,7 @@ fn controller_sample(out: &UnitOutput<f64>) -> ControllerSample {
 /// control period, and the nominal model of the axle (its static share of
 /// the car's mass, its inertia, the nominal radius r̂, g) wherever the
 /// scenario does not set the nominal model itself.
-pub(crate) fn unit_config(scenario: &Scenario, i: usize) -> UnitConfig<f64> {
+pub fn unit_config(scenario: &Scenario, i: usize) -> UnitConfig<f64> {
     let raw = &scenario.settings;
     let v = &scenario.vehicle;
     let given = scenario.nominal_given();

@@ -47,7 +47,7 @@ fn a_partial_table_keeps_the_defaults() {
 fn unknown_keys_are_refused() {
     for (text, key) in [
         ("[unit]\nestimation_period = 0.016\n", "estimation_period"),
-        ("[unit.reference]\nrate = 3.0\n", "rate"),
+        ("[unit.reference]\nrate_limit = 3.0\n", "rate_limit"),
         ("[unit.controller]\ngain = 3.0\n", "gain"),
     ] {
         let err = toml::from_str::<File>(text).unwrap_err();
