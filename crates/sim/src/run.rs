@@ -336,6 +336,11 @@ impl<'a> Simulation<'a> {
                 let grade = Grade::from_rise_over_run(
                     self.scenario.track.grade_at(self.state.position - middle),
                 );
+                for i in 0..n {
+                    let error = self.vehicle.params.axles[i].radius_error;
+                    let error = self.scenario.faults.radius_error(i, t, error);
+                    self.vehicle.set_radius_error(i, error);
+                }
                 let measured = self.sensors.read(t, &self.scenario.faults);
                 let (speed, failed_tachos) = self.speed_for_units(&measured, t, recorder);
                 let resistance = self.vehicle.resistance.force(speed) + track.curve_resistance;

@@ -349,6 +349,13 @@ impl Vehicle {
         self.radius[i]
     }
 
+    /// The true radius of axle `i` becomes r̂·(1 + `error`) (a wheel-radius
+    /// fault that starts during a run, SPEC §10); `error` in (−0.2, 0.2),
+    /// validated with the fault.
+    pub fn set_radius_error(&mut self, i: usize, error: f64) {
+        self.radius[i] = self.params.wheel_radius_m * (1.0 + error);
+    }
+
     /// J_i [kg·m²].
     pub fn inertia(&self, i: usize) -> f64 {
         self.inertia[i]

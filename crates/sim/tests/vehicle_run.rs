@@ -191,6 +191,20 @@ fn every_sensor_fault_keeps_the_car_braking_without_a_lock() {
         let r = run(&s, &mut NullRecorder);
         assert_keeps_braking_without_lock(name, &r, END_OF_STOP_LOCK_S);
     }
+    // The radius fault acts on the plant: while the car coasts, axle 3's
+    // tacho reads v/(r̂·(1 − 0.015)).
+    let s = short_stop(&[(
+        "faults",
+        r#"[{ kind = "wheel-radius", axle = 3, start_s = 0.0, error = -0.015 }]"#,
+    )]);
+    let mut log = MemoryRecorder::default();
+    run(&s, &mut log);
+    let r_hat = s.vehicle().params.wheel_radius_m;
+    let (_, coasting) = log.axles[2].plant[2000];
+    let ratio = coasting.wheel_speed_rad_s * r_hat / coasting.speed_m_s;
+    // (to the coasting creep, 2e-4 of v)
+    assert!((ratio - 1.0 / 0.985).abs() < 1e-3, "ω·r̂/v = {ratio}");
+
     // A tacho that holds its last reading: the frozen rule flags it after
     // about 1 s, by when its unit (seeing a slip that only falls) has
     // locked the wheel; from then on the axle follows its bogie partner's
