@@ -459,6 +459,16 @@ impl<T: Scalar> ValveModulator<T> {
         self.derived.failsafe_periods
     }
 
+    /// p \[Pa\]: the pressure of the modulator's own cylinder model now,
+    /// at the end of the period the last `update` chose the valve for (so
+    /// at the start of the coming one). With [`PressureSource::Model`] this
+    /// is what the brake control knows of its cylinder between updates
+    /// (e.g. the applied torque it reports); with the transducer source the
+    /// model is not stepped and reads its initial 0 Pa.
+    pub fn model_pressure_pa(&self) -> T {
+        self.state.model.pressure_pa()
+    }
+
     /// Forgets all state (valve, timers, lockout, model, counters), as after
     /// [`ValveModulator::new`].
     pub fn reset(&mut self) {

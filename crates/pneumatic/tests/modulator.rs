@@ -461,3 +461,30 @@ fn reset_forgets_everything() {
         assert_eq!(&out, expected, "period {k}");
     }
 }
+
+#[test]
+fn the_model_pressure_is_the_cylinders_after_every_period() {
+    // With the model source and a plant of the same cylinder, the model
+    // follows the plant (one exact step each): what the brake control
+    // reports as its applied torque between updates.
+    let mut l = Loop::new(config(PressureSource::Model), 0.0);
+    let mut seed = 3;
+    let mut max_gap: f64 = 0.0;
+    for k in 0..5000 {
+        let command = if k < 800 {
+            12_000.0
+        } else {
+            wandering_command(k, &mut seed)
+        };
+        l.period(command, FULL);
+        max_gap = max_gap.max((l.modulator.model_pressure_pa() - l.plant.pressure_pa()).abs());
+    }
+    assert!(max_gap == 0.0, "{max_gap} Pa");
+    assert!(l.plant.pressure_pa() > 0.0);
+    // with the transducer the model is not stepped
+    let mut t = Loop::new(config(PressureSource::Transducer), 0.0);
+    t.period(12_000.0, FULL);
+    t.period(12_000.0, FULL);
+    assert_eq!(t.modulator.model_pressure_pa(), 0.0);
+    assert!(t.plant.pressure_pa() > 0.0);
+}

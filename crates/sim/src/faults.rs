@@ -1,7 +1,8 @@
 //! Sensor faults of SPEC §10, each a scenario setting with a start time
 //! (`[[faults]]`): a tacho that drops out (reads 0 or holds its last value),
 //! a wheel-radius error, a biased or stuck accelerometer, a ground-speed
-//! sensor that drops out.
+//! sensor that drops out; and one actuation fault (SPEC §11): a release
+//! command stuck on, which the valve watchdog must end.
 
 use serde::{Deserialize, Serialize};
 
@@ -62,6 +63,21 @@ pub enum Fault {
         /// Until [s].
         end_s: Option<f64>,
     },
+    /// From `start_s` the command that reaches `axle`'s brake actuation is
+    /// a full release (0 N·m), whatever its anti-slip unit asks: a brake
+    /// control output stuck on (a driver stage or software fault that keeps
+    /// the vent valve energised), downstream of the unit, so the unit's own
+    /// release fail-safe does not see it. With pneumatic actuation the
+    /// valve modulator vents, and its watchdog must end the vent after the
+    /// fail-safe time (`actuation.failsafe_time_s`) and lock venting out;
+    /// with the ideal actuator the axle stays unbraked.
+    StuckReleaseCommand {
+        /// The axle, 1 = the leading one (with bogie valves the smallest
+        /// command decides, so the whole bogie releases).
+        axle: usize,
+        /// When [s].
+        start_s: f64,
+    },
 }
 
 impl Fault {
@@ -72,7 +88,8 @@ impl Fault {
             | Self::WheelRadius { start_s, .. }
             | Self::AccelerometerBias { start_s, .. }
             | Self::AccelerometerStuck { start_s }
-            | Self::GroundSpeedDropout { start_s, .. } => start_s,
+            | Self::GroundSpeedDropout { start_s, .. }
+            | Self::StuckReleaseCommand { start_s, .. } => start_s,
         }
     }
 
@@ -90,7 +107,9 @@ impl Fault {
             ));
         }
         match *self {
-            Self::TachoDropout { axle, .. } | Self::WheelRadius { axle, .. }
+            Self::TachoDropout { axle, .. }
+            | Self::WheelRadius { axle, .. }
+            | Self::StuckReleaseCommand { axle, .. }
                 if !(1..=axles).contains(&axle) =>
             {
                 Err((
@@ -181,6 +200,14 @@ impl Faults {
             .any(|f| matches!(*f, Fault::AccelerometerStuck { start_s } if t >= start_s))
     }
 
+    /// Whether the release command of axle `i` (0-based) is stuck on at
+    /// `t` [s].
+    pub fn release_command_stuck(&self, i: usize, t: f64) -> bool {
+        self.faults.iter().any(|f| {
+            matches!(*f, Fault::StuckReleaseCommand { axle, start_s } if axle == i + 1 && t >= start_s)
+        })
+    }
+
     /// Whether the ground-speed sensor is out at `t`.
     pub fn ground_speed_out(&self, t: f64) -> bool {
         self.faults.iter().any(|f| match *f {
@@ -227,6 +254,13 @@ mod tests {
         assert_eq!(f.accelerometer_bias(2.0), 0.2);
         assert!(!f.accelerometer_stuck(10.0));
         assert!(!f.ground_speed_out(0.5) && f.ground_speed_out(1.0) && !f.ground_speed_out(3.0));
+        let f = Faults::new(vec![Fault::StuckReleaseCommand {
+            axle: 3,
+            start_s: 2.5,
+        }]);
+        assert!(!f.release_command_stuck(2, 2.499));
+        assert!(f.release_command_stuck(2, 2.5));
+        assert!(!f.release_command_stuck(1, 9.0) && !f.release_command_stuck(3, 9.0));
     }
 
     #[test]

@@ -1,6 +1,7 @@
 #![forbid(unsafe_code)]
 #![doc = include_str!("../README.md")]
 
+mod actuation;
 mod cleaning;
 mod document;
 mod faults;
@@ -14,6 +15,7 @@ mod sensors;
 mod track;
 mod vehicle;
 
+pub use actuation::{Actuation, ActuationKind, ActuationSettings, PneumaticActuation, ValvesPer};
 pub use cleaning::{CleaningConfig, RailCleaning};
 pub use document::{KeyPath, KeySegment, Override};
 pub use faults::{DropoutMode, Fault, Faults};

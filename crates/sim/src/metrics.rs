@@ -99,6 +99,24 @@ pub struct Metrics {
     pub speed_estimate_max_error_m_s: f64,
     /// Time with |v̂ − v| > 0.28 m/s (1 km/h) [s].
     pub speed_estimate_off_by_1kmh_s: f64,
+    /// WSP valve state changes (apply, hold, vent to another) over the run,
+    /// summed over the car's valve units (a bogie valve counted once;
+    /// SPEC §11). 0 with ideal actuation (no valves).
+    pub valve_switchings: u64,
+    /// Air vented by the WSP valves from the brake cylinders \[NL\], summed
+    /// over the axles' cylinders: normal litres of DIN 1343 (0 °C,
+    /// 101 325 Pa), NL = 1000·V·Δp/p_n for every fall Δp \[Pa\] of the gauge
+    /// pressure while venting, V \[m³\] the cylinder volume
+    /// (`antislip_pneumatic::BrakeCylinderConfig::vented_air_nl`; isothermal,
+    /// the piston's stroke neglected). The plant's true figure, counted at
+    /// every plant step. A release of the demand itself goes through the
+    /// distributor, not the WSP valve, and does not count. 0 with ideal
+    /// actuation.
+    pub vented_air_normal_litres: f64,
+    /// Valve watchdog trips (a vent that lasted the fail-safe time, ended
+    /// and locked out), summed over the valve units. 0 with ideal
+    /// actuation.
+    pub watchdog_trips: u64,
     /// Per axle, leading first. For a car the metrics above pool the axles:
     /// RMS errors over every axle's samples, the largest slip of any axle,
     /// the torque variation summed, utilisation as Σ∫μ_i dt / Σ∫μ*_i dt,
@@ -128,6 +146,16 @@ pub struct AxleMetrics {
     pub rms_optimum_estimate_error_m_s: f64,
     /// Control updates where the controller fell back to a safe torque.
     pub controller_fallbacks: u64,
+    /// State changes of the valve unit that serves this axle (with bogie
+    /// valves, both axles of a bogie report their shared unit's). 0 with
+    /// ideal actuation.
+    pub valve_switchings: u64,
+    /// Air vented from this axle's brake cylinder \[NL\] (see
+    /// [`Metrics::vented_air_normal_litres`]). 0 with ideal actuation.
+    pub vented_air_normal_litres: f64,
+    /// Watchdog trips of the valve unit that serves this axle. 0 with
+    /// ideal actuation.
+    pub watchdog_trips: u64,
 }
 
 /// Whether the wheel is locked in one control period, and whether the
@@ -251,6 +279,8 @@ impl Accumulator {
             tracking_rms_error_to_optimum_m_s: m.tracking_rms_error_to_optimum_m_s,
             rms_optimum_estimate_error_m_s: m.rms_optimum_estimate_error_m_s,
             controller_fallbacks: m.controller_fallbacks,
+            // The actuation's, filled in by the run.
+            ..AxleMetrics::default()
         }
     }
 

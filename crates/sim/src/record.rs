@@ -37,6 +37,9 @@ pub struct PlantSample {
     pub true_peak_mu: f64,
     /// Whether the wheel is locked (ω·r < 5 % of v).
     pub wheel_locked: bool,
+    /// p [Pa]: the axle's brake-cylinder pressure (gauge) at this time
+    /// (SPEC §11); 0 with ideal actuation (no cylinder).
+    pub cylinder_pressure_pa: f64,
 }
 
 /// The vehicle's true state and the forces on it, every control period.
@@ -174,6 +177,15 @@ pub struct ControllerSample {
     pub reference_limited: bool,
     /// Below the cut-out speed: anti-slip control inhibited, the demand applies.
     pub cut_out: bool,
+    /// The state of the axle's WSP valve unit over the coming control
+    /// period, as its modulator chose it from this period's command
+    /// (SPEC §11): 0 apply, 1 hold, 2 vent. 0 (apply: no valves) with ideal
+    /// actuation.
+    pub valve: u8,
+    /// The valve watchdog's lockout forces apply (after a vent as long as
+    /// the fail-safe time, until the demand is released); false with ideal
+    /// actuation.
+    pub valve_lockout: bool,
 }
 
 /// The track under the train (its leading axle), every control period.

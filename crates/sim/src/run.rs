@@ -1,14 +1,16 @@
 //! The closed loop: the vehicle (RK4 at dt), sensors, the reference-speed
 //! estimator and one anti-slip unit per axle (each running its estimator
-//! every estimation period and its controller every control period),
-//! zero-order hold in between (SPEC §7, §9, §10).
+//! every estimation period and its controller every control period), the
+//! brake actuation (ideal, or valves and cylinders stepped every dt),
+//! zero-order hold in between (SPEC §7, §9, §10, §11).
 
-use antislip_adhesion::{AdhesionCurve, DoubleExponential, Preset};
+use antislip_adhesion::{AdhesionCurve, DoubleExponential, Peak, Preset};
 use antislip_controller::{ActiveLimit, ReferenceShaperConfig};
 use antislip_estimator::UpdateStatus;
 use antislip_reference_speed::{AxleFlags, Health, ReferenceSpeed, ReferenceSpeedInput};
 use antislip_wsp::{AntiSlipUnit, EstimationStep, UnitConfig, UnitInput, UnitOutput};
 
+use crate::actuation::Brakes;
 use crate::cleaning::RailCleaning;
 use crate::metrics::{Accumulator, Convergence, FitError, Lock, Metrics};
 use crate::oracle::SimOracle;
@@ -17,7 +19,7 @@ use crate::record::{
     TrackSample, VehicleSample,
 };
 use crate::scenario::{AdhesionFeedforward, Demand, ReferenceSource, Scenario, whole_multiple};
-use crate::sensors::{Actuator, Measured, Sensors};
+use crate::sensors::{Measured, Sensors};
 use crate::track::{Surface, SurfaceCursor, SurfaceModel, TrackCursor};
 use crate::vehicle::{AxleContact, Grade, MAX_AXLES, Vehicle, VehicleInput, VehicleState};
 
@@ -92,10 +94,7 @@ struct Axle {
     /// Its anti-slip unit: measurement, estimator, reference shaper and
     /// controller (the paper's Figure 4).
     unit: AntiSlipUnit<f64>,
-    actuator: Actuator,
     cursor: SurfaceCursor,
-    /// The unit's last command [N·m], held until the next control period.
-    command: f64,
     acc: Accumulator,
     convergence: Vec<Convergence>,
     fit_error: Vec<FitError>,
@@ -113,6 +112,8 @@ struct Simulation<'a> {
     acceleration: f64,
     sensors: Sensors,
     axles: Vec<Axle>,
+    /// Between the units' commands and the axles' brake torques.
+    brakes: Brakes,
     speed_estimator: Option<ReferenceSpeed<f64>>,
     cleaning: RailCleaning,
     cursor: TrackCursor,
@@ -150,9 +151,7 @@ impl<'a> Simulation<'a> {
                 // Validated with the scenario: this cannot fail here.
                 unit: AntiSlipUnit::new(unit_config(scenario, i))
                     .unwrap_or_else(|e| unreachable!("validated anti-slip unit: {e}")),
-                actuator: Actuator::new(raw.actuator, 0.0),
                 cursor: SurfaceCursor::default(),
-                command: 0.0,
                 acc: Accumulator::default(),
                 convergence: Vec::new(),
                 fit_error: Vec::new(),
@@ -166,12 +165,15 @@ impl<'a> Simulation<'a> {
             ReferenceSpeed::new(config)
                 .unwrap_or_else(|e| unreachable!("validated reference-speed estimator: {e}"))
         });
+        let brakes = Brakes::new(&scenario.actuation, raw.actuator, &vehicle)
+            .unwrap_or_else(|e| unreachable!("validated actuation: {e}"));
         Self {
             scenario,
             state,
             acceleration: 0.0,
             sensors,
             axles,
+            brakes,
             speed_estimator,
             cleaning: RailCleaning::new(raw.cleaning, init.position_m - 1000.0),
             cursor: scenario.track.cursor(),
@@ -326,6 +328,13 @@ impl<'a> Simulation<'a> {
                 let resistance = self.vehicle.resistance.force(speed) + track.curve_resistance;
                 let mut adhesion_total = 0.0;
                 let mut any_locked = (false, false);
+                // Every unit first (a bogie valve needs both its axles'
+                // commands), then the actuation, then each axle's plant
+                // side and log.
+                let mut outs = [UnitOutput::<f64>::default(); MAX_AXLES];
+                let mut peaks = [Peak::<f64>::default(); MAX_AXLES];
+                let mut commands = [0.0; MAX_AXLES];
+                let mut demands = [0.0; MAX_AXLES];
                 for (i, offset) in offsets.iter().enumerate().take(n) {
                     let x = self.state.position - offset;
                     let (segment, surface) = {
@@ -341,7 +350,7 @@ impl<'a> Simulation<'a> {
                         wheel_speed_rad_s: measured.wheel_speeds[i],
                         vehicle_speed_m_s: speed,
                         demand_torque_n_m: self.demand_torque(i, t, speed, track.curve_resistance),
-                        applied_torque_n_m: None,
+                        applied_torque_n_m: self.brakes.measured_torque(i),
                         resistance_force_n: self.vehicle.share(i) * resistance,
                     };
                     let mut oracle = SimOracle {
@@ -358,12 +367,22 @@ impl<'a> Simulation<'a> {
                         answers: Default::default(),
                     };
                     let out = self.axles[i].unit.update_with(&unit_input, &mut oracle);
-                    self.axles[i].command = out.torque_n_m;
+                    outs[i] = out;
+                    peaks[i] = true_peak;
+                    commands[i] = out.torque_n_m;
+                    demands[i] = unit_input.demand_torque_n_m;
+                }
+                self.brakes
+                    .control(t, &commands[..n], &demands[..n], &self.scenario.faults);
+                for (i, offset) in offsets.iter().enumerate().take(n) {
+                    let (out, true_peak) = (outs[i], peaks[i]);
                     if out.estimation.is_estimation_period() {
                         self.record_estimate(i, t, &out, true_peak, recorder);
                     }
 
                     // The plant's side of this period.
+                    let x = self.state.position - offset;
+                    let (segment, surface) = (self.axles[i].segment, self.axles[i].surface);
                     let gain = if cleaning_on {
                         self.cleaning.gain_at(x)
                     } else {
@@ -391,7 +410,8 @@ impl<'a> Simulation<'a> {
                     let above_cut_out = self.state.speed > cut_out_speed;
                     any_locked.0 |= locked;
                     any_locked.1 |= locked && above_cut_out;
-                    let applied = self.axles[i].actuator.applied();
+                    let applied = self.brakes.applied(i);
+                    let (cylinder_pressure, valve, valve_lockout) = self.brakes.valve_sample(i);
                     let d = out.controller;
                     // The reference the law tracked (after its low-speed limit).
                     let reference = d.reference;
@@ -433,6 +453,7 @@ impl<'a> Simulation<'a> {
                             true_optimal_slip_m_s: true_peak.slip_velocity,
                             true_peak_mu: true_peak.mu,
                             wheel_locked: locked,
+                            cylinder_pressure_pa: cylinder_pressure,
                         },
                     );
                     recorder.sensors(
@@ -444,7 +465,15 @@ impl<'a> Simulation<'a> {
                             slip_m_s: out.slip_velocity_m_s,
                         },
                     );
-                    recorder.controller(t, i, &controller_sample(&out));
+                    recorder.controller(
+                        t,
+                        i,
+                        &ControllerSample {
+                            valve,
+                            valve_lockout,
+                            ..controller_sample(&out)
+                        },
+                    );
                 }
                 car_lock += u64::from(any_locked.0);
                 car_lock_above_cut_out += u64::from(any_locked.1);
@@ -497,9 +526,7 @@ impl<'a> Simulation<'a> {
                     progress(percent as f64 / 100.0);
                 }
             }
-            for (i, axle) in self.axles.iter_mut().enumerate() {
-                input.brake_torques[i] = axle.actuator.update(axle.command, dt);
-            }
+            self.brakes.step(dt, &mut input.brake_torques[..n]);
             let before = self.state.speed;
             self.state = self.vehicle.step(&self.state, &input, dt);
             self.acceleration = (self.state.speed - before) / dt;
@@ -548,6 +575,16 @@ impl<'a> Simulation<'a> {
         metrics.speed_estimate_max_error_m_s = max;
         metrics.speed_estimate_off_by_1kmh_s = off as f64 * h;
         metrics.axles = accumulators.iter().map(|a| a.axle_metrics(t)).collect();
+        for (i, axle) in metrics.axles.iter_mut().enumerate() {
+            let v = self.brakes.axle_totals(i);
+            axle.valve_switchings = v.switchings;
+            axle.vented_air_normal_litres = v.vented_air_nl;
+            axle.watchdog_trips = v.watchdog_trips;
+        }
+        let car = self.brakes.car_totals();
+        metrics.valve_switchings = car.switchings;
+        metrics.vented_air_normal_litres = car.vented_air_nl;
+        metrics.watchdog_trips = car.watchdog_trips;
         if stop_reason == StopReason::Standstill {
             metrics.stopping_distance_m = Some(metrics.distance_m);
             metrics.stopping_time_s = Some(t);
@@ -736,6 +773,8 @@ fn controller_sample(out: &UnitOutput<f64>) -> ControllerSample {
         failsafe: d.failsafe,
         reference_limited: d.reference_limited,
         cut_out: d.cut_out,
+        valve: 0,
+        valve_lockout: false,
     }
 }
 

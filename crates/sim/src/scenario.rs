@@ -12,6 +12,7 @@ use antislip_controller::ControllerConfig;
 use antislip_estimator::EstimatorConfig;
 use serde::{Deserialize, Serialize};
 
+use crate::actuation::{Actuation, ActuationSettings};
 use crate::cleaning::CleaningConfig;
 use crate::document::{self, KeyPath, Override};
 use crate::faults::{Fault, Faults};
@@ -94,9 +95,15 @@ pub struct RawScenario {
     /// Speed sensors.
     #[serde(default)]
     pub sensors: SensorConfig,
-    /// Brake actuator.
+    /// The ideal brake actuator's lag and rate limit (ideal actuation
+    /// only).
     #[serde(default)]
     pub actuator: ActuatorConfig,
+    /// How the units' torque commands become brake torques (SPEC §11): the
+    /// ideal continuous actuator (default) or pneumatic valves on brake
+    /// cylinders, per axle or per bogie.
+    #[serde(default)]
+    pub actuation: ActuationSettings,
     /// The online estimator: measurement (SPEC §4), RLS and optimum searcher.
     #[serde(default)]
     pub estimator: EstimatorConfig<f64>,
@@ -403,6 +410,7 @@ pub struct Scenario {
     pub(crate) demand: Demand,
     pub(crate) vehicle: Vehicle,
     pub(crate) faults: Faults,
+    pub(crate) actuation: Actuation,
     pub(crate) nominal: NominalGiven,
     document: toml::Table,
     origin: Origin,
@@ -566,12 +574,17 @@ impl Scenario {
         let mut settings = deserialize(&document, &place)?;
         let nominal = resolve_defaults(&mut settings, &document);
         let (track, demand, vehicle, faults) = validate(&settings, &place)?;
+        let actuation = settings
+            .actuation
+            .validate(settings.controller.period, &settings.actuator, &vehicle)
+            .map_err(|(p, m)| place.at(&p, m))?;
         Ok(Self {
             settings,
             track,
             demand,
             vehicle,
             faults,
+            actuation,
             nominal,
             document,
             origin,
@@ -630,6 +643,12 @@ impl Scenario {
     /// The sensor faults.
     pub fn faults(&self) -> &Faults {
         &self.faults
+    }
+
+    /// The validated actuation (ideal, or pneumatic valves with their
+    /// modulator and cylinder, the modulator's period the control period).
+    pub fn actuation(&self) -> &Actuation {
+        &self.actuation
     }
 
     /// Whether the document sets the nominal models itself (the rest follow
@@ -768,6 +787,7 @@ fn resolve_defaults(raw: &mut RawScenario, document: &toml::Table) -> NominalGiv
     {
         speed.period_s = raw.controller.period;
     }
+    raw.actuation.resolve_defaults();
     resolve_nominal_models(raw, &given);
     nominal
 }
@@ -862,7 +882,7 @@ fn deserialize(document: &toml::Table, place: &Place<'_>) -> Result<RawScenario,
 /// document. serde fills a struct from a sequence too (its fields in
 /// order), so without this `simulation = [1e-4, 2.0]` would be read as
 /// dt_s = 1e-4, duration_s = 2 without a word. The format's tables are
-/// those of the default scenario, serialised.
+/// those of the default scenario with pneumatic actuation, serialised.
 fn check_tables(document: &toml::Table, place: &Place<'_>) -> Result<(), ScenarioError> {
     fn walk(
         template: &toml::Table,
@@ -890,8 +910,15 @@ fn check_tables(document: &toml::Table, place: &Place<'_>) -> Result<(), Scenari
         None
     }
     static TEMPLATE: std::sync::OnceLock<toml::Table> = std::sync::OnceLock::new();
-    let template =
-        TEMPLATE.get_or_init(|| toml::Table::try_from(RawScenario::default()).unwrap_or_default());
+    // Pneumatic actuation, so that its tables (`actuation.cylinder`) are
+    // in the template.
+    let template = TEMPLATE.get_or_init(|| {
+        toml::Table::try_from(RawScenario {
+            actuation: ActuationSettings::pneumatic(),
+            ..RawScenario::default()
+        })
+        .unwrap_or_default()
+    });
     match walk(template, document, "") {
         None => Ok(()),
         Some((path, found)) => {
