@@ -84,11 +84,11 @@ pub struct ActuationSettings {
     /// h = 1 ms).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub band_n_m: Option<f64>,
-    /// Minimum dwell of every valve state [s], ≥ 0 (default 10 ms, a
+    /// Minimum dwell of every valve state \[s\], ≥ 0 (default 10 ms, a
     /// choice).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub minimum_dwell_s: Option<f64>,
-    /// The watchdog's fail-safe time [s]: no valve vents longer (default
+    /// The watchdog's fail-safe time \[s\]: no valve vents longer (default
     /// 7 s, Open Rails' dump-valve lockout; `inf` disables it).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub failsafe_time_s: Option<f64>,
@@ -145,7 +145,7 @@ impl ActuationSettings {
     }
 
     /// Validates the table (defaults resolved) against the control period
-    /// `period_s` [s], the ideal actuator's settings and the vehicle.
+    /// `period_s` \[s\], the ideal actuator's settings and the vehicle.
     ///
     /// # Errors
     /// The field path (from the scenario's root) and what to change.
@@ -377,7 +377,7 @@ impl Brakes {
         Some(p.cylinder.torque(pressure))
     }
 
-    /// One control period at `t` [s]: the units' torque commands and
+    /// One control period at `t` \[s\]: the units' torque commands and
     /// demands [N·m] of every axle (leading first) reach the actuators, or
     /// the valve modulators, which choose every valve's state for the
     /// period. A `stuck-release-command` fault replaces its axle's command
@@ -412,7 +412,7 @@ impl Brakes {
         }
     }
 
-    /// Advances every actuator or cylinder by one plant step `dt` [s] and
+    /// Advances every actuator or cylinder by one plant step `dt` \[s\] and
     /// writes each axle's brake torque [N·m] over the step into `torques`.
     pub fn step(&mut self, dt: f64, torques: &mut [f64]) {
         match &mut self.pneumatic {
@@ -444,7 +444,7 @@ impl Brakes {
         }
     }
 
-    /// Axle `i`'s cylinder pressure now [Pa], its valve's state for the
+    /// Axle `i`'s cylinder pressure now \[Pa\], its valve's state for the
     /// current period (logged code) and whether its watchdog locks it out;
     /// `(0, 0, false)` with ideal actuation.
     pub fn valve_sample(&self, i: usize) -> (f64, u8, bool) {

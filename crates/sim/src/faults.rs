@@ -75,7 +75,7 @@ pub enum Fault {
         /// The axle, 1 = the leading one (with bogie valves the smallest
         /// command decides, so the whole bogie releases).
         axle: usize,
-        /// When [s].
+        /// When \[s\].
         start_s: f64,
     },
 }

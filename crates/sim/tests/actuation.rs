@@ -5,6 +5,8 @@
 
 use std::sync::OnceLock;
 
+use antislip_adhesion::Real;
+
 use antislip_sim::{Actuation, MemoryRecorder, NullRecorder, RunResult, Scenario, StopReason, run};
 
 fn path(name: &str) -> String {
@@ -172,9 +174,9 @@ fn recount_vented_air(s: &Scenario, log: &MemoryRecorder, axles_per_valve: usize
                 0.0
             };
             let expected = match valve {
-                APPLY => p_c + (p0 - p_c) * (-h / c.fill_time_constant_s).exp(),
+                APPLY => p_c + (p0 - p_c) * Real::exp(-h / c.fill_time_constant_s),
                 HOLD => p0,
-                VENT => p0 * (-h / c.vent_time_constant_s).exp(),
+                VENT => p0 * Real::exp(-h / c.vent_time_constant_s),
                 other => panic!("valve code {other}"),
             };
             if valve == HOLD {
