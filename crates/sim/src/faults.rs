@@ -201,7 +201,7 @@ impl Faults {
     }
 
     /// Whether the release command of axle `i` (0-based) is stuck on at
-    /// `t` [s].
+    /// `t` \[s\].
     pub fn release_command_stuck(&self, i: usize, t: f64) -> bool {
         self.faults.iter().any(|f| {
             matches!(*f, Fault::StuckReleaseCommand { axle, start_s } if axle == i + 1 && t >= start_s)

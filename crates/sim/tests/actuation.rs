@@ -482,3 +482,50 @@ fn bad_actuation_tables_name_the_line_the_key_and_the_range() {
     let r = run(&one, &mut NullRecorder);
     assert!(r.metrics.valve_switchings > 0, "{:?}", r.metrics);
 }
+
+#[test]
+fn the_model_pressure_source_follows_the_cylinder_it_models() {
+    // The modulator's own model is the plant's cylinder stepped once per
+    // period instead of at every plant step: the same pressures to
+    // rounding, so the same valve decisions and the same run.
+    let transducer = with_text("paper-straight", "[actuation]\nkind = \"pneumatic\"");
+    let model = with_text(
+        "paper-straight",
+        "[actuation]\nkind = \"pneumatic\"\npressure_source = \"model\"",
+    );
+    let ((a, log_a), (b, log_b)) = (run_logged(&transducer), run_logged(&model));
+    let (pa, pb) = (&log_a.axles[0], &log_b.axles[0]);
+    assert_eq!(pa.plant.len(), pb.plant.len());
+    let mut largest: f64 = 0.0;
+    for (k, (x, y)) in pa.plant.iter().zip(&pb.plant).enumerate() {
+        assert_eq!(
+            pa.controller[k].1.valve, pb.controller[k].1.valve,
+            "period {k}"
+        );
+        largest = largest.max((x.1.cylinder_pressure_pa - y.1.cylinder_pressure_pa).abs());
+    }
+    assert!(largest < 1e-6, "{largest} Pa");
+    assert!(a.metrics.valve_switchings > 10);
+    assert_eq!(a.metrics.valve_switchings, b.metrics.valve_switchings);
+}
+
+#[test]
+fn a_stuck_release_command_releases_the_ideal_actuator_for_good() {
+    let s = with_text(
+        "paper-straight",
+        "[[faults]]\nkind = \"stuck-release-command\"\naxle = 1\nstart_s = 1.0",
+    );
+    let (result, log) = run_logged(&s);
+    let mut braked_before = false;
+    for ((t, p), (_, c)) in log.axles[0].plant.iter().zip(&log.axles[0].controller) {
+        if *t < 1.0 {
+            braked_before |= p.applied_torque_n_m > 1000.0;
+        } else if *t >= 1.0 + 1e-9 {
+            // the unit keeps asking for torque; none reaches the axle
+            assert_eq!(p.applied_torque_n_m, 0.0, "t = {t} s");
+            assert!(c.command_torque_n_m > 0.0, "t = {t} s");
+        }
+    }
+    assert!(braked_before);
+    assert_eq!(result.metrics.watchdog_trips, 0);
+}
