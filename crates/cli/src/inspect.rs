@@ -7,11 +7,26 @@ use anyhow::Result;
 use serde_json::{Value, json};
 
 use crate::cli::InspectArgs;
-use crate::logfile::LogFile;
+use crate::log::Topic;
+use crate::logfile::{ChannelInfo, LogFile};
 use crate::table;
 
 fn seconds(ns: Option<u64>) -> String {
     ns.map_or_else(|| "–".to_owned(), |ns| format!("{:.6}", ns as f64 * 1e-9))
+}
+
+/// The axles of a log (the highest `/axle{i}/…` topic; 0 without any) and
+/// whether it has the reference-speed estimator's `/speed`.
+fn vehicle_streams(channels: &[ChannelInfo]) -> (usize, bool) {
+    let topics = || channels.iter().filter_map(|c| Topic::parse(&c.topic));
+    let axles = topics()
+        .filter_map(|t| match t {
+            Topic::Axle { axle, .. } => Some(axle + 1),
+            _ => None,
+        })
+        .max()
+        .unwrap_or(0);
+    (axles, topics().any(|t| t == Topic::Speed))
 }
 
 /// `antislip inspect`.
@@ -32,6 +47,7 @@ pub fn inspect(args: &InspectArgs) -> Result<ExitCode> {
     let messages: u64 = channels.iter().map(|c| c.message_count).sum();
     let start = channels.iter().filter_map(|c| c.start_ns).min();
     let end = channels.iter().filter_map(|c| c.end_ns).max();
+    let (axles, speed) = vehicle_streams(&channels);
 
     if args.json {
         let value = json!({
@@ -42,6 +58,8 @@ pub fn inspect(args: &InspectArgs) -> Result<ExitCode> {
             "message_count": messages,
             "start_time_ns": start,
             "end_time_ns": end,
+            "axles": axles,
+            "speed_estimator": speed,
             "channels": channels.iter().map(|c| {
                 let mut v = serde_json::to_value(c).unwrap_or(Value::Null);
                 v["schema"] = serde_json::from_str(&c.schema).unwrap_or(Value::String(c.schema.clone()));
@@ -71,9 +89,18 @@ pub fn inspect(args: &InspectArgs) -> Result<ExitCode> {
     );
     let _ = writeln!(
         out,
-        "messages  {messages}, simulated time {} s to {} s\n",
+        "messages  {messages}, simulated time {} s to {} s",
         seconds(start),
         seconds(end)
+    );
+    let _ = writeln!(
+        out,
+        "axles     {axles}{}\n",
+        if speed {
+            ", reference-speed estimator (/speed)"
+        } else {
+            ""
+        }
     );
     let mut rows = vec![vec![
         "id".to_owned(),

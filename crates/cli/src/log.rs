@@ -1,8 +1,10 @@
-//! The MCAP log of a run: one channel per stream, JSON messages with
-//! `jsonschema` schemas (so Foxglove's Plot panel sees every field), log
-//! and publish time = simulated time in ns, metadata records for the
-//! scenario and the summary, zstd with fixed settings so that the same run
-//! gives the same bytes.
+//! The MCAP log of a run: one channel per [`Topic`] (`/vehicle`, `/track`,
+//! `/speed` with a reference-speed estimator, and `/axle{i}/plant`,
+//! `/axle{i}/sensors`, `/axle{i}/estimator`, `/axle{i}/controller` for each
+//! axle i = 1..n), JSON messages with `jsonschema` schemas (so Foxglove's
+//! Plot panel sees every field), log and publish time = simulated time in
+//! ns, metadata records for the scenario and the summary, zstd with fixed
+//! settings so that the same run gives the same bytes.
 
 use std::collections::BTreeMap;
 use std::fs;
@@ -10,9 +12,10 @@ use std::io::{BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
 
 use antislip_sim::{
-    ControllerSample, EstimatorSample, PlantSample, Recorder, SensorSample, TrackSample,
+    ControllerSample, EstimatorSample, MAX_AXLES, PlantSample, Recorder, SensorSample, SpeedSample,
+    TrackSample, VehicleSample,
 };
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result, anyhow, bail};
 use serde::Serialize;
 use serde_json::{Map, Value, json};
 
@@ -36,9 +39,10 @@ pub const META_SCENARIO: &str = "scenario";
 /// Name of the metadata record with the run's outcome and metrics.
 pub const META_SUMMARY: &str = "summary";
 
-/// One recorded stream: a channel of the log.
+/// One of an axle's four streams, recorded for every axle as
+/// `/axle{i}/{name}` (i = 1..n).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Stream {
+pub enum AxleStream {
     /// [`PlantSample`], every control period.
     Plant,
     /// [`SensorSample`], every control period.
@@ -47,56 +51,125 @@ pub enum Stream {
     Estimator,
     /// [`ControllerSample`], every control period.
     Controller,
-    /// [`TrackSample`], every control period.
-    Track,
 }
 
-impl Stream {
-    /// Every stream, in channel order.
-    pub const ALL: [Self; 5] = [
+impl AxleStream {
+    /// Every axle stream, in channel order.
+    pub const ALL: [Self; 4] = [
         Self::Plant,
         Self::Sensors,
         Self::Estimator,
         Self::Controller,
-        Self::Track,
     ];
 
-    /// The channel's topic.
-    pub const fn topic(self) -> &'static str {
+    /// The last part of the topic (`plant` in `/axle1/plant`).
+    pub const fn name(self) -> &'static str {
         match self {
-            Self::Plant => "/plant",
-            Self::Sensors => "/sensors",
-            Self::Estimator => "/estimator",
-            Self::Controller => "/controller",
-            Self::Track => "/track",
-        }
-    }
-
-    /// The schema's name.
-    pub const fn schema_name(self) -> &'static str {
-        match self {
-            Self::Plant => "antislip.PlantSample",
-            Self::Sensors => "antislip.SensorSample",
-            Self::Estimator => "antislip.EstimatorSample",
-            Self::Controller => "antislip.ControllerSample",
-            Self::Track => "antislip.TrackSample",
+            Self::Plant => "plant",
+            Self::Sensors => "sensors",
+            Self::Estimator => "estimator",
+            Self::Controller => "controller",
         }
     }
 
     const fn index(self) -> usize {
         self as usize
     }
+}
 
-    /// The JSON schema of the stream's messages, generated from its sample
+/// A channel of the log: one of the vehicle's streams, or one stream of
+/// one axle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Topic {
+    /// `/vehicle`: [`VehicleSample`], every control period.
+    Vehicle,
+    /// `/track`: [`TrackSample`], every control period.
+    Track,
+    /// `/speed`: [`SpeedSample`], every control period of a scenario with a
+    /// reference-speed estimator (SPEC §10); absent otherwise.
+    Speed,
+    /// `/axle{axle + 1}/{stream}`.
+    Axle {
+        /// The axle, counted from 0 (the leading axle); the topic counts
+        /// from 1.
+        axle: usize,
+        /// Which of its streams.
+        stream: AxleStream,
+    },
+}
+
+impl Topic {
+    /// Every topic of a run with `axles` axles, in channel order: `/vehicle`,
+    /// `/track`, then each axle's four streams, then `/speed` if `speed`.
+    pub fn of_run(axles: usize, speed: bool) -> Vec<Self> {
+        let mut topics = vec![Self::Vehicle, Self::Track];
+        for axle in 0..axles {
+            topics.extend(AxleStream::ALL.map(|stream| Self::Axle { axle, stream }));
+        }
+        if speed {
+            topics.push(Self::Speed);
+        }
+        topics
+    }
+
+    /// The topic's name: `/vehicle`, `/track`, `/speed`, `/axle1/plant`, …
+    pub fn name(self) -> String {
+        match self {
+            Self::Vehicle => "/vehicle".into(),
+            Self::Track => "/track".into(),
+            Self::Speed => "/speed".into(),
+            Self::Axle { axle, stream } => format!("/axle{}/{}", axle + 1, stream.name()),
+        }
+    }
+
+    /// The topic a name denotes (the inverse of [`Topic::name`]); `None`
+    /// for a name this tool does not write.
+    pub fn parse(name: &str) -> Option<Self> {
+        match name {
+            "/vehicle" => return Some(Self::Vehicle),
+            "/track" => return Some(Self::Track),
+            "/speed" => return Some(Self::Speed),
+            _ => {}
+        }
+        let (number, stream) = name.strip_prefix("/axle")?.split_once('/')?;
+        // Canonical numbers only: 1, 2, …, not 01 or +1.
+        if number.starts_with('0') || !number.bytes().all(|b| b.is_ascii_digit()) {
+            return None;
+        }
+        let axle = number.parse::<usize>().ok()?.checked_sub(1)?;
+        let stream = AxleStream::ALL.into_iter().find(|s| s.name() == stream)?;
+        Some(Self::Axle { axle, stream })
+    }
+
+    /// The schema's name (shared by every axle's channel of a stream).
+    pub const fn schema_name(self) -> &'static str {
+        match self {
+            Self::Vehicle => "antislip.VehicleSample",
+            Self::Track => "antislip.TrackSample",
+            Self::Speed => "antislip.SpeedSample",
+            Self::Axle { stream, .. } => match stream {
+                AxleStream::Plant => "antislip.PlantSample",
+                AxleStream::Sensors => "antislip.SensorSample",
+                AxleStream::Estimator => "antislip.EstimatorSample",
+                AxleStream::Controller => "antislip.ControllerSample",
+            },
+        }
+    }
+
+    /// The JSON schema of the topic's messages, generated from its sample
     /// type (see [`json_schema`]).
     pub fn schema(self) -> Value {
         let name = self.schema_name();
         match self {
-            Self::Plant => json_schema::<PlantSample>(name),
-            Self::Sensors => json_schema::<SensorSample>(name),
-            Self::Estimator => json_schema::<EstimatorSample>(name),
-            Self::Controller => json_schema::<ControllerSample>(name),
+            Self::Vehicle => json_schema::<VehicleSample>(name),
             Self::Track => json_schema::<TrackSample>(name),
+            Self::Speed => json_schema::<SpeedSample>(name),
+            Self::Axle { stream, .. } => match stream {
+                AxleStream::Plant => json_schema::<PlantSample>(name),
+                AxleStream::Sensors => json_schema::<SensorSample>(name),
+                AxleStream::Estimator => json_schema::<EstimatorSample>(name),
+                AxleStream::Controller => json_schema::<ControllerSample>(name),
+            },
         }
     }
 }
@@ -144,19 +217,39 @@ pub fn time_ns(t: f64) -> u64 {
     }
 }
 
+/// A channel of the log being written.
+#[derive(Debug, Clone, Copy)]
+struct Channel {
+    id: u16,
+    /// The next message's sequence number (per channel, from 0).
+    sequence: u32,
+}
+
 /// Writes a run's samples as MCAP. Recorder methods cannot fail, so the
 /// first error is kept and returned by [`LogWriter::finish`].
+///
+/// The channels follow the run: [`Recorder::start`] adds `/vehicle`,
+/// `/track` and the four channels of each axle; `/speed` is added on the
+/// first reference-speed sample (runs without an estimator have none).
+/// Schemas are written once and shared by every axle's channel of a
+/// stream. A sample before `start`, a second `start`, or an axle beyond
+/// the count given to `start` is an error.
 pub struct LogWriter<W: Write + Seek> {
     writer: mcap::Writer<W>,
-    channels: [u16; 5],
-    sequences: [u32; 5],
+    /// `None` until [`Recorder::start`].
+    vehicle: Option<Channel>,
+    track: Option<Channel>,
+    speed: Option<Channel>,
+    /// Per axle, its channels in [`AxleStream::ALL`] order.
+    axles: Vec<[Channel; 4]>,
     buffer: Vec<u8>,
     last_time_ns: u64,
     error: Option<anyhow::Error>,
 }
 
 impl<W: Write + Seek> LogWriter<W> {
-    /// Starts a log on `w`: header, schemas and channels.
+    /// Starts a log on `w`: the header. The channels come with
+    /// [`Recorder::start`].
     ///
     /// # Errors
     /// When writing to `w` fails.
@@ -169,31 +262,87 @@ impl<W: Write + Seek> LogWriter<W> {
             // Single-threaded zstd: output independent of the machine.
             .compression_threads(0)
             .chunk_size(Some(CHUNK_SIZE));
-        let mut writer = options.create(w).context("cannot start the MCAP log")?;
-        let mut channels = [0; 5];
-        for stream in Stream::ALL {
-            let schema = serde_json::to_vec(&stream.schema())?;
-            let schema_id = writer.add_schema(stream.schema_name(), SCHEMA_ENCODING, &schema)?;
-            channels[stream.index()] = writer.add_channel(
-                schema_id,
-                stream.topic(),
-                MESSAGE_ENCODING,
-                &BTreeMap::new(),
-            )?;
-        }
+        let writer = options.create(w).context("cannot start the MCAP log")?;
         Ok(Self {
             writer,
-            channels,
-            sequences: [0; 5],
+            vehicle: None,
+            track: None,
+            speed: None,
+            axles: Vec::new(),
             buffer: Vec::with_capacity(1024),
             last_time_ns: 0,
             error: None,
         })
     }
 
-    /// Writes one message on `stream` at simulated time `t` [s]. Times are
+    /// Adds the channel of `topic` (and its schema, once).
+    fn add_channel(&mut self, topic: Topic) -> Result<Channel> {
+        let schema = serde_json::to_vec(&topic.schema())?;
+        // The writer returns the id of an identical schema already written.
+        let schema_id = self
+            .writer
+            .add_schema(topic.schema_name(), SCHEMA_ENCODING, &schema)?;
+        let id = self.writer.add_channel(
+            schema_id,
+            &topic.name(),
+            MESSAGE_ENCODING,
+            &BTreeMap::new(),
+        )?;
+        Ok(Channel { id, sequence: 0 })
+    }
+
+    fn add_run_channels(&mut self, axles: usize) -> Result<()> {
+        if self.vehicle.is_some() {
+            bail!("the run started twice");
+        }
+        if !(1..=MAX_AXLES).contains(&axles) {
+            bail!("a run has 1 to {MAX_AXLES} axles, not {axles}");
+        }
+        self.vehicle = Some(self.add_channel(Topic::Vehicle)?);
+        self.track = Some(self.add_channel(Topic::Track)?);
+        for axle in 0..axles {
+            let mut channels = [Channel { id: 0, sequence: 0 }; 4];
+            for stream in AxleStream::ALL {
+                channels[stream.index()] = self.add_channel(Topic::Axle { axle, stream })?;
+            }
+            self.axles.push(channels);
+        }
+        Ok(())
+    }
+
+    fn fail(&mut self, e: anyhow::Error) {
+        if self.error.is_none() {
+            self.error = Some(e);
+        }
+    }
+
+    /// The channel of `topic`, adding `/speed` on first use.
+    fn channel(&mut self, topic: Topic) -> Result<&mut Channel> {
+        if self.vehicle.is_none() {
+            bail!(
+                "a {} sample came before the run started (Recorder::start)",
+                topic.name()
+            );
+        }
+        if topic == Topic::Speed && self.speed.is_none() {
+            self.speed = Some(self.add_channel(Topic::Speed)?);
+        }
+        let axles = self.axles.len();
+        let channel = match topic {
+            Topic::Vehicle => self.vehicle.as_mut(),
+            Topic::Track => self.track.as_mut(),
+            Topic::Speed => self.speed.as_mut(),
+            Topic::Axle { axle, stream } => self
+                .axles
+                .get_mut(axle)
+                .map(|channels| &mut channels[stream.index()]),
+        };
+        channel.ok_or_else(|| anyhow!("a {} sample in a run of {axles} axle(s)", topic.name()))
+    }
+
+    /// Writes one message on `topic` at simulated time `t` [s]. Times are
     /// kept non-decreasing across the log.
-    pub fn write<T: Serialize>(&mut self, stream: Stream, t: f64, sample: &T) {
+    pub fn write<T: Serialize>(&mut self, topic: Topic, t: f64, sample: &T) {
         if self.error.is_some() {
             return;
         }
@@ -201,24 +350,23 @@ impl<W: Write + Seek> LogWriter<W> {
         self.last_time_ns = ns;
         self.buffer.clear();
         if let Err(e) = serde_json::to_writer(&mut self.buffer, sample) {
-            self.error = Some(
-                anyhow::Error::new(e)
-                    .context(format!("cannot encode a {} message", stream.topic())),
-            );
-            return;
+            let context = format!("cannot encode a {} message", topic.name());
+            return self.fail(anyhow::Error::new(e).context(context));
         }
-        let i = stream.index();
+        let channel = match self.channel(topic) {
+            Ok(c) => c,
+            Err(e) => return self.fail(e.context("cannot log the run")),
+        };
         let header = mcap::records::MessageHeader {
-            channel_id: self.channels[i],
-            sequence: self.sequences[i],
+            channel_id: channel.id,
+            sequence: channel.sequence,
             log_time: ns,
             publish_time: ns,
         };
-        self.sequences[i] = self.sequences[i].wrapping_add(1);
+        channel.sequence = channel.sequence.wrapping_add(1);
         if let Err(e) = self.writer.write_to_known_channel(&header, &self.buffer) {
-            self.error = Some(
-                anyhow::Error::new(e).context(format!("cannot write a {} message", stream.topic())),
-            );
+            let context = format!("cannot write a {} message", topic.name());
+            self.fail(anyhow::Error::new(e).context(context));
         }
     }
 
@@ -249,28 +397,37 @@ impl<W: Write + Seek> LogWriter<W> {
 }
 
 impl<W: Write + Seek> Recorder for LogWriter<W> {
-    fn plant(&mut self, t: f64, axle: usize, sample: &PlantSample) {
-        if axle == 0 {
-            self.write(Stream::Plant, t, sample);
+    fn start(&mut self, axles: usize) {
+        if self.error.is_none()
+            && let Err(e) = self.add_run_channels(axles)
+        {
+            self.fail(e.context("cannot start the log's channels"));
         }
+    }
+    fn vehicle(&mut self, t: f64, sample: &VehicleSample) {
+        self.write(Topic::Vehicle, t, sample);
+    }
+    fn speed(&mut self, t: f64, sample: &SpeedSample) {
+        self.write(Topic::Speed, t, sample);
+    }
+    fn plant(&mut self, t: f64, axle: usize, sample: &PlantSample) {
+        let stream = AxleStream::Plant;
+        self.write(Topic::Axle { axle, stream }, t, sample);
     }
     fn sensors(&mut self, t: f64, axle: usize, sample: &SensorSample) {
-        if axle == 0 {
-            self.write(Stream::Sensors, t, sample);
-        }
+        let stream = AxleStream::Sensors;
+        self.write(Topic::Axle { axle, stream }, t, sample);
     }
     fn estimator(&mut self, t: f64, axle: usize, sample: &EstimatorSample) {
-        if axle == 0 {
-            self.write(Stream::Estimator, t, sample);
-        }
+        let stream = AxleStream::Estimator;
+        self.write(Topic::Axle { axle, stream }, t, sample);
     }
     fn controller(&mut self, t: f64, axle: usize, sample: &ControllerSample) {
-        if axle == 0 {
-            self.write(Stream::Controller, t, sample);
-        }
+        let stream = AxleStream::Controller;
+        self.write(Topic::Axle { axle, stream }, t, sample);
     }
     fn track(&mut self, t: f64, sample: &TrackSample) {
-        self.write(Stream::Track, t, sample);
+        self.write(Topic::Track, t, sample);
     }
 }
 
@@ -414,7 +571,11 @@ mod tests {
 
     #[test]
     fn schemas_list_every_field_of_the_sample() {
-        let schema = Stream::Controller.schema();
+        let topic = Topic::Axle {
+            axle: 0,
+            stream: AxleStream::Controller,
+        };
+        let schema = topic.schema();
         let props = schema["properties"].as_object().unwrap();
         let sample = serde_json::to_value(ControllerSample::default()).unwrap();
         assert_eq!(props.len(), sample.as_object().unwrap().len());
@@ -465,33 +626,173 @@ mod tests {
     }
 
     #[test]
-    fn a_log_round_trips_through_memory() {
+    fn topic_names_round_trip() {
+        let topics = Topic::of_run(MAX_AXLES, true);
+        assert_eq!(topics.len(), 3 + 4 * MAX_AXLES);
+        for topic in &topics {
+            assert_eq!(
+                Topic::parse(&topic.name()),
+                Some(*topic),
+                "{}",
+                topic.name()
+            );
+        }
+        let names: Vec<String> = Topic::of_run(2, false).iter().map(|t| t.name()).collect();
+        assert_eq!(
+            names,
+            [
+                "/vehicle",
+                "/track",
+                "/axle1/plant",
+                "/axle1/sensors",
+                "/axle1/estimator",
+                "/axle1/controller",
+                "/axle2/plant",
+                "/axle2/sensors",
+                "/axle2/estimator",
+                "/axle2/controller",
+            ]
+        );
+        for bad in [
+            "/plant",
+            "/axle0/plant",
+            "/axle01/plant",
+            "/axle+1/plant",
+            "/axle1/plants",
+            "/axle1",
+            "/axle/plant",
+            "/axle1/plant/x",
+        ] {
+            assert_eq!(Topic::parse(bad), None, "{bad}");
+        }
+    }
+
+    /// What a log in memory holds, per topic: (schema name, messages, the
+    /// sequences in file order, the log times).
+    fn read_back(bytes: &[u8]) -> BTreeMap<String, (String, Vec<u32>, Vec<u64>)> {
+        let mut out: BTreeMap<String, (String, Vec<u32>, Vec<u64>)> = BTreeMap::new();
+        for m in mcap::MessageStream::new(bytes).unwrap() {
+            let m = m.unwrap();
+            let v: Value = serde_json::from_slice(&m.data).unwrap();
+            assert!(v.is_object());
+            let entry = out.entry(m.channel.topic.clone()).or_default();
+            entry.0 = m.channel.schema.as_ref().unwrap().name.clone();
+            entry.1.push(m.sequence);
+            entry.2.push(m.log_time);
+        }
+        out
+    }
+
+    /// A run of `axles` axles, 100 control periods, the estimator every
+    /// fourth, the reference-speed estimator if `speed`.
+    fn fake_run(axles: usize, speed: bool) -> Vec<u8> {
         let mut log = LogWriter::new(Cursor::new(Vec::new())).unwrap();
+        log.start(axles);
         for k in 0..100 {
             let t = f64::from(k) * 1e-3;
-            log.plant(
-                t,
-                &PlantSample {
+            if speed {
+                log.speed(t, &SpeedSample::default());
+            }
+            for axle in 0..axles {
+                if k % 4 == 0 {
+                    log.estimator(t, axle, &EstimatorSample::default());
+                }
+                let plant = PlantSample {
                     speed_m_s: 20.0 - t,
+                    slip_m_s: axle as f64,
                     ..Default::default()
-                },
-            );
+                };
+                log.plant(t, axle, &plant);
+                log.sensors(t, axle, &SensorSample::default());
+                log.controller(t, axle, &ControllerSample::default());
+            }
+            log.vehicle(t, &VehicleSample::default());
             log.track(t, &TrackSample::default());
         }
         log.metadata(META_ANTISLIP, antislip_record()).unwrap();
-        let bytes = log.finish().unwrap().into_inner();
-        let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
-        let stats = summary.stats.unwrap();
-        assert_eq!(stats.message_count, 200);
-        assert_eq!(stats.channel_count, 5);
-        assert_eq!(stats.message_end_time, 99_000_000);
-        let mut last = 0;
-        for m in mcap::MessageStream::new(&bytes).unwrap() {
-            let m = m.unwrap();
-            assert!(m.log_time >= last);
-            last = m.log_time;
-            let v: Value = serde_json::from_slice(&m.data).unwrap();
-            assert!(v.is_object());
+        log.finish().unwrap().into_inner()
+    }
+
+    #[test]
+    fn a_log_round_trips_through_memory() {
+        for (axles, speed) in [(1, false), (4, true), (MAX_AXLES, false)] {
+            let bytes = fake_run(axles, speed);
+            let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+            let stats = summary.stats.unwrap();
+            let channels = 2 + 4 * axles + usize::from(speed);
+            assert_eq!(stats.channel_count as usize, channels);
+            // One schema per sample type, shared by the axles.
+            assert_eq!(stats.schema_count, 6 + u16::from(speed));
+            assert_eq!(stats.message_end_time, 99_000_000);
+            let topics = read_back(&bytes);
+            let expected: Vec<String> = Topic::of_run(axles, speed)
+                .iter()
+                .map(|t| t.name())
+                .collect();
+            let mut sorted = expected.clone();
+            sorted.sort();
+            assert_eq!(topics.keys().cloned().collect::<Vec<_>>(), sorted);
+            // Channel ids in the order of Topic::of_run.
+            let mut by_id: Vec<(u16, String)> = summary
+                .channels
+                .iter()
+                .map(|(id, c)| (*id, c.topic.clone()))
+                .collect();
+            by_id.sort();
+            assert_eq!(by_id.into_iter().map(|c| c.1).collect::<Vec<_>>(), expected);
+            let mut total = 0;
+            for (name, (schema, sequences, times)) in &topics {
+                let topic = Topic::parse(name).unwrap();
+                assert_eq!(schema, topic.schema_name());
+                let n = match topic {
+                    Topic::Axle {
+                        stream: AxleStream::Estimator,
+                        ..
+                    } => 25,
+                    _ => 100,
+                };
+                assert_eq!(sequences.len(), n, "{name}");
+                assert!(sequences.iter().copied().eq(0..n as u32), "{name}");
+                assert!(times.windows(2).all(|w| w[0] <= w[1]), "{name}");
+                total += n;
+            }
+            assert_eq!(stats.message_count as usize, total);
+            let mut last = 0;
+            for m in mcap::MessageStream::new(&bytes).unwrap() {
+                let m = m.unwrap();
+                assert!(m.log_time >= last);
+                last = m.log_time;
+            }
+            // The same run, the same bytes.
+            assert!(fake_run(axles, speed) == bytes);
         }
+    }
+
+    #[test]
+    fn samples_of_axles_the_run_lacks_are_an_error() {
+        let mut log = LogWriter::new(Cursor::new(Vec::new())).unwrap();
+        log.start(2);
+        log.plant(0.0, 2, &PlantSample::default());
+        let err = format!("{:#}", log.finish().err().unwrap());
+        assert!(err.contains("/axle3/plant"), "{err}");
+        assert!(err.contains("2 axle(s)"), "{err}");
+
+        let mut log = LogWriter::new(Cursor::new(Vec::new())).unwrap();
+        log.track(0.0, &TrackSample::default());
+        let err = format!("{:#}", log.finish().err().unwrap());
+        assert!(err.contains("before the run started"), "{err}");
+
+        for axles in [0, MAX_AXLES + 1] {
+            let mut log = LogWriter::new(Cursor::new(Vec::new())).unwrap();
+            log.start(axles);
+            let err = format!("{:#}", log.finish().err().unwrap());
+            assert!(err.contains(&format!("not {axles}")), "{err}");
+        }
+
+        let mut log = LogWriter::new(Cursor::new(Vec::new())).unwrap();
+        log.start(1);
+        log.start(1);
+        let err = format!("{:#}", log.finish().err().unwrap());
+        assert!(err.contains("twice"), "{err}");
     }
 }

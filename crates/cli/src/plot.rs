@@ -1,5 +1,7 @@
-//! `antislip plot`: the paper's figures 5–9 from logs, as PNG or SVG, with
-//! an embedded font (DejaVu Sans) and no system font library.
+//! `antislip plot`: the paper's figures 5–9 from logs (of the leading
+//! axle), the slip and brake torque of every axle, and the reference-speed
+//! estimate against the true speed, as PNG or SVG, with an embedded font
+//! (DejaVu Sans) and no system font library.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -12,7 +14,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::cli::{PlotArgs, PlotFormat};
-use crate::log::{META_SCENARIO, Stream};
+use crate::log::{AxleStream, META_SCENARIO, Topic};
 use crate::logfile::{LogFile, Table};
 
 /// The font family every text uses.
@@ -58,16 +60,22 @@ pub enum Figure {
     BrakeTorque,
     /// Fig. 9: tracking error.
     TrackingError,
+    /// Every axle's slip and brake torque (SPEC §9), one series per axle.
+    Axles,
+    /// The reference-speed estimate v̂ against the true speed v (SPEC §10).
+    SpeedEstimate,
 }
 
 impl Figure {
     /// Every figure.
-    pub const ALL: [Self; 5] = [
+    pub const ALL: [Self; 7] = [
         Self::AdhesionCurves,
         Self::OptimalSlip,
         Self::SlipTracking,
         Self::BrakeTorque,
         Self::TrackingError,
+        Self::Axles,
+        Self::SpeedEstimate,
     ];
 
     /// The file stem.
@@ -78,8 +86,17 @@ impl Figure {
             Self::SlipTracking => "fig7-slip-tracking",
             Self::BrakeTorque => "fig8-brake-torque",
             Self::TrackingError => "fig9-tracking-error",
+            Self::Axles => "axles-slip-torque",
+            Self::SpeedEstimate => "speed-estimate",
         }
     }
+}
+
+/// One axle's streams, as the figures need them.
+pub struct AxleData {
+    plant: Table,
+    controller: Table,
+    estimator: Table,
 }
 
 /// One log's data, as the figures need it.
@@ -88,9 +105,11 @@ pub struct RunData {
     pub label: String,
     /// The scenario, rebuilt from the log's metadata (for the true curves).
     pub scenario: Option<Scenario>,
-    plant: Table,
-    controller: Table,
-    estimator: Table,
+    /// The leading axle (`/axle1/…`): the paper's figures.
+    lead: AxleData,
+    /// The other axles, in order (`/axle2/…`, …).
+    rest: Vec<AxleData>,
+    vehicle: Table,
     track: Table,
 }
 
@@ -129,23 +148,54 @@ impl RunData {
             .and_then(|m| m.get("toml"))
             .and_then(|toml| Scenario::from_toml(toml, &path.display().to_string()).ok());
         let mut tables = log.tables()?;
-        let mut take = |stream: Stream| {
-            tables.remove(stream.topic()).ok_or_else(|| {
+        if tables.contains_key("/plant") && !tables.contains_key("/axle1/plant") {
+            bail!(
+                "{}: a log of an older antislip (topics /plant, /controller, …, not \
+                 /axle1/plant, …): run its scenario again",
+                path.display()
+            );
+        }
+        // The axles: as many as the highest `/axle{i}/…` topic says.
+        let axles = tables
+            .keys()
+            .filter_map(|name| match Topic::parse(name) {
+                Some(Topic::Axle { axle, .. }) => Some(axle + 1),
+                _ => None,
+            })
+            .max()
+            .unwrap_or(1);
+        let mut take = |topic: Topic| {
+            tables.remove(&topic.name()).ok_or_else(|| {
                 anyhow!(
                     "{}: no {} messages: not an antislip log?",
                     path.display(),
-                    stream.topic()
+                    topic.name()
                 )
             })
         };
+        let mut axle_data = |axle: usize| -> Result<AxleData> {
+            let mut stream = |stream| take(Topic::Axle { axle, stream });
+            Ok(AxleData {
+                plant: stream(AxleStream::Plant)?,
+                controller: stream(AxleStream::Controller)?,
+                estimator: stream(AxleStream::Estimator)?,
+            })
+        };
+        let lead = axle_data(0)?;
+        let rest = (1..axles).map(axle_data).collect::<Result<Vec<_>>>()?;
         Ok(Self {
             label,
             scenario,
-            plant: take(Stream::Plant)?,
-            controller: take(Stream::Controller)?,
-            estimator: take(Stream::Estimator)?,
-            track: take(Stream::Track)?,
+            lead,
+            rest,
+            vehicle: take(Topic::Vehicle)?,
+            track: take(Topic::Track)?,
         })
+    }
+
+    /// Every axle, the leading one first.
+    fn axles(&self) -> impl Iterator<Item = &AxleData> {
+        std::iter::once(&self.lead).chain(&self.rest)
     }
 
     /// Surface segments the run went through: (index, start [s], end [s]).
@@ -404,6 +454,16 @@ fn inside_runs(points: &[(f64, f64)], y0: f64, y1: f64) -> Vec<Vec<(f64, f64)>> 
     runs
 }
 
+/// A title suffix for the figures of the leading axle: " (axle 1)" when a
+/// log has more than one axle, else nothing.
+fn lead_only(runs: &[RunData]) -> &'static str {
+    if runs.iter().any(|r| !r.rest.is_empty()) {
+        " (axle 1)"
+    } else {
+        ""
+    }
+}
+
 /// Dash patterns that tell overlaid logs apart.
 const DASHES: [(u32, u32); 4] = [(10, 6), (3, 4), (16, 5), (6, 3)];
 
@@ -416,12 +476,12 @@ fn fig5<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunData]) -> 
     let mut max_mu: f64 = 0.05;
     let mut curves = Vec::new();
     for (r, run) in runs.iter().enumerate() {
-        let speed = run.plant.column("speed_m_s")?;
+        let speed = run.lead.plant.column("speed_m_s")?;
         let (c1, c2, a, b) = (
-            run.estimator.column("c1")?,
-            run.estimator.column("c2")?,
-            run.estimator.column("a")?,
-            run.estimator.column("b")?,
+            run.lead.estimator.column("c1")?,
+            run.lead.estimator.column("c2")?,
+            run.lead.estimator.column("a")?,
+            run.lead.estimator.column("b")?,
         );
         let segments = run.segments();
         for (k, &(segment, start, end)) in segments.iter().enumerate() {
@@ -432,6 +492,7 @@ fn fig5<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunData]) -> 
                 .map_or_else(|| format!("segment {segment}"), |s| s.name.clone());
             // The true curve, at the vehicle speed at the end of the segment.
             let v_end = run
+                .lead
                 .plant
                 .t
                 .iter()
@@ -452,6 +513,7 @@ fn fig5<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunData]) -> 
             // (The last segment runs to the end of the log.)
             let last_segment = k + 1 == segments.len();
             let last = run
+                .lead
                 .estimator
                 .t
                 .iter()
@@ -466,7 +528,7 @@ fn fig5<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunData]) -> 
                 if peak.mu.is_finite() && peak.mu < 1.5 {
                     max_mu = max_mu.max(peak.mu);
                 }
-                curves.push((r, k, name, Curve::Estimated(c, run.estimator.t[i])));
+                curves.push((r, k, name, Curve::Estimated(c, run.lead.estimator.t[i])));
             }
         }
     }
@@ -500,7 +562,10 @@ fn fig5<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunData]) -> 
     panel(
         root,
         &Axes {
-            title: "Fig. 5 — true and estimated adhesion curves (estimate at the end of each surface)",
+            title: &format!(
+                "Fig. 5 — true and estimated adhesion curves (estimate at the end of each surface){}",
+                lead_only(runs)
+            ),
             x_desc: "slip velocity v_s [m/s]",
             y_desc: "adhesion coefficient μ [–]",
             x: Some((0.0, max_slip)),
@@ -519,7 +584,7 @@ enum Curve {
 fn fig6<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunData]) -> Result<()> {
     let mut series = Vec::new();
     for (r, run) in runs.iter().enumerate() {
-        let e = &run.estimator;
+        let e = &run.lead.estimator;
         let label = |what: &str| {
             if runs.len() > 1 {
                 format!("{what} — {}", run.label)
@@ -546,7 +611,10 @@ fn fig6<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunData]) -> 
     panel(
         root,
         &Axes {
-            title: "Fig. 6 — estimated and true optimal slip velocity",
+            title: &format!(
+                "Fig. 6 — estimated and true optimal slip velocity{}",
+                lead_only(runs)
+            ),
             x_desc: "time t [s]",
             y_desc: "optimal slip velocity [m/s]",
             x: None,
@@ -569,13 +637,16 @@ fn slip_series(runs: &[RunData]) -> Result<Vec<Series>> {
         };
         series.push(Series::new(
             label("slip v_s"),
-            xy(&run.plant.t, run.plant.column("slip_m_s")?),
+            xy(&run.lead.plant.t, run.lead.plant.column("slip_m_s")?),
             colour(r),
         ));
         series.push(
             Series::new(
                 label("reference v_s,ref"),
-                xy(&run.controller.t, run.controller.column("reference_m_s")?),
+                xy(
+                    &run.lead.controller.t,
+                    run.lead.controller.column("reference_m_s")?,
+                ),
                 colour(r + 5),
             )
             .dashed(DASHES[r % DASHES.len()]),
@@ -584,7 +655,10 @@ fn slip_series(runs: &[RunData]) -> Result<Vec<Series>> {
             series.push(
                 Series::new(
                     "true optimum v_s*".to_owned(),
-                    xy(&run.plant.t, run.plant.column("true_optimal_slip_m_s")?),
+                    xy(
+                        &run.lead.plant.t,
+                        run.lead.plant.column("true_optimal_slip_m_s")?,
+                    ),
                     BLACK,
                 )
                 .width(1),
@@ -600,7 +674,7 @@ fn fig7<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunData]) -> 
     panel(
         &top,
         &Axes {
-            title: "Fig. 7 — slip velocity tracking",
+            title: &format!("Fig. 7 — slip velocity tracking{}", lead_only(runs)),
             x_desc: "time t [s]",
             y_desc: "slip velocity [m/s]",
             x: None,
@@ -612,7 +686,7 @@ fn fig7<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunData]) -> 
     // Zoomed panels: after the start and after each surface change.
     let end = runs
         .iter()
-        .filter_map(|r| r.plant.t.last().copied())
+        .filter_map(|r| r.lead.plant.t.last().copied())
         .fold(0.0, f64::max);
     let mut windows = vec![0.0];
     windows.extend(runs.first().map(RunData::changes).unwrap_or_default());
@@ -650,15 +724,18 @@ fn fig8<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunData]) -> 
         };
         series.push(Series::new(
             label("applied torque T_b"),
-            xy(&run.plant.t, run.plant.column("applied_torque_n_m")?),
+            xy(
+                &run.lead.plant.t,
+                run.lead.plant.column("applied_torque_n_m")?,
+            ),
             colour(r),
         ));
         series.push(
             Series::new(
                 label("demanded torque"),
                 xy(
-                    &run.controller.t,
-                    run.controller.column("demand_torque_n_m")?,
+                    &run.lead.controller.t,
+                    run.lead.controller.column("demand_torque_n_m")?,
                 ),
                 colour(r + 5),
             )
@@ -669,7 +746,7 @@ fn fig8<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunData]) -> 
     panel(
         root,
         &Axes {
-            title: "Fig. 8 — brake torque",
+            title: &format!("Fig. 8 — brake torque{}", lead_only(runs)),
             x_desc: "time t [s]",
             y_desc: "torque [N·m]",
             x: None,
@@ -702,7 +779,7 @@ fn fig9<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunData]) -> 
     let mut to_reference = Vec::new();
     let mut to_optimum = Vec::new();
     for (r, run) in runs.iter().enumerate() {
-        let slip = run.plant.column("slip_m_s")?;
+        let slip = run.lead.plant.column("slip_m_s")?;
         let label = if runs.len() > 1 {
             Some(run.label.clone())
         } else {
@@ -711,15 +788,16 @@ fn fig9<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunData]) -> 
         to_reference.push(Series::new(
             label.clone(),
             difference(
-                &run.plant.t,
+                &run.lead.plant.t,
                 slip,
-                &run.controller.t,
-                run.controller.column("reference_m_s")?,
+                &run.lead.controller.t,
+                run.lead.controller.column("reference_m_s")?,
             ),
             colour(r),
         ));
-        let optimum = run.plant.column("true_optimal_slip_m_s")?;
+        let optimum = run.lead.plant.column("true_optimal_slip_m_s")?;
         let points = run
+            .lead
             .plant
             .t
             .iter()
@@ -732,7 +810,7 @@ fn fig9<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunData]) -> 
     panel(
         &top,
         &Axes {
-            title: "Fig. 9 — tracking error v_s − v_s,ref",
+            title: &format!("Fig. 9 — tracking error v_s − v_s,ref{}", lead_only(runs)),
             x_desc: "time t [s]",
             y_desc: "error [m/s]",
             x: None,
@@ -755,6 +833,178 @@ fn fig9<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunData]) -> 
     )
 }
 
+/// The legend label of axle `i` (from 0) of run `r`.
+fn axle_label(runs: &[RunData], r: usize, i: usize) -> String {
+    if runs.len() > 1 {
+        format!("axle {} — {}", i + 1, runs[r].label)
+    } else {
+        format!("axle {}", i + 1)
+    }
+}
+
+/// One series per axle of every run: colour by axle, dash by run (the
+/// first run solid).
+fn per_axle(
+    runs: &[RunData],
+    field: &str,
+    mut extra: impl FnMut(usize, &RunData) -> Result<Option<Series>>,
+) -> Result<Vec<Series>> {
+    let mut series = Vec::new();
+    for (r, run) in runs.iter().enumerate() {
+        for (i, axle) in run.axles().enumerate() {
+            let s = Series::new(
+                axle_label(runs, r, i),
+                xy(&axle.plant.t, axle.plant.column(field)?),
+                colour(i),
+            );
+            series.push(if r == 0 {
+                s
+            } else {
+                s.dashed(DASHES[(r - 1) % DASHES.len()])
+            });
+        }
+        if let Some(s) = extra(r, run)? {
+            series.push(s);
+        }
+    }
+    Ok(series)
+}
+
+fn axles_figure<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunData]) -> Result<()> {
+    let reference = |label: String, t: &[f64], y: &[f64], r: usize| {
+        Series::new((r == 0).then_some(label), xy(t, y), RGBColor(90, 90, 90))
+            .dashed(DASHES[r % DASHES.len()])
+    };
+    let slip = per_axle(runs, "slip_m_s", |r, run| {
+        let plant = &run.lead.plant;
+        let optimum = plant.column("true_optimal_slip_m_s")?;
+        Ok(Some(reference(
+            "true v_s* (axle 1)".into(),
+            &plant.t,
+            optimum,
+            r,
+        )))
+    })?;
+    let torque = per_axle(runs, "applied_torque_n_m", |r, run| {
+        let controller = &run.lead.controller;
+        let demand = controller.column("demand_torque_n_m")?;
+        Ok(Some(reference(
+            "demand (axle 1)".into(),
+            &controller.t,
+            demand,
+            r,
+        )))
+    })?;
+    let axles = runs.iter().map(|r| 1 + r.rest.len()).max().unwrap_or(1);
+    let (top, bottom) = root.split_vertically(root.dim_in_pixel().1 / 2);
+    panel(
+        &top,
+        &Axes {
+            title: &format!("slip velocity of each axle ({axles} axle(s))"),
+            x_desc: "time t [s]",
+            y_desc: "slip velocity v_s [m/s]",
+            x: None,
+            y: None,
+        },
+        &slip,
+        true,
+    )?;
+    panel(
+        &bottom,
+        &Axes {
+            title: "applied brake torque of each axle",
+            x_desc: "time t [s]",
+            y_desc: "torque T_b [N·m]",
+            x: None,
+            y: None,
+        },
+        &torque,
+        true,
+    )
+}
+
+/// |v̂ − v| above which SPEC §10 counts the estimate as off: 1 km/h [m/s].
+const SPEED_ERROR_BAND_M_S: f64 = 0.28;
+
+// The titles put a no-break space after v̂: the font renderer draws the
+// combining circumflex as a glyph of its own, which swallows a plain space.
+
+fn speed_figure<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunData]) -> Result<()> {
+    let mut speeds = Vec::new();
+    let mut errors = Vec::new();
+    let (mut t0, mut t1) = (f64::INFINITY, f64::NEG_INFINITY);
+    for (r, run) in runs.iter().enumerate() {
+        let v = &run.vehicle;
+        let label = |what: &str| {
+            if runs.len() > 1 {
+                format!("{what} — {}", run.label)
+            } else {
+                what.to_owned()
+            }
+        };
+        let truth = Series::new(label("true v"), xy(&v.t, v.column("speed_m_s")?), BLACK);
+        speeds.push(if r == 0 {
+            truth
+        } else {
+            truth.dashed(DASHES[(r - 1) % DASHES.len()])
+        });
+        speeds.push(Series::new(
+            label("estimate v̂"),
+            xy(&v.t, v.column("speed_estimate_m_s")?),
+            colour(r),
+        ));
+        errors.push(Series::new(
+            (runs.len() > 1).then(|| run.label.clone()),
+            xy(&v.t, v.column("speed_error_m_s")?),
+            colour(r),
+        ));
+        if let (Some(&a), Some(&b)) = (v.t.first(), v.t.last()) {
+            t0 = t0.min(a);
+            t1 = t1.max(b);
+        }
+    }
+    if t1 > t0 {
+        for (k, sign) in [1.0, -1.0].into_iter().enumerate() {
+            errors.push(
+                Series::new(
+                    (k == 0).then(|| "±1 km/h".to_owned()),
+                    vec![
+                        (t0, sign * SPEED_ERROR_BAND_M_S),
+                        (t1, sign * SPEED_ERROR_BAND_M_S),
+                    ],
+                    RGBColor(150, 150, 150),
+                )
+                .dashed((6, 4)),
+            );
+        }
+    }
+    let (top, bottom) = root.split_vertically(root.dim_in_pixel().1 * 11 / 20);
+    panel(
+        &top,
+        &Axes {
+            title: "reference speed: the estimate v̂\u{a0} given to the anti-slip units (from /vehicle), and the true v",
+            x_desc: "time t [s]",
+            y_desc: "speed [m/s]",
+            x: None,
+            y: None,
+        },
+        &speeds,
+        true,
+    )?;
+    panel(
+        &bottom,
+        &Axes {
+            title: "speed error v̂\u{a0} − v",
+            x_desc: "time t [s]",
+            y_desc: "error [m/s]",
+            x: None,
+            y: None,
+        },
+        &errors,
+        true,
+    )
+}
+
 /// Draws `figure` of `runs` on `root`.
 ///
 /// # Errors
@@ -773,6 +1023,8 @@ pub fn draw<DB: DrawingBackend>(
         Figure::SlipTracking => fig7(&root, runs),
         Figure::BrakeTorque => fig8(&root, runs),
         Figure::TrackingError => fig9(&root, runs),
+        Figure::Axles => axles_figure(&root, runs),
+        Figure::SpeedEstimate => speed_figure(&root, runs),
     }
 }
 
@@ -812,7 +1064,7 @@ pub fn plot(args: &PlotArgs) -> Result<ExitCode> {
         .iter()
         .map(|p| RunData::load(p))
         .collect::<Result<Vec<_>>>()?;
-    if runs.iter().all(|r| r.plant.is_empty()) {
+    if runs.iter().all(|r| r.lead.plant.is_empty()) {
         bail!("the logs hold no samples");
     }
     std::fs::create_dir_all(&args.output_dir)

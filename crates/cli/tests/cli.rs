@@ -10,7 +10,26 @@ use assert_cmd::Command;
 use predicates::prelude::*;
 use serde_json::Value;
 
-const TOPICS: [&str; 5] = ["/plant", "/sensors", "/estimator", "/controller", "/track"];
+/// The per-axle streams: `/axle{i}/{stream}`.
+const AXLE_STREAMS: [&str; 4] = ["plant", "sensors", "estimator", "controller"];
+
+/// The topics of a run of `axles` axles, with `/speed` if `speed`.
+fn topics(axles: usize, speed: bool) -> Vec<String> {
+    let mut t = vec!["/vehicle".to_owned(), "/track".to_owned()];
+    for i in 1..=axles {
+        t.extend(AXLE_STREAMS.iter().map(|s| format!("/axle{i}/{s}")));
+    }
+    if speed {
+        t.push("/speed".to_owned());
+    }
+    t.sort();
+    t
+}
+
+/// The topics of a one-axle run without a reference-speed estimator.
+fn single_wheelset() -> Vec<String> {
+    topics(1, false)
+}
 
 fn antislip() -> Command {
     Command::cargo_bin("antislip").expect("the antislip binary is built")
@@ -60,15 +79,34 @@ fn entries(dir: &Path) -> Vec<String> {
 /// What a log holds, checked against the layout the CLI promises.
 struct CheckedLog {
     counts: BTreeMap<String, u64>,
+    /// Log times [ns] of each topic's messages.
+    times: BTreeMap<String, Vec<u64>>,
     metadata: BTreeMap<String, BTreeMap<String, String>>,
     end_ns: u64,
 }
 
-/// Reads a log with the Rust reader and checks: the five topics with JSON
-/// schemas, every message valid JSON with exactly the schema's fields and
-/// types, times non-decreasing, per-channel sequences, summary statistics
+/// The schema each topic must have.
+fn schema_name(topic: &str) -> &'static str {
+    match topic.rsplit('/').next().unwrap_or_default() {
+        "vehicle" => "antislip.VehicleSample",
+        "track" => "antislip.TrackSample",
+        "speed" => "antislip.SpeedSample",
+        "plant" => "antislip.PlantSample",
+        "sensors" => "antislip.SensorSample",
+        "estimator" => "antislip.EstimatorSample",
+        "controller" => "antislip.ControllerSample",
+        other => panic!("unexpected topic {other}"),
+    }
+}
+
+/// Reads a log with the Rust reader and checks: exactly the topics of a
+/// run with `axles` axles (and `/speed` if `speed`), each with its JSON
+/// schema, every message valid JSON with exactly the schema's fields and
+/// types, times non-decreasing, per-channel sequences, one message per
+/// control period on every control-period topic (all at the same times),
+/// the estimators of all axles at the same times, summary statistics
 /// agreeing with the messages, and the metadata records.
-fn check_log(path: &Path) -> CheckedLog {
+fn check_axle_log(path: &Path, axles: usize, speed: bool) -> CheckedLog {
     let bytes = fs::read(path).expect("the log exists");
     let summary = mcap::Summary::read(&bytes)
         .expect("a readable summary")
@@ -78,18 +116,25 @@ fn check_log(path: &Path) -> CheckedLog {
         assert_eq!(channel.message_encoding, "json");
         let schema = channel.schema.as_ref().expect("every channel has a schema");
         assert_eq!(schema.encoding, "jsonschema");
-        assert!(schema.name.starts_with("antislip."), "{}", schema.name);
+        assert_eq!(
+            schema.name,
+            schema_name(&channel.topic),
+            "{}",
+            channel.topic
+        );
         let schema: Value = serde_json::from_slice(&schema.data).expect("a JSON schema");
         assert_eq!(schema["type"], "object");
         schemas.insert(channel.topic.clone(), schema);
     }
-    assert_eq!(schemas.keys().map(String::as_str).collect::<Vec<_>>(), {
-        let mut t = TOPICS.to_vec();
-        t.sort_unstable();
-        t
-    });
+    assert_eq!(
+        schemas.keys().cloned().collect::<Vec<_>>(),
+        topics(axles, speed)
+    );
+    // One schema per sample type, shared by the axles' channels.
+    assert_eq!(summary.schemas.len(), 6 + usize::from(speed));
 
     let mut counts: BTreeMap<String, u64> = BTreeMap::new();
+    let mut times: BTreeMap<String, Vec<u64>> = BTreeMap::new();
     let mut sequences: BTreeMap<String, u32> = BTreeMap::new();
     let mut last = 0;
     for message in mcap::MessageStream::new(&bytes).expect("readable messages") {
@@ -123,22 +168,55 @@ fn check_log(path: &Path) -> CheckedLog {
             };
             assert!(ok, "{topic}.{name} = {v} does not match its schema");
         }
+        times
+            .entry(topic.clone())
+            .or_default()
+            .push(message.log_time);
         *counts.entry(topic).or_insert(0) += 1;
     }
     let stats = summary.stats.expect("statistics");
     assert_eq!(stats.message_count, counts.values().sum::<u64>());
     assert_eq!(stats.message_end_time, last);
-    for topic in TOPICS {
+    for topic in topics(axles, speed) {
         assert!(
-            counts.get(topic).copied().unwrap_or(0) > 0,
+            counts.get(&topic).copied().unwrap_or(0) > 0,
             "{topic} has no messages"
         );
     }
-    // Control-period streams have one message per period; the estimator no more.
-    assert_eq!(counts["/plant"], counts["/controller"]);
-    assert_eq!(counts["/plant"], counts["/sensors"]);
-    assert_eq!(counts["/plant"], counts["/track"]);
-    assert!(counts["/estimator"] <= counts["/plant"]);
+    // Control-period streams: one message per period, all at the same
+    // times (one each control period); the estimators of all axles at the
+    // same times, no more often.
+    let control = &times["/vehicle"];
+    let period = control[1] - control[0];
+    assert!(
+        control.windows(2).all(|w| w[1] - w[0] == period),
+        "the control periods are not equally spaced"
+    );
+    for topic in topics(axles, speed) {
+        if topic.ends_with("/estimator") {
+            assert_eq!(times[&topic], times["/axle1/estimator"], "{topic}");
+        } else {
+            assert_eq!(
+                &times[&topic], control,
+                "{topic}: not one per control period"
+            );
+        }
+    }
+    // The estimators: every estimation period, a whole number of control
+    // periods, from the first control period on.
+    let estimator = &times["/axle1/estimator"];
+    assert_eq!(estimator[0], control[0]);
+    if estimator.len() > 1 {
+        let every = estimator[1] - estimator[0];
+        assert_eq!(
+            every % period,
+            0,
+            "{every} ns is not a whole number of periods"
+        );
+        assert!(estimator.windows(2).all(|w| w[1] - w[0] == every));
+        let per = (every / period) as usize;
+        assert_eq!(estimator.len(), control.len().div_ceil(per));
+    }
 
     let mut metadata: BTreeMap<String, BTreeMap<String, String>> = BTreeMap::new();
     for index in &summary.metadata_indexes {
@@ -166,9 +244,15 @@ fn check_log(path: &Path) -> CheckedLog {
     assert!(summary_meta.contains_key("stop_reason"));
     CheckedLog {
         counts,
+        times,
         metadata,
         end_ns: last,
     }
+}
+
+/// [`check_axle_log`] for a run of the paper's single wheelset.
+fn check_log(path: &Path) -> CheckedLog {
+    check_axle_log(path, 1, false)
 }
 
 // ------------------------------------------------------------- usage errors
@@ -297,7 +381,7 @@ fn run_writes_a_valid_log_for_every_shipped_scenario() {
             .arg(dir.path().join(name))
             .assert()
             .success()
-            .stdout(predicate::str::contains("/estimator"));
+            .stdout(predicate::str::contains("/axle1/estimator"));
     }
     let figures = dir.path().join("figures");
     antislip()
@@ -308,7 +392,7 @@ fn run_writes_a_valid_log_for_every_shipped_scenario() {
         .assert()
         .success()
         .stderr(predicate::str::contains("panicked").not());
-    assert_eq!(entries(&figures).len(), 5);
+    assert_eq!(entries(&figures).len(), 7);
 }
 
 #[test]
@@ -604,7 +688,7 @@ fn write_fixture_log(dir: &Path, name: &str, extra: &[&str]) -> PathBuf {
 }
 
 #[test]
-fn plot_draws_the_five_figures() {
+fn plot_draws_the_seven_figures() {
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("paper.mcap");
     antislip()
@@ -627,11 +711,13 @@ fn plot_draws_the_five_figures() {
     assert_eq!(
         names,
         [
+            "axles-slip-torque.png",
             "fig5-adhesion-curves.png",
             "fig6-optimal-slip.png",
             "fig7-slip-tracking.png",
             "fig8-brake-torque.png",
-            "fig9-tracking-error.png"
+            "fig9-tracking-error.png",
+            "speed-estimate.png"
         ]
     );
     for n in names {
@@ -661,7 +747,7 @@ fn plot_overlays_several_logs_as_svg() {
         "the legend names each log"
     );
     assert!(svg.contains("fixture-small (stsmc-implicit)"));
-    assert_eq!(entries(&figures).len(), 5);
+    assert_eq!(entries(&figures).len(), 7);
 }
 
 #[test]
@@ -691,13 +777,13 @@ fn inspect_shows_channels_counts_and_metadata() {
     let log = write_fixture_log(dir.path(), "a.mcap", &[]);
     let checked = check_log(&log);
     let mut assert = antislip().arg("inspect").arg(&log).assert().success();
-    for topic in TOPICS {
+    for topic in single_wheelset() {
         assert = assert.stdout(predicate::str::contains(topic));
     }
     assert
         .stdout(predicate::str::contains("antislip.PlantSample"))
         .stdout(predicate::str::contains(
-            checked.counts["/plant"].to_string(),
+            checked.counts["/axle1/plant"].to_string(),
         ))
         .stdout(predicate::str::contains("fixture-small"))
         .stdout(predicate::str::contains("rms_error_to_optimum_m_s"));
@@ -713,11 +799,270 @@ fn inspect_shows_channels_counts_and_metadata() {
         .assert()
         .success();
     let v: Value = serde_json::from_slice(&out.get_output().stdout).unwrap();
-    assert_eq!(v["channels"].as_array().unwrap().len(), 5);
+    assert_eq!(v["channels"].as_array().unwrap().len(), 6);
+    assert_eq!(v["axles"], 1);
+    assert_eq!(v["speed_estimator"], false);
     assert_eq!(v["metadata"]["scenario"]["name"], "fixture-small");
     assert_eq!(v["end_time_ns"], checked.end_ns);
     let total: u64 = checked.counts.values().sum();
     assert_eq!(v["message_count"], total);
+}
+
+// ------------------------------------------------------- a four-axle car
+
+/// A metro car of four axles (the `metro-4` values: axles 0, 2.5, 15 and
+/// 17.5 m behind the first, 62 t) braking for 1 s from dry onto wet rail,
+/// its reference speed from a Kalman filter on the axle speeds and an
+/// accelerometer.
+const METRO_4: &str = r#"
+name = "metro-4-kalman"
+seed = 4
+
+[simulation]
+duration_s = 1.0
+
+[vehicle]
+# The defaults are the metro-4 preset's values (`preset = "metro-4"` is
+# refused by the simulator at this commit: its serde name is `metro4`).
+mass_kg = 62000.0
+
+[sensors]
+accelerometer = true
+
+[speed_estimator]
+kind = "kalman"
+
+[[track.surface]]
+start_s = 0.0
+preset = "dry"
+
+[[track.surface]]
+start_s = 0.5
+preset = "wet"
+"#;
+
+fn write_metro_4(dir: &Path) -> PathBuf {
+    let file = dir.join("metro-4.toml");
+    fs::write(&file, METRO_4).unwrap();
+    file
+}
+
+fn run_to(scenario: &Path, log: &Path) {
+    antislip()
+        .arg("run")
+        .arg(scenario)
+        .args(["--json", "-o"])
+        .arg(log)
+        .assert()
+        .success()
+        .stderr(predicate::str::contains("panicked").not());
+}
+
+/// The values of `field` in every message on `topic`, in file order.
+fn column(path: &Path, topic: &str, field: &str) -> Vec<f64> {
+    let bytes = fs::read(path).unwrap();
+    mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(Result::unwrap)
+        .filter(|m| m.channel.topic == topic)
+        .map(|m| {
+            let v: Value = serde_json::from_slice(&m.data).unwrap();
+            v[field]
+                .as_f64()
+                .unwrap_or_else(|| panic!("{topic}.{field} is not a number"))
+        })
+        .collect()
+}
+
+#[test]
+fn a_four_axle_run_logs_every_axle_the_vehicle_and_the_speed_estimate() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = write_metro_4(dir.path());
+    let log = dir.path().join("metro-4.mcap");
+    run_to(&scenario, &log);
+    let checked = check_axle_log(&log, 4, true);
+    assert_eq!(checked.counts.len(), 4 * 4 + 3);
+    // 1 s of 1 ms control periods, t = 0 … 1 s; the estimators every 16 ms.
+    let control = &checked.times["/vehicle"];
+    assert_eq!(control.len(), 1001);
+    assert_eq!(control[1] - control[0], 1_000_000);
+    assert_eq!(checked.counts["/speed"], 1001);
+    assert_eq!(checked.counts["/axle4/estimator"], 1001_u64.div_ceil(16));
+    let estimator = &checked.times["/axle3/estimator"];
+    assert_eq!(estimator[1] - estimator[0], 16_000_000);
+
+    // Each axle's own samples: positions 0, 2.5, 15 and 17.5 m behind the
+    // first axle; the normal loads share the car's weight M g (level
+    // track), front bogie above rear while braking; the car's adhesion
+    // force is the sum of the axles'.
+    let position: Vec<Vec<f64>> = (1..=4)
+        .map(|i| column(&log, &format!("/axle{i}/plant"), "position_m"))
+        .collect();
+    for (axle, offset) in [(1, 2.5), (2, 15.0), (3, 17.5)] {
+        for (lead, x) in position[0].iter().zip(&position[axle]) {
+            assert!((lead - x - offset).abs() < 1e-9, "axle {}", axle + 1);
+        }
+    }
+    let load: Vec<Vec<f64>> = (1..=4)
+        .map(|i| column(&log, &format!("/axle{i}/plant"), "normal_load_n"))
+        .collect();
+    let force: Vec<Vec<f64>> = (1..=4)
+        .map(|i| column(&log, &format!("/axle{i}/plant"), "adhesion_force_n"))
+        .collect();
+    let car_force = column(&log, "/vehicle", "adhesion_force_n");
+    let weight = 62_000.0 * 9.81;
+    for k in 0..control.len() {
+        let total: f64 = load.iter().map(|l| l[k]).sum();
+        assert!(
+            (total - weight).abs() < 1e-6 * weight,
+            "ΣN = {total} at {k}"
+        );
+        let sum: f64 = force.iter().map(|f| f[k]).sum();
+        assert!((sum - car_force[k]).abs() <= 1e-9 * car_force[k].abs().max(1.0));
+    }
+    let last = control.len() - 1;
+    assert!(
+        load[0][last] > load[3][last],
+        "no load transfer while braking"
+    );
+
+    // v̂ against v: the Kalman estimate is logged on /speed and given to
+    // the units (/vehicle), close to the true speed.
+    let v = column(&log, "/vehicle", "speed_m_s");
+    let v_hat = column(&log, "/vehicle", "speed_estimate_m_s");
+    let speed = column(&log, "/speed", "speed_m_s");
+    assert_eq!(v_hat, speed);
+    let worst = v
+        .iter()
+        .zip(&v_hat)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 1.0, "|v̂ − v| up to {worst} m/s");
+    for i in 1..=4 {
+        assert_eq!(
+            column(&log, &format!("/axle{i}/sensors"), "speed_m_s"),
+            v_hat
+        );
+    }
+
+    // The same run, the same bytes.
+    let again = dir.path().join("again.mcap");
+    run_to(&scenario, &again);
+    assert!(
+        fs::read(&log).unwrap() == fs::read(&again).unwrap(),
+        "two runs differ"
+    );
+
+    // inspect names the axles and the estimator.
+    antislip()
+        .arg("inspect")
+        .arg(&log)
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("/axle4/controller"))
+        .stdout(predicate::str::contains("/speed"))
+        .stdout(predicate::str::contains("antislip.SpeedSample"))
+        .stdout(predicate::str::contains(
+            "axles     4, reference-speed estimator",
+        ));
+    let out = antislip()
+        .args(["inspect", "--json"])
+        .arg(&log)
+        .assert()
+        .success();
+    let v: Value = serde_json::from_slice(&out.get_output().stdout).unwrap();
+    assert_eq!(v["channels"].as_array().unwrap().len(), 19);
+    assert_eq!(v["axles"], 4);
+    assert_eq!(v["speed_estimator"], true);
+}
+
+/// Whether an SVG figure of plotters has a text element of exactly `text`.
+fn has_text(svg: &str, text: &str) -> bool {
+    svg.contains(&format!(">\n{text}\n</text>"))
+}
+
+#[test]
+fn plot_shows_every_axle_and_the_speed_estimate() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = write_metro_4(dir.path());
+    let log = dir.path().join("metro-4.mcap");
+    run_to(&scenario, &log);
+    let figures = dir.path().join("svg");
+    antislip()
+        .arg("plot")
+        .arg(&log)
+        .args(["--format", "svg", "-o"])
+        .arg(&figures)
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("axles-slip-torque.svg"))
+        .stdout(predicate::str::contains("speed-estimate.svg"));
+    assert_eq!(entries(&figures).len(), 7);
+    let axles = fs::read_to_string(figures.join("axles-slip-torque.svg")).unwrap();
+    for i in 1..=4 {
+        assert!(
+            has_text(&axles, &format!("axle {i}")),
+            "no legend entry axle {i}"
+        );
+    }
+    assert!(!has_text(&axles, "axle 5"));
+    assert!(axles.contains("4 axle(s)"));
+    let speed = fs::read_to_string(figures.join("speed-estimate.svg")).unwrap();
+    assert!(has_text(&speed, "estimate v̂") && has_text(&speed, "true v"));
+    // The paper's figures are of the leading axle.
+    let fig7 = fs::read_to_string(figures.join("fig7-slip-tracking.svg")).unwrap();
+    assert!(fig7.contains("(axle 1)"));
+
+    // A one-axle log draws the same figures, with one axle.
+    let single = write_fixture_log(dir.path(), "single.mcap", &[]);
+    let one = dir.path().join("one");
+    antislip()
+        .arg("plot")
+        .arg(&single)
+        .args(["--format", "svg", "-o"])
+        .arg(&one)
+        .assert()
+        .success();
+    let axles = fs::read_to_string(one.join("axles-slip-torque.svg")).unwrap();
+    assert!(has_text(&axles, "axle 1") && !has_text(&axles, "axle 2"));
+    let fig7 = fs::read_to_string(one.join("fig7-slip-tracking.svg")).unwrap();
+    assert!(!fig7.contains("(axle 1)"));
+}
+
+#[test]
+fn plot_names_a_log_of_the_old_topics() {
+    // A log with the topics before issue 14 (/plant, /controller, …).
+    use std::io::Cursor;
+    let mut w = mcap::Writer::new(Cursor::new(Vec::new())).unwrap();
+    let schema = w
+        .add_schema("antislip.PlantSample", "jsonschema", b"{}")
+        .unwrap();
+    let channel = w
+        .add_channel(schema, "/plant", "json", &BTreeMap::new())
+        .unwrap();
+    w.write_to_known_channel(
+        &mcap::records::MessageHeader {
+            channel_id: channel,
+            sequence: 0,
+            log_time: 0,
+            publish_time: 0,
+        },
+        b"{\"slip_m_s\": 0.1}",
+    )
+    .unwrap();
+    w.finish().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let old = dir.path().join("old.mcap");
+    fs::write(&old, w.into_inner().into_inner()).unwrap();
+    antislip()
+        .arg("plot")
+        .arg(&old)
+        .arg("-o")
+        .arg(dir.path())
+        .assert()
+        .code(1)
+        .stderr(predicate::str::contains("older antislip"))
+        .stderr(predicate::str::contains("/axle1/plant"));
 }
 
 // ------------------------------------------------------- broken scenarios

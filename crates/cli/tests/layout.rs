@@ -1,8 +1,11 @@
-//! The shipped Foxglove layout plots only fields the log has.
+//! The shipped Foxglove layouts plot only fields the log has: the paper's
+//! layout those of a one-axle run without a reference-speed estimator (so
+//! it works on every log), the vehicle layout those of a four-axle run with
+//! one.
 
 use std::collections::BTreeSet;
 
-use antislip_cli::log::Stream;
+use antislip_cli::log::Topic;
 use serde_json::Value;
 
 fn leaves(node: &Value, config: &Value, out: &mut Vec<String>) {
@@ -27,62 +30,116 @@ fn leaves(node: &Value, config: &Value, out: &mut Vec<String>) {
     }
 }
 
-#[test]
-fn the_layout_plots_fields_of_the_log() {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../layouts/antislip-paper.json"
-    );
-    let layout: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+/// What a layout plots: each Plot panel's paths (with its x-axis path).
+struct Layout {
+    plots: Vec<(String, Vec<String>)>,
+}
+
+/// Reads `layouts/{name}` and checks it against the topics of a run with
+/// `axles` axles (and `/speed` if `speed`): every plotted path is a field
+/// of a topic's schema, every raw-messages panel shows a topic, every
+/// configured panel is placed. The first violation is the error.
+fn check_layout(name: &str, axles: usize, speed: bool) -> Result<Layout, String> {
+    let path = format!("{}/../../layouts/{name}", env!("CARGO_MANIFEST_DIR"));
+    let layout: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
     let config = &layout["configById"];
     let mut ids = Vec::new();
     leaves(&layout["layout"], config, &mut ids);
-    let known: BTreeSet<String> = Stream::ALL
+    let run = Topic::of_run(axles, speed);
+    let known: BTreeSet<String> = run
         .iter()
-        .flat_map(|s| {
-            let schema = s.schema();
+        .flat_map(|t| {
+            let schema = t.schema();
             let fields: Vec<String> = schema["properties"]
                 .as_object()
                 .unwrap()
                 .keys()
-                .map(|f| format!("{}.{f}", s.topic()))
+                .map(|f| format!("{}.{f}", t.name()))
                 .collect();
             fields
         })
         .collect();
-    let topics: BTreeSet<&str> = Stream::ALL.iter().map(|s| s.topic()).collect();
-    let mut plots = 0;
+    let topics: BTreeSet<String> = run.iter().map(|t| t.name()).collect();
+    let mut plots = Vec::new();
     for id in &ids {
         let panel = config
             .get(id)
-            .unwrap_or_else(|| panic!("{id} has no config"));
+            .ok_or_else(|| format!("{name}: {id} has no config"))?;
         if id.starts_with("Plot!") {
-            plots += 1;
-            let mut paths: Vec<&str> = panel["paths"]
+            let mut paths: Vec<String> = panel["paths"]
                 .as_array()
                 .unwrap()
                 .iter()
-                .map(|p| p["value"].as_str().unwrap())
+                .map(|p| p["value"].as_str().unwrap().to_owned())
                 .collect();
             if let Some(x) = panel["xAxisPath"]["value"].as_str() {
-                paths.push(x);
+                paths.push(x.to_owned());
             }
-            for p in paths {
-                assert!(
-                    known.contains(p),
-                    "{id} plots `{p}`, which the log does not have"
-                );
+            if let Some(p) = paths.iter().find(|p| !known.contains(*p)) {
+                return Err(format!(
+                    "{name}: {id} plots `{p}`, which the log does not have"
+                ));
             }
+            plots.push((id.clone(), paths));
         } else if id.starts_with("RawMessages!") {
-            assert!(topics.contains(panel["topicPath"].as_str().unwrap()));
+            let topic = panel["topicPath"].as_str().unwrap();
+            if !topics.contains(topic) {
+                return Err(format!(
+                    "{name}: {id} shows `{topic}`, which the log does not have"
+                ));
+            }
         }
     }
-    assert!(
-        plots >= 6,
-        "the paper's figures need at least six plots, found {plots}"
-    );
     // Every configured panel is placed somewhere.
-    for id in config.as_object().unwrap().keys() {
-        assert!(ids.contains(id), "{id} is configured but not in the layout");
+    if let Some(id) = config
+        .as_object()
+        .unwrap()
+        .keys()
+        .find(|id| !ids.contains(*id))
+    {
+        return Err(format!("{name}: {id} is configured but not in the layout"));
     }
+    Ok(Layout { plots })
+}
+
+#[test]
+fn the_paper_layout_plots_fields_of_every_log() {
+    let layout = check_layout("antislip-paper.json", 1, false).unwrap();
+    assert!(
+        layout.plots.len() >= 6,
+        "the paper's figures need at least six plots, found {}",
+        layout.plots.len()
+    );
+}
+
+#[test]
+fn the_vehicle_layout_shows_every_axle_and_the_speed_estimate() {
+    let layout = check_layout("antislip-vehicle.json", 4, true).unwrap();
+    let together = |fields: &[String]| {
+        layout
+            .plots
+            .iter()
+            .any(|(_, paths)| fields.iter().all(|f| paths.contains(f)))
+    };
+    // Slip and torque: all four axles side by side in one plot each.
+    for field in ["plant.slip_m_s", "plant.applied_torque_n_m"] {
+        let fields: Vec<String> = (1..=4).map(|i| format!("/axle{i}/{field}")).collect();
+        assert!(together(&fields), "no plot shows {field} of axles 1–4");
+    }
+    // v̂ against v.
+    assert!(together(&[
+        "/vehicle.speed_m_s".to_owned(),
+        "/vehicle.speed_estimate_m_s".to_owned()
+    ]));
+    // The check can fail: the layout needs its fourth axle and `/speed`.
+    let err = check_layout("antislip-vehicle.json", 3, true)
+        .err()
+        .unwrap();
+    assert!(err.contains("/axle4/"), "{err}");
+    let err = check_layout("antislip-vehicle.json", 4, false)
+        .err()
+        .unwrap();
+    assert!(err.contains("/speed"), "{err}");
+    // And the paper's layout is of the leading axle only.
+    assert!(check_layout("antislip-paper.json", 4, true).is_ok());
 }

@@ -2,9 +2,14 @@
 
 Runs the built binary (path in the ANTISLIP_BIN environment variable; the
 tests are skipped when it is unset) to write a log of a shipped scenario,
-then checks it with `mcap.reader.make_reader`: the topics, the message
-counts, non-decreasing log times, the metadata records, and every message
-valid against its channel's JSON schema (`jsonschema`).
+then checks it with `mcap.reader.make_reader`: the topics (`/vehicle`,
+`/track`, `/speed` with a reference-speed estimator, and
+`/axle{i}/{plant,sensors,estimator,controller}` for each axle), the message
+counts (one per control period, the estimators one per estimation period),
+non-decreasing log times, the metadata records, and every message valid
+against its channel's JSON schema (`jsonschema`). Besides the shipped
+scenarios (one axle each), a four-axle metro car with a Kalman reference
+speed is written by the test.
 
 Needs: pytest, mcap (which brings zstandard and lz4), jsonschema.
 """
@@ -25,8 +30,58 @@ jsonschema = pytest.importorskip("jsonschema")
 REPO = Path(__file__).resolve().parents[4]
 SCENARIOS = REPO / "scenarios"
 FIXTURE = Path(__file__).resolve().parents[1] / "fixtures" / "small.toml"
-TOPICS = {"/plant", "/sensors", "/estimator", "/controller", "/track"}
-CONTROL_TOPICS = {"/plant", "/sensors", "/controller", "/track"}
+AXLE_STREAMS = ("plant", "sensors", "estimator", "controller")
+SCHEMAS = {
+    "vehicle": "antislip.VehicleSample",
+    "track": "antislip.TrackSample",
+    "speed": "antislip.SpeedSample",
+    "plant": "antislip.PlantSample",
+    "sensors": "antislip.SensorSample",
+    "estimator": "antislip.EstimatorSample",
+    "controller": "antislip.ControllerSample",
+}
+
+# A metro car of four axles braking for 1 s, its reference speed from a
+# Kalman filter on the axle speeds and an accelerometer.
+METRO_4 = """
+name = "metro-4-kalman"
+seed = 4
+
+[simulation]
+duration_s = 1.0
+
+[vehicle]
+# The defaults are the metro-4 preset's values (`preset = "metro-4"` is
+# refused by the simulator at this commit: its serde name is `metro4`).
+mass_kg = 62000.0
+
+[sensors]
+accelerometer = true
+
+[speed_estimator]
+kind = "kalman"
+
+[[track.surface]]
+start_s = 0.0
+preset = "dry"
+
+[[track.surface]]
+start_s = 0.5
+preset = "wet"
+"""
+
+
+def topics(axles: int, speed: bool) -> set[str]:
+    """The topics of a run of `axles` axles (with `/speed` if `speed`)."""
+    names = {"/vehicle", "/track"} | {
+        f"/axle{i}/{stream}" for i in range(1, axles + 1) for stream in AXLE_STREAMS
+    }
+    return names | {"/speed"} if speed else names
+
+
+def shape(scenario: Path) -> tuple[int, bool]:
+    """The axles and whether there is a speed estimator, as the test knows them."""
+    return (4, True) if scenario.stem == "metro-4" else (1, False)
 
 BIN = os.environ.get("ANTISLIP_BIN")
 pytestmark = pytest.mark.skipif(not BIN, reason="ANTISLIP_BIN is not set")
@@ -69,32 +124,43 @@ def read_log(path: Path):
 
 
 @pytest.fixture(scope="module")
-def logs(tmp_path_factory) -> dict[str, tuple[Path, dict]]:
+def metro_4(tmp_path_factory) -> Path:
+    scenario = tmp_path_factory.mktemp("scenario") / "metro-4.toml"
+    scenario.write_text(METRO_4)
+    return scenario
+
+
+@pytest.fixture(scope="module")
+def logs(tmp_path_factory, metro_4) -> dict[str, tuple[Path, dict, Path]]:
     out = tmp_path_factory.mktemp("logs")
     logs = {}
-    for scenario in scenario_files():
+    for scenario in [*scenario_files(), metro_4]:
         log = out / f"{scenario.stem}.mcap"
-        logs[scenario.stem] = (log, write_log(scenario, log))
+        logs[scenario.stem] = (log, write_log(scenario, log), scenario)
     return logs
 
 
 def test_topics_schemas_and_encodings(logs):
-    for name, (log, _) in logs.items():
+    assert "metro-4" in logs
+    for name, (log, _, scenario) in logs.items():
         summary, _, _ = read_log(log)
-        topics = {c.topic for c in summary.channels.values()}
-        assert topics == TOPICS, name
+        names = {c.topic for c in summary.channels.values()}
+        assert names == topics(*shape(scenario)), name
         for channel in summary.channels.values():
             assert channel.message_encoding == "json"
             schema = summary.schemas[channel.schema_id]
             assert schema.encoding == "jsonschema"
-            assert schema.name.startswith("antislip.")
+            assert schema.name == SCHEMAS[channel.topic.rsplit("/", 1)[-1]], channel.topic
             jsonschema.Draft202012Validator.check_schema(json.loads(schema.data))
+        # One schema per sample type, shared by every axle's channel.
+        assert len(summary.schemas) == len(SCHEMAS) - (0 if shape(scenario)[1] else 1)
 
 
 def test_counts_and_monotonic_times(logs):
-    for name, (log, result) in logs.items():
+    for name, (log, result, scenario) in logs.items():
         summary, messages, _ = read_log(log)
         counts: dict[str, int] = {}
+        times: dict[str, list[int]] = {}
         last = -1
         sequences: dict[str, int] = {}
         for _, channel, message in messages:
@@ -105,10 +171,25 @@ def test_counts_and_monotonic_times(logs):
             assert message.sequence == expected
             sequences[channel.topic] = expected + 1
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
-        assert set(counts) == TOPICS
-        control = {counts[t] for t in CONTROL_TOPICS}
-        assert len(control) == 1, f"{name}: control-period streams differ: {counts}"
-        assert 0 < counts["/estimator"] <= counts["/plant"]
+            times.setdefault(channel.topic, []).append(message.log_time)
+        assert set(counts) == topics(*shape(scenario))
+        # One message per control period on every control-period topic, at
+        # the same times; the estimators of all axles every estimation
+        # period (a whole number of control periods), at the same times.
+        control = times["/vehicle"]
+        period = control[1] - control[0]
+        assert all(b - a == period for a, b in zip(control, control[1:]))
+        for topic, t in times.items():
+            if topic.endswith("/estimator"):
+                assert t == times["/axle1/estimator"], f"{name}: {topic}"
+            else:
+                assert t == control, f"{name}: {topic} is not one per control period"
+        estimator = times["/axle1/estimator"]
+        assert estimator[0] == control[0]
+        every = estimator[1] - estimator[0]
+        assert every % period == 0
+        assert all(b - a == every for a, b in zip(estimator, estimator[1:]))
+        assert len(estimator) == -(-len(control) // (every // period))
         stats = summary.statistics
         assert stats.message_count == len(messages)
         assert stats.message_end_time == last
@@ -119,7 +200,7 @@ def test_counts_and_monotonic_times(logs):
 
 
 def test_every_message_is_valid_against_its_schema(logs):
-    for name, (log, _) in logs.items():
+    for name, (log, _, _) in logs.items():
         summary, messages, _ = read_log(log)
         validators = {
             schema_id: jsonschema.Draft202012Validator(json.loads(schema.data))
@@ -132,7 +213,7 @@ def test_every_message_is_valid_against_its_schema(logs):
 
 
 def test_metadata(logs):
-    for name, (log, result) in logs.items():
+    for name, (log, result, _) in logs.items():
         _, _, metadata = read_log(log)
         assert set(metadata) >= {"antislip", "scenario", "summary"}
         assert metadata["antislip"]["version"]
@@ -148,8 +229,33 @@ def test_metadata(logs):
         assert summary["stop_reason"] == result["stop_reason"]
 
 
-def test_same_seed_same_bytes(tmp_path):
-    scenario = scenario_files()[0]
+def test_four_axles_have_their_own_samples(logs):
+    """The metro car: 1 s of 1 ms periods, estimators every 16 ms; each axle
+    at its own offset (0, 2.5, 15, 17.5 m) and the normal loads sharing the
+    weight M g; v̂ on /speed is the speed given to the units."""
+    log, _, _ = logs["metro-4"]
+    _, messages, _ = read_log(log)
+    columns: dict[str, list[dict]] = {}
+    for _, channel, message in messages:
+        columns.setdefault(channel.topic, []).append(json.loads(message.data))
+    assert len(columns["/vehicle"]) == 1001
+    assert len(columns["/speed"]) == 1001
+    assert len(columns["/axle2/estimator"]) == 63
+    for k, lead in enumerate(columns["/axle1/plant"]):
+        for axle, offset in ((2, 2.5), (3, 15.0), (4, 17.5)):
+            x = columns[f"/axle{axle}/plant"][k]["position_m"]
+            assert lead["position_m"] - x == pytest.approx(offset, abs=1e-9)
+        total = sum(columns[f"/axle{i}/plant"][k]["normal_load_n"] for i in range(1, 5))
+        assert total == pytest.approx(62_000 * 9.81, rel=1e-6)
+    v_hat = [m["speed_m_s"] for m in columns["/speed"]]
+    assert [m["speed_estimate_m_s"] for m in columns["/vehicle"]] == v_hat
+    for i in range(1, 5):
+        assert [m["speed_m_s"] for m in columns[f"/axle{i}/sensors"]] == v_hat
+
+
+@pytest.mark.parametrize("which", ["shipped", "metro-4"])
+def test_same_seed_same_bytes(tmp_path, metro_4, which):
+    scenario = scenario_files()[0] if which == "shipped" else metro_4
     a, b = tmp_path / "a.mcap", tmp_path / "b.mcap"
     write_log(scenario, a, "--seed", "5")
     write_log(scenario, b, "--seed", "5")
