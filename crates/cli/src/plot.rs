@@ -924,7 +924,7 @@ fn axles_figure<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunDa
 }
 
 /// |v̂ − v| above which SPEC §10 counts the estimate as off: 1 km/h [m/s].
-const SPEED_ERROR_BAND_M_S: f64 = 0.28;
+const SPEED_ERROR_BAND_M_S: f64 = 1.0 / 3.6;
 
 // The titles put a no-break space after v̂: the font renderer draws the
 // combining circumflex as a glyph of its own, which swallows a plain space.

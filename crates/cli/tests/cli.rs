@@ -336,7 +336,11 @@ fn check_reports_a_missing_file() {
 #[test]
 fn run_writes_a_valid_log_for_every_shipped_scenario() {
     let dir = tempfile::tempdir().unwrap();
-    for file in shipped() {
+    let files = shipped();
+    for name in ["paper-straight.toml", "metro-4-low-adhesion-kalman.toml"] {
+        assert!(files.iter().any(|f| f.ends_with(name)), "{name} is gone");
+    }
+    for file in files {
         let log = dir.path().join(format!(
             "{}.mcap",
             file.file_stem().unwrap().to_string_lossy()
@@ -356,7 +360,24 @@ fn run_writes_a_valid_log_for_every_shipped_scenario() {
         // Machine-readable names, as the simulator's serde and Python spell them.
         let reason = summary["stop_reason"].as_str().unwrap();
         assert!(matches!(reason, "time-limit" | "standstill"), "{reason}");
-        let checked = check_log(&log);
+        // The axles and the reference-speed estimator, as the simulator
+        // reads the file: the paper's scenarios one axle without, the
+        // metro-4 car four with.
+        let scenario = antislip_sim::Scenario::from_file(&file).unwrap();
+        let axles = scenario.vehicle().axles();
+        let speed = scenario.settings().speed_estimator.is_some();
+        let stem = file.file_stem().unwrap().to_string_lossy();
+        if stem == "paper-straight" {
+            assert_eq!((axles, speed), (1, false));
+        } else if stem.starts_with("metro-4") {
+            assert_eq!((axles, speed), (4, true), "{stem}");
+        }
+        let checked = check_axle_log(&log, axles, speed);
+        assert_eq!(
+            summary["metrics"]["axles"].as_array().unwrap().len(),
+            axles,
+            "{stem}: one metrics entry per axle"
+        );
         assert_eq!(checked.metadata["summary"]["stop_reason"], reason);
         let scenario_text = fs::read_to_string(&file).unwrap();
         assert_eq!(checked.metadata["scenario"]["toml"], scenario_text);
@@ -810,47 +831,22 @@ fn inspect_shows_channels_counts_and_metadata() {
 
 // ------------------------------------------------------- a four-axle car
 
-/// A metro car of four axles (the `metro-4` values: axles 0, 2.5, 15 and
-/// 17.5 m behind the first, 62 t) braking for 1 s from dry onto wet rail,
-/// its reference speed from a Kalman filter on the axle speeds and an
-/// accelerometer.
-const METRO_4: &str = r#"
-name = "metro-4-kalman"
-seed = 4
-
-[simulation]
-duration_s = 1.0
-
-[vehicle]
-# The defaults are the metro-4 preset's values (`preset = "metro-4"` is
-# refused by the simulator at this commit: its serde name is `metro4`).
-mass_kg = 62000.0
-
-[sensors]
-accelerometer = true
-
-[speed_estimator]
-kind = "kalman"
-
-[[track.surface]]
-start_s = 0.0
-preset = "dry"
-
-[[track.surface]]
-start_s = 0.5
-preset = "wet"
-"#;
-
-fn write_metro_4(dir: &Path) -> PathBuf {
-    let file = dir.join("metro-4.toml");
-    fs::write(&file, METRO_4).unwrap();
-    file
+/// The shipped four-axle metro car: the `metro-4` preset (axles 0, 2.5,
+/// 15 and 17.5 m behind the first, 62 t), a Kalman reference speed from
+/// the tachos and an accelerometer, low adhesion (μ* = 0.06).
+fn metro_4() -> PathBuf {
+    manifest_dir().join("../../scenarios/metro-4-low-adhesion-kalman.toml")
 }
 
-fn run_to(scenario: &Path, log: &Path) {
+/// Its first 7 s: 5 s coasting, then 2 s of braking (the whole stop is
+/// run by `run_writes_a_valid_log_for_every_shipped_scenario`).
+const METRO_4_SHORT: [&str; 2] = ["--set", "simulation.duration_s=7"];
+
+fn run_to(scenario: &Path, log: &Path, extra: &[&str]) {
     antislip()
         .arg("run")
         .arg(scenario)
+        .args(extra)
         .args(["--json", "-o"])
         .arg(log)
         .assert()
@@ -860,13 +856,13 @@ fn run_to(scenario: &Path, log: &Path) {
 
 /// The values of `field` in every message on `topic`, in file order.
 fn column(path: &Path, topic: &str, field: &str) -> Vec<f64> {
-    let bytes = fs::read(path).unwrap();
+    let bytes = fs::read(path).expect("a readable log");
     mcap::MessageStream::new(&bytes)
-        .unwrap()
+        .expect("a readable log")
         .map(Result::unwrap)
         .filter(|m| m.channel.topic == topic)
         .map(|m| {
-            let v: Value = serde_json::from_slice(&m.data).unwrap();
+            let v: Value = serde_json::from_slice(&m.data).expect("a readable log");
             v[field]
                 .as_f64()
                 .unwrap_or_else(|| panic!("{topic}.{field} is not a number"))
@@ -877,17 +873,28 @@ fn column(path: &Path, topic: &str, field: &str) -> Vec<f64> {
 #[test]
 fn a_four_axle_run_logs_every_axle_the_vehicle_and_the_speed_estimate() {
     let dir = tempfile::tempdir().unwrap();
-    let scenario = write_metro_4(dir.path());
+    let scenario = metro_4();
     let log = dir.path().join("metro-4.mcap");
-    run_to(&scenario, &log);
+    run_to(&scenario, &log, &METRO_4_SHORT);
     let checked = check_axle_log(&log, 4, true);
     assert_eq!(checked.counts.len(), 4 * 4 + 3);
-    // 1 s of 1 ms control periods, t = 0 … 1 s; the estimators every 16 ms.
+    // 7 s of 1 ms control periods, t = 0 … 7 s, on every control-period
+    // topic of every axle; the estimators every 16 ms (the scenario's
+    // periods).
     let control = &checked.times["/vehicle"];
-    assert_eq!(control.len(), 1001);
+    assert_eq!(control.len(), 7001);
     assert_eq!(control[1] - control[0], 1_000_000);
-    assert_eq!(checked.counts["/speed"], 1001);
-    assert_eq!(checked.counts["/axle4/estimator"], 1001_u64.div_ceil(16));
+    for i in 1..=4 {
+        for stream in ["plant", "sensors", "controller"] {
+            assert_eq!(checked.counts[&format!("/axle{i}/{stream}")], 7001);
+        }
+        assert_eq!(
+            checked.counts[&format!("/axle{i}/estimator")],
+            7001_u64.div_ceil(16)
+        );
+    }
+    assert_eq!(checked.counts["/speed"], 7001);
+    assert_eq!(checked.counts["/track"], 7001);
     let estimator = &checked.times["/axle3/estimator"];
     assert_eq!(estimator[1] - estimator[0], 16_000_000);
 
@@ -947,7 +954,7 @@ fn a_four_axle_run_logs_every_axle_the_vehicle_and_the_speed_estimate() {
 
     // The same run, the same bytes.
     let again = dir.path().join("again.mcap");
-    run_to(&scenario, &again);
+    run_to(&scenario, &again, &METRO_4_SHORT);
     assert!(
         fs::read(&log).unwrap() == fs::read(&again).unwrap(),
         "two runs differ"
@@ -984,9 +991,9 @@ fn has_text(svg: &str, text: &str) -> bool {
 #[test]
 fn plot_shows_every_axle_and_the_speed_estimate() {
     let dir = tempfile::tempdir().unwrap();
-    let scenario = write_metro_4(dir.path());
+    let scenario = metro_4();
     let log = dir.path().join("metro-4.mcap");
-    run_to(&scenario, &log);
+    run_to(&scenario, &log, &METRO_4_SHORT);
     let figures = dir.path().join("svg");
     antislip()
         .arg("plot")
@@ -1013,8 +1020,10 @@ fn plot_shows_every_axle_and_the_speed_estimate() {
     let fig7 = fs::read_to_string(figures.join("fig7-slip-tracking.svg")).unwrap();
     assert!(fig7.contains("(axle 1)"));
 
-    // A one-axle log draws the same figures, with one axle.
-    let single = write_fixture_log(dir.path(), "single.mcap", &[]);
+    // A one-axle log (the paper's scenario A) draws the same figures, with
+    // one axle.
+    let single = dir.path().join("paper-straight.mcap");
+    run_to(&paper_straight(), &single, &[]);
     let one = dir.path().join("one");
     antislip()
         .arg("plot")
@@ -1027,6 +1036,108 @@ fn plot_shows_every_axle_and_the_speed_estimate() {
     assert!(has_text(&axles, "axle 1") && !has_text(&axles, "axle 2"));
     let fig7 = fs::read_to_string(one.join("fig7-slip-tracking.svg")).unwrap();
     assert!(!fig7.contains("(axle 1)"));
+    let speed = fs::read_to_string(one.join("speed-estimate.svg")).unwrap();
+    assert!(has_text(&speed, "estimate v̂") && has_text(&speed, "true v"));
+}
+
+/// What a Foxglove layout refers to: every message path a panel plots
+/// (`/topic.field`) and every topic a raw-messages panel shows.
+fn layout_references(name: &str) -> Vec<String> {
+    fn walk(v: &Value, out: &mut Vec<String>) {
+        match v {
+            Value::Object(map) => {
+                for (key, value) in map {
+                    match (key.as_str(), value) {
+                        ("value" | "topicPath", Value::String(path)) if path.starts_with('/') => {
+                            out.push(path.clone());
+                        }
+                        _ => walk(value, out),
+                    }
+                }
+            }
+            Value::Array(items) => items.iter().for_each(|i| walk(i, out)),
+            _ => {}
+        }
+    }
+    let path = manifest_dir().join("../../layouts").join(name);
+    let layout: Value =
+        serde_json::from_str(&fs::read_to_string(path).expect("a layout of JSON objects"))
+            .expect("a layout of JSON objects");
+    let mut out = Vec::new();
+    walk(&layout["configById"], &mut out);
+    out
+}
+
+/// The references of `layout` that `log` lacks (a topic it has no channel
+/// for, or a field its topic's schema does not have).
+fn missing_in(layout: &str, log: &Path) -> Vec<String> {
+    let bytes = fs::read(log).expect("a log with JSON schemas");
+    let summary = mcap::Summary::read(&bytes)
+        .expect("a log with JSON schemas")
+        .expect("a log with JSON schemas");
+    let mut known = std::collections::BTreeSet::new();
+    for channel in summary.channels.values() {
+        known.insert(channel.topic.clone());
+        let schema: Value = serde_json::from_slice(
+            &channel
+                .schema
+                .as_ref()
+                .expect("a log with JSON schemas")
+                .data,
+        )
+        .expect("a log with JSON schemas");
+        for field in schema["properties"]
+            .as_object()
+            .expect("a log with JSON schemas")
+            .keys()
+        {
+            known.insert(format!("{}.{field}", channel.topic));
+        }
+    }
+    layout_references(layout)
+        .into_iter()
+        .filter(|r| !known.contains(r))
+        .collect()
+}
+
+#[test]
+fn the_layouts_refer_only_to_what_the_logs_have() {
+    let dir = tempfile::tempdir().unwrap();
+    let single = dir.path().join("paper-straight.mcap");
+    run_to(&paper_straight(), &single, &[]);
+    let car = dir.path().join("metro-4.mcap");
+    run_to(&metro_4(), &car, &METRO_4_SHORT);
+    let paper = layout_references("antislip-paper.json");
+    let vehicle = layout_references("antislip-vehicle.json");
+    assert!(
+        paper.len() > 20 && vehicle.len() > 30,
+        "the walk found the paths"
+    );
+    // The paper's layout (the leading axle) on both logs; the vehicle's on
+    // the four-axle car.
+    assert_eq!(
+        missing_in("antislip-paper.json", &single),
+        Vec::<String>::new()
+    );
+    assert_eq!(
+        missing_in("antislip-paper.json", &car),
+        Vec::<String>::new()
+    );
+    assert_eq!(
+        missing_in("antislip-vehicle.json", &car),
+        Vec::<String>::new()
+    );
+    // The vehicle layout shows every axle and /speed: a one-axle log
+    // without an estimator lacks axles 2–4 and /speed (the check can fail).
+    let lacking = missing_in("antislip-vehicle.json", &single);
+    for topic in ["/axle2/", "/axle4/", "/speed"] {
+        assert!(lacking.iter().any(|r| r.starts_with(topic)), "{topic}");
+    }
+    assert!(
+        !lacking
+            .iter()
+            .any(|r| r.starts_with("/axle1/") || r.starts_with("/vehicle"))
+    );
 }
 
 #[test]

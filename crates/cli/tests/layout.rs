@@ -41,7 +41,9 @@ struct Layout {
 /// configured panel is placed. The first violation is the error.
 fn check_layout(name: &str, axles: usize, speed: bool) -> Result<Layout, String> {
     let path = format!("{}/../../layouts/{name}", env!("CARGO_MANIFEST_DIR"));
-    let layout: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let layout: Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).expect("a layout of JSON objects"))
+            .expect("a layout of JSON objects");
     let config = &layout["configById"];
     let mut ids = Vec::new();
     leaves(&layout["layout"], config, &mut ids);
@@ -52,7 +54,7 @@ fn check_layout(name: &str, axles: usize, speed: bool) -> Result<Layout, String>
             let schema = t.schema();
             let fields: Vec<String> = schema["properties"]
                 .as_object()
-                .unwrap()
+                .expect("a layout of JSON objects")
                 .keys()
                 .map(|f| format!("{}.{f}", t.name()))
                 .collect();
@@ -68,9 +70,14 @@ fn check_layout(name: &str, axles: usize, speed: bool) -> Result<Layout, String>
         if id.starts_with("Plot!") {
             let mut paths: Vec<String> = panel["paths"]
                 .as_array()
-                .unwrap()
+                .expect("a layout of JSON objects")
                 .iter()
-                .map(|p| p["value"].as_str().unwrap().to_owned())
+                .map(|p| {
+                    p["value"]
+                        .as_str()
+                        .expect("a layout of JSON objects")
+                        .to_owned()
+                })
                 .collect();
             if let Some(x) = panel["xAxisPath"]["value"].as_str() {
                 paths.push(x.to_owned());
@@ -82,7 +89,9 @@ fn check_layout(name: &str, axles: usize, speed: bool) -> Result<Layout, String>
             }
             plots.push((id.clone(), paths));
         } else if id.starts_with("RawMessages!") {
-            let topic = panel["topicPath"].as_str().unwrap();
+            let topic = panel["topicPath"]
+                .as_str()
+                .expect("a layout of JSON objects");
             if !topics.contains(topic) {
                 return Err(format!(
                     "{name}: {id} shows `{topic}`, which the log does not have"
@@ -93,7 +102,7 @@ fn check_layout(name: &str, axles: usize, speed: bool) -> Result<Layout, String>
     // Every configured panel is placed somewhere.
     if let Some(id) = config
         .as_object()
-        .unwrap()
+        .expect("a layout of JSON objects")
         .keys()
         .find(|id| !ids.contains(*id))
     {

@@ -7,9 +7,9 @@ then checks it with `mcap.reader.make_reader`: the topics (`/vehicle`,
 `/axle{i}/{plant,sensors,estimator,controller}` for each axle), the message
 counts (one per control period, the estimators one per estimation period),
 non-decreasing log times, the metadata records, and every message valid
-against its channel's JSON schema (`jsonschema`). Besides the shipped
-scenarios (one axle each), a four-axle metro car with a Kalman reference
-speed is written by the test.
+against its channel's JSON schema (`jsonschema`). The shipped scenarios
+include the paper's single wheelset (`paper-straight`) and the four-axle
+metro car (`metro-4-low-adhesion-*`, run for its first 8 s here).
 
 Needs: pytest, mcap (which brings zstandard and lz4), jsonschema.
 """
@@ -41,34 +41,17 @@ SCHEMAS = {
     "controller": "antislip.ControllerSample",
 }
 
-# A metro car of four axles braking for 1 s, its reference speed from a
-# Kalman filter on the axle speeds and an accelerometer.
-METRO_4 = """
-name = "metro-4-kalman"
-seed = 4
-
-[simulation]
-duration_s = 1.0
-
-[vehicle]
-# The defaults are the metro-4 preset's values (`preset = "metro-4"` is
-# refused by the simulator at this commit: its serde name is `metro4`).
-mass_kg = 62000.0
-
-[sensors]
-accelerometer = true
-
-[speed_estimator]
-kind = "kalman"
-
-[[track.surface]]
-start_s = 0.0
-preset = "dry"
-
-[[track.surface]]
-start_s = 0.5
-preset = "wet"
-"""
+# The shipped scenarios whose shape the tests know: (axles, whether the
+# scenario has a reference-speed estimator, so a /speed topic).
+KNOWN_SHAPES = {
+    "paper-straight": (1, False),
+    "metro-4-low-adhesion-kalman": (4, True),
+    "metro-4-low-adhesion-fastest-axle": (4, True),
+}
+# Car scenarios are cut to their first 8 s (5 s coasting, 3 s braking): a
+# whole 4-axle stop is ~670 000 messages, too many to validate one by one in
+# Python (the Rust tests run it whole).
+CAR_RUN = ("--set", "simulation.duration_s=8")
 
 
 def topics(axles: int, speed: bool) -> set[str]:
@@ -79,9 +62,19 @@ def topics(axles: int, speed: bool) -> set[str]:
     return names | {"/speed"} if speed else names
 
 
-def shape(scenario: Path) -> tuple[int, bool]:
-    """The axles and whether there is a speed estimator, as the test knows them."""
-    return (4, True) if scenario.stem == "metro-4" else (1, False)
+def is_car(scenario: Path) -> bool:
+    """Whether the scenario describes a vehicle of its own (`[vehicle]`)."""
+    return any(line.strip() == "[vehicle]" for line in scenario.read_text().splitlines())
+
+
+def shape(scenario: Path, summary: dict) -> tuple[int, bool]:
+    """The axles (one metrics entry each in the run's summary) and whether
+    the scenario has a `[speed_estimator]`; checked against KNOWN_SHAPES."""
+    text = scenario.read_text().splitlines()
+    found = (len(summary["metrics"]["axles"]), any(line.strip() == "[speed_estimator]" for line in text))
+    assert KNOWN_SHAPES.get(scenario.stem, found) == found, scenario.stem
+    return found
+
 
 BIN = os.environ.get("ANTISLIP_BIN")
 pytestmark = pytest.mark.skipif(not BIN, reason="ANTISLIP_BIN is not set")
@@ -123,29 +116,26 @@ def read_log(path: Path):
     return summary, messages, metadata
 
 
-@pytest.fixture(scope="module")
-def metro_4(tmp_path_factory) -> Path:
-    scenario = tmp_path_factory.mktemp("scenario") / "metro-4.toml"
-    scenario.write_text(METRO_4)
-    return scenario
+def run_args(scenario: Path) -> tuple[str, ...]:
+    return CAR_RUN if is_car(scenario) else ()
 
 
 @pytest.fixture(scope="module")
-def logs(tmp_path_factory, metro_4) -> dict[str, tuple[Path, dict, Path]]:
+def logs(tmp_path_factory) -> dict[str, tuple[Path, dict, Path]]:
     out = tmp_path_factory.mktemp("logs")
     logs = {}
-    for scenario in [*scenario_files(), metro_4]:
+    for scenario in scenario_files():
         log = out / f"{scenario.stem}.mcap"
-        logs[scenario.stem] = (log, write_log(scenario, log), scenario)
+        logs[scenario.stem] = (log, write_log(scenario, log, *run_args(scenario)), scenario)
     return logs
 
 
 def test_topics_schemas_and_encodings(logs):
-    assert "metro-4" in logs
-    for name, (log, _, scenario) in logs.items():
+    assert set(KNOWN_SHAPES) <= set(logs), "a scenario the tests know is gone"
+    for name, (log, result, scenario) in logs.items():
         summary, _, _ = read_log(log)
         names = {c.topic for c in summary.channels.values()}
-        assert names == topics(*shape(scenario)), name
+        assert names == topics(*shape(scenario, result)), name
         for channel in summary.channels.values():
             assert channel.message_encoding == "json"
             schema = summary.schemas[channel.schema_id]
@@ -153,7 +143,7 @@ def test_topics_schemas_and_encodings(logs):
             assert schema.name == SCHEMAS[channel.topic.rsplit("/", 1)[-1]], channel.topic
             jsonschema.Draft202012Validator.check_schema(json.loads(schema.data))
         # One schema per sample type, shared by every axle's channel.
-        assert len(summary.schemas) == len(SCHEMAS) - (0 if shape(scenario)[1] else 1)
+        assert len(summary.schemas) == len(SCHEMAS) - (0 if shape(scenario, result)[1] else 1)
 
 
 def test_counts_and_monotonic_times(logs):
@@ -172,7 +162,7 @@ def test_counts_and_monotonic_times(logs):
             sequences[channel.topic] = expected + 1
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
             times.setdefault(channel.topic, []).append(message.log_time)
-        assert set(counts) == topics(*shape(scenario))
+        assert set(counts) == topics(*shape(scenario, result))
         # One message per control period on every control-period topic, at
         # the same times; the estimators of all axles every estimation
         # period (a whole number of control periods), at the same times.
@@ -222,7 +212,13 @@ def test_metadata(logs):
         assert int(scenario["seed"]) == result["seed"]
         assert scenario["controller"] == result["controller"]
         source = Path(scenario["file"]).read_text()
-        assert scenario["toml"] == source
+        overrides = json.loads(scenario["overrides"])
+        if overrides:
+            # A car's first 8 s: the text after the override.
+            assert overrides == [CAR_RUN[1]], name
+            assert "duration_s = 8" in scenario["toml"], name
+        else:
+            assert scenario["toml"] == source
         summary = metadata["summary"]
         assert json.loads(summary["metrics"]) == result["metrics"]
         assert json.loads(summary["warnings"]) == result["warnings"]
@@ -230,17 +226,21 @@ def test_metadata(logs):
 
 
 def test_four_axles_have_their_own_samples(logs):
-    """The metro car: 1 s of 1 ms periods, estimators every 16 ms; each axle
-    at its own offset (0, 2.5, 15, 17.5 m) and the normal loads sharing the
-    weight M g; v̂ on /speed is the speed given to the units."""
-    log, _, _ = logs["metro-4"]
+    """The metro car (its first 8 s): 1 ms control periods, estimators every
+    16 ms, on every axle; each axle at its own offset (0, 2.5, 15, 17.5 m)
+    and the normal loads sharing the weight M g; v̂ on /speed is the speed
+    given to the units."""
+    log, _, _ = logs["metro-4-low-adhesion-kalman"]
     _, messages, _ = read_log(log)
     columns: dict[str, list[dict]] = {}
     for _, channel, message in messages:
         columns.setdefault(channel.topic, []).append(json.loads(message.data))
-    assert len(columns["/vehicle"]) == 1001
-    assert len(columns["/speed"]) == 1001
-    assert len(columns["/axle2/estimator"]) == 63
+    assert len(columns["/vehicle"]) == 8001
+    assert len(columns["/speed"]) == 8001
+    for i in range(1, 5):
+        for stream in ("plant", "sensors", "controller"):
+            assert len(columns[f"/axle{i}/{stream}"]) == 8001
+        assert len(columns[f"/axle{i}/estimator"]) == 501  # ⌈8001 / 16⌉
     for k, lead in enumerate(columns["/axle1/plant"]):
         for axle, offset in ((2, 2.5), (3, 15.0), (4, 17.5)):
             x = columns[f"/axle{axle}/plant"][k]["position_m"]
@@ -253,10 +253,11 @@ def test_four_axles_have_their_own_samples(logs):
         assert [m["speed_m_s"] for m in columns[f"/axle{i}/sensors"]] == v_hat
 
 
-@pytest.mark.parametrize("which", ["shipped", "metro-4"])
-def test_same_seed_same_bytes(tmp_path, metro_4, which):
-    scenario = scenario_files()[0] if which == "shipped" else metro_4
+@pytest.mark.parametrize("name", ["paper-straight", "metro-4-low-adhesion-kalman"])
+def test_same_seed_same_bytes(tmp_path, name):
+    scenario = SCENARIOS / f"{name}.toml"
+    short = ("--set", "simulation.duration_s=6") if is_car(scenario) else ()
     a, b = tmp_path / "a.mcap", tmp_path / "b.mcap"
-    write_log(scenario, a, "--seed", "5")
-    write_log(scenario, b, "--seed", "5")
+    write_log(scenario, a, "--seed", "5", *short)
+    write_log(scenario, b, "--seed", "5", *short)
     assert a.read_bytes() == b.read_bytes()
