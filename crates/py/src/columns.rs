@@ -7,10 +7,16 @@
 //! indices (`parameters[0]`), enums become their names (`"accepted"`,
 //! `"rejected:not-finite"`), and `None` becomes NaN (or `""` for names). A
 //! tuple at the top of a record merges the fields of its members.
+//!
+//! A run's streams carry their time stamps in a `time_s` column, on the
+//! nanosecond grid of the MCAP log ([`log_time_s`]); one stream of several
+//! axles becomes 2-D arrays of shape (samples, axles) ([`stack_into_py`]).
 
 use std::collections::HashMap;
+use std::mem::discriminant;
 
-use numpy::PyArray1;
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use serde::Serialize;
@@ -120,6 +126,19 @@ impl Column {
         }
     }
 
+    /// The numpy dtype name of [`Column::into_py`]'s array.
+    fn dtype(&self) -> &'static str {
+        match self {
+            Self::F64(_) | Self::Missing(_) => "float64",
+            Self::Bool(_) => "bool",
+            Self::U8(_) => "uint8",
+            Self::U32(_) => "uint32",
+            Self::U64(_) => "uint64",
+            Self::I64(_) => "int64",
+            Self::Str(_) => "str",
+        }
+    }
+
     fn into_py<'py>(self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         Ok(match self {
             Self::F64(v) => PyArray1::from_vec(py, v).into_any(),
@@ -135,6 +154,20 @@ impl Column {
             Self::Missing(n) => PyArray1::from_vec(py, vec![f64::NAN; n]).into_any(),
         })
     }
+}
+
+/// The simulated time `t` [s] as the MCAP log stores it: rounded to whole
+/// nanoseconds (the CLI's `time_ns`), then back to seconds, `ns / 1e9`.
+/// `read_mcap` computes the same quotient from the log time, so a log read
+/// back gives the same bits as the run. Within 0.5 ns of `t` (and the
+/// closest double to the decimal time: 0.3, not 3 × 0.1).
+pub(crate) fn log_time_s(t: f64) -> f64 {
+    let ns = if t.is_finite() && t > 0.0 {
+        (t * 1e9).round() as u64
+    } else {
+        0
+    };
+    ns as f64 / 1e9
 }
 
 /// Columns of a record stream, with the time stamps in `t`.
@@ -183,22 +216,186 @@ impl Columns {
         self.columns[i].push(leaf);
     }
 
-    /// `{"t": array, field: array, ...}`.
+    /// Whether no record was pushed.
+    pub(crate) fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+
+    /// `{"time_s": array, field: array, ...}`, the times on the log's
+    /// nanosecond grid ([`log_time_s`]).
     pub(crate) fn into_py<'py>(self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let dict = PyDict::new(py);
-        dict.set_item("t", PyArray1::from_vec(py, self.t))?;
+        let time: Vec<f64> = self.t.iter().map(|&t| log_time_s(t)).collect();
+        dict.set_item("time_s", PyArray1::from_vec(py, time))?;
         for (name, column) in self.names.into_iter().zip(self.columns) {
             dict.set_item(name, column.into_py(py)?)?;
         }
         Ok(dict)
     }
 
-    /// As [`Columns::into_py`] without the time column.
+    /// `{field: array, ...}`, without the time stamps.
     pub(crate) fn into_py_without_t<'py>(self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let dict = self.into_py(py)?;
-        dict.del_item("t")?;
+        let dict = PyDict::new(py);
+        for (name, column) in self.names.into_iter().zip(self.columns) {
+            dict.set_item(name, column.into_py(py)?)?;
+        }
         Ok(dict)
     }
+
+    /// Each field's numpy dtype name (`"float64"`, `"bool"`, `"uint8"`, …),
+    /// in field order: what [`Columns::into_py`] gives the field.
+    pub(crate) fn dtypes(&self) -> Vec<(String, &'static str)> {
+        self.names
+            .iter()
+            .zip(&self.columns)
+            .map(|(name, column)| (name.clone(), column.dtype()))
+            .collect()
+    }
+}
+
+/// The columns of one stream recorded for each axle (leading first), as
+/// `{"time_s": array (samples,), field: array (samples, axles), ...}`:
+/// row k holds every axle's k-th sample, column i is axle i + 1. The axles
+/// must have been recorded at the same times; a field that one axle lacks
+/// is NaN there, and a field whose type differs between axles becomes
+/// floats.
+///
+/// # Errors
+/// A message naming the axle whose times differ from the leading axle's
+/// (a bug in the simulator), or a Python error.
+pub(crate) fn stack_into_py<'py>(
+    py: Python<'py>,
+    axles: Vec<Columns>,
+) -> std::result::Result<Bound<'py, PyDict>, StackError> {
+    let rows = axles.first().map_or(0, |a| a.t.len());
+    let t = axles.first().map(|a| a.t.clone()).unwrap_or_default();
+    for (i, axle) in axles.iter().enumerate().skip(1) {
+        if axle.t.len() != rows
+            || axle
+                .t
+                .iter()
+                .zip(&t)
+                .any(|(a, b)| a.to_bits() != b.to_bits())
+        {
+            return Err(StackError::Times {
+                axle: i + 1,
+                samples: axle.t.len(),
+                leading: rows,
+            });
+        }
+    }
+    let mut names: Vec<String> = Vec::new();
+    for axle in &axles {
+        for name in &axle.names {
+            if !names.contains(name) {
+                names.push(name.clone());
+            }
+        }
+    }
+    let mut axles = axles;
+    let dict = PyDict::new(py);
+    let time: Vec<f64> = t.iter().map(|&t| log_time_s(t)).collect();
+    dict.set_item("time_s", PyArray1::from_vec(py, time))?;
+    for name in names {
+        let columns: Vec<Column> = axles
+            .iter_mut()
+            .map(|axle| match axle.index.get(&name) {
+                Some(&i) => std::mem::replace(&mut axle.columns[i], Column::Missing(0)),
+                None => Column::Missing(rows),
+            })
+            .collect();
+        dict.set_item(name, stack(py, columns, rows)?)?;
+    }
+    Ok(dict)
+}
+
+/// Why per-axle columns cannot be stacked.
+#[derive(Debug)]
+pub(crate) enum StackError {
+    /// Axle `axle` (1-based) has other time stamps than the leading axle.
+    Times {
+        axle: usize,
+        samples: usize,
+        leading: usize,
+    },
+    /// numpy refused an array.
+    Python(PyErr),
+}
+
+impl From<PyErr> for StackError {
+    fn from(e: PyErr) -> Self {
+        Self::Python(e)
+    }
+}
+
+impl std::fmt::Display for StackError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Times {
+                axle,
+                samples,
+                leading,
+            } => write!(
+                f,
+                "axle {axle} was recorded at other times than axle 1 ({samples} samples against {leading})"
+            ),
+            Self::Python(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+/// One field of every axle (each `rows` long) as a (rows, axles) array.
+fn stack<'py>(py: Python<'py>, columns: Vec<Column>, rows: usize) -> PyResult<Bound<'py, PyAny>> {
+    let axles = columns.len();
+    let same_kind = columns
+        .windows(2)
+        .all(|w| discriminant(&w[0]) == discriminant(&w[1]));
+    let columns: Vec<Column> = if same_kind && !matches!(columns.first(), Some(Column::Missing(_)))
+    {
+        columns
+    } else {
+        columns.iter().map(|c| Column::F64(c.to_f64())).collect()
+    };
+    macro_rules! numeric {
+        ($variant:ident) => {{
+            let values: Vec<_> = columns
+                .into_iter()
+                .filter_map(|c| match c {
+                    Column::$variant(v) => Some(v),
+                    _ => None,
+                })
+                .collect();
+            Array2::from_shape_fn((rows, axles), |(r, a)| values[a][r])
+                .into_pyarray(py)
+                .into_any()
+        }};
+    }
+    Ok(match columns.first() {
+        None | Some(Column::F64(_)) | Some(Column::Missing(_)) => numeric!(F64),
+        Some(Column::Bool(_)) => numeric!(Bool),
+        Some(Column::U8(_)) => numeric!(U8),
+        Some(Column::U32(_)) => numeric!(U32),
+        Some(Column::U64(_)) => numeric!(U64),
+        Some(Column::I64(_)) => numeric!(I64),
+        Some(Column::Str(_)) => {
+            let values: Vec<Vec<String>> = columns
+                .into_iter()
+                .filter_map(|c| match c {
+                    Column::Str(v) => Some(v),
+                    _ => None,
+                })
+                .collect();
+            let table: Vec<Vec<&str>> = (0..rows)
+                .map(|r| values.iter().map(|v| v[r].as_str()).collect())
+                .collect();
+            let numpy = py.import("numpy")?;
+            let kwargs = PyDict::new(py);
+            kwargs.set_item("dtype", "str")?;
+            numpy
+                .call_method("array", (table,), Some(&kwargs))?
+                .call_method1("reshape", ((rows, axles),))?
+        }
+    })
 }
 
 /// Writes the leaves of one record into [`Columns`] under `name`.

@@ -28,8 +28,8 @@ mod _native {
     use crate::estimator::{PyMeasurement, PyOnlineEstimator, PyRls, PySearcher, mutation_factor};
     #[pymodule_export]
     use crate::sim::{
-        _panic_for_tests, _reference_run_json, PyPlant, PyPlantState, PyRunResult, PyScenario,
-        curve_resistance,
+        _panic_for_tests, _reference_run_json, _stream_dtypes, PyPlant, PyPlantState, PyRunResult,
+        PyScenario, curve_resistance,
     };
 
     use pyo3::prelude::*;
@@ -38,6 +38,7 @@ mod _native {
     fn init(m: &Bound<'_, PyModule>) -> PyResult<()> {
         m.add("__version__", env!("CARGO_PKG_VERSION"))?;
         m.add("STREAMS", crate::sim::STREAMS.to_vec())?;
+        m.add("AXLE_STREAMS", crate::sim::AXLE_STREAMS.to_vec())?;
         Ok(())
     }
 }

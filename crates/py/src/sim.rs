@@ -4,81 +4,182 @@ use std::path::PathBuf;
 
 use antislip_sim::{
     ControllerSample, EstimatorSample, KeyPath, Override, Plant, PlantInput, PlantSample,
-    PlantState, Recorder, RunningResistance, Scenario, ScenarioError, SensorSample, Surface,
-    SurfaceModel, TrackSample, WheelsetParams, run,
+    PlantState, Recorder, RunningResistance, Scenario, ScenarioError, SensorSample, SpeedSample,
+    Surface, SurfaceModel, TrackSample, VehicleSample, WheelsetParams, run,
 };
 use pyo3::exceptions::PyKeyError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyList, PyString, PyTuple};
 
 use crate::adhesion::{PyDoubleExponential, PyPeak, PyPolach, preset};
-use crate::columns::Columns;
+use crate::columns::{Columns, StackError, stack_into_py};
 use crate::convert::{SerError, from_py, to_py, to_py_dict, to_toml, to_toml_table};
 use crate::error::{Error, Reduce, Result, guard};
 
-/// The recorded streams, in the order of the log's channels.
-pub(crate) const STREAMS: [&str; 5] = ["plant", "sensors", "estimator", "controller", "track"];
+/// The recorded streams: the car's (`vehicle`, `track`, `speed`) and the
+/// per-axle ones (`plant`, `sensors`, `estimator`, `controller`, see
+/// [`AXLE_STREAMS`]). `RunResult.streams` and `read_mcap` give them in this
+/// order.
+pub(crate) const STREAMS: [&str; 7] = [
+    "vehicle",
+    "track",
+    "speed",
+    "plant",
+    "sensors",
+    "estimator",
+    "controller",
+];
 
-/// A recorder that fills columns for the streams asked for.
+/// The streams recorded once per axle: their value columns have shape
+/// (samples, axles). In the MCAP log they are `/axle{i}/{name}`, i = 1..n.
+pub(crate) const AXLE_STREAMS: [&str; 4] = ["plant", "sensors", "estimator", "controller"];
+
+/// Index of the first per-axle stream in [`STREAMS`].
+const FIRST_AXLE_STREAM: usize = 3;
+
+/// A recorder that fills columns for the streams asked for: one set of
+/// columns per car stream, one per axle and per-axle stream.
 struct ColumnRecorder {
-    keep: [bool; 5],
-    columns: [Columns; 5],
+    keep: [bool; 7],
+    car: [Columns; FIRST_AXLE_STREAM],
+    axles: [Vec<Columns>; 4],
     error: Option<SerError>,
 }
 
 impl ColumnRecorder {
-    fn new(keep: [bool; 5]) -> Self {
+    fn new(keep: [bool; 7]) -> Self {
         Self {
             keep,
-            columns: Default::default(),
+            car: Default::default(),
+            axles: Default::default(),
             error: None,
         }
     }
 
-    fn push<T: serde::Serialize>(&mut self, stream: usize, t: f64, sample: &T) {
-        if self.keep[stream]
+    fn keep(&mut self, result: std::result::Result<(), SerError>) {
+        if let Err(e) = result
             && self.error.is_none()
-            && let Err(e) = self.columns[stream].push(t, sample)
         {
             self.error = Some(e);
         }
     }
+
+    fn car<T: serde::Serialize>(&mut self, stream: usize, t: f64, sample: &T) {
+        if self.keep[stream] {
+            let result = self.car[stream].push(t, sample);
+            self.keep(result);
+        }
+    }
+
+    fn axle<T: serde::Serialize>(&mut self, stream: usize, t: f64, axle: usize, sample: &T) {
+        if self.keep[stream] {
+            let columns = &mut self.axles[stream - FIRST_AXLE_STREAM];
+            if columns.len() <= axle {
+                columns.resize_with(axle + 1, Columns::new);
+            }
+            let result = columns[axle].push(t, sample);
+            self.keep(result);
+        }
+    }
+
+    /// The recorded streams as `{name: {"time_s": ..., field: array}}`; the
+    /// `speed` stream only when the run had a reference-speed estimator.
+    fn into_py(self, py: Python<'_>) -> Result<Bound<'_, PyDict>> {
+        if let Some(e) = self.error {
+            return Err(Error::Internal(format!("cannot record a stream: {e}")));
+        }
+        let streams = PyDict::new(py);
+        let [vehicle, track, speed] = self.car;
+        for (i, columns) in [vehicle, track, speed].into_iter().enumerate() {
+            let present = i != 2 || !columns.is_empty();
+            if self.keep[i] && present {
+                streams.set_item(STREAMS[i], columns.into_py(py)?)?;
+            }
+        }
+        for (i, axles) in self.axles.into_iter().enumerate() {
+            let name = STREAMS[FIRST_AXLE_STREAM + i];
+            if self.keep[FIRST_AXLE_STREAM + i] {
+                let stacked = stack_into_py(py, axles).map_err(|e| match e {
+                    StackError::Python(e) => Error::Python(e),
+                    e @ StackError::Times { .. } => {
+                        Error::Internal(format!("cannot stack the `{name}` stream: {e}"))
+                    }
+                })?;
+                streams.set_item(name, stacked)?;
+            }
+        }
+        Ok(streams)
+    }
 }
 
 impl Recorder for ColumnRecorder {
-    fn plant(&mut self, t: f64, axle: usize, sample: &PlantSample) {
-        if axle == 0 {
-            self.push(0, t, sample);
+    fn start(&mut self, axles: usize) {
+        for (i, columns) in self.axles.iter_mut().enumerate() {
+            if self.keep[FIRST_AXLE_STREAM + i] {
+                columns.resize_with(axles, Columns::new);
+            }
         }
     }
-    fn sensors(&mut self, t: f64, axle: usize, sample: &SensorSample) {
-        if axle == 0 {
-            self.push(1, t, sample);
-        }
-    }
-    fn estimator(&mut self, t: f64, axle: usize, sample: &EstimatorSample) {
-        if axle == 0 {
-            self.push(2, t, sample);
-        }
-    }
-    fn controller(&mut self, t: f64, axle: usize, sample: &ControllerSample) {
-        if axle == 0 {
-            self.push(3, t, sample);
-        }
+    fn vehicle(&mut self, t: f64, sample: &VehicleSample) {
+        self.car(0, t, sample);
     }
     fn track(&mut self, t: f64, sample: &TrackSample) {
-        self.push(4, t, sample);
+        self.car(1, t, sample);
     }
+    fn speed(&mut self, t: f64, sample: &SpeedSample) {
+        self.car(2, t, sample);
+    }
+    fn plant(&mut self, t: f64, axle: usize, sample: &PlantSample) {
+        self.axle(3, t, axle, sample);
+    }
+    fn sensors(&mut self, t: f64, axle: usize, sample: &SensorSample) {
+        self.axle(4, t, axle, sample);
+    }
+    fn estimator(&mut self, t: f64, axle: usize, sample: &EstimatorSample) {
+        self.axle(5, t, axle, sample);
+    }
+    fn controller(&mut self, t: f64, axle: usize, sample: &ControllerSample) {
+        self.axle(6, t, axle, sample);
+    }
+}
+
+/// Each stream's fields and their numpy dtype names (`{"plant":
+/// {"speed_m_s": "float64", "wheel_locked": "bool", ...}, ...}`), derived
+/// from the simulator's sample types as the run's columns are: `read_mcap`
+/// types a log's JSON numbers with it, so a log read back has the run's
+/// dtypes.
+#[pyfunction]
+pub(crate) fn _stream_dtypes(py: Python<'_>) -> Result<Bound<'_, PyDict>> {
+    fn fields<T: serde::Serialize + Default>(py: Python<'_>) -> Result<Bound<'_, PyDict>> {
+        let mut columns = Columns::new();
+        columns
+            .push(0.0, &T::default())
+            .map_err(|e| Error::Internal(format!("cannot list a sample's fields: {e}")))?;
+        let d = PyDict::new(py);
+        for (name, dtype) in columns.dtypes() {
+            d.set_item(name, dtype)?;
+        }
+        Ok(d)
+    }
+    let d = PyDict::new(py);
+    d.set_item("vehicle", fields::<VehicleSample>(py)?)?;
+    d.set_item("track", fields::<TrackSample>(py)?)?;
+    d.set_item("speed", fields::<SpeedSample>(py)?)?;
+    d.set_item("plant", fields::<PlantSample>(py)?)?;
+    d.set_item("sensors", fields::<SensorSample>(py)?)?;
+    d.set_item("estimator", fields::<EstimatorSample>(py)?)?;
+    d.set_item("controller", fields::<ControllerSample>(py)?)?;
+    Ok(d)
 }
 
 /// Which streams `streams` asks for: `None` (the default) or `True` (all),
 /// `False` (none) or an iterable of names.
-fn selection(streams: Option<&Bound<'_, PyAny>>) -> Result<[bool; 5]> {
+fn selection(streams: Option<&Bound<'_, PyAny>>) -> Result<[bool; 7]> {
     let Some(streams) = streams else {
-        return Ok([true; 5]);
+        return Ok([true; 7]);
     };
     if let Ok(b) = streams.cast::<PyBool>() {
-        return Ok([b.is_true(); 5]);
+        return Ok([b.is_true(); 7]);
     }
     if streams.is_instance_of::<PyString>() {
         return Err(Error::Parameter {
@@ -88,7 +189,7 @@ fn selection(streams: Option<&Bound<'_, PyAny>>) -> Result<[bool; 5]> {
             range: Some(STREAMS.join(", ")),
         });
     }
-    let mut keep = [false; 5];
+    let mut keep = [false; 7];
     for name in streams.try_iter()? {
         let name: String = name?.extract()?;
         let i = STREAMS
@@ -260,8 +361,10 @@ impl PyScenario {
     /// Runs the scenario to its end without holding the GIL (threads run
     /// scenarios in parallel). ``streams``: ``None`` (the default) or
     /// ``True`` records every stream, ``False`` none (metrics only, the
-    /// fastest), or a list of some of ``"plant"``, ``"sensors"``,
-    /// ``"estimator"``, ``"controller"``, ``"track"``.
+    /// fastest), or a list of some of :data:`STREAMS` (``"vehicle"``,
+    /// ``"track"``, ``"speed"``, ``"plant"``, ``"sensors"``,
+    /// ``"estimator"``, ``"controller"``). ``"speed"`` is there only for a
+    /// scenario with a ``[speed_estimator]``.
     #[pyo3(signature = (streams = None))]
     fn run(&self, py: Python<'_>, streams: Option<&Bound<'_, PyAny>>) -> Result<PyRunResult> {
         let keep = selection(streams)?;
@@ -273,15 +376,7 @@ impl PyScenario {
                 Ok((result, recorder))
             })
         })?;
-        if let Some(e) = recorder.error {
-            return Err(Error::Internal(format!("cannot record a stream: {e}")));
-        }
-        let streams = PyDict::new(py);
-        for ((name, columns), kept) in STREAMS.iter().zip(recorder.columns).zip(keep) {
-            if kept {
-                streams.set_item(name, columns.into_py(py)?)?;
-            }
-        }
+        let streams = recorder.into_py(py)?;
         Ok(PyRunResult {
             stop_reason: to_py(py, &result.stop_reason)?.extract()?,
             metrics: to_py_dict(py, &result.metrics)?.unbind(),
@@ -310,10 +405,15 @@ impl PyScenario {
 
 /// The outcome of :meth:`Scenario.run`.
 ///
-/// ``streams`` maps each recorded stream (``"plant"``, ``"sensors"``,
-/// ``"estimator"``, ``"controller"``, ``"track"``) to a dict of numpy
-/// arrays: ``"t"`` (simulated time [s]) and one array per field, named with
-/// its unit as in the MCAP log (``speed_m_s``, ``applied_torque_n_m``, …).
+/// ``streams`` maps each recorded stream to a dict of numpy arrays:
+/// ``"time_s"`` (the simulated time [s] on the log's nanosecond grid,
+/// shape (samples,)) and one array per field, named with its unit as in
+/// the MCAP log (``speed_m_s``, ``applied_torque_n_m``, …). The car's
+/// streams ``"vehicle"``, ``"track"`` and ``"speed"`` (only with a
+/// ``[speed_estimator]``) have 1-D fields; the per-axle streams
+/// ``"plant"``, ``"sensors"``, ``"estimator"`` and ``"controller"`` have
+/// fields of shape (samples, axles), column i for axle i + 1 (the leading
+/// axle first), also for one axle: (samples, 1).
 /// ``result["plant"]`` is ``result.streams["plant"]``.
 #[pyclass(module = "antislip", name = "RunResult", frozen)]
 pub(crate) struct PyRunResult {
@@ -394,20 +494,25 @@ impl PyRunResult {
         Ok(d)
     }
 
-    /// The streams as pandas DataFrames indexed by ``t`` [s]: one
-    /// DataFrame for ``stream``, or a dict of all. Needs pandas (not a
-    /// dependency of antislip).
+    /// The streams as pandas DataFrames indexed by ``time_s`` [s]: one
+    /// DataFrame for ``stream``, or a dict of all. A car stream has one
+    /// column per field; a per-axle stream has two column levels,
+    /// ``("field", "axle")`` with the axles numbered 1..n as in the log's
+    /// topics: ``frame["slip_m_s"]`` is a frame with one column per axle,
+    /// ``frame[("slip_m_s", 2)]`` one series, ``frame.xs(2, axis=1,
+    /// level="axle")`` the table of axle 2. Needs pandas (not a dependency
+    /// of antislip).
     #[pyo3(signature = (stream = None))]
     fn to_pandas<'py>(&self, py: Python<'py>, stream: Option<&str>) -> Result<Bound<'py, PyAny>> {
-        let pandas = py.import("pandas").map_err(|_| {
-            Error::Python(pyo3::exceptions::PyImportError::new_err(
+        if py.import("pandas").is_err() {
+            return Err(Error::Python(pyo3::exceptions::PyImportError::new_err(
                 "RunResult.to_pandas() needs pandas, which antislip does not require: pip install pandas",
-            ))
-        })?;
+            )));
+        }
+        let to_frame = py.import("antislip._frames")?.getattr("stream_frame")?;
         let frame = |name: &str| -> Result<Bound<'py, PyAny>> {
             let columns = self.stream(py, name)?;
-            let df = pandas.getattr("DataFrame")?.call1((columns,))?;
-            Ok(df.call_method1("set_index", ("t",))?)
+            Ok(to_frame.call1((columns,))?)
         };
         match stream {
             Some(name) => frame(name),
@@ -454,7 +559,9 @@ impl PyRunResult {
 impl PyRunResult {
     fn stream<'py>(&self, py: Python<'py>, stream: &str) -> Result<Bound<'py, PyAny>> {
         self.streams.bind(py).get_item(stream)?.ok_or_else(|| {
-            let why = if STREAMS.contains(&stream) {
+            let why = if stream == "speed" {
+                "the stream `speed` is not in this result: either the scenario has no reference-speed estimator ([speed_estimator]; its units get the measured speed, which the `vehicle` stream holds as speed_estimate_m_s) or the run did not record it (run with streams=True or include \"speed\")".to_owned()
+            } else if STREAMS.contains(&stream) {
                 format!("the stream `{stream}` was not recorded: run with streams=True or include \"{stream}\"")
             } else {
                 format!("unknown stream `{stream}`: use one of {}", STREAMS.join(", "))

@@ -11,7 +11,9 @@ Scenarios::
     scenario = antislip.Scenario.from_file("scenarios/paper-a.toml")
     result = scenario.with_changes({"seed": 7}).run()
     result.metrics["rms_error_to_optimum_m_s"]
-    result["plant"]["slip_m_s"]          # numpy array, one value per control period
+    result["plant"]["slip_m_s"]          # numpy array (samples, axles): one row per control period
+    result["plant"]["slip_m_s"][:, 0]    # the leading axle
+    result["vehicle"]["speed_m_s"]       # the car's streams are 1-D
 
 Components, for a loop of your own::
 
@@ -26,6 +28,7 @@ torques in N·m, forces in N, times in s; μ is dimensionless.
 
 from antislip._mcap import read_mcap, read_mcap_metadata
 from antislip._native import (
+    AXLE_STREAMS,
     STREAMS,
     Controller,
     DoubleExponential,
@@ -59,6 +62,7 @@ from antislip.errors import (
 )
 
 __all__ = [
+    "AXLE_STREAMS",
     "STREAMS",
     "AntislipError",
     "ConfigError",

@@ -12,6 +12,7 @@ import numpy.typing as npt
 from typing import final
 
 __all__ = [
+    "AXLE_STREAMS",
     "STREAMS",
     "Controller",
     "DoubleExponential",
@@ -29,6 +30,7 @@ __all__ = [
     "__version__",
     "_panic_for_tests",
     "_reference_run_json",
+    "_stream_dtypes",
     "condition_48",
     "curve_resistance",
     "gain_warnings",
@@ -38,13 +40,22 @@ __all__ = [
 ]
 
 __version__: str
+# Every stream a run records, in the order RunResult.streams and read_mcap
+# give them: "vehicle", "track", "speed", "plant", "sensors", "estimator",
+# "controller".
 STREAMS: List[str]
+# The per-axle streams (fields of shape (samples, axles)): "plant",
+# "sensors", "estimator", "controller".
+AXLE_STREAMS: List[str]
 
 _Float = Union[float, int]
 _ArrayLike = npt.ArrayLike
 _FloatArray = npt.NDArray[np.float64]
 _Surface = Union["DoubleExponential", "Polach", str]
 _Streams = Union[bool, Iterable[str], None]
+# One stream: "time_s" (samples,) and one array per field, (samples,) for
+# the car's streams, (samples, axles) for the per-axle ones.
+_Columns = Dict[str, npt.NDArray[Any]]
 
 # ---------------------------------------------------------------- adhesion
 
@@ -298,7 +309,8 @@ class Scenario:
 
 @final
 class RunResult:
-    """The outcome of :meth:`Scenario.run`."""
+    """The outcome of :meth:`Scenario.run`: metrics (with a per-axle
+    ``axles`` list), warnings and the recorded streams."""
 
     def __new__(
         cls,
@@ -306,7 +318,7 @@ class RunResult:
         metrics: Dict[str, Any],
         warnings: Sequence[str],
         final_time_s: float,
-        streams: Dict[str, Dict[str, npt.NDArray[Any]]],
+        streams: Dict[str, _Columns],
     ) -> RunResult: ...
     @property
     def stop_reason(self) -> str: ...
@@ -317,8 +329,8 @@ class RunResult:
     @property
     def final_time_s(self) -> float: ...
     @property
-    def streams(self) -> Dict[str, Dict[str, npt.NDArray[Any]]]: ...
-    def __getitem__(self, key: str, /) -> Dict[str, npt.NDArray[Any]]: ...
+    def streams(self) -> Dict[str, _Columns]: ...
+    def __getitem__(self, key: str, /) -> _Columns: ...
     def __contains__(self, key: str, /) -> bool: ...
     def to_dict(self) -> Dict[str, Any]: ...
     def to_pandas(self, stream: Optional[str] = None) -> Any: ...
@@ -342,7 +354,8 @@ class PlantState:
 
 @final
 class Plant:
-    """The wheelset braking model (SPEC §2), stepped with RK4."""
+    """The single-wheelset braking model (SPEC §2, a car of one axle),
+    stepped with RK4; scenarios with a ``[vehicle]`` run the n-axle car."""
 
     def __new__(
         cls, wheelset: Optional[Mapping[str, float]] = None, resistance: Optional[Mapping[str, float]] = None
@@ -364,4 +377,5 @@ class Plant:
 
 def curve_resistance(radius_m: float, length_m: float, train_length_m: float, weight_n: float) -> float: ...
 def _reference_run_json(path: Union[str, os.PathLike[str]]) -> str: ...
+def _stream_dtypes() -> Dict[str, Dict[str, str]]: ...
 def _panic_for_tests(message: str) -> None: ...
