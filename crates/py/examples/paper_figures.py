@@ -24,6 +24,11 @@
 #     python crates/py/examples/paper_figures.py --output figures/
 #
 # Units: slip velocity in m/s, torque in N·m, time in s.
+#
+# Streams: `result["plant"]` and the other per-axle streams hold arrays of
+# shape (samples, axles), column i for axle i + 1; the paper's scenario has
+# one wheelset, so the figures take column 0. Every stream has its time
+# stamps in `time_s`.
 
 # %%
 from __future__ import annotations
@@ -78,6 +83,7 @@ for warning in base.warnings:
     print("warning:", warning)
 
 stsmc, smc = results["STSMC"], results["SMC"]
+AXLE = 0  # the paper's single wheelset: the only column of the per-axle streams
 surfaces = base.get("track.surface")
 changes = [s["start_s"] for s in surfaces[1:] if s.get("start_s") is not None]
 
@@ -105,8 +111,8 @@ def save(fig: plt.Figure, name: str) -> None:
 # before the next change), against the true Table 1 curve.
 
 # %%
-est = stsmc["estimator"]
-segment_of_estimate = np.searchsorted(np.array(changes), est["t"], side="right")
+est = {k: (v if k == "time_s" else v[:, AXLE]) for k, v in stsmc["estimator"].items()}
+segment_of_estimate = np.searchsorted(np.array(changes), est["time_s"], side="right")
 v = np.linspace(0.0, 8.0, 400)
 fig, ax = plt.subplots(figsize=(7, 4.5))
 for i, (surface, colour) in enumerate(zip(surfaces, ["tab:red", "tab:green", "tab:blue"])):
@@ -118,7 +124,7 @@ for i, (surface, colour) in enumerate(zip(surfaces, ["tab:red", "tab:green", "ta
     if rows.size:
         k = rows[-1]
         estimate = antislip.DoubleExponential(est["c1"][k], est["c2"][k], est["a"][k], est["b"][k])
-        ax.plot(v, estimate.mu(v), color=colour, linestyle=":", label=f"{label} (estimated, t = {est['t'][k]:.2f} s)")
+        ax.plot(v, estimate.mu(v), color=colour, linestyle=":", label=f"{label} (estimated, t = {est['time_s'][k]:.2f} s)")
 ax.set_xlabel("slip velocity $v_s$ [m/s]")
 ax.set_ylabel("adhesion coefficient $\\mu$ [–]")
 ax.set_title("Figure 5: adhesion curves, true and estimated (STSMC run)")
@@ -131,8 +137,8 @@ save(fig, "figure5_adhesion_curves.png")
 
 # %%
 fig, ax = plt.subplots(figsize=(7, 3.5))
-ax.plot(est["t"], est["optimal_slip_m_s"], color="tab:blue", label="estimated $\\hat v_s^*$")
-ax.plot(est["t"], est["true_optimal_slip_m_s"], color="tab:red", linestyle="--", label="true $v_s^*$")
+ax.plot(est["time_s"], est["optimal_slip_m_s"], color="tab:blue", label="estimated $\\hat v_s^*$")
+ax.plot(est["time_s"], est["true_optimal_slip_m_s"], color="tab:red", linestyle="--", label="true $v_s^*$")
 for t in changes:
     ax.axvline(t, color="grey", linewidth=0.5)
 ax.set_xlabel("time [s]")
@@ -152,11 +158,11 @@ fig = plt.figure(figsize=(9, 6.5))
 grid = fig.add_gridspec(2, 3, height_ratios=[1.4, 1])
 ax = fig.add_subplot(grid[0, :])
 ctl = stsmc["controller"]
-ax.plot(ctl["t"], ctl["reference_m_s"], "k:", label="reference $v_{s,ref}$")
-ax.plot(smc["plant"]["t"], smc["plant"]["slip_m_s"], color="tab:blue", linewidth=0.8, label="SMC")
-ax.plot(stsmc["plant"]["t"], stsmc["plant"]["slip_m_s"], color="tab:green", linewidth=0.8, label="STSMC")
+ax.plot(ctl["time_s"], ctl["reference_m_s"][:, AXLE], "k:", label="reference $v_{s,ref}$")
+ax.plot(smc["plant"]["time_s"], smc["plant"]["slip_m_s"][:, AXLE], color="tab:blue", linewidth=0.8, label="SMC")
+ax.plot(stsmc["plant"]["time_s"], stsmc["plant"]["slip_m_s"][:, AXLE], color="tab:green", linewidth=0.8, label="STSMC")
 ax.set_ylabel("slip velocity [m/s]")
-ax.set_ylim(0.0, 2.5 * float(np.max(stsmc["plant"]["true_optimal_slip_m_s"])))
+ax.set_ylim(0.0, 2.5 * float(np.max(stsmc["plant"]["true_optimal_slip_m_s"][:, AXLE])))
 ax.set_title("Figure 7: (a) slip velocity tracking")
 ax.legend(fontsize=8)
 ax.grid(alpha=0.3)
@@ -166,12 +172,12 @@ for j in range(3):
     window = (hi - 0.25, hi - 0.05)
     inset = fig.add_subplot(grid[1, j])
     for result, colour in ((smc, "tab:blue"), (stsmc, "tab:green")):
-        t = result["plant"]["t"]
+        t = result["plant"]["time_s"]
         keep = (t >= window[0]) & (t <= window[1])
-        inset.plot(t[keep], result["plant"]["slip_m_s"][keep], color=colour, linewidth=0.8)
-    t = ctl["t"]
+        inset.plot(t[keep], result["plant"]["slip_m_s"][keep, AXLE], color=colour, linewidth=0.8)
+    t = ctl["time_s"]
     keep = (t >= window[0]) & (t <= window[1])
-    inset.plot(t[keep], ctl["reference_m_s"][keep], "k:")
+    inset.plot(t[keep], ctl["reference_m_s"][keep, AXLE], "k:")
     inset.set_title(f"({'bcd'[j]}) {window[0]:.2f}–{window[1]:.2f} s", fontsize=9)
     inset.tick_params(labelsize=7)
     inset.grid(alpha=0.3)
@@ -183,8 +189,8 @@ save(fig, "figure7_slip_tracking.png")
 
 # %%
 fig, ax = plt.subplots(figsize=(7, 3.5))
-ax.plot(smc["plant"]["t"], smc["plant"]["applied_torque_n_m"], color="tab:blue", linewidth=0.6, label="SMC")
-ax.plot(stsmc["plant"]["t"], stsmc["plant"]["applied_torque_n_m"], color="tab:red", linewidth=0.8, label="STSMC")
+ax.plot(smc["plant"]["time_s"], smc["plant"]["applied_torque_n_m"][:, AXLE], color="tab:blue", linewidth=0.6, label="SMC")
+ax.plot(stsmc["plant"]["time_s"], stsmc["plant"]["applied_torque_n_m"][:, AXLE], color="tab:red", linewidth=0.8, label="STSMC")
 ax.set_xlabel("time [s]")
 ax.set_ylabel("brake torque $T_b$ [N·m]")
 ax.set_title("Figure 8: control torque")
@@ -198,8 +204,8 @@ save(fig, "figure8_torque.png")
 # %%
 fig, ax = plt.subplots(figsize=(7, 3.5))
 for result, name, colour in ((smc, "SMC", "tab:blue"), (stsmc, "STSMC", "tab:red")):
-    error = result["plant"]["slip_m_s"] - result["controller"]["reference_m_s"]
-    ax.plot(result["plant"]["t"], error, color=colour, linewidth=0.7, label=name)
+    error = result["plant"]["slip_m_s"][:, AXLE] - result["controller"]["reference_m_s"][:, AXLE]
+    ax.plot(result["plant"]["time_s"], error, color=colour, linewidth=0.7, label=name)
 ax.set_xlabel("time [s]")
 ax.set_ylabel("$v_s - v_{s,ref}$ [m/s]")
 ax.set_title("Figure 9: control error")
@@ -210,12 +216,14 @@ save(fig, "figure9_error.png")
 # %% [markdown]
 # ## The numbers behind the figures
 #
-# `to_pandas()` gives each stream as a DataFrame indexed by time, when
-# pandas is installed.
+# `to_pandas()` gives each stream as a DataFrame indexed by `time_s`, when
+# pandas is installed; a per-axle stream has (field, axle) columns, the
+# axles numbered 1..n as in the log's topics (`/axle1/controller`).
 
 # %%
 try:
     frames = stsmc.to_pandas()
-    print(frames["controller"][["reference_m_s", "command_torque_n_m"]].describe())
+    controller = frames["controller"].xs(AXLE + 1, axis=1, level="axle")
+    print(controller[["reference_m_s", "command_torque_n_m"]].describe())
 except ImportError as e:
     print(e)

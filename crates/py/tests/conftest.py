@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import os
 import pathlib
-from typing import Optional
+from typing import Any, Dict, Mapping, Optional
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, settings
 
@@ -60,3 +61,33 @@ def shipped_scenarios() -> list:
     """The scenario files shipped in the repository (none when the package
     is tested outside the repository)."""
     return sorted(SCENARIOS.glob("*.toml")) if SCENARIOS.is_dir() else []
+
+
+def assert_same_streams(
+    got: Mapping[str, Mapping[str, "np.ndarray[Any, Any]"]],
+    want: Mapping[str, Mapping[str, "np.ndarray[Any, Any]"]],
+) -> None:
+    """The same streams in the same order, each with the same fields in the
+    same order, shapes and dtypes, and the same bits (any NaN equals any
+    NaN: JSON's null carries no payload)."""
+    assert list(got) == list(want)
+    for stream, columns in want.items():
+        assert list(got[stream]) == list(columns), stream
+        for field, values in columns.items():
+            other = got[stream][field]
+            where = f"{stream}.{field}"
+            assert other.shape == values.shape, (where, other.shape, values.shape)
+            assert other.dtype == values.dtype, (where, other.dtype, values.dtype)
+            if values.dtype == np.float64:
+                nan = np.isnan(values)
+                np.testing.assert_array_equal(np.isnan(other), nan, err_msg=where)
+                np.testing.assert_array_equal(
+                    other[~nan].view(np.uint64), values[~nan].view(np.uint64), err_msg=where
+                )
+            else:
+                np.testing.assert_array_equal(other, values, err_msg=where)
+
+
+def streams_dict(streams: Mapping[str, Mapping[str, Any]]) -> Dict[str, Dict[str, Any]]:
+    """A plain copy of streams (for editing in tests)."""
+    return {name: dict(columns) for name, columns in streams.items()}

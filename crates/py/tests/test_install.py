@@ -21,7 +21,8 @@ start_s = 0.0
 preset = "wet"
 ''')
 result = scenario.run()
-assert result["plant"]["t"].shape == (201,), result["plant"]["t"].shape
+assert result["plant"]["time_s"].shape == (201,), result["plant"]["time_s"].shape
+assert result["plant"]["slip_m_s"].shape == (201, 1), result["plant"]["slip_m_s"].shape
 assert antislip.DoubleExponential.preset("dry").mu(numpy.zeros(3)).tolist() == [0.0, 0.0, 0.0]
 import importlib.resources
 assert (importlib.resources.files("antislip") / "py.typed").is_file()

@@ -17,7 +17,7 @@ from numpy.testing import assert_array_equal
 
 import antislip
 
-from conftest import shipped_scenarios
+from conftest import assert_same_streams, shipped_scenarios
 
 
 def same(a: Any, b: Any) -> bool:
@@ -85,30 +85,50 @@ def test_with_changes_is_the_cli_set(short: antislip.Scenario) -> None:
 def test_streams_are_numpy_arrays_one_value_per_period(short_result: antislip.RunResult) -> None:
     r = short_result
     assert r.stop_reason == "time-limit" and r.final_time_s == pytest.approx(2.0)
-    assert set(r.streams) == set(antislip.STREAMS)
+    # No [speed_estimator]: every stream but "speed", in STREAMS order.
+    assert list(r.streams) == [s for s in antislip.STREAMS if s != "speed"]
+    assert antislip.AXLE_STREAMS == ["plant", "sensors", "estimator", "controller"]
     plant = r["plant"]
-    n = len(plant["t"])
+    n = len(plant["time_s"])
     assert n == round(2.0 / 1e-3) + 1
-    for name in ("plant", "sensors", "controller", "track"):
-        assert all(len(v) == n for v in r[name].values()), name
-    assert_array_equal(np.diff(plant["t"]) > 0, True)
-    assert plant["t"][1] - plant["t"][0] == pytest.approx(1e-3)
+    for name in ("vehicle", "track"):
+        assert all(v.shape == (n,) for v in r[name].values()), name
+    for name in ("plant", "sensors", "controller"):
+        # One axle: (samples, 1), the time stamps 1-D.
+        assert r[name]["time_s"].shape == (n,)
+        assert all(v.shape == (n, 1) for k, v in r[name].items() if k != "time_s"), name
+        assert_array_equal(r[name]["time_s"], plant["time_s"])
+    # The times of the log's nanosecond grid: k·1 ms exactly as ns / 1e9.
+    assert_array_equal(plant["time_s"], np.arange(n) * 1_000_000 / 1e9)
     est = r["estimator"]
-    assert est["t"][1] - est["t"][0] == pytest.approx(0.016)
+    assert est["c1"].shape == (len(est["time_s"]), 1)
+    assert est["time_s"][1] - est["time_s"][0] == pytest.approx(0.016)
     assert plant["speed_m_s"].dtype == np.float64
     assert plant["wheel_locked"].dtype == np.bool_
     assert r["controller"]["limit"].dtype == np.uint8
     assert r["track"]["segment"].dtype == np.uint32
     assert_array_equal(np.unique(r["track"]["segment"]), [0, 1])
     assert r["track"]["curve_radius_m"][-1] == 800.0
-    # v_s = v − rω, field by field.
+    # v_s = v − rω, field by field; the car's speed is every axle's.
     assert np.allclose(plant["slip_m_s"], plant["speed_m_s"] - 0.5 * plant["wheel_speed_rad_s"], atol=1e-12)
-    assert "plant" in r and "bogus" not in r
+    assert_array_equal(plant["speed_m_s"][:, 0], r["vehicle"]["speed_m_s"])
+    assert_array_equal(plant["surface_segment"][:, 0], r["track"]["segment"])
+    assert "plant" in r and "bogus" not in r and "speed" not in r
+
+
+def test_the_speed_stream_of_a_scenario_without_an_estimator(short: antislip.Scenario, short_result: antislip.RunResult) -> None:
+    with pytest.raises(KeyError, match=r"speed_estimator"):
+        short_result["speed"]
+    assert short.run(streams=["speed", "track"]).streams.keys() == {"track"}
+    # The units got the measured speed: the vehicle stream says which.
+    v = short_result["vehicle"]
+    assert_array_equal(v["speed_error_m_s"], v["speed_estimate_m_s"] - v["speed_m_s"])
+    assert_array_equal(short_result["sensors"]["speed_m_s"][:, 0], v["speed_estimate_m_s"])
 
 
 def test_runs_are_deterministic_and_metrics_do_not_depend_on_recording(short: antislip.Scenario) -> None:
     a, b = short.run(streams=None), short.run(streams=["controller"])
-    assert set(a.streams) == set(antislip.STREAMS)
+    assert set(a.streams) == set(antislip.STREAMS) - {"speed"}
     c = short.run(streams=False)
     assert same(a.metrics, b.metrics) and same(a.metrics, c.metrics)
     assert_array_equal(a["controller"]["command_torque_n_m"], b["controller"]["command_torque_n_m"])
@@ -147,8 +167,16 @@ def test_to_pandas_when_pandas_is_installed(short_result: antislip.RunResult) ->
     frames = short_result.to_pandas()
     assert set(frames) == set(short_result.streams)
     plant = short_result.to_pandas("plant")
-    assert isinstance(plant, pd.DataFrame) and plant.index.name == "t"
-    assert_array_equal(plant["speed_m_s"].to_numpy(), short_result["plant"]["speed_m_s"])
+    assert isinstance(plant, pd.DataFrame) and plant.index.name == "time_s"
+    assert_array_equal(plant.index.to_numpy(), short_result["plant"]["time_s"])
+    # Per-axle: (field, axle) columns, axle 1 for one wheelset.
+    assert plant.columns.names == ["field", "axle"]
+    assert list(plant["speed_m_s"].columns) == [1]
+    assert_array_equal(plant[("speed_m_s", 1)].to_numpy(), short_result["plant"]["speed_m_s"][:, 0])
+    # Car streams: one column per field.
+    track = frames["track"]
+    assert track.columns.nlevels == 1 and list(track.columns) == [k for k in short_result["track"] if k != "time_s"]
+    assert track["segment"].dtype == np.uint32
 
 
 def test_to_pandas_without_pandas_says_how_to_get_it(short_result: antislip.RunResult, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -165,9 +193,13 @@ def test_warnings_are_the_gain_checks(short: antislip.Scenario, short_result: an
 @pytest.mark.parametrize("path", shipped_scenarios(), ids=lambda p: p.name)
 def test_every_shipped_scenario_loads_and_runs_a_little(path: pathlib.Path) -> None:
     scenario = antislip.Scenario.from_file(path).with_changes({"simulation.duration_s": 0.3})
-    result = scenario.run(streams=["plant"])
-    assert len(result["plant"]["t"]) > 0
-    assert all(np.isfinite(result["plant"]["speed_m_s"]))
+    result = scenario.run(streams=["plant", "vehicle"])
+    samples = len(result["plant"]["time_s"])
+    axles = len(result.metrics["axles"])
+    assert samples > 0 and axles >= 1
+    assert result["plant"]["speed_m_s"].shape == (samples, axles)
+    assert np.isfinite(result["plant"]["speed_m_s"]).all()
+    assert_array_equal(result["plant"]["speed_m_s"], np.repeat(result["vehicle"]["speed_m_s"][:, None], axles, axis=1))
 
 
 # ------------------------------------------------------------------ the CLI
@@ -218,19 +250,19 @@ def test_shipped_scenarios_match_the_cli(cli: str, path: pathlib.Path, tmp_path:
     assert same(out["metrics"], result.metrics)
 
 
-def test_read_mcap_gives_the_streams_of_the_run(cli: str, short_path: pathlib.Path, tmp_path: pathlib.Path, short_result: antislip.RunResult) -> None:
-    cli_json(cli, short_path, tmp_path)
+@pytest.mark.parametrize("name", ["short.toml", "metro.toml"])
+def test_read_mcap_gives_the_streams_of_the_run_bit_for_bit(cli: str, name: str, tmp_path: pathlib.Path) -> None:
+    """The CLI's log (the one-axle scenario, and the four-axle car with a
+    Kalman speed estimator) read back is the run's structure: the same
+    streams, fields, shapes, dtypes and bits."""
+    from conftest import DATA
+
+    path = DATA / name
+    out = cli_json(cli, path, tmp_path)
+    result = antislip.Scenario.from_file(path).run()
     log = antislip.read_mcap(tmp_path / "run.mcap")
-    assert set(log) == set(short_result.streams)
-    for stream, columns in short_result.streams.items():
-        assert set(log[stream]) == set(columns), stream
-        for field, values in columns.items():
-            got = log[stream][field]
-            if field == "t":
-                # log time is whole nanoseconds
-                assert np.abs(got - values).max() < 1e-9
-            else:
-                assert_array_equal(got, values, err_msg=f"{stream}.{field}")
+    assert_same_streams(log, result.streams)
     meta = antislip.read_mcap_metadata(tmp_path / "run.mcap")
-    assert same(json.loads(meta["summary"]["metrics"]), short_result.metrics)
-    assert short_path.read_text() in "".join(meta["scenario"].values())
+    assert same(json.loads(meta["summary"]["metrics"]), result.metrics)
+    assert same(out["metrics"], result.metrics)
+    assert path.read_text() in "".join(meta["scenario"].values())
