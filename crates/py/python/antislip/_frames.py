@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 from typing import Any, Dict, List, Mapping, Tuple
 
 import numpy as np
@@ -20,7 +21,8 @@ def stream_frame(columns: Mapping[str, "np.ndarray[Any, Any]"]) -> Any:
     ``frame[("slip_m_s", 1)]`` is the leading axle's series and
     ``frame.xs(1, axis=1, level="axle")`` its table.
     """
-    import pandas as pd
+    # Imported by name: pandas is optional and ships no type information.
+    pd: Any = importlib.import_module("pandas")
 
     index = pd.Index(np.asarray(columns["time_s"]), name="time_s")
     fields = [(name, np.asarray(values)) for name, values in columns.items() if name != "time_s"]
