@@ -471,6 +471,7 @@ mod tests {
             let t = f64::from(k) * 1e-3;
             log.plant(
                 t,
+                0,
                 &PlantSample {
                     speed_m_s: 20.0 - t,
                     ..Default::default()
