@@ -951,6 +951,16 @@ fn a_four_axle_run_logs_every_axle_the_vehicle_and_the_speed_estimate() {
             v_hat
         );
     }
+    // Each axle's tacho on its own topic: without tacho noise in this
+    // scenario it reads its own axle's ω exactly; the bogies' axles differ,
+    // so a sample on another axle's topic would show.
+    let omega =
+        |i: usize, topic: &str| column(&log, &format!("/axle{i}/{topic}"), "wheel_speed_rad_s");
+    for i in 1..=4 {
+        assert!(omega(i, "sensors") == omega(i, "plant"), "axle {i}");
+    }
+    let (front, rear) = (omega(1, "plant"), omega(4, "plant"));
+    assert!(front.iter().zip(&rear).any(|(a, b)| a != b));
 
     // The same run, the same bytes.
     let again = dir.path().join("again.mcap");

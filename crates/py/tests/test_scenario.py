@@ -9,7 +9,7 @@ import pathlib
 import pickle
 import subprocess
 import sys
-from typing import Any
+from typing import Any, Optional
 
 import numpy as np
 import pytest
@@ -17,7 +17,7 @@ from numpy.testing import assert_array_equal
 
 import antislip
 
-from conftest import assert_same_streams, shipped_scenarios
+from conftest import SCENARIOS, assert_same_streams, shipped_scenarios
 
 
 def same(a: Any, b: Any) -> bool:
@@ -257,23 +257,48 @@ def test_shipped_scenarios_match_the_cli(cli: str, path: pathlib.Path, tmp_path:
     assert same(out["metrics"], result.metrics)
 
 
-@pytest.mark.parametrize("name", ["short.toml", "metro.toml"])
-def test_read_mcap_gives_the_streams_of_the_run_bit_for_bit(cli: str, name: str, tmp_path: pathlib.Path) -> None:
-    """The CLI's log (the one-axle scenario, and the four-axle car with a
-    Kalman speed estimator) read back is the run's structure: the same
-    streams, fields, shapes, dtypes and bits."""
-    from conftest import DATA
+# (file, simulated duration [s] or None for the file's, axles, /speed)
+LOG_CASES = [
+    ("data/short.toml", None, 1, False),
+    ("data/metro.toml", None, 4, True),
+    # The shipped single wheelset (the paper's scenario A, whole) and the
+    # shipped four-axle car with its Kalman speed (5 s coasting, 2 s braking).
+    ("scenarios/paper-straight.toml", None, 1, False),
+    ("scenarios/metro-4-low-adhesion-kalman.toml", 7.0, 4, True),
+]
 
-    path = DATA / name
-    out = cli_json(cli, path, tmp_path)
-    result = antislip.Scenario.from_file(path).run()
+
+@pytest.mark.parametrize(("name", "duration", "axles", "speed"), LOG_CASES, ids=[c[0] for c in LOG_CASES])
+def test_read_mcap_gives_the_streams_of_the_run_bit_for_bit(
+    cli: str, name: str, duration: Optional[float], axles: int, speed: bool, tmp_path: pathlib.Path
+) -> None:
+    """The CLI's log read back is the run's structure: the same streams,
+    fields, shapes, dtypes and bits, for one axle and for the four-axle car
+    with a Kalman speed estimator. This is what proves the CLI's topics
+    (/vehicle, /track, /speed, /axle{i}/...) and Python's streams agree."""
+    from conftest import HERE
+
+    path = HERE / name if name.startswith("data/") else SCENARIOS / pathlib.Path(name).name
+    if not path.is_file():
+        pytest.skip(f"{path} is not here (the package tested outside the repository)")
+    sets = () if duration is None else (f"simulation.duration_s={duration!r}",)
+    out = cli_json(cli, path, tmp_path, *sets)
+    scenario = antislip.Scenario.from_file(path)
+    if duration is not None:
+        scenario = scenario.with_changes({"simulation.duration_s": duration})
+    result = scenario.run()
     log = antislip.read_mcap(tmp_path / "run.mcap")
-    if "vehicle" not in log:
-        # Until the CLI's per-axle log lands (branch cli-axles, which
-        # removes this skip): /plant, … of the leading axle, no /vehicle.
-        pytest.skip("the CLI at this commit writes the single-wheelset topics (/plant, …)")
     assert_same_streams(log, result.streams)
+    # The shape the case names, so a log and a run that both lost an axle
+    # (or /speed) do not pass.
+    samples = len(log["plant"]["time_s"])
+    assert samples > 1000
+    for stream in antislip.AXLE_STREAMS:
+        assert all(v.shape[1:] == (axles,) for k, v in log[stream].items() if k != "time_s"), stream
+    assert ("speed" in log) == speed
+    assert len(log["vehicle"]["time_s"]) == samples
     meta = antislip.read_mcap_metadata(tmp_path / "run.mcap")
     assert same(json.loads(meta["summary"]["metrics"]), result.metrics)
     assert same(out["metrics"], result.metrics)
-    assert path.read_text() in "".join(meta["scenario"].values())
+    if duration is None:
+        assert path.read_text() in "".join(meta["scenario"].values())
