@@ -2,9 +2,14 @@
 
 Runs the built binary (path in the ANTISLIP_BIN environment variable; the
 tests are skipped when it is unset) to write a log of a shipped scenario,
-then checks it with `mcap.reader.make_reader`: the topics, the message
-counts, non-decreasing log times, the metadata records, and every message
-valid against its channel's JSON schema (`jsonschema`).
+then checks it with `mcap.reader.make_reader`: the topics (`/vehicle`,
+`/track`, `/speed` with a reference-speed estimator, and
+`/axle{i}/{plant,sensors,estimator,controller}` for each axle), the message
+counts (one per control period, the estimators one per estimation period),
+non-decreasing log times, the metadata records, and every message valid
+against its channel's JSON schema (`jsonschema`). The shipped scenarios
+include the paper's single wheelset (`paper-straight`) and the four-axle
+metro car (`metro-4-low-adhesion-*`, run for its first 8 s here).
 
 Needs: pytest, mcap (which brings zstandard and lz4), jsonschema.
 """
@@ -25,8 +30,51 @@ jsonschema = pytest.importorskip("jsonschema")
 REPO = Path(__file__).resolve().parents[4]
 SCENARIOS = REPO / "scenarios"
 FIXTURE = Path(__file__).resolve().parents[1] / "fixtures" / "small.toml"
-TOPICS = {"/plant", "/sensors", "/estimator", "/controller", "/track"}
-CONTROL_TOPICS = {"/plant", "/sensors", "/controller", "/track"}
+AXLE_STREAMS = ("plant", "sensors", "estimator", "controller")
+SCHEMAS = {
+    "vehicle": "antislip.VehicleSample",
+    "track": "antislip.TrackSample",
+    "speed": "antislip.SpeedSample",
+    "plant": "antislip.PlantSample",
+    "sensors": "antislip.SensorSample",
+    "estimator": "antislip.EstimatorSample",
+    "controller": "antislip.ControllerSample",
+}
+
+# The shipped scenarios whose shape the tests know: (axles, whether the
+# scenario has a reference-speed estimator, so a /speed topic).
+KNOWN_SHAPES = {
+    "paper-straight": (1, False),
+    "metro-4-low-adhesion-kalman": (4, True),
+    "metro-4-low-adhesion-fastest-axle": (4, True),
+}
+# Car scenarios are cut to their first 8 s (5 s coasting, 3 s braking): a
+# whole 4-axle stop is ~670 000 messages, too many to validate one by one in
+# Python (the Rust tests run it whole).
+CAR_RUN = ("--set", "simulation.duration_s=8")
+
+
+def topics(axles: int, speed: bool) -> set[str]:
+    """The topics of a run of `axles` axles (with `/speed` if `speed`)."""
+    names = {"/vehicle", "/track"} | {
+        f"/axle{i}/{stream}" for i in range(1, axles + 1) for stream in AXLE_STREAMS
+    }
+    return names | {"/speed"} if speed else names
+
+
+def is_car(scenario: Path) -> bool:
+    """Whether the scenario describes a vehicle of its own (`[vehicle]`)."""
+    return any(line.strip() == "[vehicle]" for line in scenario.read_text().splitlines())
+
+
+def shape(scenario: Path, summary: dict) -> tuple[int, bool]:
+    """The axles (one metrics entry each in the run's summary) and whether
+    the scenario has a `[speed_estimator]`; checked against KNOWN_SHAPES."""
+    text = scenario.read_text().splitlines()
+    found = (len(summary["metrics"]["axles"]), any(line.strip() == "[speed_estimator]" for line in text))
+    assert KNOWN_SHAPES.get(scenario.stem, found) == found, scenario.stem
+    return found
+
 
 BIN = os.environ.get("ANTISLIP_BIN")
 pytestmark = pytest.mark.skipif(not BIN, reason="ANTISLIP_BIN is not set")
@@ -68,33 +116,41 @@ def read_log(path: Path):
     return summary, messages, metadata
 
 
+def run_args(scenario: Path) -> tuple[str, ...]:
+    return CAR_RUN if is_car(scenario) else ()
+
+
 @pytest.fixture(scope="module")
-def logs(tmp_path_factory) -> dict[str, tuple[Path, dict]]:
+def logs(tmp_path_factory) -> dict[str, tuple[Path, dict, Path]]:
     out = tmp_path_factory.mktemp("logs")
     logs = {}
     for scenario in scenario_files():
         log = out / f"{scenario.stem}.mcap"
-        logs[scenario.stem] = (log, write_log(scenario, log))
+        logs[scenario.stem] = (log, write_log(scenario, log, *run_args(scenario)), scenario)
     return logs
 
 
 def test_topics_schemas_and_encodings(logs):
-    for name, (log, _) in logs.items():
+    assert set(KNOWN_SHAPES) <= set(logs), "a scenario the tests know is gone"
+    for name, (log, result, scenario) in logs.items():
         summary, _, _ = read_log(log)
-        topics = {c.topic for c in summary.channels.values()}
-        assert topics == TOPICS, name
+        names = {c.topic for c in summary.channels.values()}
+        assert names == topics(*shape(scenario, result)), name
         for channel in summary.channels.values():
             assert channel.message_encoding == "json"
             schema = summary.schemas[channel.schema_id]
             assert schema.encoding == "jsonschema"
-            assert schema.name.startswith("antislip.")
+            assert schema.name == SCHEMAS[channel.topic.rsplit("/", 1)[-1]], channel.topic
             jsonschema.Draft202012Validator.check_schema(json.loads(schema.data))
+        # One schema per sample type, shared by every axle's channel.
+        assert len(summary.schemas) == len(SCHEMAS) - (0 if shape(scenario, result)[1] else 1)
 
 
 def test_counts_and_monotonic_times(logs):
-    for name, (log, result) in logs.items():
+    for name, (log, result, scenario) in logs.items():
         summary, messages, _ = read_log(log)
         counts: dict[str, int] = {}
+        times: dict[str, list[int]] = {}
         last = -1
         sequences: dict[str, int] = {}
         for _, channel, message in messages:
@@ -105,10 +161,25 @@ def test_counts_and_monotonic_times(logs):
             assert message.sequence == expected
             sequences[channel.topic] = expected + 1
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
-        assert set(counts) == TOPICS
-        control = {counts[t] for t in CONTROL_TOPICS}
-        assert len(control) == 1, f"{name}: control-period streams differ: {counts}"
-        assert 0 < counts["/estimator"] <= counts["/plant"]
+            times.setdefault(channel.topic, []).append(message.log_time)
+        assert set(counts) == topics(*shape(scenario, result))
+        # One message per control period on every control-period topic, at
+        # the same times; the estimators of all axles every estimation
+        # period (a whole number of control periods), at the same times.
+        control = times["/vehicle"]
+        period = control[1] - control[0]
+        assert all(b - a == period for a, b in zip(control, control[1:]))
+        for topic, t in times.items():
+            if topic.endswith("/estimator"):
+                assert t == times["/axle1/estimator"], f"{name}: {topic}"
+            else:
+                assert t == control, f"{name}: {topic} is not one per control period"
+        estimator = times["/axle1/estimator"]
+        assert estimator[0] == control[0]
+        every = estimator[1] - estimator[0]
+        assert every % period == 0
+        assert all(b - a == every for a, b in zip(estimator, estimator[1:]))
+        assert len(estimator) == -(-len(control) // (every // period))
         stats = summary.statistics
         assert stats.message_count == len(messages)
         assert stats.message_end_time == last
@@ -119,7 +190,7 @@ def test_counts_and_monotonic_times(logs):
 
 
 def test_every_message_is_valid_against_its_schema(logs):
-    for name, (log, _) in logs.items():
+    for name, (log, _, _) in logs.items():
         summary, messages, _ = read_log(log)
         validators = {
             schema_id: jsonschema.Draft202012Validator(json.loads(schema.data))
@@ -132,7 +203,7 @@ def test_every_message_is_valid_against_its_schema(logs):
 
 
 def test_metadata(logs):
-    for name, (log, result) in logs.items():
+    for name, (log, result, _) in logs.items():
         _, _, metadata = read_log(log)
         assert set(metadata) >= {"antislip", "scenario", "summary"}
         assert metadata["antislip"]["version"]
@@ -141,16 +212,52 @@ def test_metadata(logs):
         assert int(scenario["seed"]) == result["seed"]
         assert scenario["controller"] == result["controller"]
         source = Path(scenario["file"]).read_text()
-        assert scenario["toml"] == source
+        overrides = json.loads(scenario["overrides"])
+        if overrides:
+            # A car's first 8 s: the text after the override.
+            assert overrides == [CAR_RUN[1]], name
+            assert "duration_s = 8" in scenario["toml"], name
+        else:
+            assert scenario["toml"] == source
         summary = metadata["summary"]
         assert json.loads(summary["metrics"]) == result["metrics"]
         assert json.loads(summary["warnings"]) == result["warnings"]
         assert summary["stop_reason"] == result["stop_reason"]
 
 
-def test_same_seed_same_bytes(tmp_path):
-    scenario = scenario_files()[0]
+def test_four_axles_have_their_own_samples(logs):
+    """The metro car (its first 8 s): 1 ms control periods, estimators every
+    16 ms, on every axle; each axle at its own offset (0, 2.5, 15, 17.5 m)
+    and the normal loads sharing the weight M g; v̂ on /speed is the speed
+    given to the units."""
+    log, _, _ = logs["metro-4-low-adhesion-kalman"]
+    _, messages, _ = read_log(log)
+    columns: dict[str, list[dict]] = {}
+    for _, channel, message in messages:
+        columns.setdefault(channel.topic, []).append(json.loads(message.data))
+    assert len(columns["/vehicle"]) == 8001
+    assert len(columns["/speed"]) == 8001
+    for i in range(1, 5):
+        for stream in ("plant", "sensors", "controller"):
+            assert len(columns[f"/axle{i}/{stream}"]) == 8001
+        assert len(columns[f"/axle{i}/estimator"]) == 501  # ⌈8001 / 16⌉
+    for k, lead in enumerate(columns["/axle1/plant"]):
+        for axle, offset in ((2, 2.5), (3, 15.0), (4, 17.5)):
+            x = columns[f"/axle{axle}/plant"][k]["position_m"]
+            assert lead["position_m"] - x == pytest.approx(offset, abs=1e-9)
+        total = sum(columns[f"/axle{i}/plant"][k]["normal_load_n"] for i in range(1, 5))
+        assert total == pytest.approx(62_000 * 9.81, rel=1e-6)
+    v_hat = [m["speed_m_s"] for m in columns["/speed"]]
+    assert [m["speed_estimate_m_s"] for m in columns["/vehicle"]] == v_hat
+    for i in range(1, 5):
+        assert [m["speed_m_s"] for m in columns[f"/axle{i}/sensors"]] == v_hat
+
+
+@pytest.mark.parametrize("name", ["paper-straight", "metro-4-low-adhesion-kalman"])
+def test_same_seed_same_bytes(tmp_path, name):
+    scenario = SCENARIOS / f"{name}.toml"
+    short = ("--set", "simulation.duration_s=6") if is_car(scenario) else ()
     a, b = tmp_path / "a.mcap", tmp_path / "b.mcap"
-    write_log(scenario, a, "--seed", "5")
-    write_log(scenario, b, "--seed", "5")
+    write_log(scenario, a, "--seed", "5", *short)
+    write_log(scenario, b, "--seed", "5", *short)
     assert a.read_bytes() == b.read_bytes()
