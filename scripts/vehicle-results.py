@@ -42,7 +42,7 @@ def main():
     cli = sys.argv[1] if len(sys.argv) > 1 else str(ROOT / "target" / "release" / "antislip")
     header = [
         "law", "speed", "stop [m]", "extension", "utilisation",
-        "lock above cut-out [s]", "|v̂ − v| max [m/s]", "torque TV [kN·m/s]",
+        "lock above cut-out [s]", "max error of v̂ [m/s]", "torque TV [kN·m/s]",
     ]
     print("| " + " | ".join(header) + " |")
     print("|" + "---|" * len(header))
