@@ -42,37 +42,41 @@ class Recorded:
 
 
 def test_the_simulators_run_replays_through_the_unit_bit_for_bit() -> None:
-    # Paper scenario A: noise-free sensors, ideal measurement. The simulator
-    # gave its unit the sensors' readings, the demand, the nominal
-    # resistance, and (on estimation periods) the ideal sample; the same
-    # through this unit gives the same commands, to the last bit.
+    # Paper scenario A: one axle, noise-free sensors, ideal measurement. The
+    # simulator gave its unit the sensors' readings, the demand, the nominal
+    # resistance (running at the measured speed, which is the true one here,
+    # plus the curve's), and (on estimation periods) the ideal sample; the
+    # same through this unit gives the same commands, to the last bit.
     result = antislip.Scenario.from_file(SCENARIOS / "paper-straight.toml").run(streams=True)
-    sensors = result.streams["sensors"]
-    plant = result.streams["plant"]
-    controller = result.streams["controller"]
-    estimator = result.streams["estimator"]
+    vehicle = result.streams["vehicle"]
+    # The per-axle streams are (samples, axles): the one axle is column 0.
+    sensors = {k: v[:, 0] for k, v in result.streams["sensors"].items() if k != "time_s"}
+    controller = {k: v[:, 0] for k, v in result.streams["controller"].items() if k != "time_s"}
+    estimator = {k: v[:, 0] for k, v in result.streams["estimator"].items() if k != "time_s"}
+    assert result.streams["sensors"]["wheel_speed_rad_s"].shape[1] == 1
     assert estimator["has_sample"].all()
     oracle = Recorded(estimator["sample_slip_m_s"], estimator["sample_mu"])
     unit = ideal_unit()
-    n = len(sensors["t"])
+    n = len(result.streams["sensors"]["time_s"])
+    assert np.array_equal(sensors["speed_m_s"], vehicle["speed_m_s"])
     torques = np.empty(n)
     for k in range(n):
         out = unit.update(
             wheel_speed_rad_s=float(sensors["wheel_speed_rad_s"][k]),
             vehicle_speed_m_s=float(sensors["speed_m_s"][k]),
             demand_torque_n_m=float(controller["demand_torque_n_m"][k]),
-            resistance_force_n=float(plant["running_resistance_n"][k] + plant["curve_resistance_n"][k]),
+            resistance_force_n=float(vehicle["running_resistance_n"][k] + vehicle["curve_resistance_n"][k]),
             oracle=oracle,
         )
         torques[k] = out["torque_n_m"]
         assert out["slip_velocity_m_s"] == sensors["slip_m_s"][k]
-    assert oracle.asked == len(estimator["t"])
+    assert oracle.asked == len(result.streams["estimator"]["time_s"])
     assert torques.tobytes() == controller["command_torque_n_m"].tobytes()
 
 
 def test_the_estimator_runs_on_the_first_period_and_every_nth() -> None:
     unit = ideal_unit(
-        estimator={"period": 0.004, "measurement": {"side": "ideal", "period": 0.004}, "excitation_window": 0.1}
+        estimator={"period_s": 0.004, "measurement": {"side": "ideal", "period_s": 0.004}, "excitation_window_s": 0.1}
     )
     assert unit.estimation_every == 4
 
@@ -155,7 +159,7 @@ def test_the_configuration_comes_from_keywords_with_defaults() -> None:
     assert config["controller"]["torque_max_n_m"] == 12000.0
     assert config["reference"]["rate_limit_m_s2"] == 2.0
     assert config["reference"]["period_s"] == 0.001
-    assert config["estimator"]["period"] == 0.016
+    assert config["estimator"]["period_s"] == 0.016
     assert unit.estimation_every == 16
     assert antislip.AntiSlipUnit(**config).config == config
     assert "smc" in repr(unit)
@@ -168,8 +172,8 @@ def test_bad_configurations_name_the_key() -> None:
     assert e.value.parameter == "controller.period_s"
     assert "controller.period_s" in str(e.value)
     with pytest.raises(antislip.ParameterError) as e:
-        antislip.AntiSlipUnit(estimator={"period": 0.0155, "measurement": {"period": 0.0155}})
-    assert e.value.parameter == "estimator.period"
+        antislip.AntiSlipUnit(estimator={"period_s": 0.0155, "measurement": {"period_s": 0.0155}})
+    assert e.value.parameter == "estimator.period_s"
     assert "whole multiple" in str(e.value)
     with pytest.raises(antislip.ConfigError, match="gain"):
         antislip.AntiSlipUnit(controller={"gain": 3.0})
