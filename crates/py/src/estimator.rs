@@ -254,11 +254,11 @@ impl PyMeasurement {
 
 /// An optimum searcher (SPEC §5.2): maximises μ(v_s; β̂) over its bounds.
 /// ``kind`` is ``"de"`` (differential evolution, the paper's; keywords
-/// ``population``, ``generations``, ``crossover``, ``f0``, ``bounds``
-/// [m/s], ``seed``, ``warm_start``, ``spread_tolerance`` [m/s],
-/// ``warm_spread`` [m/s]), ``"golden"`` or ``"brent"`` (``bounds``,
-/// ``tolerance`` [m/s], ``max_iterations``) or ``"closed-form"``
-/// (``bounds``).
+/// ``population``, ``generations``, ``crossover``, ``f0``,
+/// ``bounds_m_s``, ``seed``, ``warm_start``, ``spread_tolerance_m_s``,
+/// ``warm_spread_m_s``), ``"golden"`` or ``"brent"`` (``bounds_m_s``,
+/// ``tolerance_m_s``, ``max_iterations``) or ``"closed-form"``
+/// (``bounds_m_s``).
 #[pyclass(module = "antislip", name = "Searcher")]
 pub(crate) struct PySearcher(Searcher<f64>, SearcherConfig<f64>);
 
@@ -345,9 +345,9 @@ pub(crate) fn mutation_factor(f0: f64, generation: u32, generations: u32) -> f64
 
 /// The online estimator: measurement → RLS → optimum search, once per
 /// estimation period, with a health flag. Keyword arguments: the fields of
-/// the ``[estimator]`` table (``period`` [s], ``measurement``, ``rls``,
-/// ``searcher`` as dicts, ``excitation_window`` [s], ``min_slip_spread``
-/// [m/s]).
+/// the ``[estimator]`` table (``period_s``, ``measurement``, ``rls``,
+/// ``searcher`` as dicts, ``excitation_window_s``,
+/// ``min_slip_spread_m_s``).
 #[pyclass(module = "antislip", name = "OnlineEstimator")]
 pub(crate) struct PyOnlineEstimator(OnlineEstimator<f64>);
 

@@ -138,7 +138,7 @@ def test_every_searcher_finds_the_closed_form_peak(kind: str, preset: str) -> No
     peak = curve.peak()
     assert result["slip_velocity"] == pytest.approx(peak.slip_velocity, abs=1e-6)
     assert result["mu"] == pytest.approx(peak.mu, abs=1e-12)
-    lo, hi = searcher.config["bounds"]
+    lo, hi = searcher.config["bounds_m_s"]
     assert lo <= result["slip_velocity"] <= hi
     assert result["evaluations"] >= 1
 
@@ -158,7 +158,7 @@ def test_de_is_seeded_and_warm_starts() -> None:
     c = antislip.Searcher("de", seed=8).search(dry)
     assert a == b
     assert a["slip_velocity"] != c["slip_velocity"]
-    searcher = antislip.Searcher("de", warm_start=True, spread_tolerance=1e-6, seed=1)
+    searcher = antislip.Searcher("de", warm_start=True, spread_tolerance_m_s=1e-6, seed=1)
     assert searcher.population.size == 0
     cold = searcher.search(dry)
     assert searcher.population.size == 50
@@ -187,7 +187,7 @@ def test_searcher_configuration_errors() -> None:
         antislip.Searcher("de", population=2)
     assert bad.value.parameter is not None and "population" in bad.value.parameter
     with pytest.raises(antislip.ParameterError):
-        antislip.Searcher("brent", bounds=[5.0, 1.0])
+        antislip.Searcher("brent", bounds_m_s=[5.0, 1.0])
 
 
 def test_measurement_ideal_and_settling() -> None:
