@@ -9,7 +9,9 @@ use core::str::FromStr;
 
 use num_traits::Float;
 
-use crate::error::{ConfigError, fraction, non_negative, non_negative_or_infinite, positive, wide};
+use crate::error::{
+    ConfigError, finite, fraction, non_negative, non_negative_or_infinite, positive, wide,
+};
 
 /// The largest number of axles an estimator takes (a car has 2–8).
 pub const MAX_AXLES: usize = 8;
@@ -461,6 +463,7 @@ impl<T: Float> ReferenceSpeedConfig<T> {
         positive("d_max_m_s2", self.d_max_m_s2)?;
         positive("a_max_m_s2", self.a_max_m_s2)?;
         non_negative("slide_gate_m_s", self.slide_gate_m_s)?;
+        finite("rejoin_gate_m_s", self.rejoin_gate_m_s)?;
         if !(self.rejoin_gate_m_s >= T::zero() && self.rejoin_gate_m_s <= self.slide_gate_m_s) {
             return Err(ConfigError::OutOfRange {
                 parameter: "rejoin_gate_m_s",

@@ -14,6 +14,12 @@ const CASES: &[(&str, Edit, f64, &str)] = &[
     ("slide_gate_m_s", |c, v| c.slide_gate_m_s = v, -0.1, ">= 0"),
     ("fast_gate_m_s", |c, v| c.fast_gate_m_s = v, -0.1, ">= 0"),
     (
+        "rejoin_gate_m_s",
+        |c, v| c.rejoin_gate_m_s = v,
+        0.6,
+        "in [0, slide_gate_m_s]",
+    ),
+    (
         "gate_fraction",
         |c, v| c.gate_fraction = v,
         1.0,
