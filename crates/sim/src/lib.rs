@@ -11,6 +11,7 @@ mod record;
 mod run;
 mod scenario;
 mod sensors;
+pub mod sweep;
 mod track;
 mod vehicle;
 
@@ -29,6 +30,10 @@ pub use scenario::{
     RawSurface, RawTrack, Scenario, ScenarioError, SimulationSettings,
 };
 pub use sensors::{Actuator, ActuatorConfig, Measured, SensorConfig, Sensors};
+pub use sweep::{
+    Axis, Cell, Column, ColumnRole, ColumnType, Distribution, Level, RandomVariable, Row, Stream,
+    StreamFilter, Sweep, SweepError, Variant, stop_reason_name,
+};
 pub use track::{
     CURVE_RESISTANCE_COEFFICIENT, CurveSegment, Start, Surface, SurfaceModel, SurfaceSegment,
     Track, TrackState, Transition, curve_resistance,
