@@ -34,6 +34,10 @@ pub enum Command {
     Plot(PlotArgs),
     /// Show the channels, schemas, counts, time range and metadata of a log.
     Inspect(InspectArgs),
+    /// Run every variant of a sweep file on all cores; write one row per run (Parquet).
+    Sweep(SweepArgs),
+    /// Summarise a sweep's Parquet table: counts and quantiles per group.
+    Summarise(SummariseArgs),
 }
 
 /// Changes applied to a scenario file before it is validated.
@@ -257,6 +261,75 @@ pub struct InspectArgs {
     /// Print long metadata values (the scenario text) in full.
     #[arg(long)]
     pub full: bool,
+}
+
+/// Which groups and metrics a summary shows.
+#[derive(Debug, Clone, Default, Args)]
+pub struct SummaryOptions {
+    /// Group by this column (repeat for several; e.g. `--by law --by track`).
+    #[arg(long = "by", value_name = "COLUMN")]
+    pub by: Vec<String>,
+    /// Metrics to summarise (comma-separated or repeated) [default:
+    /// adhesion_utilisation, wheel_lock_time_above_cut_out_s, max_slip_m_s].
+    #[arg(long = "metrics", value_name = "METRIC", value_delimiter = ',', num_args = 1..)]
+    pub metrics: Vec<String>,
+}
+
+/// `antislip sweep`.
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    /// The sweep file (TOML).
+    #[arg(value_name = "SWEEP.toml")]
+    pub sweep: PathBuf,
+    /// The Parquet table of results, written atomically (complete or absent).
+    /// With `--only`: an existing table is compared with the re-run row, a
+    /// missing one is written with that row alone.
+    #[arg(
+        short,
+        long,
+        value_name = "FILE.parquet",
+        required_unless_present = "only"
+    )]
+    pub output: Option<PathBuf>,
+    /// Also write the table as CSV.
+    #[arg(long, value_name = "FILE.csv")]
+    pub csv: Option<PathBuf>,
+    /// Skip the runs already in the output (same sweep: checked), run the rest.
+    #[arg(long, conflicts_with = "only")]
+    pub resume: bool,
+    /// Re-run the one variant with this index and print its row.
+    #[arg(long, value_name = "INDEX")]
+    pub only: Option<u64>,
+    /// Stop at the first failed variant and exit 1 (the rows done are
+    /// written); without it a failure is a row and the exit code is 0.
+    #[arg(long)]
+    pub fail_fast: bool,
+    /// Threads [default: every core]; 1 runs a plain loop on this thread.
+    #[arg(short, long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub jobs: Option<u32>,
+    /// Print per-group quantiles of metrics after the sweep.
+    #[arg(long)]
+    pub summary: bool,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub summary_options: SummaryOptions,
+    /// Print the result (the summary, or the `--only` row) as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `antislip summarise`.
+#[derive(Debug, Args)]
+pub struct SummariseArgs {
+    /// A Parquet table written by `antislip sweep` (or Python's `to_parquet`).
+    #[arg(value_name = "FILE.parquet")]
+    pub table: PathBuf,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub summary_options: SummaryOptions,
+    /// Print the summary as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[cfg(test)]

@@ -10,6 +10,9 @@ pub mod inspect;
 pub mod log;
 pub mod logfile;
 pub mod plot;
+pub mod results;
+pub mod summary;
+pub mod sweep;
 pub mod table;
 
 use std::io::Write;
@@ -29,6 +32,8 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Curve(args) => commands::curve(&args),
         Command::Plot(args) => plot::plot(&args),
         Command::Inspect(args) => inspect::inspect(&args),
+        Command::Sweep(args) => sweep::sweep(&args),
+        Command::Summarise(args) => sweep::summarise(&args),
     }
 }
 

@@ -26,6 +26,9 @@
 //!   { name = "stsmc-implicit", set = { "controller.kind" = "stsmc", "controller.discretisation" = "implicit" } },
 //!   { name = "rule-based", set = { "controller.kind" = "rule-based" } },
 //! ]                                 # holds the case's name
+//! # (or, TOML 1.0's array-of-tables form, which Python's tomllib reads:
+//! #  [[cases.track]]  name = "paper"
+//! #  [[cases.track.set."track.surface"]]  start_s = 0.0  preset = "dry" …)
 //!
 //! [random."sensors.wheel_speed_noise_rad_s"]
 //! distribution = "uniform"          # uniform {low, high}, normal {mean,
@@ -1449,7 +1452,22 @@ fn overlaps(a: &KeyPath, b: &KeyPath) -> bool {
 }
 
 fn is_metric(name: &str) -> bool {
-    row::metric_columns(1).iter().any(|c| c.name == name)
+    is_metric_name(name)
+}
+
+/// Whether `name` is a metric column's name (`adhesion_utilisation`,
+/// `axle3.max_slip_m_s`), as a table read back from a file tells them.
+pub fn is_metric_name(name: &str) -> bool {
+    let axle = name
+        .strip_prefix("axle")
+        .and_then(|rest| rest.split_once('.'))
+        .filter(|(n, _)| n.parse::<usize>().is_ok_and(|n| n >= 1));
+    match axle {
+        Some((_, metric)) => row::metric_columns(1)
+            .iter()
+            .any(|c| c.name.strip_prefix("axle1.") == Some(metric)),
+        None => row::metric_columns(0).iter().any(|c| c.name == name),
+    }
 }
 
 fn columns(sweep: &Sweep) -> Vec<Column> {

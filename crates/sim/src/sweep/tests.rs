@@ -355,3 +355,24 @@ fn streams_are_filtered() {
     assert!(memory.axles[0].controller.is_empty());
     assert!(memory.track.is_empty());
 }
+
+#[test]
+fn the_shipped_monte_carlo_sweep_reads() {
+    let s = Sweep::from_file(root().join("sweeps/monte-carlo-lock.toml")).expect("valid");
+    assert_eq!((s.grid_len(), s.replications(), s.len()), (15, 200, 3000));
+    let names: Vec<&str> = s.axes().iter().map(|a| a.name.as_str()).collect();
+    assert_eq!(names, ["law", "track"]);
+    let v = s.variant(2 * 15 + 4).unwrap();
+    assert_eq!(v.replication, 2);
+    assert_eq!(
+        v.values,
+        [
+            ("law".to_owned(), Cell::Text("stsmc-implicit".into())),
+            ("track".to_owned(), Cell::Text("ice".into()))
+        ]
+    );
+    let sc = v.scenario.expect("valid");
+    assert_eq!(sc.track().surfaces.len(), 1);
+    assert_eq!(sc.settings().sensors.speed_noise_m_s, 0.01);
+    assert_eq!(sc.controller().kind.to_string(), "stsmc");
+}

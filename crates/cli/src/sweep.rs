@@ -1,0 +1,449 @@
+//! `antislip sweep` and `antislip summarise`: every variant of a sweep
+//! file on all cores (rayon), one row per run into a Parquet table written
+//! atomically, `--resume`, `--only`, `--fail-fast`, Ctrl-C keeping the
+//! rows done, and per-group summaries.
+
+use std::collections::HashSet;
+use std::path::Path;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use antislip_sim::{Cell, Row, Sweep};
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rayon::prelude::*;
+use serde_json::{Value, json};
+
+use crate::cli::{SummariseArgs, SummaryOptions, SweepArgs};
+use crate::results::{META_SWEEP, META_VERSION, Table};
+use crate::summary;
+use crate::table;
+
+/// How often a running sweep rewrites its table (atomically), so a sweep
+/// that is killed keeps its rows for `--resume`.
+pub const CHECKPOINT: Duration = Duration::from_secs(30);
+
+/// Exit code of a sweep stopped by Ctrl-C (128 + SIGINT, as shells report).
+pub const INTERRUPTED: u8 = 130;
+
+/// `antislip sweep`.
+///
+/// # Errors
+/// A bad sweep file (before anything runs), an output that cannot be
+/// written, or a `--resume` table from another sweep.
+pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
+    let sweep = Sweep::from_file(&args.sweep).map_err(anyhow::Error::new)?;
+    let text = std::fs::read_to_string(&args.sweep)
+        .with_context(|| format!("cannot read {}", args.sweep.display()))?;
+    let metadata = [
+        (META_SWEEP, text),
+        (META_VERSION, env!("CARGO_PKG_VERSION").to_owned()),
+    ];
+    if let Some(index) = args.only {
+        return only(&sweep, index, args, &metadata);
+    }
+    let Some(output) = args.output.as_deref() else {
+        bail!("give the output table with -o FILE.parquet");
+    };
+    let mut table = Table::new(sweep.columns().to_vec());
+    let mut done: HashSet<u64> = HashSet::new();
+    if args.resume {
+        if output.exists() {
+            table = resume_from(&sweep, output)?;
+            done = table.indices().into_iter().collect();
+        } else {
+            eprintln!(
+                "note: {} does not exist yet: running every variant",
+                output.display()
+            );
+        }
+    }
+    let todo: Vec<u64> = (0..sweep.len()).filter(|i| !done.contains(i)).collect();
+    let jobs = args.jobs.map_or_else(
+        || std::thread::available_parallelism().map_or(1, usize::from),
+        |j| j as usize,
+    );
+    // Fail before running when the output cannot be written (a temporary
+    // file in its directory, removed at once: nothing is replaced yet).
+    drop(crate::log::PendingFile::create(output)?);
+
+    let stop = Arc::new(AtomicBool::new(false));
+    let interrupted = Arc::new(AtomicBool::new(false));
+    {
+        let (stop, interrupted) = (stop.clone(), interrupted.clone());
+        // A second Ctrl-C ends at once; the table on disk is then the last
+        // checkpoint (complete, written atomically).
+        let _ = ctrlc::set_handler(move || {
+            if interrupted.swap(true, Ordering::SeqCst) {
+                std::process::exit(i32::from(INTERRUPTED));
+            }
+            stop.store(true, Ordering::SeqCst);
+            eprintln!(
+                "\nstopping: the runs in progress finish, then the rows done are written (Ctrl-C again to quit now)"
+            );
+        });
+    }
+    let bar = progress_bar(todo.len() as u64);
+    let started = Instant::now();
+    let first_failure: std::sync::Mutex<Option<Row>> = std::sync::Mutex::new(None);
+    let failed = AtomicUsize::new(0);
+    let (tx, rx) = mpsc::channel::<Row>();
+    let mut new_rows = 0usize;
+    let mut last_checkpoint = Instant::now();
+    let result: Result<()> = std::thread::scope(|scope| {
+        let worker = scope.spawn(|| -> Result<()> {
+            let run = |index: u64| -> Option<Row> {
+                if stop.load(Ordering::SeqCst) {
+                    return None;
+                }
+                // In range: `todo` holds indices below the sweep's length.
+                let row = sweep.run(index).ok()?;
+                if !row.is_ok() {
+                    failed.fetch_add(1, Ordering::SeqCst);
+                    if args.fail_fast {
+                        stop.store(true, Ordering::SeqCst);
+                        if let Ok(mut f) = first_failure.lock()
+                            && f.is_none()
+                        {
+                            *f = Some(row.clone());
+                        }
+                    }
+                }
+                Some(row)
+            };
+            if jobs == 1 {
+                // The plain loop: the single-threaded baseline.
+                for &index in &todo {
+                    match run(index) {
+                        Some(row) => {
+                            if tx.send(row).is_err() {
+                                break;
+                            }
+                        }
+                        None => break,
+                    }
+                }
+                drop(tx);
+            } else {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(jobs)
+                    .thread_name(|i| format!("sweep-{i}"))
+                    .build()
+                    .context("cannot start the thread pool")?;
+                pool.install(|| {
+                    todo.par_iter()
+                        .with_max_len(1)
+                        .for_each_with(tx, |tx, &index| {
+                            if let Some(row) = run(index) {
+                                let _ = tx.send(row);
+                            }
+                        });
+                });
+            }
+            Ok(())
+        });
+        for row in rx {
+            table.push(&row);
+            new_rows += 1;
+            bar.inc(1);
+            if last_checkpoint.elapsed() >= CHECKPOINT {
+                let mut snapshot = table.clone();
+                snapshot.sort_by_index();
+                snapshot.save_parquet(output, &metadata)?;
+                last_checkpoint = Instant::now();
+            }
+        }
+        worker
+            .join()
+            .map_err(|_| anyhow::anyhow!("the sweep's worker thread panicked"))?
+    });
+    bar.finish_and_clear();
+    let wall = started.elapsed().as_secs_f64();
+    table.sort_by_index();
+    // The rows done are written whatever happened to the runs.
+    table.save_parquet(output, &metadata)?;
+    if let Some(csv) = &args.csv {
+        table.save_csv(csv)?;
+    }
+    result?;
+    let failed = failed.load(Ordering::SeqCst);
+    let interrupted = interrupted.load(Ordering::SeqCst);
+    let rate = if wall > 0.0 {
+        new_rows as f64 / wall
+    } else {
+        0.0
+    };
+    let groups = if args.summary {
+        Some(summary::summarise(
+            &table,
+            &args.summary_options.by,
+            &args.summary_options.metrics,
+        )?)
+    } else {
+        None
+    };
+    if args.json {
+        let out = json!({
+            "sweep": args.sweep.display().to_string(),
+            "output": output.display().to_string(),
+            "runs": sweep.len(),
+            "rows": table.rows.len(),
+            "new": new_rows,
+            "resumed": done.len(),
+            "failed_new": failed,
+            "jobs": jobs,
+            "wall_s": wall,
+            "runs_per_s": rate,
+            "interrupted": interrupted,
+            "summary": groups,
+        });
+        crate::emit(&(serde_json::to_string_pretty(&out)? + "\n"))?;
+    } else {
+        let mut text = format!(
+            "{} of {} runs in {}: {new_rows} run now in {} s ({} runs/s on {jobs} thread(s)), {} resumed; {failed} failed\n",
+            table.rows.len(),
+            sweep.len(),
+            output.display(),
+            table::number(wall),
+            table::number(rate),
+            done.len(),
+        );
+        if let Some(csv) = &args.csv {
+            text.push_str(&format!("csv: {}\n", csv.display()));
+        }
+        if let Some(groups) = &groups {
+            text.push('\n');
+            text.push_str(&summary::render(groups, &args.summary_options.by));
+        }
+        crate::emit(&text)?;
+    }
+    if interrupted {
+        eprintln!(
+            "interrupted: {} of {} rows written; run again with --resume to finish",
+            table.rows.len(),
+            sweep.len()
+        );
+        return Ok(ExitCode::from(INTERRUPTED));
+    }
+    if args.fail_fast
+        && let Some(row) = first_failure.lock().ok().and_then(|f| f.clone())
+    {
+        eprintln!(
+            "error: variant {} failed (--fail-fast): {}",
+            row.index,
+            row.status()
+        );
+        return Ok(ExitCode::FAILURE);
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn progress_bar(len: u64) -> ProgressBar {
+    // indicatif draws nothing when stderr is not a terminal.
+    let bar = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::stderr());
+    if let Ok(style) = ProgressStyle::with_template(
+        "{prefix:>8} [{bar:40}] {pos}/{len} runs, {per_sec}, ETA {eta} ({elapsed})",
+    ) {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar.set_prefix("sweeping");
+    bar
+}
+
+/// The rows of an existing table, after checking that `sweep` would give
+/// the same columns, and the same values and seeds at those indices.
+fn resume_from(sweep: &Sweep, path: &Path) -> Result<Table> {
+    let (old, _) = Table::load_parquet(path)?;
+    let expected: Vec<(&str, &str)> = sweep
+        .columns()
+        .iter()
+        .map(|c| (c.name.as_str(), c.kind.name()))
+        .collect();
+    let found: Vec<(&str, &str)> = old
+        .columns
+        .iter()
+        .map(|c| (c.name.as_str(), c.kind.name()))
+        .collect();
+    if expected != found {
+        bail!(
+            "{} has other columns than this sweep gives: it was written by another sweep (remove it, or write elsewhere with -o)",
+            path.display()
+        );
+    }
+    let mut table = Table::new(sweep.columns().to_vec());
+    for row in &old.rows {
+        let index = match table.column("index").and_then(|i| row[i].as_ref()) {
+            Some(Cell::Int(i)) => u64::try_from(*i).ok(),
+            _ => None,
+        };
+        let Some(index) = index.filter(|&i| i < sweep.len()) else {
+            bail!(
+                "{} has a row whose index is not one of this sweep's (0..{})",
+                path.display(),
+                sweep.len()
+            );
+        };
+        let variant = sweep.variant(index)?;
+        for (name, value) in variant
+            .values
+            .iter()
+            .map(|(k, v)| (k.as_str(), Some(v.clone())))
+            .chain([("seed", Some(Cell::Int(variant.seed as i64)))])
+        {
+            let j = table.column(name).unwrap_or_default();
+            if !same(&row[j], &value) {
+                bail!(
+                    "row {index} of {} has {name} = {}, but this sweep gives {}: it was written by another sweep",
+                    path.display(),
+                    show(&row[j]),
+                    show(&value)
+                );
+            }
+        }
+        table.rows.push(row.clone());
+    }
+    Ok(table)
+}
+
+/// Cells equal bit for bit (floats by their bits, so NaN equals NaN).
+fn same(a: &Option<Cell>, b: &Option<Cell>) -> bool {
+    match (a, b) {
+        (Some(Cell::Float(x)), Some(Cell::Float(y))) => x.to_bits() == y.to_bits(),
+        _ => a == b,
+    }
+}
+
+fn show(cell: &Option<Cell>) -> String {
+    cell.as_ref()
+        .map_or_else(|| "null".into(), ToString::to_string)
+}
+
+fn json_cell(cell: &Option<Cell>) -> Value {
+    match cell {
+        None => Value::Null,
+        Some(Cell::Int(i)) => json!(i),
+        Some(Cell::Float(x)) => serde_json::Number::from_f64(*x).map_or(Value::Null, Value::Number),
+        Some(Cell::Bool(b)) => json!(b),
+        Some(Cell::Text(s)) => json!(s),
+    }
+}
+
+/// `--only INDEX`: re-runs one variant and prints its row; compares it
+/// with the row of an existing output table, or writes a table of it.
+fn only(
+    sweep: &Sweep,
+    index: u64,
+    args: &SweepArgs,
+    metadata: &[(&str, String)],
+) -> Result<ExitCode> {
+    let row = sweep.run(index).map_err(anyhow::Error::new)?;
+    let columns = sweep.columns();
+    let cells = row.cells(columns);
+    let mut compared: Option<(String, Vec<String>)> = None;
+    if let Some(output) = &args.output {
+        if output.exists() {
+            let (old, _) = Table::load_parquet(output)?;
+            let i = old
+                .column("index")
+                .context("the table has no index column")?;
+            let Some(old_row) = old
+                .rows
+                .iter()
+                .find(|r| matches!(&r[i], Some(Cell::Int(n)) if *n == index as i64))
+            else {
+                bail!("{} has no row {index}", output.display());
+            };
+            let mut differ = Vec::new();
+            for (c, cell) in columns.iter().zip(&cells) {
+                match old.column(&c.name) {
+                    Some(j) if same(&old_row[j], cell) => {}
+                    Some(j) => differ.push(format!(
+                        "{}: {} there, {} now",
+                        c.name,
+                        show(&old_row[j]),
+                        show(cell)
+                    )),
+                    None => differ.push(format!("{}: not in the table", c.name)),
+                }
+            }
+            compared = Some((output.display().to_string(), differ));
+        } else {
+            let mut table = Table::new(columns.to_vec());
+            table.push(&row);
+            table.save_parquet(output, metadata)?;
+        }
+    }
+    if let Some(csv) = &args.csv {
+        let mut table = Table::new(columns.to_vec());
+        table.push(&row);
+        table.save_csv(csv)?;
+    }
+    if args.json {
+        let mut object = serde_json::Map::new();
+        for (c, cell) in columns.iter().zip(&cells) {
+            object.insert(c.name.clone(), json_cell(cell));
+        }
+        let mut out = json!({ "row": Value::Object(object) });
+        if let Some((file, differ)) = &compared {
+            out["compared_with"] = json!(file);
+            out["identical"] = json!(differ.is_empty());
+            out["differences"] = json!(differ);
+        }
+        crate::emit(&(serde_json::to_string_pretty(&out)? + "\n"))?;
+    } else {
+        let mut rows = vec![vec!["column".to_owned(), "value".to_owned()]];
+        for (c, cell) in columns.iter().zip(&cells) {
+            rows.push(vec![
+                c.name.clone(),
+                match cell {
+                    None => "–".to_owned(),
+                    Some(Cell::Float(x)) => format!("{x:?}"),
+                    Some(other) => other.to_string(),
+                },
+            ]);
+        }
+        let mut text = table::render(&rows);
+        if let Some((file, differ)) = &compared {
+            if differ.is_empty() {
+                text.push_str(&format!(
+                    "\nrow {index} is identical, bit for bit, to row {index} of {file}\n"
+                ));
+            } else {
+                text.push_str(&format!(
+                    "\nrow {index} differs from row {index} of {file}:\n  {}\n",
+                    differ.join("\n  ")
+                ));
+            }
+        }
+        crate::emit(&text)?;
+    }
+    let differs = compared.is_some_and(|(_, d)| !d.is_empty());
+    Ok(if differs || (args.fail_fast && !row.is_ok()) {
+        ExitCode::FAILURE
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+/// `antislip summarise`.
+///
+/// # Errors
+/// A table that cannot be read, or a group or metric it does not have.
+pub fn summarise(args: &SummariseArgs) -> Result<ExitCode> {
+    let (table, _) = Table::load_parquet(&args.table)?;
+    print_summary(&table, &args.summary_options, args.json)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+fn print_summary(table: &Table, options: &SummaryOptions, as_json: bool) -> Result<()> {
+    let groups = summary::summarise(table, &options.by, &options.metrics)?;
+    if as_json {
+        crate::emit(&(serde_json::to_string_pretty(&groups)? + "\n"))?;
+    } else {
+        crate::emit(&summary::render(&groups, &options.by))?;
+    }
+    Ok(())
+}
