@@ -22,7 +22,7 @@ sed "s/^replications = .*/replications = $reps/; s#^base = \"../#base = \"$PWD/#
     sweeps/monte-carlo-lock.toml > "$tmp/bench.toml"
 rate() {
     "$bin" sweep "$tmp/bench.toml" -o "$tmp/out-$1.parquet" --jobs "$1" --json \
-        | python3 -c 'import json, sys; d = json.load(sys.stdin); print(f"{d[\"runs_per_s\"]:.3f} {d[\"wall_s\"]:.2f}")'
+        | python3 -c 'import json, sys; d = json.load(sys.stdin); print("%.3f %.2f" % (d["runs_per_s"], d["wall_s"]))'
 }
 echo "$(nproc) cores, $((15 * reps)) runs per sweep, $rounds rounds"
 printf '%-6s %-18s %-18s %s\n' round "1 thread (runs/s)" "$jobs threads (runs/s)" ratio
