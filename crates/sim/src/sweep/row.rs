@@ -222,7 +222,7 @@ impl Scalar {
 /// The car's scalar metrics, in the order of [`Metrics`]'s fields. Left
 /// out: the per-segment lists `convergence` and `fit_error` (their length
 /// follows the track) and `axles` (flattened by [`axle_scalars`]).
-fn car_scalars(m: &Metrics) -> [(&'static str, Scalar); 28] {
+fn car_scalars(m: &Metrics) -> [(&'static str, Scalar); 31] {
     use Scalar::{F, N, O};
     [
         ("duration_s", F(m.duration_s)),
@@ -292,11 +292,14 @@ fn car_scalars(m: &Metrics) -> [(&'static str, Scalar); 28] {
             "speed_estimate_off_by_1kmh_s",
             F(m.speed_estimate_off_by_1kmh_s),
         ),
+        ("valve_switchings", N(m.valve_switchings)),
+        ("vented_air_normal_litres", F(m.vented_air_normal_litres)),
+        ("watchdog_trips", N(m.watchdog_trips)),
     ]
 }
 
 /// One axle's scalar metrics, in the order of [`AxleMetrics`]'s fields.
-fn axle_scalars(a: &AxleMetrics) -> [(&'static str, Scalar); 9] {
+fn axle_scalars(a: &AxleMetrics) -> [(&'static str, Scalar); 12] {
     use Scalar::{F, N};
     [
         ("adhesion_utilisation", F(a.adhesion_utilisation)),
@@ -320,6 +323,9 @@ fn axle_scalars(a: &AxleMetrics) -> [(&'static str, Scalar); 9] {
             F(a.rms_optimum_estimate_error_m_s),
         ),
         ("controller_fallbacks", N(a.controller_fallbacks)),
+        ("valve_switchings", N(a.valve_switchings)),
+        ("vented_air_normal_litres", F(a.vented_air_normal_litres)),
+        ("watchdog_trips", N(a.watchdog_trips)),
     ]
 }
 
