@@ -14,6 +14,7 @@ mod convert;
 mod error;
 mod estimator;
 mod sim;
+mod sweep;
 
 use pyo3::prelude::*;
 
@@ -31,6 +32,8 @@ mod _native {
         _panic_for_tests, _reference_run_json, PyPlant, PyPlantState, PyRunResult, PyScenario,
         curve_resistance,
     };
+    #[pymodule_export]
+    use crate::sweep::{PySweep, PySweepBatch};
 
     use pyo3::prelude::*;
 

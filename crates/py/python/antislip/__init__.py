@@ -48,7 +48,7 @@ from antislip._native import (
     presets,
     tune_stsmc,
 )
-from antislip._sweep import grid, run_summary, sweep
+from antislip._sweep import Column, Sweep, Variant, grid, run_summary, sweep
 from antislip.errors import (
     AntislipError,
     ConfigError,
@@ -61,6 +61,7 @@ from antislip.errors import (
 __all__ = [
     "STREAMS",
     "AntislipError",
+    "Column",
     "ConfigError",
     "Controller",
     "DoubleExponential",
@@ -79,6 +80,8 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "Searcher",
+    "Sweep",
+    "Variant",
     "__version__",
     "condition_48",
     "curve_resistance",
