@@ -58,8 +58,8 @@ def main() -> int:
             continue
         client = NotebookClient(
             nb,
-            timeout=args.timeout,
             kernel_name="python3",
+            timeout=args.timeout,
             resources={"metadata": {"path": str(path.resolve().parent)}},
         )
         start = time.perf_counter()

@@ -2,7 +2,9 @@
 # The Python tests of antislip, on a fresh clone: builds the wheel with
 # maturin, installs it into .venv, checks the type stubs, runs pytest on
 # crates/py/tests (and on crates/cli/tests/python when it exists, against the
-# CLI binary), and executes the example notebook script.
+# CLI binary; the sweep tests compare its Parquet files with Python's, and
+# the Dask tests start a LocalCluster of worker processes on localhost), and
+# executes the example notebooks with nbclient on the freshly built wheel.
 #
 # Called by ./test.sh; runs alone too: bash scripts/test-python.sh
 # Needs python3 (≥ 3.9, with venv), cargo, and network access to PyPI.
@@ -67,10 +69,9 @@ if [ -d "$cli_tests" ]; then
     run_pytest "$cli_tests" -p no:cacheprovider
 fi
 
-step "example notebook: crates/py/examples/paper_figures.py"
-figures=$root/target/py-figures
-rm -rf "$figures"
-"$python" crates/py/examples/paper_figures.py --output "$figures"
-ls "$figures"
+step "example notebooks (nbclient): crates/py/examples/*.ipynb"
+# A cell that raises fails this step; the executed copies (with their
+# figures) go to target/py-notebooks for a look.
+"$python" scripts/run-notebooks.py --keep-outputs "$root/target/py-notebooks" crates/py/examples/*.ipynb
 
 step "Python tests passed in $((SECONDS - started)) s"
