@@ -70,7 +70,7 @@ def main() -> int:
     serial, threads, dask, tiny_threads, tiny_dask = [], [], [], [], []
     with distributed.LocalCluster(
         n_workers=args.workers, threads_per_worker=1, processes=True, protocol="tcp", host="127.0.0.1",
-        dashboard_address=None, worker_dashboard_address=None, silence_logs=logging.CRITICAL,
+        dashboard_address=":0", silence_logs=logging.CRITICAL,
     ) as cluster, distributed.Client(cluster) as client:
         executor = client.get_executor()
         with concurrent.futures.ThreadPoolExecutor(max_workers=args.workers) as pool:

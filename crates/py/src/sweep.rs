@@ -268,7 +268,10 @@ fn column_specs(columns: &[Column]) -> Vec<(String, &'static str, &'static str, 
 enum Work {
     /// In the process that holds the sweep: the indices (the variants are
     /// built when the batch runs, in parallel with other batches).
-    Lazy { sweep: Arc<Sweep>, indices: Vec<u64> },
+    Lazy {
+        sweep: Arc<Sweep>,
+        indices: Vec<u64>,
+    },
     /// Unpickled on a worker: the variants as the client's sweep built them.
     Variants(Vec<Variant>),
 }
@@ -385,7 +388,8 @@ impl PySweepBatch {
     fn run_rows(&self) -> Result<Table> {
         let n = self.indices().len();
         let mut table = Table::new(&self.columns, n);
-        let mut add = |variant: &Variant| table.push(&self.columns, variant.run().cells(&self.columns));
+        let mut add =
+            |variant: &Variant| table.push(&self.columns, variant.run().cells(&self.columns));
         match &self.work {
             Work::Lazy { sweep, indices } => {
                 for &i in indices {
@@ -442,8 +446,9 @@ impl PySweepBatch {
     /// Rebuilds a pickled batch (the inverse of ``__reduce__``).
     #[staticmethod]
     fn _from_parts(
+        py: Python<'_>,
         columns: Vec<ColumnParts>,
-        variants: Vec<(u64, u64, Vec<(String, Bound<'_, PyAny>)>, u64, Option<(String, String)>, Option<String>)>,
+        variants: Vec<VariantParts>,
     ) -> Result<Self> {
         let columns = columns
             .into_iter()
@@ -461,7 +466,7 @@ impl PySweepBatch {
             .map(|(index, replication, values, seed, scenario, error)| {
                 let values = values
                     .into_iter()
-                    .map(|(name, value)| Ok((name, cell_from_py(&value)?)))
+                    .map(|(name, value)| Ok((name, cell_from_py(value.bind(py))?)))
                     .collect::<Result<Vec<_>>>()?;
                 let scenario = match (scenario, error) {
                     (Some((text, file)), None) => {

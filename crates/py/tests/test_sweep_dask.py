@@ -30,15 +30,14 @@ SMALL = DATA / "sweep-small.toml"
 
 def local_cluster() -> "distributed.LocalCluster":
     """Two single-threaded worker processes (each under a nanny that
-    restarts it if it dies), over TCP on 127.0.0.1, no dashboards."""
+    restarts it if it dies), over TCP on 127.0.0.1; the dashboard on any free port."""
     return distributed.LocalCluster(
         n_workers=2,
         threads_per_worker=1,
         processes=True,
         protocol="tcp",
         host="127.0.0.1",
-        dashboard_address=None,
-        worker_dashboard_address=None,
+        dashboard_address=":0",  # any free port (the scheduler serves HTTP anyway)
         silence_logs=logging.CRITICAL,
     )
 
