@@ -25,6 +25,7 @@ import argparse
 import logging
 import os
 import pathlib
+import pickle
 import statistics
 import sys
 import time
@@ -66,6 +67,7 @@ def main() -> int:
     batch = args.batch_size
     print(f"sweep {args.sweep} ({n} runs), {args.workers} workers, {os.cpu_count()} CPUs, "
           f"load {os.getloadavg()[0]:.2f}", file=sys.stderr)
+    load_before = os.getloadavg()[0]
 
     serial, threads, dask, tiny_threads, tiny_dask = [], [], [], [], []
     with distributed.LocalCluster(
@@ -87,21 +89,45 @@ def main() -> int:
                       f"dask {dask[-1]:.2f} s", file=sys.stderr)
         tiny_serial = timed(lambda: [b.run() for b in tiny.batches(batch_size=1)]) / n
 
+    # What sending a run to another process costs, in CPU time of the
+    # thread that does it (less sensitive to the machine's load than wall
+    # time): the client builds and pickles each variant, the worker reads
+    # it back (parse and validate its scenario).
+    batches_all = sweep.batches(batch_size=n)
+    start = time.thread_time()
+    blobs = [pickle.dumps(b) for b in batches_all]
+    dumps = (time.thread_time() - start) / n
+    start = time.thread_time()
+    loaded = [pickle.loads(b) for b in blobs]
+    loads = (time.thread_time() - start) / n
+    start = time.thread_time()
+    for b in loaded:
+        b.run()
+    run_shipped = (time.thread_time() - start) / n
+    start = time.thread_time()
+    for b in batches_all:
+        b.run()
+    run_here = (time.thread_time() - start) / n
     t_run = statistics.median(serial)
     ideal = n * t_run / args.workers
     th, dk = statistics.median(threads), statistics.median(dask)
     per_task_threads = statistics.median(tiny_threads) * args.workers / n - tiny_serial
     per_task_dask = statistics.median(tiny_dask) * args.workers / n - tiny_serial
     batches = len(sweep.batches(batch_size=batch, workers=args.workers))
-    print(f"| what | {args.workers} workers, medians of {args.repeats} |")
+    print(f"| what | {args.workers} workers, medians of {args.repeats} (load {load_before:.1f} -> {os.getloadavg()[0]:.1f}) |")
     print("|---|---|")
     print(f"| one run, one core (t_run) | {t_run * 1e3:.1f} ms ({1 / t_run:.1f} runs/s per core) |")
     print(f"| whole sweep, ideal ({n} · t_run / {args.workers}) | {ideal:.2f} s |")
     print(f"| thread pool, {batches} batches | {th:.2f} s ({n / th:.1f} runs/s, {100 * (th / ideal - 1):+.1f} % against ideal) |")
     print(f"| Dask LocalCluster, {batches} batches | {dk:.2f} s ({n / dk:.1f} runs/s, {100 * (dk / ideal - 1):+.1f} % against ideal) |")
-    print(f"| Dask against thread pool | {100 * (dk / th - 1):+.1f} % |")
+    ratios = sorted(d / t for d, t in zip(dask, threads))
+    print(f"| Dask against thread pool, per repeat | median {100 * (statistics.median(ratios) - 1):+.1f} % "
+          f"(from {100 * (ratios[0] - 1):+.1f} to {100 * (ratios[-1] - 1):+.1f} %) |")
     print(f"| cost of one task beyond its runs: thread pool | {per_task_threads * 1e3:.2f} ms |")
     print(f"| cost of one task beyond its runs: Dask LocalCluster | {per_task_dask * 1e3:.2f} ms |")
+    print(f"| CPU per run, here: build the variant and run it | {run_here * 1e3:.2f} ms |")
+    print(f"| CPU per run, shipped: client builds and pickles it / worker unpickles it / worker runs it | "
+          f"{dumps * 1e3:.2f} / {loads * 1e3:.2f} / {run_shipped * 1e3:.2f} ms ({len(blobs[0]) / n:.0f} bytes per run) |")
     return 0
 
 

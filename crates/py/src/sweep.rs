@@ -75,10 +75,6 @@ fn cell_from_py(value: &Bound<'_, PyAny>) -> Result<Cell> {
     }
 }
 
-fn kind_name(kind: ColumnType) -> &'static str {
-    kind.name()
-}
-
 fn kind_from_name(name: &str) -> Result<ColumnType> {
     [
         ColumnType::Int,
@@ -256,7 +252,7 @@ fn column_specs(columns: &[Column]) -> Vec<(String, &'static str, &'static str, 
         .map(|c| {
             (
                 c.name.clone(),
-                kind_name(c.kind),
+                c.kind.name(),
                 role_name(c.role),
                 c.nullable,
             )

@@ -13,6 +13,12 @@ Scenarios::
     result.metrics["rms_error_to_optimum_m_s"]
     result["plant"]["slip_m_s"]          # numpy array, one value per control period
 
+Sweeps (the CLI's sweep files, the same rows), on every core or a Dask cluster::
+
+    sweep = antislip.Sweep.from_file("sweeps/monte-carlo-lock.toml")
+    df = sweep.run()                                   # pandas DataFrame, one row per run
+    df = sweep.run(executor=client.get_executor())     # dask.distributed
+
 Components, for a loop of your own::
 
     curve = antislip.DoubleExponential.preset("dry")

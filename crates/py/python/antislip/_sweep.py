@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import concurrent.futures
+import dataclasses
+import importlib
 import itertools
 import multiprocessing
 import os
@@ -111,7 +113,8 @@ class Column(NamedTuple):
     nullable: bool
 
 
-class Variant(NamedTuple):
+@dataclasses.dataclass(frozen=True)
+class Variant:
     """One run of a sweep before it runs: its ``index``, ``replication``,
     the ``values`` the sweep sets (column → value), the scenario ``seed``,
     and the ``scenario`` to run — or ``None``, with ``error`` saying why
@@ -180,7 +183,7 @@ def _workers(executor: concurrent.futures.Executor) -> int:
 
 def _arrow() -> Any:
     try:
-        import pyarrow
+        pyarrow = importlib.import_module("pyarrow")
     except ImportError:
         raise ImportError(
             'Sweep tables need pyarrow, which antislip does not require: pip install "antislip[parquet]" '
@@ -449,9 +452,7 @@ class Sweep:
         if frame == "arrow":
             return table
         if frame == "polars":
-            import polars
-
-            return polars.from_arrow(table)
+            return importlib.import_module("polars").from_arrow(table)
         return table.to_pandas()
 
     def to_parquet(
@@ -467,8 +468,8 @@ class Sweep:
         Parquet file ``path`` with the CLI's schema, atomically (a temporary
         file renamed: a failed sweep never leaves a half-written table).
         Returns the ``pyarrow.Table``."""
-        import pyarrow.parquet as pq
-
+        _arrow()
+        pq = importlib.import_module("pyarrow.parquet")
         table = self.to_arrow(executor, batch_size=batch_size, indices=indices, progress=progress)
         target = pathlib.Path(path)
         tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
