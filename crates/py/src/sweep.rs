@@ -249,14 +249,7 @@ impl PySweep {
 fn column_specs(columns: &[Column]) -> Vec<(String, &'static str, &'static str, bool)> {
     columns
         .iter()
-        .map(|c| {
-            (
-                c.name.clone(),
-                c.kind.name(),
-                role_name(c.role),
-                c.nullable,
-            )
-        })
+        .map(|c| (c.name.clone(), c.kind.name(), role_name(c.role), c.nullable))
         .collect()
 }
 
