@@ -42,12 +42,39 @@ def timed(f) -> float:  # type: ignore[no-untyped-def]
     return time.perf_counter() - start
 
 
+def cpu_seconds() -> float:
+    """CPU time (user + system) of this process and every process it
+    started (the LocalCluster's nannies and workers), so far."""
+    import psutil
+
+    total = 0.0
+    for p in [psutil.Process(), *psutil.Process().children(recursive=True)]:
+        try:
+            t = p.cpu_times()
+            total += t.user + t.system
+        except psutil.NoSuchProcess:
+            pass
+    return total
+
+
+def cpu_of(f) -> float:  # type: ignore[no-untyped-def]
+    """The CPU time that calling f costs this process tree: on a loaded
+    machine, what a run costs in core-seconds, whatever share of the cores
+    it got."""
+    start = cpu_seconds()
+    f()
+    return cpu_seconds() - start
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("sweep", nargs="?", type=pathlib.Path, default=ROOT / "crates/py/tests/data/sweep-small.toml")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--batch-size", type=int, default=None, help="runs per task (default: Sweep.run's choice)")
+    parser.add_argument("--saturation", default=None,
+                        help="distributed.scheduler.worker-saturation for the LocalCluster "
+                             "(Dask's default 1.1 holds tasks on the scheduler; 'inf' sends them all to the workers)")
     args = parser.parse_args()
 
     import concurrent.futures
@@ -70,6 +97,11 @@ def main() -> int:
     load_before = os.getloadavg()[0]
 
     serial, threads, dask, tiny_threads, tiny_dask = [], [], [], [], []
+    cpu_threads, cpu_dask = [], []
+    if args.saturation is not None:
+        import dask as dask_config
+
+        dask_config.config.set({"distributed.scheduler.worker-saturation": float(args.saturation)})
     with distributed.LocalCluster(
         n_workers=args.workers, threads_per_worker=1, processes=True, protocol="tcp", host="127.0.0.1",
         dashboard_address=":0", silence_logs=logging.CRITICAL,
@@ -83,6 +115,8 @@ def main() -> int:
                 serial.append(timed(lambda: [b.run() for b in sweep.batches(batch_size=1)]) / n)
                 threads.append(timed(lambda: sweep.to_arrow(pool, batch_size=batch)))
                 dask.append(timed(lambda: sweep.to_arrow(executor, batch_size=batch)))
+                cpu_threads.append(cpu_of(lambda: sweep.to_arrow(pool, batch_size=batch)))
+                cpu_dask.append(cpu_of(lambda: sweep.to_arrow(executor, batch_size=batch)))
                 tiny_threads.append(timed(lambda: tiny.to_arrow(pool, batch_size=1)))
                 tiny_dask.append(timed(lambda: tiny.to_arrow(executor, batch_size=1)))
                 print(f"repeat {r + 1}: t_run {serial[-1] * 1e3:.2f} ms, threads {threads[-1]:.2f} s, "
@@ -114,7 +148,9 @@ def main() -> int:
     per_task_threads = statistics.median(tiny_threads) * args.workers / n - tiny_serial
     per_task_dask = statistics.median(tiny_dask) * args.workers / n - tiny_serial
     batches = len(sweep.batches(batch_size=batch, workers=args.workers))
-    print(f"| what | {args.workers} workers, medians of {args.repeats} (load {load_before:.1f} -> {os.getloadavg()[0]:.1f}) |")
+    saturation = "Dask's default" if args.saturation is None else args.saturation
+    print(f"| what | {args.workers} workers, worker-saturation {saturation}, medians of {args.repeats} "
+          f"(load {load_before:.1f} -> {os.getloadavg()[0]:.1f}) |")
     print("|---|---|")
     print(f"| one run, one core (t_run) | {t_run * 1e3:.1f} ms ({1 / t_run:.1f} runs/s per core) |")
     print(f"| whole sweep, ideal ({n} · t_run / {args.workers}) | {ideal:.2f} s |")
@@ -123,6 +159,12 @@ def main() -> int:
     ratios = sorted(d / t for d, t in zip(dask, threads))
     print(f"| Dask against thread pool, per repeat | median {100 * (statistics.median(ratios) - 1):+.1f} % "
           f"(from {100 * (ratios[0] - 1):+.1f} to {100 * (ratios[-1] - 1):+.1f} %) |")
+    ct, cd = statistics.median(cpu_threads), statistics.median(cpu_dask)
+    cpu_ratios = sorted(d / t for d, t in zip(cpu_dask, cpu_threads))
+    print(f"| CPU time of the whole sweep (all processes): thread pool / Dask | {ct:.2f} / {cd:.2f} core-s "
+          f"({1e3 * ct / n:.1f} / {1e3 * cd / n:.1f} ms per run) |")
+    print(f"| Dask against thread pool in CPU time, per repeat | median {100 * (statistics.median(cpu_ratios) - 1):+.1f} % "
+          f"(from {100 * (cpu_ratios[0] - 1):+.1f} to {100 * (cpu_ratios[-1] - 1):+.1f} %) |")
     print(f"| cost of one task beyond its runs: thread pool | {per_task_threads * 1e3:.2f} ms |")
     print(f"| cost of one task beyond its runs: Dask LocalCluster | {per_task_dask * 1e3:.2f} ms |")
     print(f"| CPU per run, here: build the variant and run it | {run_here * 1e3:.2f} ms |")
