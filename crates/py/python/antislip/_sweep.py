@@ -12,7 +12,7 @@ import pathlib
 import uuid
 from typing import Any, Callable, Dict, Iterable, List, Mapping, NamedTuple, Optional, Tuple, TypeVar, Union
 
-from antislip._native import RunResult, Scenario, _Sweep, _SweepBatch
+from antislip._native import RunResult, Scenario, __version__, _Sweep, _SweepBatch
 
 __all__ = ["Column", "Sweep", "Variant", "grid", "run_summary", "sweep"]
 
@@ -217,8 +217,9 @@ class Sweep:
     died and Dask retried it) still gives each row once.
     """
 
-    def __init__(self, native: _Sweep) -> None:
+    def __init__(self, native: _Sweep, text: Optional[str] = None) -> None:
         self._native = native
+        self._text = text
         self._token = uuid.uuid4().hex
 
     # -- reading
@@ -227,7 +228,9 @@ class Sweep:
     def from_file(path: Union[str, "os.PathLike[str]"]) -> "Sweep":
         """Reads and validates the sweep file at ``path`` (its ``base`` is
         relative to the file's folder)."""
-        return Sweep(_Sweep.from_file(path))
+        native = _Sweep.from_file(path)
+        # Kept for the table's metadata, as the CLI keeps it (its --resume reads it back).
+        return Sweep(native, pathlib.Path(path).read_text(encoding="utf-8"))
 
     @staticmethod
     def from_toml(
@@ -236,7 +239,7 @@ class Sweep:
         """Parses and validates sweep TOML text; ``file`` names it in
         errors, ``base_dir`` (default: the current folder) is where a
         ``base`` path is relative to."""
-        return Sweep(_Sweep.from_toml(text, file, base_dir))
+        return Sweep(_Sweep.from_toml(text, file, base_dir), text)
 
     @staticmethod
     def from_dict(
@@ -340,7 +343,9 @@ class Sweep:
         progress: Optional[Callable[[int, int], None]] = None,
     ) -> Any:
         """Runs the sweep (or the runs at ``indices``) and returns its rows
-        as a ``pyarrow.Table`` with the CLI's Parquet schema, in index order.
+        as a ``pyarrow.Table`` with the CLI's Parquet schema, in index order
+        (its metadata holds ``antislip.version`` and, for a sweep read from
+        a file or text, ``antislip.sweep``: the text, as the CLI writes it).
         See :meth:`run` for ``executor``, ``batch_size`` and ``progress``."""
         pa = _arrow()
         pool: concurrent.futures.Executor = (
@@ -400,7 +405,10 @@ class Sweep:
             else:
                 arrays.append(pa.array(values, type=types[c.type], mask=mask))
         schema = pa.schema([pa.field(c.name, types[c.type], nullable=c.nullable) for c in columns])
-        table = pa.Table.from_arrays(arrays, schema=schema)
+        metadata = {"antislip.version": __version__}
+        if self._text is not None:
+            metadata["antislip.sweep"] = self._text
+        table = pa.Table.from_arrays(arrays, schema=schema.with_metadata(metadata))
         got = table.column("index").to_numpy()
         wanted = np.arange(len(self)) if indices is None else np.array(sorted({int(i) for i in indices}), dtype=np.int64)
         order = np.argsort(got, kind="stable")
