@@ -139,12 +139,6 @@ MAX_BATCH = 64
 BATCHES_PER_WORKER = 4
 
 
-def _run_batch(batch: _SweepBatch) -> Tuple[Dict[str, Any], Dict[str, Any]]:
-    """Runs one batch: the task every executor receives (a module-level
-    function, so worker processes find it by name)."""
-    return batch.run()
-
-
 class _Batch:
     """A native batch with the token Dask names its task by: the same sweep
     object and the same indices are the same task (runs are
@@ -164,7 +158,9 @@ class _Batch:
 
 
 def _run(batch: _Batch) -> Tuple[Dict[str, Any], Dict[str, Any]]:
-    return _run_batch(batch.native)
+    """Runs one batch: the task every executor receives (a module-level
+    function, so worker processes find it by name)."""
+    return batch.native.run()
 
 
 def _workers(executor: concurrent.futures.Executor) -> int:
