@@ -155,7 +155,7 @@ def test_frames_have_the_tables_columns_and_types(small: antislip.Sweep, table: 
     path = tmp_path / "rows.parquet"
     written = small.to_parquet(path, indices=range(40))
     assert_tables_identical(pq.read_table(path), written)
-    assert pq.read_table(path).schema.metadata[b"antislip.sweep"] == SMALL.read_bytes()
+    assert pq.read_metadata(path).metadata[b"antislip.sweep"] == SMALL.read_bytes()
     assert_tables_identical(written, part)
     pd.testing.assert_frame_equal(pd.read_parquet(path), df, check_exact=True)
     assert not list(tmp_path.glob(".*tmp"))
@@ -215,13 +215,17 @@ def test_the_cli_and_python_give_the_same_rows(cli: str, small: antislip.Sweep, 
     assert done.returncode == 0, done.stderr
     from_cli = pq.read_table(out)
     assert_tables_identical(from_cli, table)
-    # The same metadata: the sweep's text and the version (the CLI's --resume reads them).
-    meta = {k.decode(): v.decode() for k, v in from_cli.schema.metadata.items()}
-    assert meta["antislip.sweep"] == SMALL.read_text() and meta["antislip.version"] == antislip.__version__
-    assert table.schema.metadata == from_cli.schema.metadata
-    # The CLI reads the file Python writes (it resumes it: nothing left to run).
+    # The same file metadata: the sweep's text and the version (the CLI's --resume reads them).
     ours = tmp_path / "python.parquet"
     small.to_parquet(ours)
+
+    def ours_only(path: pathlib.Path) -> dict:
+        meta = pq.read_metadata(path).metadata or {}
+        return {k.decode(): v.decode() for k, v in meta.items() if k.startswith(b"antislip.")}
+
+    assert ours_only(out) == {"antislip.sweep": SMALL.read_text(), "antislip.version": antislip.__version__}
+    assert ours_only(ours) == ours_only(out)
+    # The CLI reads the file Python writes (it resumes it: nothing left to run).
     resumed = subprocess.run([cli, "sweep", str(SMALL), "-o", str(ours), "--resume"], capture_output=True, text=True, timeout=600)
     assert resumed.returncode == 0, resumed.stderr
     assert_tables_identical(pq.read_table(ours), table)
