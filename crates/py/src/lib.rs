@@ -14,6 +14,7 @@ mod convert;
 mod error;
 mod estimator;
 mod sim;
+mod sweep;
 mod unit;
 
 use pyo3::prelude::*;
@@ -32,6 +33,8 @@ mod _native {
         _panic_for_tests, _reference_run_json, _stream_dtypes, PyPlant, PyPlantState, PyRunResult,
         PyScenario, curve_resistance,
     };
+    #[pymodule_export]
+    use crate::sweep::{PySweep, PySweepBatch};
     #[pymodule_export]
     use crate::unit::PyAntiSlipUnit;
 

@@ -15,6 +15,12 @@ Scenarios::
     result["plant"]["slip_m_s"][:, 0]    # the leading axle
     result["vehicle"]["speed_m_s"]       # the car's streams are 1-D
 
+Sweeps (the CLI's sweep files, the same rows), on every core or a Dask cluster::
+
+    sweep = antislip.Sweep.from_file("sweeps/monte-carlo-lock.toml")
+    df = sweep.run()                                   # pandas DataFrame, one row per run
+    df = sweep.run(executor=client.get_executor())     # dask.distributed
+
 Components, for a loop of your own::
 
     curve = antislip.DoubleExponential.preset("dry")
@@ -58,7 +64,7 @@ from antislip._native import (
     presets,
     tune_stsmc,
 )
-from antislip._sweep import grid, run_summary, sweep
+from antislip._sweep import Column, Sweep, Variant, grid, run_summary, sweep
 from antislip.errors import (
     AntislipError,
     ConfigError,
@@ -73,6 +79,7 @@ __all__ = [
     "STREAMS",
     "AntiSlipUnit",
     "AntislipError",
+    "Column",
     "ConfigError",
     "Controller",
     "DoubleExponential",
@@ -91,6 +98,8 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "Searcher",
+    "Sweep",
+    "Variant",
     "__version__",
     "condition_48",
     "curve_resistance",
