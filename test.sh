@@ -13,7 +13,8 @@ cd "$(dirname "$0")"
 quick=0
 [ "${1:-}" = "--quick" ] && quick=1
 
-step() { printf '\n=== %s\n' "$*"; }
+# Each step's title, and the seconds since the start (the CI budget is 30 min).
+step() { printf '\n=== %s   [%d s]\n' "$*" "$SECONDS"; }
 loud() { printf '\n!!!!!!!! %s !!!!!!!!\n\n' "$*"; }
 
 export CARGO_TERM_COLOR="${CARGO_TERM_COLOR:-never}"

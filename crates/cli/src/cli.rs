@@ -273,6 +273,10 @@ pub struct SummaryOptions {
     /// adhesion_utilisation, wheel_lock_time_above_cut_out_s, max_slip_m_s].
     #[arg(long = "metrics", value_name = "METRIC", value_delimiter = ',', num_args = 1..)]
     pub metrics: Vec<String>,
+    /// Also draw each metric's distribution per group (empirical CDFs, one
+    /// panel per metric) into this file (.png or .svg).
+    #[arg(long, value_name = "FILE.png|svg")]
+    pub plot: Option<PathBuf>,
 }
 
 /// `antislip sweep`.

@@ -6,6 +6,7 @@
 
 pub mod cli;
 pub mod commands;
+pub mod distribution;
 pub mod inspect;
 pub mod log;
 pub mod logfile;

@@ -36,6 +36,10 @@ pub struct Quantiles {
     pub p95: Option<f64>,
     /// Largest value.
     pub max: Option<f64>,
+    /// The values themselves, ascending (for the distribution figure; not
+    /// in the JSON).
+    #[serde(skip)]
+    pub values: Vec<f64>,
 }
 
 /// One group's summary.
@@ -162,6 +166,7 @@ pub fn summarise(table: &Table, by: &[String], metrics: &[String]) -> Result<Vec
                     median: quantile(&values, 0.5),
                     p95: quantile(&values, 0.95),
                     max: values.last().copied(),
+                    values,
                 }
             })
             .collect();

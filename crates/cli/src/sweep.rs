@@ -440,6 +440,9 @@ pub fn summarise(args: &SummariseArgs) -> Result<ExitCode> {
 
 fn print_summary(table: &Table, options: &SummaryOptions, as_json: bool) -> Result<()> {
     let groups = summary::summarise(table, &options.by, &options.metrics)?;
+    if let Some(path) = &options.plot {
+        crate::distribution::write(&groups, path, (1200, 420))?;
+    }
     if as_json {
         crate::emit(&(serde_json::to_string_pretty(&groups)? + "\n"))?;
     } else {

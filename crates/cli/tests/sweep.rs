@@ -495,3 +495,60 @@ fn summarise_prints_groups_counts_and_quantiles() {
         .code(1)
         .stderr(predicate::str::contains("no column `law`"));
 }
+
+#[test]
+fn summarise_plots_each_metrics_distribution_per_group() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = write(dir.path(), "s.toml", &short_sweep(2, 0.05));
+    let out = dir.path().join("r.parquet");
+    antislip()
+        .args(["sweep", file.to_str().unwrap(), "-o"])
+        .arg(&out)
+        .assert()
+        .success();
+    let svg = dir.path().join("u.svg");
+    antislip()
+        .arg("summarise")
+        .arg(&out)
+        .args([
+            "--by",
+            "controller.kind",
+            "--metrics",
+            "adhesion_utilisation,max_slip_m_s",
+            "--plot",
+        ])
+        .arg(&svg)
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("median"));
+    let text = fs::read_to_string(&svg).unwrap();
+    // one legend entry per group and panel, each counting the group's runs
+    assert_eq!(
+        text.matches("controller.kind=stsmc (n = 2)").count(),
+        2,
+        "{text}"
+    );
+    assert_eq!(text.matches("controller.kind=smc (n = 2)").count(), 2);
+    assert!(text.contains("max_slip_m_s: distribution over the runs"));
+    let png = dir.path().join("u.png");
+    antislip()
+        .arg("summarise")
+        .arg(&out)
+        .arg("--plot")
+        .arg(&png)
+        .assert()
+        .success();
+    assert_eq!(&fs::read(&png).unwrap()[..4], b"\x89PNG");
+    // an unknown format: an error, and no file
+    let bad = dir.path().join("u.jpg");
+    antislip()
+        .arg("summarise")
+        .arg(&out)
+        .arg("--plot")
+        .arg(&bad)
+        .assert()
+        .code(1)
+        .stderr(predicate::str::contains(".png or .svg"));
+    assert!(!bad.exists());
+    assert_eq!(entries(dir.path()).len(), 5, "{:?}", entries(dir.path()));
+}
