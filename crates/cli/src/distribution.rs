@@ -12,7 +12,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::log::PendingFile;
-use crate::plot::{Axes, Series, colour, drawing_error, panel, register_font};
+use crate::plot::{Axes, Series, colour, drawing_error, panel_with_legend_at, register_font};
 use crate::summary::Group;
 
 /// The points of the empirical CDF of `sorted` (ascending) values as a
@@ -76,7 +76,8 @@ pub fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, groups: &[Group])
             })
             .collect();
         let title = format!("{name}: distribution over the runs");
-        panel(
+        // A CDF rises to the right: its upper left corner is empty.
+        panel_with_legend_at(
             area,
             &Axes {
                 title: &title,
@@ -86,7 +87,7 @@ pub fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, groups: &[Group])
                 y: Some((0.0, 1.02)),
             },
             &series,
-            true,
+            Some(SeriesLabelPosition::UpperLeft),
         )?;
     }
     Ok(())

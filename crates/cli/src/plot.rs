@@ -335,11 +335,26 @@ pub(crate) struct Axes<'a> {
 
 /// Draws one panel: axes, labels, the series and their legend. `x` limits
 /// the x range (the zoomed panels); y follows the data inside it.
-pub(crate) fn panel<DB: DrawingBackend>(
+fn panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     axes: &Axes<'_>,
     series: &[Series],
     legend: bool,
+) -> Result<()> {
+    panel_with_legend_at(
+        area,
+        axes,
+        series,
+        legend.then_some(SeriesLabelPosition::UpperRight),
+    )
+}
+
+/// [`panel`] with the legend (if any) at `legend`.
+pub(crate) fn panel_with_legend_at<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    axes: &Axes<'_>,
+    series: &[Series],
+    legend: Option<SeriesLabelPosition>,
 ) -> Result<()> {
     let &Axes {
         title,
@@ -428,13 +443,13 @@ pub(crate) fn panel<DB: DrawingBackend>(
             });
         }
     }
-    if legend && any_label {
+    if let Some(position) = legend.filter(|_| any_label) {
         chart
             .configure_series_labels()
             .label_font((FONT, if small { 11 } else { 14 }))
             .background_style(WHITE.mix(0.85))
             .border_style(RGBColor(180, 180, 180))
-            .position(SeriesLabelPosition::UpperRight)
+            .position(position)
             .draw()
             .map_err(drawing_error)?;
     }
