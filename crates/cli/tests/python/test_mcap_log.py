@@ -7,11 +7,13 @@ then checks it with `mcap.reader.make_reader`: the topics (`/vehicle`,
 `/axle{i}/{plant,sensors,estimator,controller}` for each axle), the message
 counts (one per control period, the estimators one per estimation period),
 non-decreasing log times, the metadata records, and every message valid
-against its channel's JSON schema (`jsonschema`). The shipped scenarios
+against its channel's JSON schema (compiled by `fastjsonschema`, which is
+checked to agree with `jsonschema`, the reference validator, on the first
+message of every schema and on broken variants of it). The shipped scenarios
 include the paper's single wheelset (`paper-straight`) and the four-axle
 metro car (`metro-4-low-adhesion-*`, run for its first 8 s here).
 
-Needs: pytest, mcap (which brings zstandard and lz4), jsonschema.
+Needs: pytest, mcap (which brings zstandard and lz4), jsonschema, fastjsonschema.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ import pytest
 
 mcap_reader = pytest.importorskip("mcap.reader")
 jsonschema = pytest.importorskip("jsonschema")
+fastjsonschema = pytest.importorskip("fastjsonschema")
 
 REPO = Path(__file__).resolve().parents[4]
 SCENARIOS = REPO / "scenarios"
@@ -193,13 +196,47 @@ def test_every_message_is_valid_against_its_schema(logs):
     for name, (log, _, _) in logs.items():
         summary, messages, _ = read_log(log)
         validators = {
-            schema_id: jsonschema.Draft202012Validator(json.loads(schema.data))
+            schema_id: fastjsonschema.compile(json.loads(schema.data))
             for schema_id, schema in summary.schemas.items()
         }
         for schema, channel, message in messages:
-            document = json.loads(message.data)
-            errors = list(validators[schema.id].iter_errors(document))
-            assert not errors, f"{name} {channel.topic} at {message.log_time}: {errors[0].message}"
+            try:
+                validators[schema.id](json.loads(message.data))
+            except fastjsonschema.JsonSchemaException as e:
+                pytest.fail(f"{name} {channel.topic} at {message.log_time}: {e.message}")
+
+
+def broken_variants(document: dict) -> list[dict]:
+    """Each a copy of `document` with one defect: a field of the wrong
+    type, a field missing, a field too many."""
+    key = next(iter(document))
+    wrong_type = dict(document, **{key: "not a number" if not isinstance(document[key], str) else 1.5})
+    missing = {k: v for k, v in document.items() if k != key}
+    extra = dict(document, unexpected_field=1.0)
+    return [wrong_type, missing, extra]
+
+
+def test_the_compiled_schemas_agree_with_the_reference_validator(logs):
+    checked = 0
+    for name, (log, _, _) in logs.items():
+        summary, messages, _ = read_log(log)
+        first = {}
+        for schema, _, message in messages:
+            first.setdefault(schema.id, json.loads(message.data))
+        for schema_id, schema in summary.schemas.items():
+            definition = json.loads(schema.data)
+            fast = fastjsonschema.compile(definition)
+            reference = jsonschema.Draft202012Validator(definition)
+            for document, valid in [(first[schema_id], True)] + [(d, False) for d in broken_variants(first[schema_id])]:
+                assert reference.is_valid(document) is valid, (name, schema.name, document)
+                try:
+                    fast(document)
+                    fast_valid = True
+                except fastjsonschema.JsonSchemaException:
+                    fast_valid = False
+                assert fast_valid is valid, (name, schema.name, document)
+                checked += 1
+    assert checked >= 4 * 7, checked
 
 
 def test_metadata(logs):
