@@ -5,6 +5,7 @@ mod actuation;
 mod cleaning;
 mod document;
 mod faults;
+mod ideal;
 mod metrics;
 mod oracle;
 mod plant;
@@ -20,6 +21,7 @@ pub use actuation::{Actuation, ActuationKind, ActuationSettings, PneumaticActuat
 pub use cleaning::{CleaningConfig, RailCleaning};
 pub use document::{KeyPath, KeySegment, Override};
 pub use faults::{DropoutMode, Fault, Faults};
+pub use ideal::ideal_stopping_distance;
 pub use metrics::{AxleMetrics, Convergence, FitError, Metrics};
 pub use plant::{Forces, Plant, PlantInput, PlantState, RunningResistance, WheelsetParams};
 pub use record::{

@@ -12,6 +12,7 @@ use antislip_wsp::{AntiSlipUnit, EstimationStep, UnitConfig, UnitInput, UnitOutp
 
 use crate::actuation::Brakes;
 use crate::cleaning::RailCleaning;
+use crate::ideal::{IDEAL_GUARD_PERIODS, IdealBrake};
 use crate::metrics::{Accumulator, Convergence, FitError, Metrics, WheelCondition};
 use crate::oracle::SimOracle;
 use crate::record::{
@@ -68,25 +69,6 @@ pub fn run_with_progress(
     progress: &mut dyn FnMut(f64),
 ) -> RunResult {
     Simulation::new(scenario).run(recorder, progress)
-}
-
-/// The ideal brake of SPEC §7.1 for the car: every axle uses the full
-/// adhesion peak of the surface under it all the time, with the
-/// resistances and the gradient, on the same track.
-///
-/// Its clock counts control periods (t = k·h): accumulating `t += h` drifts
-/// (after 2000 periods of 1 ms it read just under 2 s, so a surface change
-/// at 2 s reached it one period late and the stopping distance came out
-/// 0.12 m short on paper scenario A).
-struct IdealBrake {
-    position: f64,
-    speed: f64,
-    /// Its deceleration of the previous period [m/s²] (load transfer).
-    deceleration: f64,
-    periods: u64,
-    cursor: TrackCursor,
-    axle_cursors: [SurfaceCursor; MAX_AXLES],
-    stopped_at: Option<f64>,
 }
 
 /// One axle's share of the run.
@@ -177,37 +159,8 @@ impl<'a> Simulation<'a> {
             speed_estimator,
             cleaning: RailCleaning::new(raw.cleaning, init.position_m - 1000.0),
             cursor: scenario.track.cursor(),
-            ideal: IdealBrake {
-                position: init.position_m,
-                speed: init.speed_m_s,
-                deceleration: 0.0,
-                periods: 0,
-                cursor: scenario.track.cursor(),
-                axle_cursors: [SurfaceCursor::default(); MAX_AXLES],
-                stopped_at: None,
-            },
+            ideal: IdealBrake::new(scenario),
             vehicle,
-        }
-    }
-
-    /// The brake torque the demand asks of axle `i` at the vehicle speed
-    /// `speed` [m/s] the brake control knows, with curve resistance `curve`
-    /// [N]: the vehicle's demand shared by static load (SPEC §9), through
-    /// the nominal radius r̂ and the axle's inertia.
-    fn demand_torque(&self, i: usize, t: f64, speed: f64, curve: f64) -> f64 {
-        if t < self.scenario.settings.demand.start_s() {
-            return 0.0;
-        }
-        let v = &self.vehicle;
-        let (share, r, inertia) = (v.share(i), v.params.wheel_radius_m, v.inertia(i));
-        match self.scenario.demand {
-            Demand::Maximum => self.scenario.settings.controller.torque_max,
-            Demand::Torque(t) => t,
-            Demand::Force(force) => share * force * r + inertia * (force / v.mass()) / r,
-            Demand::Deceleration(a) => {
-                let force = v.mass() * a - v.resistance.force(speed) - curve;
-                (share * force * r + inertia * a / r).max(0.0)
-            }
         }
     }
 
@@ -369,7 +322,13 @@ impl<'a> Simulation<'a> {
                     let unit_input = UnitInput {
                         wheel_speed_rad_s: measured.wheel_speeds[i],
                         vehicle_speed_m_s: speed,
-                        demand_torque_n_m: self.demand_torque(i, t, speed, track.curve_resistance),
+                        demand_torque_n_m: demand_torque(
+                            self.scenario,
+                            i,
+                            t,
+                            speed,
+                            track.curve_resistance,
+                        ),
                         applied_torque_n_m: self.brakes.measured_torque(i),
                         resistance_force_n: self.vehicle.share(i) * resistance,
                     };
@@ -552,7 +511,7 @@ impl<'a> Simulation<'a> {
                         curve_resistance_n: track.curve_resistance,
                     },
                 );
-                self.advance_ideal(h, stop_speed);
+                self.ideal.advance(self.scenario, h, stop_speed);
 
                 if self.state.speed <= stop_speed {
                     stop_reason = StopReason::Standstill;
@@ -595,8 +554,8 @@ impl<'a> Simulation<'a> {
         // Finish the ideal brake's stop if the real one stopped first.
         if stop_reason == StopReason::Standstill {
             let mut guard = 0;
-            while self.ideal.stopped_at.is_none() && guard < 10_000_000 {
-                self.advance_ideal(h, stop_speed);
+            while self.ideal.stopped_at().is_none() && guard < IDEAL_GUARD_PERIODS {
+                self.ideal.advance(self.scenario, h, stop_speed);
                 guard += 1;
             }
         }
@@ -629,7 +588,7 @@ impl<'a> Simulation<'a> {
         if stop_reason == StopReason::Standstill {
             metrics.stopping_distance_m = Some(metrics.distance_m);
             metrics.stopping_time_s = Some(t);
-            if let Some(d_ideal) = self.ideal.stopped_at {
+            if let Some(d_ideal) = self.ideal.stopped_at() {
                 metrics.ideal_stopping_distance_m = Some(d_ideal);
                 metrics.stopping_distance_extension =
                     Some((metrics.distance_m - d_ideal) / d_ideal);
@@ -736,59 +695,27 @@ impl<'a> Simulation<'a> {
             mean_squared_error: sum / f64::from(n),
         }
     }
+}
 
-    /// Advances the ideal brake by one control period `h` [s], exactly for a
-    /// deceleration held over the period (evaluated at its start): with
-    /// d = (Σ μ*_i·N_i + f + W + M·g·sin θ)/M, x += v·h − d·h²/2 and v −= d·h,
-    /// and the stop at the stop speed placed inside the period where v
-    /// reaches it. On a track whose surfaces change at whole periods and
-    /// without resistance this is the exact piecewise-constant-deceleration
-    /// stop.
-    fn advance_ideal(&mut self, h: f64, stop_speed: f64) {
-        let ideal = &mut self.ideal;
-        if ideal.stopped_at.is_some() {
-            return;
+/// The brake torque [N·m] the demand of `scenario` asks of axle `i` at
+/// time `t` [s] and the vehicle speed `speed` [m/s] the brake control knows,
+/// with curve resistance `curve` [N]: the vehicle's demand shared by static
+/// load (SPEC §9), through the nominal radius r̂ and the axle's inertia.
+/// The run's units and the ideal car ask the same.
+pub(crate) fn demand_torque(scenario: &Scenario, i: usize, t: f64, speed: f64, curve: f64) -> f64 {
+    if t < scenario.settings.demand.start_s() {
+        return 0.0;
+    }
+    let v = &scenario.vehicle;
+    let (share, r, inertia) = (v.share(i), v.params.wheel_radius_m, v.inertia(i));
+    match scenario.demand {
+        Demand::Maximum => scenario.settings.controller.torque_max,
+        Demand::Torque(t) => t,
+        Demand::Force(force) => share * force * r + inertia * (force / v.mass()) / r,
+        Demand::Deceleration(a) => {
+            let force = v.mass() * a - v.resistance.force(speed) - curve;
+            (share * force * r + inertia * a / r).max(0.0)
         }
-        let v = &self.vehicle;
-        let time = ideal.periods as f64 * h;
-        let state = self.scenario.track.state(
-            &mut ideal.cursor,
-            time,
-            ideal.position,
-            v.params.length_m,
-            v.weight(),
-        );
-        let offsets = v.params.axles.iter().map(|a| a.offset_m);
-        let middle = v.params.axles.last().map_or(0.0, |a| a.offset_m) / 2.0;
-        let grade =
-            Grade::from_rise_over_run(self.scenario.track.grade_at(ideal.position - middle));
-        let braking = time >= self.scenario.settings.demand.start_s();
-        let mut adhesion = 0.0;
-        for (i, offset) in offsets.enumerate().filter(|_| braking) {
-            let (_, surface) = self.scenario.track.surface_at(
-                &mut ideal.axle_cursors[i],
-                time,
-                ideal.position - offset,
-            );
-            adhesion += surface.peak(ideal.speed).mu * v.normal_load(i, grade, ideal.deceleration);
-        }
-        let force = adhesion
-            + v.resistance.force(ideal.speed)
-            + state.curve_resistance
-            + v.weight() * grade.sin;
-        let deceleration = force / v.mass();
-        ideal.deceleration = deceleration;
-        let next = ideal.speed - deceleration * h;
-        if next <= stop_speed && deceleration > 0.0 {
-            let tau = ((ideal.speed - stop_speed) / deceleration).clamp(0.0, h);
-            ideal.position += ideal.speed * tau - 0.5 * deceleration * tau * tau;
-            ideal.speed = stop_speed;
-            ideal.stopped_at = Some(ideal.position - self.scenario.settings.initial.position_m);
-        } else {
-            ideal.position += ideal.speed * h - 0.5 * deceleration * h * h;
-            ideal.speed = next;
-        }
-        ideal.periods += 1;
     }
 }
 
