@@ -9,9 +9,18 @@
 //! a grid along the track, and an axle at p sees
 //! μ(v_s) = μ_surface(p)(v_s)·(1 + g_max·(1 − e^(−q(p)/q₀))), never above the
 //! dry rail's curve. g_max = 0 (the default) turns it off.
+//!
+//! q(p) an axle sees is the work the *other* axles left at p: those ahead
+//! of it, the only ones that have passed p. Its own work does not clean
+//! the rail under itself (before this rule, with the work kept per 0.5 m
+//! cell, the leading axle read back the work it was depositing in its
+//! current cell and reached the full gain 1 + g_max on a rail no axle had
+//! passed).
 
 use antislip_adhesion::Real;
 use serde::{Deserialize, Serialize};
+
+use crate::vehicle::MAX_AXLES;
 
 /// Settings of the cleaning effect (`[cleaning]`). Both numbers are
 /// assumptions to be fitted to measurements (none are at hand here).
@@ -80,8 +89,8 @@ pub struct RailCleaning {
     config: CleaningConfig,
     /// Position of the first cell's start [m].
     origin: f64,
-    /// q per cell [J/m].
-    work: Vec<f64>,
+    /// q per cell [J/m], by the axle that left it.
+    work: Vec<[f64; MAX_AXLES]>,
 }
 
 impl RailCleaning {
@@ -99,35 +108,60 @@ impl RailCleaning {
         (c >= 0.0 && c.is_finite()).then_some(c as usize)
     }
 
-    /// q(p) [J/m] at `position` [m].
+    /// q(p) [J/m] at `position` [m]: the work every axle left there.
     pub fn work_at(&self, position: f64) -> f64 {
-        self.cell(position)
-            .and_then(|c| self.work.get(c).copied())
-            .unwrap_or(0.0)
+        self.work_by_others(position, MAX_AXLES)
     }
 
-    /// 1 + g_max·(1 − e^(−q(p)/q₀)) [–] at `position` [m].
-    pub fn gain_at(&self, position: f64) -> f64 {
+    /// q(p) [J/m] at `position` [m] left by the axles other than `axle`
+    /// (counting from 0; `MAX_AXLES` or more: every axle).
+    pub fn work_by_others(&self, position: f64, axle: usize) -> f64 {
+        self.cell(position)
+            .and_then(|c| self.work.get(c))
+            .map_or(0.0, |by_axle| {
+                by_axle
+                    .iter()
+                    .enumerate()
+                    .filter(|&(k, _)| k != axle)
+                    .map(|(_, q)| q)
+                    .sum()
+            })
+    }
+
+    /// 1 + g_max·(1 − e^(−q/q₀)) [–] for the work q [J/m].
+    fn gain(&self, q: f64) -> f64 {
         if !self.config.is_on() {
             return 1.0;
         }
-        let q = self.work_at(position);
         1.0 + self.config.gain_max * (1.0 - Real::exp(-q / self.config.work_scale_j_per_m))
     }
 
-    /// An axle at `position` [m] dissipated `energy_j` [J] of friction work
-    /// (F_a·|v_s|·h over a control period h): spread over its cell, that is
-    /// energy/cell [J/m], which over the periods the axle needs to cross the
-    /// cell adds up to F_a·|v_s|/v.
-    pub fn deposit(&mut self, position: f64, energy_j: f64) {
-        if !self.config.is_on() || energy_j.is_nan() || energy_j <= 0.0 {
+    /// 1 + g_max·(1 − e^(−q(p)/q₀)) [–] at `position` [m] with the work of
+    /// every axle (what a following train would find).
+    pub fn gain_at(&self, position: f64) -> f64 {
+        self.gain(self.work_at(position))
+    }
+
+    /// The gain [–] axle `axle` sees at `position` [m]: of the work the
+    /// other axles left there, not its own.
+    pub fn gain_for(&self, axle: usize, position: f64) -> f64 {
+        self.gain(self.work_by_others(position, axle))
+    }
+
+    /// Axle `axle` (counting from 0, below `MAX_AXLES`) at `position` [m]
+    /// dissipated `energy_j` [J] of friction work (F_a·|v_s|·h over a
+    /// control period h): spread over its cell, that is energy/cell [J/m],
+    /// which over the periods the axle needs to cross the cell adds up to
+    /// F_a·|v_s|/v.
+    pub fn deposit(&mut self, position: f64, axle: usize, energy_j: f64) {
+        if !self.config.is_on() || energy_j.is_nan() || energy_j <= 0.0 || axle >= MAX_AXLES {
             return;
         }
         let Some(c) = self.cell(position) else { return };
         if c >= self.work.len() {
-            self.work.resize(c + 1, 0.0);
+            self.work.resize(c + 1, [0.0; MAX_AXLES]);
         }
-        self.work[c] += energy_j / self.config.cell_m;
+        self.work[c][axle] += energy_j / self.config.cell_m;
     }
 }
 
@@ -146,7 +180,7 @@ mod tests {
         let (force, slip, speed, h) = (4000.0, 5.0, 20.0, 1e-3);
         let mut x = 0.0;
         while x < 10.0 {
-            rail.deposit(x, force * slip * h);
+            rail.deposit(x, 0, force * slip * h);
             x += speed * h;
         }
         for p in [1.2, 4.7, 8.9] {
@@ -161,12 +195,21 @@ mod tests {
         );
         assert_eq!(rail.gain_at(50.0), 1.0);
         assert_eq!(rail.gain_at(-1.0), 1.0);
+        // The axles behind see it; the axle that left it does not.
+        assert_eq!(rail.gain_for(1, 5.0), g);
+        assert_eq!(rail.gain_for(0, 5.0), 1.0);
+        // A second axle's work adds to the first's for a third.
+        rail.deposit(5.0, 1, 1000.0 * 0.5);
+        let q = rail.work_at(5.0);
+        assert!((rail.work_by_others(5.0, 2) - q).abs() < 1e-12);
+        assert!((rail.work_by_others(5.0, 1) - (q - 1000.0)).abs() < 1e-9);
+        assert!(rail.gain_for(2, 5.0) > g);
     }
 
     #[test]
     fn off_by_default() {
         let mut rail = RailCleaning::new(CleaningConfig::default(), 0.0);
-        rail.deposit(1.0, 1e6);
+        rail.deposit(1.0, 0, 1e6);
         assert_eq!(rail.gain_at(1.0), 1.0);
         assert!(CleaningConfig::default().validate().is_ok());
         let bad = CleaningConfig {

@@ -1,10 +1,11 @@
 //! The ideal adhesion-limited stop of SPEC §7.1 for the car, the yardstick
 //! of a run's stopping-distance extension.
 
-use crate::run::demand_torque;
+use crate::cleaning::RailCleaning;
+use crate::run::{demand_torque, dry_rail};
 use crate::scenario::Scenario;
 use crate::track::{SurfaceCursor, TrackCursor};
-use crate::vehicle::{Grade, MAX_AXLES, Vehicle};
+use crate::vehicle::{AxleContact, Grade, MAX_AXLES, Vehicle};
 
 /// The ideal brake of SPEC §7.1 for the car: the same car with the same
 /// demand on the same track (resistances, gradient, load transfer), whose
@@ -29,6 +30,9 @@ pub(crate) struct IdealBrake {
     cursor: TrackCursor,
     axle_cursors: [SurfaceCursor; MAX_AXLES],
     stopped_at: Option<f64>,
+    /// The friction work its own axles left on the rail (the cleaning
+    /// effect, SPEC §9), apart from the real car's.
+    cleaning: RailCleaning,
 }
 
 impl IdealBrake {
@@ -43,6 +47,7 @@ impl IdealBrake {
             cursor: scenario.track.cursor(),
             axle_cursors: [SurfaceCursor::default(); MAX_AXLES],
             stopped_at: None,
+            cleaning: RailCleaning::new(scenario.settings.cleaning, init.position_m - 1000.0),
         }
     }
 
@@ -83,20 +88,48 @@ impl IdealBrake {
         let middle = v.params.axles.last().map_or(0.0, |a| a.offset_m) / 2.0;
         let grade = Grade::from_rise_over_run(scenario.track.grade_at(self.position - middle));
         let braking = time >= scenario.settings.demand.start_s();
+        let cleaning_on = scenario.settings.cleaning.is_on();
+        let mut deposits = [(0.0, 0.0); MAX_AXLES];
         let mut adhesion = 0.0;
         for (i, offset) in offsets.enumerate().filter(|_| braking) {
-            let (_, surface) =
-                scenario
-                    .track
-                    .surface_at(&mut self.axle_cursors[i], time, self.position - offset);
-            let limit = surface.peak(self.speed).mu * v.normal_load(i, grade, self.deceleration);
+            let x = self.position - offset;
+            let (_, surface) = scenario
+                .track
+                .surface_at(&mut self.axle_cursors[i], time, x);
+            let contact = if cleaning_on {
+                AxleContact {
+                    surface,
+                    gain: self.cleaning.gain_for(i, x),
+                    cap: Some(dry_rail()),
+                }
+            } else {
+                AxleContact::plain(surface)
+            };
+            let peak = contact.peak(self.speed);
+            let normal = v.normal_load(i, grade, self.deceleration);
+            let limit = peak.mu * normal;
             // What the demand asks of the rail: the axle's demand torque
             // less what its own wheel takes to decelerate with the car
             // (J_i·ω̇_i = F_i·r_i − T_i with ω̇_i = −d/r_i).
             let r = v.radius(i);
             let torque = demand_torque(scenario, i, time, self.speed, state.curve_resistance);
             let asked = ((torque - v.inertia(i) * self.deceleration / r) / r).max(0.0);
-            adhesion += asked.min(limit);
+            let force = asked.min(limit);
+            adhesion += force;
+            if cleaning_on && force > 0.0 {
+                // Its friction work on the rail: F·v_s·h, at the peak's slip
+                // or, where it gives the demand, at the creep slip that
+                // gives it.
+                let slip = if asked >= limit {
+                    peak.slip_velocity
+                } else {
+                    creep_slip(&contact, force / normal, peak.slip_velocity, self.speed)
+                };
+                deposits[i] = (x, force * slip * h);
+            }
+        }
+        for (i, &(x, energy)) in deposits.iter().enumerate().take(v.axles()) {
+            self.cleaning.deposit(x, i, energy);
         }
         let force = adhesion
             + v.resistance.force(self.speed)
@@ -116,6 +149,25 @@ impl IdealBrake {
         }
         self.periods += 1;
     }
+}
+
+/// The slip velocity [m/s] in [0, `peak_slip`] at which `contact` gives
+/// μ = `mu` at vehicle speed `speed` [m/s] (bisection on the rising branch;
+/// 0 for μ ≤ 0).
+fn creep_slip(contact: &AxleContact, mu: f64, peak_slip: f64, speed: f64) -> f64 {
+    if mu <= 0.0 {
+        return 0.0;
+    }
+    let (mut lo, mut hi) = (0.0, peak_slip);
+    for _ in 0..48 {
+        let mid = 0.5 * (lo + hi);
+        if contact.mu(mid, speed) < mu {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
 }
 
 /// The most control periods the ideal car is given to stop after the

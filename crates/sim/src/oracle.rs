@@ -7,7 +7,7 @@ use antislip_estimator::Sample;
 use antislip_wsp::Oracle;
 
 use crate::sensors::Sensors;
-use crate::track::Surface;
+use crate::vehicle::AxleContact;
 
 /// The plant's truth for one control period.
 ///
@@ -17,8 +17,9 @@ use crate::track::Surface;
 pub(crate) struct SimOracle<'a> {
     /// The sensors: their delayed truth and their random stream.
     pub(crate) sensors: &'a mut Sensors,
-    /// The surface under the axle.
-    pub(crate) surface: &'a Surface,
+    /// What the axle's wheels run on: the surface under it and the
+    /// cleaning gain, the curve the plant uses.
+    pub(crate) contact: &'a AxleContact,
     /// The axle (0 = the leading one).
     pub(crate) axle: usize,
     /// The axle's true wheel radius r_i \[m\] of the true slip v − r_i·ω_i.
@@ -56,7 +57,7 @@ impl Oracle<f64> for SimOracle<'_> {
         let true_slip = truth.slip_velocity(self.axle, self.radius);
         let (slip_noise, mu_noise) = self.noise;
         let slip = true_slip + self.sensors.gaussian(slip_noise);
-        let mu = self.surface.mu(true_slip, truth.speed) + self.sensors.gaussian(mu_noise);
+        let mu = self.contact.mu(true_slip, truth.speed) + self.sensors.gaussian(mu_noise);
         let sample = Sample::new(slip, mu);
         self.answers.ideal_sample = Some(sample);
         Some(sample)
@@ -70,7 +71,7 @@ impl Oracle<f64> for SimOracle<'_> {
     fn true_mu(&mut self, slip_velocity: f64) -> Option<f64> {
         let mu = self
             .true_curve_at
-            .map(|speed| self.surface.mu(slip_velocity, speed));
+            .map(|speed| self.contact.mu(slip_velocity, speed));
         self.answers.true_mu = mu;
         mu
     }

@@ -81,7 +81,8 @@ struct Axle {
     convergence: Vec<Convergence>,
     fit_error: Vec<FitError>,
     segment: usize,
-    surface: Surface,
+    /// What its wheels see (the surface and the cleaning gain) this period.
+    contact: AxleContact,
     in_band_since: Option<f64>,
     rejected_total: u64,
 }
@@ -103,7 +104,7 @@ struct Simulation<'a> {
 }
 
 /// The dry rail, the curve the cleaning effect may not lift μ above.
-fn dry_rail() -> Surface {
+pub(crate) fn dry_rail() -> Surface {
     Surface {
         previous: None,
         current: SurfaceModel::DoubleExponential(Preset::Dry.curve()),
@@ -138,7 +139,7 @@ impl<'a> Simulation<'a> {
                 convergence: Vec::new(),
                 fit_error: Vec::new(),
                 segment: 0,
-                surface: dry_rail(),
+                contact: AxleContact::plain(dry_rail()),
                 in_band_since: None,
                 rejected_total: 0,
             })
@@ -275,7 +276,7 @@ impl<'a> Simulation<'a> {
                 self.state.position - offsets[i],
             );
             axle.segment = segment;
-            axle.surface = surface;
+            axle.contact = AxleContact::plain(surface);
         }
 
         loop {
@@ -317,8 +318,22 @@ impl<'a> Simulation<'a> {
                     if segment != self.axles[i].segment {
                         self.close_segment(i, t, segment);
                     }
-                    self.axles[i].surface = surface;
-                    let true_peak = surface.peak(self.state.speed);
+                    // The rail this axle's wheels see: the surface, lifted
+                    // where the axles ahead cleaned it. Its peak is the truth
+                    // of the metrics and the estimator's score, and the
+                    // oracle measures it.
+                    let gain = if cleaning_on {
+                        self.cleaning.gain_for(i, x)
+                    } else {
+                        1.0
+                    };
+                    let contact = AxleContact {
+                        surface,
+                        gain,
+                        cap: cleaning_on.then_some(dry),
+                    };
+                    self.axles[i].contact = contact;
+                    let true_peak = contact.peak(self.state.speed);
                     let unit_input = UnitInput {
                         wheel_speed_rad_s: measured.wheel_speeds[i],
                         vehicle_speed_m_s: speed,
@@ -334,7 +349,7 @@ impl<'a> Simulation<'a> {
                     };
                     let mut oracle = SimOracle {
                         sensors: &mut self.sensors,
-                        surface: &surface,
+                        contact: &contact,
                         axle: i,
                         radius: self.vehicle.radius(i),
                         noise,
@@ -376,17 +391,9 @@ impl<'a> Simulation<'a> {
 
                     // The plant's side of this period.
                     let x = self.state.position - offset;
-                    let (segment, surface) = (self.axles[i].segment, self.axles[i].surface);
-                    let gain = if cleaning_on {
-                        self.cleaning.gain_at(x)
-                    } else {
-                        1.0
-                    };
-                    input.axles[i] = AxleContact {
-                        surface,
-                        gain,
-                        cap: cleaning_on.then_some(dry),
-                    };
+                    let (segment, contact) = (self.axles[i].segment, self.axles[i].contact);
+                    let (surface, gain) = (contact.surface, contact.gain);
+                    input.axles[i] = contact;
                     input.curve_resistance = track.curve_resistance;
                     input.grade = grade;
                     let radius = self.vehicle.radius(i);
@@ -396,7 +403,7 @@ impl<'a> Simulation<'a> {
                     let adhesion = mu * normal;
                     adhesion_total += adhesion;
                     if cleaning_on {
-                        self.cleaning.deposit(x, (adhesion * slip).abs() * h);
+                        self.cleaning.deposit(x, i, (adhesion * slip).abs() * h);
                     }
                     let wheel = self.state.wheel_speeds[i];
                     let locked =
@@ -506,7 +513,7 @@ impl<'a> Simulation<'a> {
                     t,
                     &TrackSample {
                         segment: lead.segment as u32,
-                        transition_weight: lead.surface.weight,
+                        transition_weight: lead.contact.surface.weight,
                         curve_radius_m: track.curve_radius.unwrap_or(0.0),
                         curve_resistance_n: track.curve_resistance,
                     },
@@ -544,9 +551,9 @@ impl<'a> Simulation<'a> {
         progress(1.0);
 
         for i in 0..n {
-            let surface = self.axles[i].surface;
+            let contact = self.axles[i].contact;
             let segment = self.axles[i].segment;
-            let fit = self.fit_error(segment, &self.axles[i].unit.curve(), &surface);
+            let fit = self.fit_error(segment, &self.axles[i].unit.curve(), &contact);
             let axle = &mut self.axles[i];
             axle.fit_error.push(fit);
             close_convergence(&mut axle.convergence, axle.in_band_since);
@@ -607,8 +614,8 @@ impl<'a> Simulation<'a> {
     /// The surface under axle `i` changed to `segment` at `t`: the fit
     /// error of the segment it left, and the settling after the change.
     fn close_segment(&mut self, i: usize, t: f64, segment: usize) {
-        let (left, surface) = (self.axles[i].segment, self.axles[i].surface);
-        let fit = self.fit_error(left, &self.axles[i].unit.curve(), &surface);
+        let (left, contact) = (self.axles[i].segment, self.axles[i].contact);
+        let fit = self.fit_error(left, &self.axles[i].unit.curve(), &contact);
         let axle = &mut self.axles[i];
         axle.fit_error.push(fit);
         close_convergence(&mut axle.convergence, axle.in_band_since);
@@ -673,20 +680,21 @@ impl<'a> Simulation<'a> {
         recorder.estimator(t, i, &record);
     }
 
-    /// Mean of (μ̂ − μ)² over v_s ∈ [0, v_s*] at 200 points (SPEC §7.1).
+    /// Mean of (μ̂ − μ)² over v_s ∈ [0, v_s*] at 200 points (SPEC §7.1), μ
+    /// the curve the axle's wheels see (with the cleaning gain).
     fn fit_error(
         &self,
         segment: usize,
         estimate: &DoubleExponential<f64>,
-        surface: &Surface,
+        contact: &AxleContact,
     ) -> FitError {
         let speed = self.state.speed;
-        let peak = surface.peak(speed).slip_velocity.max(1e-3);
+        let peak = contact.peak(speed).slip_velocity.max(1e-3);
         let n = 200;
         let mut sum = 0.0;
         for i in 0..n {
             let v = peak * f64::from(i) / f64::from(n - 1);
-            let e = estimate.mu(v) - surface.mu(v, speed);
+            let e = estimate.mu(v) - contact.mu(v, speed);
             sum += e * e;
         }
         FitError {

@@ -2,6 +2,7 @@
 //! normal load and adhesion; load transfer under braking; the gradient;
 //! per-axle wheel radii. The single wheelset of SPEC §2 is the case n = 1.
 
+use antislip_adhesion::{AdhesionCurve, Peak, numeric_peak};
 use serde::{Deserialize, Serialize};
 
 use crate::plant::RunningResistance;
@@ -532,6 +533,35 @@ impl AxleContact {
         }
     }
 
+    /// The peak [m/s, –] of the curve the wheel sees, [`AxleContact::mu`],
+    /// at vehicle speed `speed` [m/s]: the surface's peak without cleaning
+    /// (gain 1), the lifted peak g·μ* at the surface's optimum when the dry
+    /// cap does not cut it there (the lifted curve is nowhere above g·μ*),
+    /// else the numeric maximum of the capped curve on [0, 10] m/s. The
+    /// metrics' μ*, the estimator's truth and the ideal car use it, so a
+    /// cleaned rail is scored against what it gives.
+    pub fn peak(&self, speed: f64) -> Peak<f64> {
+        let peak = self.surface.peak(speed);
+        if self.gain == 1.0 {
+            return peak;
+        }
+        let lifted = peak.mu * self.gain;
+        if self.mu(peak.slip_velocity, speed) >= lifted {
+            return Peak {
+                slip_velocity: peak.slip_velocity,
+                mu: lifted,
+            };
+        }
+        numeric_peak(
+            &FrozenContact {
+                contact: self,
+                speed,
+            },
+            0.0,
+            10.0,
+        )
+    }
+
     /// μ [–] at slip `slip` [m/s] and vehicle speed `speed` [m/s].
     pub fn mu(&self, slip: f64, speed: f64) -> f64 {
         let mu = self.surface.mu(slip, speed);
@@ -546,6 +576,22 @@ impl AxleContact {
             }
             None => lifted,
         }
+    }
+}
+
+/// A contact at one vehicle speed, as a curve of slip alone.
+struct FrozenContact<'a> {
+    contact: &'a AxleContact,
+    speed: f64,
+}
+
+impl AdhesionCurve<f64> for FrozenContact<'_> {
+    fn mu(&self, slip: f64) -> f64 {
+        self.contact.mu(slip, self.speed)
+    }
+    fn slope(&self, slip: f64) -> f64 {
+        let h = 1e-6;
+        (self.mu(slip + h) - self.mu(slip - h)) / (2.0 * h)
     }
 }
 

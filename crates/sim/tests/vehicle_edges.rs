@@ -135,7 +135,7 @@ fn the_ideal_car_brakes_at_the_demand_where_the_rail_gives_more() {
 
 /// On a rail that gives less than the demand everywhere, the ideal is the
 /// adhesion limit: the demand changes nothing (the shipped low-adhesion
-/// scenario), and the run reports the same ideal stop as the function.
+/// scenario).
 #[test]
 fn where_the_rail_gives_less_the_ideal_car_is_at_the_adhesion_limit() {
     let base = scenario(
@@ -157,9 +157,10 @@ fn where_the_rail_gives_less_the_ideal_car_is_at_the_adhesion_limit() {
 }
 
 /// The cleaning effect on (g_max = 0.5): the metrics' μ* is the peak of the
-/// rail the wheel sees (cleaned), so no axle uses more than all of it; and
-/// the ideal car, whose own axles clean the rail for the ones behind them,
-/// stops shorter than without cleaning.
+/// rail the wheel sees (cleaned), so no axle uses more than all of it; an
+/// axle's own work does not clean its rail, so the leading axle's gain
+/// stays 1; and the ideal car, whose own axles clean the rail for the ones
+/// behind them, stops shorter than without cleaning.
 #[test]
 fn with_cleaning_the_utilisation_stays_below_one_and_the_ideal_stop_shortens() {
     let overrides = [
@@ -184,6 +185,14 @@ fn with_cleaning_the_utilisation_stays_below_one_and_the_ideal_stop_shortens() {
             axle.adhesion_utilisation
         );
     }
+    // No axle ahead of the leading one: its rail is never cleaned (before
+    // the fix it read back its own work and reached the full gain 1.5).
+    assert!(
+        log.axles[0]
+            .plant
+            .iter()
+            .all(|(_, p)| p.cleaning_gain == 1.0)
+    );
     // The rail was cleaned where the rear axles ran: their μ* rose.
     let rear = &log.axles[3].plant;
     let raised = rear
@@ -223,6 +232,11 @@ fn a_car_braked_on_a_downhill_stops() {
         ],
     );
     let r = run(&s, &mut NullRecorder);
-    assert_eq!(r.stop_reason, StopReason::Standstill, "{:?}", r.metrics);
+    assert_eq!(
+        r.stop_reason,
+        StopReason::Standstill,
+        "final speed {} m/s",
+        r.metrics.final_speed_m_s
+    );
     assert!(r.metrics.stopping_distance_extension.expect("stops") < 0.25);
 }
