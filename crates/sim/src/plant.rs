@@ -3,6 +3,7 @@
 use antislip_adhesion::Peak;
 
 use crate::track::Surface;
+use crate::vehicle::held_mu;
 
 /// Mechanical parameters of the single-wheelset model (SPEC §1, paper Table 3).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -140,7 +141,11 @@ pub struct Forces {
 /// F_a = μ(v_s)·m·g (8).
 ///
 /// Wheel lock: ω never goes negative; at ω = 0 with T_b ≥ F_a·r the wheel
-/// stays locked (ω̇ = 0). Standstill: at v ≤ 0 nothing moves the vehicle.
+/// stays locked (ω̇ = 0). A stopped wheel (ω = 0) below the curve's peak
+/// slip (v < v_s*) holds: the rail gives T_b/r, at least μ(v)·m·g and at most
+/// μ*·m·g (the standstill rule of [`Vehicle::derivative`](crate::Vehicle),
+/// so the case n = 1 of the car is this plant bit for bit). Standstill: at
+/// v ≤ 0 nothing moves the vehicle (level track).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plant {
     /// Mechanical parameters.
@@ -154,9 +159,18 @@ impl Plant {
     pub fn forces(&self, state: &PlantState, input: &PlantInput<'_>) -> Forces {
         let w = &self.wheelset;
         let moving = state.speed > 0.0;
-        let mu = input
-            .surface
-            .mu(state.slip_velocity(w.radius_m), state.speed.max(0.0));
+        let speed = state.speed.max(0.0);
+        let mut mu = input.surface.mu(state.slip_velocity(w.radius_m), speed);
+        if state.wheel_speed <= 0.0 {
+            // The standstill rule of `Vehicle::derivative`: a stopped wheel
+            // below the peak slip holds up to the peak.
+            mu = held_mu(
+                mu,
+                input.surface.peak(speed),
+                speed,
+                input.brake_torque / (w.radius_m * w.normal_load()),
+            );
+        }
         Forces {
             mu,
             adhesion: mu * w.normal_load(),

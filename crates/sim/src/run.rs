@@ -383,24 +383,28 @@ impl<'a> Simulation<'a> {
                 }
                 self.brakes
                     .control(t, &commands[..n], &demands[..n], &self.scenario.faults);
+                // The plant's side of this period: what the axles run on,
+                // and the forces now (with the lock and standstill rules)
+                // for the log and the metrics.
+                for i in 0..n {
+                    input.axles[i] = self.axles[i].contact;
+                }
+                input.curve_resistance = track.curve_resistance;
+                input.grade = grade;
+                let forces = self.vehicle.forces(&self.state, &input);
                 for (i, offset) in offsets.iter().enumerate().take(n) {
                     let (out, true_peak) = (outs[i], peaks[i]);
                     if out.estimation.is_estimation_period() {
                         self.record_estimate(i, t, &out, true_peak, recorder);
                     }
 
-                    // The plant's side of this period.
                     let x = self.state.position - offset;
                     let (segment, contact) = (self.axles[i].segment, self.axles[i].contact);
                     let (surface, gain) = (contact.surface, contact.gain);
-                    input.axles[i] = contact;
-                    input.curve_resistance = track.curve_resistance;
-                    input.grade = grade;
                     let radius = self.vehicle.radius(i);
                     let slip = self.state.slip_velocity(i, radius);
-                    let normal = self.vehicle.normal_load(i, grade, input.deceleration);
-                    let mu = input.axles[i].mu(slip, self.state.speed.max(0.0));
-                    let adhesion = mu * normal;
+                    let a = forces.axles[i];
+                    let (normal, mu, adhesion) = (a.normal_load, a.mu, a.adhesion);
                     adhesion_total += adhesion;
                     if cleaning_on {
                         self.cleaning.deposit(x, i, (adhesion * slip).abs() * h);

@@ -386,7 +386,8 @@ impl Vehicle {
         p.mass_kg * p.gravity_m_s2 * grade.cos * self.share[i] + transferred * self.transfer[i]
     }
 
-    /// The forces at `state` under `input`.
+    /// The forces at `state` under `input`, with the wheel-lock and
+    /// standstill rules of [`Vehicle::derivative`].
     pub fn forces(&self, state: &VehicleState, input: &VehicleInput) -> VehicleForces {
         let mut f = VehicleForces {
             running_resistance: self.resistance.force(state.speed),
@@ -399,15 +400,54 @@ impl Vehicle {
             ..VehicleForces::default()
         };
         let speed = state.speed.max(0.0);
+        let standstill = state.speed <= 0.0;
+        // At standstill: the most the held axles' contacts can give [N], and
+        // what the rolling ones give.
+        let (mut capacity, mut rolling) = (0.0, 0.0);
         for i in 0..self.axles {
             let slip = state.speed - self.radius[i] * state.wheel_speeds[i];
-            let mu = input.axles[i].mu(slip, speed);
+            let contact = &input.axles[i];
+            let mut mu = contact.mu(slip, speed);
             let normal = self.normal_load(i, input.grade, input.deceleration);
+            let stopped_wheel = state.wheel_speeds[i] <= 0.0 && normal > 0.0;
+            if stopped_wheel {
+                let peak = contact.peak(speed);
+                mu = held_mu(
+                    mu,
+                    peak,
+                    speed,
+                    input.brake_torques[i] / (self.radius[i] * normal),
+                );
+            }
             f.axles[i] = AxleForces {
                 mu,
                 normal_load: normal,
                 adhesion: mu * normal,
             };
+            if standstill {
+                if stopped_wheel {
+                    capacity += mu * normal;
+                } else {
+                    rolling += mu * normal;
+                }
+            }
+        }
+        if standstill {
+            // Static friction: the held axles give what keeps the car at
+            // rest, shared in proportion to what each can give, up to that.
+            let needed = -(f.gravity + rolling);
+            f.held = needed <= capacity;
+            let scale = if capacity > 0.0 {
+                (needed / capacity).clamp(-1.0, 1.0)
+            } else {
+                0.0
+            };
+            for (i, a) in f.axles[..self.axles].iter_mut().enumerate() {
+                if state.wheel_speeds[i] <= 0.0 && a.normal_load > 0.0 {
+                    a.adhesion *= scale;
+                    a.mu *= scale;
+                }
+            }
         }
         f
     }
@@ -415,19 +455,47 @@ impl Vehicle {
     /// The state derivative (SPEC §9) at `state` under `input`, into `dx`.
     ///
     /// ẋ = v; M·v̇ = −Σ F_a,i − f − W − M·g·sin θ; J_i·ω̇_i = F_a,i·r_i − T_b,i.
-    /// A locked axle (ω_i = 0 with T_b,i ≥ F_a,i·r_i) stays locked; at v ≤ 0
-    /// nothing moves the vehicle.
+    /// A locked axle (ω_i = 0 with T_b,i ≥ F_a,i·r_i) stays locked.
+    ///
+    /// The standstill rule (this project's, documented as a modelling
+    /// choice; the paper's curve in v_s says nothing about a stopped
+    /// wheel). A wheel at ω_i = 0 slides with v_s = v; the curve read there
+    /// tends to μ(0) = 0 as the car slows, so a braked car on a 3 % downhill
+    /// never stopped: it crept at 0.18 m/s with its wheels locked. So:
+    /// - a stopped wheel (ω_i = 0) below its contact's peak slip (v < v_s*)
+    ///   holds: the rail gives what the brake holds, F_a,i = T_b,i/r_i, at
+    ///   least μ(v)·N_i and at most μ_static·N_i, μ_static the peak μ* of the
+    ///   curve the wheel sees ([`AxleContact::peak`]): a fully sliding
+    ///   contact keeps the curve's largest friction as it slows (no drop to
+    ///   0 at v = 0). Continuous in v (at v = v_s* the curve gives μ*) and in
+    ///   T_b; the lock condition is unchanged (F_a,i·r_i ≤ T_b,i whenever the
+    ///   rule raises F_a,i), so it cannot chatter;
+    /// - at v = 0 the car stays at rest, v̇ = 0 exactly, while the held
+    ///   axles can give what the gradient (and any rolling axle) needs: Σ
+    ///   min(T_b,i/r_i, μ*_i·N_i) ≥ −M·g·sin θ; they give exactly that, shared
+    ///   in proportion to what each can give, so M·v̇ = −ΣF balances. When
+    ///   they cannot, the car moves off downhill with M·v̇ = −M·g·sin θ −
+    ///   Σ min(T_b,i/r_i, μ*_i·N_i), the kinetic friction at v → 0⁺;
+    /// - the model keeps v ≥ 0: on an uphill whose pull the held axles
+    ///   cannot hold the car would roll back, which is outside it (it stays
+    ///   at rest and the forces do not balance).
+    ///
+    /// Resistances are 0 at rest (they never push the car backwards).
     pub fn derivative(&self, state: &VehicleState, input: &VehicleInput, dx: &mut VehicleState) {
         let f = self.forces(state, input);
         let mut adhesion = 0.0;
         for a in &f.axles[..self.axles] {
             adhesion += a.adhesion;
         }
+        let acceleration =
+            -(adhesion + f.running_resistance + f.curve_resistance + f.gravity) / self.mass();
         dx.position = state.speed.max(0.0);
         dx.speed = if state.speed > 0.0 {
-            -(adhesion + f.running_resistance + f.curve_resistance + f.gravity) / self.mass()
-        } else {
+            acceleration
+        } else if f.held {
             0.0
+        } else {
+            acceleration.max(0.0)
         };
         for i in 0..self.axles {
             let spin = f.axles[i].adhesion * self.radius[i] - input.brake_torques[i];
@@ -634,6 +702,22 @@ pub struct VehicleForces {
     pub curve_resistance: f64,
     /// M·g·sin θ [N]: the gradient's pull (negative downhill).
     pub gravity: f64,
+    /// At v = 0: the held axles keep the car at rest (the standstill rule
+    /// of [`Vehicle::derivative`]); false while moving.
+    pub held: bool,
+}
+
+/// μ [–] of a stopped wheel (ω = 0, so v_s = v) under the standstill rule
+/// of [`Vehicle::derivative`]: below the contact's peak slip (`speed` <
+/// v_s* of `peak`, at vehicle speed `speed` [m/s]) the rail gives what the
+/// brake holds, `torque_ratio` = T_b/(r·N) [–], at least the curve's `mu` at
+/// v_s = v and at most the peak μ*; at or above v_s* the curve's `mu`.
+pub(crate) fn held_mu(mu: f64, peak: Peak<f64>, speed: f64, torque_ratio: f64) -> f64 {
+    if speed < peak.slip_velocity {
+        mu.max(torque_ratio.min(peak.mu))
+    } else {
+        mu
+    }
 }
 
 #[cfg(test)]
@@ -811,5 +895,158 @@ mod tests {
             Vehicle::new(p, RunningResistance::default()).unwrap_err().0,
             "mass_kg"
         );
+    }
+
+    /// The metro car without running resistance on a 3 % downhill, every
+    /// wheel stopped (ω = 0) under `torque` [N·m], at `speed` [m/s].
+    fn downhill(preset: Preset, torque: f64, speed: f64) -> (Vehicle, VehicleState, VehicleInput) {
+        let none = RunningResistance {
+            constant_n: 0.0,
+            linear_n_per_m_s: 0.0,
+            quadratic_n_per_m2_s2: 0.0,
+        };
+        let v = Vehicle::new(VehiclePreset::Metro4.params(), none).expect("valid");
+        let mut i = input(&v, torque, preset);
+        i.grade = Grade::from_rise_over_run(-0.03);
+        let s = VehicleState {
+            speed,
+            ..VehicleState::default()
+        };
+        (v, s, i)
+    }
+
+    fn total(f: &VehicleForces, n: usize) -> f64 {
+        f.axles[..n].iter().map(|a| a.adhesion).sum::<f64>()
+            + f.running_resistance
+            + f.curve_resistance
+            + f.gravity
+    }
+
+    #[test]
+    fn a_braked_car_on_a_downhill_stops_and_is_held_at_rest() {
+        // Wet rail (μ* = 0.083 at 1.21 m/s), 8 kN·m per axle (μ*·N·r =
+        // 5.4 kN·m): the locked wheels keep μ* below 1.21 m/s, so
+        // d = g·(μ*·cos θ + sin θ) (Σ N_i = M·g·cos θ whatever the load
+        // transfer) and the car stops at v0/d. Before the rule μ(v_s = v)
+        // fell to 0 with v and the car crept at ≈ 0.19 m/s for ever.
+        let (v, mut s, mut i) = downhill(Preset::Wet, 8000.0, 1.0);
+        let mu = Preset::Wet.curve::<f64>().peak().mu;
+        let g = v.params.gravity_m_s2;
+        let d = g * (mu * i.grade.cos + i.grade.sin);
+        let dt = 1e-4;
+        let (mut t, mut impulse, v0) = (0.0, 0.0, s.speed);
+        while s.speed > 0.0 && t < 20.0 {
+            let before = v.forces(&s, &i);
+            let next = v.step(&s, &i, dt);
+            if next.speed > 0.0 {
+                // Momentum while moving (the step that reaches 0 clamps v).
+                impulse += 0.5 * dt * (total(&before, 4) + total(&v.forces(&next, &i), 4));
+                assert!(
+                    (v.mass() * (next.speed - v0) + impulse).abs() < 1e-6 * impulse.abs(),
+                    "momentum at {t} s"
+                );
+            }
+            i.deceleration = (s.speed - next.speed) / dt;
+            s = next;
+            t += dt;
+            assert!(s.wheel_speeds[..4].iter().all(|&w| w == 0.0), "locked");
+        }
+        assert_eq!(s.speed, 0.0, "stopped within 20 s");
+        assert!(
+            (t - v0 / d).abs() < 2.0 * dt,
+            "stopped at {t} s, closed form {} s",
+            v0 / d
+        );
+        assert!(
+            (s.position - v0 * v0 / (2.0 * d)).abs() < 1e-4,
+            "{} m vs {} m",
+            s.position,
+            v0 * v0 / (2.0 * d)
+        );
+        // Held exactly at rest for 10 s: v, x and ω do not move, and the
+        // rail gives exactly the gradient's pull, within what each axle can.
+        let x = s.position;
+        for _ in 0..100_000 {
+            i.deceleration = 0.0;
+            s = v.step(&s, &i, dt);
+            assert_eq!(s.speed, 0.0);
+            assert_eq!(s.position, x);
+            assert!(s.wheel_speeds[..4].iter().all(|&w| w == 0.0));
+        }
+        let f = v.forces(&s, &i);
+        assert!(f.held);
+        assert!(
+            total(&f, 4).abs() < 1e-9 * f.gravity.abs(),
+            "{}",
+            total(&f, 4)
+        );
+        for k in 0..4 {
+            let a = f.axles[k];
+            assert!(a.adhesion > 0.0 && a.adhesion <= mu * a.normal_load * (1.0 + 1e-12));
+            assert!(
+                a.adhesion * v.radius(k) <= 8000.0,
+                "the brake holds the wheel"
+            );
+        }
+    }
+
+    #[test]
+    fn a_car_the_rail_or_the_brake_cannot_hold_moves_off_downhill() {
+        // Ice (μ* = 0.0286) under locked wheels: its peak is below the 3 %
+        // gradient's pull, M·v̇ = −M·g·sin θ − μ*·M·g·cos θ > 0 at rest.
+        let (v, s, i) = downhill(Preset::Ice, 8000.0, 0.0);
+        let mu = Preset::Ice.curve::<f64>().peak().mu;
+        let g = v.params.gravity_m_s2;
+        let mut dx = VehicleState::default();
+        v.derivative(&s, &i, &mut dx);
+        let expected = -g * (i.grade.sin + mu * i.grade.cos);
+        assert!(expected > 0.0);
+        assert!(
+            (dx.speed - expected).abs() < 1e-12,
+            "{} vs {expected}",
+            dx.speed
+        );
+        assert!(!v.forces(&s, &i).held);
+        // Wet rail, but a brake of 100 N·m per axle: each axle holds only
+        // T/r, so M·v̇ = −M·g·sin θ − 4·T/r.
+        let (v, s, i) = downhill(Preset::Wet, 100.0, 0.0);
+        v.derivative(&s, &i, &mut dx);
+        let expected = (-v.weight() * i.grade.sin - 4.0 * 100.0 / v.radius(0)) / v.mass();
+        assert!(
+            (dx.speed - expected).abs() < 1e-12,
+            "{} vs {expected}",
+            dx.speed
+        );
+        // The same brake on level track: nothing to hold, the car stays.
+        let (v, s, mut i) = downhill(Preset::Wet, 100.0, 0.0);
+        i.grade = Grade::LEVEL;
+        v.derivative(&s, &i, &mut dx);
+        assert_eq!(dx.speed, 0.0);
+    }
+
+    #[test]
+    fn a_stopped_wheel_the_brake_barely_holds_stays_stopped_without_chatter() {
+        // At 0.5 m/s on the wet rail μ(v_s = v) = 0.062 < T/(r·N) = 0.07 <
+        // μ* = 0.083: the wheel stays at ω = 0 and the rail gives T/r, every
+        // step (no lock/unlock toggling); with T/(r·N) = 0.03 < μ(v) the
+        // wheel turns again, as before the rule.
+        let (v, mut s, mut i) = downhill(Preset::Wet, 0.0, 0.5);
+        i.grade = Grade::LEVEL;
+        let n = v.normal_load(0, Grade::LEVEL, 0.0);
+        let torque = 0.07 * n * v.radius(0);
+        i.brake_torques[..4].fill(torque);
+        for _ in 0..2000 {
+            let f = v.forces(&s, &i);
+            assert!((f.axles[0].adhesion - torque / v.radius(0)).abs() < 1e-9 * n);
+            i.deceleration = 4.0 * f.axles[0].adhesion / v.mass();
+            s = v.step(&s, &i, 1e-4);
+            assert!(s.wheel_speeds[..4].iter().all(|&w| w == 0.0));
+        }
+        let wet = Preset::Wet.curve::<f64>();
+        assert!(wet.mu(s.speed) < 0.07 && 0.07 < wet.peak().mu);
+        i.brake_torques[..4].fill(0.03 * n * v.radius(0));
+        assert!(wet.mu(s.speed) > 0.03);
+        let s = v.step(&s, &i, 1e-4);
+        assert!(s.wheel_speeds[0] > 0.0, "turns again");
     }
 }
