@@ -8,14 +8,18 @@ use crate::track::{SurfaceCursor, TrackCursor};
 use crate::vehicle::{AxleContact, Grade, MAX_AXLES, Vehicle};
 
 /// The ideal brake of SPEC §7.1 for the car: the same car with the same
-/// demand on the same track (resistances, gradient, load transfer), whose
-/// every axle gives at every instant what its demand asks of the rail,
-/// or the full adhesion peak μ*_i·N_i of the surface under it when the
-/// rail gives less: F_i = min(F_demand,i, μ*_i·N_i), axle by axle at its own
+/// demand on the same track (resistances, gradient, load transfer, the
+/// inertia of its turning wheels), whose every axle gives at every instant
+/// what its demand asks of the rail, or the full adhesion peak μ*_i·N_i of
+/// the surface under it when the rail gives less:
+/// F_i = clamp(F_demand,i, −μ*_i·N_i, μ*_i·N_i), axle by axle at its own
 /// offset and load. Where the rail gives more than the demand an ideal
 /// brake does not brake harder than it was asked (before this rule the
 /// ideal stop on a dry → low → dry rail came out 199 m, every axle at the
-/// dry peak of 2.8 m/s², against a car asked for 1.2 m/s²).
+/// dry peak of 2.8 m/s², against a car asked for 1.2 m/s²). While it
+/// coasts its wheels turn with it (before, it coasted without them: 8 %
+/// lighter than the car, so after 30 s down a 3 % grade it braked from a
+/// higher speed and the real car stopped 2 % shorter than the ideal one).
 ///
 /// Its clock counts control periods (t = k·h): accumulating `t += h` drifts
 /// (after 2000 periods of 1 ms it read just under 2 s, so a surface change
@@ -58,19 +62,22 @@ impl IdealBrake {
 
     /// Advances the ideal brake by one control period `h` [s], exactly for a
     /// deceleration held over the period (evaluated at its start): with
-    /// d = (Σ min(F_demand,i, μ*_i·N_i) + f + W + M·g·sin θ)/M,
+    /// d = (Σ F_i + f + W + M·g·sin θ)/M,
     /// x += v·h − d·h²/2 and v −= d·h,
     /// and the stop at the stop speed placed inside the period where v
     /// reaches it. On a track whose surfaces change at whole periods and
     /// without resistance this is the exact piecewise-constant-deceleration
     /// stop.
     ///
-    /// F_demand,i = (T_i − J_i·d/r_i)/r_i: axle i's demand torque T_i (the
-    /// run's, [`demand_torque`], at the ideal car's speed) less what its own
+    /// F_i = clamp(F_demand,i, ±μ*_i·N_i), F_demand,i = (T_i − J_i·d/r_i)/r_i:
+    /// axle i's demand torque T_i (the run's, [`demand_torque`], at the
+    /// ideal car's speed; 0 before the demand starts) less what its own
     /// wheel takes to decelerate with the car, d the previous period's
-    /// deceleration (the lag the load transfer has too). For a deceleration
-    /// demand a on level track that is the axle's share of M·a − f − W when
-    /// d = a; the `maximum` demand asks the torque limit, above every peak.
+    /// deceleration (the lag the load transfer has too; the fixed point
+    /// d = (Σ F_i(d) + …)/M contracts by Σ J_i/(M·r_i²) ≈ 0.08 a period).
+    /// For a deceleration demand a on level track that is the axle's share
+    /// of M·a − f − W when d = a; coasting it is −J_i·d/r_i²; the `maximum`
+    /// demand asks the torque limit, above every peak.
     pub(crate) fn advance(&mut self, scenario: &Scenario, h: f64, stop_speed: f64) {
         if self.stopped_at.is_some() {
             return;
@@ -87,11 +94,10 @@ impl IdealBrake {
         let offsets = v.params.axles.iter().map(|a| a.offset_m);
         let middle = v.params.axles.last().map_or(0.0, |a| a.offset_m) / 2.0;
         let grade = Grade::from_rise_over_run(scenario.track.grade_at(self.position - middle));
-        let braking = time >= scenario.settings.demand.start_s();
         let cleaning_on = scenario.settings.cleaning.is_on();
         let mut deposits = [(0.0, 0.0); MAX_AXLES];
         let mut adhesion = 0.0;
-        for (i, offset) in offsets.enumerate().filter(|_| braking) {
+        for (i, offset) in offsets.enumerate() {
             let x = self.position - offset;
             let (_, surface) = scenario
                 .track
@@ -108,13 +114,16 @@ impl IdealBrake {
             let peak = contact.peak(self.speed);
             let normal = v.normal_load(i, grade, self.deceleration);
             let limit = peak.mu * normal;
-            // What the demand asks of the rail: the axle's demand torque
-            // less what its own wheel takes to decelerate with the car
-            // (J_i·ω̇_i = F_i·r_i − T_i with ω̇_i = −d/r_i).
+            // What a wheel that turns with the car asks of the rail: the
+            // axle's demand torque (0 before the demand starts) less what
+            // the wheel itself takes to decelerate with the car,
+            // J_i·ω̇_i = F_i·r_i − T_i with ω̇_i = −d/r_i. Coasting, that
+            // is −J_i·d/r_i²: the rail spins the wheel up or down with the
+            // car. The rail gives it up to the peak either way.
             let r = v.radius(i);
             let torque = demand_torque(scenario, i, time, self.speed, state.curve_resistance);
-            let asked = ((torque - v.inertia(i) * self.deceleration / r) / r).max(0.0);
-            let force = asked.min(limit);
+            let asked = (torque - v.inertia(i) * self.deceleration / r) / r;
+            let force = asked.clamp(-limit, limit);
             adhesion += force;
             if cleaning_on && force > 0.0 {
                 // Its friction work on the rail: F·v_s·h, at the peak's slip

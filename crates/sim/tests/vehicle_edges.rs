@@ -133,6 +133,69 @@ fn the_ideal_car_brakes_at_the_demand_where_the_rail_gives_more() {
     );
 }
 
+/// The ideal car's wheels turn with it: while it coasts down a 3 % grade
+/// they spin up, and their inertia J_i/r_i² adds to the car's, so it
+/// accelerates at −g·sin θ·M/(M + Σ J_i/r_i²), as the real car does; then
+/// every axle brakes at the wet rail's peak, d = g·(μ*·cos θ + sin θ)
+/// (Σ N_i = M·g·cos θ). Before the fix the ideal car coasted without its
+/// wheels (8 % lighter than the car) and braked from a higher speed: the
+/// real car stopped 2 % shorter than the ideal one after 30 s of coasting.
+#[test]
+fn the_ideal_car_s_wheels_spin_up_while_it_coasts_downhill() {
+    let s = from_text(
+        r#"
+[simulation]
+duration_s = 200.0
+[initial]
+speed_m_s = 20.0
+position_m = 100.0
+[vehicle]
+preset = "metro-4"
+[resistance]
+constant_n = 0.0
+linear_n_per_m_s = 0.0
+quadratic_n_per_m2_s2 = 0.0
+[demand]
+kind = "deceleration"
+deceleration_m_s2 = 1.2
+start_s = 30.0
+[[track.surface]]
+start_s = 0.0
+preset = "wet-moving"
+sliding_floor = 0.4
+[[track.gradient]]
+start_m = 0.0
+grade = -0.03
+"#,
+    );
+    let p = &s.vehicle().params;
+    let (m, g) = (p.mass_kg, p.gravity_m_s2);
+    let (sin, cos) = (
+        -0.03 / (1.0_f64 + 0.0009).sqrt(),
+        1.0 / (1.0_f64 + 0.0009).sqrt(),
+    );
+    let turning: f64 = p
+        .axles
+        .iter()
+        .map(|a| a.inertia_kg_m2 / (p.wheel_radius_m * p.wheel_radius_m))
+        .sum();
+    let coast = -g * sin * m / (m + turning);
+    let (v0, t0, stop) = (20.0, 30.0, 0.1);
+    let v1 = v0 + coast * t0;
+    let x1 = v0 * t0 + 0.5 * coast * t0 * t0;
+    let mu = antislip_adhesion::Preset::WetMoving
+        .curve::<f64>()
+        .peak()
+        .mu;
+    let d = g * (mu * cos + sin);
+    let exact = x1 + (v1 * v1 - stop * stop) / (2.0 * d);
+    let ideal = ideal_stopping_distance(&s).expect("stops");
+    assert!(
+        (ideal - exact).abs() < 0.01,
+        "ideal {ideal} m, closed form {exact} m"
+    );
+}
+
 /// On a rail that gives less than the demand everywhere, the ideal is the
 /// adhesion limit: the demand changes nothing (the shipped low-adhesion
 /// scenario).
