@@ -1,9 +1,10 @@
 #!/usr/bin/env python3
-"""Prints the README's four-axle table: the metro car's 80 km/h stop on low
+"""Prints the README's four-axle tables: the metro car's 80 km/h stop on low
 adhesion (scenarios/metro-4-low-adhesion-kalman.toml) for the paper's STSMC,
 the SMC and the rule-based WSP, each given the car's speed by the Kalman
 reference-speed estimator, by the fastest-axle estimator, and ideally (the
-true speed).
+true speed); then every shipped four-axle scenario (scenarios/metro-4-*.toml)
+as it is.
 
     cargo build --release -p antislip-cli
     python3 scripts/vehicle-results.py [path/to/antislip]
@@ -30,8 +31,8 @@ SPEEDS = [
 ]
 
 
-def run(cli, settings):
-    args = [cli, "run", str(SCENARIO), "--json", "--no-log"]
+def run(cli, settings, scenario=SCENARIO):
+    args = [cli, "run", str(scenario), "--json", "--no-log"]
     for setting in settings:
         args += ["--set", setting]
     out = subprocess.run(args, check=True, capture_output=True, text=True)
@@ -61,6 +62,28 @@ def main():
                 f"{m['torque_total_variation_per_s'] / 1000:.1f}",
             ]
             print("| " + " | ".join(cells) + " |", flush=True)
+    print()
+    header = [
+        "scenario", "stop [m]", "ideal stop [m]", "extension", "utilisation",
+        "lock above cut-out [s]", "max error of v̂ [m/s]",
+    ]
+    print("| " + " | ".join(header) + " |")
+    print("|" + "---|" * len(header))
+    for scenario in sorted((ROOT / "scenarios").glob("metro-4-*.toml")):
+        m = run(cli, [], scenario)
+        distance = m.get("stopping_distance_m")
+        ideal = m.get("ideal_stopping_distance_m")
+        extension = m.get("stopping_distance_extension")
+        cells = [
+            f"`{scenario.stem}`",
+            f"{distance:.1f}" if distance is not None else f"no stop ({m['final_speed_m_s']:.2f} m/s)",
+            f"{ideal:.1f}" if ideal is not None else "–",
+            f"{100 * extension:.2f} %" if extension is not None else "–",
+            f"{m['adhesion_utilisation']:.3f}",
+            f"{m['wheel_lock_time_above_cut_out_s']:.2f}",
+            f"{m['speed_estimate_max_error_m_s']:.2f}",
+        ]
+        print("| " + " | ".join(cells) + " |", flush=True)
 
 
 if __name__ == "__main__":

@@ -144,7 +144,7 @@ fn assert_keeps_braking_without_lock(name: &str, r: &RunResult, max_lock_above_c
 /// end of a stop explains: every axle slides for the whole stop, v̂ dead
 /// reckons on the accelerometer and is some 0.05–0.1 m/s low at the 1 m/s
 /// cut-out, so the units stop releasing that much early; at ≈ 0.5 m/s²
-/// that is up to 0.2 s (measured 0.12 s on the shipped car).
+/// that is up to 0.2 s (measured 0.11 s on the shipped car).
 const END_OF_STOP_LOCK_S: f64 = 0.2;
 
 #[test]

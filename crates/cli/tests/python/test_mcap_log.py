@@ -47,6 +47,10 @@ KNOWN_SHAPES = {
     "paper-straight": (1, False),
     "metro-4-low-adhesion-kalman": (4, True),
     "metro-4-low-adhesion-fastest-axle": (4, True),
+    "metro-4-tacho-dropout-kalman": (4, True),
+    "metro-4-dry-low-dry-kalman": (4, True),
+    "metro-4-cleaning-kalman": (4, True),
+    "metro-4-downhill-3pct-kalman": (4, True),
 }
 # Car scenarios are cut to their first 8 s (5 s coasting, 3 s braking): a
 # whole 4-axle stop is ~670 000 messages, too many to validate one by one in
