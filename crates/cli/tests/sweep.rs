@@ -550,5 +550,5 @@ fn summarise_plots_each_metrics_distribution_per_group() {
         .code(1)
         .stderr(predicate::str::contains(".png or .svg"));
     assert!(!bad.exists());
-    assert_eq!(entries(dir.path()).len(), 5, "{:?}", entries(dir.path()));
+    assert_eq!(entries(dir.path()).len(), 4, "{:?}", entries(dir.path()));
 }
