@@ -101,7 +101,18 @@ struct Simulation<'a> {
     cleaning: RailCleaning,
     cursor: TrackCursor,
     ideal: IdealBrake,
+    /// The axles whose tacho the estimator has found frozen so far (bit i).
+    frozen_seen: u8,
+    /// Until when [s] each axle is released to recover from a slide its
+    /// frozen tacho hid ([`Simulation::recovery_release`]).
+    released_until: [Option<f64>; MAX_AXLES],
 }
+
+/// A [–]: the sliding floor, as a fraction of the estimated peak, that the
+/// recovery release of an axle with a frozen tacho counts on to spin its
+/// wheel up (Polach's ratio A = 0.4, the floor of this project's
+/// low-adhesion rails; a choice).
+pub(crate) const RECOVERY_FLOOR_RATIO: f64 = 0.4;
 
 /// The dry rail, the curve the cleaning effect may not lift μ above.
 pub(crate) fn dry_rail() -> Surface {
@@ -161,20 +172,24 @@ impl<'a> Simulation<'a> {
             cleaning: RailCleaning::new(raw.cleaning, init.position_m - 1000.0),
             cursor: scenario.track.cursor(),
             ideal: IdealBrake::new(scenario),
+            frozen_seen: 0,
+            released_until: [None; MAX_AXLES],
             vehicle,
         }
     }
 
     /// The vehicle speed the units are given: the reference-speed
-    /// estimate, or (without an estimator) the measured speed.
+    /// estimate, or (without an estimator) the measured speed; with the
+    /// masks (bit i for axle i) of the tachos the estimator found faulty and,
+    /// of those, frozen.
     fn speed_for_units(
         &mut self,
         measured: &Measured,
         t: f64,
         recorder: &mut impl Recorder,
-    ) -> (f64, u8) {
+    ) -> (f64, u8, u8) {
         let Some(estimator) = &mut self.speed_estimator else {
-            return (measured.speed, 0);
+            return (measured.speed, 0, 0);
         };
         let mut input = ReferenceSpeedInput::<f64> {
             acceleration_m_s2: measured.acceleration,
@@ -212,7 +227,39 @@ impl<'a> Simulation<'a> {
                 ground_speed_m_s: measured.ground_speed.unwrap_or(0.0),
             },
         );
-        (out.speed_m_s, mask(AxleFlags::FAILED))
+        (
+            out.speed_m_s,
+            mask(AxleFlags::FAILED),
+            mask(AxleFlags::TACHO_FROZEN),
+        )
+    }
+
+    /// How long [s] axle `i` is released to recover (issue 14): its tacho
+    /// has just been found frozen, at the speed estimate `speed` [m/s], and
+    /// its partner's unit estimates the peak `peak` [–]. A
+    /// tacho that holds its last value hides a slide: the car slows, the
+    /// held reading looks faster and faster, the unit sees no slip and
+    /// applies its demand, and the wheel locks before the frozen rule flags
+    /// the tacho (≈ 1 s); following its partner's command afterwards does
+    /// not release it (the partner's torque exceeds what a sliding wheel's
+    /// floor can turn against). So the axle is released fully until a
+    /// locked wheel has surely spun up again: t_rec = J_i·v̂/(r̂²·A·μ̂*·N_i),
+    /// the time the rail's sliding floor A·μ̂*·N_i takes to turn the wheel
+    /// from rest to v̂/r̂, with μ̂* the partner unit's estimated peak, N_i
+    /// the axle's static load and A = [`RECOVERY_FLOOR_RATIO`] (a choice:
+    /// Polach's ratio, this project's sliding floor; the friction of a
+    /// wheel spinning up rises towards μ* as its slip falls, so the wheel
+    /// rolls before t_rec). Then it follows its partner. Only when the
+    /// frozen reading showed the unit less slip than its reference (it was
+    /// braking): a tacho frozen at 0 showed it the slip v̂, and the unit had
+    /// released already. Without a partner, or without an estimated peak,
+    /// no release.
+    fn recovery_release(&self, i: usize, speed: f64, peak: f64) -> Option<f64> {
+        let v = &self.vehicle;
+        let r = v.params.wheel_radius_m;
+        let floor = RECOVERY_FLOOR_RATIO * peak * v.weight() * v.share(i);
+        (floor > 0.0 && floor.is_finite() && speed > 0.0)
+            .then(|| v.inertia(i) * speed / (r * r * floor))
     }
 
     /// The axle whose unit's command axle `i` follows: once the
@@ -298,7 +345,8 @@ impl<'a> Simulation<'a> {
                     self.vehicle.set_radius_error(i, error);
                 }
                 let measured = self.sensors.read(t, &self.scenario.faults);
-                let (speed, failed_tachos) = self.speed_for_units(&measured, t, recorder);
+                let (speed, failed_tachos, frozen_tachos) =
+                    self.speed_for_units(&measured, t, recorder);
                 let resistance = self.vehicle.resistance.force(speed) + track.curve_resistance;
                 let mut adhesion_total = 0.0;
                 let mut any_locked = (false, false);
@@ -375,12 +423,28 @@ impl<'a> Simulation<'a> {
                     commands[i] = out.torque_n_m;
                     demands[i] = unit_input.demand_torque_n_m;
                 }
-                // An axle whose tacho failed follows its bogie partner.
+                // An axle whose tacho failed follows its bogie partner; one
+                // whose tacho was just found frozen is first released until
+                // a wheel locked behind the held reading has spun up.
                 for i in 0..n {
                     if let Some(k) = self.command_partner(i, failed_tachos) {
-                        commands[i] = commands[k] * self.vehicle.share(i) / self.vehicle.share(k);
+                        // Frozen just now, at a reading that showed the
+                        // unit less slip than its reference: it was braking
+                        // a wheel it took for rolling.
+                        let newly_frozen = frozen_tachos & !self.frozen_seen & (1 << i) != 0;
+                        let hid_a_slide = outs[i].slip_velocity_m_s < outs[i].controller.reference;
+                        if newly_frozen && hid_a_slide {
+                            self.released_until[i] = self
+                                .recovery_release(i, speed, outs[k].peak.mu)
+                                .map(|duration| t + duration);
+                        }
+                        commands[i] = match self.released_until[i] {
+                            Some(until) if t < until => 0.0,
+                            _ => commands[k] * self.vehicle.share(i) / self.vehicle.share(k),
+                        };
                     }
                 }
+                self.frozen_seen |= frozen_tachos;
                 self.brakes
                     .control(t, &commands[..n], &demands[..n], &self.scenario.faults);
                 // The plant's side of this period: what the axles run on,

@@ -303,3 +303,58 @@ fn a_car_braked_on_a_downhill_stops() {
     );
     assert!(r.metrics.stopping_distance_extension.expect("stops") < 0.25);
 }
+
+/// A tacho that holds its last value (axle 2, from 7 s, on the
+/// low-adhesion car from 12 m/s): the unit sees no slip, applies its demand
+/// and the wheel locks before the estimator's frozen rule flags the tacho;
+/// following axle 1's command afterwards does not turn it again. The
+/// recovery release frees the axle until its wheel has spun up, then it
+/// follows axle 1. Before the release: axle 2 locked 14.7 s above the
+/// cut-out and the stop 8.0 % longer than the ideal (1.9 % without the
+/// fault); with it 0.29 s and 5.7 % (the release itself costs a quarter of
+/// the car's brake for 3.6 s).
+#[test]
+fn an_axle_whose_tacho_froze_is_released_until_its_wheel_turns_again() {
+    let s = scenario(
+        "metro-4-low-adhesion-kalman",
+        &[
+            ("initial.speed_m_s", "12.0"),
+            ("estimator.searcher.kind", "\"closed-form\""),
+            (
+                "faults",
+                r#"[{ kind = "tacho-dropout", axle = 2, start_s = 7.0, mode = "hold" }]"#,
+            ),
+        ],
+    );
+    let mut log = MemoryRecorder::default();
+    let r = run(&s, &mut log);
+    assert_eq!(r.stop_reason, StopReason::Standstill);
+    let m = &r.metrics;
+    let axle2 = m.axles[1].wheel_lock_time_above_cut_out_s;
+    assert!(axle2 < 2.0, "axle 2 locked {axle2} s above the cut-out");
+    let extension = m.stopping_distance_extension.expect("stopped");
+    assert!(extension < 0.07, "{extension}");
+    // The tacho was flagged with the wheel locked (slip = v), the axle
+    // released (0 torque), and its wheel turned again (slip under 2 m/s,
+    // after 1.8 s) before the brake came back (3.6 s: the release counts on
+    // the sliding floor alone); then it follows axle 1.
+    let plant = &log.axles[1].plant;
+    let sensors = &log.axles[1].sensors;
+    let flagged = sensors
+        .iter()
+        .position(|(_, s)| s.tacho_failed)
+        .expect("the frozen tacho is flagged");
+    let at_flag = plant[flagged].1;
+    assert!(at_flag.wheel_locked, "locked behind the held reading");
+    assert!(plant[flagged + 5].1.applied_torque_n_m < 1.0, "released");
+    let after = &plant[flagged + 5..];
+    let reapplied = after
+        .iter()
+        .position(|(_, p)| p.applied_torque_n_m > 1.0)
+        .expect("braked again");
+    assert!(
+        after[..reapplied].iter().any(|(_, p)| p.slip_m_s < 2.0),
+        "the wheel turned again while released"
+    );
+    assert!(sensors[flagged..].iter().all(|(_, s)| s.follows_axle == 1));
+}
