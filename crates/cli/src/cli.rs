@@ -38,7 +38,17 @@ pub enum Command {
     Sweep(SweepArgs),
     /// Summarise a sweep's Parquet table: counts and quantiles per group.
     Summarise(SummariseArgs),
+    /// Run a WSP type-test programme: each test over N seeds, each criterion
+    /// judged on the worst seed (exit 1 when a criterion fails).
+    #[command(after_help = SUITE_EXIT)]
+    Suite(SuiteArgs),
 }
+
+/// The exit status of `antislip suite`, as its help prints it.
+pub const SUITE_EXIT: &str = "Exit status: 0 every criterion of every test passed; 1 a criterion failed \
+(or, with --rerun, failed on that seed; with --compare, the table was written whatever failed: 0); \
+2 a usage error: a bad option or an invalid programme file (nothing ran); 3 the runs finished but a \
+result could not be written.";
 
 /// Changes applied to a scenario file before it is validated.
 #[derive(Debug, Clone, Default, Args)]
@@ -330,6 +340,67 @@ pub struct SummariseArgs {
     /// Print the summary as JSON on stdout.
     #[arg(long)]
     pub json: bool,
+}
+
+/// `antislip suite`.
+#[derive(Debug, Args)]
+pub struct SuiteArgs {
+    /// The programme file (TOML; see `antislip_sim::suite`).
+    #[arg(
+        value_name = "PROGRAMME.toml",
+        default_value = "suites/en15595-style.toml"
+    )]
+    pub programme: PathBuf,
+    /// Seeds per test (and grid point), replacing the programme's `seeds`.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=100_000))]
+    pub seeds: Option<u64>,
+    /// A change to every test's scenario, applied after the programme's:
+    /// a dotted key and a TOML value (repeatable), e.g.
+    /// `--set controller.kind=rule-based`.
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_key_value)]
+    pub set: Vec<(String, String)>,
+    /// Run only this test (repeat for several).
+    #[arg(long = "test", value_name = "NAME")]
+    pub tests: Vec<String>,
+    /// Print the results as JSON on stdout instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the self-contained HTML report (figures inline, works offline),
+    /// atomically: complete or absent.
+    #[arg(long, value_name = "REPORT.html", conflicts_with_all = ["rerun", "compare"])]
+    pub html: Option<PathBuf>,
+    /// Threads [default: every core].
+    #[arg(short, long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub jobs: Option<u32>,
+    /// Re-run one row, TEST:INDEX (the index of the report and --json), write
+    /// its MCAP log (-o) and print its values against the criteria.
+    #[arg(long, value_name = "TEST:INDEX", value_parser = parse_rerun, conflicts_with = "compare")]
+    pub rerun: Option<(String, u64)>,
+    /// The log of --rerun [default: TEST-INDEX.mcap].
+    #[arg(short, long, value_name = "LOG.mcap", requires = "rerun")]
+    pub output: Option<PathBuf>,
+    /// Run the programme for every strategy (STSMC implicit and explicit,
+    /// SMC implicit and explicit, rule-based WSP, no WSP), each with ideal
+    /// actuation and with pneumatic valves, and print a Markdown table.
+    #[arg(long)]
+    pub compare: bool,
+    /// With --compare: write the Markdown table to this file (atomically)
+    /// as well as printing it.
+    #[arg(long, value_name = "FILE.md", requires = "compare")]
+    pub markdown: Option<PathBuf>,
+}
+
+fn parse_rerun(s: &str) -> Result<(String, u64), String> {
+    let (test, index) = s
+        .rsplit_once(':')
+        .ok_or_else(|| format!("`{s}` is not TEST:INDEX (for example low-adhesion:3)"))?;
+    let index = index
+        .parse::<u64>()
+        .map_err(|_| format!("`{index}` in `{s}` is not a row index (0, 1, …)"))?;
+    if test.is_empty() {
+        return Err(format!("`{s}` has no test name before the colon"));
+    }
+    Ok((test.to_owned(), index))
 }
 
 #[cfg(test)]

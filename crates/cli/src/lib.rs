@@ -10,7 +10,9 @@ pub mod inspect;
 pub mod log;
 pub mod logfile;
 pub mod plot;
+pub mod report;
 pub mod results;
+pub mod suite;
 pub mod summary;
 pub mod sweep;
 pub mod table;
@@ -34,6 +36,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Inspect(args) => inspect::inspect(&args),
         Command::Sweep(args) => sweep::sweep(&args),
         Command::Summarise(args) => sweep::summarise(&args),
+        Command::Suite(args) => suite::suite(&args),
     }
 }
 

@@ -18,11 +18,11 @@ use crate::log::{AxleStream, META_SCENARIO, Topic};
 use crate::logfile::{LogFile, Table};
 
 /// The font family every text uses.
-const FONT: &str = "sans-serif";
+pub(crate) const FONT: &str = "sans-serif";
 
 static REGISTER_FONT: Once = Once::new();
 
-fn register_font() {
+pub(crate) fn register_font() {
     REGISTER_FONT.call_once(|| {
         // DejaVu Sans is a valid TrueType font: registration cannot fail.
         let _ = plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular());
@@ -30,7 +30,7 @@ fn register_font() {
 }
 
 /// Colours of the series (Tableau 10).
-const PALETTE: [RGBColor; 10] = [
+pub(crate) const PALETTE: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
@@ -43,7 +43,7 @@ const PALETTE: [RGBColor; 10] = [
     RGBColor(23, 190, 207),
 ];
 
-fn colour(i: usize) -> RGBColor {
+pub(crate) fn colour(i: usize) -> RGBColor {
     PALETTE[i % PALETTE.len()]
 }
 
@@ -228,7 +228,7 @@ impl RunData {
 }
 
 /// One line of a panel.
-struct Series {
+pub(crate) struct Series {
     label: Option<String>,
     points: Vec<(f64, f64)>,
     colour: RGBColor,
@@ -238,7 +238,11 @@ struct Series {
 }
 
 impl Series {
-    fn new(label: impl Into<Option<String>>, points: Vec<(f64, f64)>, colour: RGBColor) -> Self {
+    pub(crate) fn new(
+        label: impl Into<Option<String>>,
+        points: Vec<(f64, f64)>,
+        colour: RGBColor,
+    ) -> Self {
         Self {
             label: label.into(),
             points,
@@ -250,7 +254,7 @@ impl Series {
         }
     }
 
-    fn dashed(mut self, dash: (u32, u32)) -> Self {
+    pub(crate) fn dashed(mut self, dash: (u32, u32)) -> Self {
         self.dash = Some(dash);
         self
     }
@@ -304,7 +308,7 @@ fn decimate(points: &[(f64, f64)], x0: f64, x1: f64, buckets: usize) -> Vec<(f64
     out
 }
 
-fn padded(lo: f64, hi: f64) -> (f64, f64) {
+pub(crate) fn padded(lo: f64, hi: f64) -> (f64, f64) {
     if !(lo.is_finite() && hi.is_finite()) {
         return (0.0, 1.0);
     }
@@ -316,22 +320,22 @@ fn padded(lo: f64, hi: f64) -> (f64, f64) {
     (lo - 0.05 * span, hi + 0.05 * span)
 }
 
-fn drawing_error(e: impl std::fmt::Display) -> anyhow::Error {
+pub(crate) fn drawing_error(e: impl std::fmt::Display) -> anyhow::Error {
     anyhow!("drawing failed: {e}")
 }
 
 /// A panel's title, axis descriptions and optional fixed ranges.
-struct Axes<'a> {
-    title: &'a str,
-    x_desc: &'a str,
-    y_desc: &'a str,
-    x: Option<(f64, f64)>,
-    y: Option<(f64, f64)>,
+pub(crate) struct Axes<'a> {
+    pub(crate) title: &'a str,
+    pub(crate) x_desc: &'a str,
+    pub(crate) y_desc: &'a str,
+    pub(crate) x: Option<(f64, f64)>,
+    pub(crate) y: Option<(f64, f64)>,
 }
 
 /// Draws one panel: axes, labels, the series and their legend. `x` limits
 /// the x range (the zoomed panels); y follows the data inside it.
-fn panel<DB: DrawingBackend>(
+pub(crate) fn panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     axes: &Axes<'_>,
     series: &[Series],

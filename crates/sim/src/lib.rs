@@ -12,6 +12,7 @@ mod record;
 mod run;
 mod scenario;
 mod sensors;
+pub mod suite;
 pub mod sweep;
 mod track;
 mod vehicle;

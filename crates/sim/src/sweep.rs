@@ -431,6 +431,7 @@ impl Sweep {
         let ctx = Ctx {
             file,
             text: Some(text),
+            relocate: None,
         };
         let doc = toml::from_str::<toml::Table>(text).map_err(|e| SweepError {
             file: file.to_owned(),
@@ -451,7 +452,15 @@ impl Sweep {
         file: &str,
         base_dir: &Path,
     ) -> Result<Self, SweepError> {
-        parse(&document, &Ctx { file, text: None }, base_dir)
+        parse(
+            &document,
+            &Ctx {
+                file,
+                text: None,
+                relocate: None,
+            },
+            base_dir,
+        )
     }
 
     /// The sweep file (or `<string>`, `<dict>`).
@@ -644,17 +653,17 @@ fn column_cell(cell: &Cell, kind: ColumnType) -> Cell {
 
 /// One step of a path in the sweep document.
 #[derive(Debug, Clone, PartialEq)]
-enum Seg {
+pub(crate) enum Seg {
     Key(String),
     Index(usize),
 }
 
-fn key(k: &str) -> Seg {
+pub(crate) fn key(k: &str) -> Seg {
     Seg::Key(k.to_owned())
 }
 
 /// A path as TOML writes it: `axes."controller.kind"[1]`.
-fn render(path: &[Seg]) -> String {
+pub(crate) fn render(path: &[Seg]) -> String {
     let mut out = String::new();
     for s in path {
         match s {
@@ -678,20 +687,33 @@ fn render(path: &[Seg]) -> String {
 }
 
 /// Where the sweep's errors point.
-struct Ctx<'a> {
-    file: &'a str,
-    text: Option<&'a str>,
+pub(crate) struct Ctx<'a> {
+    pub(crate) file: &'a str,
+    pub(crate) text: Option<&'a str>,
+    /// Maps a path of the sweep document to the path in `text` that holds
+    /// it (a test programme builds each test's sweep document from its own
+    /// file: `crate::suite`); `None`: the document is the text.
+    pub(crate) relocate: Option<&'a dyn Fn(&[Seg]) -> Vec<Seg>>,
 }
 
 impl Ctx<'_> {
-    fn locate(&self, path: &[Seg]) -> Option<(usize, usize)> {
+    /// The path in the text that holds `path` of the document.
+    pub(crate) fn place(&self, path: &[Seg]) -> Vec<Seg> {
+        match self.relocate {
+            Some(f) => f(path),
+            None => path.to_vec(),
+        }
+    }
+
+    pub(crate) fn locate(&self, path: &[Seg]) -> Option<(usize, usize)> {
         use toml::de::{DeTable, DeValue};
+        let path = self.place(path);
         let text = self.text?;
         let doc = DeTable::parse(text).ok()?;
         let root = DeValue::Table(doc.into_inner());
         let mut current = &root;
         let mut span = None;
-        for seg in path {
+        for seg in &path {
             match (seg, current) {
                 (Seg::Key(k), DeValue::Table(t)) => {
                     let Some((key, value)) = t.get_key_value(k.as_str()) else {
@@ -711,11 +733,11 @@ impl Ctx<'_> {
         span.map(|s| document::line_column(text, s.start))
     }
 
-    fn err(&self, path: &[Seg], message: impl Into<String>) -> SweepError {
+    pub(crate) fn err(&self, path: &[Seg], message: impl Into<String>) -> SweepError {
         SweepError {
             file: self.file.to_owned(),
             location: self.locate(path),
-            key: render(path),
+            key: render(&self.place(path)),
             message: message.into(),
         }
     }
@@ -726,12 +748,12 @@ impl Ctx<'_> {
             Some((l, c)) => format!("{}:{l}:{c}", self.file),
             None => self.file.to_owned(),
         };
-        format!("{place}: {} = {}", render(path), inline(value))
+        format!("{place}: {} = {}", render(&self.place(path)), inline(value))
     }
 }
 
 /// A value as inline TOML (`"ice"`, `1.5`, `{ c1 = 1.0 }`).
-fn inline(value: &toml::Value) -> String {
+pub(crate) fn inline(value: &toml::Value) -> String {
     let mut t = toml::Table::new();
     t.insert("v".into(), value.clone());
     toml::to_string(&t)
@@ -760,7 +782,11 @@ struct Origin {
     path: Vec<Seg>,
 }
 
-fn parse(doc: &toml::Table, ctx: &Ctx<'_>, base_dir: &Path) -> Result<Sweep, SweepError> {
+pub(crate) fn parse(
+    doc: &toml::Table,
+    ctx: &Ctx<'_>,
+    base_dir: &Path,
+) -> Result<Sweep, SweepError> {
     for k in doc.keys() {
         if !TOP_LEVEL.contains(&k.as_str()) {
             return Err(ctx.err(
@@ -966,12 +992,12 @@ fn parse_base(doc: &toml::Table, ctx: &Ctx<'_>, base_dir: &Path) -> Result<Scena
     }
 }
 
-type Leaf<'a> = (String, Vec<Seg>, &'a toml::Value);
+pub(crate) type Leaf<'a> = (String, Vec<Seg>, &'a toml::Value);
 
 /// The leaves of `table` under `prefix`, their dotted keys (the scenario's
 /// key paths) and their paths in the document: tables are walked into
 /// unless `is_leaf` says a table is a leaf.
-fn flatten<'a>(
+pub(crate) fn flatten<'a>(
     table: &'a toml::Table,
     prefix: &str,
     path: &[Seg],
@@ -1278,8 +1304,8 @@ fn parse_random(doc: &toml::Table, ctx: &Ctx<'_>) -> Result<Vec<RandomVariable>,
             _ => ColumnType::Float,
         };
         let label = match ctx.locate(&path) {
-            Some((l, c)) => format!("{}:{l}:{c}: {}", ctx.file, render(&path)),
-            None => format!("{}: {}", ctx.file, render(&path)),
+            Some((l, c)) => format!("{}:{l}:{c}: {}", ctx.file, render(&ctx.place(&path))),
+            None => format!("{}: {}", ctx.file, render(&ctx.place(&path))),
         };
         vars.push(RandomVariable {
             key: key_path,
