@@ -368,7 +368,7 @@ h1 { font-size: 1.5em; } h2 { font-size: 1.25em; margin-top: 2em; border-bottom:
 table { border-collapse: collapse; margin: 0.8em 0; font-size: 0.9em; }
 th, td { border: 1px solid #ccc; padding: 0.25em 0.5em; text-align: left; vertical-align: top; }
 th { background: #f2f2f2; }
-td.num { text-align: right; font-variant-numeric: tabular-nums; }
+td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
 .pass { color: #1a7f1a; font-weight: bold; } .fail { color: #c01818; font-weight: bold; }
 .placeholder { color: #8a5a00; }
 figure { margin: 1em 0; } figure svg { max-width: 100%; height: auto; display: block; }
@@ -527,7 +527,7 @@ pub fn html(outcome: &SuiteOutcome<'_>, args: &SuiteArgs) -> Result<String> {
     );
     let _ = writeln!(
         h,
-        "<table><tr><th>test</th><th>criterion</th><th>metric</th><th>limit</th><th>worst</th><th>worst row (seed)</th><th>median</th><th>min – max</th><th>result</th><th>basis of the limit</th></tr>"
+        "<table><tr><th>test</th><th>criterion</th><th>limit</th><th>worst (row)</th><th>median</th><th>min – max</th><th>result</th></tr>"
     );
     for t in &outcome.tests {
         for v in &t.verdict.criteria {
@@ -536,12 +536,13 @@ pub fn html(outcome: &SuiteOutcome<'_>, args: &SuiteArgs) -> Result<String> {
             let w = v.worst_value();
             let _ = writeln!(
                 h,
-                "<tr><td><a href=\"#test-{name}\">{name}</a></td><td>{}</td><td><code>{}</code></td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td>{}</td><td>{}</td></tr>",
+                "<tr><td><a href=\"#test-{name}\">{name}</a></td><td>{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td>{}</td></tr>",
                 esc(&c.name),
-                esc(&c.metric),
                 esc(&limit_text(c)),
-                esc(&w.map_or_else(|| "–".into(), |w| value_text(&c.metric, w.value))),
-                esc(&w.map_or_else(|| "–".into(), |w| format!("{} ({})", w.index, w.seed))),
+                esc(&w.map_or_else(
+                    || "–".into(),
+                    |w| format!("{} ({})", value_text(&c.metric, w.value), w.index)
+                )),
                 esc(&s.map_or_else(|| "–".into(), |s| value_text(&c.metric, Some(s.median)))),
                 esc(&s.map_or_else(
                     || "–".into(),
@@ -552,7 +553,6 @@ pub fn html(outcome: &SuiteOutcome<'_>, args: &SuiteArgs) -> Result<String> {
                     )
                 )),
                 result_span(v.passed),
-                basis_html(c),
                 name = esc(&t.test.name),
             );
         }
@@ -577,7 +577,7 @@ pub fn html(outcome: &SuiteOutcome<'_>, args: &SuiteArgs) -> Result<String> {
         );
         let _ = writeln!(
             h,
-            "<table><tr><th>criterion</th><th>limit</th><th>worst</th><th>mean ± std</th><th>failed rows</th><th>result</th><th>what it checks</th></tr>"
+            "<table><tr><th>criterion</th><th>metric</th><th>limit</th><th>basis of the limit</th><th>worst (row, seed)</th><th>mean ± std</th><th>failed rows</th><th>result</th></tr>"
         );
         for v in &t.verdict.criteria {
             let c = &v.criterion;
@@ -585,12 +585,28 @@ pub fn html(outcome: &SuiteOutcome<'_>, args: &SuiteArgs) -> Result<String> {
             let s = v.spread();
             let _ = writeln!(
                 h,
-                "<tr><td>{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+                "<tr><td>{}{}</td><td><code>{}</code></td><td class=\"num\">{}</td><td>{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td>{}</td><td>{}</td></tr>",
                 esc(&c.name),
+                if c.description.is_empty() {
+                    String::new()
+                } else {
+                    format!("<br><small>{}</small>", esc(&c.description))
+                },
+                esc(&c.metric),
                 esc(&limit_text(c)),
-                esc(&v
-                    .worst_value()
-                    .map_or_else(|| "–".into(), |w| value_text(&c.metric, w.value))),
+                basis_html(c),
+                esc(&v.worst_value().map_or_else(
+                    || "–".into(),
+                    |w| format!(
+                        "{} (row {}, seed {})",
+                        w.value.map_or_else(
+                            || w.missing.clone().unwrap_or_default(),
+                            |x| value_text(&c.metric, Some(x))
+                        ),
+                        w.index,
+                        w.seed
+                    )
+                )),
                 esc(&s.map_or_else(
                     || "–".into(),
                     |s| format!(
@@ -605,7 +621,14 @@ pub fn html(outcome: &SuiteOutcome<'_>, args: &SuiteArgs) -> Result<String> {
                     esc(&failed.join(", "))
                 },
                 result_span(v.passed),
-                esc(&c.description),
+            );
+        }
+        for (name, reason) in &t.test.skipped {
+            let _ = writeln!(
+                h,
+                "<tr><td>{}</td><td colspan=\"7\">skipped in this test: {}</td></tr>",
+                esc(name),
+                esc(reason)
             );
         }
         let _ = writeln!(h, "</table>");

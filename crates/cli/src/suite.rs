@@ -389,6 +389,11 @@ pub fn render(outcome: &SuiteOutcome<'_>) -> String {
         );
     }
     for t in &outcome.tests {
+        for (name, reason) in &t.test.skipped {
+            let _ = writeln!(text, "{} skips {name}: {reason}", t.test.name);
+        }
+    }
+    for t in &outcome.tests {
         for row in t.rows.iter().filter(|r| !r.is_ok()) {
             let _ = writeln!(
                 text,
@@ -531,6 +536,7 @@ pub fn to_json(outcome: &SuiteOutcome<'_>, args: &SuiteArgs) -> Value {
             "passed": t.verdict.passed,
             "worst_index": t.verdict.worst_index,
             "criteria": t.verdict.criteria.iter().map(verdict_json).collect::<Vec<_>>(),
+            "skipped": t.test.skipped.iter().map(|(n, r)| json!({ "name": n, "reason": r })).collect::<Vec<_>>(),
             "rows": t.rows.iter().map(|r| row_json(r, &t.verdict.criteria, args, &t.test.name)).collect::<Vec<_>>(),
         })).collect::<Vec<_>>(),
     })
@@ -574,8 +580,12 @@ fn rerun(args: &SuiteArgs, programme: &Programme, test: &str, index: u64) -> Res
     if let Err(e) = PendingFile::create(&log) {
         return Ok(usage(format!("{e:#}")));
     }
-    let outcome = crate::commands::execute(scenario, &values, Some(&log), &mut |_| {})?;
-    let row = variant.run();
+    // The log and the row side by side (the same run, bit for bit).
+    let (outcome, row) = rayon::join(
+        || crate::commands::execute(scenario, &values, Some(&log), &mut |_| {}),
+        || variant.run(),
+    );
+    let outcome = outcome?;
     let verdict = t.evaluate(std::slice::from_ref(&row));
     let mut rows = vec![
         ["criterion", "limit", "value", "result"]

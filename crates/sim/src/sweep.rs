@@ -686,6 +686,9 @@ pub(crate) fn render(path: &[Seg]) -> String {
     out
 }
 
+/// Maps a path of a sweep document to the path of the text that holds it.
+pub(crate) type Relocate<'a> = &'a dyn Fn(&[Seg]) -> Vec<Seg>;
+
 /// Where the sweep's errors point.
 pub(crate) struct Ctx<'a> {
     pub(crate) file: &'a str,
@@ -693,7 +696,7 @@ pub(crate) struct Ctx<'a> {
     /// Maps a path of the sweep document to the path in `text` that holds
     /// it (a test programme builds each test's sweep document from its own
     /// file: `crate::suite`); `None`: the document is the text.
-    pub(crate) relocate: Option<&'a dyn Fn(&[Seg]) -> Vec<Seg>>,
+    pub(crate) relocate: Option<Relocate<'a>>,
 }
 
 impl Ctx<'_> {
