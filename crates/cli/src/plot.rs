@@ -230,7 +230,7 @@ impl RunData {
 /// One line of a panel.
 pub(crate) struct Series {
     label: Option<String>,
-    points: Vec<(f64, f64)>,
+    pub(crate) points: Vec<(f64, f64)>,
     colour: RGBColor,
     /// Dash length and gap [px]; `None` for a solid line.
     dash: Option<(u32, u32)>,
@@ -252,6 +252,11 @@ impl Series {
             // out of the chart where a chattering signal reverses.
             width: 1,
         }
+    }
+
+    /// Whether it is drawn as one solid line (not dashed).
+    pub(crate) fn is_solid(&self) -> bool {
+        self.dash.is_none()
     }
 
     pub(crate) fn dashed(mut self, dash: (u32, u32)) -> Self {

@@ -197,7 +197,13 @@ fn traces_figure(w: &Worst) -> Result<(String, usize)> {
         )
         .dashed((6, 4)),
     ];
-    let count = slip.len() + brake.len() + speed.len();
+    // The solid series of three or more points: the check's data marks.
+    let count = slip
+        .iter()
+        .chain(&brake)
+        .chain(&speed)
+        .filter(|s| s.is_solid() && s.points.len() >= 3)
+        .count();
     let text = svg((WIDTH, 900), |root| {
         let panels = root.split_evenly((3, 1));
         plot::panel(
@@ -255,9 +261,11 @@ fn distribution_figure(t: &TestOutcome<'_>) -> Result<(String, usize)> {
     let columns = n.min(3);
     let rows = n.div_ceil(columns);
     let height = 260 * rows as u32;
+    // Dots and worst-row rings: the check's data marks.
     let mut dots = 0;
     for v in &t.verdict.criteria {
         dots += v.values.iter().filter(|s| s.value.is_some()).count();
+        dots += usize::from(v.worst_value().is_some_and(|w| w.value.is_some()));
     }
     let text = svg((WIDTH, height), |root| {
         let areas = root.split_evenly((rows, columns));
@@ -378,11 +386,13 @@ code { font-size: 0.9em; }
 #render-check { font-size: 0.85em; color: #555; }
 ";
 
-/// Counts, per figure, the marks (lines, dots) drawn with a non-zero size,
-/// and writes the counts into the page: `data-drawn` on each figure, and
-/// `data-figures` / `data-rendered` on `#render-check` (a figure counts as
-/// rendered when its SVG has a non-zero size and at least `data-marks`
-/// drawn marks).
+/// Counts, per figure, the data marks drawn with a non-zero size — lines
+/// of three or more points (axes, ticks, grid lines and dashes have two)
+/// and dots — and writes the counts into the page: `data-drawn` on each
+/// figure, and `data-figures` / `data-rendered` on `#render-check` (a
+/// figure counts as rendered when its SVG has a non-zero size and at least
+/// `data-marks` drawn data marks: the solid series and dots it was drawn
+/// with).
 const CHECK: &str = "
 (function () {
   var figures = document.querySelectorAll('figure.plot');
@@ -392,9 +402,11 @@ const CHECK: &str = "
     var svg = f.querySelector('svg');
     var drawn = 0;
     if (svg) {
-      var marks = svg.querySelectorAll('polyline, circle, path, line');
+      var marks = svg.querySelectorAll('polyline, circle');
       for (var j = 0; j < marks.length; j++) {
-        var b = marks[j].getBBox();
+        var m = marks[j];
+        if (m.tagName === 'polyline' && !(m.points && m.points.numberOfItems >= 3)) { continue; }
+        var b = m.getBBox();
         if (b.width > 0 || b.height > 0) { drawn++; }
       }
       var r = svg.getBoundingClientRect();
@@ -662,8 +674,7 @@ pub fn html(outcome: &SuiteOutcome<'_>, args: &SuiteArgs) -> Result<String> {
         let (svg, dots) = distribution_figure(t)?;
         let _ = writeln!(
             h,
-            "<figure class=\"plot\" data-figure=\"distribution\" data-marks=\"{}\">\n{svg}\n<figcaption>Every criterion's value per row (dots), its limit (dashed) and the worst row (ringed). Extension in per cent.</figcaption>\n</figure>",
-            dots + t.verdict.criteria.len()
+            "<figure class=\"plot\" data-figure=\"distribution\" data-marks=\"{dots}\">\n{svg}\n<figcaption>Every criterion's value per row (dots), its limit (dashed) and the worst row (ringed). Extension in per cent.</figcaption>\n</figure>"
         );
         // Every row.
         let _ = writeln!(
