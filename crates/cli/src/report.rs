@@ -381,6 +381,7 @@ td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: now
 .placeholder { color: #8a5a00; }
 figure { margin: 1em 0; } figure svg { max-width: 100%; height: auto; display: block; }
 figcaption { font-size: 0.9em; color: #444; }
+dl.criteria { font-size: 0.85em; color: #444; } dl.criteria dt { font-weight: bold; float: left; clear: left; margin-right: 0.5em; } dl.criteria dd { margin-left: 0; }
 pre { background: #f7f7f7; padding: 0.6em; overflow-x: auto; font-size: 0.85em; }
 code { font-size: 0.9em; }
 #render-check { font-size: 0.85em; color: #555; }
@@ -589,36 +590,33 @@ pub fn html(outcome: &SuiteOutcome<'_>, args: &SuiteArgs) -> Result<String> {
         );
         let _ = writeln!(
             h,
-            "<table><tr><th>criterion</th><th>metric</th><th>limit</th><th>basis of the limit</th><th>worst (row, seed)</th><th>mean ± std</th><th>failed rows</th><th>result</th></tr>"
+            "<table><tr><th>criterion</th><th>limit</th><th>basis of the limit</th><th>worst</th><th>mean ± std</th><th>failed rows</th><th>result</th></tr>"
         );
         for v in &t.verdict.criteria {
             let c = &v.criterion;
             let failed: Vec<String> = v.failures().map(|f| f.index.to_string()).collect();
             let s = v.spread();
-            let _ = writeln!(
-                h,
-                "<tr><td>{}{}</td><td><code>{}</code></td><td class=\"num\">{}</td><td>{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td>{}</td><td>{}</td></tr>",
-                esc(&c.name),
-                if c.description.is_empty() {
-                    String::new()
-                } else {
-                    format!("<br><small>{}</small>", esc(&c.description))
-                },
-                esc(&c.metric),
-                esc(&limit_text(c)),
-                basis_html(c),
-                esc(&v.worst_value().map_or_else(
-                    || "–".into(),
-                    |w| format!(
-                        "{} (row {}, seed {})",
-                        w.value.map_or_else(
+            let worst = v.worst_value().map_or_else(
+                || "–".into(),
+                |w| {
+                    format!(
+                        "{}<br><small>row {}, seed {}</small>",
+                        esc(&w.value.map_or_else(
                             || w.missing.clone().unwrap_or_default(),
                             |x| value_text(&c.metric, Some(x))
-                        ),
+                        )),
                         w.index,
                         w.seed
                     )
-                )),
+                },
+            );
+            let _ = writeln!(
+                h,
+                "<tr><td>{}<br><small><code>{}</code></small></td><td class=\"num\">{}</td><td>{}</td><td class=\"num\">{worst}</td><td class=\"num\">{}</td><td>{}</td><td>{}</td></tr>",
+                esc(&c.name),
+                esc(&c.metric),
+                esc(&limit_text(c)),
+                basis_html(c),
                 esc(&s.map_or_else(
                     || "–".into(),
                     |s| format!(
@@ -638,12 +636,30 @@ pub fn html(outcome: &SuiteOutcome<'_>, args: &SuiteArgs) -> Result<String> {
         for (name, reason) in &t.test.skipped {
             let _ = writeln!(
                 h,
-                "<tr><td>{}</td><td colspan=\"7\">skipped in this test: {}</td></tr>",
+                "<tr><td>{}</td><td colspan=\"6\">skipped in this test: {}</td></tr>",
                 esc(name),
                 esc(reason)
             );
         }
         let _ = writeln!(h, "</table>");
+        let described: Vec<_> = t
+            .verdict
+            .criteria
+            .iter()
+            .filter(|v| !v.criterion.description.is_empty())
+            .collect();
+        if !described.is_empty() {
+            let _ = writeln!(h, "<dl class=\"criteria\">");
+            for v in described {
+                let _ = writeln!(
+                    h,
+                    "<dt>{}</dt><dd>{}</dd>",
+                    esc(&v.criterion.name),
+                    esc(&v.criterion.description)
+                );
+            }
+            let _ = writeln!(h, "</dl>");
+        }
         match worst {
             Some(w) => {
                 let (svg, count) = traces_figure(w)?;

@@ -649,22 +649,37 @@ fn compare_cells(strategy: &Strategy, outcome: &SuiteOutcome<'_>) -> Vec<String>
         .map(|t| t.verdict.criteria.iter().filter(|c| c.passed).count())
         .sum();
     cells.push(format!("{passed}/{total}"));
-    let worst_of = |t: &TestOutcome<'_>, metric: &str| -> Option<(Option<f64>, bool)> {
+    // (the worst value as the cell shows it, whether it passed)
+    let worst_of = |t: &TestOutcome<'_>, metric: &str| -> Option<(String, bool)> {
         t.verdict
             .criteria
             .iter()
             .find(|c| c.criterion.metric == metric)
-            .map(|c| (c.worst_value().and_then(|w| w.value), c.passed))
+            .map(|c| {
+                let text = match c.worst_value() {
+                    None => "–".to_owned(),
+                    Some(w) => match w.value {
+                        Some(x) => value_text(metric, Some(x)),
+                        None if w
+                            .missing
+                            .as_deref()
+                            .is_some_and(|m| m.contains("did not stop")) =>
+                        {
+                            "no stop".to_owned()
+                        }
+                        None => "failed run".to_owned(),
+                    },
+                };
+                (text, c.passed)
+            })
     };
     for t in &outcome.tests {
         let ext = worst_of(t, "stopping_distance_extension");
         let util = worst_of(t, "adhesion_utilisation");
-        let part = |x: Option<(Option<f64>, bool)>, metric: &str| match x {
+        let part = |x: Option<(String, bool)>| match x {
             None => "–".to_owned(),
-            Some((v, ok)) => {
-                let s = value_text(metric, v);
-                if ok { s } else { format!("**{s}**") }
-            }
+            Some((s, true)) => s,
+            Some((s, false)) => format!("**{s}**"),
         };
         let failed: Vec<&str> = t
             .verdict
@@ -677,11 +692,7 @@ fn compare_cells(strategy: &Strategy, outcome: &SuiteOutcome<'_>) -> Vec<String>
             })
             .map(|c| c.criterion.name.as_str())
             .collect();
-        let mut cell = format!(
-            "{} / {}",
-            part(ext, "stopping_distance_extension"),
-            part(util, "adhesion_utilisation")
-        );
+        let mut cell = format!("{} / {}", part(ext), part(util));
         if !failed.is_empty() {
             let _ = write!(cell, " ✗ {}", failed.join(", "));
         }
