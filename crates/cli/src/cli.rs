@@ -343,7 +343,7 @@ pub struct SummariseArgs {
 }
 
 /// `antislip suite`.
-#[derive(Debug, Args)]
+#[derive(Debug, Clone, Args)]
 pub struct SuiteArgs {
     /// The programme file (TOML; see `antislip_sim::suite`).
     #[arg(

@@ -525,6 +525,7 @@ pub fn to_json(outcome: &SuiteOutcome<'_>, args: &SuiteArgs) -> Value {
         "version": env!("CARGO_PKG_VERSION"),
         "set": args.set.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>(),
         "passed": outcome.passed(),
+        "report": args.html.as_ref().map(|p| p.display().to_string()),
         "runs": outcome.tests.iter().map(|t| t.rows.len()).sum::<usize>(),
         "wall_s": outcome.wall_s,
         "jobs": outcome.jobs,
@@ -756,7 +757,12 @@ fn compare(args: &SuiteArgs) -> Result<ExitCode> {
             header.push("max lock above cut-out [s]".into());
         }
         lines.push(compare_cells(s, &outcome));
-        let mut j = to_json(&outcome, args);
+        // Its rows re-run with the strategy's changes.
+        let mut with_strategy = args.clone();
+        with_strategy.compare = false;
+        with_strategy.markdown = None;
+        with_strategy.set.extend(s.set.iter().cloned());
+        let mut j = to_json(&outcome, &with_strategy);
         j["strategy"] = json!({ "law": s.law, "actuation": s.actuation, "set": s.set.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>() });
         json_out.push(j);
         let _ = writeln!(

@@ -269,6 +269,7 @@ fn the_json_has_every_test_criterion_and_row() {
     assert_eq!(j["version"], env!("CARGO_PKG_VERSION"));
     assert_eq!(j["passed"], true);
     assert_eq!(j["jobs"], 1);
+    assert_eq!(j["report"], Value::Null);
     assert!(j["wall_s"].as_f64().is_some_and(|w| w > 0.0));
     assert_eq!(j["runs"], 3 + 6);
     let tests = j["tests"].as_array().expect("tests");
