@@ -18,7 +18,7 @@ use crate::log::{AxleStream, META_SCENARIO, Topic};
 use crate::logfile::{LogFile, Table};
 
 /// The font family every text uses.
-const FONT: &str = "sans-serif";
+pub(crate) const FONT: &str = "sans-serif";
 
 static REGISTER_FONT: Once = Once::new();
 
@@ -30,7 +30,7 @@ pub(crate) fn register_font() {
 }
 
 /// Colours of the series (Tableau 10).
-const PALETTE: [RGBColor; 10] = [
+pub(crate) const PALETTE: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
@@ -230,7 +230,7 @@ impl RunData {
 /// One line of a panel.
 pub(crate) struct Series {
     label: Option<String>,
-    points: Vec<(f64, f64)>,
+    pub(crate) points: Vec<(f64, f64)>,
     colour: RGBColor,
     /// Dash length and gap [px]; `None` for a solid line.
     dash: Option<(u32, u32)>,
@@ -254,7 +254,12 @@ impl Series {
         }
     }
 
-    fn dashed(mut self, dash: (u32, u32)) -> Self {
+    /// Whether it is drawn as one solid line (not dashed).
+    pub(crate) fn is_solid(&self) -> bool {
+        self.dash.is_none()
+    }
+
+    pub(crate) fn dashed(mut self, dash: (u32, u32)) -> Self {
         self.dash = Some(dash);
         self
     }
@@ -308,7 +313,7 @@ fn decimate(points: &[(f64, f64)], x0: f64, x1: f64, buckets: usize) -> Vec<(f64
     out
 }
 
-fn padded(lo: f64, hi: f64) -> (f64, f64) {
+pub(crate) fn padded(lo: f64, hi: f64) -> (f64, f64) {
     if !(lo.is_finite() && hi.is_finite()) {
         return (0.0, 1.0);
     }
@@ -335,7 +340,7 @@ pub(crate) struct Axes<'a> {
 
 /// Draws one panel: axes, labels, the series and their legend. `x` limits
 /// the x range (the zoomed panels); y follows the data inside it.
-fn panel<DB: DrawingBackend>(
+pub(crate) fn panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     axes: &Axes<'_>,
     series: &[Series],
