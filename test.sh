@@ -3,7 +3,8 @@
 # (the thumbv7em-none-eabihf target, a Python virtual environment, qemu), then
 # runs rustfmt, clippy, the Rust tests with doctests, the no_std builds of the
 # core crates one by one, the Python tests against a freshly built wheel, and
-# the firmware under an emulated Cortex-M4F.
+# the firmware under an emulated Cortex-M4F, and the HTML report of
+# `antislip suite` in a headless browser (chromium, installed when missing).
 #
 #   ./test.sh            everything
 #   ./test.sh --quick    skip the Python and firmware steps
@@ -64,7 +65,7 @@ if [ "$quick" = 1 ]; then
     exit 0
 fi
 
-for extra in scripts/test-python.sh scripts/test-firmware.sh; do
+for extra in scripts/test-python.sh scripts/test-firmware.sh scripts/test-report.sh; do
     if [ -f "$extra" ]; then
         step "$extra"
         bash "$extra"

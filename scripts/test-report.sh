@@ -11,8 +11,9 @@
 #   bash scripts/test-report.sh
 #
 # Installs chromium with apt-get when it is missing (as root, or through
-# sudo); fails loudly when it cannot. Builds the release CLI, runs a small
-# fast programme (the 4-axle car from 8 m/s, 2 seeds, ideal and pneumatic
+# sudo); fails loudly when it cannot. Builds the CLI in the dev profile
+# (which ./test.sh's cargo test has built already; the simulation crates are
+# optimised in it), runs a small fast programme (the 4-axle car from 8 m/s, 2 seeds, ideal and pneumatic
 # actuation, a sudden change; about 15 s on 2 cores), then the checks
 # (a few seconds).
 set -euo pipefail
@@ -41,14 +42,14 @@ if ! BROWSER=$(find_browser); then
         fail "chromium is not installed and this user can neither apt-get (not root) nor sudo: install the Debian package chromium"
     fi
     "${SUDO[@]}" apt-get update -qq || fail "apt-get update failed"
-    DEBIAN_FRONTEND=noninteractive "${SUDO[@]}" apt-get install -y -qq chromium >/dev/null \
+    DEBIAN_FRONTEND=noninteractive "${SUDO[@]}" apt-get install -y -qq --no-install-recommends chromium >/dev/null \
         || fail "apt-get install chromium failed"
     BROWSER=$(find_browser) || fail "chromium is still not on PATH after apt-get install"
 fi
 echo "browser: $("$BROWSER" --version 2>/dev/null || echo "$BROWSER")"
 
-cargo build --release -p antislip-cli --locked
-BIN="$ROOT/target/release/antislip"
+cargo build -p antislip-cli --locked
+BIN="$ROOT/target/debug/antislip"
 
 WORK=$(mktemp -d)
 trap 'rm -rf "$WORK"' EXIT
