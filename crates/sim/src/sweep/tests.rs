@@ -359,10 +359,10 @@ fn streams_are_filtered() {
 #[test]
 fn the_shipped_monte_carlo_sweep_reads() {
     let s = Sweep::from_file(root().join("sweeps/monte-carlo-lock.toml")).expect("valid");
-    assert_eq!((s.grid_len(), s.replications(), s.len()), (15, 200, 3000));
+    assert_eq!((s.grid_len(), s.replications(), s.len()), (21, 200, 4200));
     let names: Vec<&str> = s.axes().iter().map(|a| a.name.as_str()).collect();
     assert_eq!(names, ["law", "track"]);
-    let v = s.variant(2 * 15 + 4).unwrap();
+    let v = s.variant(2 * 21 + 4).unwrap();
     assert_eq!(v.replication, 2);
     assert_eq!(
         v.values,
