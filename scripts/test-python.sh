@@ -36,10 +36,17 @@ fi
 "$python" -m pip install --quiet --disable-pip-version-check -r crates/py/requirements-test.txt
 "$python" -m pip --version
 
-step "wheel (maturin, release, abi3)"
+step "wheel (maturin, dev profile, abi3)"
+# The dev profile (the simulation crates at opt-level 3, dependencies at 2,
+# debug assertions and overflow checks on), whose crates ./test.sh's cargo
+# test has built already: only pyo3, numpy and the extension itself are
+# compiled here, not the whole workspace a second time in release. The
+# arithmetic is the same IEEE arithmetic as a release build's (no fast-math,
+# no FMA contraction), which the bit-for-bit tests against the CLI check.
+# `pip install ./crates/py` builds the release profile.
 wheels=$root/target/wheels
 rm -f "$wheels"/antislip-*.whl
-"$venv/bin/maturin" build --release --locked -m crates/py/Cargo.toml -o "$wheels"
+"$venv/bin/maturin" build --profile dev --locked -m crates/py/Cargo.toml -o "$wheels"
 wheel=$(ls "$wheels"/antislip-*.whl)
 "$python" -m pip install --quiet --disable-pip-version-check --force-reinstall --no-deps "$wheel"
 
@@ -49,10 +56,8 @@ step "type stubs (mypy.stubtest) and mypy --strict on the package"
 
 cli_tests=crates/cli/tests/python
 if [ -d "$cli_tests" ] || [ -f crates/cli/src/main.rs ]; then
-    # The dev build (already built by cargo test in ./test.sh): the same
-    # IEEE arithmetic as the release wheel (no fast-math, no FMA
-    # contraction), so the bit-for-bit comparisons hold, without a second
-    # release build of the workspace.
+    # The dev build (already built by cargo test in ./test.sh), the profile
+    # of the wheel above.
     step "CLI binary for the comparisons"
     cargo build --locked -p antislip-cli
     export ANTISLIP_BIN=$root/target/debug/antislip
