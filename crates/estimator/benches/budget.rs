@@ -242,7 +242,32 @@ fn time(job: &mut dyn FnMut()) -> Duration {
 }
 
 fn main() {
+    // `--calls K NAME`: only run the job NAME K times (for instruction
+    // counts: `valgrind --tool=callgrind` with K and 2K calls, subtracted).
+    // `--side-by-side [FILTER]`: only the table of each `*_scalar` job
+    // against its search (no criterion run).
+    let argv: Vec<String> = std::env::args().collect();
+    if let Some(p) = argv.iter().position(|a| a == "--calls") {
+        let calls: u32 = argv[p + 1].parse().expect("--calls K NAME");
+        let name = &argv[p + 2];
+        let mut jobs = jobs();
+        let (_, job) = jobs
+            .iter_mut()
+            .find(|(n, _)| n == name)
+            .expect("no job of that name");
+        for _ in 0..calls {
+            job();
+        }
+        return;
+    }
     check_same_bits();
+    if let Some(p) = argv.iter().position(|a| a == "--side-by-side") {
+        let filter: Vec<String> = argv[p + 1..].to_vec();
+        let selected =
+            |name: &str| filter.is_empty() || filter.iter().any(|f| name.contains(f.as_str()));
+        compare_paths(&mut jobs(), &selected);
+        return;
+    }
     let mut criterion = Criterion::default().configure_from_args();
     // The positional arguments are name filters, as criterion's.
     let mut filter: Vec<String> = Vec::new();
@@ -305,7 +330,11 @@ fn main() {
             t / BUDGET
         );
     }
-    // Each `*_scalar` job against its lane search, batches alternating.
+    compare_paths(&mut jobs, &selected);
+}
+
+/// Each `*_scalar` job against its lane search, batches alternating.
+fn compare_paths(jobs: &mut [Job], selected: &dyn Fn(&str) -> bool) {
     println!(
         "\n{:<34} {:>12} {:>12} {:>8}",
         "scalar path vs search", "scalar", "search", "ratio"

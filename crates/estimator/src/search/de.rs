@@ -1,6 +1,9 @@
 use antislip_adhesion::{AdhesionCurve, DoubleExponential, Real};
-use rand_pcg::Pcg32;
-use rand_pcg::rand_core::{Rng, SeedableRng};
+
+mod lanes;
+mod pcg;
+
+use pcg::Pcg32;
 
 use super::{OptimumSearch, SearchResult, paper_bounds, validate_bounds};
 use crate::error::{ConfigError, check};
@@ -355,8 +358,8 @@ fn spread<T: Real>(xs: &[T]) -> T {
     hi - lo
 }
 
-/// Whether [`DifferentialEvolution::search`] evaluates trials together, in
-/// blocks of [`block`] trials: on targets with SIMD registers (x86, x86-64,
+/// Whether [`DifferentialEvolution::search`] evaluates a generation's trials
+/// together (see `lanes.rs`): on targets with SIMD registers (x86, x86-64,
 /// AArch64). Elsewhere (a Cortex-M4F) the search is
 /// [`DifferentialEvolution::search_scalar`] itself.
 const IN_LANES: bool = cfg!(any(
@@ -364,11 +367,6 @@ const IN_LANES: bool = cfg!(any(
     target_arch = "x86",
     target_arch = "aarch64"
 ));
-
-/// Indices are masked to the array size (a no-op: all are < n ≤ 64) so that
-/// the compiler drops the bounds checks and a shift by an index cannot
-/// overflow.
-const MASK: usize = MAX_POPULATION - 1;
 
 impl<T: Float> DifferentialEvolution<T> {
     /// The population to start a search from: the previous one (widened)
@@ -496,141 +494,6 @@ impl<T: Float> DifferentialEvolution<T> {
             spread: final_spread,
         }
     }
-
-    /// The search with `L` trials evaluated together ([`DoubleExponential::
-    /// mu_lanes`]), computing what [`search_scalar`](Self::search_scalar)
-    /// computes.
-    ///
-    /// A generation is a chain: a trial replaces its target at once, and a
-    /// later trial of the same generation may take the new member as one of
-    /// its three others. Each block of `L` trials is therefore formed and
-    /// evaluated speculatively, from the population as it stands before the
-    /// block (the index triples do not depend on it: they are drawn first,
-    /// in trial order, as the scalar search draws them, see
-    /// [`index_triples`]), and then selected one trial after the other, in
-    /// order, as the scalar search does. A trial one of whose three others
-    /// was replaced earlier in its own block is stale: it is formed again
-    /// from the current population and evaluated alone (one lane of
-    /// [`DoubleExponential::mu_lanes`], the bits of μ). Every trial then has
-    /// the operands, and so the bits, of the scalar search. About 6 % of the
-    /// paper DE's trials succeed, so 4.3 % of them are formed again in
-    /// blocks of 32 (measured on the dry curve; 1.3 % in blocks of 8); a
-    /// block none of whose trials beats its target needs no selection step.
-    #[inline(always)]
-    fn search_lanes<const L: usize, const C: usize>(
-        &mut self,
-        curve: &DoubleExponential<T>,
-    ) -> SearchResult<T> {
-        const { assert!(L.is_power_of_two() && L.is_multiple_of(C) && L <= MAX_POPULATION) };
-        let n = self.config.population;
-        let gm = self.config.generations;
-        let [lo, hi] = self.config.bounds;
-        self.start();
-        let mut best = 0;
-        {
-            let (xs, fits) = (&self.positions, &mut self.fitness);
-            let mut j0 = 0;
-            while j0 < n {
-                let values = curve.mu_lanes::<L>(core::array::from_fn(|l| xs[(j0 + l) & MASK]));
-                let m = L.min(n - j0);
-                fits[j0..j0 + m].copy_from_slice(&values[..m]);
-                j0 += L;
-            }
-            for i in 1..n {
-                if fits[i] > fits[best] {
-                    best = i;
-                }
-            }
-        }
-        let mut evaluations = n as u32;
-        let mut generations = 0;
-        let mut converged = false;
-        // The generation's draws and index triples, reused (lanes past the
-        // population keep the harmless triple (0, 0, 0)).
-        let mut draws = [0_u32; MAX_POPULATION];
-        let mut others = Triples([[0; MAX_POPULATION]; 3]);
-        for g in 1..=gm {
-            let f = self.factor(g);
-            for d in &mut draws[..n] {
-                *d = self.rng.next_u32();
-            }
-            others.draw(&draws, n, &mut self.rng);
-            let (xs, fits) = (&mut self.positions, &mut self.fitness);
-            let mut j0 = 0;
-            while j0 < n {
-                // Speculative trials, formed and evaluated in chunks of `C`
-                // lanes (one or two SIMD registers: the compiler keeps a
-                // chunk in registers, where a whole block would spill), up
-                // to the chunk that holds the population's last member.
-                let mut trials = [T::ZERO; L];
-                let mut values = [T::ZERO; L];
-                let mut better = 0_u64;
-                let m = L.min(n - j0);
-                for c in (0..m.div_ceil(C)).map(|k| k * C) {
-                    let mut base = [T::ZERO; C];
-                    let mut second = [T::ZERO; C];
-                    let mut third = [T::ZERO; C];
-                    for l in 0..C {
-                        let (r1, r2, r3) = others.get(j0 + c + l);
-                        base[l] = xs[r1];
-                        second[l] = xs[r2];
-                        third[l] = xs[r3];
-                    }
-                    let mut chunk = [T::ZERO; C];
-                    for l in 0..C {
-                        chunk[l] = base[l] + f * (second[l] - third[l]);
-                    }
-                    for l in 0..C {
-                        chunk[l] = bound_rule(chunk[l], base[l], lo, hi);
-                    }
-                    let mu = curve.mu_lanes(chunk);
-                    for l in 0..C {
-                        better |= u64::from(mu[l] > fits[(j0 + c + l) & MASK]) << ((c + l) & MASK);
-                    }
-                    trials[c & (L - 1)..][..C].copy_from_slice(&chunk);
-                    values[c & (L - 1)..][..C].copy_from_slice(&mu);
-                }
-                better &= u64::MAX >> (64 - m);
-                if better != 0 {
-                    // In trial order from the first success; trials before
-                    // it fail and none of them is stale (nothing replaced).
-                    let mut replaced = 0_u64;
-                    for l in better.trailing_zeros() as usize..m {
-                        let i = (j0 + l) & MASK;
-                        let (r1, r2, r3) = others.get(i);
-                        let stale = (replaced >> r1) | (replaced >> r2) | (replaced >> r3);
-                        let (trial, value) = if stale & 1 != 0 {
-                            let trial = xs[r1] + f * (xs[r2] - xs[r3]);
-                            let trial = bound_rule(trial, xs[r1], lo, hi);
-                            (trial, curve.mu_lanes([trial])[0])
-                        } else if (better >> l) & 1 != 0 {
-                            (trials[l], values[l])
-                        } else {
-                            continue;
-                        };
-                        if value > fits[i] {
-                            xs[i] = trial;
-                            fits[i] = value;
-                            replaced |= 1 << i;
-                            if value > fits[best & MASK] {
-                                best = i;
-                            }
-                        }
-                    }
-                }
-                j0 += L;
-            }
-            evaluations += n as u32;
-            generations = g;
-            if let Some(tol) = self.config.spread_tolerance
-                && spread(&xs[..n]) <= tol
-            {
-                converged = true;
-                break;
-            }
-        }
-        self.finish(best, evaluations, generations, converged)
-    }
 }
 
 /// The bound rule of the scalar search, as a select: a mutant below `lo`
@@ -651,84 +514,25 @@ fn bound_rule<T: Real>(trial: T, base: T, lo: T, hi: T) -> T {
     }
 }
 
-/// A generation's index triples (r1, r2, r3) of every trial, as three
-/// arrays.
-struct Triples([[u32; MAX_POPULATION]; 3]);
-
-impl Triples {
-    /// The triple of trial `i` (< 64), each index masked to < 64.
-    #[inline(always)]
-    fn get(&self, i: usize) -> (usize, usize, usize) {
-        let i = i & MASK;
-        (
-            self.0[0][i] as usize & MASK,
-            self.0[1][i] as usize & MASK,
-            self.0[2][i] as usize & MASK,
-        )
-    }
-
-    /// The triples `three_others` gives, for every trial of a generation
-    /// at once: the mixed-radix digits of each draw and their test for
-    /// distinctness in lanes, then, in trial order, a fresh draw ranked into
-    /// a triple for each trial whose digits were rejected. The generator is
-    /// called in the same order as by the scalar search, which calls
-    /// `three_others` trial after trial.
-    #[inline(always)]
-    fn draw(&mut self, draws: &[u32; MAX_POPULATION], n: usize, rng: &mut Pcg32) {
-        let r = &mut self.0;
-        let mut rejected = 0_u64;
-        // Up to a multiple of 8 lanes (≤ 64): the draws past n are 0.
-        let lanes = ((n + 7) & !7).min(MAX_POPULATION);
-        // `digit` with the radix known to fit 32 bits: the same products,
-        // one 32 × 32 → 64-bit multiply per lane.
-        let radix = u64::from(n as u32);
-        let digit = |bits: u64| {
-            let product = bits * radix;
-            (product >> 32, product & 0xffff_ffff)
-        };
-        for i in 0..lanes {
-            let (r1, rest) = digit(u64::from(draws[i]));
-            let (r2, rest) = digit(rest);
-            let (r3, _) = digit(rest);
-            r[0][i] = r1 as u32;
-            r[1][i] = r2 as u32;
-            r[2][i] = r3 as u32;
-            let me = i as u64;
-            let distinct = r1 != me && r2 != me && r3 != me && r1 != r2 && r1 != r3 && r2 != r3;
-            rejected |= u64::from(!distinct) << i;
-        }
-        rejected &= u64::MAX >> (64 - n);
-        while rejected != 0 {
-            let i = rejected.trailing_zeros() as usize;
-            rejected &= rejected - 1;
-            let (r1, r2, r3) = ranked_others(rng.next_u32(), i, n);
-            r[0][i & MASK] = r1 as u32;
-            r[1][i & MASK] = r2 as u32;
-            r[2][i & MASK] = r3 as u32;
-        }
-    }
-}
-
 impl<T: Float> OptimumSearch<T> for DifferentialEvolution<T> {
-    /// The DE of the type's documentation, with blocks of trials evaluated
-    /// together on targets with SIMD registers (on x86-64 with `std`, in the
-    /// widest instructions the processor has, detected at run time); the
-    /// same bits as [`DifferentialEvolution::search_scalar`].
+    /// The DE of the type's documentation, with each generation's trials
+    /// computed together on targets with SIMD registers (on x86-64 with
+    /// `std`, in the widest instructions the processor has, detected at run
+    /// time); the same bits as [`DifferentialEvolution::search_scalar`].
     fn search(&mut self, curve: &DoubleExponential<T>) -> SearchResult<T> {
         if !IN_LANES {
             return self.search_scalar(curve);
         }
-        // Blocks of 16 trials for populations of up to 16 (one block per
-        // generation), of 32 above: measured, larger blocks hide more of the
-        // exponentials' latency, at the cost of more stale trials and of
-        // unused lanes in the last block.
-        // Chunks of 8 f64 or 16 f32 (one AVX-512 register).
+        // Chunks of 8 f64 or 16 f32 (one AVX-512 register); generations of
+        // 16, 32 or 64 slots.
         let double = core::mem::size_of::<T>() == 8;
-        match (self.config.population <= 16, double) {
-            (true, true) => self.dispatch::<16, 8>(curve),
-            (true, false) => self.dispatch::<16, 16>(curve),
-            (false, true) => self.dispatch::<32, 8>(curve),
-            (false, false) => self.dispatch::<32, 16>(curve),
+        match (double, self.config.population) {
+            (true, ..=16) => self.dispatch::<8, 16>(curve),
+            (true, ..=32) => self.dispatch::<8, 32>(curve),
+            (true, _) => self.dispatch::<8, 64>(curve),
+            (false, ..=16) => self.dispatch::<16, 16>(curve),
+            (false, ..=32) => self.dispatch::<16, 32>(curve),
+            (false, _) => self.dispatch::<16, 64>(curve),
         }
     }
 }
@@ -737,17 +541,17 @@ impl<T: Float> DifferentialEvolution<T> {
     /// [`search_lanes`](Self::search_lanes) in the instruction set the
     /// processor has (x86-64 with `std`), or as compiled.
     #[inline]
-    fn dispatch<const L: usize, const C: usize>(
+    fn dispatch<const C: usize, const W: usize>(
         &mut self,
         curve: &DoubleExponential<T>,
     ) -> SearchResult<T> {
         #[cfg(all(target_arch = "x86_64", feature = "std"))]
         {
-            pulp::Arch::new().dispatch(Dispatched::<T, L, C> { de: self, curve })
+            pulp::Arch::new().dispatch(Dispatched::<T, C, W> { de: self, curve })
         }
         #[cfg(not(all(target_arch = "x86_64", feature = "std")))]
         {
-            self.search_lanes::<L, C>(curve)
+            self.search_lanes::<C, W>(curve)
         }
     }
 }
@@ -757,18 +561,18 @@ impl<T: Float> DifferentialEvolution<T> {
 /// (AVX-512, AVX2 or baseline x86-64), into which the whole search is
 /// inlined, so that the compiler vectorises the lanes for that set.
 #[cfg(all(target_arch = "x86_64", feature = "std"))]
-struct Dispatched<'a, T, const L: usize, const C: usize> {
+struct Dispatched<'a, T, const C: usize, const W: usize> {
     de: &'a mut DifferentialEvolution<T>,
     curve: &'a DoubleExponential<T>,
 }
 
 #[cfg(all(target_arch = "x86_64", feature = "std"))]
-impl<T: Float, const L: usize, const C: usize> pulp::WithSimd for Dispatched<'_, T, L, C> {
+impl<T: Float, const C: usize, const W: usize> pulp::WithSimd for Dispatched<'_, T, C, W> {
     type Output = SearchResult<T>;
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _: S) -> SearchResult<T> {
-        self.de.search_lanes::<L, C>(self.curve)
+        self.de.search_lanes::<C, W>(self.curve)
     }
 }
 
@@ -930,9 +734,9 @@ mod tests {
             let b = scalar.search_scalar(curve);
             for (k, de) in lanes.iter_mut().enumerate() {
                 let a = match k {
-                    0 => de.search_lanes::<16, 8>(curve),
-                    1 => de.search_lanes::<32, 16>(curve),
-                    2 => de.search_lanes::<64, 8>(curve),
+                    0 => de.search_lanes::<8, 64>(curve),
+                    1 => de.search_lanes::<16, 64>(curve),
+                    2 => de.search_lanes::<4, 64>(curve),
                     _ => de.search(curve),
                 };
                 assert_same(de, &scalar, &a, &b);

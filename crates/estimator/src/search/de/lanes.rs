@@ -1,0 +1,342 @@
+//! The DE search with a generation's trials computed together, in lanes:
+//! the same bits as [`DifferentialEvolution::search_scalar`].
+//!
+//! A generation of the scalar search is a chain: a trial replaces its target
+//! at once, and a later trial of the same generation may take the new member
+//! as one of its three others. Here a generation runs in three steps:
+//!
+//! 1. **Draws** ([`Generation::draw`]): the n words the scalar search draws
+//!    first, in lanes ([`Pcg32::peek`]), their mixed-radix digits and the
+//!    test that they are distinct, in lanes; then, for each trial whose
+//!    digits were rejected, in trial order, the next word ranked into a
+//!    triple, as the scalar search draws them; the generator then jumps past
+//!    all of them ([`Pcg32::skip`]).
+//! 2. **Speculation**: every trial formed from the population as it stands
+//!    before the generation, and μ evaluated, in chunks of `C` lanes
+//!    ([`DoubleExponential::mu_lanes`]).
+//! 3. **Repair**: a trial whose operands include a member replaced earlier
+//!    in the generation is formed again with the replaced value and
+//!    evaluated again, the few of them together (chunks of [`REPAIR`]), in
+//!    rounds, until every trial's operands are those the scalar search
+//!    uses; then the winners replace their targets.
+//!
+//! **Why the repair gives the scalar bits.** Trial j of the scalar search
+//! reads member r as trial r left it when r < j (its new value if trial r
+//! won), and as it stood before the generation when r > j. Here each trial
+//! is formed from the current guess of which trials win (the set `better`)
+//! and their current trial values, and is marked stale whenever an earlier
+//! trial it reads is formed again while it wins, or won before: then the
+//! operand it read may have changed. A round forms again every stale trial.
+//! When no trial is stale, every trial's operands agree with the guess, and
+//! the guess is the scalar search's outcome: trial 0 reads no earlier trial,
+//! so its outcome is fixed; trial 1 reads at most trial 0; and so on, one
+//! outcome fixing the next. The rounds end: after each, the smallest stale
+//! trial has been formed from outcomes that no longer change, so the prefix
+//! of settled trials grows. In the paper's DE about 6 % of trials win and a
+//! trial reads 3 of 49 others, so about 2 trials in 50 are formed again, in
+//! one round, rarely two.
+
+use antislip_adhesion::DoubleExponential;
+
+use super::pcg::{Ahead, Pcg32};
+use super::{DifferentialEvolution, MAX_POPULATION, SearchResult, bound_rule, ranked_others};
+use crate::float::Float;
+
+/// Lanes of a repair round: stale trials are few (about 2 per generation of
+/// 50 in the paper's DE), so a narrow chunk.
+const REPAIR: usize = 4;
+
+/// Indices are masked to the array size (a no-op: all are < n ≤ 64) so that
+/// the compiler drops the bounds checks and a shift by an index cannot
+/// overflow.
+const MASK: usize = MAX_POPULATION - 1;
+
+/// The lowest `n` bits set, 1 ≤ n ≤ 64.
+#[inline(always)]
+fn low_bits(n: usize) -> u64 {
+    u64::MAX >> ((64 - n) & 63)
+}
+
+/// The bits above bit `t` (< 64).
+#[inline(always)]
+fn above(t: usize) -> u64 {
+    (u64::MAX << (t & MASK)) << 1
+}
+
+/// The first `W` (a multiple of 8, ≤ 64) flags (bytes 0 or 1) as the bits
+/// of a u64, flag i in bit i: bytes 8k to 8k + 7 read as one little-endian
+/// word w, whose flags the product w·0x0102_0408_1020_4080 gathers into its
+/// top byte, in order (byte i's bit lands at 56 + i and no partial product
+/// reaches the top byte otherwise; the tests check every pattern).
+#[inline(always)]
+fn pack<const W: usize>(flags: &[u8; MAX_POPULATION]) -> u64 {
+    let mut bits = 0_u64;
+    for (k, chunk) in flags.as_chunks::<8>().0[..W / 8].iter().enumerate() {
+        let word = u64::from_le_bytes(*chunk);
+        bits |= (word.wrapping_mul(0x0102_0408_1020_4080) >> 56) << (8 * k);
+    }
+    bits
+}
+
+/// The trials of one generation of `W` slots (n ≤ W; a power of two, 16 to
+/// 64): their three others, their values and μ.
+pub(super) struct Generation<T, const W: usize> {
+    /// The generator's jumps ([`Pcg32::peek`]).
+    ahead: Ahead,
+    /// r1, r2, r3 of every trial (< n; past n, digits of further words,
+    /// also < n, so that the lanes past the population are harmless).
+    others: [[u8; MAX_POPULATION]; 3],
+    /// The trial vectors u \[m/s\], as last formed.
+    trials: [T; MAX_POPULATION],
+    /// μ(u) \[–\] of each.
+    values: [T; MAX_POPULATION],
+}
+
+impl<T: Float, const W: usize> Generation<T, W> {
+    pub(super) fn new(rng: &Pcg32) -> Self {
+        const { assert!(W.is_power_of_two() && W >= 16 && W <= MAX_POPULATION) };
+        Self {
+            ahead: rng.ahead(),
+            others: [[0; MAX_POPULATION]; 3],
+            trials: [T::ZERO; MAX_POPULATION],
+            values: [T::ZERO; MAX_POPULATION],
+        }
+    }
+
+    /// The three others of trial `i`.
+    #[inline(always)]
+    fn get(&self, i: usize) -> (usize, usize, usize) {
+        let i = i & MASK;
+        (
+            usize::from(self.others[0][i]) & MASK,
+            usize::from(self.others[1][i]) & MASK,
+            usize::from(self.others[2][i]) & MASK,
+        )
+    }
+
+    /// The trials (of the `W` slots) that read member `t`.
+    #[inline(always)]
+    fn readers(&self, t: usize) -> u64 {
+        let t = t as u8;
+        let mut hit = [0_u8; MAX_POPULATION];
+        for j in 0..W {
+            hit[j] = u8::from(self.others[0][j] == t)
+                | u8::from(self.others[1][j] == t)
+                | u8::from(self.others[2][j] == t);
+        }
+        pack::<W>(&hit)
+    }
+
+    /// The triples `three_others` gives for every trial of a generation,
+    /// drawing from `rng` what the scalar search draws: n words, then one
+    /// more for each trial whose digits were rejected, in trial order.
+    #[inline(always)]
+    pub(super) fn draw(&mut self, rng: &mut Pcg32, n: usize) {
+        let words: [u32; W] = rng.peek(&self.ahead, 0);
+        let mut rejected = [0_u8; MAX_POPULATION];
+        // `digit` with the radix known to fit 32 bits: the same products, a
+        // 32 × 32 → 64-bit multiply per lane.
+        let radix = u64::from(n as u32);
+        for i in 0..W {
+            let p1 = u64::from(words[i]) * radix;
+            let p2 = (p1 & 0xffff_ffff) * radix;
+            let p3 = (p2 & 0xffff_ffff) * radix;
+            let (r1, r2, r3) = ((p1 >> 32) as u32, (p2 >> 32) as u32, (p3 >> 32) as u32);
+            self.others[0][i] = r1 as u8;
+            self.others[1][i] = r2 as u8;
+            self.others[2][i] = r3 as u8;
+            let me = i as u32;
+            let distinct = r1 != me && r2 != me && r3 != me && r1 != r2 && r1 != r3 && r2 != r3;
+            rejected[i] = u8::from(!distinct);
+        }
+        let mut rejected = pack::<W>(&rejected) & low_bits(n);
+        let extra = rejected.count_ones() as usize;
+        let mut rank = 0;
+        while rejected != 0 {
+            let words: [u32; 8] = rng.peek(&self.ahead, n + rank);
+            for &word in &words {
+                if rejected == 0 {
+                    break;
+                }
+                let i = rejected.trailing_zeros() as usize & MASK;
+                rejected &= rejected - 1;
+                let (r1, r2, r3) = ranked_others(word, i, n);
+                self.others[0][i] = r1 as u8;
+                self.others[1][i] = r2 as u8;
+                self.others[2][i] = r3 as u8;
+            }
+            rank += 8;
+        }
+        rng.skip(n + extra);
+    }
+}
+
+impl<T: Float> DifferentialEvolution<T> {
+    /// The search with each generation's trials formed and evaluated in
+    /// chunks of `C` lanes and repaired (see the module's documentation):
+    /// what [`search_scalar`](Self::search_scalar) computes, bit for bit,
+    /// with the same population and generator state after it.
+    #[inline(always)]
+    pub(super) fn search_lanes<const C: usize, const W: usize>(
+        &mut self,
+        curve: &DoubleExponential<T>,
+    ) -> SearchResult<T> {
+        const { assert!(C.is_power_of_two() && C <= MAX_POPULATION) };
+        let n = self.config.population;
+        let gm = self.config.generations;
+        let [lo, hi] = self.config.bounds;
+        debug_assert!(n <= W);
+        let members = low_bits(n);
+        self.start();
+        let mut best = 0;
+        {
+            let (xs, fits) = (&self.positions, &mut self.fitness);
+            for c in (0..n.div_ceil(C)).map(|k| k * C) {
+                let values = curve.mu_lanes::<C>(core::array::from_fn(|l| xs[(c + l) & MASK]));
+                let m = C.min(n - c);
+                fits[c..c + m].copy_from_slice(&values[..m]);
+            }
+            for i in 1..n {
+                if fits[i] > fits[best] {
+                    best = i;
+                }
+            }
+        }
+        let mut best_value = self.fitness[best];
+        let mut evaluations = n as u32;
+        let mut generations = 0;
+        let mut converged = false;
+        let mut generation = Generation::<T, W>::new(&self.rng);
+        for g in 1..=gm {
+            let f = self.factor(g);
+            generation.draw(&mut self.rng, n);
+            let (xs, fits) = (&mut self.positions, &mut self.fitness);
+            // Speculation: every trial from the population before the
+            // generation (slots past n hold harmless trials of members).
+            let mut wins = [0_u8; MAX_POPULATION];
+            for c in (0..n.div_ceil(C)).map(|k| k * C) {
+                let trials: [T; C] = core::array::from_fn(|l| {
+                    let (r1, r2, r3) = generation.get(c + l);
+                    bound_rule(xs[r1] + f * (xs[r2] - xs[r3]), xs[r1], lo, hi)
+                });
+                let mu = curve.mu_lanes(trials);
+                for l in 0..C {
+                    wins[(c + l) & MASK] = u8::from(mu[l] > fits[(c + l) & MASK]);
+                }
+                generation.trials[c..][..C].copy_from_slice(&trials);
+                generation.values[c..][..C].copy_from_slice(&mu);
+            }
+            let mut better = pack::<W>(&wins) & members;
+            if better != 0 {
+                // Each winner was formed as if no trial won: its readers
+                // after it are stale.
+                let mut stale = 0_u64;
+                let mut b = better;
+                while b != 0 {
+                    let t = b.trailing_zeros() as usize;
+                    b &= b - 1;
+                    stale |= generation.readers(t) & above(t);
+                }
+                stale &= members;
+                while stale != 0 {
+                    let mut round = stale;
+                    stale = 0;
+                    while round != 0 {
+                        let mut chunk = [0_usize; REPAIR];
+                        let mut m = 0;
+                        while round != 0 && m < REPAIR {
+                            chunk[m] = round.trailing_zeros() as usize & MASK;
+                            round &= round - 1;
+                            m += 1;
+                        }
+                        for l in m..REPAIR {
+                            chunk[l] = chunk[0];
+                        }
+                        // Trial j reads member r as trial r left it when
+                        // r < j, and as it stood before the generation when
+                        // r > j.
+                        let read = |r: usize, j: usize| {
+                            if r < j && (better >> r) & 1 != 0 {
+                                generation.trials[r]
+                            } else {
+                                xs[r]
+                            }
+                        };
+                        let trials: [T; REPAIR] = core::array::from_fn(|l| {
+                            let j = chunk[l];
+                            let (r1, r2, r3) = generation.get(j);
+                            let base = read(r1, j);
+                            bound_rule(base + f * (read(r2, j) - read(r3, j)), base, lo, hi)
+                        });
+                        let mu = curve.mu_lanes(trials);
+                        for l in 0..m {
+                            let j = chunk[l];
+                            let won = (better >> j) & 1 != 0;
+                            let wins = mu[l] > fits[j];
+                            generation.trials[j] = trials[l];
+                            generation.values[j] = mu[l];
+                            better = (better & !(1 << j)) | (u64::from(wins) << j);
+                            if won || wins {
+                                stale |= generation.readers(j) & above(j) & members;
+                            }
+                        }
+                    }
+                }
+                // The winners replace their targets, in trial order (the
+                // best member as the scalar search tracks it).
+                let mut b = better;
+                while b != 0 {
+                    let t = b.trailing_zeros() as usize & MASK;
+                    b &= b - 1;
+                    xs[t] = generation.trials[t];
+                    fits[t] = generation.values[t];
+                    if fits[t] > best_value {
+                        best = t;
+                        best_value = fits[t];
+                    }
+                }
+            }
+            evaluations += n as u32;
+            generations = g;
+            if let Some(tol) = self.config.spread_tolerance
+                && super::spread(&xs[..n]) <= tol
+            {
+                converged = true;
+                break;
+            }
+        }
+        self.finish(best, evaluations, generations, converged)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pack_gathers_every_pattern_in_order() {
+        let mut flags = [0_u8; MAX_POPULATION];
+        for pattern in 0..=255_u64 {
+            for k in 0..8 {
+                for (i, f) in flags.iter_mut().enumerate() {
+                    *f = u8::from(i / 8 == k && (pattern >> (i % 8)) & 1 != 0);
+                }
+                assert_eq!(pack::<64>(&flags), pattern << (8 * k));
+                assert_eq!(pack::<16>(&flags), (pattern << (8 * k)) & 0xffff);
+            }
+        }
+        flags = [1; MAX_POPULATION];
+        assert_eq!(pack::<64>(&flags), u64::MAX);
+        assert_eq!(pack::<32>(&flags), u64::from(u32::MAX));
+    }
+
+    #[test]
+    fn masks() {
+        assert_eq!(low_bits(1), 1);
+        assert_eq!(low_bits(50), (1 << 50) - 1);
+        assert_eq!(low_bits(64), u64::MAX);
+        assert_eq!(above(0), u64::MAX - 1);
+        assert_eq!(above(62), 1 << 63);
+        assert_eq!(above(63), 0);
+    }
+}
