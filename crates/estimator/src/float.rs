@@ -6,6 +6,8 @@ use antislip_adhesion::{LaneExp, Real};
 use nalgebra::{ClosedAddAssign, ClosedDivAssign, ClosedMulAssign, ClosedSubAssign, Scalar};
 use num_traits::{One, Zero};
 
+use crate::search::LaneFloat;
+
 /// A [`Real`] that nalgebra can put in an `SMatrix`, and whose e^x runs on
 /// several lanes at once ([`LaneExp`]): `f32` or `f64`.
 ///
@@ -14,6 +16,7 @@ use num_traits::{One, Zero};
 pub trait Float:
     Real
     + LaneExp
+    + LaneFloat
     + Scalar
     + Zero
     + One
@@ -27,6 +30,7 @@ pub trait Float:
 impl<T> Float for T where
     T: Real
         + LaneExp
+        + LaneFloat
         + Scalar
         + Zero
         + One

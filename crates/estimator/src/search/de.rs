@@ -1,7 +1,10 @@
 use antislip_adhesion::{AdhesionCurve, DoubleExponential, Real};
 
+mod kit;
 mod lanes;
 mod pcg;
+
+pub(crate) use kit::LaneFloat;
 
 use pcg::Pcg32;
 
@@ -539,7 +542,8 @@ impl<T: Float> OptimumSearch<T> for DifferentialEvolution<T> {
 
 impl<T: Float> DifferentialEvolution<T> {
     /// [`search_lanes`](Self::search_lanes) in the instruction set the
-    /// processor has (x86-64 with `std`), or as compiled.
+    /// processor has (x86-64 with `std`: AVX-512 with its mask registers,
+    /// else AVX2 or baseline x86-64), or as compiled.
     #[inline]
     fn dispatch<const C: usize, const W: usize>(
         &mut self,
@@ -547,11 +551,24 @@ impl<T: Float> DifferentialEvolution<T> {
     ) -> SearchResult<T> {
         #[cfg(all(target_arch = "x86_64", feature = "std"))]
         {
-            pulp::Arch::new().dispatch(Dispatched::<T, C, W> { de: self, curve })
+            if let Some(v4) = pulp::x86::V4::try_new() {
+                let op = Dispatched::<T, _, C, W> {
+                    de: self,
+                    curve,
+                    kit: kit::Avx512(v4),
+                };
+                return pulp::Simd::vectorize(v4, op);
+            }
+            let op = Dispatched::<T, _, C, W> {
+                de: self,
+                curve,
+                kit: kit::Portable,
+            };
+            pulp::Arch::new().dispatch(op)
         }
         #[cfg(not(all(target_arch = "x86_64", feature = "std")))]
         {
-            self.search_lanes::<C, W>(curve)
+            self.search_lanes::<C, W>(kit::Portable, curve)
         }
     }
 }
@@ -561,18 +578,21 @@ impl<T: Float> DifferentialEvolution<T> {
 /// (AVX-512, AVX2 or baseline x86-64), into which the whole search is
 /// inlined, so that the compiler vectorises the lanes for that set.
 #[cfg(all(target_arch = "x86_64", feature = "std"))]
-struct Dispatched<'a, T, const C: usize, const W: usize> {
+struct Dispatched<'a, T, K, const C: usize, const W: usize> {
     de: &'a mut DifferentialEvolution<T>,
     curve: &'a DoubleExponential<T>,
+    kit: K,
 }
 
 #[cfg(all(target_arch = "x86_64", feature = "std"))]
-impl<T: Float, const C: usize, const W: usize> pulp::WithSimd for Dispatched<'_, T, C, W> {
+impl<T: Float, K: kit::Kit<T>, const C: usize, const W: usize> pulp::WithSimd
+    for Dispatched<'_, T, K, C, W>
+{
     type Output = SearchResult<T>;
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _: S) -> SearchResult<T> {
-        self.de.search_lanes::<C, W>(self.curve)
+        self.de.search_lanes::<C, W>(self.kit, self.curve)
     }
 }
 
@@ -734,9 +754,9 @@ mod tests {
             let b = scalar.search_scalar(curve);
             for (k, de) in lanes.iter_mut().enumerate() {
                 let a = match k {
-                    0 => de.search_lanes::<8, 64>(curve),
-                    1 => de.search_lanes::<16, 64>(curve),
-                    2 => de.search_lanes::<4, 64>(curve),
+                    0 => de.search_lanes::<8, 64>(kit::Portable, curve),
+                    1 => de.search_lanes::<16, 64>(kit::Portable, curve),
+                    2 => de.search_lanes::<4, 64>(kit::Portable, curve),
                     _ => de.search(curve),
                 };
                 assert_same(de, &scalar, &a, &b);

@@ -22,6 +22,7 @@ mod de;
 pub use bracket::{BracketConfig, Brent, GoldenSection};
 pub use closed_form::{ClosedForm, ClosedFormConfig};
 pub use de::{DeConfig, DifferentialEvolution, MAX_POPULATION, mutation_factor};
+pub(crate) use de::LaneFloat;
 
 use antislip_adhesion::{DoubleExponential, Real};
 

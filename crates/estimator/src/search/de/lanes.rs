@@ -3,7 +3,7 @@
 //!
 //! A generation of the scalar search is a chain: a trial replaces its target
 //! at once, and a later trial of the same generation may take the new member
-//! as one of its three others. Here a generation runs in three steps:
+//! as one of its three others. Here a generation runs in four steps:
 //!
 //! 1. **Draws** ([`Generation::draw`]): the n words the scalar search draws
 //!    first, in lanes ([`Pcg32::peek`]), their mixed-radix digits and the
@@ -14,30 +14,34 @@
 //! 2. **Speculation**: every trial formed from the population as it stands
 //!    before the generation, and μ evaluated, in chunks of `C` lanes
 //!    ([`DoubleExponential::mu_lanes`]).
-//! 3. **Repair**: a trial whose operands include a member replaced earlier
-//!    in the generation is formed again with the replaced value and
-//!    evaluated again, the few of them together (chunks of [`REPAIR`]), in
-//!    rounds, until every trial's operands are those the scalar search
-//!    uses; then the winners replace their targets.
+//! 3. **Repair** ([`Generation::repair`]): every trial whose operands are
+//!    not those the scalar search uses is formed and evaluated again, the
+//!    few of them together (chunks of [`REPAIR`]), in rounds, until none is
+//!    left.
+//! 4. **Selection**: the winners replace their targets.
 //!
 //! **Why the repair gives the scalar bits.** Trial j of the scalar search
 //! reads member r as trial r left it when r < j (its new value if trial r
-//! won), and as it stood before the generation when r > j. Here each trial
-//! is formed from the current guess of which trials win (the set `better`)
-//! and their current trial values, and is marked stale whenever an earlier
-//! trial it reads is formed again while it wins, or won before: then the
-//! operand it read may have changed. A round forms again every stale trial.
-//! When no trial is stale, every trial's operands agree with the guess, and
-//! the guess is the scalar search's outcome: trial 0 reads no earlier trial,
-//! so its outcome is fixed; trial 1 reads at most trial 0; and so on, one
-//! outcome fixing the next. The rounds end: after each, the smallest stale
-//! trial has been formed from outcomes that no longer change, so the prefix
-//! of settled trials grows. In the paper's DE about 6 % of trials win and a
-//! trial reads 3 of 49 others, so about 2 trials in 50 are formed again, in
-//! one round, rarely two.
+//! won), and as it stood before the generation when r > j. Here the set
+//! `better` is the current guess of which trials win, and each trial
+//! remembers which earlier winners' trial values it was formed with
+//! (`used`, none in the speculation). Trial j is stale when the winners
+//! among the earlier members it reads (`need`) are not `used[j]`, or when
+//! one of `used[j]` was formed again in the last round (its value may have
+//! changed). A round forms every stale trial again from `need`, the trial
+//! values of the winners and the population of the others. When no trial
+//! is stale, every trial's operands agree with the guess, and the guess is
+//! the scalar search's outcome: trial 0 reads no earlier trial, so its
+//! outcome is fixed; trial 1 reads at most trial 0 as it stands; and so on,
+//! one outcome fixing the next. The rounds end: the smallest stale trial of
+//! a round reads only settled trials, so it is settled after the round, and
+//! the prefix of settled trials grows. In the paper's DE about 6 % of trials
+//! win and a trial reads 3 of 49 others, so about 2 trials in 50 are formed
+//! again, in one round, rarely two.
 
 use antislip_adhesion::DoubleExponential;
 
+use super::kit::Kit;
 use super::pcg::{Ahead, Pcg32};
 use super::{DifferentialEvolution, MAX_POPULATION, SearchResult, bound_rule, ranked_others};
 use crate::float::Float;
@@ -57,29 +61,19 @@ fn low_bits(n: usize) -> u64 {
     u64::MAX >> ((64 - n) & 63)
 }
 
-/// The bits above bit `t` (< 64).
-#[inline(always)]
-fn above(t: usize) -> u64 {
-    (u64::MAX << (t & MASK)) << 1
-}
-
-/// The first `W` (a multiple of 8, ≤ 64) flags (bytes 0 or 1) as the bits
-/// of a u64, flag i in bit i: bytes 8k to 8k + 7 read as one little-endian
-/// word w, whose flags the product w·0x0102_0408_1020_4080 gathers into its
-/// top byte, in order (byte i's bit lands at 56 + i and no partial product
-/// reaches the top byte otherwise; the tests check every pattern).
-#[inline(always)]
-fn pack<const W: usize>(flags: &[u8; MAX_POPULATION]) -> u64 {
-    let mut bits = 0_u64;
-    for (k, chunk) in flags.as_chunks::<8>().0[..W / 8].iter().enumerate() {
-        let word = u64::from_le_bytes(*chunk);
-        bits |= (word.wrapping_mul(0x0102_0408_1020_4080) >> 56) << (8 * k);
+/// `BELOW[j]`: the trials before trial `j`, as bits.
+const BELOW: [u64; MAX_POPULATION] = {
+    let mut below = [0_u64; MAX_POPULATION];
+    let mut j = 0;
+    while j < MAX_POPULATION {
+        below[j] = (1_u64 << j) - 1;
+        j += 1;
     }
-    bits
-}
+    below
+};
 
 /// The trials of one generation of `W` slots (n ≤ W; a power of two, 16 to
-/// 64): their three others, their values and μ.
+/// 64): their three others, the members they read, their values and μ.
 pub(super) struct Generation<T, const W: usize> {
     /// The generator's jumps ([`Pcg32::peek`]).
     ahead: Ahead,
@@ -114,26 +108,12 @@ impl<T: Float, const W: usize> Generation<T, W> {
         )
     }
 
-    /// The trials (of the `W` slots) that read member `t`.
-    #[inline(always)]
-    fn readers(&self, t: usize) -> u64 {
-        let t = t as u8;
-        let mut hit = [0_u8; MAX_POPULATION];
-        for j in 0..W {
-            hit[j] = u8::from(self.others[0][j] == t)
-                | u8::from(self.others[1][j] == t)
-                | u8::from(self.others[2][j] == t);
-        }
-        pack::<W>(&hit)
-    }
-
     /// The triples `three_others` gives for every trial of a generation,
     /// drawing from `rng` what the scalar search draws: n words, then one
     /// more for each trial whose digits were rejected, in trial order.
     #[inline(always)]
-    pub(super) fn draw(&mut self, rng: &mut Pcg32, n: usize) {
+    pub(super) fn draw(&mut self, kit: impl Kit<T>, rng: &mut Pcg32, n: usize) {
         let words: [u32; W] = rng.peek(&self.ahead, 0);
-        let mut rejected = [0_u8; MAX_POPULATION];
         // `digit` with the radix known to fit 32 bits: the same products, a
         // 32 × 32 → 64-bit multiply per lane.
         let radix = u64::from(n as u32);
@@ -141,15 +121,11 @@ impl<T: Float, const W: usize> Generation<T, W> {
             let p1 = u64::from(words[i]) * radix;
             let p2 = (p1 & 0xffff_ffff) * radix;
             let p3 = (p2 & 0xffff_ffff) * radix;
-            let (r1, r2, r3) = ((p1 >> 32) as u32, (p2 >> 32) as u32, (p3 >> 32) as u32);
-            self.others[0][i] = r1 as u8;
-            self.others[1][i] = r2 as u8;
-            self.others[2][i] = r3 as u8;
-            let me = i as u32;
-            let distinct = r1 != me && r2 != me && r3 != me && r1 != r2 && r1 != r3 && r2 != r3;
-            rejected[i] = u8::from(!distinct);
+            self.others[0][i] = (p1 >> 32) as u8;
+            self.others[1][i] = (p2 >> 32) as u8;
+            self.others[2][i] = (p3 >> 32) as u8;
         }
-        let mut rejected = pack::<W>(&rejected) & low_bits(n);
+        let mut rejected = kit.repeated::<W>(&self.others) & low_bits(n);
         let extra = rejected.count_ones() as usize;
         let mut rank = 0;
         while rejected != 0 {
@@ -169,6 +145,76 @@ impl<T: Float, const W: usize> Generation<T, W> {
         }
         rng.skip(n + extra);
     }
+
+    /// Forms again, in rounds, every trial whose operands are not those the
+    /// scalar search uses, and updates the winners `better` (see the
+    /// module's documentation).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn repair(
+        &mut self,
+        kit: impl Kit<T>,
+        better: &mut u64,
+        xs: &[T; MAX_POPULATION],
+        fits: &[T; MAX_POPULATION],
+        f: T,
+        [lo, hi]: [T; 2],
+        members: u64,
+        curve: &DoubleExponential<T>,
+    ) {
+        let bit = |r: u8| 1_u64 << (r & 63);
+        let reads: [u64; MAX_POPULATION] = core::array::from_fn(|j| {
+            bit(self.others[0][j]) | bit(self.others[1][j]) | bit(self.others[2][j])
+        });
+        // The earlier winners whose trial values each trial was formed with
+        // (none in the speculation), and the trials formed in the last round.
+        let mut used = [0_u64; MAX_POPULATION];
+        let mut formed = 0_u64;
+        loop {
+            let stale = kit.stale::<W>(&reads, *better, &BELOW, &used, formed) & members;
+            if stale == 0 {
+                return;
+            }
+            formed = stale;
+            let mut round = stale;
+            while round != 0 {
+                let mut chunk = [0_usize; REPAIR];
+                let mut m = 0;
+                while round != 0 && m < REPAIR {
+                    chunk[m] = round.trailing_zeros() as usize & MASK;
+                    round &= round - 1;
+                    m += 1;
+                }
+                for l in m..REPAIR {
+                    chunk[l] = chunk[0];
+                }
+                // Trial j reads member r as trial r left it when r < j, and
+                // as it stood before the generation when r > j.
+                let need: [u64; REPAIR] =
+                    core::array::from_fn(|l| reads[chunk[l]] & *better & BELOW[chunk[l]]);
+                let trials: [T; REPAIR] = core::array::from_fn(|l| {
+                    let read = |r: usize| {
+                        if (need[l] >> r) & 1 != 0 {
+                            self.trials[r]
+                        } else {
+                            xs[r]
+                        }
+                    };
+                    let (r1, r2, r3) = self.get(chunk[l]);
+                    let base = read(r1);
+                    bound_rule(base + f * (read(r2) - read(r3)), base, lo, hi)
+                });
+                let mu = curve.mu_lanes(trials);
+                for l in 0..m {
+                    let j = chunk[l];
+                    self.trials[j] = trials[l];
+                    self.values[j] = mu[l];
+                    used[j] = need[l];
+                    *better = (*better & !(1 << j)) | (u64::from(mu[l] > fits[j]) << j);
+                }
+            }
+        }
+    }
 }
 
 impl<T: Float> DifferentialEvolution<T> {
@@ -179,12 +225,13 @@ impl<T: Float> DifferentialEvolution<T> {
     #[inline(always)]
     pub(super) fn search_lanes<const C: usize, const W: usize>(
         &mut self,
+        kit: impl Kit<T>,
         curve: &DoubleExponential<T>,
     ) -> SearchResult<T> {
         const { assert!(C.is_power_of_two() && C <= MAX_POPULATION) };
         let n = self.config.population;
         let gm = self.config.generations;
-        let [lo, hi] = self.config.bounds;
+        let bounds @ [lo, hi] = self.config.bounds;
         debug_assert!(n <= W);
         let members = low_bits(n);
         self.start();
@@ -209,79 +256,25 @@ impl<T: Float> DifferentialEvolution<T> {
         let mut generation = Generation::<T, W>::new(&self.rng);
         for g in 1..=gm {
             let f = self.factor(g);
-            generation.draw(&mut self.rng, n);
+            generation.draw(kit, &mut self.rng, n);
             let (xs, fits) = (&mut self.positions, &mut self.fitness);
             // Speculation: every trial from the population before the
             // generation (slots past n hold harmless trials of members).
-            let mut wins = [0_u8; MAX_POPULATION];
+            let mut better = 0_u64;
             for c in (0..n.div_ceil(C)).map(|k| k * C) {
                 let trials: [T; C] = core::array::from_fn(|l| {
                     let (r1, r2, r3) = generation.get(c + l);
                     bound_rule(xs[r1] + f * (xs[r2] - xs[r3]), xs[r1], lo, hi)
                 });
                 let mu = curve.mu_lanes(trials);
-                for l in 0..C {
-                    wins[(c + l) & MASK] = u8::from(mu[l] > fits[(c + l) & MASK]);
-                }
+                let targets: [T; C] = core::array::from_fn(|l| fits[(c + l) & MASK]);
+                better |= kit.greater(&mu, &targets) << (c & MASK);
                 generation.trials[c..][..C].copy_from_slice(&trials);
                 generation.values[c..][..C].copy_from_slice(&mu);
             }
-            let mut better = pack::<W>(&wins) & members;
+            better &= members;
             if better != 0 {
-                // Each winner was formed as if no trial won: its readers
-                // after it are stale.
-                let mut stale = 0_u64;
-                let mut b = better;
-                while b != 0 {
-                    let t = b.trailing_zeros() as usize;
-                    b &= b - 1;
-                    stale |= generation.readers(t) & above(t);
-                }
-                stale &= members;
-                while stale != 0 {
-                    let mut round = stale;
-                    stale = 0;
-                    while round != 0 {
-                        let mut chunk = [0_usize; REPAIR];
-                        let mut m = 0;
-                        while round != 0 && m < REPAIR {
-                            chunk[m] = round.trailing_zeros() as usize & MASK;
-                            round &= round - 1;
-                            m += 1;
-                        }
-                        for l in m..REPAIR {
-                            chunk[l] = chunk[0];
-                        }
-                        // Trial j reads member r as trial r left it when
-                        // r < j, and as it stood before the generation when
-                        // r > j.
-                        let read = |r: usize, j: usize| {
-                            if r < j && (better >> r) & 1 != 0 {
-                                generation.trials[r]
-                            } else {
-                                xs[r]
-                            }
-                        };
-                        let trials: [T; REPAIR] = core::array::from_fn(|l| {
-                            let j = chunk[l];
-                            let (r1, r2, r3) = generation.get(j);
-                            let base = read(r1, j);
-                            bound_rule(base + f * (read(r2, j) - read(r3, j)), base, lo, hi)
-                        });
-                        let mu = curve.mu_lanes(trials);
-                        for l in 0..m {
-                            let j = chunk[l];
-                            let won = (better >> j) & 1 != 0;
-                            let wins = mu[l] > fits[j];
-                            generation.trials[j] = trials[l];
-                            generation.values[j] = mu[l];
-                            better = (better & !(1 << j)) | (u64::from(wins) << j);
-                            if won || wins {
-                                stale |= generation.readers(j) & above(j) & members;
-                            }
-                        }
-                    }
-                }
+                generation.repair(kit, &mut better, xs, fits, f, bounds, members, curve);
                 // The winners replace their targets, in trial order (the
                 // best member as the scalar search tracks it).
                 let mut b = better;
@@ -314,29 +307,12 @@ mod tests {
     use super::*;
 
     #[test]
-    fn pack_gathers_every_pattern_in_order() {
-        let mut flags = [0_u8; MAX_POPULATION];
-        for pattern in 0..=255_u64 {
-            for k in 0..8 {
-                for (i, f) in flags.iter_mut().enumerate() {
-                    *f = u8::from(i / 8 == k && (pattern >> (i % 8)) & 1 != 0);
-                }
-                assert_eq!(pack::<64>(&flags), pattern << (8 * k));
-                assert_eq!(pack::<16>(&flags), (pattern << (8 * k)) & 0xffff);
-            }
-        }
-        flags = [1; MAX_POPULATION];
-        assert_eq!(pack::<64>(&flags), u64::MAX);
-        assert_eq!(pack::<32>(&flags), u64::from(u32::MAX));
-    }
-
-    #[test]
     fn masks() {
         assert_eq!(low_bits(1), 1);
         assert_eq!(low_bits(50), (1 << 50) - 1);
         assert_eq!(low_bits(64), u64::MAX);
-        assert_eq!(above(0), u64::MAX - 1);
-        assert_eq!(above(62), 1 << 63);
-        assert_eq!(above(63), 0);
+        assert_eq!(BELOW[0], 0);
+        assert_eq!(BELOW[1], 1);
+        assert_eq!(BELOW[63], u64::MAX >> 1);
     }
 }

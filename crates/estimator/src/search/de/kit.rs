@@ -1,0 +1,319 @@
+//! The few lane operations of the DE's lane search (`lanes.rs`) that a
+//! compiler vectorises poorly from array code: turning a comparison of
+//! lanes into the bits of a word (the winners of a chunk, the rejected
+//! digits, the stale trials). [`Portable`] writes them over arrays;
+//! [`Avx512`] (x86-64 with `std`, chosen at run time) with the AVX-512
+//! instructions that compare lanes into a mask register. Both give the same
+//! bits: they are comparisons and bit moves, no arithmetic on floats.
+
+use super::MAX_POPULATION;
+
+/// Lane operations on behalf of the lane search, on floats `T`; every
+/// implementation computes the same bits.
+pub(crate) trait Kit<T>: Masks {
+    /// Bit l set when `a[l] > b[l]` (IEEE: false when either is NaN), for the
+    /// `C` ≤ 64 lanes of a chunk.
+    fn greater<const C: usize>(self, a: &[T; C], b: &[T; C]) -> u64;
+}
+
+/// Lane operations on behalf of the lane search, on integers; every
+/// implementation computes the same bits.
+pub(crate) trait Masks: Copy {
+    /// Bit i set (i < `W` ≤ 64) when the digits `others[0][i]`,
+    /// `others[1][i]`, `others[2][i]` and `i` are not four distinct numbers.
+    fn repeated<const W: usize>(self, others: &[[u8; MAX_POPULATION]; 3]) -> u64;
+
+    /// Bit j set (j < `W` ≤ 64) when `reads[j] & winners & below[j]` differs
+    /// from `used[j]` or `used[j]` shares a bit with `formed`.
+    fn stale<const W: usize>(
+        self,
+        reads: &[u64; MAX_POPULATION],
+        winners: u64,
+        below: &[u64; MAX_POPULATION],
+        used: &[u64; MAX_POPULATION],
+        formed: u64,
+    ) -> u64;
+}
+
+/// The flags `flag(0)`, …, `flag(N − 1)` as the bits of a u64, flag j in
+/// bit j.
+#[inline(always)]
+pub(super) fn bits<const N: usize>(flag: impl Fn(usize) -> bool) -> u64 {
+    let mut bits = 0_u64;
+    for j in 0..N {
+        bits |= u64::from(flag(j)) << (j & 63);
+    }
+    bits
+}
+
+/// The kit written over arrays, for every target.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Portable;
+
+impl<T: PartialOrd + Copy> Kit<T> for Portable {
+    #[inline(always)]
+    fn greater<const C: usize>(self, a: &[T; C], b: &[T; C]) -> u64 {
+        bits::<C>(|l| a[l] > b[l])
+    }
+}
+
+impl Masks for Portable {
+    #[inline(always)]
+    fn repeated<const W: usize>(self, others: &[[u8; MAX_POPULATION]; 3]) -> u64 {
+        bits::<W>(|i| {
+            let (r1, r2, r3) = (others[0][i], others[1][i], others[2][i]);
+            let me = i as u8;
+            (r1 == me) | (r2 == me) | (r3 == me) | (r1 == r2) | (r1 == r3) | (r2 == r3)
+        })
+    }
+
+    #[inline(always)]
+    fn stale<const W: usize>(
+        self,
+        reads: &[u64; MAX_POPULATION],
+        winners: u64,
+        below: &[u64; MAX_POPULATION],
+        used: &[u64; MAX_POPULATION],
+        formed: u64,
+    ) -> u64 {
+        bits::<W>(|j| {
+            let need = reads[j] & winners & below[j];
+            (need != used[j]) | (used[j] & formed != 0)
+        })
+    }
+}
+
+#[cfg(all(target_arch = "x86_64", feature = "std"))]
+pub(crate) use avx512::Avx512;
+
+/// What the lane search needs of a float beyond [`Float`](crate::Float):
+/// `f32` and `f64` (sealed: this module is private to the crate).
+#[cfg(all(target_arch = "x86_64", feature = "std"))]
+pub trait LaneFloat: avx512::Greater512 {}
+
+/// What the lane search needs of a float beyond [`Float`](crate::Float):
+/// `f32` and `f64` (sealed: this module is private to the crate).
+#[cfg(not(all(target_arch = "x86_64", feature = "std")))]
+pub trait LaneFloat {}
+
+impl LaneFloat for f32 {}
+impl LaneFloat for f64 {}
+
+#[cfg(all(target_arch = "x86_64", feature = "std"))]
+mod avx512 {
+    use core::arch::x86_64::{__m512i, _CMP_GT_OQ};
+
+    use pulp::bytemuck::cast;
+    use pulp::x86::V4;
+
+    use super::{Kit, MAX_POPULATION, Masks, Portable};
+
+    /// The kit in AVX-512 (F, BW): a comparison of 8 f64, 16 f32, 8 u64 or
+    /// 64 bytes gives a mask register, moved to a word as it is.
+    #[derive(Debug, Clone, Copy)]
+    pub(crate) struct Avx512(pub(crate) V4);
+
+    /// The comparison of one AVX-512 register of `T`, `a > b` ordered (as
+    /// Rust's `>`), lane l in bit l.
+    pub trait Greater512: Sized + Copy + PartialOrd {
+        /// Lanes per register.
+        const LANES: usize;
+        /// `a > b` on one register's lanes.
+        fn greater512(v4: V4, a: &[Self], b: &[Self]) -> u64;
+    }
+
+    impl Greater512 for f64 {
+        const LANES: usize = 8;
+        #[inline(always)]
+        fn greater512(v4: V4, a: &[f64], b: &[f64]) -> u64 {
+            let a: [f64; 8] = core::array::from_fn(|l| a[l]);
+            let b: [f64; 8] = core::array::from_fn(|l| b[l]);
+            u64::from(
+                v4.avx512f
+                    ._mm512_cmp_pd_mask::<_CMP_GT_OQ>(cast(a), cast(b)),
+            )
+        }
+    }
+
+    impl Greater512 for f32 {
+        const LANES: usize = 16;
+        #[inline(always)]
+        fn greater512(v4: V4, a: &[f32], b: &[f32]) -> u64 {
+            let a: [f32; 16] = core::array::from_fn(|l| a[l]);
+            let b: [f32; 16] = core::array::from_fn(|l| b[l]);
+            u64::from(
+                v4.avx512f
+                    ._mm512_cmp_ps_mask::<_CMP_GT_OQ>(cast(a), cast(b)),
+            )
+        }
+    }
+
+    impl<T: Greater512> Kit<T> for Avx512 {
+        #[inline(always)]
+        fn greater<const C: usize>(self, a: &[T; C], b: &[T; C]) -> u64 {
+            if C % T::LANES != 0 {
+                return Portable.greater(a, b);
+            }
+            let mut bits = 0;
+            for k in 0..C / T::LANES {
+                let lanes = k * T::LANES..(k + 1) * T::LANES;
+                let chunk = T::greater512(self.0, &a[lanes.clone()], &b[lanes]);
+                bits |= chunk << ((k * T::LANES) & 63);
+            }
+            bits
+        }
+    }
+
+    impl Masks for Avx512 {
+        #[inline(always)]
+        fn repeated<const W: usize>(self, others: &[[u8; MAX_POPULATION]; 3]) -> u64 {
+            let v4 = self.0;
+            let me: [u8; MAX_POPULATION] = core::array::from_fn(|i| i as u8);
+            let [r1, r2, r3]: [__m512i; 3] = others.map(cast);
+            let me: __m512i = cast(me);
+            let eq = |a, b| v4.avx512bw._mm512_cmpeq_epi8_mask(a, b);
+            let repeated =
+                eq(r1, me) | eq(r2, me) | eq(r3, me) | eq(r1, r2) | eq(r1, r3) | eq(r2, r3);
+            repeated & (u64::MAX >> ((64 - W) & 63))
+        }
+
+        #[inline(always)]
+        fn stale<const W: usize>(
+            self,
+            reads: &[u64; MAX_POPULATION],
+            winners: u64,
+            below: &[u64; MAX_POPULATION],
+            used: &[u64; MAX_POPULATION],
+            formed: u64,
+        ) -> u64 {
+            let f = self.0.avx512f;
+            let winners = f._mm512_set1_epi64(winners as i64);
+            let formed = f._mm512_set1_epi64(formed as i64);
+            let mut bits = 0;
+            for k in 0..W / 8 {
+                let lanes = |x: &[u64; MAX_POPULATION]| -> __m512i {
+                    cast::<[u64; 8], __m512i>(core::array::from_fn(|l| x[(8 * k + l) & 63]))
+                };
+                let used = lanes(used);
+                // reads & winners & below, one ternary-logic instruction.
+                let need = f._mm512_ternarylogic_epi64::<0x80>(lanes(reads), winners, lanes(below));
+                let changed = f._mm512_cmpneq_epi64_mask(need, used);
+                let reread = f._mm512_test_epi64_mask(used, formed);
+                bits |= u64::from(changed | reread) << ((8 * k) & 63);
+            }
+            bits
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A xorshift stream for the tests.
+    fn stream(mut s: u64) -> impl FnMut() -> u64 {
+        move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            s
+        }
+    }
+
+    #[test]
+    fn bits_are_the_flags_in_order() {
+        let flags: [bool; 64] = core::array::from_fn(|j| (j * 7 + j / 5) % 3 == 0);
+        let b = bits::<64>(|j| flags[j]);
+        for (j, &f) in flags.iter().enumerate() {
+            assert_eq!((b >> j) & 1 == 1, f, "bit {j}");
+        }
+        assert_eq!(bits::<16>(|j| flags[j]), b & 0xffff);
+        assert_eq!(bits::<64>(|_| true), u64::MAX);
+    }
+
+    /// The portable kit against a direct reading of each definition.
+    #[test]
+    fn portable_kit_is_its_definition() {
+        let mut next = stream(3);
+        for round in 0..2_000 {
+            let n = 4 + round % 61;
+            let others: [[u8; 64]; 3] =
+                core::array::from_fn(|_| core::array::from_fn(|_| (next() % n as u64) as u8));
+            let r = Portable.repeated::<64>(&others);
+            for i in 0..64 {
+                let d = [others[0][i], others[1][i], others[2][i], i as u8];
+                let distinct = (0..4).all(|a| (0..a).all(|b| d[a] != d[b]));
+                assert_eq!((r >> i) & 1 == 1, !distinct, "trial {i}: {d:?}");
+            }
+            let reads: [u64; 64] = core::array::from_fn(|_| next() & next());
+            let used: [u64; 64] = core::array::from_fn(|_| next() & next() & next());
+            let below: [u64; 64] = core::array::from_fn(|j| (1_u64 << j) - 1);
+            let (winners, formed) = (next(), next() & next());
+            let s = Portable.stale::<64>(&reads, winners, &below, &used, formed);
+            for j in 0..64 {
+                let expect = reads[j] & winners & below[j] != used[j] || used[j] & formed != 0;
+                assert_eq!((s >> j) & 1 == 1, expect, "trial {j}");
+            }
+            let a: [f64; 16] = core::array::from_fn(|_| (next() % 5) as f64 - 2.0);
+            let b: [f64; 16] = core::array::from_fn(|_| (next() % 5) as f64 - 2.0);
+            let g = Portable.greater(&a, &b);
+            for l in 0..16 {
+                assert_eq!((g >> l) & 1 == 1, a[l] > b[l]);
+            }
+        }
+    }
+
+    /// The AVX-512 kit gives the portable kit's bits (where the processor
+    /// has AVX-512), NaN, ±0 and ties included.
+    #[cfg(all(target_arch = "x86_64", feature = "std"))]
+    #[test]
+    fn avx512_kit_is_the_portable_kit() {
+        let Some(v4) = pulp::x86::V4::try_new() else {
+            return;
+        };
+        let kit = Avx512(v4);
+        let mut next = stream(11);
+        let odd = [f64::NAN, -0.0, 0.0, 1.0, -1.0, f64::INFINITY, 1e-310, 2.0];
+        for round in 0..5_000 {
+            let n = 4 + round % 61;
+            let others: [[u8; 64]; 3] =
+                core::array::from_fn(|_| core::array::from_fn(|_| (next() % n as u64) as u8));
+            assert_eq!(kit.repeated::<64>(&others), Portable.repeated::<64>(&others));
+            assert_eq!(kit.repeated::<32>(&others), Portable.repeated::<32>(&others));
+            assert_eq!(kit.repeated::<16>(&others), Portable.repeated::<16>(&others));
+            let reads: [u64; 64] = core::array::from_fn(|_| next() & next());
+            let used: [u64; 64] = core::array::from_fn(|_| next() & next() & next());
+            let below: [u64; 64] = core::array::from_fn(|j| (1_u64 << j) - 1);
+            let (winners, formed) = (next(), next() & next() & next());
+            let used = if round % 3 == 0 {
+                core::array::from_fn(|j| reads[j] & winners & below[j])
+            } else {
+                used
+            };
+            for (k, p) in [
+                (
+                    kit.stale::<64>(&reads, winners, &below, &used, formed),
+                    Portable.stale::<64>(&reads, winners, &below, &used, formed),
+                ),
+                (
+                    kit.stale::<16>(&reads, winners, &below, &used, formed),
+                    Portable.stale::<16>(&reads, winners, &below, &used, formed),
+                ),
+            ] {
+                assert_eq!(k, p);
+            }
+            let a: [f64; 64] = core::array::from_fn(|_| odd[(next() % 8) as usize]);
+            let b: [f64; 64] = core::array::from_fn(|_| odd[(next() % 8) as usize]);
+            assert_eq!(kit.greater(&a, &b), Portable.greater(&a, &b));
+            let a32: [f32; 64] = a.map(|x| x as f32);
+            let b32: [f32; 64] = b.map(|x| x as f32);
+            assert_eq!(kit.greater(&a32, &b32), Portable.greater(&a32, &b32));
+            let a16: [f32; 16] = core::array::from_fn(|l| a32[l]);
+            let b16: [f32; 16] = core::array::from_fn(|l| b32[l]);
+            assert_eq!(kit.greater(&a16, &b16), Portable.greater(&a16, &b16));
+            let a4: [f64; 4] = core::array::from_fn(|l| a[l]);
+            let b4: [f64; 4] = core::array::from_fn(|l| b[l]);
+            assert_eq!(kit.greater(&a4, &b4), Portable.greater(&a4, &b4));
+        }
+    }
+}
