@@ -14,6 +14,16 @@ pub(crate) trait Kit<T>: Masks {
     /// Bit l set when `a[l] > b[l]` (IEEE: false when either is NaN), for the
     /// `C` ≤ 64 lanes of a chunk.
     fn greater<const C: usize>(self, a: &[T; C], b: &[T; C]) -> u64;
+
+    /// `into[r] = from[r]` where bit r (< `W` ≤ 64) of `mask` is set.
+    fn select<const W: usize>(self, mask: u64, from: &[T; MAX_POPULATION], into: &mut [T; MAX_POPULATION]);
+
+    /// The running maximum of the scalar search over the members in `mask`
+    /// (r < `W` ≤ 64), in order: from (`best`, `value`), each r whose
+    /// `values[r] > value` becomes (r, values\[r\]). No value in `mask` is
+    /// NaN.
+    fn best<const W: usize>(self, mask: u64, values: &[T; MAX_POPULATION], best: usize, value: T)
+    -> (usize, T);
 }
 
 /// Lane operations on behalf of the lane search, on integers; every
@@ -54,6 +64,36 @@ impl<T: PartialOrd + Copy> Kit<T> for Portable {
     #[inline(always)]
     fn greater<const C: usize>(self, a: &[T; C], b: &[T; C]) -> u64 {
         bits::<C>(|l| a[l] > b[l])
+    }
+
+    #[inline(always)]
+    fn select<const W: usize>(self, mask: u64, from: &[T; MAX_POPULATION], into: &mut [T; MAX_POPULATION]) {
+        let mut m = mask;
+        while m != 0 {
+            let r = m.trailing_zeros() as usize & (MAX_POPULATION - 1);
+            m &= m - 1;
+            into[r] = from[r];
+        }
+    }
+
+    #[inline(always)]
+    fn best<const W: usize>(
+        self,
+        mask: u64,
+        values: &[T; MAX_POPULATION],
+        mut best: usize,
+        mut value: T,
+    ) -> (usize, T) {
+        let mut m = mask;
+        while m != 0 {
+            let r = m.trailing_zeros() as usize & (MAX_POPULATION - 1);
+            m &= m - 1;
+            if values[r] > value {
+                best = r;
+                value = values[r];
+            }
+        }
+        (best, value)
     }
 }
 
@@ -101,7 +141,7 @@ impl LaneFloat for f64 {}
 
 #[cfg(all(target_arch = "x86_64", feature = "std"))]
 mod avx512 {
-    use core::arch::x86_64::{__m512i, _CMP_GT_OQ};
+    use core::arch::x86_64::{__m512i, _CMP_EQ_OQ, _CMP_GT_OQ};
 
     use pulp::bytemuck::cast;
     use pulp::x86::V4;
@@ -120,6 +160,12 @@ mod avx512 {
         const LANES: usize;
         /// `a > b` on one register's lanes.
         fn greater512(v4: V4, a: &[Self], b: &[Self]) -> u64;
+        /// Register `k` of `into` with the lanes of `from` where `mask`'s
+        /// bits for it are set.
+        fn select512(v4: V4, mask: u64, from: &[Self; MAX_POPULATION], into: &mut [Self; MAX_POPULATION], k: usize);
+        /// The largest of `values` where `mask` is set (−∞ if none), and
+        /// the members equal to it.
+        fn max512<const W: usize>(v4: V4, mask: u64, values: &[Self; MAX_POPULATION]) -> (Self, u64);
     }
 
     impl Greater512 for f64 {
@@ -133,6 +179,33 @@ mod avx512 {
                     ._mm512_cmp_pd_mask::<_CMP_GT_OQ>(cast(a), cast(b)),
             )
         }
+        #[inline(always)]
+        fn select512(v4: V4, mask: u64, from: &[f64; MAX_POPULATION], into: &mut [f64; MAX_POPULATION], k: usize) {
+            let k = k & 7;
+            let a = from.as_chunks::<8>().0[k];
+            let b = &mut into.as_chunks_mut::<8>().0[k];
+            let v = v4.avx512f._mm512_mask_mov_pd(cast(*b), (mask >> (8 * k)) as u8, cast(a));
+            *b = cast(v);
+        }
+        #[inline(always)]
+        fn max512<const W: usize>(v4: V4, mask: u64, values: &[f64; MAX_POPULATION]) -> (f64, u64) {
+            let f = v4.avx512f;
+            let regs = values.as_chunks::<8>().0;
+            let low = f._mm512_set1_pd(f64::NEG_INFINITY);
+            let mut top = low;
+            for k in 0..W.div_ceil(8) {
+                let v = f._mm512_mask_mov_pd(low, (mask >> (8 * (k & 7))) as u8, cast(regs[k & 7]));
+                top = f._mm512_max_pd(top, v);
+            }
+            let m = f._mm512_reduce_max_pd(top);
+            let at = f._mm512_set1_pd(m);
+            let mut equal = 0;
+            for k in 0..W.div_ceil(8) {
+                let e = f._mm512_cmp_pd_mask::<_CMP_EQ_OQ>(cast(regs[k & 7]), at);
+                equal |= u64::from(e) << ((8 * k) & 63);
+            }
+            (m, equal & mask)
+        }
     }
 
     impl Greater512 for f32 {
@@ -145,6 +218,33 @@ mod avx512 {
                 v4.avx512f
                     ._mm512_cmp_ps_mask::<_CMP_GT_OQ>(cast(a), cast(b)),
             )
+        }
+        #[inline(always)]
+        fn select512(v4: V4, mask: u64, from: &[f32; MAX_POPULATION], into: &mut [f32; MAX_POPULATION], k: usize) {
+            let k = k & 3;
+            let a = from.as_chunks::<16>().0[k];
+            let b = &mut into.as_chunks_mut::<16>().0[k];
+            let v = v4.avx512f._mm512_mask_mov_ps(cast(*b), (mask >> (16 * k)) as u16, cast(a));
+            *b = cast(v);
+        }
+        #[inline(always)]
+        fn max512<const W: usize>(v4: V4, mask: u64, values: &[f32; MAX_POPULATION]) -> (f32, u64) {
+            let f = v4.avx512f;
+            let regs = values.as_chunks::<16>().0;
+            let low = f._mm512_set1_ps(f32::NEG_INFINITY);
+            let mut top = low;
+            for k in 0..W.div_ceil(16) {
+                let v = f._mm512_mask_mov_ps(low, (mask >> (16 * (k & 3))) as u16, cast(regs[k & 3]));
+                top = f._mm512_max_ps(top, v);
+            }
+            let m = f._mm512_reduce_max_ps(top);
+            let at = f._mm512_set1_ps(m);
+            let mut equal = 0;
+            for k in 0..W.div_ceil(16) {
+                let e = f._mm512_cmp_ps_mask::<_CMP_EQ_OQ>(cast(regs[k & 3]), at);
+                equal |= u64::from(e) << ((16 * k) & 63);
+            }
+            (m, equal & mask)
         }
     }
 
@@ -161,6 +261,33 @@ mod avx512 {
                 bits |= chunk << ((k * T::LANES) & 63);
             }
             bits
+        }
+
+        #[inline(always)]
+        fn select<const W: usize>(self, mask: u64, from: &[T; MAX_POPULATION], into: &mut [T; MAX_POPULATION]) {
+            for k in 0..W.div_ceil(T::LANES) {
+                T::select512(self.0, mask, from, into, k);
+            }
+        }
+
+        /// The largest value in `mask`: the first member that holds it
+        /// wins if it beats `value` (the running maximum keeps the first
+        /// of equals), else nothing changes.
+        #[inline(always)]
+        fn best<const W: usize>(
+            self,
+            mask: u64,
+            values: &[T; MAX_POPULATION],
+            best: usize,
+            value: T,
+        ) -> (usize, T) {
+            let (top, holders) = T::max512::<W>(self.0, mask, values);
+            if top > value && holders != 0 {
+                let r = holders.trailing_zeros() as usize & (MAX_POPULATION - 1);
+                (r, values[r])
+            } else {
+                (best, value)
+            }
         }
     }
 

@@ -277,17 +277,9 @@ impl<T: Float> DifferentialEvolution<T> {
                 generation.repair(kit, &mut better, xs, fits, f, bounds, members, curve);
                 // The winners replace their targets, in trial order (the
                 // best member as the scalar search tracks it).
-                let mut b = better;
-                while b != 0 {
-                    let t = b.trailing_zeros() as usize & MASK;
-                    b &= b - 1;
-                    xs[t] = generation.trials[t];
-                    fits[t] = generation.values[t];
-                    if fits[t] > best_value {
-                        best = t;
-                        best_value = fits[t];
-                    }
-                }
+                kit.select::<W>(better, &generation.trials, xs);
+                kit.select::<W>(better, &generation.values, fits);
+                (best, best_value) = kit.best::<W>(better, &generation.values, best, best_value);
             }
             evaluations += n as u32;
             generations = g;
