@@ -8,9 +8,20 @@
 
 use super::MAX_POPULATION;
 
+/// 64 values (a population or its fitness) aligned to 64 bytes, so that
+/// each 64 bytes of them are one aligned register.
+#[derive(Debug, Clone, Copy)]
+#[repr(C, align(64))]
+pub struct Row<E>(pub [E; MAX_POPULATION]);
+
 /// Lane operations on behalf of the lane search, on floats `T`; every
 /// implementation computes the same bits.
 pub(crate) trait Kit<T>: Masks {
+    /// `table[index[c + l]]` for the `C` lanes l of the chunk at `c`
+    /// (c + C ≤ 64), every index < `n`.
+    fn lookup<const C: usize>(self, table: &Row<T>, index: &[u8; MAX_POPULATION], c: usize, n: usize)
+    -> [T; C];
+
     /// Bit l set when `a[l] > b[l]` (IEEE: false when either is NaN), for the
     /// `C` ≤ 64 lanes of a chunk.
     fn greater<const C: usize>(self, a: &[T; C], b: &[T; C]) -> u64;
@@ -61,6 +72,18 @@ pub(super) fn bits<const N: usize>(flag: impl Fn(usize) -> bool) -> u64 {
 pub(crate) struct Portable;
 
 impl<T: PartialOrd + Copy> Kit<T> for Portable {
+    #[inline(always)]
+    fn lookup<const C: usize>(
+        self,
+        table: &Row<T>,
+        index: &[u8; MAX_POPULATION],
+        c: usize,
+        _n: usize,
+    ) -> [T; C] {
+        let mask = MAX_POPULATION - 1;
+        core::array::from_fn(|l| table.0[usize::from(index[(c + l) & mask]) & mask])
+    }
+
     #[inline(always)]
     fn greater<const C: usize>(self, a: &[T; C], b: &[T; C]) -> u64 {
         bits::<C>(|l| a[l] > b[l])
@@ -141,12 +164,12 @@ impl LaneFloat for f64 {}
 
 #[cfg(all(target_arch = "x86_64", feature = "std"))]
 mod avx512 {
-    use core::arch::x86_64::{__m512i, _CMP_EQ_OQ, _CMP_GT_OQ};
+    use core::arch::x86_64::{__m128i, __m512, __m512d, __m512i, _CMP_EQ_OQ, _CMP_GT_OQ};
 
     use pulp::bytemuck::cast;
     use pulp::x86::V4;
 
-    use super::{Kit, MAX_POPULATION, Masks, Portable};
+    use super::{Kit, MAX_POPULATION, Masks, Portable, Row};
 
     /// The kit in AVX-512 (F, BW): a comparison of 8 f64, 16 f32, 8 u64 or
     /// 64 bytes gives a mask register, moved to a word as it is.
@@ -158,8 +181,17 @@ mod avx512 {
     pub trait Greater512: Sized + Copy + PartialOrd {
         /// Lanes per register.
         const LANES: usize;
+        /// Whether [`Kit::lookup`] permutes the table's registers (f32:
+        /// four registers of 16, two permutations and a blend) rather than
+        /// gathering (f64: eight registers of 8, where the permutations and
+        /// blends cost more than the gather; measured).
+        const PERMUTE: bool;
         /// `a > b` on one register's lanes.
         fn greater512(v4: V4, a: &[Self], b: &[Self]) -> u64;
+        /// The look-up of one register of indices (at `c`, a multiple of
+        /// [`LANES`](Self::LANES)) in `table`, in the first `LANES` lanes.
+        fn lookup512(v4: V4, table: &Row<Self>, index: &[u8; MAX_POPULATION], c: usize, n: usize)
+        -> [Self; 16];
         /// Register `k` of `into` with the lanes of `from` where `mask`'s
         /// bits for it are set.
         fn select512(v4: V4, mask: u64, from: &[Self; MAX_POPULATION], into: &mut [Self; MAX_POPULATION], k: usize);
@@ -170,6 +202,7 @@ mod avx512 {
 
     impl Greater512 for f64 {
         const LANES: usize = 8;
+        const PERMUTE: bool = false;
         #[inline(always)]
         fn greater512(v4: V4, a: &[f64], b: &[f64]) -> u64 {
             let a: [f64; 8] = core::array::from_fn(|l| a[l]);
@@ -178,6 +211,38 @@ mod avx512 {
                 v4.avx512f
                     ._mm512_cmp_pd_mask::<_CMP_GT_OQ>(cast(a), cast(b)),
             )
+        }
+        /// The table's registers permuted two at a time (16 entries, index
+        /// bits 0–3), blended by index bits 4 and 5; as few as `n` needs.
+        #[inline(always)]
+        fn lookup512(
+            v4: V4,
+            table: &Row<f64>,
+            index: &[u8; MAX_POPULATION],
+            c: usize,
+            n: usize,
+        ) -> [f64; 16] {
+            let f = v4.avx512f;
+            let t = table.0.as_chunks::<8>().0;
+            let reg = |k: usize| -> __m512d { cast(t[k & 7]) };
+            let eight = index.as_chunks::<8>().0[(c / 8) & 7];
+            let i = f._mm512_cvtepu8_epi64(cast::<[u64; 2], __m128i>([u64::from_le_bytes(eight), 0]));
+            let pair = |k: usize| f._mm512_permutex2var_pd(reg(2 * k), i, reg(2 * k + 1));
+            let v = if n <= 16 {
+                pair(0)
+            } else {
+                let bit4 = f._mm512_test_epi64_mask(i, f._mm512_set1_epi64(16));
+                let low = f._mm512_mask_blend_pd(bit4, pair(0), pair(1));
+                if n <= 32 {
+                    low
+                } else {
+                    let bit5 = f._mm512_test_epi64_mask(i, f._mm512_set1_epi64(32));
+                    let high = f._mm512_mask_blend_pd(bit4, pair(2), pair(3));
+                    f._mm512_mask_blend_pd(bit5, low, high)
+                }
+            };
+            let v: [f64; 8] = cast(v);
+            core::array::from_fn(|l| v[l & 7])
         }
         #[inline(always)]
         fn select512(v4: V4, mask: u64, from: &[f64; MAX_POPULATION], into: &mut [f64; MAX_POPULATION], k: usize) {
@@ -210,6 +275,7 @@ mod avx512 {
 
     impl Greater512 for f32 {
         const LANES: usize = 16;
+        const PERMUTE: bool = true;
         #[inline(always)]
         fn greater512(v4: V4, a: &[f32], b: &[f32]) -> u64 {
             let a: [f32; 16] = core::array::from_fn(|l| a[l]);
@@ -218,6 +284,31 @@ mod avx512 {
                 v4.avx512f
                     ._mm512_cmp_ps_mask::<_CMP_GT_OQ>(cast(a), cast(b)),
             )
+        }
+        /// The table's registers permuted two at a time (32 entries, index
+        /// bits 0–4), blended by index bit 5; as few as `n` needs.
+        #[inline(always)]
+        fn lookup512(
+            v4: V4,
+            table: &Row<f32>,
+            index: &[u8; MAX_POPULATION],
+            c: usize,
+            n: usize,
+        ) -> [f32; 16] {
+            let f = v4.avx512f;
+            let t = table.0.as_chunks::<16>().0;
+            let reg = |k: usize| -> __m512 { cast(t[k & 3]) };
+            let sixteen = index.as_chunks::<16>().0[(c / 16) & 3];
+            let i = f._mm512_cvtepu8_epi32(cast(sixteen));
+            let low = f._mm512_permutex2var_ps(reg(0), i, reg(1));
+            let v = if n <= 32 {
+                low
+            } else {
+                let bit5 = f._mm512_test_epi32_mask(i, f._mm512_set1_epi32(32));
+                let high = f._mm512_permutex2var_ps(reg(2), i, reg(3));
+                f._mm512_mask_blend_ps(bit5, low, high)
+            };
+            cast(v)
         }
         #[inline(always)]
         fn select512(v4: V4, mask: u64, from: &[f32; MAX_POPULATION], into: &mut [f32; MAX_POPULATION], k: usize) {
@@ -249,6 +340,21 @@ mod avx512 {
     }
 
     impl<T: Greater512> Kit<T> for Avx512 {
+        #[inline(always)]
+        fn lookup<const C: usize>(
+            self,
+            table: &Row<T>,
+            index: &[u8; MAX_POPULATION],
+            c: usize,
+            n: usize,
+        ) -> [T; C] {
+            if !T::PERMUTE || C != T::LANES || c % C != 0 {
+                return Portable.lookup(table, index, c, n);
+            }
+            let found = T::lookup512(self.0, table, index, c, n);
+            core::array::from_fn(|l| found[l & 15])
+        }
+
         #[inline(always)]
         fn greater<const C: usize>(self, a: &[T; C], b: &[T; C]) -> u64 {
             if C % T::LANES != 0 {

@@ -41,7 +41,7 @@
 
 use antislip_adhesion::DoubleExponential;
 
-use super::kit::Kit;
+use super::kit::{Kit, Row};
 use super::pcg::{Ahead, Pcg32};
 use super::{DifferentialEvolution, MAX_POPULATION, SearchResult, bound_rule, ranked_others};
 use crate::float::Float;
@@ -254,17 +254,22 @@ impl<T: Float> DifferentialEvolution<T> {
         let mut generations = 0;
         let mut converged = false;
         let mut generation = Generation::<T, W>::new(&self.rng);
+        // The population, aligned so that its registers are whole
+        // (written back after the search).
+        let mut population = Row(self.positions);
         for g in 1..=gm {
             let f = self.factor(g);
             generation.draw(kit, &mut self.rng, n);
-            let (xs, fits) = (&mut self.positions, &mut self.fitness);
+            let fits = &mut self.fitness;
             // Speculation: every trial from the population before the
             // generation (slots past n hold harmless trials of members).
             let mut better = 0_u64;
             for c in (0..n.div_ceil(C)).map(|k| k * C) {
+                let base: [T; C] = kit.lookup(&population, &generation.others[0], c, n);
+                let second: [T; C] = kit.lookup(&population, &generation.others[1], c, n);
+                let third: [T; C] = kit.lookup(&population, &generation.others[2], c, n);
                 let trials: [T; C] = core::array::from_fn(|l| {
-                    let (r1, r2, r3) = generation.get(c + l);
-                    bound_rule(xs[r1] + f * (xs[r2] - xs[r3]), xs[r1], lo, hi)
+                    bound_rule(base[l] + f * (second[l] - third[l]), base[l], lo, hi)
                 });
                 let mu = curve.mu_lanes(trials);
                 let targets: [T; C] = core::array::from_fn(|l| fits[(c + l) & MASK]);
@@ -273,6 +278,7 @@ impl<T: Float> DifferentialEvolution<T> {
                 generation.values[c..][..C].copy_from_slice(&mu);
             }
             better &= members;
+            let xs = &mut population.0;
             if better != 0 {
                 generation.repair(kit, &mut better, xs, fits, f, bounds, members, curve);
                 // The winners replace their targets, in trial order (the
@@ -290,6 +296,7 @@ impl<T: Float> DifferentialEvolution<T> {
                 break;
             }
         }
+        self.positions = population.0;
         self.finish(best, evaluations, generations, converged)
     }
 }
