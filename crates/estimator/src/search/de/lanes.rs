@@ -16,7 +16,7 @@
 //!    ([`DoubleExponential::mu_lanes`]).
 //! 3. **Repair** ([`Generation::repair`]): every trial whose operands are
 //!    not those the scalar search uses is formed and evaluated again, the
-//!    few of them together (chunks of [`REPAIR`]), in rounds, until none is
+//!    few of them together (in chunks of `C` lanes), in rounds, until none is
 //!    left.
 //! 4. **Selection**: the winners replace their targets.
 //!
@@ -41,14 +41,10 @@
 
 use antislip_adhesion::DoubleExponential;
 
-use super::kit::{Kit, Row};
+use super::kit::{Kit, Row, array};
 use super::pcg::{Ahead, Pcg32};
 use super::{DifferentialEvolution, MAX_POPULATION, SearchResult, bound_rule, ranked_others};
 use crate::float::Float;
-
-/// Lanes of a repair round: stale trials are few (about 2 per generation of
-/// 50 in the paper's DE), so a narrow chunk.
-const REPAIR: usize = 4;
 
 /// Indices are masked to the array size (a no-op: all are < n ≤ 64) so that
 /// the compiler drops the bounds checks and a shift by an index cannot
@@ -151,7 +147,7 @@ impl<T: Float, const W: usize> Generation<T, W> {
     /// module's documentation).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn repair(
+    fn repair<const R: usize>(
         &mut self,
         kit: impl Kit<T>,
         better: &mut u64,
@@ -163,7 +159,7 @@ impl<T: Float, const W: usize> Generation<T, W> {
         curve: &DoubleExponential<T>,
     ) {
         let bit = |r: u8| 1_u64 << (r & 63);
-        let reads: [u64; MAX_POPULATION] = core::array::from_fn(|j| {
+        let reads: [u64; MAX_POPULATION] = array(0, |j| {
             bit(self.others[0][j]) | bit(self.others[1][j]) | bit(self.others[2][j])
         });
         // The earlier winners whose trial values each trial was formed with
@@ -176,23 +172,26 @@ impl<T: Float, const W: usize> Generation<T, W> {
                 return;
             }
             formed = stale;
+            // Every trial of the round formed from the outcome as it stands
+            // at the round's start, so that its chunks are independent.
+            let guess = *better;
             let mut round = stale;
             while round != 0 {
-                let mut chunk = [0_usize; REPAIR];
+                let mut chunk = [0_usize; R];
                 let mut m = 0;
-                while round != 0 && m < REPAIR {
+                while round != 0 && m < R {
                     chunk[m] = round.trailing_zeros() as usize & MASK;
                     round &= round - 1;
                     m += 1;
                 }
-                for l in m..REPAIR {
+                for l in m..R {
                     chunk[l] = chunk[0];
                 }
                 // Trial j reads member r as trial r left it when r < j, and
                 // as it stood before the generation when r > j.
-                let need: [u64; REPAIR] =
-                    core::array::from_fn(|l| reads[chunk[l]] & *better & BELOW[chunk[l]]);
-                let trials: [T; REPAIR] = core::array::from_fn(|l| {
+                let need: [u64; R] =
+                    array(0, |l| reads[chunk[l]] & guess & BELOW[chunk[l]]);
+                let trials: [T; R] = array(T::ZERO, |l| {
                     let read = |r: usize| {
                         if (need[l] >> r) & 1 != 0 {
                             self.trials[r]
@@ -239,7 +238,7 @@ impl<T: Float> DifferentialEvolution<T> {
         {
             let (xs, fits) = (&self.positions, &mut self.fitness);
             for c in (0..n.div_ceil(C)).map(|k| k * C) {
-                let values = curve.mu_lanes::<C>(core::array::from_fn(|l| xs[(c + l) & MASK]));
+                let values = curve.mu_lanes::<C>(array(T::ZERO, |l| xs[(c + l) & MASK]));
                 let m = C.min(n - c);
                 fits[c..c + m].copy_from_slice(&values[..m]);
             }
@@ -268,11 +267,11 @@ impl<T: Float> DifferentialEvolution<T> {
                 let base: [T; C] = kit.lookup(&population, &generation.others[0], c, n);
                 let second: [T; C] = kit.lookup(&population, &generation.others[1], c, n);
                 let third: [T; C] = kit.lookup(&population, &generation.others[2], c, n);
-                let trials: [T; C] = core::array::from_fn(|l| {
+                let trials: [T; C] = array(T::ZERO, |l| {
                     bound_rule(base[l] + f * (second[l] - third[l]), base[l], lo, hi)
                 });
                 let mu = curve.mu_lanes(trials);
-                let targets: [T; C] = core::array::from_fn(|l| fits[(c + l) & MASK]);
+                let targets: [T; C] = array(T::ZERO, |l| fits[(c + l) & MASK]);
                 better |= kit.greater(&mu, &targets) << (c & MASK);
                 generation.trials[c..][..C].copy_from_slice(&trials);
                 generation.values[c..][..C].copy_from_slice(&mu);
@@ -280,7 +279,7 @@ impl<T: Float> DifferentialEvolution<T> {
             better &= members;
             let xs = &mut population.0;
             if better != 0 {
-                generation.repair(kit, &mut better, xs, fits, f, bounds, members, curve);
+                generation.repair::<4>(kit, &mut better, xs, fits, f, bounds, members, curve);
                 // The winners replace their targets, in trial order (the
                 // best member as the scalar search tracks it).
                 kit.select::<W>(better, &generation.trials, xs);
