@@ -6,8 +6,7 @@
 //! instructions that compare lanes into a mask register. Both give the same
 //! bits: they are comparisons and bit moves, no arithmetic on floats.
 
-use super::pcg::{Ahead, Pcg32};
-use super::{MAX_POPULATION, ranked_others};
+use super::MAX_POPULATION;
 
 /// 64 values (a population or its fitness) aligned to 64 bytes, so that
 /// each 64 bytes of them are one aligned register.
@@ -41,19 +40,6 @@ pub(crate) trait Kit<T>: Masks {
 /// Lane operations on behalf of the lane search, on integers; every
 /// implementation computes the same bits.
 pub(crate) trait Masks: Copy {
-    /// The index triples `three_others` gives for the first n ≤ `W` trials
-    /// of a generation, into `others` (the slots past n keep digits < n),
-    /// drawing from `rng` what the scalar search draws: n words, then one
-    /// more for each trial whose digits were rejected, in trial order.
-    /// `ahead` is `rng`'s [`Pcg32::ahead`].
-    fn draw<const W: usize>(
-        self,
-        rng: &mut Pcg32,
-        ahead: &Ahead,
-        n: usize,
-        others: &mut [[u8; MAX_POPULATION]; 3],
-    );
-
     /// Bit i set (i < `W` ≤ 64) when the digits `others[0][i]`,
     /// `others[1][i]`, `others[2][i]` and `i` are not four distinct numbers.
     fn repeated<const W: usize>(self, others: &[[u8; MAX_POPULATION]; 3]) -> u64;
@@ -148,47 +134,6 @@ impl<T: PartialOrd + Copy> Kit<T> for Portable {
 
 impl Masks for Portable {
     #[inline(always)]
-    fn draw<const W: usize>(
-        self,
-        rng: &mut Pcg32,
-        ahead: &Ahead,
-        n: usize,
-        others: &mut [[u8; MAX_POPULATION]; 3],
-    ) {
-        let words: [u32; W] = rng.peek(ahead, 0);
-        // `digit` with the radix known to fit 32 bits: the same products, a
-        // 32 × 32 → 64-bit multiply per lane.
-        let radix = u64::from(n as u32);
-        for i in 0..W {
-            let p1 = u64::from(words[i]) * radix;
-            let p2 = (p1 & 0xffff_ffff) * radix;
-            let p3 = (p2 & 0xffff_ffff) * radix;
-            others[0][i] = (p1 >> 32) as u8;
-            others[1][i] = (p2 >> 32) as u8;
-            others[2][i] = (p3 >> 32) as u8;
-        }
-        let mut rejected = self.repeated::<W>(others) & (u64::MAX >> ((64 - n) & 63));
-        let extra = rejected.count_ones() as usize;
-        let mut rank = 0;
-        while rejected != 0 {
-            let words: [u32; 8] = rng.peek(ahead, n + rank);
-            for &word in &words {
-                if rejected == 0 {
-                    break;
-                }
-                let i = rejected.trailing_zeros() as usize & (MAX_POPULATION - 1);
-                rejected &= rejected - 1;
-                let (r1, r2, r3) = ranked_others(word, i, n);
-                others[0][i] = r1 as u8;
-                others[1][i] = r2 as u8;
-                others[2][i] = r3 as u8;
-            }
-            rank += 8;
-        }
-        rng.skip(n + extra);
-    }
-
-    #[inline(always)]
     fn repeated<const W: usize>(self, others: &[[u8; MAX_POPULATION]; 3]) -> u64 {
         bits::<W>(|i| {
             let (r1, r2, r3) = (others[0][i], others[1][i], others[2][i]);
@@ -236,7 +181,6 @@ mod avx512 {
     use pulp::bytemuck::cast;
     use pulp::x86::V4;
 
-    use super::super::pcg::{Ahead, Pcg32, REACH, multipliers};
     use super::{Kit, MAX_POPULATION, Masks, Portable, Row};
 
     /// The kit in AVX-512 (F, BW): a comparison of 8 f64, 16 f32, 8 u64 or
@@ -465,117 +409,7 @@ mod avx512 {
         }
     }
 
-    const PORTABLE_DRAW: bool = true;
-
-    impl Avx512 {
-        /// Words k..k + 8 ahead of `state` (a register of 8 states, one
-        /// word in the low half of each lane): A_j·s + G_j·c and XSH-RR,
-        /// lane for lane as `Pcg32::peek`.
-        #[inline(always)]
-        fn words(self, state: __m512i, ahead: &Ahead, k: usize) -> __m512i {
-            let (f, dq) = (self.0.avx512f, self.0.avx512dq);
-            let k = k.min(REACH - 8);
-            let a: [u64; 8] = super::array(0, |l| multipliers()[k..k + 8][l]);
-            let g: [u64; 8] = super::array(0, |l| ahead.table()[k..k + 8][l]);
-            let s = f._mm512_add_epi64(dq._mm512_mullo_epi64(cast(a), state), cast(g));
-            // ((s >> 18) ^ s) >> 27 rotated right by s >> 59, in the low
-            // 32 bits (the rotation < 32 leaves the high half's garbage
-            // there, cleared).
-            let x = f._mm512_srli_epi64::<27>(f._mm512_xor_si512(f._mm512_srli_epi64::<18>(s), s));
-            let rotation = f._mm512_srli_epi64::<59>(s);
-            f._mm512_and_si512(f._mm512_rorv_epi32(x, rotation), f._mm512_set1_epi64(0xffff_ffff))
-        }
-
-        /// `digit` three times, lane for lane: the high halves of
-        /// `word`·m, of (its low half)·m and of (that one's low half)·m.
-        #[inline(always)]
-        fn digits(self, word: __m512i, m: [u64; 3]) -> [__m512i; 3] {
-            let f = self.0.avx512f;
-            let p1 = f._mm512_mul_epu32(word, f._mm512_set1_epi64(m[0] as i64));
-            let p2 = f._mm512_mul_epu32(p1, f._mm512_set1_epi64(m[1] as i64));
-            let p3 = f._mm512_mul_epu32(p2, f._mm512_set1_epi64(m[2] as i64));
-            [p1, p2, p3].map(|p| f._mm512_srli_epi64::<32>(p))
-        }
-
-        /// `ranked_others(word, i, n)` lane for lane.
-        #[inline(always)]
-        fn ranked(self, word: __m512i, i: __m512i, n: usize) -> [__m512i; 3] {
-            let f = self.0.avx512f;
-            let n = n as u64;
-            let [r1, r2, r3] = self.digits(word, [n - 1, n - 2, n - 3]);
-            let one = f._mm512_set1_epi64(1);
-            // r += 1 where r ≥ past.
-            let skip = |r: __m512i, past: __m512i| {
-                f._mm512_mask_add_epi64(r, f._mm512_cmpge_epu64_mask(r, past), r, one)
-            };
-            let r1 = skip(r1, i);
-            let (lo, hi) = (f._mm512_min_epu64(i, r1), f._mm512_max_epu64(i, r1));
-            let r2 = skip(skip(r2, lo), hi);
-            let (s0, s2) = (f._mm512_min_epu64(lo, r2), f._mm512_max_epu64(hi, r2));
-            let sum = f._mm512_add_epi64(f._mm512_add_epi64(lo, hi), r2);
-            let s1 = f._mm512_sub_epi64(f._mm512_sub_epi64(sum, s0), s2);
-            let r3 = skip(skip(skip(r3, s0), s1), s2);
-            [r1, r2, r3]
-        }
-    }
-
     impl Masks for Avx512 {
-        /// In registers of 8 lanes: the words, their digits and the test
-        /// that they are distinct; then the rejected trials, 8 at a time,
-        /// ranked in lanes ([`Avx512::ranked`]).
-        #[inline(always)]
-        fn draw<const W: usize>(
-            self,
-            rng: &mut Pcg32,
-            ahead: &Ahead,
-            n: usize,
-            others: &mut [[u8; MAX_POPULATION]; 3],
-        ) {
-            if PORTABLE_DRAW {
-                return Portable.draw::<W>(rng, ahead, n, others);
-            }
-            let f = self.0.avx512f;
-            let state = f._mm512_set1_epi64(rng.state() as i64);
-            let eq = |a, b| f._mm512_cmpeq_epi64_mask(a, b);
-            let lane = f._mm512_set_epi64(7, 6, 5, 4, 3, 2, 1, 0);
-            let mut bytes = [[0_u64; 8]; 3];
-            let mut repeated = 0_u64;
-            for b in 0..n.div_ceil(8) {
-                let [r1, r2, r3] = self.digits(self.words(state, ahead, 8 * b), [n as u64; 3]);
-                let me = f._mm512_add_epi64(lane, f._mm512_set1_epi64(8 * b as i64));
-                let rep = eq(r1, me) | eq(r2, me) | eq(r3, me) | eq(r1, r2) | eq(r1, r3) | eq(r2, r3);
-                repeated |= u64::from(rep) << ((8 * b) & 63);
-                for (k, r) in [r1, r2, r3].into_iter().enumerate() {
-                    let packed: [u64; 2] = cast(f._mm512_cvtepi64_epi8(r));
-                    bytes[k][b & 7] = packed[0];
-                }
-            }
-            let mut digits: [[u8; MAX_POPULATION]; 3] = bytes.map(cast);
-            let mut rejected = repeated & (u64::MAX >> ((64 - n) & 63));
-            let extra = rejected.count_ones() as usize;
-            let mut rank = 0;
-            while rejected != 0 {
-                let mut index = [0_u64; 8];
-                let mut m = 0;
-                while rejected != 0 && m < 8 {
-                    index[m] = u64::from(rejected.trailing_zeros());
-                    rejected &= rejected - 1;
-                    m += 1;
-                }
-                let ranked = self.ranked(self.words(state, ahead, n + rank), cast(index), n);
-                let [r1, r2, r3]: [[u64; 8]; 3] = ranked.map(cast);
-                for l in 0..m {
-                    let i = index[l] as usize & (MAX_POPULATION - 1);
-                    digits[0][i] = r1[l] as u8;
-                    digits[1][i] = r2[l] as u8;
-                    digits[2][i] = r3[l] as u8;
-                }
-                rank += 8;
-            }
-            *others = digits;
-            rng.skip(n + extra);
-        }
-
         #[inline(always)]
         fn repeated<const W: usize>(self, others: &[[u8; MAX_POPULATION]; 3]) -> u64 {
             let v4 = self.0;

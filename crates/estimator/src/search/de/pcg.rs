@@ -110,12 +110,6 @@ impl Pcg32 {
         (high << 32) | low
     }
 
-    /// The state (the next word is its output).
-    #[inline(always)]
-    pub(crate) fn state(&self) -> u64 {
-        self.state
-    }
-
     /// The additive parts G_j·c of the jumps j = 0..[`REACH`] for this
     /// generator's increment c, for [`peek`](Self::peek).
     pub(crate) fn ahead(&self) -> Ahead {
@@ -157,28 +151,6 @@ impl Pcg32 {
 /// increment c.
 #[derive(Debug, Clone)]
 pub(crate) struct Ahead([u64; REACH]);
-
-impl Ahead {
-    /// G_j·c for j = 0..[`REACH`].
-    #[inline(always)]
-    pub(crate) fn table(&self) -> &[u64; REACH] {
-        &self.0
-    }
-}
-
-/// The multipliers A_j = M^j of the jumps, j = 0..=[`REACH`]: word j ahead
-/// of state s is the output of A_j·s + G_j·c ([`Ahead::table`]).
-#[inline(always)]
-pub(crate) fn multipliers() -> &'static [u64; REACH + 1] {
-    &JUMPS.0
-}
-
-/// XSH-RR, the output of a state ([`Pcg32::next_u32`] returns it for the
-/// current state).
-#[inline(always)]
-pub(crate) fn output_of(state: u64) -> u32 {
-    output(state)
-}
 
 /// a·b mod 2⁶⁴ from three 32 × 32 → 64-bit products (the low halves' and
 /// the two cross products; the high halves' product only reaches bits ≥
