@@ -84,7 +84,7 @@ pub(super) struct Generation<T, const W: usize> {
 
 impl<T: Float, const W: usize> Generation<T, W> {
     pub(super) fn new(rng: &Pcg32) -> Self {
-        const { assert!(W.is_power_of_two() && W >= 16 && W <= MAX_POPULATION) };
+        const { assert!(W.is_multiple_of(8) && W >= 16 && W <= MAX_POPULATION) };
         Self {
             ahead: rng.ahead(),
             others: [[0; MAX_POPULATION]; 3],
@@ -177,15 +177,15 @@ impl<T: Float, const W: usize> Generation<T, W> {
             let guess = *better;
             let mut round = stale;
             while round != 0 {
-                let mut chunk = [0_usize; R];
-                let mut m = 0;
-                while round != 0 && m < R {
-                    chunk[m] = round.trailing_zeros() as usize & MASK;
-                    round &= round - 1;
-                    m += 1;
-                }
-                for l in m..R {
-                    chunk[l] = chunk[0];
+                // The next R stale trials, the first repeated in the lanes
+                // past them (the same trial formed twice, so that every
+                // lane's store is harmless): no branch on how many.
+                let first = round.trailing_zeros() as usize & MASK;
+                let mut chunk = [first; R];
+                for lane in &mut chunk {
+                    let next = round.trailing_zeros() as usize & MASK;
+                    *lane = if round != 0 { next } else { first };
+                    round &= round.wrapping_sub(1);
                 }
                 // Trial j reads member r as trial r left it when r < j, and
                 // as it stood before the generation when r > j.
@@ -204,7 +204,7 @@ impl<T: Float, const W: usize> Generation<T, W> {
                     bound_rule(base + f * (read(r2) - read(r3)), base, lo, hi)
                 });
                 let mu = curve.mu_lanes(trials);
-                for l in 0..m {
+                for l in 0..R {
                     let j = chunk[l];
                     self.trials[j] = trials[l];
                     self.values[j] = mu[l];
