@@ -1,7 +1,7 @@
 use antislip_adhesion::{AdhesionCurve, DoubleExponential, Real};
 
 mod kit;
-pub mod lanes;
+mod lanes;
 mod pcg;
 
 pub(crate) use kit::LaneFloat;
