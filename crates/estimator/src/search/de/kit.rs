@@ -6,7 +6,7 @@
 //! instructions that compare lanes into a mask register. Both give the same
 //! bits: they are comparisons and bit moves, no arithmetic on floats.
 
-use super::MAX_POPULATION;
+use super::{MAX_POPULATION, ranked_others};
 
 /// 64 values (a population or its fitness) aligned to 64 bytes, so that
 /// each 64 bytes of them are one aligned register.
@@ -43,6 +43,10 @@ pub(crate) trait Masks: Copy {
     /// Bit i set (i < `W` ≤ 64) when the digits `others[0][i]`,
     /// `others[1][i]`, `others[2][i]` and `i` are not four distinct numbers.
     fn repeated<const W: usize>(self, others: &[[u8; MAX_POPULATION]; 3]) -> u64;
+
+    /// `ranked_others(words[l], index[l], n)` for the 8 lanes l, as three
+    /// arrays of r1, r2, r3.
+    fn ranked(self, words: [u32; 8], index: [u64; 8], n: usize) -> [[u64; 8]; 3];
 
     /// Bit j set (j < `W` ≤ 64) when `reads[j] & winners & below[j]` differs
     /// from `used[j]` or `used[j]` shares a bit with `formed`.
@@ -133,6 +137,18 @@ impl<T: PartialOrd + Copy> Kit<T> for Portable {
 }
 
 impl Masks for Portable {
+    #[inline(always)]
+    fn ranked(self, words: [u32; 8], index: [u64; 8], n: usize) -> [[u64; 8]; 3] {
+        let mut out = [[0; 8]; 3];
+        for l in 0..8 {
+            let (r1, r2, r3) = ranked_others(words[l], index[l] as usize, n);
+            out[0][l] = r1 as u64;
+            out[1][l] = r2 as u64;
+            out[2][l] = r3 as u64;
+        }
+        out
+    }
+
     #[inline(always)]
     fn repeated<const W: usize>(self, others: &[[u8; MAX_POPULATION]; 3]) -> u64 {
         bits::<W>(|i| {
@@ -410,6 +426,34 @@ mod avx512 {
     }
 
     impl Masks for Avx512 {
+        /// `digit` three times (radices n − 1, n − 2, n − 3), then each
+        /// digit moved past the indices already taken, as
+        /// `ranked_others`, 8 lanes at a time.
+        #[inline(always)]
+        fn ranked(self, words: [u32; 8], index: [u64; 8], n: usize) -> [[u64; 8]; 3] {
+            let f = self.0.avx512f;
+            let word = f._mm512_cvtepu32_epi64(cast(words));
+            let i: __m512i = cast(index);
+            let radix = |m: usize| f._mm512_set1_epi64(m as i64);
+            let p1 = f._mm512_mul_epu32(word, radix(n - 1));
+            let p2 = f._mm512_mul_epu32(p1, radix(n - 2));
+            let p3 = f._mm512_mul_epu32(p2, radix(n - 3));
+            let [r1, r2, r3] = [p1, p2, p3].map(|p| f._mm512_srli_epi64::<32>(p));
+            let one = f._mm512_set1_epi64(1);
+            // r + 1 where r ≥ past.
+            let skip = |r: __m512i, past: __m512i| {
+                f._mm512_mask_add_epi64(r, f._mm512_cmpge_epu64_mask(r, past), r, one)
+            };
+            let r1 = skip(r1, i);
+            let (lo, hi) = (f._mm512_min_epu64(i, r1), f._mm512_max_epu64(i, r1));
+            let r2 = skip(skip(r2, lo), hi);
+            let (s0, s2) = (f._mm512_min_epu64(lo, r2), f._mm512_max_epu64(hi, r2));
+            let sum = f._mm512_add_epi64(f._mm512_add_epi64(lo, hi), r2);
+            let s1 = f._mm512_sub_epi64(f._mm512_sub_epi64(sum, s0), s2);
+            let r3 = skip(skip(skip(r3, s0), s1), s2);
+            [r1, r2, r3].map(cast)
+        }
+
         #[inline(always)]
         fn repeated<const W: usize>(self, others: &[[u8; MAX_POPULATION]; 3]) -> u64 {
             let v4 = self.0;

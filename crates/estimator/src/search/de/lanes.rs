@@ -43,7 +43,7 @@ use antislip_adhesion::DoubleExponential;
 
 use super::kit::{Kit, Row, array};
 use super::pcg::{Ahead, Pcg32};
-use super::{DifferentialEvolution, MAX_POPULATION, SearchResult, bound_rule, ranked_others};
+use super::{DifferentialEvolution, MAX_POPULATION, SearchResult, bound_rule};
 use crate::float::Float;
 
 /// Indices are masked to the array size (a no-op: all are < n ≤ 64) so that
@@ -125,17 +125,24 @@ impl<T: Float, const W: usize> Generation<T, W> {
         let extra = rejected.count_ones() as usize;
         let mut rank = 0;
         while rejected != 0 {
-            let words: [u32; 8] = rng.peek(&self.ahead, n + rank);
-            for &word in &words {
-                if rejected == 0 {
-                    break;
-                }
-                let i = rejected.trailing_zeros() as usize & MASK;
-                rejected &= rejected - 1;
-                let (r1, r2, r3) = ranked_others(word, i, n);
-                self.others[0][i] = r1 as u8;
-                self.others[1][i] = r2 as u8;
-                self.others[2][i] = r3 as u8;
+            // The next 8 rejected trials and their words, the first's
+            // repeated in the lanes past them (so that every lane's store
+            // is harmless), ranked in lanes.
+            let mut words: [u32; 8] = rng.peek(&self.ahead, n + rank);
+            let first = u64::from(rejected.trailing_zeros());
+            let mut index = [first; 8];
+            for l in 0..8 {
+                let here = rejected != 0;
+                index[l] = if here { u64::from(rejected.trailing_zeros()) } else { first };
+                words[l] = if here { words[l] } else { words[0] };
+                rejected &= rejected.wrapping_sub(1);
+            }
+            let ranked = kit.ranked(words, index, n);
+            for l in 0..8 {
+                let i = index[l] as usize & MASK;
+                self.others[0][i] = ranked[0][l] as u8;
+                self.others[1][i] = ranked[1][l] as u8;
+                self.others[2][i] = ranked[2][l] as u8;
             }
             rank += 8;
         }
