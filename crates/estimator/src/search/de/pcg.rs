@@ -122,15 +122,18 @@ impl Pcg32 {
     /// return now), without moving: lane j is the output of the state
     /// `offset + j` steps on, A·s + G·c, each lane on its own. `ahead` is
     /// this generator's [`ahead`](Self::ahead); `offset + N` ≤ [`REACH`]
-    /// (checked when compiled with debug assertions; beyond, lanes wrap to
-    /// the start of the table).
+    /// (checked when compiled with debug assertions; beyond, the block is
+    /// the last N words in reach).
     #[inline(always)]
     pub(crate) fn peek<const N: usize>(&self, ahead: &Ahead, offset: usize) -> [u32; N] {
         debug_assert!(offset + N <= REACH);
+        // Contiguous table entries (loads, not gathers); the clamp keeps
+        // them in range without a check (a no-op for callers in range).
+        let offset = offset.min(REACH - N);
+        let (a, g) = (&JUMPS.0[offset..offset + N], &ahead.0[offset..offset + N]);
         let mut words = [0_u32; N];
         for (j, w) in words.iter_mut().enumerate() {
-            let k = (offset + j) & (REACH - 1);
-            *w = output(multiply(JUMPS.0[k], self.state).wrapping_add(ahead.0[k]));
+            *w = output(multiply(a[j], self.state).wrapping_add(g[j]));
         }
         words
     }
