@@ -76,6 +76,8 @@ pub(super) struct Generation<T, const W: usize> {
     /// r1, r2, r3 of every trial (< n; past n, digits of further words,
     /// also < n, so that the lanes past the population are harmless).
     others: [[u8; MAX_POPULATION]; 3],
+    /// The members each trial reads, as bits: 1 << r1 | 1 << r2 | 1 << r3.
+    reads: [u64; MAX_POPULATION],
     /// The trial vectors u \[m/s\], as last formed.
     trials: [T; MAX_POPULATION],
     /// μ(u) \[–\] of each.
@@ -88,6 +90,7 @@ impl<T: Float, const W: usize> Generation<T, W> {
         Self {
             ahead: rng.ahead(),
             others: [[0; MAX_POPULATION]; 3],
+            reads: [0; MAX_POPULATION],
             trials: [T::ZERO; MAX_POPULATION],
             values: [T::ZERO; MAX_POPULATION],
         }
@@ -147,6 +150,10 @@ impl<T: Float, const W: usize> Generation<T, W> {
             rank += 8;
         }
         rng.skip(n + extra);
+        let bit = |r: u8| 1_u64 << (r & 63);
+        for j in 0..W {
+            self.reads[j] = bit(self.others[0][j]) | bit(self.others[1][j]) | bit(self.others[2][j]);
+        }
     }
 
     /// Forms again, in rounds, every trial whose operands are not those the
@@ -165,10 +172,7 @@ impl<T: Float, const W: usize> Generation<T, W> {
         members: u64,
         curve: &DoubleExponential<T>,
     ) {
-        let bit = |r: u8| 1_u64 << (r & 63);
-        let reads: [u64; MAX_POPULATION] = array(0, |j| {
-            bit(self.others[0][j]) | bit(self.others[1][j]) | bit(self.others[2][j])
-        });
+        let reads = &self.reads;
         // The earlier winners whose trial values each trial was formed with
         // (none in the speculation), and the trials formed in the last round.
         let mut used = [0_u64; MAX_POPULATION];
