@@ -1,10 +1,12 @@
 #![forbid(unsafe_code)]
 #![doc = include_str!("../README.md")]
 
+mod actuation;
 mod cleaning;
 mod document;
 mod faults;
 mod metrics;
+mod oracle;
 mod plant;
 mod record;
 mod run;
@@ -13,16 +15,17 @@ mod sensors;
 mod track;
 mod vehicle;
 
+pub use actuation::{Actuation, ActuationKind, ActuationSettings, PneumaticActuation, ValvesPer};
 pub use cleaning::{CleaningConfig, RailCleaning};
 pub use document::{KeyPath, KeySegment, Override};
 pub use faults::{DropoutMode, Fault, Faults};
-pub use metrics::{Convergence, FitError, Metrics};
+pub use metrics::{AxleMetrics, Convergence, FitError, Metrics};
 pub use plant::{Forces, Plant, PlantInput, PlantState, RunningResistance, WheelsetParams};
 pub use record::{
-    ControllerSample, EstimatorSample, MemoryRecorder, NullRecorder, PlantSample, Recorder,
-    SensorSample, TrackSample,
+    AxleLog, ControllerSample, EstimatorSample, MemoryRecorder, NullRecorder, OracleAnswers,
+    PlantSample, Recorder, SensorSample, SpeedSample, TrackSample, UnitPeriod, VehicleSample,
 };
-pub use run::{RunResult, StopReason, run, run_with_progress};
+pub use run::{RunResult, StopReason, run, run_with_progress, unit_config};
 pub use scenario::{
     AdhesionFeedforward, Demand, DemandSettings, InitialState, RawCurve, RawPolach, RawScenario,
     RawSurface, RawTrack, Scenario, ScenarioError, SimulationSettings,

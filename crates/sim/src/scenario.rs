@@ -12,6 +12,7 @@ use antislip_controller::ControllerConfig;
 use antislip_estimator::EstimatorConfig;
 use serde::{Deserialize, Serialize};
 
+use crate::actuation::{Actuation, ActuationSettings};
 use crate::cleaning::CleaningConfig;
 use crate::document::{self, KeyPath, Override};
 use crate::faults::{Fault, Faults};
@@ -94,9 +95,15 @@ pub struct RawScenario {
     /// Speed sensors.
     #[serde(default)]
     pub sensors: SensorConfig,
-    /// Brake actuator.
+    /// The ideal brake actuator's lag and rate limit (ideal actuation
+    /// only).
     #[serde(default)]
     pub actuator: ActuatorConfig,
+    /// How the units' torque commands become brake torques (SPEC §11): the
+    /// ideal continuous actuator (default) or pneumatic valves on brake
+    /// cylinders, per axle or per bogie.
+    #[serde(default)]
+    pub actuation: ActuationSettings,
     /// The online estimator: measurement (SPEC §4), RLS and optimum searcher.
     #[serde(default)]
     pub estimator: EstimatorConfig<f64>,
@@ -113,7 +120,7 @@ pub struct RawScenario {
     /// The reference-speed estimator (SPEC §10) that gives every axle's
     /// anti-slip unit the vehicle speed. Without it the units get the
     /// measured vehicle speed of `[sensors]` (the paper's assumption:
-    /// "ideal").
+    /// "ideal"; `kind = "ideal"` says so explicitly).
     #[serde(default)]
     pub speed_estimator: Option<ReferenceSpeedConfig<f64>>,
     /// The adhesion recovery along the car (SPEC §9); off by default.
@@ -228,31 +235,62 @@ impl Default for InitialState {
     }
 }
 
-/// The braking demand: what the driver or the ATO asks for.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+/// The braking demand: what the driver or the ATO asks for, and when.
+/// Before `start_s` the brake is released (the car coasts).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, tag = "kind", rename_all = "kebab-case")]
 pub enum DemandSettings {
     /// Emergency: the controller's torque limit is the demand, so the
     /// anti-slip controller tracks the optimum. The default.
-    #[default]
-    Maximum,
+    Maximum {
+        /// When the brake is applied [s] (0).
+        #[serde(default)]
+        start_s: f64,
+    },
     /// A deceleration [m/s²], converted with the nominal model:
     /// T = (m·a − f − W)·r + J·a/r.
     Deceleration {
         /// Demanded deceleration [m/s²], > 0.
         deceleration_m_s2: f64,
+        /// When the brake is applied [s] (0).
+        #[serde(default)]
+        start_s: f64,
     },
     /// A constant brake torque on every axle [N·m].
     Torque {
         /// Demanded torque [N·m], ≥ 0.
         torque_n_m: f64,
+        /// When the brake is applied [s] (0).
+        #[serde(default)]
+        start_s: f64,
     },
     /// A brake force of the whole vehicle at the rails [N], shared among
     /// the axles by their static loads.
     Force {
         /// Demanded force [N], ≥ 0.
         force_n: f64,
+        /// When the brake is applied [s] (0).
+        #[serde(default)]
+        start_s: f64,
     },
+}
+
+impl Default for DemandSettings {
+    fn default() -> Self {
+        Self::Maximum { start_s: 0.0 }
+    }
+}
+
+impl DemandSettings {
+    /// When the brake is applied [s].
+    pub fn start_s(&self) -> f64 {
+        match *self {
+            Self::Maximum { start_s }
+            | Self::Deceleration { start_s, .. }
+            | Self::Torque { start_s, .. }
+            | Self::Force { start_s, .. } => start_s,
+        }
+    }
 }
 
 /// Surfaces and curves as written.
@@ -372,6 +410,7 @@ pub struct Scenario {
     pub(crate) demand: Demand,
     pub(crate) vehicle: Vehicle,
     pub(crate) faults: Faults,
+    pub(crate) actuation: Actuation,
     pub(crate) nominal: NominalGiven,
     document: toml::Table,
     origin: Origin,
@@ -535,12 +574,17 @@ impl Scenario {
         let mut settings = deserialize(&document, &place)?;
         let nominal = resolve_defaults(&mut settings, &document);
         let (track, demand, vehicle, faults) = validate(&settings, &place)?;
+        let actuation = settings
+            .actuation
+            .validate(settings.controller.period, &settings.actuator, &vehicle)
+            .map_err(|(p, m)| place.at(&p, m))?;
         Ok(Self {
             settings,
             track,
             demand,
             vehicle,
             faults,
+            actuation,
             nominal,
             document,
             origin,
@@ -599,6 +643,12 @@ impl Scenario {
     /// The sensor faults.
     pub fn faults(&self) -> &Faults {
         &self.faults
+    }
+
+    /// The validated actuation (ideal, or pneumatic valves with their
+    /// modulator and cylinder, the modulator's period the control period).
+    pub fn actuation(&self) -> &Actuation {
+        &self.actuation
     }
 
     /// Whether the document sets the nominal models itself (the rest follow
@@ -685,19 +735,47 @@ fn resolve_defaults(raw: &mut RawScenario, document: &toml::Table) -> NominalGiv
         controller_mass: given("controller.plant.mass_kg"),
         controller_inertia: given("controller.plant.inertia_kg_m2"),
         controller_radius: given("controller.plant.radius_m"),
-        measurement_mass: given("estimator.measurement.mass"),
-        measurement_inertia: given("estimator.measurement.inertia"),
-        measurement_radius: given("estimator.measurement.radius"),
-        measurement_gravity: given("estimator.measurement.gravity"),
+        measurement_mass: given("estimator.measurement.mass_kg"),
+        measurement_inertia: given("estimator.measurement.inertia_kg_m2"),
+        measurement_radius: given("estimator.measurement.radius_m"),
+        measurement_gravity: given("estimator.measurement.gravity_m_s2"),
     };
+    if let Some(vehicle) = &mut raw.vehicle
+        && let Some(preset) = vehicle.preset
+    {
+        // The preset's values, changed by the keys the table sets.
+        let mut params = preset.params();
+        if given("vehicle.mass_kg") {
+            params.mass_kg = vehicle.mass_kg;
+        }
+        if given("vehicle.wheel_radius_m") {
+            params.wheel_radius_m = vehicle.wheel_radius_m;
+        }
+        if given("vehicle.gravity_m_s2") {
+            params.gravity_m_s2 = vehicle.gravity_m_s2;
+        }
+        if given("vehicle.cog_height_m") {
+            params.cog_height_m = vehicle.cog_height_m;
+        }
+        if given("vehicle.bogie_pivot_distance_m") {
+            params.bogie_pivot_distance_m = vehicle.bogie_pivot_distance_m;
+        }
+        if given("vehicle.length_m") {
+            params.length_m = vehicle.length_m;
+        }
+        if given("vehicle.axles") {
+            params.axles = std::mem::take(&mut vehicle.axles);
+        }
+        *vehicle = params;
+    }
     if let Some(vehicle) = &raw.vehicle {
         if !given("resistance") {
             raw.resistance = RunningResistance::osrd_commuter_share(vehicle.mass_kg);
         }
-        if let Some(speed) = &mut raw.speed_estimator {
-            if !given("speed_estimator.axle_count") {
-                speed.axle_count = vehicle.axles.len();
-            }
+        if let Some(speed) = &mut raw.speed_estimator
+            && !given("speed_estimator.axle_count")
+        {
+            speed.axle_count = vehicle.axles.len();
         }
     } else if let Some(speed) = &mut raw.speed_estimator
         && !given("speed_estimator.axle_count")
@@ -709,6 +787,7 @@ fn resolve_defaults(raw: &mut RawScenario, document: &toml::Table) -> NominalGiv
     {
         speed.period_s = raw.controller.period;
     }
+    raw.actuation.resolve_defaults();
     resolve_nominal_models(raw, &given);
     nominal
 }
@@ -729,19 +808,19 @@ fn resolve_nominal_models(raw: &mut RawScenario, given: &dyn Fn(&str) -> bool) {
     }
     let period = raw.estimator.period;
     let m = &mut raw.estimator.measurement;
-    if !given("estimator.measurement.mass") {
+    if !given("estimator.measurement.mass_kg") {
         m.mass = w.mass_kg;
     }
-    if !given("estimator.measurement.inertia") {
+    if !given("estimator.measurement.inertia_kg_m2") {
         m.inertia = w.inertia_kg_m2;
     }
-    if !given("estimator.measurement.radius") {
+    if !given("estimator.measurement.radius_m") {
         m.radius = w.radius_m;
     }
-    if !given("estimator.measurement.gravity") {
+    if !given("estimator.measurement.gravity_m_s2") {
         m.gravity = w.gravity_m_s2;
     }
-    if !given("estimator.measurement.period") {
+    if !given("estimator.measurement.period_s") {
         m.period = period;
     }
 }
@@ -775,35 +854,46 @@ fn parse_text(text: &str, place: &Place<'_>) -> Result<toml::Table, ScenarioErro
 
 /// The document into the raw settings, with the field path of any error
 /// (and, for an unknown key, the key itself).
+/// `speed_estimator.kind = "ideal"` is the table left out: the units get the
+/// measured vehicle speed (its other keys are then unused, so that one file
+/// or sweep can switch between the estimators and the ideal speed).
 fn deserialize(document: &toml::Table, place: &Place<'_>) -> Result<RawScenario, ScenarioError> {
-    serde_path_to_error::deserialize::<_, RawScenario>(toml::Value::Table(document.clone()))
-        .map_err(|e| {
-            let mut path = e.path().to_string();
-            if path == "." {
-                path.clear();
-            }
-            let message = clean(&e.into_inner().to_string());
-            // An unknown key: point at it, not at its table.
-            if let Some(key) = message
-                .strip_prefix("unknown field `")
-                .and_then(|rest| rest.split('`').next())
-                .filter(|key| path.rsplit('.').next() != Some(key))
-            {
-                path = if path.is_empty() {
-                    key.to_owned()
-                } else {
-                    format!("{path}.{key}")
-                };
-            }
-            place.at(&path, message)
-        })
+    let mut document = document.clone();
+    let ideal = document
+        .get("speed_estimator")
+        .and_then(|s| s.get("kind"))
+        .and_then(toml::Value::as_str)
+        == Some("ideal");
+    if ideal {
+        document.remove("speed_estimator");
+    }
+    serde_path_to_error::deserialize::<_, RawScenario>(toml::Value::Table(document)).map_err(|e| {
+        let mut path = e.path().to_string();
+        if path == "." {
+            path.clear();
+        }
+        let message = clean(&e.into_inner().to_string());
+        // An unknown key: point at it, not at its table.
+        if let Some(key) = message
+            .strip_prefix("unknown field `")
+            .and_then(|rest| rest.split('`').next())
+            .filter(|key| path.rsplit('.').next() != Some(key))
+        {
+            path = if path.is_empty() {
+                key.to_owned()
+            } else {
+                format!("{path}.{key}")
+            };
+        }
+        place.at(&path, message)
+    })
 }
 
 /// Every key that is a table in the scenario format must be a table in the
 /// document. serde fills a struct from a sequence too (its fields in
 /// order), so without this `simulation = [1e-4, 2.0]` would be read as
 /// dt_s = 1e-4, duration_s = 2 without a word. The format's tables are
-/// those of the default scenario, serialised.
+/// those of the default scenario with pneumatic actuation, serialised.
 fn check_tables(document: &toml::Table, place: &Place<'_>) -> Result<(), ScenarioError> {
     fn walk(
         template: &toml::Table,
@@ -831,8 +921,15 @@ fn check_tables(document: &toml::Table, place: &Place<'_>) -> Result<(), Scenari
         None
     }
     static TEMPLATE: std::sync::OnceLock<toml::Table> = std::sync::OnceLock::new();
-    let template =
-        TEMPLATE.get_or_init(|| toml::Table::try_from(RawScenario::default()).unwrap_or_default());
+    // Pneumatic actuation, so that its tables (`actuation.cylinder`) are
+    // in the template.
+    let template = TEMPLATE.get_or_init(|| {
+        toml::Table::try_from(RawScenario {
+            actuation: ActuationSettings::pneumatic(),
+            ..RawScenario::default()
+        })
+        .unwrap_or_default()
+    });
     match walk(template, document, "") {
         None => Ok(()),
         Some((path, found)) => {
@@ -888,19 +985,19 @@ fn validate(
     validate_numbers(raw).map_err(fail)?;
     let track = build_track(raw).map_err(fail)?;
     let demand = match raw.demand {
-        DemandSettings::Maximum => Demand::Maximum,
-        DemandSettings::Deceleration { deceleration_m_s2 } => {
-            Demand::Deceleration(deceleration_m_s2)
-        }
-        DemandSettings::Torque { torque_n_m } => Demand::Torque(torque_n_m),
-        DemandSettings::Force { force_n } => Demand::Force(force_n),
+        DemandSettings::Maximum { .. } => Demand::Maximum,
+        DemandSettings::Deceleration {
+            deceleration_m_s2, ..
+        } => Demand::Deceleration(deceleration_m_s2),
+        DemandSettings::Torque { torque_n_m, .. } => Demand::Torque(torque_n_m),
+        DemandSettings::Force { force_n, .. } => Demand::Force(force_n),
     };
     // The estimator and controller validate their own configs.
     check(
         (raw.estimator.measurement.period - raw.estimator.period).abs() <= 1e-12,
-        "estimator.measurement.period",
+        "estimator.measurement.period_s",
         || format!(
-            "the measurement period {} s differs from the estimation period {} s: leave it out (it follows estimator.period) or make them equal",
+            "the measurement period {} s differs from the estimation period {} s: leave it out (it follows estimator.period_s) or make them equal",
             raw.estimator.measurement.period, raw.estimator.period
         ),
     )
@@ -1023,14 +1120,20 @@ fn validate_numbers(raw: &RawScenario) -> Result<(), Invalid> {
         },
     )?;
     let te = raw.estimator.period;
-    check(te.is_finite() && te >= h, "estimator.period", || {
+    check(te.is_finite() && te >= h, "estimator.period_s", || {
         format!(
             "the estimation period {te} s is shorter than the control period {h} s: make it at least {h} s"
         )
     })?;
-    check(whole_multiple(te, h).is_some(), "estimator.period", || {
-        format!("the estimation period {te} s is not a whole multiple of the control period {h} s")
-    })?;
+    check(
+        whole_multiple(te, h).is_some(),
+        "estimator.period_s",
+        || {
+            format!(
+                "the estimation period {te} s is not a whole multiple of the control period {h} s"
+            )
+        },
+    )?;
 
     let w = &raw.wheelset;
     positive("wheelset.mass_kg", w.mass_kg)?;
@@ -1069,8 +1172,10 @@ fn validate_numbers(raw: &RawScenario) -> Result<(), Invalid> {
     })?;
 
     match raw.demand {
-        DemandSettings::Maximum => {}
-        DemandSettings::Deceleration { deceleration_m_s2 } => {
+        DemandSettings::Maximum { .. } => {}
+        DemandSettings::Deceleration {
+            deceleration_m_s2, ..
+        } => {
             positive("demand.deceleration_m_s2", deceleration_m_s2)?;
             check(
                 deceleration_m_s2 <= 20.0,
@@ -1078,9 +1183,21 @@ fn validate_numbers(raw: &RawScenario) -> Result<(), Invalid> {
                 || format!("{deceleration_m_s2} m/s² is out of range: (0, 20]"),
             )?;
         }
-        DemandSettings::Torque { torque_n_m } => non_negative("demand.torque_n_m", torque_n_m)?,
-        DemandSettings::Force { force_n } => non_negative("demand.force_n", force_n)?,
+        DemandSettings::Torque { torque_n_m, .. } => {
+            non_negative("demand.torque_n_m", torque_n_m)?;
+        }
+        DemandSettings::Force { force_n, .. } => non_negative("demand.force_n", force_n)?,
     }
+    let start = raw.demand.start_s();
+    check(
+        start.is_finite() && start >= 0.0 && start < s.duration_s,
+        "demand.start_s",
+        || {
+            format!(
+                "{start} s is out of range: the brake must be applied in [0, simulation.duration_s)"
+            )
+        },
+    )?;
 
     let se = &raw.sensors;
     non_negative("sensors.speed_noise_m_s", se.speed_noise_m_s)?;

@@ -71,6 +71,7 @@ pub enum VehiclePreset {
     /// - axle inertia 240 kg·m²: the paper's Table 3 value, kept so the axle
     ///   dynamics stay the paper's (an assumption for a metro axle with its
     ///   brake discs and drive).
+    #[serde(rename = "metro-4")]
     Metro4,
 }
 
@@ -346,6 +347,13 @@ impl Vehicle {
     /// r_i [m]: the true radius of axle `i`.
     pub fn radius(&self, i: usize) -> f64 {
         self.radius[i]
+    }
+
+    /// The true radius of axle `i` becomes r̂·(1 + `error`) (a wheel-radius
+    /// fault that starts during a run, SPEC §10); `error` in (−0.2, 0.2),
+    /// validated with the fault.
+    pub fn set_radius_error(&mut self, i: usize, error: f64) {
+        self.radius[i] = self.params.wheel_radius_m * (1.0 + error);
     }
 
     /// J_i [kg·m²].

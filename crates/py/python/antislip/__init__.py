@@ -11,7 +11,9 @@ Scenarios::
     scenario = antislip.Scenario.from_file("scenarios/paper-a.toml")
     result = scenario.with_changes({"seed": 7}).run()
     result.metrics["rms_error_to_optimum_m_s"]
-    result["plant"]["slip_m_s"]          # numpy array, one value per control period
+    result["plant"]["slip_m_s"]          # numpy array (samples, axles): one row per control period
+    result["plant"]["slip_m_s"][:, 0]    # the leading axle
+    result["vehicle"]["speed_m_s"]       # the car's streams are 1-D
 
 Components, for a loop of your own::
 
@@ -20,13 +22,21 @@ Components, for a loop of your own::
     rls = antislip.Rls(forgetting=0.98)
     rls.update(slip_velocity=1.0, mu=0.28)
 
+The whole anti-slip unit of one axle, every control period (1 ms)::
+
+    unit = antislip.AntiSlipUnit(controller={"kind": "stsmc"})
+    out = unit.update(wheel_speed_rad_s=39.0, vehicle_speed_m_s=20.0)
+    out["torque_n_m"]                    # the brake command [N·m]
+
 Units are SI throughout: slip and speeds in m/s, wheel speed in rad/s,
 torques in N·m, forces in N, times in s; μ is dimensionless.
 """
 
 from antislip._mcap import read_mcap, read_mcap_metadata
 from antislip._native import (
+    AXLE_STREAMS,
     STREAMS,
+    AntiSlipUnit,
     Controller,
     DoubleExponential,
     Measurement,
@@ -59,7 +69,9 @@ from antislip.errors import (
 )
 
 __all__ = [
+    "AXLE_STREAMS",
     "STREAMS",
+    "AntiSlipUnit",
     "AntislipError",
     "ConfigError",
     "Controller",
