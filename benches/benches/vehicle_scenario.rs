@@ -19,11 +19,19 @@ fn scenario(file: &str) -> Scenario {
 
 fn vehicle_scenario(c: &mut Criterion) {
     let cases = [
-        ("metro-4 low adhesion, Kalman (paper DE x 4 axles)", "metro-4-low-adhesion-kalman.toml"),
-        ("paper-straight, scenario A (paper DE x 1)", "paper-straight.toml"),
+        (
+            "metro-4 low adhesion, Kalman (paper DE x 4 axles)",
+            "metro-4-low-adhesion-kalman.toml",
+        ),
+        (
+            "paper-straight, scenario A (paper DE x 1)",
+            "paper-straight.toml",
+        ),
     ];
-    let scenarios: Vec<(&str, Scenario)> =
-        cases.iter().map(|&(name, file)| (name, scenario(file))).collect();
+    let scenarios: Vec<(&str, Scenario)> = cases
+        .iter()
+        .map(|&(name, file)| (name, scenario(file)))
+        .collect();
     for (name, s) in &scenarios {
         let result = run(s, &mut NullRecorder);
         println!(

@@ -423,9 +423,10 @@ impl<T: Float> DifferentialEvolution<T> {
     /// returns the same result, bit for bit, and leaves the same population
     /// and generator state (the tests compare the two on random curves,
     /// seeds and configurations). It is the search itself on targets
-    /// without SIMD registers (a Cortex-M4F); on an x86-64 it is 4–5 times
-    /// slower than [`search`](OptimumSearch::search) (see the crate's
-    /// benchmarks) and kept as the reference.
+    /// without SIMD registers (a Cortex-M4F); on an x86-64 with AVX-512 it
+    /// is about 3 times (f64) and 4 times (f32) slower than
+    /// [`search`](OptimumSearch::search) at the paper's settings (see the
+    /// crate's benchmarks) and kept as the reference.
     pub fn search_scalar(&mut self, curve: &DoubleExponential<T>) -> SearchResult<T> {
         let n = self.config.population;
         let gm = self.config.generations;
@@ -533,7 +534,8 @@ impl<T: Float> OptimumSearch<T> for DifferentialEvolution<T> {
             return self.search_scalar(curve);
         }
         // Chunks of 8 f64 or 16 f32 (one AVX-512 register); generations of
-        // 16, 32 or 64 slots.
+        // 16, 32, 56 or 64 slots (56 for the paper's 50: measured faster
+        // than 64).
         let double = core::mem::size_of::<T>() == 8;
         match (double, self.config.population) {
             (true, ..=16) => self.dispatch::<8, 16>(curve),

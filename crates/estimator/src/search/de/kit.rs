@@ -1,10 +1,21 @@
-//! The few lane operations of the DE's lane search (`lanes.rs`) that a
-//! compiler vectorises poorly from array code: turning a comparison of
-//! lanes into the bits of a word (the winners of a chunk, the rejected
-//! digits, the stale trials). [`Portable`] writes them over arrays;
-//! [`Avx512`] (x86-64 with `std`, chosen at run time) with the AVX-512
-//! instructions that compare lanes into a mask register. Both give the same
-//! bits: they are comparisons and bit moves, no arithmetic on floats.
+//! The lane operations of the DE's lane search (`lanes.rs`) that a compiler
+//! does poorly from array code (measured): comparisons of lanes into the
+//! bits of a word (the winners of a chunk, the rejected digits, the stale
+//! trials), the rejected triples ranked 8 at a time, the trials' members
+//! looked up in the population, the winners moved into it, and the best of
+//! them. [`Portable`] writes them over arrays, for every target;
+//! [`Avx512`] (x86-64 with `std`, chosen at run time) with AVX-512
+//! instructions through `pulp`'s safe wrappers: comparisons into mask
+//! registers, permutations of the population held in registers (`f32`),
+//! masked moves, a masked maximum. Every implementation gives the same
+//! bits: these are comparisons, integer arithmetic and moves, no rounding
+//! float operation (the tests compare the two kits on random and edge
+//! inputs: NaN, ±0, ties).
+//!
+//! Arrays in the lane search are built with [`array`] rather than
+//! `core::array::from_fn`: in a function as large as the inlined search,
+//! the compiler left `from_fn` as a call returning its array through memory
+//! (measured: a third of the `f32` search's time).
 
 use super::{MAX_POPULATION, ranked_others};
 
@@ -19,22 +30,37 @@ pub struct Row<E>(pub [E; MAX_POPULATION]);
 pub(crate) trait Kit<T>: Masks {
     /// `table[index[c + l]]` for the `C` lanes l of the chunk at `c`
     /// (c + C ≤ 64), every index < `n`.
-    fn lookup<const C: usize>(self, table: &Row<T>, index: &[u8; MAX_POPULATION], c: usize, n: usize)
-    -> [T; C];
+    fn lookup<const C: usize>(
+        self,
+        table: &Row<T>,
+        index: &[u8; MAX_POPULATION],
+        c: usize,
+        n: usize,
+    ) -> [T; C];
 
     /// Bit l set when `a[l] > b[l]` (IEEE: false when either is NaN), for the
     /// `C` ≤ 64 lanes of a chunk.
     fn greater<const C: usize>(self, a: &[T; C], b: &[T; C]) -> u64;
 
     /// `into[r] = from[r]` where bit r (< `W` ≤ 64) of `mask` is set.
-    fn select<const W: usize>(self, mask: u64, from: &[T; MAX_POPULATION], into: &mut [T; MAX_POPULATION]);
+    fn select<const W: usize>(
+        self,
+        mask: u64,
+        from: &[T; MAX_POPULATION],
+        into: &mut [T; MAX_POPULATION],
+    );
 
     /// The running maximum of the scalar search over the members in `mask`
     /// (r < `W` ≤ 64), in order: from (`best`, `value`), each r whose
     /// `values[r] > value` becomes (r, values\[r\]). No value in `mask` is
     /// NaN.
-    fn best<const W: usize>(self, mask: u64, values: &[T; MAX_POPULATION], best: usize, value: T)
-    -> (usize, T);
+    fn best<const W: usize>(
+        self,
+        mask: u64,
+        values: &[T; MAX_POPULATION],
+        best: usize,
+        value: T,
+    ) -> (usize, T);
 }
 
 /// Lane operations on behalf of the lane search, on integers; every
@@ -97,7 +123,9 @@ impl<T: PartialOrd + Copy> Kit<T> for Portable {
         _n: usize,
     ) -> [T; C] {
         let mask = MAX_POPULATION - 1;
-        array(table.0[0], |l| table.0[usize::from(index[(c + l) & mask]) & mask])
+        array(table.0[0], |l| {
+            table.0[usize::from(index[(c + l) & mask]) & mask]
+        })
     }
 
     #[inline(always)]
@@ -106,7 +134,12 @@ impl<T: PartialOrd + Copy> Kit<T> for Portable {
     }
 
     #[inline(always)]
-    fn select<const W: usize>(self, mask: u64, from: &[T; MAX_POPULATION], into: &mut [T; MAX_POPULATION]) {
+    fn select<const W: usize>(
+        self,
+        mask: u64,
+        from: &[T; MAX_POPULATION],
+        into: &mut [T; MAX_POPULATION],
+    ) {
         let mut m = mask;
         while m != 0 {
             let r = m.trailing_zeros() as usize & (MAX_POPULATION - 1);
@@ -218,14 +251,29 @@ mod avx512 {
         fn greater512(v4: V4, a: &[Self], b: &[Self]) -> u64;
         /// The look-up of one register of indices (at `c`, a multiple of
         /// [`LANES`](Self::LANES)) in `table`, in the first `LANES` lanes.
-        fn lookup512(v4: V4, table: &Row<Self>, index: &[u8; MAX_POPULATION], c: usize, n: usize)
-        -> [Self; 16];
+        fn lookup512(
+            v4: V4,
+            table: &Row<Self>,
+            index: &[u8; MAX_POPULATION],
+            c: usize,
+            n: usize,
+        ) -> [Self; 16];
         /// Register `k` of `into` with the lanes of `from` where `mask`'s
         /// bits for it are set.
-        fn select512(v4: V4, mask: u64, from: &[Self; MAX_POPULATION], into: &mut [Self; MAX_POPULATION], k: usize);
+        fn select512(
+            v4: V4,
+            mask: u64,
+            from: &[Self; MAX_POPULATION],
+            into: &mut [Self; MAX_POPULATION],
+            k: usize,
+        );
         /// The largest of `values` where `mask` is set (−∞ if none), and
         /// the members equal to it.
-        fn max512<const W: usize>(v4: V4, mask: u64, values: &[Self; MAX_POPULATION]) -> (Self, u64);
+        fn max512<const W: usize>(
+            v4: V4,
+            mask: u64,
+            values: &[Self; MAX_POPULATION],
+        ) -> (Self, u64);
     }
 
     impl Greater512 for f64 {
@@ -254,7 +302,8 @@ mod avx512 {
             let t = table.0.as_chunks::<8>().0;
             let reg = |k: usize| -> __m512d { cast(t[k & 7]) };
             let eight = index.as_chunks::<8>().0[(c / 8) & 7];
-            let i = f._mm512_cvtepu8_epi64(cast::<[u64; 2], __m128i>([u64::from_le_bytes(eight), 0]));
+            let i =
+                f._mm512_cvtepu8_epi64(cast::<[u64; 2], __m128i>([u64::from_le_bytes(eight), 0]));
             let pair = |k: usize| f._mm512_permutex2var_pd(reg(2 * k), i, reg(2 * k + 1));
             let v = if n <= 16 {
                 pair(0)
@@ -273,11 +322,19 @@ mod avx512 {
             super::array(0.0, |l| v[l & 7])
         }
         #[inline(always)]
-        fn select512(v4: V4, mask: u64, from: &[f64; MAX_POPULATION], into: &mut [f64; MAX_POPULATION], k: usize) {
+        fn select512(
+            v4: V4,
+            mask: u64,
+            from: &[f64; MAX_POPULATION],
+            into: &mut [f64; MAX_POPULATION],
+            k: usize,
+        ) {
             let k = k & 7;
             let a = from.as_chunks::<8>().0[k];
             let b = &mut into.as_chunks_mut::<8>().0[k];
-            let v = v4.avx512f._mm512_mask_mov_pd(cast(*b), (mask >> (8 * k)) as u8, cast(a));
+            let v = v4
+                .avx512f
+                ._mm512_mask_mov_pd(cast(*b), (mask >> (8 * k)) as u8, cast(a));
             *b = cast(v);
         }
         #[inline(always)]
@@ -339,11 +396,19 @@ mod avx512 {
             cast(v)
         }
         #[inline(always)]
-        fn select512(v4: V4, mask: u64, from: &[f32; MAX_POPULATION], into: &mut [f32; MAX_POPULATION], k: usize) {
+        fn select512(
+            v4: V4,
+            mask: u64,
+            from: &[f32; MAX_POPULATION],
+            into: &mut [f32; MAX_POPULATION],
+            k: usize,
+        ) {
             let k = k & 3;
             let a = from.as_chunks::<16>().0[k];
             let b = &mut into.as_chunks_mut::<16>().0[k];
-            let v = v4.avx512f._mm512_mask_mov_ps(cast(*b), (mask >> (16 * k)) as u16, cast(a));
+            let v = v4
+                .avx512f
+                ._mm512_mask_mov_ps(cast(*b), (mask >> (16 * k)) as u16, cast(a));
             *b = cast(v);
         }
         #[inline(always)]
@@ -353,7 +418,8 @@ mod avx512 {
             let low = f._mm512_set1_ps(f32::NEG_INFINITY);
             let mut top = low;
             for k in 0..W.div_ceil(16) {
-                let v = f._mm512_mask_mov_ps(low, (mask >> (16 * (k & 3))) as u16, cast(regs[k & 3]));
+                let v =
+                    f._mm512_mask_mov_ps(low, (mask >> (16 * (k & 3))) as u16, cast(regs[k & 3]));
                 top = f._mm512_max_ps(top, v);
             }
             let m = f._mm512_reduce_max_ps(top);
@@ -376,7 +442,7 @@ mod avx512 {
             c: usize,
             n: usize,
         ) -> [T; C] {
-            if !T::PERMUTE || C != T::LANES || c % C != 0 {
+            if !T::PERMUTE || C != T::LANES || !c.is_multiple_of(C) {
                 return Portable.lookup(table, index, c, n);
             }
             let found = T::lookup512(self.0, table, index, c, n);
@@ -385,7 +451,7 @@ mod avx512 {
 
         #[inline(always)]
         fn greater<const C: usize>(self, a: &[T; C], b: &[T; C]) -> u64 {
-            if C % T::LANES != 0 {
+            if !C.is_multiple_of(T::LANES) {
                 return Portable.greater(a, b);
             }
             let mut bits = 0;
@@ -398,7 +464,12 @@ mod avx512 {
         }
 
         #[inline(always)]
-        fn select<const W: usize>(self, mask: u64, from: &[T; MAX_POPULATION], into: &mut [T; MAX_POPULATION]) {
+        fn select<const W: usize>(
+            self,
+            mask: u64,
+            from: &[T; MAX_POPULATION],
+            into: &mut [T; MAX_POPULATION],
+        ) {
             for k in 0..W.div_ceil(T::LANES) {
                 T::select512(self.0, mask, from, into, k);
             }
@@ -529,8 +600,9 @@ mod tests {
             let others: [[u8; 64]; 3] =
                 core::array::from_fn(|_| core::array::from_fn(|_| (next() % n as u64) as u8));
             let r = Portable.repeated::<64>(&others);
-            for i in 0..64 {
-                let d = [others[0][i], others[1][i], others[2][i], i as u8];
+            let [r1, r2, r3] = &others;
+            for (i, ((&a, &b), &c)) in r1.iter().zip(r2).zip(r3).enumerate() {
+                let d = [a, b, c, i as u8];
                 let distinct = (0..4).all(|a| (0..a).all(|b| d[a] != d[b]));
                 assert_eq!((r >> i) & 1 == 1, !distinct, "trial {i}: {d:?}");
             }
@@ -567,9 +639,18 @@ mod tests {
             let n = 4 + round % 61;
             let others: [[u8; 64]; 3] =
                 core::array::from_fn(|_| core::array::from_fn(|_| (next() % n as u64) as u8));
-            assert_eq!(kit.repeated::<64>(&others), Portable.repeated::<64>(&others));
-            assert_eq!(kit.repeated::<32>(&others), Portable.repeated::<32>(&others));
-            assert_eq!(kit.repeated::<16>(&others), Portable.repeated::<16>(&others));
+            assert_eq!(
+                kit.repeated::<64>(&others),
+                Portable.repeated::<64>(&others)
+            );
+            assert_eq!(
+                kit.repeated::<32>(&others),
+                Portable.repeated::<32>(&others)
+            );
+            assert_eq!(
+                kit.repeated::<16>(&others),
+                Portable.repeated::<16>(&others)
+            );
             let reads: [u64; 64] = core::array::from_fn(|_| next() & next());
             let used: [u64; 64] = core::array::from_fn(|_| next() & next() & next());
             let below: [u64; 64] = core::array::from_fn(|j| (1_u64 << j) - 1);
@@ -603,6 +684,65 @@ mod tests {
             let a4: [f64; 4] = core::array::from_fn(|l| a[l]);
             let b4: [f64; 4] = core::array::from_fn(|l| b[l]);
             assert_eq!(kit.greater(&a4, &b4), Portable.greater(&a4, &b4));
+            assert_eq!(
+                kit.stale::<56>(&reads, winners, &below, &used, formed),
+                Portable.stale::<56>(&reads, winners, &below, &used, formed)
+            );
+            assert_eq!(
+                kit.repeated::<56>(&others),
+                Portable.repeated::<56>(&others)
+            );
+
+            // Ranked triples of 8 trials (indices < n, some repeated).
+            let words: [u32; 8] = core::array::from_fn(|_| next() as u32);
+            let index: [u64; 8] = core::array::from_fn(|_| next() % n as u64);
+            assert_eq!(
+                kit.ranked(words, index, n),
+                Portable.ranked(words, index, n)
+            );
+
+            // Look-ups in a table of arbitrary bits, every chunk, both widths.
+            let t64 = Row(core::array::from_fn(|_| f64::from_bits(next())));
+            let t32 = Row(core::array::from_fn(|_| f32::from_bits(next() as u32)));
+            for c in (0..64).step_by(8) {
+                let x: [f64; 8] = kit.lookup(&t64, &others[1], c, n);
+                let y: [f64; 8] = Portable.lookup(&t64, &others[1], c, n);
+                assert_eq!(x.map(f64::to_bits), y.map(f64::to_bits));
+            }
+            for c in (0..64).step_by(16) {
+                let x: [f32; 16] = kit.lookup(&t32, &others[2], c, n);
+                let y: [f32; 16] = Portable.lookup(&t32, &others[2], c, n);
+                assert_eq!(x.map(f32::to_bits), y.map(f32::to_bits), "n {n}, c {c}");
+                let x: [f32; 4] = kit.lookup(&t32, &others[0], c, n);
+                let y: [f32; 4] = Portable.lookup(&t32, &others[0], c, n);
+                assert_eq!(x.map(f32::to_bits), y.map(f32::to_bits));
+            }
+
+            // Selects and the running best, NaN-free values with ties and ±0.
+            let mask = next() & next() & low(n);
+            let values: [f64; 64] =
+                core::array::from_fn(|_| [-0.0, 0.0, 0.5, 0.25, -1.0][(next() % 5) as usize]);
+            let (mut p, mut q) = (a, a);
+            kit.select::<64>(mask, &b, &mut p);
+            Portable.select::<64>(mask, &b, &mut q);
+            assert_eq!(p.map(f64::to_bits), q.map(f64::to_bits));
+            let start = (round % 64, [-2.0, 0.0, 0.25][round % 3]);
+            let k = kit.best::<64>(mask, &values, start.0, start.1);
+            let p = Portable.best::<64>(mask, &values, start.0, start.1);
+            assert_eq!((k.0, k.1.to_bits()), (p.0, p.1.to_bits()), "mask {mask:x}");
+            let v32: [f32; 64] = values.map(|x| x as f32);
+            let (mut p, mut q) = (a32, a32);
+            kit.select::<64>(mask, &b32, &mut p);
+            Portable.select::<64>(mask, &b32, &mut q);
+            assert_eq!(p.map(f32::to_bits), q.map(f32::to_bits));
+            let k = kit.best::<64>(mask, &v32, start.0, start.1 as f32);
+            let p = Portable.best::<64>(mask, &v32, start.0, start.1 as f32);
+            assert_eq!((k.0, k.1.to_bits()), (p.0, p.1.to_bits()));
         }
+    }
+
+    /// The lowest `n` bits.
+    fn low(n: usize) -> u64 {
+        u64::MAX >> (64 - n)
     }
 }

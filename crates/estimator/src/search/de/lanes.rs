@@ -7,18 +7,23 @@
 //!
 //! 1. **Draws** ([`Generation::draw`]): the n words the scalar search draws
 //!    first, in lanes ([`Pcg32::peek`]), their mixed-radix digits and the
-//!    test that they are distinct, in lanes; then, for each trial whose
-//!    digits were rejected, in trial order, the next word ranked into a
-//!    triple, as the scalar search draws them; the generator then jumps past
-//!    all of them ([`Pcg32::skip`]).
+//!    test that they are distinct, in lanes; then, for the trials whose
+//!    digits were rejected, in trial order, the next words ranked into
+//!    triples, 8 trials at a time in lanes (the kit's `ranked`), as the
+//!    scalar search draws them; the generator then jumps past all of them
+//!    ([`Pcg32::skip`]). The generation has `W` slots (16, 32, 56 or 64, the
+//!    smallest that holds the population).
 //! 2. **Speculation**: every trial formed from the population as it stands
 //!    before the generation, and μ evaluated, in chunks of `C` lanes
-//!    ([`DoubleExponential::mu_lanes`]).
+//!    ([`DoubleExponential::mu_lanes`]). The three members of each trial are
+//!    looked up by the kit (`f32` on AVX-512: permutations of the population
+//!    held in four registers; `f64`: a gather, measured faster there).
 //! 3. **Repair** ([`Generation::repair`]): every trial whose operands are
-//!    not those the scalar search uses is formed and evaluated again, the
-//!    few of them together (in chunks of `C` lanes), in rounds, until none is
-//!    left.
-//! 4. **Selection**: the winners replace their targets.
+//!    not those the scalar search uses is formed and evaluated again, a
+//!    chunk of 4 lanes at a time, in rounds, until none is left.
+//! 4. **Selection**: the winners replace their targets (the kit's `select`,
+//!    whole registers) and the best member follows them as the scalar
+//!    search tracks it (the kit's `best`, a masked maximum).
 //!
 //! **Why the repair gives the scalar bits.** Trial j of the scalar search
 //! reads member r as trial r left it when r < j (its new value if trial r
@@ -28,16 +33,18 @@
 //! (`used`, none in the speculation). Trial j is stale when the winners
 //! among the earlier members it reads (`need`) are not `used[j]`, or when
 //! one of `used[j]` was formed again in the last round (its value may have
-//! changed). A round forms every stale trial again from `need`, the trial
-//! values of the winners and the population of the others. When no trial
-//! is stale, every trial's operands agree with the guess, and the guess is
-//! the scalar search's outcome: trial 0 reads no earlier trial, so its
-//! outcome is fixed; trial 1 reads at most trial 0 as it stands; and so on,
-//! one outcome fixing the next. The rounds end: the smallest stale trial of
-//! a round reads only settled trials, so it is settled after the round, and
-//! the prefix of settled trials grows. In the paper's DE about 6 % of trials
-//! win and a trial reads 3 of 49 others, so about 2 trials in 50 are formed
-//! again, in one round, rarely two.
+//! changed). A round forms every stale trial again from `need` (taken from
+//! the guess at the round's start, so that the round's chunks do not wait
+//! for each other), the trial values of the winners and the population for
+//! the others. When no trial is stale, every trial's operands agree with
+//! the guess, and the guess is the scalar search's outcome: trial 0 reads no
+//! earlier trial, so its outcome is fixed; trial 1 reads at most trial 0 as
+//! it stands; and so on, one outcome fixing the next. The rounds end: the
+//! smallest stale trial of a round reads only settled trials, so it is
+//! settled after the round, and the prefix of settled trials grows.
+//! Measured in the paper's DE on the dry curve: per generation of 50, about
+//! 3.1 winners and 3.4 stale trials in `f64` (a round in 55 % of
+//! generations), 1.6 and 1.9 in `f32` (34 %).
 
 use antislip_adhesion::DoubleExponential;
 
@@ -68,8 +75,8 @@ const BELOW: [u64; MAX_POPULATION] = {
     below
 };
 
-/// The trials of one generation of `W` slots (n ≤ W; a power of two, 16 to
-/// 64): their three others, the members they read, their values and μ.
+/// The trials of one generation of `W` slots (n ≤ W; a multiple of 8, 16
+/// to 64): their three others, the members they read, their values and μ.
 pub(super) struct Generation<T, const W: usize> {
     /// The generator's jumps ([`Pcg32::peek`]).
     ahead: Ahead,
@@ -116,8 +123,8 @@ impl<T: Float, const W: usize> Generation<T, W> {
         // `digit` with the radix known to fit 32 bits: the same products, a
         // 32 × 32 → 64-bit multiply per lane.
         let radix = u64::from(n as u32);
-        for i in 0..W {
-            let p1 = u64::from(words[i]) * radix;
+        for (i, &word) in words.iter().enumerate() {
+            let p1 = u64::from(word) * radix;
             let p2 = (p1 & 0xffff_ffff) * radix;
             let p3 = (p2 & 0xffff_ffff) * radix;
             self.others[0][i] = (p1 >> 32) as u8;
@@ -136,7 +143,11 @@ impl<T: Float, const W: usize> Generation<T, W> {
             let mut index = [first; 8];
             for l in 0..8 {
                 let here = rejected != 0;
-                index[l] = if here { u64::from(rejected.trailing_zeros()) } else { first };
+                index[l] = if here {
+                    u64::from(rejected.trailing_zeros())
+                } else {
+                    first
+                };
                 words[l] = if here { words[l] } else { words[0] };
                 rejected &= rejected.wrapping_sub(1);
             }
@@ -152,7 +163,8 @@ impl<T: Float, const W: usize> Generation<T, W> {
         rng.skip(n + extra);
         let bit = |r: u8| 1_u64 << (r & 63);
         for j in 0..W {
-            self.reads[j] = bit(self.others[0][j]) | bit(self.others[1][j]) | bit(self.others[2][j]);
+            self.reads[j] =
+                bit(self.others[0][j]) | bit(self.others[1][j]) | bit(self.others[2][j]);
         }
     }
 
@@ -178,7 +190,7 @@ impl<T: Float, const W: usize> Generation<T, W> {
         let mut used = [0_u64; MAX_POPULATION];
         let mut formed = 0_u64;
         loop {
-            let stale = kit.stale::<W>(&reads, *better, &BELOW, &used, formed) & members;
+            let stale = kit.stale::<W>(reads, *better, &BELOW, &used, formed) & members;
             if stale == 0 {
                 return;
             }
@@ -200,8 +212,7 @@ impl<T: Float, const W: usize> Generation<T, W> {
                 }
                 // Trial j reads member r as trial r left it when r < j, and
                 // as it stood before the generation when r > j.
-                let need: [u64; R] =
-                    array(0, |l| reads[chunk[l]] & guess & BELOW[chunk[l]]);
+                let need: [u64; R] = array(0, |l| reads[chunk[l]] & guess & BELOW[chunk[l]]);
                 let trials: [T; R] = array(T::ZERO, |l| {
                     let read = |r: usize| {
                         if (need[l] >> r) & 1 != 0 {
