@@ -74,16 +74,9 @@ pub(crate) trait Masks: Copy {
     /// arrays of r1, r2, r3.
     fn ranked(self, words: [u32; 8], index: [u64; 8], n: usize) -> [[u64; 8]; 3];
 
-    /// Bit j set (j < `W` ≤ 64) when `reads[j] & winners & below[j]` differs
-    /// from `used[j]` or `used[j]` shares a bit with `formed`.
-    fn stale<const W: usize>(
-        self,
-        reads: &[u64; MAX_POPULATION],
-        winners: u64,
-        below: &[u64; MAX_POPULATION],
-        used: &[u64; MAX_POPULATION],
-        formed: u64,
-    ) -> u64;
+    /// Bit j set (j < `W` ≤ 64) when trial j reads member `r`: `r` is one
+    /// of `others[0][j]`, `others[1][j]`, `others[2][j]`.
+    fn readers<const W: usize>(self, others: &[[u8; MAX_POPULATION]; 3], r: u8) -> u64;
 }
 
 /// `[f(0), …, f(N − 1)]`, always inlined (the standard library's array
@@ -192,18 +185,8 @@ impl Masks for Portable {
     }
 
     #[inline(always)]
-    fn stale<const W: usize>(
-        self,
-        reads: &[u64; MAX_POPULATION],
-        winners: u64,
-        below: &[u64; MAX_POPULATION],
-        used: &[u64; MAX_POPULATION],
-        formed: u64,
-    ) -> u64 {
-        bits::<W>(|j| {
-            let need = reads[j] & winners & below[j];
-            (need != used[j]) | (used[j] & formed != 0)
-        })
+    fn readers<const W: usize>(self, others: &[[u8; MAX_POPULATION]; 3], r: u8) -> u64 {
+        bits::<W>(|j| (others[0][j] == r) | (others[1][j] == r) | (others[2][j] == r))
     }
 }
 
@@ -537,31 +520,14 @@ mod avx512 {
             repeated & (u64::MAX >> ((64 - W) & 63))
         }
 
+        /// Three byte comparisons of 64 lanes into mask registers.
         #[inline(always)]
-        fn stale<const W: usize>(
-            self,
-            reads: &[u64; MAX_POPULATION],
-            winners: u64,
-            below: &[u64; MAX_POPULATION],
-            used: &[u64; MAX_POPULATION],
-            formed: u64,
-        ) -> u64 {
-            let f = self.0.avx512f;
-            let winners = f._mm512_set1_epi64(winners as i64);
-            let formed = f._mm512_set1_epi64(formed as i64);
-            let mut bits = 0;
-            for k in 0..W / 8 {
-                let lanes = |x: &[u64; MAX_POPULATION]| -> __m512i {
-                    cast::<[u64; 8], __m512i>(super::array(0, |l| x[(8 * k + l) & 63]))
-                };
-                let used = lanes(used);
-                // reads & winners & below, one ternary-logic instruction.
-                let need = f._mm512_ternarylogic_epi64::<0x80>(lanes(reads), winners, lanes(below));
-                let changed = f._mm512_cmpneq_epi64_mask(need, used);
-                let reread = f._mm512_test_epi64_mask(used, formed);
-                bits |= u64::from(changed | reread) << ((8 * k) & 63);
-            }
-            bits
+        fn readers<const W: usize>(self, others: &[[u8; MAX_POPULATION]; 3], r: u8) -> u64 {
+            let v4 = self.0;
+            let [r1, r2, r3]: [__m512i; 3] = others.map(cast);
+            let r = v4.avx512f._mm512_set1_epi8(r as i8);
+            let eq = |a| v4.avx512bw._mm512_cmpeq_epi8_mask(a, r);
+            (eq(r1) | eq(r2) | eq(r3)) & (u64::MAX >> ((64 - W) & 63))
         }
     }
 }
@@ -606,14 +572,13 @@ mod tests {
                 let distinct = (0..4).all(|a| (0..a).all(|b| d[a] != d[b]));
                 assert_eq!((r >> i) & 1 == 1, !distinct, "trial {i}: {d:?}");
             }
-            let reads: [u64; 64] = core::array::from_fn(|_| next() & next());
-            let used: [u64; 64] = core::array::from_fn(|_| next() & next() & next());
-            let below: [u64; 64] = core::array::from_fn(|j| (1_u64 << j) - 1);
-            let (winners, formed) = (next(), next() & next());
-            let s = Portable.stale::<64>(&reads, winners, &below, &used, formed);
-            for j in 0..64 {
-                let expect = reads[j] & winners & below[j] != used[j] || used[j] & formed != 0;
-                assert_eq!((s >> j) & 1 == 1, expect, "trial {j}");
+            for r in 0..=n as u8 {
+                let readers = Portable.readers::<64>(&others, r);
+                for j in 0..64 {
+                    let reads = r1[j] == r || r2[j] == r || r3[j] == r;
+                    assert_eq!((readers >> j) & 1 == 1, reads, "trial {j} reads {r}?");
+                }
+                assert_eq!(Portable.readers::<16>(&others, r), readers & 0xffff);
             }
             let a: [f64; 16] = core::array::from_fn(|_| (next() % 5) as f64 - 2.0);
             let b: [f64; 16] = core::array::from_fn(|_| (next() % 5) as f64 - 2.0);
@@ -651,26 +616,24 @@ mod tests {
                 kit.repeated::<16>(&others),
                 Portable.repeated::<16>(&others)
             );
-            let reads: [u64; 64] = core::array::from_fn(|_| next() & next());
-            let used: [u64; 64] = core::array::from_fn(|_| next() & next() & next());
-            let below: [u64; 64] = core::array::from_fn(|j| (1_u64 << j) - 1);
-            let (winners, formed) = (next(), next() & next() & next());
-            let used = if round % 3 == 0 {
-                core::array::from_fn(|j| reads[j] & winners & below[j])
-            } else {
-                used
-            };
-            for (k, p) in [
-                (
-                    kit.stale::<64>(&reads, winners, &below, &used, formed),
-                    Portable.stale::<64>(&reads, winners, &below, &used, formed),
-                ),
-                (
-                    kit.stale::<16>(&reads, winners, &below, &used, formed),
-                    Portable.stale::<16>(&reads, winners, &below, &used, formed),
-                ),
-            ] {
-                assert_eq!(k, p);
+            // Readers of every member (and of one no trial reads).
+            for r in 0..=n as u8 {
+                for (k, p) in [
+                    (
+                        kit.readers::<64>(&others, r),
+                        Portable.readers::<64>(&others, r),
+                    ),
+                    (
+                        kit.readers::<56>(&others, r),
+                        Portable.readers::<56>(&others, r),
+                    ),
+                    (
+                        kit.readers::<16>(&others, r),
+                        Portable.readers::<16>(&others, r),
+                    ),
+                ] {
+                    assert_eq!(k, p, "readers of {r}");
+                }
             }
             let a: [f64; 64] = core::array::from_fn(|_| odd[(next() % 8) as usize]);
             let b: [f64; 64] = core::array::from_fn(|_| odd[(next() % 8) as usize]);
@@ -684,10 +647,6 @@ mod tests {
             let a4: [f64; 4] = core::array::from_fn(|l| a[l]);
             let b4: [f64; 4] = core::array::from_fn(|l| b[l]);
             assert_eq!(kit.greater(&a4, &b4), Portable.greater(&a4, &b4));
-            assert_eq!(
-                kit.stale::<56>(&reads, winners, &below, &used, formed),
-                Portable.stale::<56>(&reads, winners, &below, &used, formed)
-            );
             assert_eq!(
                 kit.repeated::<56>(&others),
                 Portable.repeated::<56>(&others)

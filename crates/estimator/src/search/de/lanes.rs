@@ -48,7 +48,7 @@
 
 use antislip_adhesion::DoubleExponential;
 
-use super::kit::{Kit, Row, array};
+use super::kit::{Kit, Masks, Row, array};
 use super::pcg::{Ahead, Pcg32};
 use super::{DifferentialEvolution, MAX_POPULATION, SearchResult, bound_rule};
 use crate::float::Float;
@@ -64,6 +64,17 @@ fn low_bits(n: usize) -> u64 {
     u64::MAX >> ((64 - n) & 63)
 }
 
+/// `ABOVE[r]`: the trials after trial `r`, as bits.
+const ABOVE: [u64; MAX_POPULATION] = {
+    let mut above = [0_u64; MAX_POPULATION];
+    let mut r = 0;
+    while r < MAX_POPULATION {
+        above[r] = !BELOW[r] & !(1_u64 << r);
+        r += 1;
+    }
+    above
+};
+
 /// `BELOW[j]`: the trials before trial `j`, as bits.
 const BELOW: [u64; MAX_POPULATION] = {
     let mut below = [0_u64; MAX_POPULATION];
@@ -75,31 +86,19 @@ const BELOW: [u64; MAX_POPULATION] = {
     below
 };
 
-/// The trials of one generation of `W` slots (n ≤ W; a multiple of 8, 16
-/// to 64): their three others, the members they read, their values and μ.
-pub(super) struct Generation<T, const W: usize> {
-    /// The generator's jumps ([`Pcg32::peek`]).
-    ahead: Ahead,
+/// One generation's draws, for `W` slots (n ≤ W; a multiple of 8, 16 to
+/// 64): the three others of every trial and the members each reads.
+pub(super) struct Draws<const W: usize> {
     /// r1, r2, r3 of every trial (< n; past n, digits of further words,
     /// also < n, so that the lanes past the population are harmless).
     others: [[u8; MAX_POPULATION]; 3],
-    /// The members each trial reads, as bits: 1 << r1 | 1 << r2 | 1 << r3.
-    reads: [u64; MAX_POPULATION],
-    /// The trial vectors u \[m/s\], as last formed.
-    trials: [T; MAX_POPULATION],
-    /// μ(u) \[–\] of each.
-    values: [T; MAX_POPULATION],
 }
 
-impl<T: Float, const W: usize> Generation<T, W> {
-    pub(super) fn new(rng: &Pcg32) -> Self {
+impl<const W: usize> Draws<W> {
+    pub(super) fn new() -> Self {
         const { assert!(W.is_multiple_of(8) && W >= 16 && W <= MAX_POPULATION) };
         Self {
-            ahead: rng.ahead(),
             others: [[0; MAX_POPULATION]; 3],
-            reads: [0; MAX_POPULATION],
-            trials: [T::ZERO; MAX_POPULATION],
-            values: [T::ZERO; MAX_POPULATION],
         }
     }
 
@@ -115,11 +114,14 @@ impl<T: Float, const W: usize> Generation<T, W> {
     }
 
     /// The triples `three_others` gives for every trial of a generation,
-    /// drawing from `rng` what the scalar search draws: n words, then one
-    /// more for each trial whose digits were rejected, in trial order.
+    /// drawing what the scalar search draws from a generator in the state
+    /// `rng` (whose jumps are `ahead`): n words, then one more for each
+    /// trial whose digits were rejected, in trial order. Returns the
+    /// generator after these draws (`rng` itself is not moved, so that a
+    /// generation can be drawn before it is known to run).
     #[inline(always)]
-    pub(super) fn draw(&mut self, kit: impl Kit<T>, rng: &mut Pcg32, n: usize) {
-        let words: [u32; W] = rng.peek(&self.ahead, 0);
+    pub(super) fn draw(&mut self, kit: impl Masks, ahead: &Ahead, rng: Pcg32, n: usize) -> Pcg32 {
+        let words: [u32; W] = rng.peek(ahead, 0);
         // `digit` with the radix known to fit 32 bits: the same products, a
         // 32 × 32 → 64-bit multiply per lane.
         let radix = u64::from(n as u32);
@@ -138,7 +140,7 @@ impl<T: Float, const W: usize> Generation<T, W> {
             // The next 8 rejected trials and their words, the first's
             // repeated in the lanes past them (so that every lane's store
             // is harmless), ranked in lanes.
-            let mut words: [u32; 8] = rng.peek(&self.ahead, n + rank);
+            let mut words: [u32; 8] = rng.peek(ahead, n + rank);
             let first = u64::from(rejected.trailing_zeros());
             let mut index = [first; 8];
             for l in 0..8 {
@@ -160,12 +162,58 @@ impl<T: Float, const W: usize> Generation<T, W> {
             }
             rank += 8;
         }
-        rng.skip(n + extra);
-        let bit = |r: u8| 1_u64 << (r & 63);
-        for j in 0..W {
-            self.reads[j] =
-                bit(self.others[0][j]) | bit(self.others[1][j]) | bit(self.others[2][j]);
+        let mut after = rng;
+        after.skip(n + extra);
+        after
+    }
+}
+
+/// The trials of one generation: their values and μ.
+pub(super) struct Generation<T> {
+    /// The trial vectors u \[m/s\], as last formed.
+    trials: [T; MAX_POPULATION],
+    /// μ(u) \[–\] of each.
+    values: [T; MAX_POPULATION],
+}
+
+impl<T: Float> Generation<T> {
+    pub(super) fn new() -> Self {
+        Self {
+            trials: [T::ZERO; MAX_POPULATION],
+            values: [T::ZERO; MAX_POPULATION],
         }
+    }
+
+    /// The speculation of the `L` trials at `c` (c + L ≤ 64): formed from
+    /// the population before the generation and evaluated; returns the
+    /// lanes whose μ beats their target's, as bits from bit `c` (bits past
+    /// the population are garbage, for the caller to mask).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn speculate<const L: usize, const W: usize>(
+        &mut self,
+        kit: impl Kit<T>,
+        population: &Row<T>,
+        draws: &Draws<W>,
+        fits: &[T; MAX_POPULATION],
+        c: usize,
+        n: usize,
+        f: T,
+        [lo, hi]: [T; 2],
+        curve: &DoubleExponential<T>,
+    ) -> u64 {
+        let base: [T; L] = kit.lookup(population, &draws.others[0], c, n);
+        let second: [T; L] = kit.lookup(population, &draws.others[1], c, n);
+        let third: [T; L] = kit.lookup(population, &draws.others[2], c, n);
+        let trials: [T; L] = array(T::ZERO, |l| {
+            bound_rule(base[l] + f * (second[l] - third[l]), base[l], lo, hi)
+        });
+        let mu = curve.mu_lanes(trials);
+        let targets: [T; L] = array(T::ZERO, |l| fits[(c + l) & MASK]);
+        let c = c & MASK;
+        self.trials[c..][..L].copy_from_slice(&trials);
+        self.values[c..][..L].copy_from_slice(&mu);
+        kit.greater(&mu, &targets) << c
     }
 
     /// Forms again, in rounds, every trial whose operands are not those the
@@ -173,9 +221,10 @@ impl<T: Float, const W: usize> Generation<T, W> {
     /// module's documentation).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn repair<const R: usize>(
+    fn repair<const R: usize, const W: usize>(
         &mut self,
         kit: impl Kit<T>,
+        draws: &Draws<W>,
         better: &mut u64,
         xs: &[T; MAX_POPULATION],
         fits: &[T; MAX_POPULATION],
@@ -184,17 +233,23 @@ impl<T: Float, const W: usize> Generation<T, W> {
         members: u64,
         curve: &DoubleExponential<T>,
     ) {
-        let reads = &self.reads;
-        // The earlier winners whose trial values each trial was formed with
-        // (none in the speculation), and the trials formed in the last round.
-        let mut used = [0_u64; MAX_POPULATION];
-        let mut formed = 0_u64;
+        // The members whose value, as a later trial reads it, changed:
+        // first the speculation's winners (every trial was formed as if
+        // none had won).
+        let mut changed = *better;
         loop {
-            let stale = kit.stale::<W>(reads, *better, &BELOW, &used, formed) & members;
+            // The trials after each changed member that read it.
+            let mut stale = 0;
+            let mut c = changed;
+            while c != 0 {
+                let r = c.trailing_zeros() as usize & MASK;
+                c &= c.wrapping_sub(1);
+                stale |= kit.readers::<W>(&draws.others, r as u8) & ABOVE[r];
+            }
+            let stale = stale & members;
             if stale == 0 {
                 return;
             }
-            formed = stale;
             // Every trial of the round formed from the outcome as it stands
             // at the round's start, so that its chunks are independent.
             let guess = *better;
@@ -212,7 +267,7 @@ impl<T: Float, const W: usize> Generation<T, W> {
                 }
                 // Trial j reads member r as trial r left it when r < j, and
                 // as it stood before the generation when r > j.
-                let need: [u64; R] = array(0, |l| reads[chunk[l]] & guess & BELOW[chunk[l]]);
+                let need: [u64; R] = array(0, |l| guess & BELOW[chunk[l]]);
                 let trials: [T; R] = array(T::ZERO, |l| {
                     let read = |r: usize| {
                         if (need[l] >> r) & 1 != 0 {
@@ -221,7 +276,7 @@ impl<T: Float, const W: usize> Generation<T, W> {
                             xs[r]
                         }
                     };
-                    let (r1, r2, r3) = self.get(chunk[l]);
+                    let (r1, r2, r3) = draws.get(chunk[l]);
                     let base = read(r1);
                     bound_rule(base + f * (read(r2) - read(r3)), base, lo, hi)
                 });
@@ -230,10 +285,12 @@ impl<T: Float, const W: usize> Generation<T, W> {
                     let j = chunk[l];
                     self.trials[j] = trials[l];
                     self.values[j] = mu[l];
-                    used[j] = need[l];
                     *better = (*better & !(1 << j)) | (u64::from(mu[l] > fits[j]) << j);
                 }
             }
+            // Changed in the round: the trials whose outcome flipped, and
+            // the winners formed again (their values may have moved).
+            changed = (guess ^ *better) | (stale & *better);
         }
     }
 }
@@ -252,7 +309,7 @@ impl<T: Float> DifferentialEvolution<T> {
         const { assert!(C.is_power_of_two() && C <= MAX_POPULATION) };
         let n = self.config.population;
         let gm = self.config.generations;
-        let bounds @ [lo, hi] = self.config.bounds;
+        let bounds = self.config.bounds;
         debug_assert!(n <= W);
         let members = low_bits(n);
         self.start();
@@ -274,40 +331,121 @@ impl<T: Float> DifferentialEvolution<T> {
         let mut evaluations = n as u32;
         let mut generations = 0;
         let mut converged = false;
-        let mut generation = Generation::<T, W>::new(&self.rng);
+        let ahead = self.rng.ahead();
+        let mut generation = Generation::<T>::new();
+        // This generation's draws and the next one's, drawn while this one
+        // is evaluated (the draws do not depend on the population); `rng`
+        // is the generator after the current generation's draws, committed
+        // to `self.rng` when the generation has run.
+        let mut draws = [Draws::<W>::new(), Draws::<W>::new()];
+        let mut current = 0;
+        let mut rng = draws[0].draw(kit, &ahead, self.rng, n);
         // The population, aligned so that its registers are whole
         // (written back after the search).
         let mut population = Row(self.positions);
+        // Whole chunks of C, then the rest in a chunk of 2, 4, 8 or C lanes.
+        let whole = n / C * C;
+        let rest = n - whole;
         for g in 1..=gm {
             let f = self.factor(g);
-            generation.draw(kit, &mut self.rng, n);
             let fits = &mut self.fitness;
             // Speculation: every trial from the population before the
-            // generation (slots past n hold harmless trials of members).
+            // generation.
             let mut better = 0_u64;
-            for c in (0..n.div_ceil(C)).map(|k| k * C) {
-                let base: [T; C] = kit.lookup(&population, &generation.others[0], c, n);
-                let second: [T; C] = kit.lookup(&population, &generation.others[1], c, n);
-                let third: [T; C] = kit.lookup(&population, &generation.others[2], c, n);
-                let trials: [T; C] = array(T::ZERO, |l| {
-                    bound_rule(base[l] + f * (second[l] - third[l]), base[l], lo, hi)
-                });
-                let mu = curve.mu_lanes(trials);
-                let targets: [T; C] = array(T::ZERO, |l| fits[(c + l) & MASK]);
-                better |= kit.greater(&mu, &targets) << (c & MASK);
-                generation.trials[c..][..C].copy_from_slice(&trials);
-                generation.values[c..][..C].copy_from_slice(&mu);
+            {
+                let d = &draws[current & 1];
+                for c in (0..whole).step_by(C) {
+                    better |= generation.speculate::<C, W>(
+                        kit,
+                        &population,
+                        d,
+                        fits,
+                        c,
+                        n,
+                        f,
+                        bounds,
+                        curve,
+                    );
+                }
+                if rest > 0 {
+                    better |= if rest <= 2 {
+                        generation.speculate::<2, W>(
+                            kit,
+                            &population,
+                            d,
+                            fits,
+                            whole,
+                            n,
+                            f,
+                            bounds,
+                            curve,
+                        )
+                    } else if rest <= 4 {
+                        generation.speculate::<4, W>(
+                            kit,
+                            &population,
+                            d,
+                            fits,
+                            whole,
+                            n,
+                            f,
+                            bounds,
+                            curve,
+                        )
+                    } else if rest <= 8 {
+                        generation.speculate::<8, W>(
+                            kit,
+                            &population,
+                            d,
+                            fits,
+                            whole,
+                            n,
+                            f,
+                            bounds,
+                            curve,
+                        )
+                    } else {
+                        generation.speculate::<C, W>(
+                            kit,
+                            &population,
+                            d,
+                            fits,
+                            whole,
+                            n,
+                            f,
+                            bounds,
+                            curve,
+                        )
+                    };
+                }
             }
             better &= members;
+            // The next generation's draws, independent of this one's
+            // outcome (not committed to the generator unless it runs).
+            let next = if g < gm {
+                let (a, b) = draws.split_at_mut(1);
+                let (_, into) = if current & 1 == 0 {
+                    (&a[0], &mut b[0])
+                } else {
+                    (&b[0], &mut a[0])
+                };
+                into.draw(kit, &ahead, rng, n)
+            } else {
+                rng
+            };
             let xs = &mut population.0;
             if better != 0 {
-                generation.repair::<4>(kit, &mut better, xs, fits, f, bounds, members, curve);
+                let d = &draws[current & 1];
+                generation.repair::<4, W>(kit, d, &mut better, xs, fits, f, bounds, members, curve);
                 // The winners replace their targets, in trial order (the
                 // best member as the scalar search tracks it).
                 kit.select::<W>(better, &generation.trials, xs);
                 kit.select::<W>(better, &generation.values, fits);
                 (best, best_value) = kit.best::<W>(better, &generation.values, best, best_value);
             }
+            self.rng = rng;
+            rng = next;
+            current += 1;
             evaluations += n as u32;
             generations = g;
             if let Some(tol) = self.config.spread_tolerance
