@@ -233,6 +233,41 @@ impl<T: LaneExp> DoubleExponential<T> {
         }
         mu
     }
+
+    /// [`mu_lanes`](Self::mu_lanes) of `H` slip velocities \[m/s\] with
+    /// both exponentials of each in one call of `L` = 2·`H` lanes (e^(−a|v|)
+    /// in lanes 0..H, e^(−b|v|) in lanes H..L): the same bits, in half the
+    /// instructions where `H` lanes fill only half a register (4 `f64` or 8
+    /// `f32` where a register holds 8 or 16).
+    ///
+    /// ```
+    /// use antislip_adhesion::{AdhesionCurve, Preset};
+    ///
+    /// let wet = Preset::Wet.curve::<f64>();
+    /// let v = [0.3, -1.5, 0.0, 7.0];
+    /// let mu = wet.mu_lanes_packed::<8, 4>(v);
+    /// for (v, mu) in v.iter().zip(mu) {
+    ///     assert_eq!(wet.mu(*v).to_bits(), mu.to_bits());
+    /// }
+    /// ```
+    #[inline(always)]
+    pub fn mu_lanes_packed<const L: usize, const H: usize>(&self, slip_velocity: [T; H]) -> [T; H] {
+        const { assert!(L == 2 * H) };
+        let (c1, c2, a, b) = (self.c1(), self.c2(), self.a(), self.b());
+        let mut x = [T::ZERO; L];
+        for l in 0..H {
+            let v = magnitude(slip_velocity[l]);
+            x[l] = -a * v;
+            x[H + l] = -b * v;
+        }
+        let e = T::exp_lanes(x);
+        let mut mu = [T::ZERO; H];
+        for l in 0..H {
+            let m = c1 * e[l] - c2 * e[H + l];
+            mu[l] = if slip_velocity[l] < T::ZERO { -m } else { m };
+        }
+        mu
+    }
 }
 
 #[cfg(test)]
@@ -457,10 +492,20 @@ mod tests {
                 let m = c64.mu_lanes(v);
                 let vf = v.map(|x| x as f32);
                 let mf = c32.mu_lanes(vf);
+                let v4: [f64; 4] = core::array::from_fn(|l| v[4 + l]);
+                let m4 = c64.mu_lanes_packed::<8, 4>(v4);
+                let vf8: [f32; 8] = core::array::from_fn(|l| vf[l]);
+                let mf8 = c32.mu_lanes_packed::<16, 8>(vf8);
+                let m2 = c64.mu_lanes_packed::<4, 2>([v[0], v[7]]);
                 for l in 0..8 {
                     assert_eq!(m[l].to_bits(), c64.mu(v[l]).to_bits(), "v = {}", v[l]);
                     assert_eq!(mf[l].to_bits(), c32.mu(vf[l]).to_bits(), "v = {}", vf[l]);
+                    assert_eq!(mf8[l].to_bits(), mf[l].to_bits(), "packed, v = {}", vf[l]);
                 }
+                for l in 0..4 {
+                    assert_eq!(m4[l].to_bits(), m[4 + l].to_bits(), "packed, v = {}", v4[l]);
+                }
+                assert_eq!(m2.map(f64::to_bits), [m[0], m[7]].map(f64::to_bits));
             }
         }
     }

@@ -64,6 +64,30 @@ fn low_bits(n: usize) -> u64 {
     u64::MAX >> ((64 - n) & 63)
 }
 
+/// μ of `L` trials \[–\]: [`DoubleExponential::mu_lanes`], or where `L`
+/// lanes fill at most half an AVX-512 register (2 or 4 `f64`, 2, 4 or 8
+/// `f32`) [`DoubleExponential::mu_lanes_packed`], both exponentials of each
+/// trial in one register (the same bits).
+#[inline(always)]
+fn mu_of<T: Float, const L: usize>(curve: &DoubleExponential<T>, v: [T; L]) -> [T; L] {
+    let single = core::mem::size_of::<T>() == 4;
+    match L {
+        2 => {
+            let mu = curve.mu_lanes_packed::<4, 2>(array(T::ZERO, |l| v[l % L]));
+            array(T::ZERO, |l| mu[l & 1])
+        }
+        4 => {
+            let mu = curve.mu_lanes_packed::<8, 4>(array(T::ZERO, |l| v[l % L]));
+            array(T::ZERO, |l| mu[l & 3])
+        }
+        8 if single => {
+            let mu = curve.mu_lanes_packed::<16, 8>(array(T::ZERO, |l| v[l % L]));
+            array(T::ZERO, |l| mu[l & 7])
+        }
+        _ => curve.mu_lanes(v),
+    }
+}
+
 /// `ABOVE[r]`: the trials after trial `r`, as bits.
 const ABOVE: [u64; MAX_POPULATION] = {
     let mut above = [0_u64; MAX_POPULATION];
@@ -169,9 +193,12 @@ impl<const W: usize> Draws<W> {
 }
 
 /// The trials of one generation: their values and μ.
+#[repr(C, align(64))]
 pub(super) struct Generation<T> {
-    /// The trial vectors u \[m/s\], as last formed.
-    trials: [T; MAX_POPULATION],
+    /// The trial vectors u \[m/s\], as last formed, in 0..64; in 64..128
+    /// the population before the generation while it is repaired: the two
+    /// places a repaired trial reads a member from, one table.
+    operands: [T; 2 * MAX_POPULATION],
     /// μ(u) \[–\] of each.
     values: [T; MAX_POPULATION],
 }
@@ -179,9 +206,19 @@ pub(super) struct Generation<T> {
 impl<T: Float> Generation<T> {
     pub(super) fn new() -> Self {
         Self {
-            trials: [T::ZERO; MAX_POPULATION],
+            operands: [T::ZERO; 2 * MAX_POPULATION],
             values: [T::ZERO; MAX_POPULATION],
         }
+    }
+
+    /// The trial vectors u \[m/s\], as last formed.
+    #[inline(always)]
+    fn trials(&self) -> &[T; MAX_POPULATION] {
+        let (trials, _) = self
+            .operands
+            .split_first_chunk::<MAX_POPULATION>()
+            .unwrap_or_else(|| unreachable!());
+        trials
     }
 
     /// The speculation of the `L` trials at `c` (c + L ≤ 64): formed from
@@ -208,10 +245,10 @@ impl<T: Float> Generation<T> {
         let trials: [T; L] = array(T::ZERO, |l| {
             bound_rule(base[l] + f * (second[l] - third[l]), base[l], lo, hi)
         });
-        let mu = curve.mu_lanes(trials);
+        let mu = mu_of(curve, trials);
         let targets: [T; L] = array(T::ZERO, |l| fits[(c + l) & MASK]);
         let c = c & MASK;
-        self.trials[c..][..L].copy_from_slice(&trials);
+        self.operands[c..][..L].copy_from_slice(&trials);
         self.values[c..][..L].copy_from_slice(&mu);
         kit.greater(&mu, &targets) << c
     }
@@ -237,6 +274,7 @@ impl<T: Float> Generation<T> {
         // first the speculation's winners (every trial was formed as if
         // none had won).
         let mut changed = *better;
+        self.operands[MAX_POPULATION..].copy_from_slice(xs);
         loop {
             // The trials after each changed member that read it.
             let mut stale = 0;
@@ -266,24 +304,25 @@ impl<T: Float> Generation<T> {
                     round &= round.wrapping_sub(1);
                 }
                 // Trial j reads member r as trial r left it when r < j, and
-                // as it stood before the generation when r > j.
-                let need: [u64; R] = array(0, |l| guess & BELOW[chunk[l]]);
+                // as it stood before the generation when r > j: at
+                // `operands[r]` when r < j won (in the guess), else at
+                // `operands[64 + r]`.
+                let earlier: [u64; R] = array(0, |l| guess & BELOW[chunk[l]]);
+                let operand = |k: usize| -> [T; R] {
+                    array(T::ZERO, |l| {
+                        let r = usize::from(draws.others[k][chunk[l]]) & MASK;
+                        let old = (((earlier[l] >> r) & 1) ^ 1) as usize;
+                        self.operands[r | old << 6]
+                    })
+                };
+                let (base, second, third) = (operand(0), operand(1), operand(2));
                 let trials: [T; R] = array(T::ZERO, |l| {
-                    let read = |r: usize| {
-                        if (need[l] >> r) & 1 != 0 {
-                            self.trials[r]
-                        } else {
-                            xs[r]
-                        }
-                    };
-                    let (r1, r2, r3) = draws.get(chunk[l]);
-                    let base = read(r1);
-                    bound_rule(base + f * (read(r2) - read(r3)), base, lo, hi)
+                    bound_rule(base[l] + f * (second[l] - third[l]), base[l], lo, hi)
                 });
-                let mu = curve.mu_lanes(trials);
+                let mu = mu_of(curve, trials);
                 for l in 0..R {
                     let j = chunk[l];
-                    self.trials[j] = trials[l];
+                    self.operands[j] = trials[l];
                     self.values[j] = mu[l];
                     *better = (*better & !(1 << j)) | (u64::from(mu[l] > fits[j]) << j);
                 }
@@ -439,7 +478,7 @@ impl<T: Float> DifferentialEvolution<T> {
                 generation.repair::<4, W>(kit, d, &mut better, xs, fits, f, bounds, members, curve);
                 // The winners replace their targets, in trial order (the
                 // best member as the scalar search tracks it).
-                kit.select::<W>(better, &generation.trials, xs);
+                kit.select::<W>(better, generation.trials(), xs);
                 kit.select::<W>(better, &generation.values, fits);
                 (best, best_value) = kit.best::<W>(better, &generation.values, best, best_value);
             }
