@@ -540,7 +540,7 @@ impl<T: Float> OptimumSearch<T> for DifferentialEvolution<T> {
         match (double, self.config.population) {
             (true, ..=16) => self.dispatch::<8, 16>(curve),
             (true, ..=32) => self.dispatch::<8, 32>(curve),
-            (true, ..=56) => self.dispatch::<8, 56>(curve),
+            (true, ..=56) => self.dispatch::<16, 56>(curve),
             (true, _) => self.dispatch::<8, 64>(curve),
             (false, ..=16) => self.dispatch::<16, 16>(curve),
             (false, ..=32) => self.dispatch::<16, 32>(curve),

@@ -17,6 +17,8 @@
 //! the compiler left `from_fn` as a call returning its array through memory
 //! (measured: a third of the `f32` search's time).
 
+use antislip_adhesion::{DoubleExponential, LaneExp};
+
 use super::{MAX_POPULATION, ranked_others};
 
 /// 64 values (a population or its fitness) aligned to 64 bytes, so that
@@ -41,6 +43,10 @@ pub(crate) trait Kit<T>: Masks {
     /// Bit l set when `a[l] > b[l]` (IEEE: false when either is NaN), for the
     /// `C` ≤ 64 lanes of a chunk.
     fn greater<const C: usize>(self, a: &[T; C], b: &[T; C]) -> u64;
+
+    /// μ(v_s) \[–\] of `curve` at the `L` slip velocities \[m/s\] of `v`,
+    /// each lane bit for bit [`AdhesionCurve::mu`](antislip_adhesion::AdhesionCurve::mu).
+    fn mu<const L: usize>(self, curve: &DoubleExponential<T>, v: [T; L]) -> [T; L];
 
     /// `into[r] = from[r]` where bit r (< `W` ≤ 64) of `mask` is set.
     fn select<const W: usize>(
@@ -102,11 +108,40 @@ pub(super) fn bits<const N: usize>(flag: impl Fn(usize) -> bool) -> u64 {
     bits
 }
 
+/// μ of `L` trials \[–\]: [`DoubleExponential::mu_lanes`], or where `L`
+/// lanes fill at most half an AVX-512 register (2 or 4 `f64`, 2, 4 or 8
+/// `f32`) [`DoubleExponential::mu_lanes_packed`], both exponentials of each
+/// trial in one register (the same bits).
+#[inline(always)]
+pub(super) fn mu_of<T: LaneExp, const L: usize>(curve: &DoubleExponential<T>, v: [T; L]) -> [T; L] {
+    let single = core::mem::size_of::<T>() == 4;
+    match L {
+        2 => {
+            let mu = curve.mu_lanes_packed::<4, 2>(array(T::ZERO, |l| v[l % L]));
+            array(T::ZERO, |l| mu[l & 1])
+        }
+        4 => {
+            let mu = curve.mu_lanes_packed::<8, 4>(array(T::ZERO, |l| v[l % L]));
+            array(T::ZERO, |l| mu[l & 3])
+        }
+        8 if single => {
+            let mu = curve.mu_lanes_packed::<16, 8>(array(T::ZERO, |l| v[l % L]));
+            array(T::ZERO, |l| mu[l & 7])
+        }
+        _ => curve.mu_lanes(v),
+    }
+}
+
 /// The kit written over arrays, for every target.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Portable;
 
-impl<T: PartialOrd + Copy> Kit<T> for Portable {
+impl<T: LaneExp> Kit<T> for Portable {
+    #[inline(always)]
+    fn mu<const L: usize>(self, curve: &DoubleExponential<T>, v: [T; L]) -> [T; L] {
+        mu_of(curve, v)
+    }
+
     #[inline(always)]
     fn lookup<const C: usize>(
         self,
@@ -208,12 +243,115 @@ impl LaneFloat for f64 {}
 
 #[cfg(all(target_arch = "x86_64", feature = "std"))]
 mod avx512 {
-    use core::arch::x86_64::{__m128i, __m512, __m512d, __m512i, _CMP_EQ_OQ, _CMP_GT_OQ};
+    use core::arch::x86_64::{
+        __m128i, __m512, __m512d, __m512i, _CMP_EQ_OQ, _CMP_GT_OQ, _CMP_LE_OQ, _CMP_LT_OQ,
+    };
 
     use pulp::bytemuck::cast;
     use pulp::x86::V4;
 
-    use super::{Kit, MAX_POPULATION, Masks, Portable, Row};
+    use antislip_adhesion::{DoubleExponential, LaneExp, Real};
+
+    use super::{Kit, MAX_POPULATION, Masks, Portable, Row, mu_of};
+
+    /// libm's `exp` constants and branch points, as the adhesion crate's
+    /// lane kernel has them (`antislip_adhesion::lanes`).
+    mod exp64 {
+        pub(super) const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-01;
+        pub(super) const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+        pub(super) const INV_LN2: f64 = core::f64::consts::LOG2_E;
+        pub(super) const P1: f64 = 1.666_666_666_666_660_190_37e-01;
+        pub(super) const P2: f64 = -2.777_777_777_701_559_338_42e-03;
+        pub(super) const P3: f64 = 6.613_756_321_437_934_361_17e-05;
+        pub(super) const P4: f64 = -1.653_390_220_546_525_153_90e-06;
+        pub(super) const P5: f64 = 4.138_136_797_057_238_460_39e-08;
+        pub(super) const TINY: f64 = -f64::from_bits(0x3e30_0001 << 32);
+        pub(super) const HALF_LN2: f64 = -f64::from_bits(0x3fd6_2e43 << 32);
+        pub(super) const HUGE: f64 = -f64::from_bits(0x4086_232b << 32);
+    }
+
+    /// libm's `exp` of 8 lanes on its common path (−708.39 < x ≤ −2⁻²⁸),
+    /// the adhesion crate's lane kernel with two of its steps in one
+    /// instruction each: ⌊u⌋ by `vrndscalepd` (that kernel's rint and
+    /// correction give the same integer) and the scaling by 2^−m by
+    /// `vscalefpd` (one correctly rounded product by a power of two, as
+    /// that kernel's multiplication by 2^−m built from its bits). Returns
+    /// e^x and the lanes outside the common path (garbage there).
+    #[inline(always)]
+    fn exp8(v4: V4, x: __m512d) -> (__m512d, u8) {
+        use exp64::*;
+        let f = v4.avx512f;
+        let set = |c: f64| f._mm512_set1_pd(c);
+        let u = f._mm512_sub_pd(set(0.5), f._mm512_mul_pd(set(INV_LN2), x));
+        // Round towards −∞, exceptions suppressed.
+        let floor = f._mm512_roundscale_pd::<0x09>(u);
+        let m = f._mm512_maskz_mov_pd(f._mm512_cmp_pd_mask::<_CMP_LE_OQ>(x, set(HALF_LN2)), floor);
+        let hi = f._mm512_add_pd(x, f._mm512_mul_pd(m, set(LN2_HI)));
+        let lo = f._mm512_mul_pd(m, set(LN2_LO));
+        let r = f._mm512_add_pd(hi, lo);
+        let rr = f._mm512_mul_pd(r, r);
+        let p = f._mm512_add_pd(set(P4), f._mm512_mul_pd(rr, set(P5)));
+        let p = f._mm512_add_pd(set(P3), f._mm512_mul_pd(rr, p));
+        let p = f._mm512_add_pd(set(P2), f._mm512_mul_pd(rr, p));
+        let p = f._mm512_add_pd(set(P1), f._mm512_mul_pd(rr, p));
+        let c = f._mm512_sub_pd(r, f._mm512_mul_pd(rr, p));
+        let q = f._mm512_div_pd(f._mm512_mul_pd(r, c), f._mm512_sub_pd(set(2.0), c));
+        let y = f._mm512_add_pd(set(1.0), f._mm512_add_pd(f._mm512_add_pd(q, lo), hi));
+        let e = f._mm512_scalef_pd(y, f._mm512_sub_pd(set(0.0), m));
+        let common = f._mm512_cmp_pd_mask::<_CMP_LE_OQ>(x, set(TINY))
+            & f._mm512_cmp_pd_mask::<_CMP_GT_OQ>(x, set(HUGE));
+        (e, !common)
+    }
+
+    /// μ of 8 `f64` lanes, as `DoubleExponential::mu_lanes` computes it
+    /// (|v|, −a|v| and −b|v|, the two exponentials, c1·e_a − c2·e_b, the odd
+    /// extension), with [`exp8`]; the whole chunk through `mu_lanes` when a
+    /// lane leaves the common path.
+    #[inline(always)]
+    fn mu8(v4: V4, curve: &DoubleExponential<f64>, v: [f64; 8]) -> [f64; 8] {
+        let f = v4.avx512f;
+        let set = |c: f64| f._mm512_set1_pd(c);
+        let x: __m512d = cast(v);
+        let magnitude = f._mm512_abs_pd(x);
+        let (ea, out_a) = exp8(v4, f._mm512_mul_pd(set(-curve.a()), magnitude));
+        let (eb, out_b) = exp8(v4, f._mm512_mul_pd(set(-curve.b()), magnitude));
+        if out_a | out_b != 0 {
+            return curve.mu_lanes(v);
+        }
+        let m = f._mm512_sub_pd(
+            f._mm512_mul_pd(set(curve.c1()), ea),
+            f._mm512_mul_pd(set(curve.c2()), eb),
+        );
+        let negative = f._mm512_cmp_pd_mask::<_CMP_LT_OQ>(x, set(0.0));
+        let mu = v4.avx512dq._mm512_mask_xor_pd(m, negative, m, set(-0.0));
+        cast(mu)
+    }
+
+    /// μ of 4 `f64` lanes with both exponentials of each in one register
+    /// (e^(−a|v|) in lanes 0..4, e^(−b|v|) in lanes 4..8), as
+    /// `DoubleExponential::mu_lanes_packed` computes it, with [`exp8`]; the
+    /// whole chunk through `mu_lanes_packed` when a lane leaves the common
+    /// path.
+    #[inline(always)]
+    fn mu4(v4: V4, curve: &DoubleExponential<f64>, v: [f64; 4]) -> [f64; 4] {
+        let mut x = [0.0; 8];
+        for l in 0..4 {
+            let magnitude = Real::abs(v[l]);
+            x[l] = -curve.a() * magnitude;
+            x[4 + l] = -curve.b() * magnitude;
+        }
+        let (e, outside) = exp8(v4, cast(x));
+        if outside != 0 {
+            return curve.mu_lanes_packed::<8, 4>(v);
+        }
+        let e: [f64; 8] = cast(e);
+        let mut mu = [0.0; 4];
+        for l in 0..4 {
+            let m = curve.c1() * e[l] - curve.c2() * e[4 + l];
+            mu[l] = if v[l] < 0.0 { -m } else { m };
+        }
+        mu
+    }
 
     /// The kit in AVX-512 (F, BW): a comparison of 8 f64, 16 f32, 8 u64 or
     /// 64 bytes gives a mask register, moved to a word as it is.
@@ -222,7 +360,7 @@ mod avx512 {
 
     /// The comparison of one AVX-512 register of `T`, `a > b` ordered (as
     /// Rust's `>`), lane l in bit l.
-    pub trait Greater512: Sized + Copy + PartialOrd {
+    pub trait Greater512: LaneExp {
         /// Lanes per register.
         const LANES: usize;
         /// Whether [`Kit::lookup`] permutes the table's registers (f32:
@@ -232,6 +370,14 @@ mod avx512 {
         const PERMUTE: bool;
         /// `a > b` on one register's lanes.
         fn greater512(v4: V4, a: &[Self], b: &[Self]) -> u64;
+        /// μ of `curve` at the lanes of `v`, as [`DoubleExponential::mu`]
+        /// bit for bit: in AVX-512 instructions where `L` fills a register
+        /// (8 `f64`), else [`mu_of`].
+        fn mu512<const L: usize>(
+            v4: V4,
+            curve: &DoubleExponential<Self>,
+            v: [Self; L],
+        ) -> [Self; L];
         /// The look-up of one register of indices (at `c`, a multiple of
         /// [`LANES`](Self::LANES)) in `table`, in the first `LANES` lanes.
         fn lookup512(
@@ -262,6 +408,24 @@ mod avx512 {
     impl Greater512 for f64 {
         const LANES: usize = 8;
         const PERMUTE: bool = false;
+        #[inline(always)]
+        fn mu512<const L: usize>(v4: V4, curve: &DoubleExponential<f64>, v: [f64; L]) -> [f64; L] {
+            if L == 16 {
+                let lo = mu8(v4, curve, super::array(0.0, |l| v[l % L]));
+                let hi = mu8(v4, curve, super::array(0.0, |l| v[(8 + l) % L]));
+                return super::array(0.0, |l| if l < 8 { lo[l & 7] } else { hi[l & 7] });
+            }
+            if L <= 4 {
+                // Both exponentials of each trial in one register.
+                let mu = mu4(v4, curve, super::array(0.0, |l| v[l % L]));
+                return super::array(0.0, |l| mu[l & 3]);
+            }
+            if L != 8 {
+                return mu_of(curve, v);
+            }
+            let mu = mu8(v4, curve, super::array(0.0, |l| v[l % L]));
+            super::array(0.0, |l| mu[l & 7])
+        }
         #[inline(always)]
         fn greater512(v4: V4, a: &[f64], b: &[f64]) -> u64 {
             let a: [f64; 8] = super::array(0.0, |l| a[l]);
@@ -345,6 +509,10 @@ mod avx512 {
         const LANES: usize = 16;
         const PERMUTE: bool = true;
         #[inline(always)]
+        fn mu512<const L: usize>(_: V4, curve: &DoubleExponential<f32>, v: [f32; L]) -> [f32; L] {
+            mu_of(curve, v)
+        }
+        #[inline(always)]
         fn greater512(v4: V4, a: &[f32], b: &[f32]) -> u64 {
             let a: [f32; 16] = super::array(0.0, |l| a[l]);
             let b: [f32; 16] = super::array(0.0, |l| b[l]);
@@ -417,6 +585,11 @@ mod avx512 {
     }
 
     impl<T: Greater512> Kit<T> for Avx512 {
+        #[inline(always)]
+        fn mu<const L: usize>(self, curve: &DoubleExponential<T>, v: [T; L]) -> [T; L] {
+            T::mu512(self.0, curve, v)
+        }
+
         #[inline(always)]
         fn lookup<const C: usize>(
             self,
@@ -698,6 +871,80 @@ mod tests {
             let p = Portable.best::<64>(mask, &v32, start.0, start.1 as f32);
             assert_eq!((k.0, k.1.to_bits()), (p.0, p.1.to_bits()));
         }
+    }
+
+    /// The AVX-512 μ (its own exponential: `vrndscalepd`, `vscalefpd`)
+    /// gives `DoubleExponential::mu`'s bits on 1 to 16 lanes: random slip
+    /// velocities over curves whose exponents range from tiny to past
+    /// libm's overflow threshold, and ±0, negatives, NaN, ±∞, subnormals.
+    #[cfg(all(target_arch = "x86_64", feature = "std"))]
+    #[test]
+    fn avx512_mu_is_the_scalar_mu() {
+        use antislip_adhesion::{AdhesionCurve, Preset};
+        let Some(v4) = pulp::x86::V4::try_new() else {
+            return;
+        };
+        let kit = Avx512(v4);
+        let mut next = stream(29);
+        let mut unit = move || (next() >> 11) as f64 / (1u64 << 53) as f64;
+        let odd = [
+            0.0,
+            -0.0,
+            1e-310,
+            -1e-310,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            1e-12,
+            3.7e-9,
+            1.0,
+            -2.5,
+            700.0,
+            1e6,
+        ];
+        let mut curves: Vec<DoubleExponential<f64>> =
+            Preset::ALL.iter().map(|p| p.curve()).collect();
+        for _ in 0..200 {
+            let a = 1e-3 * libm::pow(1e5, unit());
+            let b = a * (1.01 + 50.0 * unit());
+            let c1 = 0.02 + unit();
+            let c2 = c1 * (a / b * 1.001 + (2.0 - a / b) * unit());
+            if let Ok(c) = DoubleExponential::new(c1, c2, a, b) {
+                curves.push(c);
+            }
+        }
+        let mut checked = 0;
+        for curve in &curves {
+            for round in 0..400 {
+                let v: [f64; 16] = core::array::from_fn(|l| {
+                    if (round + l) % 7 == 0 {
+                        odd[(round * 3 + l) % odd.len()]
+                    } else {
+                        let scale = [0.01, 1.0, 10.0, 100.0][(round + l) % 4];
+                        (unit() - 0.1) * scale
+                    }
+                });
+                let same = |a: &[f64], b: &[f64]| {
+                    a.iter()
+                        .zip(b)
+                        .all(|(x, y)| x.to_bits() == y.to_bits() || (x.is_nan() && y.is_nan()))
+                };
+                let reference: Vec<f64> = v.iter().map(|&x| curve.mu(x)).collect();
+                let m16: [f64; 16] = Kit::<f64>::mu(kit, curve, v);
+                assert!(same(&m16, &reference), "16 lanes {v:?}");
+                let v8: [f64; 8] = core::array::from_fn(|l| v[l]);
+                let m8: [f64; 8] = Kit::<f64>::mu(kit, curve, v8);
+                assert!(same(&m8, &reference[..8]), "8 lanes {v8:?}");
+                let v4: [f64; 4] = core::array::from_fn(|l| v[8 + l]);
+                let m4: [f64; 4] = Kit::<f64>::mu(kit, curve, v4);
+                assert!(same(&m4, &reference[8..12]), "4 lanes {v4:?}");
+                let v2 = [v[12], v[13]];
+                let m2: [f64; 2] = Kit::<f64>::mu(kit, curve, v2);
+                assert!(same(&m2, &reference[12..14]), "2 lanes {v2:?}");
+                checked += 30;
+            }
+        }
+        assert!(checked > 1_000_000, "{checked}");
     }
 
     /// The lowest `n` bits.

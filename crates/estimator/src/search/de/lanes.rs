@@ -64,30 +64,6 @@ fn low_bits(n: usize) -> u64 {
     u64::MAX >> ((64 - n) & 63)
 }
 
-/// μ of `L` trials \[–\]: [`DoubleExponential::mu_lanes`], or where `L`
-/// lanes fill at most half an AVX-512 register (2 or 4 `f64`, 2, 4 or 8
-/// `f32`) [`DoubleExponential::mu_lanes_packed`], both exponentials of each
-/// trial in one register (the same bits).
-#[inline(always)]
-fn mu_of<T: Float, const L: usize>(curve: &DoubleExponential<T>, v: [T; L]) -> [T; L] {
-    let single = core::mem::size_of::<T>() == 4;
-    match L {
-        2 => {
-            let mu = curve.mu_lanes_packed::<4, 2>(array(T::ZERO, |l| v[l % L]));
-            array(T::ZERO, |l| mu[l & 1])
-        }
-        4 => {
-            let mu = curve.mu_lanes_packed::<8, 4>(array(T::ZERO, |l| v[l % L]));
-            array(T::ZERO, |l| mu[l & 3])
-        }
-        8 if single => {
-            let mu = curve.mu_lanes_packed::<16, 8>(array(T::ZERO, |l| v[l % L]));
-            array(T::ZERO, |l| mu[l & 7])
-        }
-        _ => curve.mu_lanes(v),
-    }
-}
-
 /// `ABOVE[r]`: the trials after trial `r`, as bits.
 const ABOVE: [u64; MAX_POPULATION] = {
     let mut above = [0_u64; MAX_POPULATION];
@@ -124,17 +100,6 @@ impl<const W: usize> Draws<W> {
         Self {
             others: [[0; MAX_POPULATION]; 3],
         }
-    }
-
-    /// The three others of trial `i`.
-    #[inline(always)]
-    fn get(&self, i: usize) -> (usize, usize, usize) {
-        let i = i & MASK;
-        (
-            usize::from(self.others[0][i]) & MASK,
-            usize::from(self.others[1][i]) & MASK,
-            usize::from(self.others[2][i]) & MASK,
-        )
     }
 
     /// The triples `three_others` gives for every trial of a generation,
@@ -245,7 +210,7 @@ impl<T: Float> Generation<T> {
         let trials: [T; L] = array(T::ZERO, |l| {
             bound_rule(base[l] + f * (second[l] - third[l]), base[l], lo, hi)
         });
-        let mu = mu_of(curve, trials);
+        let mu = kit.mu(curve, trials);
         let targets: [T; L] = array(T::ZERO, |l| fits[(c + l) & MASK]);
         let c = c & MASK;
         self.operands[c..][..L].copy_from_slice(&trials);
@@ -290,7 +255,11 @@ impl<T: Float> Generation<T> {
             }
             // Every trial of the round formed from the outcome as it stands
             // at the round's start, so that its chunks are independent.
+            // Every chunk of the round reads the trial values as they stood
+            // at the round's start and writes its own to `fresh` (merged
+            // after the round): no chunk waits for another's stores.
             let guess = *better;
+            let mut fresh = [T::ZERO; MAX_POPULATION];
             let mut round = stale;
             while round != 0 {
                 // The next R stale trials, the first repeated in the lanes
@@ -319,14 +288,19 @@ impl<T: Float> Generation<T> {
                 let trials: [T; R] = array(T::ZERO, |l| {
                     bound_rule(base[l] + f * (second[l] - third[l]), base[l], lo, hi)
                 });
-                let mu = mu_of(curve, trials);
+                let mu = kit.mu(curve, trials);
                 for l in 0..R {
                     let j = chunk[l];
-                    self.operands[j] = trials[l];
+                    fresh[j] = trials[l];
                     self.values[j] = mu[l];
                     *better = (*better & !(1 << j)) | (u64::from(mu[l] > fits[j]) << j);
                 }
             }
+            let (trials, _) = self
+                .operands
+                .split_first_chunk_mut::<MAX_POPULATION>()
+                .unwrap_or_else(|| unreachable!());
+            kit.select::<W>(stale, &fresh, trials);
             // Changed in the round: the trials whose outcome flipped, and
             // the winners formed again (their values may have moved).
             changed = (guess ^ *better) | (stale & *better);
@@ -377,7 +351,6 @@ impl<T: Float> DifferentialEvolution<T> {
         // is the generator after the current generation's draws, committed
         // to `self.rng` when the generation has run.
         let mut draws = [Draws::<W>::new(), Draws::<W>::new()];
-        let mut current = 0;
         let mut rng = draws[0].draw(kit, &ahead, self.rng, n);
         // The population, aligned so that its registers are whole
         // (written back after the search).
@@ -386,6 +359,8 @@ impl<T: Float> DifferentialEvolution<T> {
         let whole = n / C * C;
         let rest = n - whole;
         for g in 1..=gm {
+            // Generation g's draws are in slot (g − 1) % 2.
+            let current = (g - 1) as usize;
             let f = self.factor(g);
             let fits = &mut self.fitness;
             // Speculation: every trial from the population before the
@@ -484,7 +459,6 @@ impl<T: Float> DifferentialEvolution<T> {
             }
             self.rng = rng;
             rng = next;
-            current += 1;
             evaluations += n as u32;
             generations = g;
             if let Some(tol) = self.config.spread_tolerance
