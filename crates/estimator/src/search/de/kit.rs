@@ -21,11 +21,40 @@ use antislip_adhesion::{DoubleExponential, LaneExp};
 
 use super::{MAX_POPULATION, ranked_others};
 
-/// 64 values (a population or its fitness) aligned to 64 bytes, so that
-/// each 64 bytes of them are one aligned register.
+/// A population's 64 values aligned to 64 bytes, so that each 64 bytes of
+/// them are one aligned register, and 192 entries more (unused), so that
+/// any byte indexes it: a look-up by a `u8` needs neither a mask nor a
+/// bounds check.
 #[derive(Debug, Clone, Copy)]
 #[repr(C, align(64))]
-pub struct Row<E>(pub [E; MAX_POPULATION]);
+pub struct Row<E>(pub [E; 4 * MAX_POPULATION]);
+
+impl<E: Copy> Row<E> {
+    /// `values`, then `fill` in the entries past them.
+    #[inline(always)]
+    pub(super) fn new(values: [E; MAX_POPULATION], fill: E) -> Self {
+        let mut row = [fill; 4 * MAX_POPULATION];
+        row[..MAX_POPULATION].copy_from_slice(&values);
+        Self(row)
+    }
+
+    /// The 64 values.
+    #[inline(always)]
+    pub(super) fn values(&self) -> &[E; MAX_POPULATION] {
+        let (values, _) = self.0.split_first_chunk().unwrap_or_else(|| unreachable!());
+        values
+    }
+
+    /// The 64 values, to change.
+    #[inline(always)]
+    pub(super) fn values_mut(&mut self) -> &mut [E; MAX_POPULATION] {
+        let (values, _) = self
+            .0
+            .split_first_chunk_mut()
+            .unwrap_or_else(|| unreachable!());
+        values
+    }
+}
 
 /// Lane operations on behalf of the lane search, on floats `T`; every
 /// implementation computes the same bits.
@@ -151,9 +180,7 @@ impl<T: LaneExp> Kit<T> for Portable {
         _n: usize,
     ) -> [T; C] {
         let mask = MAX_POPULATION - 1;
-        array(table.0[0], |l| {
-            table.0[usize::from(index[(c + l) & mask]) & mask]
-        })
+        array(table.0[0], |l| table.0[usize::from(index[(c + l) & mask])])
     }
 
     #[inline(always)]

@@ -354,7 +354,7 @@ impl<T: Float> DifferentialEvolution<T> {
         let mut rng = draws[0].draw(kit, &ahead, self.rng, n);
         // The population, aligned so that its registers are whole
         // (written back after the search).
-        let mut population = Row(self.positions);
+        let mut population = Row::new(self.positions, T::ZERO);
         // Whole chunks of C, then the rest in a chunk of 2, 4, 8 or C lanes.
         let whole = n / C * C;
         let rest = n - whole;
@@ -447,7 +447,7 @@ impl<T: Float> DifferentialEvolution<T> {
             } else {
                 rng
             };
-            let xs = &mut population.0;
+            let xs = population.values_mut();
             if better != 0 {
                 let d = &draws[current & 1];
                 generation.repair::<4, W>(kit, d, &mut better, xs, fits, f, bounds, members, curve);
@@ -468,7 +468,7 @@ impl<T: Float> DifferentialEvolution<T> {
                 break;
             }
         }
-        self.positions = population.0;
+        self.positions = *population.values();
         self.finish(best, evaluations, generations, converged)
     }
 }
