@@ -1,16 +1,21 @@
 //! The lane operations of the DE's lane search (`lanes.rs`) that a compiler
 //! does poorly from array code (measured): comparisons of lanes into the
-//! bits of a word (the winners of a chunk, the rejected digits, the stale
-//! trials), the rejected triples ranked 8 at a time, the trials' members
-//! looked up in the population, the winners moved into it, and the best of
-//! them. [`Portable`] writes them over arrays, for every target;
-//! [`Avx512`] (x86-64 with `std`, chosen at run time) with AVX-512
-//! instructions through `pulp`'s safe wrappers: comparisons into mask
-//! registers, permutations of the population held in registers (`f32`),
-//! masked moves, a masked maximum. Every implementation gives the same
-//! bits: these are comparisons, integer arithmetic and moves, no rounding
-//! float operation (the tests compare the two kits on random and edge
-//! inputs: NaN, ±0, ties).
+//! bits of a word (the winners of a chunk, the rejected digits, the readers
+//! of a member), the rejected triples ranked 8 at a time, the trials'
+//! members looked up in the population, the winners moved into it, the best
+//! of them, and μ of a chunk of trials. [`Portable`] writes them over
+//! arrays, for every target; [`Avx512`] (x86-64 with `std`, chosen at run
+//! time) with AVX-512 instructions through `pulp`'s safe wrappers:
+//! comparisons into mask registers, permutations of the population held in
+//! registers (`f32`), masked moves, a masked maximum, and μ in `f64` with
+//! an exponential of its own (`exp8`). Every implementation gives the same
+//! bits: the comparisons, integer arithmetic and moves round nothing, and
+//! `exp8` performs libm's operations, each correctly rounded, two of them
+//! by single instructions that compute the same value (⌊u⌋ by
+//! `vrndscalepd`, the product by 2^k by `vscalefpd`); the tests compare the
+//! two kits on random and edge inputs (NaN, ±0, ties, subnormals,
+//! arguments past libm's thresholds) and `exp8`'s μ against
+//! [`AdhesionCurve::mu`](antislip_adhesion::AdhesionCurve::mu).
 //!
 //! Arrays in the lane search are built with [`array`] rather than
 //! `core::array::from_fn`: in a function as large as the inlined search,

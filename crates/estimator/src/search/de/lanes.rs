@@ -5,22 +5,30 @@
 //! at once, and a later trial of the same generation may take the new member
 //! as one of its three others. Here a generation runs in four steps:
 //!
-//! 1. **Draws** ([`Generation::draw`]): the n words the scalar search draws
+//! 1. **Draws** ([`Draws::draw`]): the n words the scalar search draws
 //!    first, in lanes ([`Pcg32::peek`]), their mixed-radix digits and the
 //!    test that they are distinct, in lanes; then, for the trials whose
 //!    digits were rejected, in trial order, the next words ranked into
 //!    triples, 8 trials at a time in lanes (the kit's `ranked`), as the
-//!    scalar search draws them; the generator then jumps past all of them
-//!    ([`Pcg32::skip`]). The generation has `W` slots (16, 32, 56 or 64, the
-//!    smallest that holds the population).
-//! 2. **Speculation**: every trial formed from the population as it stands
-//!    before the generation, and μ evaluated, in chunks of `C` lanes
-//!    ([`DoubleExponential::mu_lanes`]). The three members of each trial are
-//!    looked up by the kit (`f32` on AVX-512: permutations of the population
-//!    held in four registers; `f64`: a gather, measured faster there).
+//!    scalar search draws them. The draws depend on the generator alone,
+//!    never on the population, so generation g + 1 is drawn while
+//!    generation g is evaluated (its instructions fill the time the
+//!    processor waits for g's exponentials), and the generator moves past
+//!    them ([`Pcg32::skip`]) only when g + 1 runs. A generation has `W`
+//!    slots (16, 32, 56 or 64, the smallest that holds the population).
+//! 2. **Speculation** ([`Generation::speculate`]): every trial formed from
+//!    the population as it stands before the generation, and μ evaluated,
+//!    in chunks of `C` lanes, the population's tail in a chunk of 2, 4 or 8
+//!    ([`Kit::mu`]: on AVX-512 in `f64` its own exponential, elsewhere
+//!    [`DoubleExponential::mu_lanes`], with both exponentials of a trial in
+//!    one register where a chunk fills only half of one,
+//!    [`DoubleExponential::mu_lanes_packed`]). The three members of each
+//!    trial are looked up by the kit (`f32` on AVX-512: permutations of the
+//!    population held in four registers; `f64`: a gather, measured faster
+//!    there).
 //! 3. **Repair** ([`Generation::repair`]): every trial whose operands are
-//!    not those the scalar search uses is formed and evaluated again, a
-//!    chunk of 4 lanes at a time, in rounds, until none is left.
+//!    not those the scalar search uses is formed and evaluated again, 4
+//!    trials at a time, in rounds, until none is left.
 //! 4. **Selection**: the winners replace their targets (the kit's `select`,
 //!    whole registers) and the best member follows them as the scalar
 //!    search tracks it (the kit's `best`, a masked maximum).
@@ -28,23 +36,33 @@
 //! **Why the repair gives the scalar bits.** Trial j of the scalar search
 //! reads member r as trial r left it when r < j (its new value if trial r
 //! won), and as it stood before the generation when r > j. Here the set
-//! `better` is the current guess of which trials win, and each trial
-//! remembers which earlier winners' trial values it was formed with
-//! (`used`, none in the speculation). Trial j is stale when the winners
-//! among the earlier members it reads (`need`) are not `used[j]`, or when
-//! one of `used[j]` was formed again in the last round (its value may have
-//! changed). A round forms every stale trial again from `need` (taken from
-//! the guess at the round's start, so that the round's chunks do not wait
-//! for each other), the trial values of the winners and the population for
-//! the others. When no trial is stale, every trial's operands agree with
-//! the guess, and the guess is the scalar search's outcome: trial 0 reads no
-//! earlier trial, so its outcome is fixed; trial 1 reads at most trial 0 as
-//! it stands; and so on, one outcome fixing the next. The rounds end: the
+//! `better` is the current guess of which trials win; a trial is
+//! *consistent* when it was formed from the guess as it stands (the trial
+//! values of the winners before it, the population for the others). The
+//! speculation forms every trial as if none won, so the inconsistent trials
+//! are those that read a winner before them. A round forms every
+//! inconsistent ("stale") trial again from the guess at the round's start
+//! and the trial values at the round's start (so that the round's chunks
+//! do not wait for each other), and updates the guess. The members whose
+//! value, as a later trial reads it, changed in the round are those whose
+//! outcome flipped and the winners formed again; the trials after them that
+//! read them (the kit's `readers`: three byte comparisons per member) are
+//! the next round's stale trials, and every other trial is still
+//! consistent. When no trial is stale, every trial agrees with the guess,
+//! and the guess is the scalar search's outcome: trial 0 reads no earlier
+//! trial, so its outcome is fixed; trial 1 reads at most trial 0 as it
+//! stands; and so on, one outcome fixing the next. The rounds end: the
 //! smallest stale trial of a round reads only settled trials, so it is
 //! settled after the round, and the prefix of settled trials grows.
-//! Measured in the paper's DE on the dry curve: per generation of 50, about
-//! 3.1 winners and 3.4 stale trials in `f64` (a round in 55 % of
-//! generations), 1.6 and 1.9 in `f32` (34 %).
+//!
+//! Measured in the paper's DE (`f64`, the dry curve and the metro car's
+//! rail): 2.7 speculated winners and 5.4 trials formed again per
+//! generation of 50, in 0.56 to 0.64 rounds; nearly all of them in the
+//! first 60 generations, while the population still spreads over the
+//! bounds and many trials win (3.4 rounds and 41 trials formed again per
+//! generation in generations 1–30, 2.1 and 21 in 31–60, fewer than 0.3
+//! rounds after 90). The rounds cost what their exponentials' latency
+//! costs: about a quarter of the search's time.
 
 use antislip_adhesion::DoubleExponential;
 
