@@ -41,6 +41,10 @@ cargo clippy --workspace --all-targets --exclude antislip-nostd-check --locked -
 step "cargo test (workspace, with doctests)"
 # The Python extension is tested through its wheel below (pytest).
 cargo test --workspace --exclude antislip-py --exclude antislip-nostd-check --locked
+# The CLI binary cargo test built for the CLI's integration tests: the
+# Python comparisons and the report check below run it. (`cargo build -p
+# antislip-cli` alone resolves other features and would build it again.)
+export ANTISLIP_BIN="$PWD/target/debug/antislip"
 
 step "no_std builds of the core crates, one by one"
 for crate in "${CORE_CRATES[@]}"; do

@@ -59,8 +59,10 @@ if [ -d "$cli_tests" ] || [ -f crates/cli/src/main.rs ]; then
     # The dev build (already built by cargo test in ./test.sh), the profile
     # of the wheel above.
     step "CLI binary for the comparisons"
-    cargo build --locked -p antislip-cli
-    export ANTISLIP_BIN=$root/target/debug/antislip
+    if [ -z "${ANTISLIP_BIN:-}" ]; then
+        cargo build --locked -p antislip-cli
+        export ANTISLIP_BIN=$root/target/debug/antislip
+    fi
     "$ANTISLIP_BIN" --version
 fi
 

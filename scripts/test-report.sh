@@ -48,8 +48,14 @@ if ! BROWSER=$(find_browser); then
 fi
 echo "browser: $("$BROWSER" --version 2>/dev/null || echo "$BROWSER")"
 
-cargo build -p antislip-cli --locked
-BIN="$ROOT/target/debug/antislip"
+# ./test.sh passes the binary its cargo test built (ANTISLIP_BIN).
+if [ -n "${ANTISLIP_BIN:-}" ]; then
+    BIN=$ANTISLIP_BIN
+else
+    cargo build -p antislip-cli --locked
+    BIN="$ROOT/target/debug/antislip"
+fi
+[ -x "$BIN" ] || fail "no CLI binary at $BIN"
 
 WORK=$(mktemp -d)
 trap 'rm -rf "$WORK"' EXIT
