@@ -9,7 +9,7 @@
 # BIN defaults to target/release/antislip (build it with
 # `cargo build --release -p antislip-cli`); the sweep is
 # sweeps/monte-carlo-lock.toml with REPLICATIONS (default 8) seeds, i.e.
-# 15 x REPLICATIONS runs; JOBS defaults to the core count.
+# 21 x REPLICATIONS runs (its 21 grid points); JOBS defaults to the core count.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin="${1:-target/release/antislip}"
@@ -24,7 +24,7 @@ rate() {
     "$bin" sweep "$tmp/bench.toml" -o "$tmp/out-$1.parquet" --jobs "$1" --json \
         | python3 -c 'import json, sys; d = json.load(sys.stdin); print("%.3f %.2f" % (d["runs_per_s"], d["wall_s"]))'
 }
-echo "$(nproc) cores, $((15 * reps)) runs per sweep, $rounds rounds"
+echo "$(nproc) cores, $((21 * reps)) runs per sweep, $rounds rounds"
 printf '%-6s %-18s %-18s %s\n' round "1 thread (runs/s)" "$jobs threads (runs/s)" ratio
 s1=0; sn=0
 for r in $(seq 1 "$rounds"); do

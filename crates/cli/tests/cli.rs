@@ -340,7 +340,9 @@ fn run_writes_a_valid_log_for_every_shipped_scenario() {
     for name in ["paper-straight.toml", "metro-4-low-adhesion-kalman.toml"] {
         assert!(files.iter().any(|f| f.ends_with(name)), "{name} is gone");
     }
-    for file in files {
+    // Each file on its own: the scenarios are spread over the cores (the
+    // four-axle stops are long), round robin.
+    let check = |file: &PathBuf| {
         let log = dir.path().join(format!(
             "{}.mcap",
             file.file_stem().unwrap().to_string_lossy()
@@ -390,7 +392,14 @@ fn run_writes_a_valid_log_for_every_shipped_scenario() {
             "{} > {final_ns}",
             checked.end_ns
         );
-    }
+    };
+    let workers = std::thread::available_parallelism().map_or(1, |n| n.get());
+    std::thread::scope(|s| {
+        for w in 0..workers {
+            let (files, check) = (&files, &check);
+            s.spawn(move || files.iter().skip(w).step_by(workers).for_each(check));
+        }
+    });
     // Nothing but the logs: no temporary files left behind.
     let logs = entries(dir.path());
     assert!(logs.iter().all(|n| n.ends_with(".mcap")));
