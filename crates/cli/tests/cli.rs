@@ -349,7 +349,7 @@ fn run_writes_a_valid_log_for_every_shipped_scenario() {
         ));
         let out = antislip()
             .arg("run")
-            .arg(&file)
+            .arg(file)
             .arg("-o")
             .arg(&log)
             .arg("--json")
@@ -365,7 +365,7 @@ fn run_writes_a_valid_log_for_every_shipped_scenario() {
         // The axles and the reference-speed estimator, as the simulator
         // reads the file: the paper's scenarios one axle without, the
         // metro-4 car four with.
-        let scenario = antislip_sim::Scenario::from_file(&file).unwrap();
+        let scenario = antislip_sim::Scenario::from_file(file).unwrap();
         let axles = scenario.vehicle().axles();
         let speed = scenario.settings().speed_estimator.is_some();
         let stem = file.file_stem().unwrap().to_string_lossy();
@@ -381,7 +381,7 @@ fn run_writes_a_valid_log_for_every_shipped_scenario() {
             "{stem}: one metrics entry per axle"
         );
         assert_eq!(checked.metadata["summary"]["stop_reason"], reason);
-        let scenario_text = fs::read_to_string(&file).unwrap();
+        let scenario_text = fs::read_to_string(file).unwrap();
         assert_eq!(checked.metadata["scenario"]["toml"], scenario_text);
         // The summary in the log is the one printed.
         let logged: Value = serde_json::from_str(&checked.metadata["summary"]["metrics"]).unwrap();
