@@ -63,6 +63,7 @@ fn run_loop<T: Scalar>(side: MeasurementSide, oracle: bool) -> Vec<f64> {
         let input = UnitInput {
             wheel_speed_rad_s: T::from_f64(state.wheel_speed),
             vehicle_speed_m_s: T::from_f64(state.speed),
+            vehicle_speed_bound_m_s: None,
             demand_torque_n_m: T::INFINITY,
             applied_torque_n_m: None,
             resistance_force_n: T::from_f64(plant.resistance.force(state.speed)),

@@ -22,6 +22,7 @@ fn inputs<T: Float>() -> Vec<ControllerInput<T>> {
                 resistance_force: c(120.0),
                 demand_torque: c(8000.0),
                 vehicle_speed: c(20.0 - 0.001 * k as f64),
+                vehicle_speed_bound: None,
                 wheel_speed: c((20.0 - slip) / 0.5),
             }
         })

@@ -273,6 +273,17 @@ impl<T: Float> Controller<T> {
             .or_else(|| fault(input.wheel_speed, FallbackCause::WheelSpeed))
     }
 
+    /// Below the cut-out speed: max(v, v̄) < v_cut-out, v̄ the input's
+    /// upper bound of v when it is given and finite (a NaN `v` is below
+    /// nothing).
+    fn is_cut_out(&self, v: T, input: &ControllerInput<T>) -> bool {
+        let speed = match input.vehicle_speed_bound {
+            Some(bound) if bound.is_finite() => v.max_num(bound),
+            _ => v,
+        };
+        speed < self.config.low_speed.cut_out_speed
+    }
+
     /// Updates the wheel-deceleration estimate from a new wheel speed.
     fn track_wheel(&mut self, wheel_speed: T) -> T {
         let st = &mut self.state;
@@ -299,7 +310,7 @@ impl<T: Float> Controller<T> {
         let zero = T::zero();
         let v = input.vehicle_speed.max_num(zero);
         let vs = input.slip_velocity;
-        let next = if v < self.config.low_speed.cut_out_speed {
+        let next = if self.is_cut_out(v, input) {
             RuleState::Apply
         } else {
             let release_at = rb.release_slip_velocity.min_num(rb.release_slip_ratio * v);
@@ -351,7 +362,7 @@ impl<T: Float> Controller<T> {
             switching_term: self.state.switching_term,
             rule_state: self.state.rule_state,
         };
-        let cut_out = input.vehicle_speed < c.low_speed.cut_out_speed;
+        let cut_out = self.is_cut_out(input.vehicle_speed, input);
         match c.kind {
             ControllerKind::None => keep,
             ControllerKind::Smc | ControllerKind::SuperTwisting if cut_out => keep,
@@ -424,7 +435,7 @@ impl<T: Float> Controller<T> {
             reference: reference.value,
             reference_limited: reference.limited,
             cut_out: self.config.kind != ControllerKind::None
-                && input.vehicle_speed < self.config.low_speed.cut_out_speed,
+                && self.is_cut_out(input.vehicle_speed, input),
             desired_rate: zero,
             switching_term: self.state.switching_term,
             disturbance_estimate: phi,

@@ -25,6 +25,15 @@ pub struct ControllerInput<T> {
     pub demand_torque: T,
     /// v [m/s]: measured vehicle speed.
     pub vehicle_speed: T,
+    /// v̄ [m/s]: a speed the vehicle is taken not to exceed (a
+    /// reference-speed estimator's upper bound, e.g. v̂ + k·σ_v), on which
+    /// the low-speed cut-out is decided: control is inhibited only when
+    /// max(v, v̄) < [`crate::LowSpeed::cut_out_speed`], so an estimate that
+    /// may be too low cannot cut out a sliding wheel while the car still
+    /// runs above the cut-out. Everything else (slip, low-speed slip limit,
+    /// rule thresholds) uses [`Self::vehicle_speed`]. `None`, or a value
+    /// that is not finite: the cut-out is decided on `vehicle_speed`.
+    pub vehicle_speed_bound: Option<T>,
     /// ω [rad/s]: measured wheel angular speed.
     pub wheel_speed: T,
 }

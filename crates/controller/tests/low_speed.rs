@@ -15,6 +15,7 @@ fn input(speed: f64, slip: f64) -> ControllerInput<f64> {
         resistance_force: 100.0,
         demand_torque: f64::INFINITY,
         vehicle_speed: speed,
+        vehicle_speed_bound: None,
         wheel_speed: (speed - slip) / 0.5,
     }
 }

@@ -49,6 +49,7 @@ macro_rules! input_strategy {
             resistance_force: e,
             demand_torque: f,
             vehicle_speed: g,
+            vehicle_speed_bound: None,
             wheel_speed: h,
         })
     };

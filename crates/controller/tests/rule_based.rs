@@ -23,6 +23,7 @@ fn scripted(t: f64, slip: f64) -> ControllerInput<f64> {
         resistance_force: 0.0,
         demand_torque: DEMAND,
         vehicle_speed: v,
+        vehicle_speed_bound: None,
         wheel_speed: (v - slip) / R,
     }
 }

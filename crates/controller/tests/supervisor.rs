@@ -15,6 +15,7 @@ fn input(slip: f64, reference: f64, adhesion_force: f64, demand: f64) -> Control
         resistance_force: 0.0,
         demand_torque: demand,
         vehicle_speed: 20.0,
+        vehicle_speed_bound: None,
         wheel_speed: (20.0 - slip) / 0.5,
     }
 }

@@ -86,6 +86,7 @@ impl PyController {
             resistance_force,
             demand_torque,
             vehicle_speed,
+            vehicle_speed_bound: None,
             wheel_speed,
         };
         let out = guard(|| Ok(BrakeController::update(&mut self.0, &input)))?;

@@ -162,6 +162,7 @@ impl PyAntiSlipUnit {
         let input = UnitInput {
             wheel_speed_rad_s,
             vehicle_speed_m_s,
+            vehicle_speed_bound_m_s: None,
             demand_torque_n_m,
             applied_torque_n_m,
             resistance_force_n,

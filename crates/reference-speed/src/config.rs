@@ -282,6 +282,17 @@ pub struct KalmanConfig<T> {
     /// changes. Default 0.5 s. A noise-free simulated accelerometer at an
     /// exactly constant acceleration is flagged too: disable it there.
     pub accelerometer_frozen_time_s: T,
+    /// k [–] ≥ 0, finite: the upper bound of the speed the filter reports,
+    /// v̄ = v̂ + k·√P_vv ([`crate::ReferenceSpeedOutput::speed_upper_bound_m_s`]),
+    /// on which a brake control takes decisions that must not be taken on
+    /// a speed that may be too low (the anti-slip cut-out: cutting out
+    /// while the car still runs above the cut-out speed lets a sliding
+    /// wheel lock). Default 3 (a choice: the σ of the gates, `gate_sigma`;
+    /// for a Gaussian error, v ≤ v̄ with probability 0.9987). The
+    /// measured case (issue 14): at the end of a stop on low adhesion
+    /// every axle slides, the filter dead-reckons and v̂ reaches the 1 m/s
+    /// cut-out some 0.1 m/s low with σ_v ≈ 0.05–0.1 m/s.
+    pub speed_bound_sigma: T,
 }
 
 impl<T: Float> Default for KalmanConfig<T> {
@@ -301,6 +312,7 @@ impl<T: Float> Default for KalmanConfig<T> {
             bias_limit_m_s2: lit(1.0),
             accelerometer_range_m_s2: lit(5.0),
             accelerometer_frozen_time_s: lit(0.5),
+            speed_bound_sigma: lit(3.0),
         }
     }
 }
@@ -335,7 +347,8 @@ impl<T: Float> KalmanConfig<T> {
         non_negative_or_infinite(
             "kalman.accelerometer_frozen_time_s",
             self.accelerometer_frozen_time_s,
-        )
+        )?;
+        non_negative("kalman.speed_bound_sigma", self.speed_bound_sigma)
     }
 }
 

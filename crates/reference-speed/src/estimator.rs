@@ -113,7 +113,7 @@ struct Checked<T> {
 
 /// A reference-speed estimator (SPEC §10): called once per period h with
 /// the axle speeds and, optionally, an accelerometer, a ground-speed sensor
-/// and the gradient; returns v̂, its variance and the diagnostics.
+/// and the gradient; returns v̂, its variance, an upper bound v̄ of v and the diagnostics.
 ///
 /// `update` is infallible and never allocates; every number it returns is
 /// finite and v̂ lies in [0, `max_speed_m_s`], whatever the input.
@@ -253,10 +253,20 @@ impl<T: Float> ReferenceSpeed<T> {
             EstimatorKind::Kalman => self.kalman(&checked, &mut out),
         }
         out.speed_m_s = self.state.speed;
+        let max_speed = self.config.max_speed_m_s;
+        let bound = match self.config.kind {
+            EstimatorKind::FastestAxle => {
+                checked.fastest.map_or(max_speed, |y| y.max(out.speed_m_s))
+            }
+            EstimatorKind::Kalman => {
+                out.speed_m_s + self.config.kalman.speed_bound_sigma * out.variance_m2_s2.sqrt()
+            }
+        };
+        out.speed_upper_bound_m_s = bound.max(out.speed_m_s).min(max_speed);
         if !self.state.initialised {
             // Uniform on [0, max speed]: nothing is known.
-            let m = self.config.max_speed_m_s;
-            out.variance_m2_s2 = m * m / lit(12.0);
+            out.variance_m2_s2 = max_speed * max_speed / lit(12.0);
+            out.speed_upper_bound_m_s = max_speed;
             out.health |= Health::UNINITIALISED;
         }
         out

@@ -224,6 +224,15 @@ pub struct ReferenceSpeedOutput<T> {
     /// axle and v̂, (v̂ − max_i y_i)²/12 (0 while an axle sets v̂: the
     /// baseline believes it), v̂²/12 without any reading.
     pub variance_m2_s2: T,
+    /// v̄ [m/s]: a speed the car is taken not to exceed, for the decisions
+    /// that must not rest on an estimate that may be too low (the
+    /// anti-slip cut-out), in [v̂, `max_speed_m_s`]. Kalman:
+    /// v̂ + k·√P_vv (k = `kalman.speed_bound_sigma`). Fastest axle: the
+    /// larger of v̂ and the fastest usable axle (v̂ is below it only while
+    /// the a_max cap holds it back). Before the first estimate, or
+    /// without any usable reading on the fastest-axle ramp:
+    /// `max_speed_m_s` (Kalman: v̂ + k·σ, σ growing by d_max·h per period).
+    pub speed_upper_bound_m_s: T,
     /// b̂ [m/s²]: the accelerometer bias estimate (Kalman; 0 for the
     /// fastest axle). Without a given gradient it includes g·sin θ.
     pub bias_m_s2: T,
@@ -252,6 +261,7 @@ impl<T: Float> Default for ReferenceSpeedOutput<T> {
         Self {
             speed_m_s: T::zero(),
             variance_m2_s2: T::zero(),
+            speed_upper_bound_m_s: T::zero(),
             bias_m_s2: T::zero(),
             bias_variance_m2_s4: T::zero(),
             speed_bias_covariance_m2_s3: T::zero(),

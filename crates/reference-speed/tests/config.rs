@@ -133,6 +133,12 @@ const CASES: &[(&str, Edit, f64, &str)] = &[
         -0.5,
         ">= 0 (or inf to disable)",
     ),
+    (
+        "kalman.speed_bound_sigma",
+        |c, v| c.kalman.speed_bound_sigma = v,
+        -1.0,
+        ">= 0",
+    ),
 ];
 
 #[test]

@@ -58,6 +58,11 @@ fn check<T: Float + core::fmt::Debug>(
         "{out:?}"
     );
     prop_assert!(out.variance_m2_s2 <= max * max, "{out:?}");
+    // the upper bound of v lies in [v̂, max speed]
+    prop_assert!(
+        out.speed_upper_bound_m_s >= out.speed_m_s && out.speed_upper_bound_m_s <= max,
+        "{out:?}"
+    );
     prop_assert!(
         out.bias_m_s2.is_finite() && out.bias_m_s2.abs() <= range,
         "{out:?}"

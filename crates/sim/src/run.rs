@@ -179,7 +179,9 @@ impl<'a> Simulation<'a> {
     }
 
     /// The vehicle speed the units are given: the reference-speed
-    /// estimate, or (without an estimator) the measured speed; with the
+    /// estimate, or (without an estimator) the measured speed; the
+    /// estimator's upper bound of v, on which the units decide the cut-out
+    /// (`None` without an estimator); the
     /// masks (bit i for axle i) of the tachos the estimator found faulty and,
     /// of those, frozen.
     fn speed_for_units(
@@ -187,9 +189,9 @@ impl<'a> Simulation<'a> {
         measured: &Measured,
         t: f64,
         recorder: &mut impl Recorder,
-    ) -> (f64, u8, u8) {
+    ) -> (f64, Option<f64>, u8, u8) {
         let Some(estimator) = &mut self.speed_estimator else {
-            return (measured.speed, 0, 0);
+            return (measured.speed, None, 0, 0);
         };
         let mut input = ReferenceSpeedInput::<f64> {
             acceleration_m_s2: measured.acceleration,
@@ -229,6 +231,7 @@ impl<'a> Simulation<'a> {
         );
         (
             out.speed_m_s,
+            Some(out.speed_upper_bound_m_s),
             mask(AxleFlags::FAILED),
             mask(AxleFlags::TACHO_FROZEN),
         )
@@ -345,7 +348,7 @@ impl<'a> Simulation<'a> {
                     self.vehicle.set_radius_error(i, error);
                 }
                 let measured = self.sensors.read(t, &self.scenario.faults);
-                let (speed, failed_tachos, frozen_tachos) =
+                let (speed, speed_bound, failed_tachos, frozen_tachos) =
                     self.speed_for_units(&measured, t, recorder);
                 let resistance = self.vehicle.resistance.force(speed) + track.curve_resistance;
                 let mut adhesion_total = 0.0;
@@ -385,6 +388,7 @@ impl<'a> Simulation<'a> {
                     let unit_input = UnitInput {
                         wheel_speed_rad_s: measured.wheel_speeds[i],
                         vehicle_speed_m_s: speed,
+                        vehicle_speed_bound_m_s: speed_bound,
                         demand_torque_n_m: demand_torque(
                             self.scenario,
                             i,

@@ -149,9 +149,22 @@ const END_OF_STOP_LOCK_S: f64 = 0.2;
 
 #[test]
 fn the_paper_strategy_with_the_kalman_speed_uses_nine_tenths_of_the_adhesion() {
+    // Issue 14: every axle out of lock above the cut-out. At the end of the
+    // stop every axle slides and v̂ dead-reckons 0.094 m/s low (σ_v =
+    // 0.071 m/s at the 1 m/s cut-out); deciding the cut-out on v̂ cut
+    // every unit out at v = 1.094 m/s and the wheels locked 0.108 s above
+    // it. The units now cut out on v̂ + 3·σ_v (at v = 0.88 m/s).
     let s = scenario("metro-4-low-adhesion-kalman", &[]);
     let r = run(&s, &mut NullRecorder);
-    assert_keeps_braking_without_lock("kalman", &r, END_OF_STOP_LOCK_S);
+    assert_keeps_braking_without_lock("kalman", &r, 0.0);
+    for (i, a) in r.metrics.axles.iter().enumerate() {
+        assert_eq!(
+            a.wheel_lock_time_above_cut_out_s,
+            0.0,
+            "axle {} locked above the cut-out",
+            i + 1
+        );
+    }
     assert!(
         r.metrics.adhesion_utilisation >= 0.9,
         "utilisation {}",

@@ -25,6 +25,7 @@ fn inputs<T: Scalar>(k: usize) -> (UnitInput<T>, Sample<T>) {
         UnitInput {
             wheel_speed_rad_s: T::from_f64((v - slip) / 0.5),
             vehicle_speed_m_s: T::from_f64(v),
+            vehicle_speed_bound_m_s: None,
             demand_torque_n_m: T::INFINITY,
             applied_torque_n_m: None,
             resistance_force_n: T::from_f64(180.0),

@@ -20,6 +20,17 @@ pub struct UnitInput<T> {
     /// v [m/s]: the vehicle speed, measured or estimated (a reference-speed
     /// estimator's output).
     pub vehicle_speed_m_s: T,
+    /// v̄ [m/s]: a speed the vehicle is taken not to exceed, the
+    /// reference-speed estimator's upper bound
+    /// (`antislip_reference_speed::ReferenceSpeedOutput::speed_upper_bound_m_s`):
+    /// the low-speed cut-out is decided on max(v, v̄), so an estimate that
+    /// may be too low does not cut out anti-slip control while the car
+    /// still runs above the cut-out speed
+    /// ([`antislip_controller::ControllerInput::vehicle_speed_bound`]).
+    /// The slip and everything else use `vehicle_speed_m_s`. `None` (a
+    /// measured speed): the cut-out is decided on `vehicle_speed_m_s`.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub vehicle_speed_bound_m_s: Option<T>,
     /// T_demand [N·m]: the brake torque the driver or the brake control asks
     /// of this axle; anti-slip only ever reduces it. `+inf` means "maximum"
     /// (emergency: track the optimum, bounded by T_max); ≤ 0 means no brake.

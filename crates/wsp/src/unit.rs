@@ -44,6 +44,7 @@ use crate::{
 /// let out = unit.update(&UnitInput {
 ///     wheel_speed_rad_s: (20.0 - 1.5) / 0.5,
 ///     vehicle_speed_m_s: 20.0,
+///     vehicle_speed_bound_m_s: None,
 ///     demand_torque_n_m: 15_000.0,
 ///     applied_torque_n_m: None,
 ///     resistance_force_n: 180.0,
@@ -227,6 +228,7 @@ impl<T: Scalar> AntiSlipUnit<T> {
             resistance_force: input.resistance_force_n,
             demand_torque: input.demand_torque_n_m,
             vehicle_speed,
+            vehicle_speed_bound: input.vehicle_speed_bound_m_s,
             wheel_speed,
         });
         st.last_command = out.torque;

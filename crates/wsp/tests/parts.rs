@@ -84,6 +84,7 @@ fn replay<T: Scalar>(config: UnitConfig<T>, log: &[Period<T>]) -> Vec<Parts<T>> 
             resistance_force: input.resistance_force_n,
             demand_torque: input.demand_torque_n_m,
             vehicle_speed: v,
+            vehicle_speed_bound: None,
             wheel_speed: w,
         });
         command = o.torque;

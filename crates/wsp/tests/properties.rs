@@ -93,6 +93,7 @@ fn run<T: Scalar>(config: UnitConfig<T>, periods: &[Period], oracle: bool) {
         let input = UnitInput {
             wheel_speed_rad_s: c(p.wheel_speed),
             vehicle_speed_m_s: c(p.vehicle_speed),
+            vehicle_speed_bound_m_s: None,
             demand_torque_n_m: c(p.demand),
             applied_torque_n_m: p.applied.map(c),
             resistance_force_n: c(p.resistance),

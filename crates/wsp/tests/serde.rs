@@ -61,6 +61,7 @@ fn the_output_serialises() {
     let out: UnitOutput<f64> = unit.update(&UnitInput {
         wheel_speed_rad_s: 39.0,
         vehicle_speed_m_s: 20.0,
+        vehicle_speed_bound_m_s: None,
         demand_torque_n_m: 10_000.0,
         applied_torque_n_m: None,
         resistance_force_n: 0.0,

@@ -17,6 +17,7 @@ fn input<T: Scalar>(k: usize) -> UnitInput<T> {
     UnitInput {
         wheel_speed_rad_s: lit((v - slip) / 0.5),
         vehicle_speed_m_s: lit(v),
+        vehicle_speed_bound_m_s: None,
         demand_torque_n_m: lit(12_000.0),
         applied_torque_n_m: None,
         resistance_force_n: lit(180.0),
@@ -307,6 +308,7 @@ fn the_nominal_axle_and_the_periods_are_set_everywhere() {
     let out = unit.update(&UnitInput {
         wheel_speed_rad_s: 40.0,
         vehicle_speed_m_s: 19.0,
+        vehicle_speed_bound_m_s: None,
         demand_torque_n_m: 10_000.0,
         applied_torque_n_m: None,
         resistance_force_n: 0.0,

@@ -529,6 +529,7 @@ pub fn run<T: Fp>(pipeline: Pipeline, clock: &mut impl Clock) -> Summary {
             let input = black_box(UnitInput {
                 wheel_speed_rad_s: t::<T>(row[0]),
                 vehicle_speed_m_s: t::<T>(row[1]),
+                vehicle_speed_bound_m_s: None,
                 demand_torque_n_m: t::<T>(row[2]),
                 applied_torque_n_m: None,
                 resistance_force_n: t::<T>(row[3]),

@@ -62,6 +62,7 @@ impl Surrogate {
             resistance_force: self.resistance_force,
             demand_torque: 1e9,
             vehicle_speed: 20.0,
+            vehicle_speed_bound: None,
             wheel_speed: 40.0,
         }
     }
@@ -162,6 +163,7 @@ impl Wheelset {
             resistance_force: 0.0,
             demand_torque: demand,
             vehicle_speed: self.v,
+            vehicle_speed_bound: None,
             wheel_speed: self.omega,
         }
     }

@@ -106,6 +106,7 @@ pub fn closed_loop<T: Scalar>(config: UnitConfig<T>, periods: usize) -> Vec<Peri
         let input = UnitInput {
             wheel_speed_rad_s: lit(plant.wheel_speed),
             vehicle_speed_m_s: lit(plant.speed),
+            vehicle_speed_bound_m_s: None,
             demand_torque_n_m: T::infinity(),
             applied_torque_n_m: None,
             resistance_force_n: lit(150.0 + 0.5 * plant.speed),
