@@ -85,6 +85,53 @@ fn below_the_cut_out_every_law_commands_the_demand() {
 }
 
 #[test]
+fn the_cut_out_is_decided_on_the_upper_bound_of_the_speed() {
+    let laws = LAWS
+        .iter()
+        .copied()
+        .chain([(ControllerKind::RuleBased, Discretisation::Implicit)]);
+    for (kind, discretisation) in laws {
+        let config = ControllerConfig::with_kind(kind, discretisation);
+        // v̂ = 0.9 m/s is below the 1 m/s cut-out, but the car may run at
+        // up to 1.1 m/s: control stays on; the slip and the low-speed
+        // limit still use v̂ (0.2·0.9 m/s), not the bound.
+        let mut c = Controller::new(config).unwrap();
+        let d = c
+            .update(&ControllerInput {
+                vehicle_speed_bound: Some(1.1),
+                demand_torque: 10_000.0,
+                ..input(0.9, 0.8)
+            })
+            .diagnostics;
+        assert!(!d.cut_out, "{kind}");
+        assert_eq!(d.reference, 0.2 * 0.9, "{kind}");
+        // A bound below the cut-out, or none, or one that is not finite:
+        // the decision is v̂'s.
+        for bound in [Some(0.95), None, Some(f64::NAN), Some(f64::INFINITY)] {
+            let mut c = Controller::new(config).unwrap();
+            let out = c.update(&ControllerInput {
+                vehicle_speed_bound: bound,
+                demand_torque: 10_000.0,
+                ..input(0.9, 0.8)
+            });
+            assert!(out.diagnostics.cut_out, "{kind} {bound:?}");
+            if kind != ControllerKind::RuleBased {
+                assert_eq!(out.torque, 10_000.0, "{kind} {bound:?}");
+            }
+        }
+        // A bound below v̂ never cuts out a unit that v̂ keeps on.
+        let mut c = Controller::new(config).unwrap();
+        let d = c
+            .update(&ControllerInput {
+                vehicle_speed_bound: Some(0.5),
+                ..input(1.2, 1.1)
+            })
+            .diagnostics;
+        assert!(!d.cut_out, "{kind}");
+    }
+}
+
+#[test]
 fn off_is_the_paper_faithful_setting() {
     let config = ControllerConfig {
         low_speed: LowSpeed::off(),
