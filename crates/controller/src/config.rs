@@ -418,7 +418,9 @@ impl<T: Float> RuleBasedConfig<T> {
 )]
 pub struct LowSpeed<T> {
     /// v_co [m/s], ≥ 0: below this measured vehicle speed anti-slip control
-    /// is inhibited and the demand applies. Default 1.0 m/s (3.6 km/h): a
+    /// is inhibited and the demand applies (decided on the larger of
+    /// [`crate::ControllerInput::vehicle_speed`] and, when given, its upper
+    /// bound [`crate::ControllerInput::vehicle_speed_bound`]). Default 1.0 m/s (3.6 km/h): a
     /// choice, in the "few km/h" at which wheel-slide protection typically
     /// cuts out (no standard's figure is checked here; set it from the
     /// system being modelled). It is also the speed above which the
