@@ -103,8 +103,8 @@ fn every_quantity_key_carries_its_unit() {
             "`{key}` has no unit suffix"
         );
     }
-    // 26 float parameters (each tested in tests/config.rs) + kind + axle_count
-    assert_eq!(leaves.len(), 28, "{leaves:?}");
+    // 27 float parameters (each tested in tests/config.rs) + kind + axle_count
+    assert_eq!(leaves.len(), 29, "{leaves:?}");
 }
 
 #[test]
