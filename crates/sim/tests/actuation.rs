@@ -95,27 +95,24 @@ fn pneumatic_valves_stop_the_metro_car_and_lock_no_wheel_while_the_wsp_is_active
         extension.is_finite() && extension > 0.0 && extension < 0.05,
         "{extension}"
     );
-    // No wheel locks while its unit controls the slip. The car does lock
-    // above the cut-out speed (1 m/s) at the end of the stop, as with the
-    // ideal actuator: the Kalman speed estimate falls below the cut-out
-    // while the car still runs at about 2.2 m/s, every unit cuts out and
-    // the demand applies (the reference-speed estimator's doing, not the
-    // valves').
+    // No wheel locks above the cut-out speed (1 m/s), neither while its
+    // unit controls the slip nor at the end of the stop: the units cut out
+    // on the reference-speed estimator's upper bound of v (v̂ + 3·σ_v), so
+    // the dead-reckoned v̂ running low there no longer cuts them out while
+    // the car still runs above the cut-out.
     let cut_out = s_cut_out(&scenario("metro-4-low-adhesion-pneumatic"));
-    let mut locked_above = 0;
     for (i, axle) in log.axles.iter().enumerate() {
         for ((t, p), (_, c)) in axle.plant.iter().zip(&axle.controller) {
-            if p.wheel_locked && p.speed_m_s > cut_out {
-                assert!(
-                    c.cut_out,
-                    "axle {} locked at {t} s with its unit active",
-                    i + 1
-                );
-                locked_above += 1;
-            }
+            assert!(
+                !(p.wheel_locked && p.speed_m_s > cut_out),
+                "axle {} locked at {t} s, v = {} m/s, unit cut out: {}",
+                i + 1,
+                p.speed_m_s,
+                c.cut_out
+            );
         }
     }
-    assert!(locked_above > 0 && m.wheel_lock_time_above_cut_out_s > 0.0);
+    assert_eq!(m.wheel_lock_time_above_cut_out_s, 0.0, "{m:#?}");
 }
 
 fn s_cut_out(s: &Scenario) -> f64 {
