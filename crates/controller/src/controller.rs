@@ -260,9 +260,23 @@ impl<T: Float> Controller<T> {
         if d.is_nan() || d == T::neg_infinity() {
             return Some(FallbackCause::DemandTorque);
         }
-        // A chain of tests, not a search over an array of pairs: that array
-        // was built on the stack every period (about 70 instructions on the
-        // Cortex-M4F, this about 25).
+        // x·0 is 0 for every finite x and NaN for ±∞ and NaN: one sum of
+        // products tells whether all are finite (the usual case), with no
+        // branch per input; only a fault walks the chain below. (The chain
+        // alone, not a search over an array of pairs, which was built on
+        // the stack every period: about 70 instructions on the Cortex-M4F.)
+        let zero = T::zero();
+        let all_finite = input.slip_velocity * zero
+            + input.reference * zero
+            + input.reference_rate * zero
+            + input.adhesion_force * zero
+            + input.resistance_force * zero
+            + input.vehicle_speed * zero
+            + input.wheel_speed * zero
+            == zero;
+        if all_finite {
+            return None;
+        }
         let fault = |value: T, cause| (!value.is_finite()).then_some(cause);
         fault(input.slip_velocity, FallbackCause::SlipVelocity)
             .or_else(|| fault(input.reference, FallbackCause::Reference))
@@ -273,12 +287,14 @@ impl<T: Float> Controller<T> {
             .or_else(|| fault(input.wheel_speed, FallbackCause::WheelSpeed))
     }
 
-    /// Below the cut-out speed: max(v, v̄) < v_cut-out, v̄ the input's
-    /// upper bound of v when it is given and finite (a NaN `v` is below
-    /// nothing).
-    fn is_cut_out(&self, v: T, input: &ControllerInput<T>) -> bool {
+    /// Below the cut-out speed: max(v, v̄) < v_cut-out, v the input's
+    /// vehicle speed and v̄ its upper bound of v when it is given and finite
+    /// (a NaN `v` is below nothing: a fault then decides).
+    fn is_cut_out(&self, input: &ControllerInput<T>) -> bool {
+        let v = input.vehicle_speed;
+        // Comparisons only (no max): a NaN bound fails `bound > v`.
         let speed = match input.vehicle_speed_bound {
-            Some(bound) if bound.is_finite() => v.max_num(bound),
+            Some(bound) if bound > v && bound.is_finite() => bound,
             _ => v,
         };
         speed < self.config.low_speed.cut_out_speed
@@ -305,12 +321,17 @@ impl<T: Float> Controller<T> {
     }
 
     /// The rule-based baseline's next state and torque.
-    fn rule_based(&self, input: &ControllerInput<T>, deceleration: T) -> (RuleState, T) {
+    fn rule_based(
+        &self,
+        input: &ControllerInput<T>,
+        deceleration: T,
+        cut_out: bool,
+    ) -> (RuleState, T) {
         let rb = &self.config.rule_based;
         let zero = T::zero();
         let v = input.vehicle_speed.max_num(zero);
         let vs = input.slip_velocity;
-        let next = if self.is_cut_out(v, input) {
+        let next = if cut_out {
             RuleState::Apply
         } else {
             let release_at = rb.release_slip_velocity.min_num(rb.release_slip_ratio * v);
@@ -345,6 +366,7 @@ impl<T: Float> Controller<T> {
         phi: T,
         demand: T,
         deceleration: T,
+        cut_out: bool,
     ) -> Proposal<T> {
         let c = &self.config;
         let h = c.period;
@@ -362,7 +384,6 @@ impl<T: Float> Controller<T> {
             switching_term: self.state.switching_term,
             rule_state: self.state.rule_state,
         };
-        let cut_out = self.is_cut_out(input.vehicle_speed, input);
         match c.kind {
             ControllerKind::None => keep,
             ControllerKind::Smc | ControllerKind::SuperTwisting if cut_out => keep,
@@ -393,7 +414,7 @@ impl<T: Float> Controller<T> {
                 }
             }
             ControllerKind::RuleBased => {
-                let (rule_state, torque) = self.rule_based(input, deceleration);
+                let (rule_state, torque) = self.rule_based(input, deceleration, cut_out);
                 Proposal {
                     torque,
                     rule_state,
@@ -422,6 +443,7 @@ impl<T: Float> Controller<T> {
         let reference = self.limited_reference(input);
         let s = reference.sliding_variable;
         let phi = self.disturbance_estimate(input);
+        let cut_out = self.is_cut_out(input);
 
         // The fail-safe re-arms when the brake demand is removed.
         if self.state.failsafe && demand <= zero {
@@ -434,8 +456,7 @@ impl<T: Float> Controller<T> {
             sliding_variable: s,
             reference: reference.value,
             reference_limited: reference.limited,
-            cut_out: self.config.kind != ControllerKind::None
-                && self.is_cut_out(input.vehicle_speed, input),
+            cut_out: self.config.kind != ControllerKind::None && cut_out,
             desired_rate: zero,
             switching_term: self.state.switching_term,
             disturbance_estimate: phi,
@@ -456,7 +477,7 @@ impl<T: Float> Controller<T> {
             demand
         } else {
             let proposal = if fault.is_none() {
-                let p = self.propose(input, &reference, phi, demand, deceleration);
+                let p = self.propose(input, &reference, phi, demand, deceleration, cut_out);
                 if p.torque.is_finite() && p.switching_term.is_finite() {
                     Some(p)
                 } else {
