@@ -327,3 +327,51 @@ fn wheel_deceleration_is_differenced_and_filtered() {
     let out = c.update(&i);
     assert!((out.diagnostics.wheel_deceleration - 2.5).abs() < 1e-9);
 }
+
+#[test]
+fn every_input_that_is_not_finite_is_named_and_large_finite_inputs_are_not() {
+    type Edit = fn(&mut ControllerInput<f64>, f64);
+    let fields: [(Edit, FallbackCause); 7] = [
+        (|i, x| i.slip_velocity = x, FallbackCause::SlipVelocity),
+        (|i, x| i.reference = x, FallbackCause::Reference),
+        (|i, x| i.reference_rate = x, FallbackCause::ReferenceRate),
+        (|i, x| i.adhesion_force = x, FallbackCause::AdhesionForce),
+        (
+            |i, x| i.resistance_force = x,
+            FallbackCause::ResistanceForce,
+        ),
+        (|i, x| i.vehicle_speed = x, FallbackCause::VehicleSpeed),
+        (|i, x| i.wheel_speed = x, FallbackCause::WheelSpeed),
+    ];
+    let good = input(1.2, 1.2, 8000.0, 8000.0);
+    for kind in [ControllerKind::SuperTwisting, ControllerKind::RuleBased] {
+        for (k, (edit, cause)) in fields.iter().enumerate() {
+            for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                let mut c = controller(kind, Discretisation::Implicit);
+                let mut i = good;
+                edit(&mut i, bad);
+                // a later input bad too: the first one in the order is named
+                if let Some((later, _)) = fields.get(k + 1) {
+                    later(&mut i, f64::NAN);
+                }
+                let out = c.update(&i);
+                assert!(out.diagnostics.fallback, "{kind:?} {cause:?} = {bad}");
+                assert_eq!(out.diagnostics.fallback_cause, Some(*cause), "= {bad}");
+                assert!(out.torque.is_finite() && (0.0..=8000.0).contains(&out.torque));
+            }
+            // Finite however large (their products with 0 are 0, their sum
+            // with the others may overflow but is never looked at): no fault.
+            for big in [f64::MAX, -f64::MAX, f64::MIN_POSITIVE, 1e300] {
+                let mut c = controller(kind, Discretisation::Implicit);
+                let mut i = good;
+                edit(&mut i, big);
+                let out = c.update(&i);
+                assert_ne!(
+                    out.diagnostics.fallback_cause,
+                    Some(*cause),
+                    "{cause:?} = {big}"
+                );
+            }
+        }
+    }
+}
