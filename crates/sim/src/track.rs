@@ -21,11 +21,26 @@ pub enum SurfaceModel {
 
 impl SurfaceModel {
     /// μ at slip velocity `slip` [m/s] and vehicle speed `speed` [m/s].
+    ///
+    /// The plant evaluates this four times per axle per RK4 step (most of
+    /// its time): a double-exponential curve's two exponentials are taken
+    /// together in two lanes ([`DoubleExponential::mu_lanes_packed`], the
+    /// bits of [`AdhesionCurve::mu`]), and the sliding floor's formula is
+    /// [`SlidingFloor`]'s own around it (a test compares the two).
     pub fn mu(&self, slip: f64, speed: f64) -> f64 {
         match self {
-            Self::DoubleExponential(c) => c.mu(slip),
+            Self::DoubleExponential(c) => c.mu_lanes_packed::<2, 1>([slip])[0],
             Self::Polach(p) => p.at_speed(speed).mu(slip),
-            Self::SlidingFloor(c) => c.mu(slip),
+            Self::SlidingFloor(c) => {
+                let inner = |v: f64| c.curve().mu_lanes_packed::<2, 1>([v])[0];
+                let x = slip.abs();
+                let peak = c.peak();
+                if x.is_nan() || x <= peak.slip_velocity {
+                    return inner(slip);
+                }
+                let m = c.ratio() * peak.mu + (1.0 - c.ratio()) * inner(x);
+                if slip < 0.0 { -m } else { m }
+            }
         }
     }
 
@@ -357,6 +372,62 @@ impl Track {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn surface_mu_is_the_curves_mu_bit_for_bit() {
+        // The plant's μ (both exponentials in two lanes, the sliding floor
+        // around them) against the adhesion crate's scalar μ: random
+        // curves, floors and slips (both signs, past the peak, far into
+        // e^x's underflow), and ±0, NaN, ±∞.
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut unit = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let odd = [
+            0.0,
+            -0.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            1e-300,
+            1e4,
+        ];
+        let mut compared = 0;
+        for _ in 0..300 {
+            let a = 0.01 + 10.0 * unit();
+            let b = a * (1.01 + 40.0 * unit());
+            let c1 = 0.02 + unit();
+            let c2 = c1 * (a / b * 1.001 + (2.0 - a / b) * unit());
+            let Ok(curve) = DoubleExponential::new(c1, c2, a, b) else {
+                continue;
+            };
+            let Ok(floor) = SlidingFloor::new(curve, unit()) else {
+                continue;
+            };
+            for k in 0..400 {
+                let slip = if k % 40 == 0 {
+                    odd[k / 40 % odd.len()]
+                } else {
+                    (unit() - 0.3) * [0.1, 2.0, 30.0, 900.0][k % 4]
+                };
+                for (model, reference) in [
+                    (SurfaceModel::DoubleExponential(curve), curve.mu(slip)),
+                    (SurfaceModel::SlidingFloor(floor), floor.mu(slip)),
+                ] {
+                    let mu = model.mu(slip, 10.0);
+                    assert!(
+                        mu.to_bits() == reference.to_bits() || (mu.is_nan() && reference.is_nan()),
+                        "{model:?} at {slip}: {mu} vs {reference}"
+                    );
+                    compared += 1;
+                }
+            }
+        }
+        assert!(compared > 100_000, "{compared}");
+    }
 
     #[test]
     fn curve_resistance_follows_spec_2_2() {
