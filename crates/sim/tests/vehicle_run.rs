@@ -140,12 +140,13 @@ fn assert_keeps_braking_without_lock(name: &str, r: &RunResult, max_lock_above_c
     );
 }
 
-/// Lock time above the cut-out that the speed estimate's own error at the
-/// end of a stop explains: every axle slides for the whole stop, v̂ dead
-/// reckons on the accelerometer and is some 0.05–0.1 m/s low at the 1 m/s
-/// cut-out, so the units stop releasing that much early; at ≈ 0.5 m/s²
-/// that is up to 0.2 s (measured 0.11 s on the shipped car).
-const END_OF_STOP_LOCK_S: f64 = 0.2;
+/// Lock time above the cut-out allowed at the end of a stop: none. Every
+/// axle slides for the whole stop and v̂ dead-reckons on the accelerometer,
+/// some 0.05–0.1 m/s low at the 1 m/s cut-out; the units decide the
+/// cut-out on the estimator's upper bound v̂ + 3·σ_v, so they keep
+/// releasing until the car is below it (deciding on v̂ they cut out early
+/// and the wheels locked up to 0.11 s above the cut-out).
+const END_OF_STOP_LOCK_S: f64 = 0.0;
 
 #[test]
 fn the_paper_strategy_with_the_kalman_speed_uses_nine_tenths_of_the_adhesion() {
