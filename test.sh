@@ -39,8 +39,12 @@ step "clippy (-D warnings)"
 cargo clippy --workspace --all-targets --exclude antislip-nostd-check --locked -- -D warnings
 
 step "cargo test (workspace, with doctests)"
-# The Python extension is tested through its wheel below (pytest).
-cargo test --workspace --exclude antislip-py --exclude antislip-nostd-check --locked
+# The Python extension is tested through its wheel below (pytest). Unit and
+# integration tests, then doctests: `--tests` leaves out the examples and
+# benches, which plain `cargo test` would build only to see them compile
+# (clippy --all-targets above has checked that).
+cargo test --workspace --exclude antislip-py --exclude antislip-nostd-check --locked --tests
+cargo test --workspace --exclude antislip-py --exclude antislip-nostd-check --locked --doc
 # The CLI binary cargo test built for the CLI's integration tests: the
 # Python comparisons and the report check below run it. (`cargo build -p
 # antislip-cli` alone resolves other features and would build it again.)
