@@ -71,6 +71,22 @@ impl<T: Real, C: AdhesionCurve<T>> SlidingFloor<T, C> {
         Ok(Self { curve, ratio, peak })
     }
 
+    /// μ at `slip_velocity` [m/s] with the wrapped curve's μ given by
+    /// `curve_mu` (which must be the wrapped curve's μ, e.g. the same bits
+    /// from [`crate::DoubleExponential::mu_lanes_packed`]): the one place
+    /// the floor's formula μ = A·μ* + (1 − A)·μ_c(|v_s|) beyond the peak is
+    /// written; [`AdhesionCurve::mu`] calls it with the curve's own μ.
+    #[inline]
+    pub fn mu_with(&self, slip_velocity: T, curve_mu: impl Fn(T) -> T) -> T {
+        let x = slip_velocity.abs();
+        if x.is_nan() || x <= self.peak.slip_velocity {
+            // At or below the peak, and NaN: the wrapped curve.
+            return curve_mu(slip_velocity);
+        }
+        let m = self.ratio * self.peak.mu + (T::ONE - self.ratio) * curve_mu(x);
+        if slip_velocity < T::ZERO { -m } else { m }
+    }
+
     /// The wrapped curve.
     pub fn curve(&self) -> &C {
         &self.curve
@@ -85,13 +101,7 @@ impl<T: Real, C: AdhesionCurve<T>> SlidingFloor<T, C> {
 
 impl<T: Real, C: AdhesionCurve<T>> AdhesionCurve<T> for SlidingFloor<T, C> {
     fn mu(&self, slip_velocity: T) -> T {
-        let x = slip_velocity.abs();
-        if x.is_nan() || x <= self.peak.slip_velocity {
-            // At or below the peak, and NaN: the wrapped curve.
-            return self.curve.mu(slip_velocity);
-        }
-        let m = self.ratio * self.peak.mu + (T::ONE - self.ratio) * self.curve.mu(x);
-        if slip_velocity < T::ZERO { -m } else { m }
+        self.mu_with(slip_velocity, |v| self.curve.mu(v))
     }
 
     fn slope(&self, slip_velocity: T) -> T {

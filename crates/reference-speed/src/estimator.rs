@@ -255,9 +255,7 @@ impl<T: Float> ReferenceSpeed<T> {
         out.speed_m_s = self.state.speed;
         let max_speed = self.config.max_speed_m_s;
         let bound = match self.config.kind {
-            EstimatorKind::FastestAxle => {
-                checked.fastest.map_or(max_speed, |y| y.max(out.speed_m_s))
-            }
+            EstimatorKind::FastestAxle => checked.fastest.unwrap_or(max_speed),
             EstimatorKind::Kalman => {
                 out.speed_m_s + self.config.kalman.speed_bound_sigma * out.variance_m2_s2.sqrt()
             }

@@ -25,22 +25,13 @@ impl SurfaceModel {
     /// The plant evaluates this four times per axle per RK4 step (most of
     /// its time): a double-exponential curve's two exponentials are taken
     /// together in two lanes ([`DoubleExponential::mu_lanes_packed`], the
-    /// bits of [`AdhesionCurve::mu`]), and the sliding floor's formula is
-    /// [`SlidingFloor`]'s own around it (a test compares the two).
+    /// bits of [`AdhesionCurve::mu`]), inside the sliding floor's own
+    /// formula ([`SlidingFloor::mu_with`]; a test compares the two).
     pub fn mu(&self, slip: f64, speed: f64) -> f64 {
         match self {
             Self::DoubleExponential(c) => c.mu_lanes_packed::<2, 1>([slip])[0],
             Self::Polach(p) => p.at_speed(speed).mu(slip),
-            Self::SlidingFloor(c) => {
-                let inner = |v: f64| c.curve().mu_lanes_packed::<2, 1>([v])[0];
-                let x = slip.abs();
-                let peak = c.peak();
-                if x.is_nan() || x <= peak.slip_velocity {
-                    return inner(slip);
-                }
-                let m = c.ratio() * peak.mu + (1.0 - c.ratio()) * inner(x);
-                if slip < 0.0 { -m } else { m }
-            }
+            Self::SlidingFloor(c) => c.mu_with(slip, |v| c.curve().mu_lanes_packed::<2, 1>([v])[0]),
         }
     }
 
