@@ -1,7 +1,5 @@
 //! The rule-based wheel-slide-protection baseline.
 
-mod common;
-
 use antislip_controller::{
     ActiveLimit, Controller, ControllerConfig, ControllerInput, ControllerKind, Discretisation,
     RuleState,

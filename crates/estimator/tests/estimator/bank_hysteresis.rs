@@ -3,7 +3,7 @@
 //! held at the optimum is shown in closed loop, by the simulator's paper
 //! scenario test: settling within 0.5 s after each change.)
 
-mod common;
+use crate::common;
 
 use antislip_estimator::{AdhesionCurve, Float, Preset, Rls, RlsConfig};
 use common::{name, sample};

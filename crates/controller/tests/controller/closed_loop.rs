@@ -2,7 +2,7 @@
 //! peak below the demand: the no-anti-slip baseline locks the wheel, the
 //! others do not, and the implicit laws do not chatter.
 
-mod common;
+use crate::common;
 
 use antislip_controller::{Controller, ControllerConfig, ControllerKind, Discretisation};
 use common::{Rational, Wheelset, total_variation};

@@ -3,7 +3,7 @@
 // Index loops read as the matrix formulas they check.
 #![allow(clippy::needless_range_loop)]
 
-mod common;
+use crate::common;
 
 use antislip_estimator::{
     AdhesionCurve, BracketConfig, Brent, ClosedForm, ClosedFormConfig, DeConfig,

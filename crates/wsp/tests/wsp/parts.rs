@@ -5,7 +5,7 @@
 //! simulator's run loop wired them before the unit existed. Every output,
 //! every period, in f32 and in f64, must carry the same bits.
 
-mod common;
+use crate::common;
 
 use antislip_adhesion::{AdhesionCurve, DoubleExponential};
 use antislip_controller::{Controller, ControllerInput, ControllerKind, ReferenceShaper};

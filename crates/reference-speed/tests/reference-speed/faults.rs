@@ -4,7 +4,7 @@
 //! all. Each estimate either stays close to the truth or falls back to the
 //! d_max ramp and says so.
 
-mod common;
+use crate::common;
 
 use antislip_reference_speed::{
     AxleFlags, EstimatorKind, Health, ReferenceSpeed, ReferenceSpeedConfig, ReferenceSpeedInput,

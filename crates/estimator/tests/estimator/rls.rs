@@ -3,7 +3,7 @@
 // Index loops read as the matrix formulas they check.
 #![allow(clippy::needless_range_loop)]
 
-mod common;
+use crate::common;
 
 use antislip_estimator::{
     AdhesionCurve, DoubleExponential, Float, InitialEstimate, Preset, Rejection, Rls, RlsConfig,

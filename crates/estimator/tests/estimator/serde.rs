@@ -1,5 +1,4 @@
 //! The configs as a TOML `[estimator]` table fills them (feature `serde`).
-#![cfg(feature = "serde")]
 
 use antislip_estimator::{
     EstimatorConfig, InitialEstimate, MeasurementSide, OnlineEstimator, Preset, RlsVariant,

@@ -1,7 +1,7 @@
 //! The discretisations on the surrogate ṡ = (r/J)·T − Φ with a known
 //! constant Φ, integrated exactly between control updates (SPEC §6, issue 4).
 
-mod common;
+use crate::common;
 
 use antislip_controller::{
     Controller, ControllerKind, Discretisation, explicit_smc_chattering,

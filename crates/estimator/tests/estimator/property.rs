@@ -4,7 +4,7 @@
 // Index loops read as the matrix formulas they check.
 #![allow(clippy::needless_range_loop)]
 
-mod common;
+use crate::common;
 
 use antislip_estimator::{
     AdhesionCurve, Float, InitialEstimate, Preset, Projection, Rls, RlsConfig, RlsVariant, Sample,

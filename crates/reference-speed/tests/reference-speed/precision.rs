@@ -3,7 +3,7 @@
 //! rolling, a single sliding axle, every axle sliding and a ground-speed
 //! dropout.
 
-mod common;
+use crate::common;
 
 use antislip_reference_speed::{
     EstimatorKind, ReferenceSpeed, ReferenceSpeedConfig, ReferenceSpeedInput,

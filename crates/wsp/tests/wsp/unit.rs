@@ -1,7 +1,7 @@
 //! The unit's schedule (multi-rate), its oracle, its configuration errors
 //! and its reset.
 
-mod common;
+use crate::common;
 
 use antislip_controller::ControllerKind;
 use antislip_estimator::{Measurement, MeasurementInput, SearcherConfig};

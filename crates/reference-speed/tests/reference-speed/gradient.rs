@@ -3,7 +3,7 @@
 //! roll. Either way dead reckoning through a 10 s slide of every axle stays
 //! within 0.1 m/s.
 
-mod common;
+use crate::common;
 
 use antislip_reference_speed::{
     EstimatorKind, Health, ReferenceSpeed, ReferenceSpeedConfig, ReferenceSpeedInput,

@@ -3,7 +3,7 @@
 //! estimate (unbiased accelerometer) stays within 0.1 m/s for 10 s; and the
 //! gate leaves a single sliding axle out.
 
-mod common;
+use crate::common;
 
 use antislip_reference_speed::{AxleFlags, EstimatorKind, Health, MAX_AXLES};
 use common::{Car, H, Noise, Sensors, estimator, input, used};

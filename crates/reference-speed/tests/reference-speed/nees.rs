@@ -5,7 +5,7 @@
 //! Kirubarajan, "Estimation with Applications to Tracking and Navigation",
 //! 2001, §5.4.2).
 
-mod common;
+use crate::common;
 
 use antislip_reference_speed::{
     EstimatorKind, ReferenceSpeed, ReferenceSpeedConfig, ReferenceSpeedOutput,

@@ -1,0 +1,8 @@
+//! The integration tests of `antislip-cli` in one test binary, one module per
+//! test file: the crate and its dependencies are linked once, not once per
+//! file.
+
+mod cli;
+mod layout;
+mod suite;
+mod sweep;

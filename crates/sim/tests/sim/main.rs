@@ -1,0 +1,13 @@
+//! The integration tests of `antislip-sim` in one test binary, one module per
+//! test file: the crate and its dependencies are linked once, not once per
+//! file.
+
+mod actuation;
+mod closed_loop;
+mod plant;
+mod scenario_errors;
+mod sensors;
+mod stop_edges;
+mod track;
+mod vehicle_edges;
+mod vehicle_run;

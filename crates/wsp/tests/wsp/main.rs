@@ -1,0 +1,12 @@
+//! The integration tests of `antislip-wsp` in one test binary, one module per
+//! test file: the crate and its dependencies are linked once, not once per
+//! file.
+
+mod common;
+mod parts;
+mod properties;
+// Needs `--features serde` (on in the workspace's test run, by feature
+// unification).
+#[cfg(feature = "serde")]
+mod serde;
+mod unit;
