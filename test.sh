@@ -38,9 +38,13 @@ step "clippy (-D warnings)"
 # antislip-nostd-check is a no_std staticlib: it builds only with panic=abort (below).
 cargo clippy --workspace --all-targets --exclude antislip-nostd-check --locked -- -D warnings
 
-step "cargo test (workspace, with doctests)"
-# The Python extension is tested through its wheel below (pytest).
-cargo test --workspace --exclude antislip-py --exclude antislip-nostd-check --locked
+step "cargo test (workspace: unit and integration tests, then doctests)"
+# The Python extension is tested through its wheel below (pytest). `--tests`
+# leaves out the examples, which plain `cargo test` builds only to see that
+# they compile (clippy --all-targets above has checked that); `--doc` then
+# runs the doctests against the libraries the first command built.
+cargo test --workspace --exclude antislip-py --exclude antislip-nostd-check --locked --tests
+cargo test --workspace --exclude antislip-py --exclude antislip-nostd-check --locked --doc
 # The CLI binary cargo test built for the CLI's integration tests: the
 # Python comparisons and the report check below run it. (`cargo build -p
 # antislip-cli` alone resolves other features and would build it again.)
