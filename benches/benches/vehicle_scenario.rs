@@ -1,9 +1,13 @@
 //! Issue 14's performance goal, end to end in the library, without
 //! logging: the 4-axle metro car stopping from 80 km/h on low adhesion with
 //! the paper's DE on every axle and the Kalman reference speed
-//! (`scenarios/metro-4-low-adhesion-kalman.toml`, about 60 s simulated, goal
+//! (`scenarios/metro-4-low-adhesion-kalman.toml`, 43.2 s simulated, goal
 //! < 2 s) side by side with the paper's single-wheelset scenario A
-//! (`scenarios/paper-straight.toml`, 6 s simulated), in one run.
+//! (`scenarios/paper-straight.toml`, 6 s simulated), in one run. The car's
+//! stop twice: as `antislip run` runs it (on the estimation periods its
+//! four units at once, on the machine's cores: the calling thread and the
+//! simulator's pool of one fewer threads) and with the units one after the
+//! other (inside a one-thread rayon pool); the results are the same bits.
 //!
 //! `cargo bench -p antislip-benches --bench vehicle_scenario`.
 
@@ -39,11 +43,24 @@ fn vehicle_scenario(c: &mut Criterion) {
             result.final_time_s, result.stop_reason
         );
     }
+    let one_thread = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("a thread pool");
+    println!(
+        "cores: {} (the car's units at once: this thread and {} more)",
+        std::thread::available_parallelism().map_or(1, |n| n.get()),
+        std::thread::available_parallelism().map_or(0, |n| n.get() - 1),
+    );
     let mut group = c.benchmark_group("4-axle stop vs scenario A");
     group.sample_size(10);
     for (name, s) in &scenarios {
         group.bench_function(*name, |b| b.iter(|| run(black_box(s), &mut NullRecorder)));
     }
+    let (name, car) = &scenarios[0];
+    group.bench_function(format!("{name}, units one after the other"), |b| {
+        b.iter(|| one_thread.install(|| run(black_box(car), &mut NullRecorder)))
+    });
     group.finish();
 }
 

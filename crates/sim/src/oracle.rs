@@ -12,11 +12,16 @@ use crate::vehicle::AxleContact;
 /// The plant's truth for one control period.
 ///
 /// The ideal sample is the delayed true (v_s, μ) the sensors see, with the
-/// scenario's Gaussian noise drawn from the sensors' seeded stream (slip
-/// first, then μ) when the unit asks for it: on estimation periods only.
+/// scenario's Gaussian noise. The noise is drawn before the unit runs
+/// ([`IdealNoise::draw`], from the sensors' seeded stream, slip first, then
+/// μ) for a unit that will ask for the sample
+/// ([`AntiSlipUnit::asks_for_ideal_sample`](antislip_wsp::AntiSlipUnit::asks_for_ideal_sample)):
+/// so the oracle only reads the sensors, and the units of a car can run at
+/// once, each with its own oracle, drawing what one unit after the other
+/// drew.
 pub(crate) struct SimOracle<'a> {
-    /// The sensors: their delayed truth and their random stream.
-    pub(crate) sensors: &'a mut Sensors,
+    /// The sensors: their delayed truth.
+    pub(crate) sensors: &'a Sensors,
     /// What the axle's wheels run on: the surface under it and the
     /// cleaning gain, the curve the plant uses.
     pub(crate) contact: &'a AxleContact,
@@ -24,8 +29,9 @@ pub(crate) struct SimOracle<'a> {
     pub(crate) axle: usize,
     /// The axle's true wheel radius r_i \[m\] of the true slip v − r_i·ω_i.
     pub(crate) radius: f64,
-    /// Noise standard deviations of the ideal sample: slip \[m/s\], μ \[–\].
-    pub(crate) noise: (f64, f64),
+    /// The ideal sample's noise, drawn for this period (`None`: the unit
+    /// does not ask for a sample this period).
+    pub(crate) noise: Option<IdealNoise>,
     /// The true optimum \[m/s\] when the scenario's reference is the true
     /// optimum.
     pub(crate) true_optimum: Option<f64>,
@@ -51,13 +57,39 @@ pub struct OracleAnswers {
     pub true_mu: Option<f64>,
 }
 
+/// One ideal sample's Gaussian noise: slip \[m/s\] and μ \[–\].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct IdealNoise {
+    /// Added to the true slip velocity \[m/s\].
+    slip_m_s: f64,
+    /// Added to the true adhesion coefficient \[–\].
+    mu: f64,
+}
+
+impl IdealNoise {
+    /// Draws the noise of one sample from the sensors' stream, slip first,
+    /// then μ, with the standard deviations `std` = (slip \[m/s\], μ \[–\]).
+    pub(crate) fn draw(sensors: &mut Sensors, std: (f64, f64)) -> Self {
+        let slip_m_s = sensors.gaussian(std.0);
+        let mu = sensors.gaussian(std.1);
+        Self { slip_m_s, mu }
+    }
+}
+
 impl Oracle<f64> for SimOracle<'_> {
     fn ideal_sample(&mut self) -> Option<Sample<f64>> {
+        // The unit asks exactly when `asks_for_ideal_sample` said it would
+        // (its contract); were it ever otherwise, the sample would come
+        // without noise here, and debug builds stop.
+        debug_assert!(self.noise.is_some(), "ideal sample asked for unannounced");
+        let noise = self.noise.unwrap_or(IdealNoise {
+            slip_m_s: 0.0,
+            mu: 0.0,
+        });
         let truth = self.sensors.delayed_truth();
         let true_slip = truth.slip_velocity(self.axle, self.radius);
-        let (slip_noise, mu_noise) = self.noise;
-        let slip = true_slip + self.sensors.gaussian(slip_noise);
-        let mu = self.contact.mu(true_slip, truth.speed) + self.sensors.gaussian(mu_noise);
+        let slip = true_slip + noise.slip_m_s;
+        let mu = self.contact.mu(true_slip, truth.speed) + noise.mu;
         let sample = Sample::new(slip, mu);
         self.answers.ideal_sample = Some(sample);
         Some(sample)

@@ -4,6 +4,8 @@
 //! brake actuation (ideal, or valves and cylinders stepped every dt),
 //! zero-order hold in between (SPEC §7, §9, §10, §11).
 
+use std::sync::OnceLock;
+
 use antislip_adhesion::{AdhesionCurve, DoubleExponential, Peak, Preset};
 use antislip_controller::{ActiveLimit, ReferenceShaperConfig};
 use antislip_estimator::UpdateStatus;
@@ -14,7 +16,7 @@ use crate::actuation::Brakes;
 use crate::cleaning::RailCleaning;
 use crate::ideal::{IDEAL_GUARD_PERIODS, IdealBrake};
 use crate::metrics::{Accumulator, Convergence, FitError, Metrics, WheelCondition};
-use crate::oracle::SimOracle;
+use crate::oracle::{IdealNoise, OracleAnswers, SimOracle};
 use crate::record::{
     ControllerSample, EstimatorSample, PlantSample, Recorder, SensorSample, SpeedSample,
     TrackSample, UnitPeriod, VehicleSample,
@@ -120,6 +122,54 @@ pub(crate) fn dry_rail() -> Surface {
         previous: None,
         current: SurfaceModel::DoubleExponential(Preset::Dry.curve()),
         weight: 1.0,
+    }
+}
+
+/// The threads that run a car's units at once when the caller is not a
+/// rayon pool's thread (`antislip run`, a benchmark, Python): one fewer
+/// than the machine's cores, the caller being the other; `None` on one
+/// core. A sweep's runs use the sweep's pool instead.
+fn unit_pool() -> Option<&'static rayon::ThreadPool> {
+    static POOL: OnceLock<Option<rayon::ThreadPool>> = OnceLock::new();
+    POOL.get_or_init(|| {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(cores.saturating_sub(1).max(1))
+            .thread_name(|i| format!("antislip-units-{i}"))
+            .build()
+            .ok()
+            .filter(|_| cores > 1)
+    })
+    .as_ref()
+}
+
+/// Runs `update` on every axle and its period's slot, `per_chunk` axles a
+/// task: the first chunk on this thread, the others spawned in `scope`.
+fn update_in_chunks<'s, P: Send, F>(
+    scope: &rayon::Scope<'s>,
+    axles: &'s mut [Axle],
+    periods: &'s mut [P],
+    per_chunk: usize,
+    update: &'s F,
+) where
+    F: Fn(usize, &mut Axle, &mut P) + Sync,
+{
+    let mut chunks = axles
+        .chunks_mut(per_chunk)
+        .zip(periods.chunks_mut(per_chunk))
+        .enumerate();
+    let first = chunks.next();
+    for (k, (axles, periods)) in chunks {
+        scope.spawn(move |_| {
+            for (j, (axle, period)) in axles.iter_mut().zip(periods).enumerate() {
+                update(k * per_chunk + j, axle, period);
+            }
+        });
+    }
+    if let Some((_, (axles, periods))) = first {
+        for (j, (axle, period)) in axles.iter_mut().zip(periods).enumerate() {
+            update(j, axle, period);
+        }
     }
 }
 
@@ -360,6 +410,9 @@ impl<'a> Simulation<'a> {
                 let mut peaks = [Peak::<f64>::default(); MAX_AXLES];
                 let mut commands = [0.0; MAX_AXLES];
                 let mut demands = [0.0; MAX_AXLES];
+                let mut inputs = [UnitInput::<f64>::default(); MAX_AXLES];
+                let mut noises: [Option<IdealNoise>; MAX_AXLES] = [None; MAX_AXLES];
+                let mut estimating = false;
                 for (i, offset) in offsets.iter().enumerate().take(n) {
                     let x = self.state.position - offset;
                     let (segment, surface) = {
@@ -399,33 +452,90 @@ impl<'a> Simulation<'a> {
                         applied_torque_n_m: self.brakes.measured_torque(i),
                         resistance_force_n: self.vehicle.share(i) * resistance,
                     };
-                    let mut oracle = SimOracle {
-                        sensors: &mut self.sensors,
-                        contact: &contact,
-                        axle: i,
-                        radius: self.vehicle.radius(i),
-                        noise,
-                        true_optimum: (raw.reference.source == ReferenceSource::TrueOptimum)
-                            .then_some(true_peak.slip_velocity),
-                        true_curve_at: (raw.reference.adhesion_feedforward
-                            == AdhesionFeedforward::TrueCurve)
-                            .then_some(speed),
-                        answers: Default::default(),
+                    let unit = &self.axles[i].unit;
+                    estimating |= unit.estimates_next();
+                    noises[i] = unit
+                        .asks_for_ideal_sample()
+                        .then(|| IdealNoise::draw(&mut self.sensors, noise));
+                    inputs[i] = unit_input;
+                    peaks[i] = true_peak;
+                    demands[i] = unit_input.demand_torque_n_m;
+                }
+                // The units. A period whose estimators run (the optimum
+                // search is most of a run's time) runs them at once, in
+                // the rayon pool the caller runs in (a sweep's workers, or
+                // the global pool); the others one after the other. Each
+                // unit has its own oracle and the noise was drawn above in
+                // axle order, so the outputs are bit for bit the same
+                // whatever the number of threads.
+                let true_optimum_on = raw.reference.source == ReferenceSource::TrueOptimum;
+                let true_curve_on =
+                    raw.reference.adhesion_feedforward == AdhesionFeedforward::TrueCurve;
+                let (sensors, vehicle) = (&self.sensors, &self.vehicle);
+                let update =
+                    |i: usize, axle: &mut Axle, period: &mut (UnitOutput<f64>, OracleAnswers)| {
+                        let Axle { unit, contact, .. } = axle;
+                        let mut oracle = SimOracle {
+                            sensors,
+                            contact,
+                            axle: i,
+                            radius: vehicle.radius(i),
+                            noise: noises[i],
+                            true_optimum: true_optimum_on.then_some(peaks[i].slip_velocity),
+                            true_curve_at: true_curve_on.then_some(speed),
+                            answers: OracleAnswers::default(),
+                        };
+                        let out = unit.update_with(&inputs[i], &mut oracle);
+                        debug_assert_eq!(
+                            oracle.answers.ideal_sample.is_some(),
+                            noises[i].is_some(),
+                            "the unit asked for an ideal sample other than announced"
+                        );
+                        *period = (out, oracle.answers);
                     };
-                    let out = self.axles[i].unit.update_with(&unit_input, &mut oracle);
+                let mut periods =
+                    [(UnitOutput::<f64>::default(), OracleAnswers::default()); MAX_AXLES];
+                let axles = &mut self.axles[..n];
+                let periods = &mut periods[..n];
+                // In a rayon pool (a sweep's workers) the units share its
+                // threads; otherwise the caller and `unit_pool`'s.
+                let in_pool = rayon::current_thread_index().is_some();
+                let threads = match (estimating, in_pool) {
+                    (false, _) => 1,
+                    (true, true) => rayon::current_num_threads(),
+                    (true, false) => unit_pool().map_or(1, |pool| pool.current_num_threads() + 1),
+                };
+                let threads = threads.min(n);
+                if threads > 1 {
+                    // One chunk of units per thread: this thread runs the
+                    // first, the pool the others.
+                    let per_chunk = n.div_ceil(threads);
+                    match unit_pool() {
+                        Some(pool) if !in_pool => pool.in_place_scope(|scope| {
+                            update_in_chunks(scope, axles, periods, per_chunk, &update);
+                        }),
+                        _ => rayon::in_place_scope(|scope| {
+                            update_in_chunks(scope, axles, periods, per_chunk, &update);
+                        }),
+                    }
+                } else {
+                    for (i, (axle, period)) in axles.iter_mut().zip(periods.iter_mut()).enumerate()
+                    {
+                        update(i, axle, period);
+                    }
+                }
+                for (i, &(out, answers)) in periods.iter().enumerate().take(n) {
                     recorder.unit(
                         t,
                         i,
                         &UnitPeriod {
-                            input: unit_input,
-                            oracle: oracle.answers,
+                            input: inputs[i],
+                            oracle: answers,
                             output: out,
                         },
                     );
                     outs[i] = out;
-                    peaks[i] = true_peak;
                     commands[i] = out.torque_n_m;
-                    demands[i] = unit_input.demand_torque_n_m;
                 }
                 // An axle whose tacho failed follows its bogie partner; one
                 // whose tacho was just found frozen is first released until

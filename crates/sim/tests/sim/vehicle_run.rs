@@ -5,7 +5,11 @@
 //! SPEC §10 (the car keeps braking and no axle locks above the cut-out, or
 //! the estimator says it fell back).
 
-use antislip_sim::{MemoryRecorder, NullRecorder, Override, RunResult, Scenario, StopReason, run};
+use antislip_sim::{
+    ControllerSample, EstimatorSample, MemoryRecorder, NullRecorder, Override, PlantSample,
+    Recorder, RunResult, Scenario, SensorSample, SpeedSample, StopReason, TrackSample, UnitPeriod,
+    VehicleSample, run,
+};
 
 fn scenario(name: &str, overrides: &[(&str, &str)]) -> Scenario {
     let path = format!("{}/../../scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
@@ -293,4 +297,95 @@ fn every_sensor_fault_keeps_the_car_braking_without_a_lock() {
     ]);
     let r = run(&s, &mut NullRecorder);
     assert_keeps_braking_without_lock("ground speed drops out", &r, END_OF_STOP_LOCK_S);
+}
+
+/// Every sample a run gives its recorder, the units' inputs, oracle answers
+/// and outputs included, printed in the order given: floats print in their
+/// shortest round-trip form, so equal text is equal bits.
+#[derive(Default)]
+struct PrintedLog(String);
+
+impl PrintedLog {
+    fn line(&mut self, what: impl std::fmt::Debug) {
+        self.0.push_str(&format!("{what:?}\n"));
+    }
+}
+
+impl Recorder for PrintedLog {
+    fn start(&mut self, axles: usize) {
+        self.line(axles);
+    }
+    fn unit(&mut self, t: f64, axle: usize, period: &UnitPeriod) {
+        self.line((t, axle, period));
+    }
+    fn vehicle(&mut self, t: f64, sample: &VehicleSample) {
+        self.line((t, sample));
+    }
+    fn speed(&mut self, t: f64, sample: &SpeedSample) {
+        self.line((t, sample));
+    }
+    fn plant(&mut self, t: f64, axle: usize, sample: &PlantSample) {
+        self.line((t, axle, sample));
+    }
+    fn sensors(&mut self, t: f64, axle: usize, sample: &SensorSample) {
+        self.line((t, axle, sample));
+    }
+    fn estimator(&mut self, t: f64, axle: usize, sample: &EstimatorSample) {
+        self.line((t, axle, sample));
+    }
+    fn controller(&mut self, t: f64, axle: usize, sample: &ControllerSample) {
+        self.line((t, axle, sample));
+    }
+    fn track(&mut self, t: f64, sample: &TrackSample) {
+        self.line((t, sample));
+    }
+}
+
+/// The run's result and its whole log, printed, with `threads` threads.
+fn run_in_pool(s: &Scenario, threads: usize) -> String {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("a thread pool");
+    pool.install(|| {
+        let mut log = PrintedLog::default();
+        let result = run(s, &mut log);
+        format!("{result:?}\n{}", log.0)
+    })
+}
+
+#[test]
+fn the_units_run_at_once_to_the_one_thread_result_bit_for_bit() {
+    // The estimation periods run the four units at once in the caller's
+    // rayon pool; the ideal sample's noise is drawn in axle order before
+    // them. With noise on both the ideal sample and the tachos, a fault
+    // that makes an axle follow its partner, and the wheel-side
+    // measurement (no ideal sample), one thread and four give the same
+    // log to the last bit.
+    let noisy = [
+        ("sensors.ideal_slip_noise_m_s", "0.02"),
+        ("sensors.ideal_mu_noise", "0.002"),
+        ("sensors.wheel_speed_noise_rad_s", "0.05"),
+        ("simulation.duration_s", "9.0"),
+    ];
+    let dropout = (
+        "faults",
+        "[{ kind = \"tacho-dropout\", axle = 2, start_s = 6.0, mode = \"zero\" }]",
+    );
+    let wheel_side = ("estimator.measurement.side", "\"wheel\"");
+    let cases = [
+        (short_stop(&noisy), true),
+        (
+            short_stop(&[noisy[0], noisy[1], noisy[2], noisy[3], dropout]),
+            true,
+        ),
+        (short_stop(&[noisy[2], noisy[3], wheel_side]), false),
+    ];
+    for (s, ideal_side) in &cases {
+        let one = run_in_pool(s, 1);
+        // The log shows the ideal samples the oracle gave, or none.
+        assert_eq!(one.contains("ideal_sample: Some"), *ideal_side);
+        assert_eq!(one, run_in_pool(s, 4));
+        assert_eq!(one, run_in_pool(s, 2));
+    }
 }
