@@ -115,18 +115,27 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
                 Some(row)
             };
             if jobs == 1 {
-                // The plain loop: the single-threaded baseline.
-                for &index in &todo {
-                    match run(index) {
-                        Some(row) => {
-                            if tx.send(row).is_err() {
-                                break;
+                // The plain loop: the single-threaded baseline, in a
+                // one-thread pool so that a car's units, too, run one
+                // after the other (`antislip_sim::UNIT_THREADS_VAR`).
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(1)
+                    .thread_name(|_| "sweep".to_string())
+                    .build()
+                    .context("cannot start the thread pool")?;
+                pool.install(|| {
+                    for &index in &todo {
+                        match run(index) {
+                            Some(row) => {
+                                if tx.send(row).is_err() {
+                                    break;
+                                }
                             }
+                            None => break,
                         }
-                        None => break,
                     }
-                }
-                drop(tx);
+                    drop(tx);
+                });
             } else {
                 let pool = rayon::ThreadPoolBuilder::new()
                     .num_threads(jobs)

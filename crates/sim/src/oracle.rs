@@ -79,13 +79,10 @@ impl IdealNoise {
 impl Oracle<f64> for SimOracle<'_> {
     fn ideal_sample(&mut self) -> Option<Sample<f64>> {
         // The unit asks exactly when `asks_for_ideal_sample` said it would
-        // (its contract); were it ever otherwise, the sample would come
-        // without noise here, and debug builds stop.
+        // (its contract); were it ever otherwise, there would be no sample
+        // (never one without its noise), and debug builds stop.
         debug_assert!(self.noise.is_some(), "ideal sample asked for unannounced");
-        let noise = self.noise.unwrap_or(IdealNoise {
-            slip_m_s: 0.0,
-            mu: 0.0,
-        });
+        let noise = self.noise?;
         let truth = self.sensors.delayed_truth();
         let true_slip = truth.slip_velocity(self.axle, self.radius);
         let slip = true_slip + noise.slip_m_s;

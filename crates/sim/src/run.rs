@@ -125,22 +125,41 @@ pub(crate) fn dry_rail() -> Surface {
     }
 }
 
-/// The threads that run a car's units at once when the caller is not a
-/// rayon pool's thread (`antislip run`, a benchmark, Python): one fewer
-/// than the machine's cores, the caller being the other; `None` on one
-/// core. A sweep's runs use the sweep's pool instead.
+/// The environment variable that sets how many threads run one car's
+/// units at once, the calling thread included: 1 runs them one after the
+/// other. Unset (or not a positive integer): the machine's cores. Read
+/// once, when the first car runs.
+pub const UNIT_THREADS_VAR: &str = "ANTISLIP_UNIT_THREADS";
+
+/// The threads that run a car's units beside the calling thread on its
+/// estimation periods ([`UNIT_THREADS_VAR`] − 1, by default one fewer than
+/// the machine's cores), with the process that built them; `None` for one
+/// thread. A caller that is itself a rayon pool's thread (a sweep's, a
+/// suite's) runs its units one after the other: that pool already fills
+/// the cores with runs. In a process forked after the pool was built (its
+/// threads did not survive the fork) the units run one after the other.
 fn unit_pool() -> Option<&'static rayon::ThreadPool> {
-    static POOL: OnceLock<Option<rayon::ThreadPool>> = OnceLock::new();
-    POOL.get_or_init(|| {
-        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(cores.saturating_sub(1).max(1))
-            .thread_name(|i| format!("antislip-units-{i}"))
-            .build()
-            .ok()
-            .filter(|_| cores > 1)
-    })
-    .as_ref()
+    static POOL: OnceLock<Option<(rayon::ThreadPool, u32)>> = OnceLock::new();
+    let (pool, pid) = POOL
+        .get_or_init(|| {
+            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+            let threads = std::env::var(UNIT_THREADS_VAR)
+                .ok()
+                .and_then(|v| v.trim().parse::<usize>().ok())
+                .filter(|&n| n > 0)
+                .unwrap_or(cores);
+            if threads < 2 {
+                return None;
+            }
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads - 1)
+                .thread_name(|i| format!("antislip-units-{i}"))
+                .build()
+                .ok()?;
+            Some((pool, std::process::id()))
+        })
+        .as_ref()?;
+    (*pid == std::process::id()).then_some(pool)
 }
 
 /// Runs `update` on every axle and its period's slot, `per_chunk` axles a
@@ -462,12 +481,11 @@ impl<'a> Simulation<'a> {
                     demands[i] = unit_input.demand_torque_n_m;
                 }
                 // The units. A period whose estimators run (the optimum
-                // search is most of a run's time) runs them at once, in
-                // the rayon pool the caller runs in (a sweep's workers, or
-                // the global pool); the others one after the other. Each
-                // unit has its own oracle and the noise was drawn above in
-                // axle order, so the outputs are bit for bit the same
-                // whatever the number of threads.
+                // search is most of a run's time) runs them at once on
+                // `unit_pool`'s threads and this one; the others one after
+                // the other. Each unit has its own oracle and the noise was
+                // drawn above in axle order, so the outputs are bit for bit
+                // the same whatever the number of threads.
                 let true_optimum_on = raw.reference.source == ReferenceSource::TrueOptimum;
                 let true_curve_on =
                     raw.reference.adhesion_feedforward == AdhesionFeedforward::TrueCurve;
@@ -497,27 +515,20 @@ impl<'a> Simulation<'a> {
                     [(UnitOutput::<f64>::default(), OracleAnswers::default()); MAX_AXLES];
                 let axles = &mut self.axles[..n];
                 let periods = &mut periods[..n];
-                // In a rayon pool (a sweep's workers) the units share its
-                // threads; otherwise the caller and `unit_pool`'s.
-                let in_pool = rayon::current_thread_index().is_some();
-                let threads = match (estimating, in_pool) {
-                    (false, _) => 1,
-                    (true, true) => rayon::current_num_threads(),
-                    (true, false) => unit_pool().map_or(1, |pool| pool.current_num_threads() + 1),
+                // Outside a rayon pool, with `unit_pool`'s threads (see
+                // there); otherwise one after the other.
+                let pool = match (estimating, rayon::current_thread_index()) {
+                    (true, None) => unit_pool(),
+                    _ => None,
                 };
-                let threads = threads.min(n);
-                if threads > 1 {
+                let threads = pool.map_or(1, |p| p.current_num_threads() + 1).min(n);
+                if let (Some(pool), true) = (pool, threads > 1) {
                     // One chunk of units per thread: this thread runs the
                     // first, the pool the others.
                     let per_chunk = n.div_ceil(threads);
-                    match unit_pool() {
-                        Some(pool) if !in_pool => pool.in_place_scope(|scope| {
-                            update_in_chunks(scope, axles, periods, per_chunk, &update);
-                        }),
-                        _ => rayon::in_place_scope(|scope| {
-                            update_in_chunks(scope, axles, periods, per_chunk, &update);
-                        }),
-                    }
+                    pool.in_place_scope(|scope| {
+                        update_in_chunks(scope, axles, periods, per_chunk, &update);
+                    });
                 } else {
                     for (i, (axle, period)) in axles.iter_mut().zip(periods.iter_mut()).enumerate()
                     {

@@ -12,8 +12,11 @@ use antislip_estimator::Sample;
 /// The unit calls each method at most once per control period, in this
 /// order: `ideal_sample` (estimation periods only, and only when
 /// `estimator.measurement.side` is [`Ideal`](antislip_estimator::MeasurementSide::Ideal)),
-/// `true_optimum`, `true_mu`. A simulator that draws measurement noise in
-/// `ideal_sample` draws it exactly on the estimation periods.
+/// `true_optimum`, `true_mu`. It calls `ideal_sample` exactly when
+/// [`AntiSlipUnit::asks_for_ideal_sample`](crate::AntiSlipUnit::asks_for_ideal_sample)
+/// said before the update that it would, so a simulator can draw the
+/// sample's measurement noise in advance (`antislip-sim` does, to run a
+/// car's units at once).
 pub trait Oracle<T> {
     /// The ideal measurement (SPEC §4): the plant's true slip velocity
     /// \[m/s\] and adhesion coefficient \[–\], optionally with noise. `None`:

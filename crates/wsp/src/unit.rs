@@ -182,9 +182,9 @@ impl<T: Scalar> AntiSlipUnit<T> {
     ///
     /// let mut config = UnitConfig::<f64>::default();
     /// // The default (wheel-side measurement) never asks.
-    /// assert!(!AntiSlipUnit::new(config).unwrap().asks_for_ideal_sample());
+    /// assert!(!AntiSlipUnit::new(config)?.asks_for_ideal_sample());
     /// config.estimator.measurement.side = MeasurementSide::Ideal;
-    /// let mut unit = AntiSlipUnit::new(config).unwrap();
+    /// let mut unit = AntiSlipUnit::new(config)?;
     /// let every = unit.estimation_every() as usize;
     /// let input = UnitInput { vehicle_speed_m_s: 20.0, wheel_speed_rad_s: 43.0, ..Default::default() };
     /// let asks: Vec<bool> = (0..2 * every)
@@ -196,6 +196,7 @@ impl<T: Scalar> AntiSlipUnit<T> {
     ///     .collect();
     /// assert_eq!(asks.iter().filter(|&&a| a).count(), 2);
     /// assert!(asks[0] && asks[every]);
+    /// # Ok::<(), antislip_wsp::ConfigError>(())
     /// ```
     pub fn asks_for_ideal_sample(&self) -> bool {
         self.estimates_next() && self.state.measurement.config().side == MeasurementSide::Ideal

@@ -341,27 +341,33 @@ impl Recorder for PrintedLog {
     }
 }
 
-/// The run's result and its whole log, printed, with `threads` threads.
-fn run_in_pool(s: &Scenario, threads: usize) -> String {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
+/// The run's result and its whole log, printed.
+fn printed_run(s: &Scenario) -> String {
+    let mut log = PrintedLog::default();
+    let result = run(s, &mut log);
+    format!("{result:?}\n{}", log.0)
+}
+
+/// The same inside a one-thread rayon pool: a rayon pool's thread runs a
+/// car's units one after the other.
+fn printed_run_one_after_the_other(s: &Scenario) -> String {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
         .build()
-        .expect("a thread pool");
-    pool.install(|| {
-        let mut log = PrintedLog::default();
-        let result = run(s, &mut log);
-        format!("{result:?}\n{}", log.0)
-    })
+        .expect("a thread pool")
+        .install(|| printed_run(s))
 }
 
 #[test]
 fn the_units_run_at_once_to_the_one_thread_result_bit_for_bit() {
-    // The estimation periods run the four units at once in the caller's
-    // rayon pool; the ideal sample's noise is drawn in axle order before
-    // them. With noise on both the ideal sample and the tachos, a fault
-    // that makes an axle follow its partner, and the wheel-side
-    // measurement (no ideal sample), one thread and four give the same
-    // log to the last bit.
+    // On the estimation periods a plain `run` runs the four units at once
+    // (this thread and the simulator's pool of cores − 1 threads; on one
+    // core, one after the other), the ideal sample's noise drawn in axle
+    // order before them. With noise on both the ideal sample and the
+    // tachos, a tacho dropout that makes an axle follow its partner, the
+    // wheel-side measurement (no ideal sample) and the paper's DE, the log
+    // is the one-thread log to the last bit, also with two runs at once
+    // sharing the pool.
     let noisy = [
         ("sensors.ideal_slip_noise_m_s", "0.02"),
         ("sensors.ideal_mu_noise", "0.002"),
@@ -373,6 +379,16 @@ fn the_units_run_at_once_to_the_one_thread_result_bit_for_bit() {
         "[{ kind = \"tacho-dropout\", axle = 2, start_s = 6.0, mode = \"zero\" }]",
     );
     let wheel_side = ("estimator.measurement.side", "\"wheel\"");
+    let paper_de = scenario(
+        "metro-4-low-adhesion-kalman",
+        &[
+            ("initial.speed_m_s", "12.0"),
+            noisy[0],
+            noisy[1],
+            noisy[2],
+            ("simulation.duration_s", "6.5"),
+        ],
+    );
     let cases = [
         (short_stop(&noisy), true),
         (
@@ -380,12 +396,35 @@ fn the_units_run_at_once_to_the_one_thread_result_bit_for_bit() {
             true,
         ),
         (short_stop(&[noisy[2], noisy[3], wheel_side]), false),
+        (paper_de, true),
     ];
     for (s, ideal_side) in &cases {
-        let one = run_in_pool(s, 1);
+        let one = printed_run_one_after_the_other(s);
         // The log shows the ideal samples the oracle gave, or none.
         assert_eq!(one.contains("ideal_sample: Some"), *ideal_side);
-        assert_eq!(one, run_in_pool(s, 4));
-        assert_eq!(one, run_in_pool(s, 2));
+        assert_eq!(one, printed_run(s));
+        let (a, b) = std::thread::scope(|scope| {
+            let a = scope.spawn(|| printed_run(s));
+            let b = scope.spawn(|| printed_run(s));
+            (a.join().expect("a run"), b.join().expect("a run"))
+        });
+        assert!(one == a && one == b);
     }
+    // The dropout: the estimator flagged axle 2's tacho (1-based; bit 1), so the
+    // axle followed its partner.
+    let mut log = MemoryRecorder::default();
+    run(&cases[1].0, &mut log);
+    assert!(log.speed.iter().any(|(_, s)| s.tacho_faults & 0b10 != 0));
+
+    // And the sequential build before the units ran at once (c215e78^,
+    // `antislip run` with these settings, --json) gave these bits.
+    let r = run(&cases[0].0, &mut NullRecorder);
+    assert_eq!(
+        r.metrics.distance_m.to_bits(),
+        103.36796197906138_f64.to_bits()
+    );
+    assert_eq!(
+        r.metrics.final_speed_m_s.to_bits(),
+        9.923823674227368_f64.to_bits()
+    );
 }
