@@ -6,9 +6,10 @@ use std::collections::BTreeMap;
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use assert_cmd::Command;
 use predicates::prelude::*;
 use serde_json::Value;
+
+use crate::common::{antislip, entries, manifest_dir, paper_straight};
 
 /// The per-axle streams: `/axle{i}/{stream}`.
 const AXLE_STREAMS: [&str; 4] = ["plant", "sensors", "estimator", "controller"];
@@ -31,14 +32,6 @@ fn single_wheelset() -> Vec<String> {
     topics(1, false)
 }
 
-fn antislip() -> Command {
-    Command::cargo_bin("antislip").expect("the antislip binary is built")
-}
-
-fn manifest_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
 fn fixture() -> PathBuf {
     manifest_dir().join("tests/fixtures/small.toml")
 }
@@ -56,24 +49,6 @@ fn shipped() -> Vec<PathBuf> {
     files.sort();
     assert!(!files.is_empty(), "no scenarios in {}", dir.display());
     files
-}
-
-fn paper_straight() -> PathBuf {
-    manifest_dir().join("../../scenarios/paper-straight.toml")
-}
-
-fn entries(dir: &Path) -> Vec<String> {
-    let mut names: Vec<String> = fs::read_dir(dir)
-        .expect("a readable directory")
-        .map(|e| {
-            e.expect("a directory entry")
-                .file_name()
-                .to_string_lossy()
-                .into_owned()
-        })
-        .collect();
-    names.sort();
-    names
 }
 
 /// What a log holds, checked against the layout the CLI promises.

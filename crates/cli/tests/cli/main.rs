@@ -3,6 +3,7 @@
 //! file.
 
 mod cli;
+mod common;
 mod layout;
 mod suite;
 mod sweep;

@@ -6,23 +6,13 @@
 //! is `scripts/test-report.sh`.
 
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use antislip_sim::suite::{Basis, Bound, Programme, ProgrammeOptions};
 use antislip_sim::{Cell, Row};
-use assert_cmd::Command;
 use serde_json::Value;
 
-fn antislip() -> Command {
-    Command::cargo_bin("antislip").expect("the antislip binary is built")
-}
-
-fn scenario() -> String {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../scenarios/paper-straight.toml")
-        .display()
-        .to_string()
-}
+use crate::common::{antislip, entries, paper_straight, write};
 
 /// A fast programme: paper scenario A cut to 0.3 s, with noise so the seeds
 /// differ; two tests, the second with an axis; `slip_max` the limit of the
@@ -58,28 +48,8 @@ name = "laws"
 [tests.axes]
 "controller.kind" = ["stsmc", "smc"]
 "#,
-        scenario()
+        paper_straight().display()
     )
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let path = dir.join(name);
-    fs::write(&path, text).expect("write the programme");
-    path
-}
-
-fn entries(dir: &Path) -> Vec<String> {
-    let mut names: Vec<String> = fs::read_dir(dir)
-        .expect("a directory")
-        .map(|e| {
-            e.expect("an entry")
-                .file_name()
-                .to_string_lossy()
-                .into_owned()
-        })
-        .collect();
-    names.sort();
-    names
 }
 
 fn json_of(output: &[u8]) -> Value {

@@ -4,27 +4,17 @@
 //! output.
 
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
 use antislip_cli::results::Table;
 use antislip_sim::Cell;
-use assert_cmd::Command;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use predicates::prelude::*;
 use serde_json::Value;
 
-fn antislip() -> Command {
-    Command::cargo_bin("antislip").expect("the antislip binary is built")
-}
-
-fn paper_straight() -> String {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../scenarios/paper-straight.toml")
-        .display()
-        .to_string()
-}
+use crate::common::{antislip, entries, paper_straight, write};
 
 /// A short sweep: 2 laws × `replications`, noise on, a random gain.
 fn short_sweep(replications: u32, duration_s: f64) -> String {
@@ -45,28 +35,8 @@ distribution = "uniform"
 low = 1500.0
 high = 2500.0
 "#,
-        paper_straight()
+        paper_straight().display()
     )
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let path = dir.join(name);
-    fs::write(&path, text).expect("write the sweep file");
-    path
-}
-
-fn entries(dir: &Path) -> Vec<String> {
-    let mut names: Vec<String> = fs::read_dir(dir)
-        .expect("a directory")
-        .map(|e| {
-            e.expect("an entry")
-                .file_name()
-                .to_string_lossy()
-                .into_owned()
-        })
-        .collect();
-    names.sort();
-    names
 }
 
 fn load(path: &Path) -> Table {
@@ -313,7 +283,7 @@ distribution = "uniform"
 low = -8000.0
 high = 8000.0
 "#,
-        paper_straight()
+        paper_straight().display()
     )
 }
 
