@@ -10,7 +10,7 @@ use core::str::FromStr;
 use num_traits::Float;
 
 use crate::error::{
-    ConfigError, finite, fraction, non_negative, non_negative_or_infinite, positive, wide,
+    ConfigError, finite, fraction, non_negative, non_negative_or_infinite, positive, ratio, wide,
 };
 
 /// The largest number of axles an estimator takes (a car has 2–8).
@@ -293,6 +293,34 @@ pub struct KalmanConfig<T> {
     /// every axle slides, the filter dead-reckons and v̂ reaches the 1 m/s
     /// cut-out some 0.1 m/s low with σ_v ≈ 0.05–0.1 m/s.
     pub speed_bound_sigma: T,
+    /// ρ [–] in (0, 1]: when the filter can neither measure v nor
+    /// dead-reckon because it lost the accelerometer (every axle gated out
+    /// and no reading it can use: missing, stuck or out of range), v̂ falls
+    /// at ρ times the deceleration it last trusted, −(a_m − b̂ − g·sin θ)
+    /// of the last period with a usable reading and a plausible bias, kept
+    /// within [`fallback_min_deceleration_m_s2`, d_max] (`d_max_m_s2`;
+    /// before any such period, and with an implausible bias, whose
+    /// readings before are suspect too, at d_max: the fastest-axle
+    /// ramp). Below 1 the ramp over-estimates v while the car's
+    /// deceleration holds: the units see more slip than there is and brake
+    /// less, and the car settles where its deceleration is ρ times the last
+    /// one (the safe side of SPEC §10, at the cost of utilisation). At 1 —
+    /// or at d_max — a fall of the deceleration (a wheel sliding past the
+    /// peak) makes v̂ under-estimate v, the units brake harder, the wheels
+    /// slide deeper. Measured (issue 14; metro-4 car from 12 m/s on the
+    /// μ* = 0.06 rail, accelerometer stuck while every axle slides): the
+    /// d_max ramp locked the axles for 18.4 s above the cut-out;
+    /// ρ = 0.5, 0.7, 0.8, 0.9: no lock, utilisation 0.53, 0.71, 0.80, 0.88;
+    /// ρ = 1: 0.15 s locked. Default 0.8 (a choice: a fifth of margin for
+    /// the adhesion falling after the reading was last trusted).
+    pub fallback_deceleration_ratio: T,
+    /// [m/s²] > 0, at most `d_max_m_s2`: the least rate of that ramp, so
+    /// that a deceleration last trusted near 0 (the accelerometer lost
+    /// while the car coasted) cannot hold v̂ up for ever and the brake
+    /// released with it. Default 0.1 m/s² (a choice: about the deceleration
+    /// of a car sliding on the floor of the lowest adhesion this project
+    /// tests, 0.4·0.03·g ≈ 0.12 m/s²).
+    pub fallback_min_deceleration_m_s2: T,
 }
 
 impl<T: Float> Default for KalmanConfig<T> {
@@ -313,6 +341,8 @@ impl<T: Float> Default for KalmanConfig<T> {
             accelerometer_range_m_s2: lit(5.0),
             accelerometer_frozen_time_s: lit(0.5),
             speed_bound_sigma: lit(3.0),
+            fallback_deceleration_ratio: lit(0.8),
+            fallback_min_deceleration_m_s2: lit(0.1),
         }
     }
 }
@@ -348,7 +378,15 @@ impl<T: Float> KalmanConfig<T> {
             "kalman.accelerometer_frozen_time_s",
             self.accelerometer_frozen_time_s,
         )?;
-        non_negative("kalman.speed_bound_sigma", self.speed_bound_sigma)
+        non_negative("kalman.speed_bound_sigma", self.speed_bound_sigma)?;
+        ratio(
+            "kalman.fallback_deceleration_ratio",
+            self.fallback_deceleration_ratio,
+        )?;
+        positive(
+            "kalman.fallback_min_deceleration_m_s2",
+            self.fallback_min_deceleration_m_s2,
+        )
     }
 }
 
@@ -357,8 +395,9 @@ impl<T: Float> KalmanConfig<T> {
 /// its unit.
 ///
 /// The rate bounds `d_max_m_s2` and `a_max_m_s2` are the fastest-axle rule
-/// of SPEC §10; the Kalman filter uses `d_max_m_s2` for its fallback when
-/// it has nothing to predict with. The gates decide which axle is sliding
+/// of SPEC §10; the Kalman filter's fallback, when it has nothing to
+/// predict with, is bounded by `d_max_m_s2`
+/// (`kalman.fallback_deceleration_ratio`). The gates decide which axle is sliding
 /// (both estimators flag it; the Kalman filter leaves it out): an axle is
 /// sliding when its reading lies below the prediction by more than
 /// max(`slide_gate_m_s`, `gate_fraction`·v̂, `kalman.gate_sigma`·√S), and
@@ -487,7 +526,16 @@ impl<T: Float> ReferenceSpeedConfig<T> {
         non_negative("fast_gate_m_s", self.fast_gate_m_s)?;
         fraction("gate_fraction", self.gate_fraction)?;
         self.tacho.validate()?;
-        self.kalman.validate()
+        self.kalman.validate()?;
+        let least = self.kalman.fallback_min_deceleration_m_s2;
+        if least > self.d_max_m_s2 {
+            return Err(ConfigError::OutOfRange {
+                parameter: "kalman.fallback_min_deceleration_m_s2",
+                value: wide(least),
+                range: "in (0, d_max_m_s2]",
+            });
+        }
+        Ok(())
     }
 }
 

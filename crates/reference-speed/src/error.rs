@@ -136,6 +136,20 @@ pub(crate) fn non_negative_or_infinite<T: Float>(
     }
 }
 
+/// Checks that `value` is finite and in `(0, 1]`.
+pub(crate) fn ratio<T: Float>(parameter: &'static str, value: T) -> Result<(), ConfigError> {
+    finite(parameter, value)?;
+    if value > T::zero() && value <= T::one() {
+        Ok(())
+    } else {
+        Err(ConfigError::OutOfRange {
+            parameter,
+            value: wide(value),
+            range: "in (0, 1]",
+        })
+    }
+}
+
 /// Checks that `value` is finite and in `[0, 1)`.
 pub(crate) fn fraction<T: Float>(parameter: &'static str, value: T) -> Result<(), ConfigError> {
     finite(parameter, value)?;

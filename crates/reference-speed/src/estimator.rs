@@ -18,6 +18,8 @@ struct Derived<T> {
     fall_step: T,
     /// a_max·h [m/s].
     rise_step: T,
+    /// d_min·h [m/s]: the Kalman fallback ramp's least step.
+    least_fall_step: T,
     /// h·σ_a [m/s]: the accelerometer's noise on v per period.
     accel_step_sd: T,
     /// √(q_u·h) [m/s]: the unmodelled acceleration's noise on v per period.
@@ -72,8 +74,12 @@ struct State<T> {
     /// axle re-enters only through the absolute and relative gates, not
     /// the σ gate, which widens while the filter dead-reckons.
     sliding: u8,
-    /// The last period fell back to the d_max ramp (Kalman).
+    /// The last period fell back to the ramp (Kalman).
     ramping: bool,
+    /// The deceleration −(a_m − b̂ − g·sin θ) [m/s²] of the last period with
+    /// a usable accelerometer reading and a plausible bias (Kalman): the
+    /// fallback ramp's rate, times ρ.
+    trusted_deceleration: Option<T>,
 }
 
 impl<T: Float> State<T> {
@@ -91,6 +97,7 @@ impl<T: Float> State<T> {
             offset: [T::zero(); MAX_AXLES],
             sliding: 0,
             ramping: false,
+            trusted_deceleration: None,
         }
     }
 }
@@ -133,9 +140,11 @@ struct Checked<T> {
 ///    out an axle whose slide detector (a CUSUM on its normalised
 ///    innovation) has fired; update with the axles that pass, then with the
 ///    ground speed; with neither, dead-reckon on the prediction, or,
-///    without a usable accelerometer or
-///    with an implausible bias, fall at d_max (the fastest-axle ramp) with
-///    σ_v growing by d_max·h per period; while on the ramp, a slower axle
+///    without a usable accelerometer, fall at ρ times the deceleration
+///    last trusted (`kalman.fallback_deceleration_ratio`), within
+///    [`kalman.fallback_min_deceleration_m_s2`, d_max], or, before any and
+///    with an implausible bias, at d_max (the fastest-axle ramp), with σ_v
+///    growing by d_max·h per period; while on the ramp, a slower axle
 ///    re-enters only once the ramp reaches it (the sliding gate without its
 ///    σ term), a faster one as soon as it passes the fast gate.
 ///
@@ -185,6 +194,7 @@ impl<T: Float> ReferenceSpeed<T> {
             },
             fall_step: config.d_max_m_s2 * h,
             rise_step: config.a_max_m_s2 * h,
+            least_fall_step: k.fallback_min_deceleration_m_s2 * h,
             accel_step_sd: h * k.accelerometer_noise_m_s2,
             unmodelled_step_sd: (k.unmodelled_acceleration_m2_s3 * h).sqrt(),
             bias_step_sd: k.bias_walk_m_s2_per_sqrt_s * h.sqrt(),
@@ -455,6 +465,8 @@ impl<T: Float> ReferenceSpeed<T> {
         let st = &mut self.state;
         let previous_speed = st.speed;
         let previous_sd = st.cov.p_vv().sqrt();
+        // g·sin θ [m/s²]: the accelerometer's share of gravity.
+        let g = c.sin_gradient.map_or(zero, |s| d.gravity * s);
         if !st.initialised {
             let Some(first) = c.ground.or(c.fastest) else {
                 return;
@@ -469,7 +481,6 @@ impl<T: Float> ReferenceSpeed<T> {
         } else {
             match accel {
                 Some(a) => {
-                    let g = c.sin_gradient.map_or(zero, |s| d.gravity * s);
                     st.speed = st.speed + cfg.period_s * (a - st.bias - g);
                     st.cov
                         .predict(cfg.period_s, d.accel_step_sd, d.bias_step_sd);
@@ -559,15 +570,29 @@ impl<T: Float> ReferenceSpeed<T> {
         if !bias_plausible {
             out.health |= Health::BIAS_IMPLAUSIBLE;
         }
+        if let (Some(a), true) = (accel, bias_plausible) {
+            st.trusted_deceleration = Some(g + st.bias - a);
+        }
         st.ramping = false;
         if out.axles_used == 0 && !out.ground_speed_used && st.initialised {
             out.health |= Health::DEAD_RECKONING;
             if (accel.is_none() || !bias_plausible) && previous_sd > zero {
                 st.ramping = true;
-                // Nothing to predict with: the fastest-axle ramp, its
-                // standard deviation growing by d_max·h.
+                // Nothing to predict with: the ramp, its standard deviation
+                // growing by d_max·h. The accelerometer lost with a
+                // plausible bias: at ρ times the deceleration last trusted,
+                // within [d_min, d_max]; an implausible bias (the readings
+                // before it are suspect too) or none trusted yet: d_max.
                 out.health |= Health::FALLBACK_RAMP;
-                st.speed = (previous_speed - d.fall_step).max(zero);
+                let fall = match (bias_plausible, st.trusted_deceleration) {
+                    (true, Some(deceleration)) => {
+                        (cfg.kalman.fallback_deceleration_ratio * deceleration * cfg.period_s)
+                            .max(d.least_fall_step)
+                            .min(d.fall_step)
+                    }
+                    _ => d.fall_step,
+                };
+                st.speed = (previous_speed - fall).max(zero);
                 let target = previous_sd + d.fall_step;
                 st.cov.scale_speed(target / st.cov.p_vv().sqrt());
             }

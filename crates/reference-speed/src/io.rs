@@ -181,10 +181,12 @@ flags! {
         /// extrapolated (Kalman: by the accelerometer; fastest axle: on its
         /// d_max ramp).
         DEAD_RECKONING = 1 << 0, "dead-reckoning";
-        /// The estimate falls at d_max: the fastest-axle ramp, or the
-        /// Kalman filter's fallback when it cannot dead-reckon (no usable
-        /// accelerometer, or an implausible bias). Its standard deviation
-        /// grows by d_max·h per period.
+        /// The estimate falls on a ramp: the fastest axle's, at d_max, or
+        /// the Kalman filter's fallback when it cannot dead-reckon (no
+        /// usable accelerometer, or an implausible bias), at
+        /// `kalman.fallback_deceleration_ratio` times the deceleration it
+        /// last trusted (at most d_max). Its standard deviation grows by
+        /// d_max·h per period.
         FALLBACK_RAMP = 1 << 1, "fallback-ramp";
         /// No tacho gave a usable reading (each missing or failed) and no
         /// ground speed was given.

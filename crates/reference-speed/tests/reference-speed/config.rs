@@ -139,6 +139,30 @@ const CASES: &[(&str, Edit, f64, &str)] = &[
         -1.0,
         ">= 0",
     ),
+    (
+        "kalman.fallback_deceleration_ratio",
+        |c, v| c.kalman.fallback_deceleration_ratio = v,
+        0.0,
+        "in (0, 1]",
+    ),
+    (
+        "kalman.fallback_deceleration_ratio",
+        |c, v| c.kalman.fallback_deceleration_ratio = v,
+        1.5,
+        "in (0, 1]",
+    ),
+    (
+        "kalman.fallback_min_deceleration_m_s2",
+        |c, v| c.kalman.fallback_min_deceleration_m_s2 = v,
+        0.0,
+        "> 0",
+    ),
+    (
+        "kalman.fallback_min_deceleration_m_s2",
+        |c, v| c.kalman.fallback_min_deceleration_m_s2 = v,
+        2.5,
+        "in (0, d_max_m_s2]",
+    ),
 ];
 
 #[test]

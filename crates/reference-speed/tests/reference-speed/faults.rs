@@ -287,7 +287,12 @@ fn a_biased_accelerometer_is_learnt_and_dead_reckoning_stays_close() {
 
 /// An accelerometer that sticks at its last reading is flagged after
 /// 0.5 s and no longer used: while the axles roll the filter tracks them;
-/// when they all slide it falls back to the d_max ramp and says so.
+/// when they all slide it falls back to the ramp and says so. The ramp
+/// falls at ρ = 0.8 times the deceleration last trusted: the reading at
+/// 2.5 s, when the car braked at 1 m/s² (the stuck reading is its value
+/// at 2 s, still true then), less b̂; so at 0.8 m/s², within the accuracy
+/// of one reading and of b̂, every period alike, with σ_v growing by
+/// d_max·h.
 #[test]
 fn a_stuck_accelerometer_is_flagged_and_the_filter_falls_back() {
     let s = Sensors::default();
@@ -295,6 +300,7 @@ fn a_stuck_accelerometer_is_flagged_and_the_filter_falls_back() {
     let mut car = Car::new(25.0);
     let mut kalman = estimator(EstimatorKind::Kalman, 4);
     let mut stuck = None;
+    let mut ramp = None;
     let mut previous: Option<ReferenceSpeedOutput<f64>> = None;
     for k in 0..8000 {
         let t = k as f64 * H;
@@ -327,10 +333,10 @@ fn a_stuck_accelerometer_is_flagged_and_the_filter_falls_back() {
                     .contains(Health::DEAD_RECKONING | Health::FALLBACK_RAMP)
             );
             let p = previous.expect("previous");
-            assert!(
-                (out.speed_m_s - p.speed_m_s + D_MAX * H).abs() < 1e-9,
-                "{t}"
-            );
+            let fall = (p.speed_m_s - out.speed_m_s) / H;
+            assert!((fall - 0.8).abs() < 0.1, "{t}: falls at {fall} m/s²");
+            let first = *ramp.get_or_insert(fall);
+            assert!((fall - first).abs() < 1e-6, "{t}: {fall} vs {first}");
             let growth = out.variance_m2_s2.sqrt() - p.variance_m2_s2.sqrt();
             assert!(
                 (growth - D_MAX * H).abs() < 1e-9,

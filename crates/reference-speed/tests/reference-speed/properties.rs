@@ -137,7 +137,12 @@ proptest! {
     #[test]
     fn the_estimate_recovers_after_garbage(periods in proptest::collection::vec(period(), 1..100), v in 5.0..30.0_f64) {
         for kind in EstimatorKind::ALL {
-            let config = ReferenceSpeedConfig::<f32>::with_kind(kind, 4);
+            let mut config = ReferenceSpeedConfig::<f32>::with_kind(kind, 4);
+            // The d_max ramp throughout: with the default least rate, an
+            // estimate left too high once the accelerometer is lost (the
+            // constant reading below is flagged stuck) falls at 0.1 m/s²,
+            // the safe side, and takes 1000 s from 100 m/s.
+            config.kalman.fallback_min_deceleration_m_s2 = config.d_max_m_s2;
             let mut e = ReferenceSpeed::new(config).expect("valid");
             for i in &periods {
                 for _ in 0..20 {

@@ -85,7 +85,12 @@ fn every_quantity_key_carries_its_unit() {
         "_m_s2_per_sqrt_s",
         "_sigma",
     ];
-    let dimensionless = ["kind", "axle_count", "gate_fraction"];
+    let dimensionless = [
+        "kind",
+        "axle_count",
+        "gate_fraction",
+        "fallback_deceleration_ratio",
+    ];
     let mut leaves = Vec::new();
     fn walk(prefix: &str, t: &toml::Table, out: &mut Vec<String>) {
         for (k, v) in t {
@@ -103,8 +108,8 @@ fn every_quantity_key_carries_its_unit() {
             "`{key}` has no unit suffix"
         );
     }
-    // 27 float parameters (each tested in tests/config.rs) + kind + axle_count
-    assert_eq!(leaves.len(), 29, "{leaves:?}");
+    // 29 float parameters (each tested in tests/config.rs) + kind + axle_count
+    assert_eq!(leaves.len(), 31, "{leaves:?}");
 }
 
 #[test]

@@ -266,11 +266,12 @@ fn every_sensor_fault_keeps_the_car_braking_without_a_lock() {
     }
 
     // An accelerometer that sticks while every axle slides leaves nothing to
-    // estimate v with: the filter falls back to the d_max ramp and says so
-    // in its health flags (measured: that ramp under-estimates v on this
-    // rail and the axles lock, 18.6 s above the cut-out; a finding, not the
-    // safe side SPEC §10 claims). So does a bias that changes mid-slide
-    // (unobservable then; 0.05 m/s² locks 1.6 s).
+    // estimate v with: the filter falls back to its ramp and says so in its
+    // health flags. The ramp falls at 0.8 times the deceleration last
+    // trusted, over-estimating v: the units brake less and no axle locks
+    // (the d_max ramp, before, under-estimated v and locked the axles for
+    // 18.4 s above the cut-out). A bias that changes mid-slide is still a
+    // finding (unobservable then; 0.05 m/s² locks 1.6 s).
     let s = short_stop(&[(
         "faults",
         r#"[{ kind = "accelerometer-stuck", start_s = 7.0 }]"#,
@@ -286,6 +287,7 @@ fn every_sensor_fault_keeps_the_car_braking_without_a_lock() {
         .map(|(t, _)| *t)
         .expect("the stuck accelerometer is reported");
     assert!((7.0..8.0).contains(&first), "fallback from {first} s");
+    assert_keeps_braking_without_lock("accelerometer stuck", &r, END_OF_STOP_LOCK_S);
 
     // A ground-speed sensor (radar) that drops out mid-stop.
     let s = short_stop(&[
