@@ -114,16 +114,16 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
                 }
                 Some(row)
             };
-            if jobs == 1 {
-                // The plain loop: the single-threaded baseline, in a
-                // one-thread pool so that a car's units, too, run one
-                // after the other (`antislip_sim::UNIT_THREADS_VAR`).
-                let pool = rayon::ThreadPoolBuilder::new()
-                    .num_threads(1)
-                    .thread_name(|_| "sweep".to_string())
-                    .build()
-                    .context("cannot start the thread pool")?;
-                pool.install(|| {
+            // With one thread the plain loop (the single-threaded baseline),
+            // in the pool too, so that a car's units also run one after the
+            // other (`antislip_sim::UNIT_THREADS_VAR`).
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(jobs)
+                .thread_name(|i| format!("sweep-{i}"))
+                .build()
+                .context("cannot start the thread pool")?;
+            pool.install(|| {
+                if jobs == 1 {
                     for &index in &todo {
                         match run(index) {
                             Some(row) => {
@@ -135,14 +135,7 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
                         }
                     }
                     drop(tx);
-                });
-            } else {
-                let pool = rayon::ThreadPoolBuilder::new()
-                    .num_threads(jobs)
-                    .thread_name(|i| format!("sweep-{i}"))
-                    .build()
-                    .context("cannot start the thread pool")?;
-                pool.install(|| {
+                } else {
                     todo.par_iter()
                         .with_max_len(1)
                         .for_each_with(tx, |tx, &index| {
@@ -150,8 +143,8 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
                                 let _ = tx.send(row);
                             }
                         });
-                });
-            }
+                }
+            });
             Ok(())
         });
         for row in rx {

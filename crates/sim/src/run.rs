@@ -173,22 +173,21 @@ fn update_in_chunks<'s, P: Send, F>(
 ) where
     F: Fn(usize, &mut Axle, &mut P) + Sync,
 {
+    let chunk = move |k: usize, axles: &mut [Axle], periods: &mut [P]| {
+        for (j, (axle, period)) in axles.iter_mut().zip(periods).enumerate() {
+            update(k * per_chunk + j, axle, period);
+        }
+    };
     let mut chunks = axles
         .chunks_mut(per_chunk)
         .zip(periods.chunks_mut(per_chunk))
         .enumerate();
     let first = chunks.next();
     for (k, (axles, periods)) in chunks {
-        scope.spawn(move |_| {
-            for (j, (axle, period)) in axles.iter_mut().zip(periods).enumerate() {
-                update(k * per_chunk + j, axle, period);
-            }
-        });
+        scope.spawn(move |_| chunk(k, axles, periods));
     }
-    if let Some((_, (axles, periods))) = first {
-        for (j, (axle, period)) in axles.iter_mut().zip(periods).enumerate() {
-            update(j, axle, period);
-        }
+    if let Some((k, (axles, periods))) = first {
+        chunk(k, axles, periods);
     }
 }
 

@@ -104,10 +104,21 @@ impl<T: Scalar> State<T> {
         })
     }
 
+    /// Whether the next update is an estimation period.
+    fn estimates_next(&self) -> bool {
+        self.phase == 0
+    }
+
+    /// Whether the next update asks the oracle for the ideal sample: an
+    /// estimation period with the ideal measurement side.
+    fn asks_for_ideal_sample(&self) -> bool {
+        self.estimates_next() && self.measurement.config().side == MeasurementSide::Ideal
+    }
+
     /// Step 2 of an estimation period: measurement, then the estimator if
     /// there is a sample.
     fn estimate(&mut self, input: &UnitInput<T>, oracle: &mut impl Oracle<T>) -> EstimationStep<T> {
-        let sample = if self.measurement.config().side == MeasurementSide::Ideal {
+        let sample = if self.asks_for_ideal_sample() {
             oracle
                 .ideal_sample()
                 .and_then(|s| self.measurement.ideal(s.slip_velocity, s.mu))
@@ -166,7 +177,7 @@ impl<T: Scalar> AntiSlipUnit<T> {
     /// [`estimation_every`](Self::estimation_every)-th update, the first
     /// after [`new`](Self::new) or [`reset`](Self::reset) included.
     pub fn estimates_next(&self) -> bool {
-        self.state.phase == 0
+        self.state.estimates_next()
     }
 
     /// Whether the next update will call [`Oracle::ideal_sample`]: exactly
@@ -199,7 +210,7 @@ impl<T: Scalar> AntiSlipUnit<T> {
     /// # Ok::<(), antislip_wsp::ConfigError>(())
     /// ```
     pub fn asks_for_ideal_sample(&self) -> bool {
-        self.estimates_next() && self.state.measurement.config().side == MeasurementSide::Ideal
+        self.state.asks_for_ideal_sample()
     }
 
     /// The estimated adhesion curve β̂ the feedforward reads now.
@@ -242,7 +253,7 @@ impl<T: Scalar> AntiSlipUnit<T> {
         let wheel_speed = input.wheel_speed_rad_s;
         let slip = vehicle_speed - derived.radius * wheel_speed;
 
-        let estimation = if st.phase == 0 {
+        let estimation = if st.estimates_next() {
             st.estimate(input, oracle)
         } else {
             EstimationStep::Skipped
