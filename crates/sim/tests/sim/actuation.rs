@@ -9,13 +9,7 @@ use antislip_adhesion::Real;
 
 use antislip_sim::{Actuation, MemoryRecorder, NullRecorder, RunResult, Scenario, StopReason, run};
 
-fn path(name: &str) -> String {
-    format!("{}/../../scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"))
-}
-
-fn scenario(name: &str) -> Scenario {
-    Scenario::from_file(path(name)).unwrap_or_else(|e| panic!("{e}"))
-}
+use crate::common::{path, scenario};
 
 /// The shipped file `name` with `extra` TOML appended.
 fn with_text(name: &str, extra: &str) -> Scenario {
@@ -33,13 +27,13 @@ fn run_logged(s: &Scenario) -> (RunResult, MemoryRecorder) {
 /// The shipped per-axle pneumatic scenario, run once for every test.
 fn per_axle() -> &'static (RunResult, MemoryRecorder) {
     static RUN: OnceLock<(RunResult, MemoryRecorder)> = OnceLock::new();
-    RUN.get_or_init(|| run_logged(&scenario("metro-4-low-adhesion-pneumatic")))
+    RUN.get_or_init(|| run_logged(&scenario("metro-4-low-adhesion-pneumatic", &[])))
 }
 
 /// The shipped bogie-valve scenario, run once.
 fn per_bogie() -> &'static (RunResult, MemoryRecorder) {
     static RUN: OnceLock<(RunResult, MemoryRecorder)> = OnceLock::new();
-    RUN.get_or_init(|| run_logged(&scenario("metro-4-low-adhesion-pneumatic-bogie")))
+    RUN.get_or_init(|| run_logged(&scenario("metro-4-low-adhesion-pneumatic-bogie", &[])))
 }
 
 fn pneumatic(s: &Scenario) -> antislip_sim::PneumaticActuation {
@@ -55,12 +49,12 @@ const VENT: u8 = 2;
 
 #[test]
 fn the_pneumatic_scenarios_are_the_kalman_car_with_valves() {
-    let kalman = scenario("metro-4-low-adhesion-kalman");
+    let kalman = scenario("metro-4-low-adhesion-kalman", &[]);
     for (name, valves_per) in [
         ("metro-4-low-adhesion-pneumatic", "axle"),
         ("metro-4-low-adhesion-pneumatic-bogie", "bogie"),
     ] {
-        let shipped = scenario(name);
+        let shipped = scenario(name, &[]);
         let built = with_text(
             "metro-4-low-adhesion-kalman",
             &format!("[actuation]\nkind = \"pneumatic\"\nvalves_per = \"{valves_per}\""),
@@ -100,7 +94,7 @@ fn pneumatic_valves_stop_the_metro_car_and_lock_no_wheel_while_the_wsp_is_active
     // on the reference-speed estimator's upper bound of v (v̂ + 3·σ_v), so
     // the dead-reckoned v̂ running low there no longer cuts them out while
     // the car still runs above the cut-out.
-    let cut_out = s_cut_out(&scenario("metro-4-low-adhesion-pneumatic"));
+    let cut_out = s_cut_out(&scenario("metro-4-low-adhesion-pneumatic", &[]));
     for (i, axle) in log.axles.iter().enumerate() {
         for ((t, p), (_, c)) in axle.plant.iter().zip(&axle.controller) {
             assert!(
@@ -199,7 +193,7 @@ fn vented_air_is_the_closed_form_over_the_logged_pressures() {
         ("metro-4-low-adhesion-pneumatic", per_axle(), 1),
         ("metro-4-low-adhesion-pneumatic-bogie", per_bogie(), 2),
     ] {
-        let s = scenario(name);
+        let s = scenario(name, &[]);
         let air = recount_vented_air(&s, log, per);
         let m = &result.metrics;
         for (i, (a, &recounted)) in m.axles.iter().zip(&air).enumerate() {
@@ -369,7 +363,7 @@ fn without_the_watchdog_a_stuck_release_command_vents_to_the_end() {
 
 #[test]
 fn ideal_actuation_is_the_default_and_unchanged() {
-    let default = scenario("paper-straight");
+    let default = scenario("paper-straight", &[]);
     assert_eq!(*default.actuation(), Actuation::Ideal);
     let explicit = with_text("paper-straight", "[actuation]\nkind = \"ideal\"");
     let (a, log_a) = run_logged(&default);

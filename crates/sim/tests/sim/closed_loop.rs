@@ -3,22 +3,7 @@
 
 use antislip_sim::{MemoryRecorder, Metrics, NullRecorder, Scenario, StopReason, run};
 
-fn scenario(name: &str) -> Scenario {
-    let path = format!("{}/../../scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
-    Scenario::from_file(&path).unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn with(name: &str, overrides: &[(&str, &str)]) -> Scenario {
-    let path = format!("{}/../../scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
-    let overrides: Vec<antislip_sim::Override> = overrides
-        .iter()
-        .map(|(k, v)| {
-            antislip_sim::Override::from_key_value(k, v, format!("--set {k}={v}"))
-                .expect("a valid key")
-        })
-        .collect();
-    Scenario::from_file_with_overrides(&path, &overrides).unwrap_or_else(|e| panic!("{e}"))
-}
+use crate::common::scenario;
 
 fn metrics(s: &Scenario) -> Metrics {
     run(s, &mut NullRecorder).metrics
@@ -47,7 +32,7 @@ fn every_shipped_scenario_parses_and_runs() {
 
 #[test]
 fn same_scenario_and_seed_give_the_same_bits_and_another_seed_other_noise() {
-    let a = scenario("noisy-sensors-16ms");
+    let a = scenario("noisy-sensors-16ms", &[]);
     let mut first = MemoryRecorder::default();
     let mut second = MemoryRecorder::default();
     let r1 = run(&a, &mut first);
@@ -60,7 +45,7 @@ fn same_scenario_and_seed_give_the_same_bits_and_another_seed_other_noise() {
     );
     assert_eq!(format!("{:?}", first.track), format!("{:?}", second.track));
 
-    let b = with("noisy-sensors-16ms", &[("seed", "8")]);
+    let b = scenario("noisy-sensors-16ms", &[("seed", "8")]);
     let mut third = MemoryRecorder::default();
     run(&b, &mut third);
     let differ = first.axles[0]
@@ -85,7 +70,7 @@ fn same_scenario_and_seed_give_the_same_bits_and_another_seed_other_noise() {
 #[test]
 fn paper_scenario_a_implicit_stsmc_beats_explicit_smc_and_explicit_stsmc_does_worse() {
     let run_with = |kind: &str, discretisation: &str| {
-        metrics(&with(
+        metrics(&scenario(
             "paper-straight",
             &[
                 ("controller.kind", kind),
@@ -151,7 +136,7 @@ fn paper_scenario_a_implicit_stsmc_beats_explicit_smc_and_explicit_stsmc_does_wo
 #[test]
 fn with_an_ideal_reference_implicit_stsmc_tracks_the_true_optimum_best() {
     let run_with = |kind: &str, discretisation: &str| {
-        metrics(&with(
+        metrics(&scenario(
             "paper-straight",
             &[
                 ("reference.source", "true-optimum"),
@@ -182,20 +167,23 @@ fn with_an_ideal_reference_implicit_stsmc_tracks_the_true_optimum_best() {
 
 #[test]
 fn without_anti_slip_the_wheel_locks_on_ice_and_with_it_it_does_not() {
-    let none = metrics(&scenario("no-anti-slip-ice"));
+    let none = metrics(&scenario("no-anti-slip-ice", &[]));
     assert!(
         none.wheel_lock_time_s > 2.0,
         "locked {} s",
         none.wheel_lock_time_s
     );
-    let protected = metrics(&with("no-anti-slip-ice", &[("controller.kind", "stsmc")]));
+    let protected = metrics(&scenario(
+        "no-anti-slip-ice",
+        &[("controller.kind", "stsmc")],
+    ));
     assert_eq!(protected.wheel_lock_time_s, 0.0);
     assert!(protected.max_slip_m_s < 3.0);
 }
 
 #[test]
 fn the_low_adhesion_stop_reaches_standstill_and_reports_the_extension() {
-    let s = scenario("low-adhesion-stop-80kmh");
+    let s = scenario("low-adhesion-stop-80kmh", &[]);
     let result = run(&s, &mut NullRecorder);
     assert_eq!(result.stop_reason, StopReason::Standstill);
     let m = result.metrics;

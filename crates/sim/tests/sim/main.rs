@@ -4,6 +4,7 @@
 
 mod actuation;
 mod closed_loop;
+mod common;
 mod plant;
 mod scenario_errors;
 mod sensors;

@@ -7,17 +7,7 @@ use antislip_sim::{
     MemoryRecorder, Metrics, NullRecorder, Scenario, StopReason, curve_resistance, run,
 };
 
-fn scenario(name: &str, overrides: &[(&str, &str)]) -> Scenario {
-    let path = format!("{}/../../scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
-    let overrides: Vec<antislip_sim::Override> = overrides
-        .iter()
-        .map(|(k, v)| {
-            antislip_sim::Override::from_key_value(k, v, format!("--set {k}={v}"))
-                .expect("a valid key")
-        })
-        .collect();
-    Scenario::from_file_with_overrides(&path, &overrides).unwrap_or_else(|e| panic!("{e}"))
-}
+use crate::common::scenario;
 
 fn from_text(text: &str) -> Scenario {
     Scenario::from_toml(text, "<test>").unwrap_or_else(|e| panic!("{e}"))

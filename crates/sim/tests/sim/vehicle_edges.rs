@@ -5,17 +5,10 @@
 
 use antislip_adhesion::{AdhesionCurve, DoubleExponential, SlidingFloor};
 use antislip_sim::{
-    MemoryRecorder, NullRecorder, Override, Scenario, StopReason, ideal_stopping_distance, run,
+    MemoryRecorder, NullRecorder, Scenario, StopReason, ideal_stopping_distance, run,
 };
 
-fn scenario(name: &str, overrides: &[(&str, &str)]) -> Scenario {
-    let path = format!("{}/../../scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
-    let overrides: Vec<Override> = overrides
-        .iter()
-        .map(|(k, v)| Override::from_key_value(k, v, format!("--set {k}={v}")).expect("a key"))
-        .collect();
-    Scenario::from_file_with_overrides(&path, &overrides).unwrap_or_else(|e| panic!("{e}"))
-}
+use crate::common::scenario;
 
 fn from_text(text: &str) -> Scenario {
     Scenario::from_toml(text, "<test>").unwrap_or_else(|e| panic!("{e}"))

@@ -6,19 +6,12 @@
 //! the estimator says it fell back).
 
 use antislip_sim::{
-    ControllerSample, EstimatorSample, MemoryRecorder, NullRecorder, Override, PlantSample,
-    Recorder, RunResult, Scenario, SensorSample, SpeedSample, StopReason, TrackSample, UnitPeriod,
+    ControllerSample, EstimatorSample, MemoryRecorder, NullRecorder, PlantSample, Recorder,
+    RunResult, Scenario, SensorSample, SpeedSample, StopReason, TrackSample, UnitPeriod,
     VehicleSample, run,
 };
 
-fn scenario(name: &str, overrides: &[(&str, &str)]) -> Scenario {
-    let path = format!("{}/../../scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
-    let overrides: Vec<Override> = overrides
-        .iter()
-        .map(|(k, v)| Override::from_key_value(k, v, format!("--set {k}={v}")).expect("a key"))
-        .collect();
-    Scenario::from_file_with_overrides(&path, &overrides).unwrap_or_else(|e| panic!("{e}"))
-}
+use crate::common::scenario;
 
 /// The low-adhesion car from 12 m/s with the closed-form optimum search
 /// (the same pipeline otherwise; fast enough for a debug-build test).
