@@ -77,3 +77,28 @@ pub extern "C" fn antislip_unit_first_torque() -> f32 {
 fn panic(_: &core::panic::PanicInfo<'_>) -> ! {
     loop {}
 }
+
+/// The first axle's torque command \[N·m\] of a two-axle f32 car given its
+/// speed in an emergency brake, one period: references the car crate so
+/// it is linked.
+pub extern "C" fn antislip_car_first_command() -> f32 {
+    use antislip_car::{AxleNominal, BrakeDemand, CarConfig, CarInput, CarUnit, RunningResistance};
+    let config = CarConfig::<f32, 2>::uniform(
+        2,
+        16_000.0,
+        9.81,
+        RunningResistance::osrd_commuter_share(16_000.0),
+        AxleNominal::default(),
+        antislip_wsp::UnitConfig::default(),
+    );
+    let Ok(mut car) = CarUnit::new(config) else {
+        return f32::NAN;
+    };
+    let out = car.update(&CarInput {
+        wheel_speeds_rad_s: [40.0, 40.0],
+        vehicle_speed_m_s: Some(20.0),
+        demand: BrakeDemand::Maximum,
+        ..CarInput::default()
+    });
+    out.torque_commands_n_m[0]
+}

@@ -101,7 +101,7 @@ impl Oracle<f64> for PyOracle<'_, '_> {
     fn true_optimum(&mut self) -> Option<f64> {
         self.ask("true_optimum", (), |v| v.extract::<f64>())
     }
-    fn true_mu(&mut self, slip_velocity: f64) -> Option<f64> {
+    fn true_mu(&mut self, slip_velocity: f64, _vehicle_speed: f64) -> Option<f64> {
         self.ask("true_mu", (slip_velocity,), |v| v.extract::<f64>())
     }
 }

@@ -2,7 +2,7 @@
 //! of a run's stopping-distance extension.
 
 use crate::cleaning::RailCleaning;
-use crate::run::{demand_torque, dry_rail};
+use crate::run::{brake_demand, dry_rail};
 use crate::scenario::Scenario;
 use crate::track::{SurfaceCursor, TrackCursor};
 use crate::vehicle::{AxleContact, Grade, MAX_AXLES, Vehicle};
@@ -70,7 +70,7 @@ impl IdealBrake {
     /// stop.
     ///
     /// F_i = clamp(F_demand,i, ±μ*_i·N_i), F_demand,i = (T_i − J_i·d/r_i)/r_i:
-    /// axle i's demand torque T_i (the run's, [`demand_torque`], at the
+    /// axle i's demand torque T_i (the run's, the car's nominal model, at the
     /// ideal car's speed; 0 before the demand starts) less what its own
     /// wheel takes to decelerate with the car, d the previous period's
     /// deceleration (the lag the load transfer has too; the fixed point
@@ -121,7 +121,12 @@ impl IdealBrake {
             // is −J_i·d/r_i²: the rail spins the wheel up or down with the
             // car. The rail gives it up to the peak either way.
             let r = v.radius(i);
-            let torque = demand_torque(scenario, i, time, self.speed, state.curve_resistance);
+            let torque = scenario.car.demand_torque(
+                i,
+                brake_demand(scenario, time),
+                self.speed,
+                state.curve_resistance,
+            );
             let asked = (torque - v.inertia(i) * self.deceleration / r) / r;
             let force = asked.clamp(-limit, limit);
             adhesion += force;

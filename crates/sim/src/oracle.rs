@@ -6,19 +6,20 @@
 use antislip_estimator::Sample;
 use antislip_wsp::Oracle;
 
-use crate::sensors::Sensors;
+use rand::SeedableRng;
+use rand_pcg::Pcg64Mcg;
+
+use crate::sensors::{Sensors, gaussian};
 use crate::vehicle::AxleContact;
 
 /// The plant's truth for one control period.
 ///
 /// The ideal sample is the delayed true (v_s, μ) the sensors see, with the
-/// scenario's Gaussian noise. The noise is drawn before the unit runs
-/// ([`IdealNoise::draw`], from the sensors' seeded stream, slip first, then
-/// μ) for a unit that will ask for the sample
-/// ([`AntiSlipUnit::asks_for_ideal_sample`](antislip_wsp::AntiSlipUnit::asks_for_ideal_sample)):
-/// so the oracle only reads the sensors, and the units of a car can run at
-/// once, each with its own oracle, drawing what one unit after the other
-/// drew.
+/// scenario's Gaussian noise drawn, when the unit asks, from the axle's own
+/// seeded stream ([`IdealNoise`]: slip first, then μ): so the oracle reads
+/// the sensors only, and a car's units can run at once, each with its own
+/// oracle, with the same bits as one after the other — without the
+/// simulator having to know which unit will ask.
 pub(crate) struct SimOracle<'a> {
     /// The sensors: their delayed truth.
     pub(crate) sensors: &'a Sensors,
@@ -29,15 +30,14 @@ pub(crate) struct SimOracle<'a> {
     pub(crate) axle: usize,
     /// The axle's true wheel radius r_i \[m\] of the true slip v − r_i·ω_i.
     pub(crate) radius: f64,
-    /// The ideal sample's noise, drawn for this period (`None`: the unit
-    /// does not ask for a sample this period).
-    pub(crate) noise: Option<IdealNoise>,
+    /// The axle's ideal-sample noise stream.
+    pub(crate) noise: &'a mut IdealNoise,
     /// The true optimum \[m/s\] when the scenario's reference is the true
     /// optimum.
     pub(crate) true_optimum: Option<f64>,
-    /// The measured vehicle speed \[m/s\] at which the true curve is read,
-    /// when the scenario feeds the true curve forward.
-    pub(crate) true_curve_at: Option<f64>,
+    /// Whether the scenario feeds the true curve forward (read at the
+    /// vehicle speed the unit is given).
+    pub(crate) true_curve: bool,
     /// What the oracle answered this period (for recorders).
     pub(crate) answers: OracleAnswers,
 }
@@ -57,36 +57,44 @@ pub struct OracleAnswers {
     pub true_mu: Option<f64>,
 }
 
-/// One ideal sample's Gaussian noise: slip \[m/s\] and μ \[–\].
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// One axle's ideal-sample noise: its own Gaussian stream, seeded from the
+/// scenario's seed and the axle, with the standard deviations (slip
+/// \[m/s\], μ \[–\]) of `sensors.ideal_slip_noise_m_s` and
+/// `sensors.ideal_mu_noise` (a zero deviation draws nothing).
+#[derive(Debug, Clone)]
 pub(crate) struct IdealNoise {
-    /// Added to the true slip velocity \[m/s\].
-    slip_m_s: f64,
-    /// Added to the true adhesion coefficient \[–\].
-    mu: f64,
+    rng: Pcg64Mcg,
+    std: (f64, f64),
 }
 
 impl IdealNoise {
-    /// Draws the noise of one sample from the sensors' stream, slip first,
-    /// then μ, with the standard deviations `std` = (slip \[m/s\], μ \[–\]).
-    pub(crate) fn draw(sensors: &mut Sensors, std: (f64, f64)) -> Self {
-        let slip_m_s = sensors.gaussian(std.0);
-        let mu = sensors.gaussian(std.1);
-        Self { slip_m_s, mu }
+    /// Axle `axle`'s stream for the scenario seed `seed`, deviations `std`.
+    pub(crate) fn new(seed: u64, axle: usize, std: (f64, f64)) -> Self {
+        // A stream of its own, apart from the sensors' (seeded with `seed`)
+        // and from the other axles' and seeds' (the golden-ratio multiple
+        // spreads the axle over all 64 bits before PCG's seeding mixes it).
+        let stream = (axle as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        Self {
+            rng: Pcg64Mcg::seed_from_u64(seed ^ stream),
+            std,
+        }
+    }
+
+    /// The noise of one sample: (slip \[m/s\], μ \[–\]), slip drawn first.
+    fn draw(&mut self) -> (f64, f64) {
+        let slip = gaussian(&mut self.rng, self.std.0);
+        let mu = gaussian(&mut self.rng, self.std.1);
+        (slip, mu)
     }
 }
 
 impl Oracle<f64> for SimOracle<'_> {
     fn ideal_sample(&mut self) -> Option<Sample<f64>> {
-        // The unit asks exactly when `asks_for_ideal_sample` said it would
-        // (its contract); were it ever otherwise, there would be no sample
-        // (never one without its noise), and debug builds stop.
-        debug_assert!(self.noise.is_some(), "ideal sample asked for unannounced");
-        let noise = self.noise?;
+        let (slip_noise, mu_noise) = self.noise.draw();
         let truth = self.sensors.delayed_truth();
         let true_slip = truth.slip_velocity(self.axle, self.radius);
-        let slip = true_slip + noise.slip_m_s;
-        let mu = self.contact.mu(true_slip, truth.speed) + noise.mu;
+        let slip = true_slip + slip_noise;
+        let mu = self.contact.mu(true_slip, truth.speed) + mu_noise;
         let sample = Sample::new(slip, mu);
         self.answers.ideal_sample = Some(sample);
         Some(sample)
@@ -97,10 +105,10 @@ impl Oracle<f64> for SimOracle<'_> {
         self.true_optimum
     }
 
-    fn true_mu(&mut self, slip_velocity: f64) -> Option<f64> {
+    fn true_mu(&mut self, slip_velocity: f64, vehicle_speed: f64) -> Option<f64> {
         let mu = self
-            .true_curve_at
-            .map(|speed| self.contact.mu(slip_velocity, speed));
+            .true_curve
+            .then(|| self.contact.mu(slip_velocity, vehicle_speed));
         self.answers.true_mu = mu;
         mu
     }

@@ -40,50 +40,14 @@ impl WheelsetParams {
     }
 }
 
-/// Running resistance f = μ0 + μ1·v + μ2·v² [N] (7), Davis form, for v > 0.
+/// Running resistance f = μ0 + μ1·v + μ2·v² [N] (7), Davis form, for v > 0:
+/// the car crate's type, which the plant (the truth) and the car's brake
+/// control (its nominal model) share.
 ///
 /// Defaults: the OSRD commuter train (390 t: A = 3003 N, B = 129.2 N/(m/s),
-/// C = 8.59 N/(m/s)², REFERENCES.md) scaled by mass to one 8000 kg
+/// C = 8.59 N/(m/s)², docs/references.md) scaled by mass to one 8000 kg
 /// wheelset's share (× 8000/390000).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct RunningResistance {
-    /// μ0 [N]: constant term.
-    pub constant_n: f64,
-    /// μ1 [N/(m/s)]: linear term.
-    pub linear_n_per_m_s: f64,
-    /// μ2 [N/(m/s)²]: quadratic (aerodynamic) term.
-    pub quadratic_n_per_m2_s2: f64,
-}
-
-impl Default for RunningResistance {
-    fn default() -> Self {
-        Self::osrd_commuter_share(8000.0)
-    }
-}
-
-impl RunningResistance {
-    /// The OSRD commuter train (390 t: A = 3003 N, B = 129.2 N/(m/s),
-    /// C = 8.59 N/(m/s)², REFERENCES.md) scaled by mass to `mass_kg` [kg].
-    pub fn osrd_commuter_share(mass_kg: f64) -> Self {
-        let share = mass_kg / 390_000.0;
-        Self {
-            constant_n: 3003.0 * share,
-            linear_n_per_m_s: 129.2 * share,
-            quadratic_n_per_m2_s2: 8.59 * share,
-        }
-    }
-
-    /// f(v) [N] at vehicle speed `speed` [m/s]; 0 at and below standstill,
-    /// so it never pushes the vehicle backwards.
-    pub fn force(&self, speed: f64) -> f64 {
-        if speed > 0.0 {
-            self.constant_n + speed * (self.linear_n_per_m_s + speed * self.quadratic_n_per_m2_s2)
-        } else {
-            0.0
-        }
-    }
-}
+pub type RunningResistance = antislip_car::RunningResistance<f64>;
 
 /// The plant state: position x [m], vehicle speed v [m/s], wheel speed ω [rad/s].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

@@ -7,10 +7,13 @@
 use std::sync::OnceLock;
 
 use antislip_adhesion::{AdhesionCurve, DoubleExponential, Peak, Preset};
+use antislip_car::{
+    AxleNominal, BrakeDemand, CarConfig, CarInput, CarOutput, CarUnit, Sequential, UnitRunner,
+};
 use antislip_controller::{ActiveLimit, ReferenceShaperConfig};
 use antislip_estimator::UpdateStatus;
-use antislip_reference_speed::{AxleFlags, Health, ReferenceSpeed, ReferenceSpeedInput};
-use antislip_wsp::{AntiSlipUnit, EstimationStep, UnitConfig, UnitInput, UnitOutput};
+use antislip_reference_speed::{AxleFlags, Health};
+use antislip_wsp::{EstimationStep, UnitConfig, UnitOutput};
 
 use crate::actuation::Brakes;
 use crate::cleaning::RailCleaning;
@@ -21,10 +24,13 @@ use crate::record::{
     ControllerSample, EstimatorSample, PlantSample, Recorder, SensorSample, SpeedSample,
     TrackSample, UnitPeriod, VehicleSample,
 };
-use crate::scenario::{AdhesionFeedforward, Demand, ReferenceSource, Scenario, whole_multiple};
+use crate::scenario::{
+    AdhesionFeedforward, Demand, NominalGiven, RawScenario, ReferenceSource, Scenario,
+    whole_multiple,
+};
 use crate::sensors::{Measured, Sensors};
 use crate::track::{Surface, SurfaceCursor, SurfaceModel, TrackCursor};
-use crate::vehicle::{AxleContact, Grade, MAX_AXLES, Vehicle, VehicleInput, VehicleState};
+use crate::vehicle::{AxleContact, Bogie, Grade, MAX_AXLES, Vehicle, VehicleInput, VehicleState};
 
 /// Why a run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -75,9 +81,6 @@ pub fn run_with_progress(
 
 /// One axle's share of the run.
 struct Axle {
-    /// Its anti-slip unit: measurement, estimator, reference shaper and
-    /// controller (the paper's Figure 4).
-    unit: AntiSlipUnit<f64>,
     cursor: SurfaceCursor,
     acc: Accumulator,
     convergence: Vec<Convergence>,
@@ -87,6 +90,8 @@ struct Axle {
     contact: AxleContact,
     in_band_since: Option<f64>,
     rejected_total: u64,
+    /// Its ideal-sample noise stream (the oracle's).
+    noise: IdealNoise,
 }
 
 struct Simulation<'a> {
@@ -99,22 +104,12 @@ struct Simulation<'a> {
     axles: Vec<Axle>,
     /// Between the units' commands and the axles' brake torques.
     brakes: Brakes,
-    speed_estimator: Option<ReferenceSpeed<f64>>,
+    /// The car's brake control: every brake decision of the run.
+    car: CarUnit<f64>,
     cleaning: RailCleaning,
     cursor: TrackCursor,
     ideal: IdealBrake,
-    /// The axles whose tacho the estimator has found frozen so far (bit i).
-    frozen_seen: u8,
-    /// Until when [s] each axle is released to recover from a slide its
-    /// frozen tacho hid ([`Simulation::recovery_release`]).
-    released_until: [Option<f64>; MAX_AXLES],
 }
-
-/// A [–]: the sliding floor, as a fraction of the estimated peak, that the
-/// recovery release of an axle with a frozen tacho counts on to spin its
-/// wheel up (Polach's ratio A = 0.4, the floor of this project's
-/// low-adhesion rails; a choice).
-pub(crate) const RECOVERY_FLOOR_RATIO: f64 = 0.4;
 
 /// The dry rail, the curve the cleaning effect may not lift μ above.
 pub(crate) fn dry_rail() -> Surface {
@@ -162,32 +157,49 @@ fn unit_pool() -> Option<&'static rayon::ThreadPool> {
     (*pid == std::process::id()).then_some(pool)
 }
 
-/// Runs `update` on every axle and its period's slot, `per_chunk` axles a
-/// task: the first chunk on this thread, the others spawned in `scope`.
-fn update_in_chunks<'s, P: Send, F>(
-    scope: &rayon::Scope<'s>,
-    axles: &'s mut [Axle],
-    periods: &'s mut [P],
-    per_chunk: usize,
-    update: &'s F,
-) where
-    F: Fn(usize, &mut Axle, &mut P) + Sync,
-{
-    let chunk = move |k: usize, axles: &mut [Axle], periods: &mut [P]| {
-        for (j, (axle, period)) in axles.iter_mut().zip(periods).enumerate() {
-            update(k * per_chunk + j, axle, period);
-        }
-    };
-    let mut chunks = axles
-        .chunks_mut(per_chunk)
-        .zip(periods.chunks_mut(per_chunk))
-        .enumerate();
-    let first = chunks.next();
-    for (k, (axles, periods)) in chunks {
-        scope.spawn(move |_| chunk(k, axles, periods));
-    }
-    if let Some((k, (axles, periods))) = first {
-        chunk(k, axles, periods);
+/// The simulator's [`UnitRunner`]: on the periods whose estimators run
+/// (the optimum search is most of a run's time), a car's units at once on
+/// [`unit_pool`]'s threads and this one, one chunk of units per thread;
+/// otherwise, and inside a rayon pool, one after the other. Each unit has
+/// its own input and oracle, so the bits are the same either way.
+struct UnitPool;
+
+impl UnitRunner for UnitPool {
+    fn for_each<A: Send, B: Send>(
+        &self,
+        a: &mut [A],
+        b: &mut [B],
+        heavy: bool,
+        step: &(dyn Fn(usize, &mut A, &mut B) + Sync),
+    ) {
+        let pool = match (heavy, rayon::current_thread_index()) {
+            (true, None) => unit_pool(),
+            _ => None,
+        };
+        let n = a.len();
+        let threads = pool.map_or(1, |p| p.current_num_threads() + 1).min(n);
+        let Some(pool) = pool.filter(|_| threads > 1) else {
+            return Sequential.for_each(a, b, heavy, step);
+        };
+        let per_chunk = n.div_ceil(threads);
+        let chunk = move |k: usize, a: &mut [A], b: &mut [B]| {
+            for (j, (a, b)) in a.iter_mut().zip(b).enumerate() {
+                step(k * per_chunk + j, a, b);
+            }
+        };
+        pool.in_place_scope(|scope| {
+            let mut chunks = a
+                .chunks_mut(per_chunk)
+                .zip(b.chunks_mut(per_chunk))
+                .enumerate();
+            let first = chunks.next();
+            for (k, (a, b)) in chunks {
+                scope.spawn(move |_| chunk(k, a, b));
+            }
+            if let Some((k, (a, b))) = first {
+                chunk(k, a, b);
+            }
+        });
     }
 }
 
@@ -208,11 +220,9 @@ impl<'a> Simulation<'a> {
         let dt = raw.simulation.dt_s;
         let mut sensors = Sensors::new(raw.sensors, n, vehicle.params.gravity_m_s2, dt, raw.seed);
         sensors.observe(0.0, dt, &state, 0.0, Grade::LEVEL.sin);
+        let noise = (raw.sensors.ideal_slip_noise_m_s, raw.sensors.ideal_mu_noise);
         let axles = (0..n)
             .map(|i| Axle {
-                // Validated with the scenario: this cannot fail here.
-                unit: AntiSlipUnit::new(unit_config(scenario, i))
-                    .unwrap_or_else(|e| unreachable!("validated anti-slip unit: {e}")),
                 cursor: SurfaceCursor::default(),
                 acc: Accumulator::default(),
                 convergence: Vec::new(),
@@ -221,12 +231,12 @@ impl<'a> Simulation<'a> {
                 contact: AxleContact::plain(dry_rail()),
                 in_band_since: None,
                 rejected_total: 0,
+                noise: IdealNoise::new(raw.seed, i, noise),
             })
             .collect();
-        let speed_estimator = raw.speed_estimator.map(|config| {
-            ReferenceSpeed::new(config)
-                .unwrap_or_else(|e| unreachable!("validated reference-speed estimator: {e}"))
-        });
+        // Validated with the scenario: this cannot fail here.
+        let car = CarUnit::new(scenario.car)
+            .unwrap_or_else(|e| unreachable!("validated car brake control: {e}"));
         let brakes = Brakes::new(&scenario.actuation, raw.actuator, &vehicle)
             .unwrap_or_else(|e| unreachable!("validated actuation: {e}"));
         Self {
@@ -236,41 +246,26 @@ impl<'a> Simulation<'a> {
             sensors,
             axles,
             brakes,
-            speed_estimator,
+            car,
             cleaning: RailCleaning::new(raw.cleaning, init.position_m - 1000.0),
             cursor: scenario.track.cursor(),
             ideal: IdealBrake::new(scenario),
-            frozen_seen: 0,
-            released_until: [None; MAX_AXLES],
             vehicle,
         }
     }
 
-    /// The vehicle speed the units are given: the reference-speed
-    /// estimate, or (without an estimator) the measured speed; the
-    /// estimator's upper bound of v, on which the units decide the cut-out
-    /// (`None` without an estimator); the
-    /// masks (bit i for axle i) of the tachos the estimator found faulty and,
-    /// of those, frozen.
-    fn speed_for_units(
-        &mut self,
-        measured: &Measured,
+    /// Logs the car's reference speed of this period (nothing without an
+    /// estimator).
+    fn record_speed(
+        &self,
         t: f64,
+        car: &CarOutput<f64>,
+        measured: &Measured,
         recorder: &mut impl Recorder,
-    ) -> (f64, Option<f64>, u8, u8) {
-        let Some(estimator) = &mut self.speed_estimator else {
-            return (measured.speed, None, 0, 0);
+    ) {
+        let Some(out) = &car.reference_speed else {
+            return;
         };
-        let mut input = ReferenceSpeedInput::<f64> {
-            acceleration_m_s2: measured.acceleration,
-            ground_speed_m_s: measured.ground_speed,
-            ..ReferenceSpeedInput::default()
-        };
-        let r = self.vehicle.params.wheel_radius_m;
-        for i in 0..self.vehicle.axles() {
-            input.axle_speeds_m_s[i] = r * measured.wheel_speeds[i];
-        }
-        let out = estimator.update(&input);
         let mask = |flag: AxleFlags| {
             out.axle_flags
                 .iter()
@@ -297,55 +292,6 @@ impl<'a> Simulation<'a> {
                 ground_speed_m_s: measured.ground_speed.unwrap_or(0.0),
             },
         );
-        (
-            out.speed_m_s,
-            Some(out.speed_upper_bound_m_s),
-            mask(AxleFlags::FAILED),
-            mask(AxleFlags::TACHO_FROZEN),
-        )
-    }
-
-    /// How long [s] axle `i` is released to recover (issue 14): its tacho
-    /// has just been found frozen, at the speed estimate `speed` [m/s], and
-    /// its partner's unit estimates the peak `peak` [–]. A
-    /// tacho that holds its last value hides a slide: the car slows, the
-    /// held reading looks faster and faster, the unit sees no slip and
-    /// applies its demand, and the wheel locks before the frozen rule flags
-    /// the tacho (≈ 1 s); following its partner's command afterwards does
-    /// not release it (the partner's torque exceeds what a sliding wheel's
-    /// floor can turn against). So the axle is released fully until a
-    /// locked wheel has surely spun up again: t_rec = J_i·v̂/(r̂²·A·μ̂*·N_i),
-    /// the time the rail's sliding floor A·μ̂*·N_i takes to turn the wheel
-    /// from rest to v̂/r̂, with μ̂* the partner unit's estimated peak, N_i
-    /// the axle's static load and A = [`RECOVERY_FLOOR_RATIO`] (a choice:
-    /// Polach's ratio, this project's sliding floor; the friction of a
-    /// wheel spinning up rises towards μ* as its slip falls, so the wheel
-    /// rolls before t_rec). Then it follows its partner. Only when the
-    /// frozen reading showed the unit less slip than its reference (it was
-    /// braking): a tacho frozen at 0 showed it the slip v̂, and the unit had
-    /// released already. Without a partner, or without an estimated peak,
-    /// no release.
-    fn recovery_release(&self, i: usize, speed: f64, peak: f64) -> Option<f64> {
-        let v = &self.vehicle;
-        let r = v.params.wheel_radius_m;
-        let floor = RECOVERY_FLOOR_RATIO * peak * v.weight() * v.share(i);
-        (floor > 0.0 && floor.is_finite() && speed > 0.0)
-            .then(|| v.inertia(i) * speed / (r * r * floor))
-    }
-
-    /// The axle whose unit's command axle `i` follows: once the
-    /// reference-speed estimator has found axle `i`'s tacho faulty (bit i of
-    /// `failed`), its unit measures nothing it can control, and the axle
-    /// takes the command of the first healthy axle of its bogie, scaled by
-    /// the load shares (a substitute a car's brake control has, as bogie
-    /// valves do); without one it keeps its own unit's command.
-    fn command_partner(&self, i: usize, failed: u8) -> Option<usize> {
-        if failed & (1 << i) == 0 {
-            return None;
-        }
-        let axles = &self.vehicle.params.axles;
-        (0..self.vehicle.axles())
-            .find(|&k| k != i && failed & (1 << k) == 0 && axles[k].bogie == axles[i].bogie)
     }
 
     fn run(mut self, recorder: &mut impl Recorder, progress: &mut dyn FnMut(f64)) -> RunResult {
@@ -359,7 +305,6 @@ impl<'a> Simulation<'a> {
         let length = self.vehicle.params.length_m;
         let weight = self.vehicle.weight();
         let cut_out_speed = raw.controller.low_speed.cut_out_speed;
-        let noise = (raw.sensors.ideal_slip_noise_m_s, raw.sensors.ideal_mu_noise);
         let offsets: Vec<f64> = self
             .vehicle
             .params
@@ -416,21 +361,9 @@ impl<'a> Simulation<'a> {
                     self.vehicle.set_radius_error(i, error);
                 }
                 let measured = self.sensors.read(t, &self.scenario.faults);
-                let (speed, speed_bound, failed_tachos, frozen_tachos) =
-                    self.speed_for_units(&measured, t, recorder);
-                let resistance = self.vehicle.resistance.force(speed) + track.curve_resistance;
                 let mut adhesion_total = 0.0;
                 let mut any_locked = (false, false);
-                // Every unit first (a bogie valve needs both its axles'
-                // commands), then the actuation, then each axle's plant
-                // side and log.
-                let mut outs = [UnitOutput::<f64>::default(); MAX_AXLES];
                 let mut peaks = [Peak::<f64>::default(); MAX_AXLES];
-                let mut commands = [0.0; MAX_AXLES];
-                let mut demands = [0.0; MAX_AXLES];
-                let mut inputs = [UnitInput::<f64>::default(); MAX_AXLES];
-                let mut noises: [Option<IdealNoise>; MAX_AXLES] = [None; MAX_AXLES];
-                let mut estimating = false;
                 for (i, offset) in offsets.iter().enumerate().take(n) {
                     let x = self.state.position - offset;
                     let (segment, surface) = {
@@ -455,120 +388,62 @@ impl<'a> Simulation<'a> {
                         cap: cleaning_on.then_some(dry),
                     };
                     self.axles[i].contact = contact;
-                    let true_peak = contact.peak(self.state.speed);
-                    let unit_input = UnitInput {
-                        wheel_speed_rad_s: measured.wheel_speeds[i],
-                        vehicle_speed_m_s: speed,
-                        vehicle_speed_bound_m_s: speed_bound,
-                        demand_torque_n_m: demand_torque(
-                            self.scenario,
-                            i,
-                            t,
-                            speed,
-                            track.curve_resistance,
-                        ),
-                        applied_torque_n_m: self.brakes.measured_torque(i),
-                        resistance_force_n: self.vehicle.share(i) * resistance,
-                    };
-                    let unit = &self.axles[i].unit;
-                    estimating |= unit.estimates_next();
-                    noises[i] = unit
-                        .asks_for_ideal_sample()
-                        .then(|| IdealNoise::draw(&mut self.sensors, noise));
-                    inputs[i] = unit_input;
-                    peaks[i] = true_peak;
-                    demands[i] = unit_input.demand_torque_n_m;
+                    peaks[i] = contact.peak(self.state.speed);
                 }
-                // The units. A period whose estimators run (the optimum
-                // search is most of a run's time) runs them at once on
-                // `unit_pool`'s threads and this one; the others one after
-                // the other. Each unit has its own oracle and the noise was
-                // drawn above in axle order, so the outputs are bit for bit
-                // the same whatever the number of threads.
+                // The car's brake control: what its electronics has.
+                let mut car_input = CarInput::<f64> {
+                    time_s: t,
+                    wheel_speeds_rad_s: measured.wheel_speeds,
+                    acceleration_m_s2: measured.acceleration,
+                    ground_speed_m_s: measured.ground_speed,
+                    gradient: None,
+                    vehicle_speed_m_s: Some(measured.speed),
+                    demand: brake_demand(self.scenario, t),
+                    curve_resistance_n: track.curve_resistance,
+                    applied_torques_n_m: [None; MAX_AXLES],
+                };
+                for i in 0..n {
+                    car_input.applied_torques_n_m[i] = self.brakes.measured_torque(i);
+                }
+                // Each unit's oracle (the true curve it reads at the speed
+                // the unit is given).
                 let true_optimum_on = raw.reference.source == ReferenceSource::TrueOptimum;
                 let true_curve_on =
                     raw.reference.adhesion_feedforward == AdhesionFeedforward::TrueCurve;
                 let (sensors, vehicle) = (&self.sensors, &self.vehicle);
-                let update =
-                    |i: usize, axle: &mut Axle, period: &mut (UnitOutput<f64>, OracleAnswers)| {
-                        let Axle { unit, contact, .. } = axle;
-                        let mut oracle = SimOracle {
-                            sensors,
-                            contact,
-                            axle: i,
-                            radius: vehicle.radius(i),
-                            noise: noises[i],
-                            true_optimum: true_optimum_on.then_some(peaks[i].slip_velocity),
-                            true_curve_at: true_curve_on.then_some(speed),
-                            answers: OracleAnswers::default(),
-                        };
-                        let out = unit.update_with(&inputs[i], &mut oracle);
-                        debug_assert_eq!(
-                            oracle.answers.ideal_sample.is_some(),
-                            noises[i].is_some(),
-                            "the unit asked for an ideal sample other than announced"
-                        );
-                        *period = (out, oracle.answers);
-                    };
-                let mut periods =
-                    [(UnitOutput::<f64>::default(), OracleAnswers::default()); MAX_AXLES];
-                let axles = &mut self.axles[..n];
-                let periods = &mut periods[..n];
-                // Outside a rayon pool, with `unit_pool`'s threads (see
-                // there); otherwise one after the other.
-                let pool = match (estimating, rayon::current_thread_index()) {
-                    (true, None) => unit_pool(),
-                    _ => None,
-                };
-                let threads = pool.map_or(1, |p| p.current_num_threads() + 1).min(n);
-                if let (Some(pool), true) = (pool, threads > 1) {
-                    // One chunk of units per thread: this thread runs the
-                    // first, the pool the others.
-                    let per_chunk = n.div_ceil(threads);
-                    pool.in_place_scope(|scope| {
-                        update_in_chunks(scope, axles, periods, per_chunk, &update);
-                    });
-                } else {
-                    for (i, (axle, period)) in axles.iter_mut().zip(periods.iter_mut()).enumerate()
-                    {
-                        update(i, axle, period);
-                    }
-                }
-                for (i, &(out, answers)) in periods.iter().enumerate().take(n) {
+                let mut oracles: Vec<SimOracle<'_>> = self.axles[..n]
+                    .iter_mut()
+                    .enumerate()
+                    .map(|(i, axle)| SimOracle {
+                        sensors,
+                        contact: &axle.contact,
+                        axle: i,
+                        radius: vehicle.radius(i),
+                        noise: &mut axle.noise,
+                        true_optimum: true_optimum_on.then_some(peaks[i].slip_velocity),
+                        true_curve: true_curve_on,
+                        answers: OracleAnswers::default(),
+                    })
+                    .collect();
+                let car = self.car.update_with(&car_input, &mut oracles, &UnitPool);
+                let answers: Vec<OracleAnswers> = oracles.iter().map(|o| o.answers).collect();
+                drop(oracles);
+                let speed = car.speed_m_s;
+                self.record_speed(t, &car, &measured, recorder);
+                for (i, answers) in answers.iter().enumerate() {
                     recorder.unit(
                         t,
                         i,
                         &UnitPeriod {
-                            input: inputs[i],
-                            oracle: answers,
-                            output: out,
+                            input: car.unit_inputs[i],
+                            oracle: *answers,
+                            output: car.units[i],
                         },
                     );
-                    outs[i] = out;
-                    commands[i] = out.torque_n_m;
                 }
-                // An axle whose tacho failed follows its bogie partner; one
-                // whose tacho was just found frozen is first released until
-                // a wheel locked behind the held reading has spun up.
-                for i in 0..n {
-                    if let Some(k) = self.command_partner(i, failed_tachos) {
-                        // Frozen just now, at a reading that showed the
-                        // unit less slip than its reference: it was braking
-                        // a wheel it took for rolling.
-                        let newly_frozen = frozen_tachos & !self.frozen_seen & (1 << i) != 0;
-                        let hid_a_slide = outs[i].slip_velocity_m_s < outs[i].controller.reference;
-                        if newly_frozen && hid_a_slide {
-                            self.released_until[i] = self
-                                .recovery_release(i, speed, outs[k].peak.mu)
-                                .map(|duration| t + duration);
-                        }
-                        commands[i] = match self.released_until[i] {
-                            Some(until) if t < until => 0.0,
-                            _ => commands[k] * self.vehicle.share(i) / self.vehicle.share(k),
-                        };
-                    }
-                }
-                self.frozen_seen |= frozen_tachos;
+                let outs = car.units;
+                let commands = car.torque_commands_n_m;
+                let demands = car.demand_torques_n_m;
                 self.brakes
                     .control(t, &commands[..n], &demands[..n], &self.scenario.faults);
                 // The plant's side of this period: what the axles run on,
@@ -658,10 +533,8 @@ impl<'a> Simulation<'a> {
                             speed_m_s: speed,
                             wheel_speed_rad_s: measured.wheel_speeds[i],
                             slip_m_s: out.slip_velocity_m_s,
-                            tacho_failed: failed_tachos & (1 << i) != 0,
-                            follows_axle: self
-                                .command_partner(i, failed_tachos)
-                                .map_or(0, |k| k as u32 + 1),
+                            tacho_failed: car.health.tacho_faults & (1 << i) != 0,
+                            follows_axle: car.follows[i].map_or(0, |k| u32::from(k) + 1),
                         },
                     );
                     recorder.controller(
@@ -745,7 +618,7 @@ impl<'a> Simulation<'a> {
         for i in 0..n {
             let contact = self.axles[i].contact;
             let segment = self.axles[i].segment;
-            let fit = self.fit_error(segment, &self.axles[i].unit.curve(), &contact);
+            let fit = self.fit_error(segment, &self.estimated_curve(i), &contact);
             let axle = &mut self.axles[i];
             axle.fit_error.push(fit);
             close_convergence(&mut axle.convergence, axle.in_band_since);
@@ -803,11 +676,18 @@ impl<'a> Simulation<'a> {
         }
     }
 
+    /// Axle `i`'s estimated curve β̂ now (every axle of the car has a unit).
+    fn estimated_curve(&self, i: usize) -> DoubleExponential<f64> {
+        self.car
+            .unit(i)
+            .map_or_else(|| Preset::Dry.curve(), |unit| unit.curve())
+    }
+
     /// The surface under axle `i` changed to `segment` at `t`: the fit
     /// error of the segment it left, and the settling after the change.
     fn close_segment(&mut self, i: usize, t: f64, segment: usize) {
         let (left, contact) = (self.axles[i].segment, self.axles[i].contact);
-        let fit = self.fit_error(left, &self.axles[i].unit.curve(), &contact);
+        let fit = self.fit_error(left, &self.estimated_curve(i), &contact);
         let axle = &mut self.axles[i];
         axle.fit_error.push(fit);
         close_convergence(&mut axle.convergence, axle.in_band_since);
@@ -897,25 +777,17 @@ impl<'a> Simulation<'a> {
     }
 }
 
-/// The brake torque [N·m] the demand of `scenario` asks of axle `i` at
-/// time `t` [s] and the vehicle speed `speed` [m/s] the brake control knows,
-/// with curve resistance `curve` [N]: the vehicle's demand shared by static
-/// load (SPEC §9), through the nominal radius r̂ and the axle's inertia.
-/// The run's units and the ideal car ask the same.
-pub(crate) fn demand_torque(scenario: &Scenario, i: usize, t: f64, speed: f64, curve: f64) -> f64 {
+/// What the demand of `scenario` asks for at time `t` [s]: nothing before
+/// it starts.
+pub(crate) fn brake_demand(scenario: &Scenario, t: f64) -> BrakeDemand<f64> {
     if t < scenario.settings.demand.start_s() {
-        return 0.0;
+        return BrakeDemand::Released;
     }
-    let v = &scenario.vehicle;
-    let (share, r, inertia) = (v.share(i), v.params.wheel_radius_m, v.inertia(i));
     match scenario.demand {
-        Demand::Maximum => scenario.settings.controller.torque_max,
-        Demand::Torque(t) => t,
-        Demand::Force(force) => share * force * r + inertia * (force / v.mass()) / r,
-        Demand::Deceleration(a) => {
-            let force = v.mass() * a - v.resistance.force(speed) - curve;
-            (share * force * r + inertia * a / r).max(0.0)
-        }
+        Demand::Maximum => BrakeDemand::Maximum,
+        Demand::Torque(t) => BrakeDemand::AxleTorque(t),
+        Demand::Force(force) => BrakeDemand::Force(force),
+        Demand::Deceleration(a) => BrakeDemand::Deceleration(a),
     }
 }
 
@@ -945,54 +817,81 @@ fn controller_sample(out: &UnitOutput<f64>) -> ControllerSample {
     }
 }
 
-/// The anti-slip unit of axle `i` of `scenario`: the scenario's estimator,
-/// reference-shaper and controller settings, the reference shaper at the
-/// control period, and the nominal model of the axle (its static share of
-/// the car's mass, its inertia, the nominal radius r̂, g) wherever the
-/// scenario does not set the nominal model itself.
+/// The anti-slip unit of axle `i` of `scenario` (its car's
+/// [`Scenario::car`]'s unit `i`).
 pub fn unit_config(scenario: &Scenario, i: usize) -> UnitConfig<f64> {
-    let raw = &scenario.settings;
-    let v = &scenario.vehicle;
-    let given = scenario.nominal_given();
-    let mut estimator = raw.estimator;
-    let mut controller = raw.controller;
-    let (mass, inertia, radius, gravity) = (
-        v.mass() * v.share(i),
-        v.inertia(i),
-        v.params.wheel_radius_m,
+    scenario.car.units[i]
+}
+
+/// The car's brake control for the settings `raw`, the vehicle `v` and the
+/// nominal keys the document sets (`given`): the scenario's estimator,
+/// reference-shaper and controller settings for every axle, the reference
+/// shaper at the control period, and the nominal model of each axle (its
+/// static share of the car's mass, its inertia, the nominal radius r̂, g)
+/// wherever the scenario does not set the nominal model itself; the car's
+/// nominal mass, g and running resistance, each axle's bogie and load
+/// share, and the reference-speed estimator.
+pub(crate) fn car_config(raw: &RawScenario, v: &Vehicle, given: NominalGiven) -> CarConfig<f64> {
+    let n = v.axles();
+    let mut car = CarConfig::<f64>::uniform(
+        n,
+        v.mass(),
         v.params.gravity_m_s2,
-    );
-    if !given.controller_mass {
-        controller.plant.mass = mass;
-    }
-    if !given.controller_inertia {
-        controller.plant.inertia = inertia;
-    }
-    if !given.controller_radius {
-        controller.plant.radius = radius;
-    }
-    let m = &mut estimator.measurement;
-    if !given.measurement_mass {
-        m.mass = mass;
-    }
-    if !given.measurement_inertia {
-        m.inertia = inertia;
-    }
-    if !given.measurement_radius {
-        m.radius = radius;
-    }
-    if !given.measurement_gravity {
-        m.gravity = gravity;
-    }
-    UnitConfig {
-        estimator,
-        reference: ReferenceShaperConfig {
-            period: raw.controller.period,
-            rate_limit: raw.reference.rate_limit_m_s2,
-            time_constant: raw.reference.time_constant_s,
+        v.resistance,
+        AxleNominal::default(),
+        UnitConfig {
+            estimator: raw.estimator,
+            reference: ReferenceShaperConfig {
+                period: raw.controller.period,
+                rate_limit: raw.reference.rate_limit_m_s2,
+                time_constant: raw.reference.time_constant_s,
+            },
+            controller: raw.controller,
         },
-        controller,
+    );
+    car.reference_speed = raw.speed_estimator;
+    for i in 0..n {
+        car.axles[i] = AxleNominal {
+            bogie: match v.params.axles[i].bogie {
+                Bogie::Front => 0,
+                Bogie::Rear => 1,
+            },
+            load_share: v.share(i),
+            inertia_kg_m2: v.inertia(i),
+            radius_m: v.params.wheel_radius_m,
+        };
+        let unit = &mut car.units[i];
+        let (mass, inertia, radius, gravity) = (
+            v.mass() * v.share(i),
+            v.inertia(i),
+            v.params.wheel_radius_m,
+            v.params.gravity_m_s2,
+        );
+        let controller = &mut unit.controller;
+        if !given.controller_mass {
+            controller.plant.mass = mass;
+        }
+        if !given.controller_inertia {
+            controller.plant.inertia = inertia;
+        }
+        if !given.controller_radius {
+            controller.plant.radius = radius;
+        }
+        let m = &mut unit.estimator.measurement;
+        if !given.measurement_mass {
+            m.mass = mass;
+        }
+        if !given.measurement_inertia {
+            m.inertia = inertia;
+        }
+        if !given.measurement_radius {
+            m.radius = radius;
+        }
+        if !given.measurement_gravity {
+            m.gravity = gravity;
+        }
     }
+    car
 }
 
 fn close_convergence(convergence: &mut [Convergence], in_band_since: Option<f64>) {

@@ -411,7 +411,8 @@ pub struct Scenario {
     pub(crate) vehicle: Vehicle,
     pub(crate) faults: Faults,
     pub(crate) actuation: Actuation,
-    pub(crate) nominal: NominalGiven,
+    /// The car's brake control, as it knows the car (its nominal model).
+    pub(crate) car: antislip_car::CarConfig<f64>,
     document: toml::Table,
     origin: Origin,
     overrides: Vec<Override>,
@@ -578,6 +579,8 @@ impl Scenario {
             .actuation
             .validate(settings.controller.period, &settings.actuator, &vehicle)
             .map_err(|(p, m)| place.at(&p, m))?;
+        let car = crate::run::car_config(&settings, &vehicle, nominal);
+        antislip_car::CarUnit::new(car).map_err(|e| place.at(car_path(&e), e.to_string()))?;
         Ok(Self {
             settings,
             track,
@@ -585,7 +588,7 @@ impl Scenario {
             vehicle,
             faults,
             actuation,
-            nominal,
+            car,
             document,
             origin,
             overrides,
@@ -649,12 +652,6 @@ impl Scenario {
     /// modulator and cylinder, the modulator's period the control period).
     pub fn actuation(&self) -> &Actuation {
         &self.actuation
-    }
-
-    /// Whether the document sets the nominal models itself (the rest follow
-    /// each axle).
-    pub(crate) fn nominal_given(&self) -> NominalGiven {
-        self.nominal
     }
 
     /// The controller's configuration, nominal model resolved.
@@ -1047,6 +1044,20 @@ fn validate(
         .validate()
         .map_err(|(p, m)| place.at(&format!("cleaning.{p}"), m))?;
     Ok((track, demand, vehicle, Faults::new(raw.faults.clone())))
+}
+
+/// The field path of a car brake-control configuration error (the
+/// sections the car's configuration is built from).
+fn car_path(e: &antislip_car::CarConfigError) -> &'static str {
+    use antislip_car::CarConfigError as E;
+    match e {
+        E::PeriodMismatch { what, .. } if what.starts_with("reference_speed") => {
+            "speed_estimator.period_s"
+        }
+        E::ReferenceSpeed(_) => "speed_estimator",
+        E::Unit { .. } | E::PeriodMismatch { .. } => "controller",
+        _ => "vehicle",
+    }
 }
 
 /// The field path of a reference-speed configuration error.

@@ -302,10 +302,16 @@ impl Sensors {
     /// A Gaussian draw of standard deviation `std` from the same seeded
     /// stream (the ideal measurement's noise); 0 without noise.
     pub fn gaussian(&mut self, std: f64) -> f64 {
-        match Normal::new(0.0, std) {
-            Ok(n) if std > 0.0 => n.sample(&mut self.rng),
-            _ => 0.0,
-        }
+        gaussian(&mut self.rng, std)
+    }
+}
+
+/// One draw of N(0, std²) from `rng`; 0 (and nothing drawn) unless
+/// `std` > 0.
+pub(crate) fn gaussian(rng: &mut Pcg64Mcg, std: f64) -> f64 {
+    match Normal::new(0.0, std) {
+        Ok(n) if std > 0.0 => n.sample(rng),
+        _ => 0.0,
     }
 }
 

@@ -9,7 +9,7 @@ use crate::plant::RunningResistance;
 use crate::track::Surface;
 
 /// The most axles a vehicle has (a const so per-axle state lives in arrays).
-pub const MAX_AXLES: usize = 8;
+pub use antislip_car::MAX_AXLES;
 
 /// Which bogie an axle belongs to, for the load transfer under braking.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]

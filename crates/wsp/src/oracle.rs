@@ -12,11 +12,9 @@ use antislip_estimator::Sample;
 /// The unit calls each method at most once per control period, in this
 /// order: `ideal_sample` (estimation periods only, and only when
 /// `estimator.measurement.side` is [`Ideal`](antislip_estimator::MeasurementSide::Ideal)),
-/// `true_optimum`, `true_mu`. It calls `ideal_sample` exactly when
-/// [`AntiSlipUnit::asks_for_ideal_sample`](crate::AntiSlipUnit::asks_for_ideal_sample)
-/// said before the update that it would, so a simulator can draw the
-/// sample's measurement noise in advance (`antislip-sim` does, to run a
-/// car's units at once).
+/// `true_optimum`, `true_mu`. An oracle that adds noise to its answers
+/// draws it from a stream of its own (one per unit), so a car's units can
+/// run at once with the same bits as one after the other.
 pub trait Oracle<T> {
     /// The ideal measurement (SPEC §4): the plant's true slip velocity
     /// \[m/s\] and adhesion coefficient \[–\], optionally with noise. `None`:
@@ -33,10 +31,12 @@ pub trait Oracle<T> {
     }
 
     /// The plant's true adhesion coefficient \[–\] at the measured slip
-    /// velocity `slip_velocity` \[m/s\], to feed forward instead of the
-    /// estimated curve's. `None`: the estimated curve.
-    fn true_mu(&mut self, slip_velocity: T) -> Option<T> {
-        let _ = slip_velocity;
+    /// velocity `slip_velocity` \[m/s\] and the vehicle speed the unit is
+    /// given, `vehicle_speed` \[m/s\] (a speed-dependent rail), to feed
+    /// forward instead of the estimated curve's. `None`: the estimated
+    /// curve.
+    fn true_mu(&mut self, slip_velocity: T, vehicle_speed: T) -> Option<T> {
+        let _ = (slip_velocity, vehicle_speed);
         None
     }
 }
@@ -55,7 +55,7 @@ impl<T, O: Oracle<T> + ?Sized> Oracle<T> for &mut O {
     fn true_optimum(&mut self) -> Option<T> {
         (**self).true_optimum()
     }
-    fn true_mu(&mut self, slip_velocity: T) -> Option<T> {
-        (**self).true_mu(slip_velocity)
+    fn true_mu(&mut self, slip_velocity: T, vehicle_speed: T) -> Option<T> {
+        (**self).true_mu(slip_velocity, vehicle_speed)
     }
 }

@@ -173,44 +173,12 @@ impl<T: Scalar> AntiSlipUnit<T> {
     }
 
     /// Whether the next update is an estimation period (the measurement,
-    /// the RLS and the optimum search run in it): every
+    /// the RLS and the optimum search run in it; the car's brake control
+    /// spreads such periods' units over threads): every
     /// [`estimation_every`](Self::estimation_every)-th update, the first
     /// after [`new`](Self::new) or [`reset`](Self::reset) included.
     pub fn estimates_next(&self) -> bool {
         self.state.estimates_next()
-    }
-
-    /// Whether the next update will call [`Oracle::ideal_sample`]: exactly
-    /// when it is an estimation period and `estimator.measurement.side` is
-    /// [`Ideal`](MeasurementSide::Ideal). A simulator that draws the
-    /// sample's noise in advance (to run several units at once, each with
-    /// its own oracle) draws it for these units, in the order it would have
-    /// called them.
-    ///
-    /// ```
-    /// use antislip_estimator::MeasurementSide;
-    /// use antislip_wsp::{AntiSlipUnit, UnitConfig, UnitInput};
-    ///
-    /// let mut config = UnitConfig::<f64>::default();
-    /// // The default (wheel-side measurement) never asks.
-    /// assert!(!AntiSlipUnit::new(config)?.asks_for_ideal_sample());
-    /// config.estimator.measurement.side = MeasurementSide::Ideal;
-    /// let mut unit = AntiSlipUnit::new(config)?;
-    /// let every = unit.estimation_every() as usize;
-    /// let input = UnitInput { vehicle_speed_m_s: 20.0, wheel_speed_rad_s: 43.0, ..Default::default() };
-    /// let asks: Vec<bool> = (0..2 * every)
-    ///     .map(|_| {
-    ///         let asks = unit.asks_for_ideal_sample();
-    ///         unit.update(&input);
-    ///         asks
-    ///     })
-    ///     .collect();
-    /// assert_eq!(asks.iter().filter(|&&a| a).count(), 2);
-    /// assert!(asks[0] && asks[every]);
-    /// # Ok::<(), antislip_wsp::ConfigError>(())
-    /// ```
-    pub fn asks_for_ideal_sample(&self) -> bool {
-        self.state.asks_for_ideal_sample()
     }
 
     /// The estimated adhesion curve β̂ the feedforward reads now.
@@ -267,7 +235,7 @@ impl<T: Scalar> AntiSlipUnit<T> {
         // The controller tracks `reference` now and feeds forward the rate to
         // where the shaper takes it next.
         let (reference, reference_rate) = st.shaper.update(target);
-        let mu = match oracle.true_mu(slip) {
+        let mu = match oracle.true_mu(slip, vehicle_speed) {
             Some(mu) => mu,
             None => st.curve.mu(slip),
         };

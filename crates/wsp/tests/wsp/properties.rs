@@ -78,7 +78,7 @@ impl<T: Copy> Oracle<T> for Liar<T> {
     fn true_optimum(&mut self) -> Option<T> {
         self.optimum
     }
-    fn true_mu(&mut self, _: T) -> Option<T> {
+    fn true_mu(&mut self, _: T, _: T) -> Option<T> {
         self.mu
     }
 }

@@ -45,7 +45,7 @@ impl<T: Scalar> Oracle<T> for Counting {
         self.calls.push((self.period, "true_optimum"));
         self.optimum.map(lit)
     }
-    fn true_mu(&mut self, _: T) -> Option<T> {
+    fn true_mu(&mut self, _: T, _: T) -> Option<T> {
         self.calls.push((self.period, "true_mu"));
         self.mu.map(lit)
     }
