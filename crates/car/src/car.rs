@@ -241,10 +241,9 @@ impl<T: Scalar, const N: usize> CarUnit<T, N> {
         let resistance = cfg.resistance.force(speed) + input.curve_resistance_n;
         let mut demands = [T::zero(); N];
         let mut heavy = false;
-        for i in 0..n {
+        for (i, (axle, slot)) in self.axles.iter_mut().zip(&mut demands).enumerate().take(n) {
             let demand = cfg.demand_torque(i, input.demand, speed, input.curve_resistance_n);
-            demands[i] = demand;
-            let axle = &mut self.axles[i];
+            *slot = demand;
             axle.input = UnitInput {
                 wheel_speed_rad_s: input.wheel_speeds_rad_s[i],
                 vehicle_speed_m_s: speed,
@@ -272,8 +271,8 @@ impl<T: Scalar, const N: usize> CarUnit<T, N> {
         let mut commands = [T::zero(); N];
         let mut follows = [None; N];
         let mut released = 0u8;
-        for i in 0..n {
-            commands[i] = self.axles[i].output.torque_n_m;
+        for (command, axle) in commands.iter_mut().zip(&self.axles).take(n) {
+            *command = axle.output.torque_n_m;
         }
         for i in 0..n {
             let Some(k) = self.partner(i, failed) else {

@@ -214,7 +214,6 @@ impl<T: Scalar, const N: usize> CarConfig<T, N> {
                 "in (0, 1]",
             ));
         }
-        let mut total = T::zero();
         for (i, a) in self.axles().iter().enumerate() {
             let axle = |key| CarConfigError::Axle { axle: i, key };
             if !(a.load_share > T::zero() && a.load_share <= T::one()) {
@@ -226,8 +225,11 @@ impl<T: Scalar, const N: usize> CarConfig<T, N> {
             if !(a.radius_m > T::zero() && Float::is_finite(a.radius_m)) {
                 return Err(axle("radius_m"));
             }
-            total = total + a.load_share;
         }
+        let total = self
+            .axles()
+            .iter()
+            .fold(T::zero(), |sum, a| sum + a.load_share);
         if Float::abs(total - T::one()) > lit(1e-6) {
             return Err(CarConfigError::out_of_range(
                 "axles.load_share (sum)",

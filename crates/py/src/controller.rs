@@ -64,7 +64,7 @@ impl PyController {
     /// ``demand_torque``, ``commanded_torque`` [N·m], ``limit``,
     /// ``fallback``, ``fallback_cause``, ``failsafe``, ``release_time``
     /// [s], ``wheel_deceleration`` [m/s²], ``rule_state``.
-    #[pyo3(signature = (*, slip_velocity, reference, adhesion_force, vehicle_speed, wheel_speed, demand_torque = f64::INFINITY, resistance_force = 0.0, reference_rate = 0.0))]
+    #[pyo3(signature = (*, slip_velocity, reference, adhesion_force, vehicle_speed, wheel_speed, demand_torque = f64::INFINITY, resistance_force = 0.0, reference_rate = 0.0, vehicle_speed_bound = None))]
     #[allow(clippy::too_many_arguments)] // one per input of the control law, each named at the call site
     fn update<'py>(
         &mut self,
@@ -77,6 +77,7 @@ impl PyController {
         demand_torque: f64,
         resistance_force: f64,
         reference_rate: f64,
+        vehicle_speed_bound: Option<f64>,
     ) -> Result<Bound<'py, PyDict>> {
         let input = ControllerInput {
             slip_velocity,
@@ -86,7 +87,7 @@ impl PyController {
             resistance_force,
             demand_torque,
             vehicle_speed,
-            vehicle_speed_bound: None,
+            vehicle_speed_bound,
             wheel_speed,
         };
         let out = guard(|| Ok(BrakeController::update(&mut self.0, &input)))?;

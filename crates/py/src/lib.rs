@@ -8,6 +8,7 @@
 //! `antislip.AntislipError` hierarchy ([`error`]).
 
 mod adhesion;
+mod car;
 mod columns;
 mod controller;
 mod convert;
@@ -24,6 +25,8 @@ use pyo3::prelude::*;
 mod _native {
     #[pymodule_export]
     use crate::adhesion::{PyDoubleExponential, PyPeak, PyPolach, PyPolachCurve, presets};
+    #[pymodule_export]
+    use crate::car::{PyCarUnit, input_fields};
     #[pymodule_export]
     use crate::controller::{PyController, condition_48, gain_warnings, tune_stsmc};
     #[pymodule_export]

@@ -135,9 +135,11 @@ impl PyAntiSlipUnit {
     /// measured wheel speed [rad/s], the vehicle speed [m/s] (measured or
     /// estimated), the demanded torque [N·m] (``inf``: maximum, track the
     /// optimum), the applied torque [N·m] if measured (``None``: the unit's
-    /// previous command), the nominal resistance f + W [N]. ``oracle``: an
-    /// object with any of ``ideal_sample()``, ``true_optimum()``,
-    /// ``true_mu(slip)`` for what only a simulation knows (``None``: none).
+    /// previous command), the nominal resistance f + W [N], a speed
+    /// [m/s] the vehicle is taken not to exceed (a reference-speed
+    /// estimator's upper bound, on which the cut-out is decided; ``None``:
+    /// the vehicle speed). ``oracle``: an object with any of
+    /// ``ideal_sample()``, ``true_optimum()``, ``true_mu(slip)`` for what only a simulation knows (``None``: none).
     ///
     /// Returns a dict: ``torque_n_m`` (the command, always finite, in
     /// [0, T_max] and never above the demand), ``slip_velocity_m_s``,
@@ -147,7 +149,7 @@ impl PyAntiSlipUnit {
     /// ``"no-sample"`` or ``"updated"``), ``sample`` and ``estimator`` (the
     /// sample the estimator ran on and its output, or ``None`` when it did
     /// not run), ``controller`` (its diagnostics) and ``health``.
-    #[pyo3(signature = (*, wheel_speed_rad_s, vehicle_speed_m_s, demand_torque_n_m = f64::INFINITY, applied_torque_n_m = None, resistance_force_n = 0.0, oracle = None))]
+    #[pyo3(signature = (*, wheel_speed_rad_s, vehicle_speed_m_s, demand_torque_n_m = f64::INFINITY, applied_torque_n_m = None, resistance_force_n = 0.0, vehicle_speed_bound_m_s = None, oracle = None))]
     #[allow(clippy::too_many_arguments)] // one per input of the unit, each named at the call site
     fn update<'py>(
         &mut self,
@@ -157,12 +159,13 @@ impl PyAntiSlipUnit {
         demand_torque_n_m: f64,
         applied_torque_n_m: Option<f64>,
         resistance_force_n: f64,
+        vehicle_speed_bound_m_s: Option<f64>,
         oracle: Option<&Bound<'py, PyAny>>,
     ) -> Result<Bound<'py, PyDict>> {
         let input = UnitInput {
             wheel_speed_rad_s,
             vehicle_speed_m_s,
-            vehicle_speed_bound_m_s: None,
+            vehicle_speed_bound_m_s,
             demand_torque_n_m,
             applied_torque_n_m,
             resistance_force_n,

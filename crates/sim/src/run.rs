@@ -104,8 +104,10 @@ struct Simulation<'a> {
     axles: Vec<Axle>,
     /// Between the units' commands and the axles' brake torques.
     brakes: Brakes,
-    /// The car's brake control: every brake decision of the run.
-    car: CarUnit<f64>,
+    /// The car's brake control: every brake decision of the run (boxed: a
+    /// unit per axle slot is ≈ 0.3 MB, more than a thread's stack should
+    /// carry beside the run).
+    car: Box<CarUnit<f64>>,
     cleaning: RailCleaning,
     cursor: TrackCursor,
     ideal: IdealBrake,
@@ -235,8 +237,10 @@ impl<'a> Simulation<'a> {
             })
             .collect();
         // Validated with the scenario: this cannot fail here.
-        let car = CarUnit::new(scenario.car)
-            .unwrap_or_else(|e| unreachable!("validated car brake control: {e}"));
+        let car = Box::new(
+            CarUnit::new(scenario.car)
+                .unwrap_or_else(|e| unreachable!("validated car brake control: {e}")),
+        );
         let brakes = Brakes::new(&scenario.actuation, raw.actuator, &vehicle)
             .unwrap_or_else(|e| unreachable!("validated actuation: {e}"));
         Self {
@@ -830,14 +834,25 @@ pub fn unit_config(scenario: &Scenario, i: usize) -> UnitConfig<f64> {
 /// static share of the car's mass, its inertia, the nominal radius r̂, g)
 /// wherever the scenario does not set the nominal model itself; the car's
 /// nominal mass, g and running resistance, each axle's bogie and load
-/// share, and the reference-speed estimator.
+/// share, and the reference-speed estimator. `[nominal]` sets the car's
+/// mass, r̂, the axles' inertia and g where it differs from the vehicle.
 pub(crate) fn car_config(raw: &RawScenario, v: &Vehicle, given: NominalGiven) -> CarConfig<f64> {
     let n = v.axles();
+    let nominal = raw.nominal;
+    let mass = nominal.mass_kg.unwrap_or(v.mass());
+    let gravity = nominal.gravity_m_s2.unwrap_or(v.params.gravity_m_s2);
+    let radius = nominal.wheel_radius_m.unwrap_or(v.params.wheel_radius_m);
+    // The running resistance as given, or (left out) the OSRD share of the
+    // nominal mass, as the plant's is of the vehicle's.
+    let resistance = match (given.resistance, nominal.mass_kg, &raw.vehicle) {
+        (false, Some(mass), Some(_)) => antislip_car::RunningResistance::osrd_commuter_share(mass),
+        _ => v.resistance,
+    };
     let mut car = CarConfig::<f64>::uniform(
         n,
-        v.mass(),
-        v.params.gravity_m_s2,
-        v.resistance,
+        mass,
+        gravity,
+        resistance,
         AxleNominal::default(),
         UnitConfig {
             estimator: raw.estimator,
@@ -851,25 +866,21 @@ pub(crate) fn car_config(raw: &RawScenario, v: &Vehicle, given: NominalGiven) ->
     );
     car.reference_speed = raw.speed_estimator;
     for i in 0..n {
+        let inertia = nominal.axle_inertia_kg_m2.unwrap_or(v.inertia(i));
         car.axles[i] = AxleNominal {
             bogie: match v.params.axles[i].bogie {
                 Bogie::Front => 0,
                 Bogie::Rear => 1,
             },
             load_share: v.share(i),
-            inertia_kg_m2: v.inertia(i),
-            radius_m: v.params.wheel_radius_m,
+            inertia_kg_m2: inertia,
+            radius_m: radius,
         };
         let unit = &mut car.units[i];
-        let (mass, inertia, radius, gravity) = (
-            v.mass() * v.share(i),
-            v.inertia(i),
-            v.params.wheel_radius_m,
-            v.params.gravity_m_s2,
-        );
+        let axle_mass = mass * v.share(i);
         let controller = &mut unit.controller;
         if !given.controller_mass {
-            controller.plant.mass = mass;
+            controller.plant.mass = axle_mass;
         }
         if !given.controller_inertia {
             controller.plant.inertia = inertia;
@@ -879,7 +890,7 @@ pub(crate) fn car_config(raw: &RawScenario, v: &Vehicle, given: NominalGiven) ->
         }
         let m = &mut unit.estimator.measurement;
         if !given.measurement_mass {
-            m.mass = mass;
+            m.mass = axle_mass;
         }
         if !given.measurement_inertia {
             m.inertia = inertia;

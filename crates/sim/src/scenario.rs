@@ -129,6 +129,42 @@ pub struct RawScenario {
     /// Sensor faults, each with its start time (SPEC §10).
     #[serde(default)]
     pub faults: Vec<Fault>,
+    /// The car as its brake control knows it, where that differs from the
+    /// simulated car (a model mismatch, stated): every key left out
+    /// follows `[vehicle]` (or `[wheelset]`).
+    #[serde(default)]
+    pub nominal: NominalSettings,
+}
+
+/// The `[nominal]` table: the brake control's model of the car where it
+/// differs from the simulated one. The car unit (its demand sharing, its
+/// axle speeds r̂·ω̃, its recovery release) and every axle's controller and
+/// measurement model use these; the plant keeps `[vehicle]`'s truth.
+/// `controller.plant.*` and `estimator.measurement.*`, when given, still
+/// set one part of a unit's model alone.
+///
+/// ```toml
+/// [nominal]
+/// mass_kg = 62000.0          # the car's mass the brake control assumes [kg]
+/// wheel_radius_m = 0.43      # r̂ [m]
+/// axle_inertia_kg_m2 = 120.0 # every axle's J [kg·m²]
+/// gravity_m_s2 = 9.81        # g [m/s²]
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NominalSettings {
+    /// M̂ [kg] > 0: the car's nominal mass (default: the vehicle's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mass_kg: Option<f64>,
+    /// r̂ [m] > 0: the nominal wheel radius (default: the vehicle's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wheel_radius_m: Option<f64>,
+    /// Ĵ [kg·m²] > 0: every axle's nominal inertia (default: each axle's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub axle_inertia_kg_m2: Option<f64>,
+    /// ĝ [m/s²] > 0 (default: the vehicle's).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gravity_m_s2: Option<f64>,
 }
 
 /// Where the slip reference comes from.
@@ -580,7 +616,9 @@ impl Scenario {
             .validate(settings.controller.period, &settings.actuator, &vehicle)
             .map_err(|(p, m)| place.at(&p, m))?;
         let car = crate::run::car_config(&settings, &vehicle, nominal);
-        antislip_car::CarUnit::new(car).map_err(|e| place.at(car_path(&e), e.to_string()))?;
+        // Built once to validate it (boxed: ≈ 0.3 MB).
+        let unit = antislip_car::CarUnit::new(car).map(Box::new);
+        unit.map_err(|e| place.at(car_path(&e), e.to_string()))?;
         Ok(Self {
             settings,
             track,
@@ -594,6 +632,14 @@ impl Scenario {
             overrides,
             file: file.to_owned(),
         })
+    }
+
+    /// The car's brake control as this scenario configures it: the car as
+    /// the brake control knows it (`[nominal]`, else the vehicle), one
+    /// anti-slip unit per axle, the reference-speed estimator. What
+    /// `antislip run` runs the car unit with, and what an embedder would.
+    pub fn car(&self) -> &antislip_car::CarConfig<f64> {
+        &self.car
     }
 
     /// Every setting as validated, defaults filled in and the nominal models
@@ -713,6 +759,9 @@ pub(crate) struct NominalGiven {
     pub measurement_inertia: bool,
     pub measurement_radius: bool,
     pub measurement_gravity: bool,
+    /// `[resistance]` is given (else it is the OSRD share of the mass: the
+    /// vehicle's for the plant, the nominal one for the brake control).
+    pub resistance: bool,
 }
 
 /// Resolves the defaults that depend on other settings. The nominal models
@@ -736,6 +785,7 @@ fn resolve_defaults(raw: &mut RawScenario, document: &toml::Table) -> NominalGiv
         measurement_inertia: given("estimator.measurement.inertia_kg_m2"),
         measurement_radius: given("estimator.measurement.radius_m"),
         measurement_gravity: given("estimator.measurement.gravity_m_s2"),
+        resistance: given("resistance"),
     };
     if let Some(vehicle) = &mut raw.vehicle
         && let Some(preset) = vehicle.preset
@@ -1100,6 +1150,17 @@ pub(crate) fn whole_multiple(period: f64, step: f64) -> Option<u64> {
 }
 
 fn validate_numbers(raw: &RawScenario) -> Result<(), Invalid> {
+    let n = &raw.nominal;
+    for (path, value) in [
+        ("nominal.mass_kg", n.mass_kg),
+        ("nominal.wheel_radius_m", n.wheel_radius_m),
+        ("nominal.axle_inertia_kg_m2", n.axle_inertia_kg_m2),
+        ("nominal.gravity_m_s2", n.gravity_m_s2),
+    ] {
+        if let Some(value) = value {
+            positive(path, value)?;
+        }
+    }
     let s = &raw.simulation;
     positive("simulation.dt_s", s.dt_s)?;
     check(s.dt_s <= 0.01, "simulation.dt_s", || {

@@ -269,6 +269,7 @@ class Controller:
         demand_torque: float = ...,
         resistance_force: float = 0.0,
         reference_rate: float = 0.0,
+        vehicle_speed_bound: Optional[float] = None,
     ) -> Dict[str, Any]: ...
     @property
     def kind(self) -> str: ...
@@ -297,6 +298,7 @@ class AntiSlipUnit:
         demand_torque_n_m: float = ...,
         applied_torque_n_m: Optional[float] = None,
         resistance_force_n: float = 0.0,
+        vehicle_speed_bound_m_s: Optional[float] = None,
         oracle: Optional[Any] = None,
     ) -> Dict[str, Any]: ...
     @property
@@ -309,6 +311,33 @@ class AntiSlipUnit:
     def estimate(self) -> Dict[str, Any]: ...
     def reset(self) -> None: ...
 
+@final
+class CarUnit:
+    """A car's brake control, as a scenario configures it: the car as its
+    brake control knows it, one anti-slip unit per axle, the
+    reference-speed estimator, the tacho-fault fallback."""
+
+    def __new__(cls, scenario: Scenario) -> CarUnit: ...
+    def update(
+        self,
+        *,
+        time_s: float,
+        wheel_speeds_rad_s: Sequence[float],
+        acceleration_m_s2: Optional[float] = None,
+        ground_speed_m_s: Optional[float] = None,
+        gradient: Optional[float] = None,
+        vehicle_speed_m_s: Optional[float] = None,
+        demand: Union[str, Mapping[str, float], None] = None,
+        curve_resistance_n: float = 0.0,
+        applied_torques_n_m: Optional[Sequence[Optional[float]]] = None,
+    ) -> Dict[str, Any]: ...
+    @property
+    def axle_count(self) -> int: ...
+    @property
+    def period_s(self) -> float: ...
+    def reset(self) -> None: ...
+
+def input_fields(kind: str) -> List[str]: ...
 def gain_warnings(config: Optional[Mapping[str, Any]] = None, disturbance_rate_bound: float = 0.0) -> List[str]: ...
 def condition_48(k1: float, disturbance_rate_bound: float) -> Optional[float]: ...
 def tune_stsmc(disturbance_rate_bound: float, period: float) -> Dict[str, Any]: ...

@@ -411,15 +411,17 @@ fn the_units_run_at_once_to_the_one_thread_result_bit_for_bit() {
     run(&cases[1].0, &mut log);
     assert!(log.speed.iter().any(|(_, s)| s.tacho_faults & 0b10 != 0));
 
-    // And the sequential build before the units ran at once (c215e78^,
-    // `antislip run` with these settings, --json) gave these bits.
+    // And these bits: pinned when the ideal sample's noise came to be
+    // drawn by each axle's own stream (3f37167; before it, the sensors'
+    // shared stream in axle order gave 103.36796197906138 m and
+    // 9.923823674227368 m/s, the sequential build's).
     let r = run(&cases[0].0, &mut NullRecorder);
     assert_eq!(
         r.metrics.distance_m.to_bits(),
-        103.36796197906138_f64.to_bits()
+        103.05068102209852_f64.to_bits()
     );
     assert_eq!(
         r.metrics.final_speed_m_s.to_bits(),
-        9.923823674227368_f64.to_bits()
+        9.62858069551612_f64.to_bits()
     );
 }
