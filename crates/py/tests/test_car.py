@@ -50,14 +50,18 @@ def test_the_car_unit_runs_the_scenarios_brake_control():
             acceleration_m_s2=0.0,
             demand={"deceleration": 1.2},
         )
-    # Rolling axles: the Kalman estimate settles on v; the demand of a
-    # 62 t car at 1.2 m/s² shared by four equal axles is about
-    # (62000·1.2 − f)/4·r + J·a/r ≈ 8 kN·m, and the units pass it on.
+    # Rolling axles: the Kalman estimate settles on v; the demand of the
+    # 62 t car at 1.2 m/s² shared by its four equal axles (the preset's
+    # J = 240 kg·m², r̂ = 0.43 m) is T = (M·a − f(v̂))/4·r̂ + J·a/r̂, with the
+    # OSRD running resistance scaled to 62 t; the units pass it on.
     assert out["speed_m_s"] == pytest.approx(v, abs=0.05)
     assert out["speed_bound_m_s"] >= out["speed_m_s"]
     assert len(out["torque_commands_n_m"]) == 4
+    s = out["speed_m_s"]
+    f = (3003.0 + 129.2 * s + 8.59 * s * s) * 62_000.0 / 390_000.0
+    expected = 0.25 * (62_000.0 * 1.2 - f) * r + 240.0 * 1.2 / r
     for demand, command in zip(out["demand_torques_n_m"], out["torque_commands_n_m"]):
-        assert 7_000.0 < demand < 8_500.0
+        assert demand == pytest.approx(expected, rel=1e-9)
         assert 0.0 <= command <= demand + 1e-9
     assert out["follows"] == [None] * 4
     assert out["health"]["tacho_faults"] == 0

@@ -205,6 +205,67 @@ impl UnitRunner for UnitPool {
     }
 }
 
+/// What stays the same over a run.
+struct Fixed {
+    /// dt [s]: the plant's step.
+    dt: f64,
+    /// h [s]: the control period.
+    h: f64,
+    steps_per_control: u64,
+    max_steps: u64,
+    /// [m/s]: the run ends at or below this speed.
+    stop_speed: f64,
+    /// The number of axles.
+    n: usize,
+    /// The car's length [m] and weight M·g [N].
+    length: f64,
+    weight: f64,
+    /// [m/s]: the units' cut-out speed (for the lock-above-cut-out metric).
+    cut_out_speed: f64,
+    /// Each axle's distance behind the leading one [m].
+    offsets: Vec<f64>,
+    /// Where the gradient acts: the car's middle, between its end axles [m].
+    middle: f64,
+    cleaning_on: bool,
+    dry: Surface,
+}
+
+impl Fixed {
+    fn new(scenario: &Scenario, vehicle: &Vehicle) -> Self {
+        let raw = &scenario.settings;
+        let dt = raw.simulation.dt_s;
+        let h = raw.controller.period;
+        let offsets: Vec<f64> = vehicle.params.axles.iter().map(|a| a.offset_m).collect();
+        Self {
+            dt,
+            h,
+            steps_per_control: whole_multiple(h, dt).unwrap_or(1),
+            max_steps: (raw.simulation.duration_s / dt).round() as u64,
+            stop_speed: raw.simulation.stop_speed_m_s,
+            n: vehicle.axles(),
+            length: vehicle.params.length_m,
+            weight: vehicle.weight(),
+            cut_out_speed: raw.controller.low_speed.cut_out_speed,
+            middle: offsets.last().copied().unwrap_or(0.0) / 2.0,
+            offsets,
+            cleaning_on: raw.cleaning.is_on(),
+            dry: dry_rail(),
+        }
+    }
+}
+
+/// The car's totals over the run beside the axles' accumulators.
+#[derive(Debug, Default)]
+struct CarTotals {
+    /// Control periods with some wheel locked, and of those above the
+    /// cut-out speed.
+    lock: u64,
+    lock_above_cut_out: u64,
+    /// The speed estimate's error: periods, Σe², max |e|, periods off by
+    /// more than 1 km/h.
+    speed_error: (u64, f64, f64, u64),
+}
+
 impl<'a> Simulation<'a> {
     fn new(scenario: &'a Scenario) -> Self {
         let raw = &scenario.settings;
@@ -299,39 +360,11 @@ impl<'a> Simulation<'a> {
     }
 
     fn run(mut self, recorder: &mut impl Recorder, progress: &mut dyn FnMut(f64)) -> RunResult {
-        let raw = &self.scenario.settings;
-        let dt = raw.simulation.dt_s;
-        let h = raw.controller.period;
-        let steps_per_control = whole_multiple(h, dt).unwrap_or(1);
-        let max_steps = (raw.simulation.duration_s / dt).round() as u64;
-        let stop_speed = raw.simulation.stop_speed_m_s;
-        let n = self.vehicle.axles();
-        let length = self.vehicle.params.length_m;
-        let weight = self.vehicle.weight();
-        let cut_out_speed = raw.controller.low_speed.cut_out_speed;
-        let offsets: Vec<f64> = self
-            .vehicle
-            .params
-            .axles
-            .iter()
-            .map(|a| a.offset_m)
-            .collect();
-        // The gradient acts at the car's middle (between its end axles).
-        let middle = offsets.last().copied().unwrap_or(0.0) / 2.0;
-        let cleaning_on = raw.cleaning.is_on();
-        let dry = dry_rail();
-        recorder.start(n);
-
-        let mut last_progress = 0u64;
-        let mut stop_reason = StopReason::TimeLimit;
-        let mut step: u64 = 0;
-        let mut t;
-        let mut car_lock = 0u64;
-        let mut car_lock_above_cut_out = 0u64;
-        let mut speed_error = (0u64, 0.0_f64, 0.0_f64, 0u64);
+        let f = Fixed::new(self.scenario, &self.vehicle);
+        recorder.start(f.n);
         let mut input = VehicleInput {
             brake_torques: [0.0; MAX_AXLES],
-            axles: [AxleContact::plain(dry); MAX_AXLES],
+            axles: [AxleContact::plain(f.dry); MAX_AXLES],
             curve_resistance: 0.0,
             grade: Grade::LEVEL,
             deceleration: 0.0,
@@ -340,285 +373,356 @@ impl<'a> Simulation<'a> {
             let (segment, surface) = self.scenario.track.surface_at(
                 &mut axle.cursor,
                 0.0,
-                self.state.position - offsets[i],
+                self.state.position - f.offsets[i],
             );
             axle.segment = segment;
             axle.contact = AxleContact::plain(surface);
         }
-
+        let mut totals = CarTotals::default();
+        let (mut step, mut last_progress, mut stop_reason) = (0u64, 0u64, StopReason::TimeLimit);
+        let mut t;
         loop {
-            t = step as f64 * dt;
-            if step.is_multiple_of(steps_per_control) {
-                let track = self.scenario.track.state(
-                    &mut self.cursor,
-                    t,
-                    self.state.position,
-                    length,
-                    weight,
-                );
-                let grade = Grade::from_rise_over_run(
-                    self.scenario.track.grade_at(self.state.position - middle),
-                );
-                for i in 0..n {
-                    let error = self.vehicle.params.axles[i].radius_error;
-                    let error = self.scenario.faults.radius_error(i, t, error);
-                    self.vehicle.set_radius_error(i, error);
-                }
-                let measured = self.sensors.read(t, &self.scenario.faults);
-                let mut adhesion_total = 0.0;
-                let mut any_locked = (false, false);
-                let mut peaks = [Peak::<f64>::default(); MAX_AXLES];
-                for (i, offset) in offsets.iter().enumerate().take(n) {
-                    let x = self.state.position - offset;
-                    let (segment, surface) = {
-                        let axle = &mut self.axles[i];
-                        self.scenario.track.surface_at(&mut axle.cursor, t, x)
-                    };
-                    if segment != self.axles[i].segment {
-                        self.close_segment(i, t, segment);
-                    }
-                    // The rail this axle's wheels see: the surface, lifted
-                    // where the axles ahead cleaned it. Its peak is the truth
-                    // of the metrics and the estimator's score, and the
-                    // oracle measures it.
-                    let gain = if cleaning_on {
-                        self.cleaning.gain_for(i, x)
-                    } else {
-                        1.0
-                    };
-                    let contact = AxleContact {
-                        surface,
-                        gain,
-                        cap: cleaning_on.then_some(dry),
-                    };
-                    self.axles[i].contact = contact;
-                    peaks[i] = contact.peak(self.state.speed);
-                }
-                // The car's brake control: what its electronics has.
-                let mut car_input = CarInput::<f64> {
-                    time_s: t,
-                    wheel_speeds_rad_s: measured.wheel_speeds,
-                    acceleration_m_s2: measured.acceleration,
-                    ground_speed_m_s: measured.ground_speed,
-                    gradient: None,
-                    vehicle_speed_m_s: Some(measured.speed),
-                    demand: brake_demand(self.scenario, t),
-                    curve_resistance_n: track.curve_resistance,
-                    applied_torques_n_m: [None; MAX_AXLES],
-                };
-                for i in 0..n {
-                    car_input.applied_torques_n_m[i] = self.brakes.measured_torque(i);
-                }
-                // Each unit's oracle (the true curve it reads at the speed
-                // the unit is given).
-                let true_optimum_on = raw.reference.source == ReferenceSource::TrueOptimum;
-                let true_curve_on =
-                    raw.reference.adhesion_feedforward == AdhesionFeedforward::TrueCurve;
-                let (sensors, vehicle) = (&self.sensors, &self.vehicle);
-                let mut oracles: Vec<SimOracle<'_>> = self.axles[..n]
-                    .iter_mut()
-                    .enumerate()
-                    .map(|(i, axle)| SimOracle {
-                        sensors,
-                        contact: &axle.contact,
-                        axle: i,
-                        radius: vehicle.radius(i),
-                        noise: &mut axle.noise,
-                        true_optimum: true_optimum_on.then_some(peaks[i].slip_velocity),
-                        true_curve: true_curve_on,
-                        answers: OracleAnswers::default(),
-                    })
-                    .collect();
-                let car = self.car.update_with(&car_input, &mut oracles, &UnitPool);
-                let answers: Vec<OracleAnswers> = oracles.iter().map(|o| o.answers).collect();
-                drop(oracles);
-                let speed = car.speed_m_s;
-                self.record_speed(t, &car, &measured, recorder);
-                for (i, answers) in answers.iter().enumerate() {
-                    recorder.unit(
-                        t,
-                        i,
-                        &UnitPeriod {
-                            input: car.unit_inputs[i],
-                            oracle: *answers,
-                            output: car.units[i],
-                        },
-                    );
-                }
-                let outs = car.units;
-                let commands = car.torque_commands_n_m;
-                let demands = car.demand_torques_n_m;
-                self.brakes
-                    .control(t, &commands[..n], &demands[..n], &self.scenario.faults);
-                // The plant's side of this period: what the axles run on,
-                // and the forces now (with the lock and standstill rules)
-                // for the log and the metrics.
-                for i in 0..n {
-                    input.axles[i] = self.axles[i].contact;
-                }
-                input.curve_resistance = track.curve_resistance;
-                input.grade = grade;
-                let forces = self.vehicle.forces(&self.state, &input);
-                for (i, offset) in offsets.iter().enumerate().take(n) {
-                    let (out, true_peak) = (outs[i], peaks[i]);
-                    if out.estimation.is_estimation_period() {
-                        self.record_estimate(i, t, &out, true_peak, recorder);
-                    }
-
-                    let x = self.state.position - offset;
-                    let (segment, contact) = (self.axles[i].segment, self.axles[i].contact);
-                    let (surface, gain) = (contact.surface, contact.gain);
-                    let radius = self.vehicle.radius(i);
-                    let slip = self.state.slip_velocity(i, radius);
-                    let a = forces.axles[i];
-                    let (normal, mu, adhesion) = (a.normal_load, a.mu, a.adhesion);
-                    adhesion_total += adhesion;
-                    if cleaning_on {
-                        self.cleaning.deposit(x, i, (adhesion * slip).abs() * h);
-                    }
-                    let wheel = self.state.wheel_speeds[i];
-                    let locked =
-                        self.state.speed > stop_speed && wheel * radius < 0.05 * self.state.speed;
-                    let above_cut_out = self.state.speed > cut_out_speed;
-                    let braking = t >= self.scenario.settings.demand.start_s();
-                    any_locked.0 |= locked;
-                    any_locked.1 |= locked && above_cut_out;
-                    let applied = self.brakes.applied(i);
-                    let (cylinder_pressure, valve, valve_lockout) = self.brakes.valve_sample(i);
-                    let d = out.controller;
-                    // The reference the law tracked (after its low-speed limit).
-                    let reference = d.reference;
-                    self.axles[i].acc.control(
-                        t,
-                        h,
-                        slip,
-                        true_peak.slip_velocity,
-                        reference,
-                        applied,
-                        mu,
-                        true_peak.mu,
-                        WheelCondition {
-                            locked,
-                            above_cut_out,
-                            braking,
-                        },
-                        d.fallback,
-                    );
-                    recorder.plant(
-                        t,
-                        i,
-                        &PlantSample {
-                            position_m: x,
-                            speed_m_s: self.state.speed,
-                            wheel_speed_rad_s: wheel,
-                            slip_m_s: slip,
-                            slip_ratio: if self.state.speed > 0.0 {
-                                slip / self.state.speed
-                            } else {
-                                0.0
-                            },
-                            mu,
-                            adhesion_force_n: adhesion,
-                            normal_load_n: normal,
-                            surface_segment: segment as u32,
-                            transition_weight: surface.weight,
-                            cleaning_gain: gain,
-                            applied_torque_n_m: applied,
-                            true_optimal_slip_m_s: true_peak.slip_velocity,
-                            true_peak_mu: true_peak.mu,
-                            wheel_locked: locked,
-                            cylinder_pressure_pa: cylinder_pressure,
-                        },
-                    );
-                    recorder.sensors(
-                        t,
-                        i,
-                        &SensorSample {
-                            speed_m_s: speed,
-                            wheel_speed_rad_s: measured.wheel_speeds[i],
-                            slip_m_s: out.slip_velocity_m_s,
-                            tacho_failed: car.health.tacho_faults & (1 << i) != 0,
-                            follows_axle: car.follows[i].map_or(0, |k| u32::from(k) + 1),
-                        },
-                    );
-                    recorder.controller(
-                        t,
-                        i,
-                        &ControllerSample {
-                            valve,
-                            valve_lockout,
-                            ..controller_sample(&out)
-                        },
-                    );
-                }
-                car_lock += u64::from(any_locked.0);
-                car_lock_above_cut_out += u64::from(any_locked.1);
-                let error = speed - self.state.speed;
-                speed_error.0 += 1;
-                speed_error.1 += error * error;
-                speed_error.2 = speed_error.2.max(error.abs());
-                speed_error.3 += u64::from(error.abs() > 0.28);
-                recorder.vehicle(
-                    t,
-                    &VehicleSample {
-                        position_m: self.state.position,
-                        speed_m_s: self.state.speed,
-                        acceleration_m_s2: self.acceleration,
-                        grade: self.scenario.track.grade_at(self.state.position - middle),
-                        adhesion_force_n: adhesion_total,
-                        running_resistance_n: self.vehicle.resistance.force(self.state.speed),
-                        curve_resistance_n: if self.state.speed > 0.0 {
-                            track.curve_resistance
-                        } else {
-                            0.0
-                        },
-                        gravity_force_n: weight * grade.sin,
-                        speed_estimate_m_s: speed,
-                        speed_error_m_s: error,
-                    },
-                );
-                let lead = &self.axles[0];
-                recorder.track(
-                    t,
-                    &TrackSample {
-                        segment: lead.segment as u32,
-                        transition_weight: lead.contact.surface.weight,
-                        curve_radius_m: track.curve_radius.unwrap_or(0.0),
-                        curve_resistance_n: track.curve_resistance,
-                    },
-                );
-                self.ideal.advance(self.scenario, h, stop_speed);
-
-                if self.state.speed <= stop_speed {
+            t = step as f64 * f.dt;
+            if step.is_multiple_of(f.steps_per_control) {
+                self.control_period(t, &f, &mut input, &mut totals, recorder);
+                if self.state.speed <= f.stop_speed {
                     stop_reason = StopReason::Standstill;
                     break;
                 }
-                if step >= max_steps {
+                if step >= f.max_steps {
                     break;
                 }
-                let percent = step * 100 / max_steps.max(1);
+                let percent = step * 100 / f.max_steps.max(1);
                 if percent > last_progress {
                     last_progress = percent;
                     progress(percent as f64 / 100.0);
                 }
             }
-            self.brakes.step(dt, &mut input.brake_torques[..n]);
+            self.brakes.step(f.dt, &mut input.brake_torques[..f.n]);
             let before = self.state.speed;
-            self.state = self.vehicle.step(&self.state, &input, dt);
-            self.acceleration = (self.state.speed - before) / dt;
+            self.state = self.vehicle.step(&self.state, &input, f.dt);
+            self.acceleration = (self.state.speed - before) / f.dt;
             // The load transfer of the next step uses this step's v̇ (SPEC §9).
             input.deceleration = -self.acceleration;
             step += 1;
             self.sensors.observe(
-                step as f64 * dt,
-                dt,
+                step as f64 * f.dt,
+                f.dt,
                 &self.state,
                 self.acceleration,
                 input.grade.sin,
             );
         }
         progress(1.0);
+        self.finish(t, stop_reason, &f, totals)
+    }
 
+    /// One control period at `t` [s]: the rail under each axle, the
+    /// sensors, the car's brake control, the actuation's commands, then the
+    /// plant's side for the log and the metrics.
+    fn control_period(
+        &mut self,
+        t: f64,
+        f: &Fixed,
+        input: &mut VehicleInput,
+        totals: &mut CarTotals,
+        recorder: &mut impl Recorder,
+    ) {
+        let track =
+            self.scenario
+                .track
+                .state(&mut self.cursor, t, self.state.position, f.length, f.weight);
+        let grade =
+            Grade::from_rise_over_run(self.scenario.track.grade_at(self.state.position - f.middle));
+        for i in 0..f.n {
+            let error = self.vehicle.params.axles[i].radius_error;
+            let error = self.scenario.faults.radius_error(i, t, error);
+            self.vehicle.set_radius_error(i, error);
+        }
+        let measured = self.sensors.read(t, &self.scenario.faults);
+        let peaks = self.update_contacts(t, f);
+        let car = self.brake_control(t, &measured, &track, &peaks, recorder);
+        let n = f.n;
+        self.brakes.control(
+            t,
+            &car.torque_commands_n_m[..n],
+            &car.demand_torques_n_m[..n],
+            &self.scenario.faults,
+        );
+        // The plant's side of this period: what the axles run on, and the
+        // forces now (with the lock and standstill rules) for the log and
+        // the metrics.
+        for i in 0..n {
+            input.axles[i] = self.axles[i].contact;
+        }
+        input.curve_resistance = track.curve_resistance;
+        input.grade = grade;
+        let forces = self.vehicle.forces(&self.state, input);
+        let (adhesion_total, any_locked) =
+            self.plant_side(t, f, &car, &measured, &peaks, &forces, recorder);
+        totals.lock += u64::from(any_locked.0);
+        totals.lock_above_cut_out += u64::from(any_locked.1);
+        let speed = car.speed_m_s;
+        let error = speed - self.state.speed;
+        let e = &mut totals.speed_error;
+        e.0 += 1;
+        e.1 += error * error;
+        e.2 = e.2.max(error.abs());
+        e.3 += u64::from(error.abs() > 0.28);
+        let (weight, middle) = (f.weight, f.middle);
+        recorder.vehicle(
+            t,
+            &VehicleSample {
+                position_m: self.state.position,
+                speed_m_s: self.state.speed,
+                acceleration_m_s2: self.acceleration,
+                grade: self.scenario.track.grade_at(self.state.position - middle),
+                adhesion_force_n: adhesion_total,
+                running_resistance_n: self.vehicle.resistance.force(self.state.speed),
+                curve_resistance_n: if self.state.speed > 0.0 {
+                    track.curve_resistance
+                } else {
+                    0.0
+                },
+                gravity_force_n: weight * grade.sin,
+                speed_estimate_m_s: speed,
+                speed_error_m_s: error,
+            },
+        );
+        let lead = &self.axles[0];
+        recorder.track(
+            t,
+            &TrackSample {
+                segment: lead.segment as u32,
+                transition_weight: lead.contact.surface.weight,
+                curve_radius_m: track.curve_radius.unwrap_or(0.0),
+                curve_resistance_n: track.curve_resistance,
+            },
+        );
+        self.ideal.advance(self.scenario, f.h, f.stop_speed);
+    }
+
+    /// The rail each axle's wheels see at `t` [s] (the surface, lifted
+    /// where the axles ahead cleaned it), closing a segment an axle left;
+    /// each rail's true peak, the truth of the metrics and the estimator's
+    /// score, which the oracle measures.
+    fn update_contacts(&mut self, t: f64, f: &Fixed) -> [Peak<f64>; MAX_AXLES] {
+        let (n, offsets, cleaning_on, dry) = (f.n, &f.offsets, f.cleaning_on, f.dry);
+        let mut peaks = [Peak::<f64>::default(); MAX_AXLES];
+        for (i, offset) in offsets.iter().enumerate().take(n) {
+            let x = self.state.position - offset;
+            let (segment, surface) = {
+                let axle = &mut self.axles[i];
+                self.scenario.track.surface_at(&mut axle.cursor, t, x)
+            };
+            if segment != self.axles[i].segment {
+                self.close_segment(i, t, segment);
+            }
+            let gain = if cleaning_on {
+                self.cleaning.gain_for(i, x)
+            } else {
+                1.0
+            };
+            let contact = AxleContact {
+                surface,
+                gain,
+                cap: cleaning_on.then_some(dry),
+            };
+            self.axles[i].contact = contact;
+            peaks[i] = contact.peak(self.state.speed);
+        }
+        peaks
+    }
+
+    /// The car's brake control this period: its inputs (what the car's
+    /// electronics has), each unit's oracle, one update; its log.
+    fn brake_control(
+        &mut self,
+        t: f64,
+        measured: &Measured,
+        track: &crate::track::TrackState,
+        peaks: &[Peak<f64>; MAX_AXLES],
+        recorder: &mut impl Recorder,
+    ) -> CarOutput<f64> {
+        let raw = &self.scenario.settings;
+        let n = self.vehicle.axles();
+        let mut car_input = CarInput::<f64> {
+            time_s: t,
+            wheel_speeds_rad_s: measured.wheel_speeds,
+            acceleration_m_s2: measured.acceleration,
+            ground_speed_m_s: measured.ground_speed,
+            gradient: None,
+            vehicle_speed_m_s: Some(measured.speed),
+            demand: brake_demand(self.scenario, t),
+            curve_resistance_n: track.curve_resistance,
+            applied_torques_n_m: [None; MAX_AXLES],
+        };
+        for i in 0..n {
+            car_input.applied_torques_n_m[i] = self.brakes.measured_torque(i);
+        }
+        // Each unit's oracle (the true curve it reads at the speed
+        // the unit is given).
+        let true_optimum_on = raw.reference.source == ReferenceSource::TrueOptimum;
+        let true_curve_on = raw.reference.adhesion_feedforward == AdhesionFeedforward::TrueCurve;
+        let (sensors, vehicle) = (&self.sensors, &self.vehicle);
+        let mut oracles: Vec<SimOracle<'_>> = self.axles[..n]
+            .iter_mut()
+            .enumerate()
+            .map(|(i, axle)| SimOracle {
+                sensors,
+                contact: &axle.contact,
+                axle: i,
+                radius: vehicle.radius(i),
+                noise: &mut axle.noise,
+                true_optimum: true_optimum_on.then_some(peaks[i].slip_velocity),
+                true_curve: true_curve_on,
+                answers: OracleAnswers::default(),
+            })
+            .collect();
+        let car = self.car.update_with(&car_input, &mut oracles, &UnitPool);
+        let answers: Vec<OracleAnswers> = oracles.iter().map(|o| o.answers).collect();
+        drop(oracles);
+        self.record_speed(t, &car, measured, recorder);
+        for (i, answers) in answers.iter().enumerate() {
+            recorder.unit(
+                t,
+                i,
+                &UnitPeriod {
+                    input: car.unit_inputs[i],
+                    oracle: *answers,
+                    output: car.units[i],
+                },
+            );
+        }
+        car
+    }
+
+    /// The plant's side of axle by axle: the estimate's score, the metrics,
+    /// the rail cleaning and the log. Returns the car's adhesion force [N]
+    /// and whether any wheel is locked (above the cut-out).
+    #[allow(clippy::too_many_arguments)] // the period's parts, each named
+    fn plant_side(
+        &mut self,
+        t: f64,
+        f: &Fixed,
+        car: &CarOutput<f64>,
+        measured: &Measured,
+        peaks: &[Peak<f64>; MAX_AXLES],
+        forces: &crate::vehicle::VehicleForces,
+        recorder: &mut impl Recorder,
+    ) -> (f64, (bool, bool)) {
+        let (n, h, stop_speed, cut_out_speed, cleaning_on) =
+            (f.n, f.h, f.stop_speed, f.cut_out_speed, f.cleaning_on);
+        let offsets = &f.offsets;
+        let (outs, speed) = (&car.units, car.speed_m_s);
+        let mut adhesion_total = 0.0;
+        let mut any_locked = (false, false);
+        for (i, offset) in offsets.iter().enumerate().take(n) {
+            let (out, true_peak) = (outs[i], peaks[i]);
+            if out.estimation.is_estimation_period() {
+                self.record_estimate(i, t, &out, true_peak, recorder);
+            }
+
+            let x = self.state.position - offset;
+            let (segment, contact) = (self.axles[i].segment, self.axles[i].contact);
+            let (surface, gain) = (contact.surface, contact.gain);
+            let radius = self.vehicle.radius(i);
+            let slip = self.state.slip_velocity(i, radius);
+            let a = forces.axles[i];
+            let (normal, mu, adhesion) = (a.normal_load, a.mu, a.adhesion);
+            adhesion_total += adhesion;
+            if cleaning_on {
+                self.cleaning.deposit(x, i, (adhesion * slip).abs() * h);
+            }
+            let wheel = self.state.wheel_speeds[i];
+            let locked = self.state.speed > stop_speed && wheel * radius < 0.05 * self.state.speed;
+            let above_cut_out = self.state.speed > cut_out_speed;
+            let braking = t >= self.scenario.settings.demand.start_s();
+            any_locked.0 |= locked;
+            any_locked.1 |= locked && above_cut_out;
+            let applied = self.brakes.applied(i);
+            let (cylinder_pressure, valve, valve_lockout) = self.brakes.valve_sample(i);
+            let d = out.controller;
+            // The reference the law tracked (after its low-speed limit).
+            let reference = d.reference;
+            self.axles[i].acc.control(
+                t,
+                h,
+                slip,
+                true_peak.slip_velocity,
+                reference,
+                applied,
+                mu,
+                true_peak.mu,
+                WheelCondition {
+                    locked,
+                    above_cut_out,
+                    braking,
+                },
+                d.fallback,
+            );
+            recorder.plant(
+                t,
+                i,
+                &PlantSample {
+                    position_m: x,
+                    speed_m_s: self.state.speed,
+                    wheel_speed_rad_s: wheel,
+                    slip_m_s: slip,
+                    slip_ratio: if self.state.speed > 0.0 {
+                        slip / self.state.speed
+                    } else {
+                        0.0
+                    },
+                    mu,
+                    adhesion_force_n: adhesion,
+                    normal_load_n: normal,
+                    surface_segment: segment as u32,
+                    transition_weight: surface.weight,
+                    cleaning_gain: gain,
+                    applied_torque_n_m: applied,
+                    true_optimal_slip_m_s: true_peak.slip_velocity,
+                    true_peak_mu: true_peak.mu,
+                    wheel_locked: locked,
+                    cylinder_pressure_pa: cylinder_pressure,
+                },
+            );
+            recorder.sensors(
+                t,
+                i,
+                &SensorSample {
+                    speed_m_s: speed,
+                    wheel_speed_rad_s: measured.wheel_speeds[i],
+                    slip_m_s: out.slip_velocity_m_s,
+                    tacho_failed: car.health.tacho_faults & (1 << i) != 0,
+                    follows_axle: car.follows[i].map_or(0, |k| u32::from(k) + 1),
+                },
+            );
+            recorder.controller(
+                t,
+                i,
+                &ControllerSample {
+                    valve,
+                    valve_lockout,
+                    ..controller_sample(&out)
+                },
+            );
+        }
+        (adhesion_total, any_locked)
+    }
+
+    /// The metrics at the end of the run at `t` [s].
+    fn finish(
+        mut self,
+        t: f64,
+        stop_reason: StopReason,
+        f: &Fixed,
+        totals: CarTotals,
+    ) -> RunResult {
+        let (n, h, stop_speed) = (f.n, f.h, f.stop_speed);
+        let raw = &self.scenario.settings;
+        let (car_lock, car_lock_above_cut_out, speed_error) =
+            (totals.lock, totals.lock_above_cut_out, totals.speed_error);
         for i in 0..n {
             let contact = self.axles[i].contact;
             let segment = self.axles[i].segment;
