@@ -50,6 +50,15 @@ cargo test --workspace --exclude antislip-py --exclude antislip-nostd-check --lo
 # antislip-cli` alone resolves other features and would build it again.)
 export ANTISLIP_BIN="$PWD/target/debug/antislip"
 
+step "Markdown: every relative link resolves inside the repository; every generated table is current"
+# The fast generators (single runs of the shipped scenarios) run again with
+# $ANTISLIP_BIN; the slow ones (the Monte-Carlo sweep, the suite comparison)
+# are rendered from their committed result files in docs/data/. A table
+# that differs fails: `python3 scripts/generated.py --write` rewrites it.
+python3 scripts/check-links.py --self-test
+python3 scripts/check-links.py
+python3 scripts/generated.py --check
+
 step "no_std builds of the core crates, one by one"
 for crate in "${CORE_CRATES[@]}"; do
     if [ "$have_target" = 1 ]; then

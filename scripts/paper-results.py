@@ -1,22 +1,31 @@
 #!/usr/bin/env python3
-"""Prints the README's "Results" tables: paper scenario A under the four
-control laws, with the estimated optimum as the reference and with the true
-optimum (SPEC §6's ideal reference, and the ideal-knowledge loop that also
-feeds forward the true curve), and scenario A run to standstill.
+"""Prints the paper-scenario tables of docs/results.md: paper scenario A
+under the four control laws, with the estimated optimum as the reference
+("estimated") and with the true optimum (model §6's ideal reference, and the
+ideal-knowledge loop that also feeds forward the true curve: "ideal"),
+scenario A run to standstill ("standstill"), and the icy-rail stop without
+anti-slip, with the rule-based WSP and with the paper's STSMC ("ice-stop").
 
     cargo build --release -p antislip-cli
-    python3 scripts/paper-results.py [path/to/antislip]
+    python3 scripts/paper-results.py [path/to/antislip] [--section NAME]
 
-Standard library only; every number comes from `antislip run --json`.
+The binary: the argument, else $ANTISLIP_BIN, else target/release/antislip.
+`python3 scripts/generated.py --write` puts the tables into the Markdown
+between their markers. Standard library only; every number comes from
+`antislip run --json`.
 """
 
+import argparse
 import json
+import os
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO = ROOT / "scenarios" / "paper-straight.toml"
+ICE = ROOT / "scenarios" / "no-anti-slip-ice.toml"
 LAWS = [
     ("STSMC, implicit", "stsmc", "implicit"),
     ("SMC, implicit", "smc", "implicit"),
@@ -25,9 +34,9 @@ LAWS = [
 ]
 
 
-def run(cli, kind, discretisation, *extra):
+def run(cli, kind, discretisation, *extra, scenario=SCENARIO):
     args = [
-        cli, "run", str(SCENARIO), "--json", "--no-log",
+        cli, "run", str(scenario), "--json", "--no-log",
         "--set", f"controller.kind={kind}",
         "--set", f"controller.discretisation={discretisation}",
     ]
@@ -55,8 +64,41 @@ def table(header, rows, bold_columns):
     return "\n".join(lines)
 
 
-def main():
-    cli = sys.argv[1] if len(sys.argv) > 1 else str(ROOT / "target" / "release" / "antislip")
+def default_cli():
+    return os.environ.get("ANTISLIP_BIN") or str(ROOT / "target" / "release" / "antislip")
+
+
+FIRST_RUN_METRICS = [
+    "rms_error_to_optimum_m_s", "tracking_rms_error_to_optimum_m_s",
+    "tracking_rms_error_to_reference_m_s", "tracking_start_s",
+    "convergence[0].settle_time_s", "convergence[1].settle_time_s",
+    "torque_total_variation_per_s", "adhesion_utilisation", "wheel_lock_time_s",
+    "max_slip_m_s", "distance_m", "final_speed_m_s",
+]
+
+
+def first_run(cli):
+    """The README's first command as a user sees it: `antislip run
+    scenarios/paper-straight.toml -o paper-straight.mcap` (stderr and
+    stdout), the metrics shortened to the ones the README explains."""
+    with tempfile.TemporaryDirectory() as tmp:
+        log = str(Path(tmp) / "paper-straight.mcap")
+        out = subprocess.run(
+            [cli, "run", "scenarios/paper-straight.toml", "-o", log],
+            check=True, capture_output=True, text=True, cwd=ROOT,
+        )
+    lines = (out.stderr + out.stdout).replace(log, "paper-straight.mcap").splitlines()
+    top = lines.index(next(l for l in lines if l.startswith("metric ")))
+    bottom = next((i for i in range(top, len(lines)) if not lines[i].strip()), len(lines))
+    metrics = [l for l in lines[top + 2:bottom] if l.split(" ", 1)[0] in FIRST_RUN_METRICS]
+    hidden = bottom - top - 2 - len(metrics)
+    shown = lines[:top + 2] + metrics + [f"… ({hidden} more lines of metrics)"] + lines[bottom:]
+    return "```text\n$ antislip run scenarios/paper-straight.toml -o paper-straight.mcap\n" + \
+        "\n".join(shown).rstrip() + "\n```"
+
+
+def sections(cli):
+    """Every table, by section name, as Markdown."""
     estimated, ideal, stops = [], [], []
     for name, kind, disc in LAWS:
         m = run(cli, kind, disc)
@@ -69,8 +111,6 @@ def main():
             (m["torque_increment_sign_changes"], f"{m['torque_increment_sign_changes']:,}"),
             (0, settle),
         ]))
-        fits = ", ".join(f"{f['surface']} {f['mean_squared_error']:.1e}" for f in m["fit_error"])
-        print(f"{name}: tracking starts at {m['tracking_start_s']:.3f} s; fit error {fits}", file=sys.stderr)
         t = run(cli, kind, disc, 'reference.source="true-optimum"')
         k = run(cli, kind, disc, 'reference.source="true-optimum"',
                 'reference.adhesion_feedforward="true-curve"')
@@ -84,21 +124,45 @@ def main():
         stops.append((name, stop_cells(s)))
     s = run(cli, "rule-based", "implicit", "simulation.duration_s=120")
     stops.append(("rule-based WSP", stop_cells(s)))
-    print(table(
-        ["controller", "RMS v_s − v_s,ref, tracking [m/s]", "RMS v_s − v_s*, tracking [m/s]",
-         "RMS v_s − v_s*, whole run [m/s]", "torque total variation [N·m/s]",
-         "sign changes of ΔT", "estimate within 5 % after change [s]"],
-        estimated, bold_columns=[0, 3]))
-    print()
-    print(table(
-        ["controller", "RMS v_s − v_s*, whole run [m/s]", "RMS v_s − v_s*, tracking [m/s]",
-         "torque total variation [N·m/s]", "ideal knowledge: RMS v_s − v_s*, tracking [m/s]"],
-        ideal, bold_columns=[0, 1, 2, 3]))
-    print()
-    print(table(
-        ["controller", "stopping distance [m]", "extension against the ideal stop",
-         "adhesion utilisation", "wheel lock above the cut-out [s]", "wheel lock in total [s]"],
-        stops, bold_columns=[0]))
+    ice = []
+    for name, kind in [("no anti-slip", "none"), ("rule-based WSP", "rule-based"),
+                       ("STSMC, implicit", "stsmc")]:
+        m = run(cli, kind, "implicit", "simulation.duration_s=200", scenario=ICE)
+        ice.append((name, stop_cells(m)))
+    return {
+        "first-run": first_run(cli),
+        "estimated": table(
+            ["controller", "RMS v_s − v_s,ref, tracking [m/s]", "RMS v_s − v_s*, tracking [m/s]",
+             "RMS v_s − v_s*, whole run [m/s]", "torque total variation [N·m/s]",
+             "sign changes of ΔT", "estimate within 5 % after change [s]"],
+            estimated, bold_columns=[0, 3]),
+        "ideal": table(
+            ["controller", "RMS v_s − v_s*, whole run [m/s]", "RMS v_s − v_s*, tracking [m/s]",
+             "torque total variation [N·m/s]", "ideal knowledge: RMS v_s − v_s*, tracking [m/s]"],
+            ideal, bold_columns=[0, 1, 2, 3]),
+        "standstill": table(
+            ["controller", "stopping distance [m]", "extension against the ideal stop",
+             "adhesion utilisation", "wheel lock above the cut-out [s]", "wheel lock in total [s]"],
+            stops, bold_columns=[0]),
+        "ice-stop": table(
+            ["controller", "stopping distance [m]", "extension against the ideal stop",
+             "adhesion utilisation", "wheel lock above the cut-out [s]", "wheel lock in total [s]"],
+            ice, bold_columns=[0]),
+    }
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("cli", nargs="?", default=default_cli(), help="the antislip binary")
+    parser.add_argument("--section", help="print only this table")
+    args = parser.parse_args()
+    tables = sections(args.cli)
+    if args.section:
+        if args.section not in tables:
+            sys.exit(f"no section {args.section!r}; the sections: {', '.join(tables)}")
+        print(tables[args.section])
+        return
+    print("\n\n".join(tables.values()))
 
 
 def stop_cells(m):

@@ -1,18 +1,23 @@
 #!/usr/bin/env python3
-"""Prints the README's four-axle tables: the metro car's 80 km/h stop on low
+"""Prints the four-axle tables of docs/results.md: the metro car's 80 km/h stop on low
 adhesion (scenarios/metro-4-low-adhesion-kalman.toml) for the paper's STSMC,
 the SMC and the rule-based WSP, each given the car's speed by the Kalman
 reference-speed estimator, by the fastest-axle estimator, and ideally (the
 true speed); then every shipped four-axle scenario (scenarios/metro-4-*.toml)
-as it is.
+as it is. Sections "speeds" and "scenarios".
 
     cargo build --release -p antislip-cli
-    python3 scripts/vehicle-results.py [path/to/antislip]
+    python3 scripts/vehicle-results.py [path/to/antislip] [--section NAME]
 
-Standard library only; every number comes from `antislip run --json`.
+The binary: the argument, else $ANTISLIP_BIN, else target/release/antislip.
+`python3 scripts/generated.py --write` puts the tables into the Markdown
+between their markers. Standard library only; every number comes from
+`antislip run --json`.
 """
 
+import argparse
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -39,20 +44,23 @@ def run(cli, settings, scenario=SCENARIO):
     return json.loads(out.stdout)["metrics"]
 
 
-def main():
-    cli = sys.argv[1] if len(sys.argv) > 1 else str(ROOT / "target" / "release" / "antislip")
+def row(cells):
+    return "| " + " | ".join(cells) + " |"
+
+
+def sections(cli):
+    """Every table, by section name, as Markdown."""
     header = [
         "law", "speed", "stop [m]", "extension", "utilisation",
         "lock above cut-out [s]", "max error of v̂ [m/s]", "torque TV [kN·m/s]",
     ]
-    print("| " + " | ".join(header) + " |")
-    print("|" + "---|" * len(header))
+    speeds = [row(header), "|" + "---|" * len(header)]
     for law, law_settings in LAWS:
         for speed, kind in SPEEDS:
             m = run(cli, law_settings + [f"speed_estimator.kind=\"{kind}\""])
             distance = m.get("stopping_distance_m")
             extension = m.get("stopping_distance_extension")
-            cells = [
+            speeds.append(row([
                 law, speed,
                 f"{distance:.1f}" if distance is not None else "no stop",
                 f"{100 * extension:.2f} %" if extension is not None else "–",
@@ -60,21 +68,18 @@ def main():
                 f"{m['wheel_lock_time_above_cut_out_s']:.2f}",
                 f"{m['speed_estimate_max_error_m_s']:.2f}",
                 f"{m['torque_total_variation_per_s'] / 1000:.1f}",
-            ]
-            print("| " + " | ".join(cells) + " |", flush=True)
-    print()
+            ]))
     header = [
         "scenario", "stop [m]", "ideal stop [m]", "extension", "utilisation",
         "lock above cut-out [s]", "max error of v̂ [m/s]",
     ]
-    print("| " + " | ".join(header) + " |")
-    print("|" + "---|" * len(header))
+    scenarios = [row(header), "|" + "---|" * len(header)]
     for scenario in sorted((ROOT / "scenarios").glob("metro-4-*.toml")):
         m = run(cli, [], scenario)
         distance = m.get("stopping_distance_m")
         ideal = m.get("ideal_stopping_distance_m")
         extension = m.get("stopping_distance_extension")
-        cells = [
+        scenarios.append(row([
             f"`{scenario.stem}`",
             f"{distance:.1f}" if distance is not None else f"no stop ({m['final_speed_m_s']:.2f} m/s)",
             f"{ideal:.1f}" if ideal is not None else "–",
@@ -82,8 +87,26 @@ def main():
             f"{m['adhesion_utilisation']:.3f}",
             f"{m['wheel_lock_time_above_cut_out_s']:.2f}",
             f"{m['speed_estimate_max_error_m_s']:.2f}",
-        ]
-        print("| " + " | ".join(cells) + " |", flush=True)
+        ]))
+    return {"speeds": "\n".join(speeds), "scenarios": "\n".join(scenarios)}
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "cli", nargs="?",
+        default=os.environ.get("ANTISLIP_BIN") or str(ROOT / "target" / "release" / "antislip"),
+        help="the antislip binary",
+    )
+    parser.add_argument("--section", help="print only this table")
+    args = parser.parse_args()
+    tables = sections(args.cli)
+    if args.section:
+        if args.section not in tables:
+            sys.exit(f"no section {args.section!r}; the sections: {', '.join(tables)}")
+        print(tables[args.section])
+        return
+    print("\n\n".join(tables.values()))
 
 
 if __name__ == "__main__":
