@@ -16,6 +16,7 @@ between their markers. Standard library only; every number comes from
 """
 
 import argparse
+import concurrent.futures
 import json
 import os
 import subprocess
@@ -26,6 +27,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIO = ROOT / "scenarios" / "paper-straight.toml"
 ICE = ROOT / "scenarios" / "no-anti-slip-ice.toml"
+ICE_LAWS = [("no anti-slip", "none"), ("rule-based WSP", "rule-based"), ("STSMC, implicit", "stsmc")]
 LAWS = [
     ("STSMC, implicit", "stsmc", "implicit"),
     ("SMC, implicit", "smc", "implicit"),
@@ -98,10 +100,27 @@ def first_run(cli):
 
 
 def sections(cli):
-    """Every table, by section name, as Markdown."""
+    """Every table, by section name, as Markdown. The runs go in parallel,
+    one per core (each is its own process)."""
+    jobs = {}
+    with concurrent.futures.ThreadPoolExecutor(os.cpu_count() or 1) as pool:
+        def submit(key, *args, **kwargs):
+            jobs[key] = pool.submit(run, cli, *args, **kwargs)
+
+        first = pool.submit(first_run, cli)
+        for name, kind, disc in LAWS:
+            submit((name, "estimated"), kind, disc)
+            submit((name, "true-optimum"), kind, disc, 'reference.source="true-optimum"')
+            submit((name, "true-curve"), kind, disc, 'reference.source="true-optimum"',
+                   'reference.adhesion_feedforward="true-curve"')
+            submit((name, "standstill"), kind, disc, "simulation.duration_s=120")
+        submit(("rule-based WSP", "standstill"), "rule-based", "implicit", "simulation.duration_s=120")
+        for name, kind in ICE_LAWS:
+            submit((name, "ice"), kind, "implicit", "simulation.duration_s=200", scenario=ICE)
+    got = {key: job.result() for key, job in jobs.items()}
     estimated, ideal, stops = [], [], []
-    for name, kind, disc in LAWS:
-        m = run(cli, kind, disc)
+    for name, _, _ in LAWS:
+        m = got[(name, "estimated")]
         settle = ", ".join(f"{c['settle_time_s']:.3f}" for c in m["convergence"])
         estimated.append((name, [
             (m["tracking_rms_error_to_reference_m_s"], f"{m['tracking_rms_error_to_reference_m_s']:.4f}"),
@@ -111,26 +130,18 @@ def sections(cli):
             (m["torque_increment_sign_changes"], f"{m['torque_increment_sign_changes']:,}"),
             (0, settle),
         ]))
-        t = run(cli, kind, disc, 'reference.source="true-optimum"')
-        k = run(cli, kind, disc, 'reference.source="true-optimum"',
-                'reference.adhesion_feedforward="true-curve"')
+        t, k = got[(name, "true-optimum")], got[(name, "true-curve")]
         ideal.append((name, [
             (t["rms_error_to_optimum_m_s"], f"{t['rms_error_to_optimum_m_s']:.5f}"),
             (t["tracking_rms_error_to_optimum_m_s"], f"{t['tracking_rms_error_to_optimum_m_s']:.5f}"),
             (t["torque_total_variation_per_s"], f"{t['torque_total_variation_per_s']:,.0f}"),
             (k["tracking_rms_error_to_optimum_m_s"], f"{k['tracking_rms_error_to_optimum_m_s']:.5f}"),
         ]))
-        s = run(cli, kind, disc, "simulation.duration_s=120")
-        stops.append((name, stop_cells(s)))
-    s = run(cli, "rule-based", "implicit", "simulation.duration_s=120")
-    stops.append(("rule-based WSP", stop_cells(s)))
-    ice = []
-    for name, kind in [("no anti-slip", "none"), ("rule-based WSP", "rule-based"),
-                       ("STSMC, implicit", "stsmc")]:
-        m = run(cli, kind, "implicit", "simulation.duration_s=200", scenario=ICE)
-        ice.append((name, stop_cells(m)))
+        stops.append((name, stop_cells(got[(name, "standstill")])))
+    stops.append(("rule-based WSP", stop_cells(got[("rule-based WSP", "standstill")])))
+    ice = [(name, stop_cells(got[(name, "ice")])) for name, _ in ICE_LAWS]
     return {
-        "first-run": first_run(cli),
+        "first-run": first.result(),
         "estimated": table(
             ["controller", "RMS v_s − v_s,ref, tracking [m/s]", "RMS v_s − v_s*, tracking [m/s]",
              "RMS v_s − v_s*, whole run [m/s]", "torque total variation [N·m/s]",

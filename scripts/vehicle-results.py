@@ -16,6 +16,7 @@ between their markers. Standard library only; every number comes from
 """
 
 import argparse
+import concurrent.futures
 import json
 import os
 import subprocess
@@ -54,10 +55,18 @@ def sections(cli):
         "law", "speed", "stop [m]", "extension", "utilisation",
         "lock above cut-out [s]", "max error of v̂ [m/s]", "torque TV [kN·m/s]",
     ]
+    scenario_files = sorted((ROOT / "scenarios").glob("metro-4-*.toml"))
+    # Every run at once, one per core (each is its own process).
+    with concurrent.futures.ThreadPoolExecutor(os.cpu_count() or 1) as pool:
+        by_speed = {
+            (law, speed): pool.submit(run, cli, law_settings + [f"speed_estimator.kind=\"{kind}\""])
+            for law, law_settings in LAWS for speed, kind in SPEEDS
+        }
+        by_file = {f: pool.submit(run, cli, [], f) for f in scenario_files}
     speeds = [row(header), "|" + "---|" * len(header)]
     for law, law_settings in LAWS:
         for speed, kind in SPEEDS:
-            m = run(cli, law_settings + [f"speed_estimator.kind=\"{kind}\""])
+            m = by_speed[(law, speed)].result()
             distance = m.get("stopping_distance_m")
             extension = m.get("stopping_distance_extension")
             speeds.append(row([
@@ -74,8 +83,8 @@ def sections(cli):
         "lock above cut-out [s]", "max error of v̂ [m/s]",
     ]
     scenarios = [row(header), "|" + "---|" * len(header)]
-    for scenario in sorted((ROOT / "scenarios").glob("metro-4-*.toml")):
-        m = run(cli, [], scenario)
+    for scenario in scenario_files:
+        m = by_file[scenario].result()
         distance = m.get("stopping_distance_m")
         ideal = m.get("ideal_stopping_distance_m")
         extension = m.get("stopping_distance_extension")
