@@ -66,7 +66,7 @@ if [ -d "$cli_tests" ] || [ -f crates/cli/src/main.rs ]; then
     "$ANTISLIP_BIN" --version
 fi
 
-step "pytest crates/py/tests"
+step "pytest crates/py/tests (test_readme.py runs the examples of crates/py/README.md)"
 export ANTISLIP_WHEEL=$wheel
 export MPLBACKEND=Agg
 run_pytest crates/py/tests

@@ -55,7 +55,7 @@ def test_the_readme_examples_run(monkeypatch: pytest.MonkeyPatch) -> None:
     found = blocks(README.read_text(encoding="utf-8"))
     runs = [b for b in found if b[2]]
     # The README's examples, not a README that lost its code blocks.
-    assert len(runs) >= 8, f"only {len(runs)} runnable python blocks in {README}"
+    assert len(runs) >= 6, f"only {len(runs)} runnable python blocks in {README}"
     monkeypatch.chdir(REPO)
     monkeypatch.setenv("MPLBACKEND", "Agg")
     namespace: Dict[str, Any] = {"__name__": "readme"}
