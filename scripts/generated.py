@@ -40,6 +40,7 @@ import difflib
 import importlib.util
 import os
 import re
+import subprocess
 import sys
 from pathlib import Path
 
@@ -65,7 +66,18 @@ def load(script):
 
 
 def documents():
-    """Every Markdown file of the repository outside target/ and .venv/."""
+    """Every Markdown file of the repository (tracked or new, not ignored;
+    without git: every one outside target/ and .venv/)."""
+    try:
+        out = subprocess.run(
+            ["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard", "*.md", "**/*.md"],
+            cwd=ROOT, check=True, capture_output=True, text=True,
+        ).stdout
+        files = sorted({ROOT / p for p in out.split("\0") if p and (ROOT / p).exists()})
+        if files:
+            return files
+    except (OSError, subprocess.CalledProcessError):
+        pass
     skip = {"target", ".venv", ".git", "node_modules"}
     return sorted(p for p in ROOT.rglob("*.md") if not skip.intersection(p.relative_to(ROOT).parts))
 
