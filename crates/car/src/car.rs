@@ -1,6 +1,8 @@
 //! The car's brake control: one update per control period.
 
-use antislip_reference_speed::{AxleFlags, ReferenceSpeed, ReferenceSpeedInput};
+use antislip_reference_speed::{
+    AxleFlags, ReferenceSpeed, ReferenceSpeedInput, ReferenceSpeedOutput,
+};
 use antislip_wsp::{AntiSlipUnit, NoOracle, Oracle, Scalar, UnitInput, UnitOutput};
 use num_traits::Float;
 
@@ -40,6 +42,19 @@ impl UnitRunner for Sequential {
             step(i, a, b);
         }
     }
+}
+
+/// The axles (bit i for axle i, of the first `n`) whose flags in `out`
+/// intersect `flag` (e.g. [`AxleFlags::FAILED`]: any failed rule).
+pub fn axles_flagged<T>(out: &ReferenceSpeedOutput<T>, flag: AxleFlags, n: usize) -> u8 {
+    out.axle_flags
+        .iter()
+        .take(n)
+        .enumerate()
+        .fold(
+            0u8,
+            |m, (i, f)| if f.intersects(flag) { m | 1 << i } else { m },
+        )
 }
 
 /// One axle's part of the car: its unit, what it got and gave this period.

@@ -7,7 +7,7 @@ mod config;
 mod error;
 mod io;
 
-pub use car::{CarUnit, Sequential, UnitRunner};
+pub use car::{CarUnit, Sequential, UnitRunner, axles_flagged};
 pub use config::{AxleNominal, BrakeDemand, CarConfig, RunningResistance};
 pub use error::CarConfigError;
 pub use io::{CarHealth, CarInput, CarOutput};

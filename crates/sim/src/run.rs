@@ -9,6 +9,7 @@ use std::sync::OnceLock;
 use antislip_adhesion::{AdhesionCurve, DoubleExponential, Peak, Preset};
 use antislip_car::{
     AxleNominal, BrakeDemand, CarConfig, CarInput, CarOutput, CarUnit, Sequential, UnitRunner,
+    axles_flagged,
 };
 use antislip_controller::{ActiveLimit, ReferenceShaperConfig};
 use antislip_estimator::UpdateStatus;
@@ -331,16 +332,7 @@ impl<'a> Simulation<'a> {
         let Some(out) = &car.reference_speed else {
             return;
         };
-        let mask = |flag: AxleFlags| {
-            out.axle_flags
-                .iter()
-                .take(self.vehicle.axles())
-                .enumerate()
-                .fold(
-                    0u8,
-                    |m, (i, f)| if f.intersects(flag) { m | 1 << i } else { m },
-                )
-        };
+        let mask = |flag: AxleFlags| axles_flagged(out, flag, self.vehicle.axles());
         recorder.speed(
             t,
             &SpeedSample {
