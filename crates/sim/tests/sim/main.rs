@@ -8,6 +8,7 @@ mod common;
 mod plant;
 mod scenario_errors;
 mod sensors;
+mod speed_bound;
 mod stop_edges;
 mod track;
 mod vehicle_edges;
