@@ -213,9 +213,9 @@ pub struct KalmanConfig<T> {
     /// It sets the filter's memory for b, about (σ_y·√(12·h/n)/σ_b)^½ ≈
     /// 10 s: a slide caught after d seconds moves b̂ by about
     /// 3·r·(d/T)² for an axle diverging at r m/s², which 10 s of dead
-    /// reckoning multiply by 10 s. When the gradient is not given and varies
-    /// along the track, b must follow g·sin θ: raise σ_b (the memory
-    /// shortens and dead reckoning suffers).
+    /// reckoning multiply by 10 s. When the gradient is not given, b also
+    /// follows g·sin θ, which walks with the distance run
+    /// (`grade_walk_m_s2_per_sqrt_m`).
     pub bias_walk_m_s2_per_sqrt_s: T,
     /// q_u [m²/s³] > 0: spectral density of the car's acceleration when no
     /// accelerometer reading can be used (none fitted, missing, out of
@@ -321,6 +321,81 @@ pub struct KalmanConfig<T> {
     /// of a car sliding on the floor of the lowest adhesion this project
     /// tests, 0.4·0.03·g ≈ 0.12 m/s²).
     pub fallback_min_deceleration_m_s2: T,
+    /// c \[s\] ≥ 0, finite: the creep of a rolling braked axle, taken as
+    /// measurement error (issue 23). A braked wheel turns slower than the
+    /// car by its creep, which grows with the braking effort, is about the
+    /// same on every axle of the car and lasts for seconds: unlike the
+    /// white tacho noise σ_y, averaging four axles at 1 kHz does not remove
+    /// it. Its standard deviation is σ_c = c·|a_m|, a_m the accelerometer
+    /// reading: the force per mass that the wheels (and the running
+    /// resistance) exert on the car, gravity's share excluded, so a car
+    /// coasting down a gradient is not taken to creep however it
+    /// accelerates (0 without a usable accelerometer). It enters twice:
+    ///
+    /// - each rolling axle's noise becomes R = σ_y² + σ_c²·τ_c/h
+    ///   (`creep_time_s` τ_c: an error that lasts τ_c carries the
+    ///   information of one reading in τ_c/h), so while the car brakes the
+    ///   axles pull v̂ and b̂ less and the creep's onset is not learnt as
+    ///   accelerometer bias;
+    /// - v̂ carries the creep of the axles it follows, and no averaging
+    ///   shows it: the reported variance is P_vv + C, C = σ_c² of the last
+    ///   period an axle updated the estimate, kept while none does (dead
+    ///   reckoning starts from that anchor), reduced by the weight a
+    ///   ground-speed update takes ((1 − K_v)² C).
+    ///
+    /// Default 0.2 s (measured: on the dry rail of
+    /// `metro-4-dry-low-dry-kalman` the rolling axles creep 0.21–0.23 m/s
+    /// at 1.2 m/s², 0.18–0.19 s; a choice just above it). Measured with
+    /// c = 0 (issue 23's before): 99.8 % of that car's braking samples lie
+    /// beyond 3σ.
+    pub creep_per_acceleration_s: T,
+    /// τ_c \[s\] ≥ 0, finite: how long the creep error lasts, for R
+    /// (`creep_per_acceleration_s`). Default 0.1 s (a choice; measured
+    /// with 0: 16.9 % of the dry-low-dry car's braking samples beyond 3σ,
+    /// 2.8 % of the rule-based WSP's on the low-adhesion car, whose
+    /// cut-out then fires at v̂ + 3σ 0.07 m/s below v).
+    pub creep_time_s: T,
+    /// σ_θg [m/s²/√m] ≥ 0, finite: the gradient, when it is not given
+    /// ([`crate::ReferenceSpeedInput::gradient`]): b then holds the
+    /// accelerometer's share of gravity g·sin θ with its bias (an
+    /// accelerometer cannot tell the two apart, and nothing else on a car
+    /// without a track database measures the gradient), and g·sin θ
+    /// changes with the position, so b walks by this density per metre run
+    /// on top of `bias_walk_m_s2_per_sqrt_s`: Q_bb = (σ_b² + σ_θg²·|v̂|)·h.
+    /// Learnt while an axle rolls; while every axle slides the estimate's
+    /// σ_v grows with the distance the gradient could have changed over.
+    /// A gradient given: g·sin θ is removed and b walks by σ_b alone.
+    /// Default 2e-4 m/s²/√m (a choice: g·sin θ wanders by about
+    /// 6 mm/s², 0.06 % of gradient, in a kilometre; measured (issue 23) on
+    /// the shipped four-axle stops: 0 leaves the 3 % downhill car's b̂
+    /// 0.015 m/s² off after 5 s of coasting (the car runs onto the grade
+    /// 0.3 s after the start), its cut-out fires at v̂ + 3σ 0.04 m/s below
+    /// v and its axles lock 0.04 s above it; 5e-4 makes σ_v so wide after
+    /// 37 s of dead reckoning on the low-adhesion car that v̂ + 3σ never
+    /// falls below the 1 m/s cut-out).
+    pub grade_walk_m_s2_per_sqrt_m: T,
+    /// [m/s] ≥ 0: standstill evidence (issue 23), with
+    /// `standstill_deceleration_m_s2` and `standstill_time_s`: every usable
+    /// axle reads at most this. Default 0.05 m/s (a choice: a wheel turning
+    /// this slowly is stopped or locked).
+    pub standstill_speed_m_s: T,
+    /// [m/s²] ≥ 0: standstill evidence: the accelerometer's deceleration
+    /// |a_m − b̂ − g·sin θ|, low-passed over a quarter of
+    /// `standstill_time_s` against its noise, is at most this. A car that still moves on
+    /// locked wheels decelerates at its sliding floor A·μ*·g (0.24 m/s² on
+    /// the lowest adhesion tested, 0.4·0.06·g) less any down gradient; a
+    /// car at rest does not decelerate. Default 0.1 m/s² (a choice).
+    pub standstill_deceleration_m_s2: T,
+    /// \[s\] ≥ 0: both conditions must hold this long; the axles are then
+    /// taken as they read, whatever the gates (v̂ goes to their 0). Before
+    /// that, an axle found sliding that reads at most
+    /// `standstill_speed_m_s` stays out, even once dead reckoning has
+    /// taken v̂ to 0: locked wheels are not the car's speed (measured, issue
+    /// 23: accepted, they took v̂ to 0 while the car still moved at
+    /// 0.25–0.92 m/s). Default 0.3 s (a choice: longer than the brake
+    /// takes to lock a wheel after the cut-out, so a deceleration's onset
+    /// is seen).
+    pub standstill_time_s: T,
 }
 
 impl<T: Float> Default for KalmanConfig<T> {
@@ -343,6 +418,12 @@ impl<T: Float> Default for KalmanConfig<T> {
             speed_bound_sigma: lit(3.0),
             fallback_deceleration_ratio: lit(0.8),
             fallback_min_deceleration_m_s2: lit(0.1),
+            creep_per_acceleration_s: lit(0.2),
+            creep_time_s: lit(0.1),
+            grade_walk_m_s2_per_sqrt_m: lit(2e-4),
+            standstill_speed_m_s: lit(0.05),
+            standstill_deceleration_m_s2: lit(0.1),
+            standstill_time_s: lit(0.3),
         }
     }
 }
@@ -386,7 +467,22 @@ impl<T: Float> KalmanConfig<T> {
         positive(
             "kalman.fallback_min_deceleration_m_s2",
             self.fallback_min_deceleration_m_s2,
-        )
+        )?;
+        non_negative(
+            "kalman.creep_per_acceleration_s",
+            self.creep_per_acceleration_s,
+        )?;
+        non_negative("kalman.creep_time_s", self.creep_time_s)?;
+        non_negative(
+            "kalman.grade_walk_m_s2_per_sqrt_m",
+            self.grade_walk_m_s2_per_sqrt_m,
+        )?;
+        non_negative("kalman.standstill_speed_m_s", self.standstill_speed_m_s)?;
+        non_negative(
+            "kalman.standstill_deceleration_m_s2",
+            self.standstill_deceleration_m_s2,
+        )?;
+        non_negative("kalman.standstill_time_s", self.standstill_time_s)
     }
 }
 
@@ -453,6 +549,16 @@ pub struct ReferenceSpeedConfig<T> {
     /// cut-out, so an axle the WSP holds sliding near the end of a stop
     /// does not rejoin and pull v̂ down to it; far above the tacho noise).
     pub rejoin_gate_m_s: T,
+    /// [–] in [0, 1): the rejoin gate shrinks with the prediction: an axle
+    /// found sliding rejoins only within
+    /// max(min(`rejoin_gate_m_s`, `rejoin_fraction`·v⁻), `gate_fraction`·v⁻)
+    /// (issue 23). Default 0.1 (a choice: half the controller's low-speed
+    /// slip-ratio limit 0.2·v, so an axle the WSP holds at that limit near
+    /// the end of a stop does not rejoin; measured before this rule: below
+    /// 0.67 m/s such axles, at 0.3·v on the low-adhesion car, came inside
+    /// the 0.2 m/s gate, rejoined, and v̂ fell to the locked wheels' 0
+    /// while the car still moved at 0.92 m/s).
+    pub rejoin_fraction: T,
     /// [m/s] ≥ 0: the absolute floor of the gate on readings above the
     /// prediction (Kalman only). Default 1 m/s (a choice).
     pub fast_gate_m_s: T,
@@ -480,6 +586,7 @@ impl<T: Float> Default for ReferenceSpeedConfig<T> {
             a_max_m_s2: lit(1.5),
             slide_gate_m_s: lit(0.5),
             rejoin_gate_m_s: lit(0.2),
+            rejoin_fraction: lit(0.1),
             fast_gate_m_s: lit(1.0),
             gate_fraction: lit(0.02),
             tacho: TachoCheckConfig::default(),
@@ -523,6 +630,7 @@ impl<T: Float> ReferenceSpeedConfig<T> {
                 range: "in [0, slide_gate_m_s]",
             });
         }
+        fraction("rejoin_fraction", self.rejoin_fraction)?;
         non_negative("fast_gate_m_s", self.fast_gate_m_s)?;
         fraction("gate_fraction", self.gate_fraction)?;
         self.tacho.validate()?;

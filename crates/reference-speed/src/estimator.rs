@@ -34,6 +34,14 @@ struct Derived<T> {
     accel_frozen_periods: u32,
     /// h/(T_offset + h) [–]: the step of each axle's mean innovation.
     offset_alpha: T,
+    /// Standstill evidence must hold this many periods.
+    standstill_periods: u32,
+    /// σ_θg² [m³/s⁴ per m, i.e. (m/s²)²/m]: the grade's walk.
+    grade_walk_variance_per_m: T,
+    /// h/(T_still/4 + h) [–]: the step of the low-passed deceleration.
+    standstill_alpha: T,
+    /// τ_c/h [–]: the periods over which the creep is correlated.
+    creep_periods: T,
 
     /// g [m/s²].
     gravity: T,
@@ -80,6 +88,12 @@ struct State<T> {
     /// a usable accelerometer reading and a plausible bias (Kalman): the
     /// fallback ramp's rate, times ρ.
     trusted_deceleration: Option<T>,
+    /// Consecutive periods of standstill evidence (Kalman).
+    standstill_periods: u32,
+    /// C [m²/s²]: the variance of the creep v̂ carries (Kalman).
+    creep_variance: T,
+    /// The low-passed deceleration a_m − b̂ − g·sin θ [m/s²] (Kalman).
+    mean_deceleration: Option<T>,
 }
 
 impl<T: Float> State<T> {
@@ -98,6 +112,9 @@ impl<T: Float> State<T> {
             sliding: 0,
             ramping: false,
             trusted_deceleration: None,
+            standstill_periods: 0,
+            creep_variance: T::zero(),
+            mean_deceleration: None,
         }
     }
 }
@@ -138,8 +155,13 @@ struct Checked<T> {
 ///    against v⁻ (one-sided: slower by more than the sliding gate is
 ///    sliding, faster by more than the fast gate is implausible), and leave
 ///    out an axle whose slide detector (a CUSUM on its normalised
-///    innovation) has fired; update with the axles that pass, then with the
-///    ground speed; with neither, dead-reckon on the prediction, or,
+///    innovation) has fired; update with the axles that pass (their noise
+///    grows with the braking effort, the creep: `kalman.creep_per_acceleration_s`),
+///    then with the ground speed; an axle once found sliding rejoins only
+///    within the rejoin gate, which shrinks with v̂, so locked wheels never
+///    pull v̂ to 0 while the car moves; at standstill, shown by every axle
+///    near 0 and no deceleration for `kalman.standstill_time_s`, every
+///    axle is taken as it reads; with neither, dead-reckon on the prediction, or,
 ///    without a usable accelerometer, fall at ρ times the deceleration
 ///    last trusted (`kalman.fallback_deceleration_ratio`), within
 ///    [`kalman.fallback_min_deceleration_m_s2`, d_max], or, before any and
@@ -202,6 +224,10 @@ impl<T: Float> ReferenceSpeed<T> {
             ground_variance: k.ground_speed_noise_m_s * k.ground_speed_noise_m_s,
             accel_frozen_periods: periods(k.accelerometer_frozen_time_s, h),
             offset_alpha: h / (k.offset_time_s + h),
+            standstill_periods: periods(k.standstill_time_s, h),
+            creep_periods: k.creep_time_s / h,
+            standstill_alpha: h / (k.standstill_time_s / lit(4.0) + h),
+            grade_walk_variance_per_m: k.grade_walk_m_s2_per_sqrt_m * k.grade_walk_m_s2_per_sqrt_m,
             gravity: lit(GRAVITY_M_S2),
         };
         finite("d_max_m_s2", derived.fall_step)?;
@@ -479,19 +505,34 @@ impl<T: Float> ReferenceSpeed<T> {
                 cfg.kalman.initial_bias_sd_m_s2,
             );
         } else {
+            // Without a given gradient b holds g·sin θ too, which changes
+            // with the distance run: b walks by σ_θg·√(|v|·h) more.
+            let bias_step_sd = if c.sin_gradient.is_some() {
+                d.bias_step_sd
+            } else {
+                let walk = d.grade_walk_variance_per_m * st.speed.abs() * cfg.period_s;
+                (d.bias_step_sd * d.bias_step_sd + walk).sqrt()
+            };
             match accel {
                 Some(a) => {
                     st.speed = st.speed + cfg.period_s * (a - st.bias - g);
-                    st.cov
-                        .predict(cfg.period_s, d.accel_step_sd, d.bias_step_sd);
+                    st.cov.predict(cfg.period_s, d.accel_step_sd, bias_step_sd);
                 }
-                None => st.cov.predict(zero, d.unmodelled_step_sd, d.bias_step_sd),
+                None => st.cov.predict(zero, d.unmodelled_step_sd, bias_step_sd),
             }
         }
 
         // Gate every usable axle against the prediction, and run its slide
         // detector (a one-sided CUSUM on the normalised innovation).
         let predicted = st.speed;
+        // The creep error σ_c = c·|a_m| of the rolling axles: the
+        // accelerometer reads the force per mass the wheels (and the running
+        // resistance) exert on the car, not gravity's, so on a gradient a
+        // coasting car's axles do not creep however it accelerates (0
+        // without a usable accelerometer).
+        let creep_sd = cfg.kalman.creep_per_acceleration_s * accel.map_or(zero, T::abs);
+        let creep_variance = creep_sd * creep_sd;
+        let axle_variance = d.axle_variance + creep_variance * d.creep_periods;
         let sqrt_s = (st.cov.p_vv() + d.axle_variance).sqrt();
         let sigma_gate = cfg.kalman.gate_sigma * sqrt_s;
         let relative = cfg.gate_fraction * predicted.abs();
@@ -503,7 +544,42 @@ impl<T: Float> ReferenceSpeed<T> {
         } else {
             floor_gate.max(sigma_gate)
         };
-        let rejoin_gate = cfg.rejoin_gate_m_s.max(relative);
+        let rejoin_gate = cfg
+            .rejoin_gate_m_s
+            .min(cfg.rejoin_fraction * predicted.abs())
+            .max(relative);
+        // Standstill on evidence: every usable axle (one at least) at most
+        // `standstill_speed_m_s` and the car not decelerating, for
+        // `standstill_time_s`. Until then an axle that reads 0 while v̂ > 0
+        // is kept out like any other sliding axle.
+        let mut any_axle = false;
+        let all_still = c.usable.iter().take(n).flatten().all(|&y| {
+            any_axle = true;
+            y <= cfg.kalman.standstill_speed_m_s
+        });
+        // The deceleration a_m − b̂ − g·sin θ, low-passed over a quarter of
+        // `standstill_time_s` against the accelerometer's noise.
+        let still_deceleration = accel.map(|a| {
+            let x = a - st.bias - g;
+            let mean = st
+                .mean_deceleration
+                .map_or(x, |m| m + d.standstill_alpha * (x - m));
+            st.mean_deceleration = Some(mean);
+            mean
+        });
+        if accel.is_none() {
+            st.mean_deceleration = None;
+        }
+        let still = any_axle
+            && all_still
+            && still_deceleration
+                .is_some_and(|x| x.abs() <= cfg.kalman.standstill_deceleration_m_s2);
+        st.standstill_periods = if still {
+            st.standstill_periods.saturating_add(1)
+        } else {
+            0
+        };
+        let standstill = st.standstill_periods >= d.standstill_periods;
         let high_gate = cfg.fast_gate_m_s.max(relative).max(sigma_gate);
         let slack = cfg.kalman.cusum_slack_sigma;
         let threshold = cfg.kalman.cusum_threshold_sigma;
@@ -530,12 +606,16 @@ impl<T: Float> ReferenceSpeed<T> {
             // the end of a stop (all of them at once when they slide
             // together on a low-adhesion rail, pulling v̂ down to them): an
             // axle found sliding rejoins only within the rejoin gate.
-            let low_gate = if st.sliding & (1 << i) != 0 {
-                rejoin_gate
-            } else {
-                open_gate
-            };
-            if nu < -low_gate || g >= threshold {
+            let was_sliding = st.sliding & (1 << i) != 0;
+            let low_gate = if was_sliding { rejoin_gate } else { open_gate };
+            // A sliding axle that reads (about) 0 is a locked wheel, whatever
+            // v̂ has fallen to: it rejoins only on standstill evidence.
+            let locked = was_sliding && y <= cfg.kalman.standstill_speed_m_s;
+            if standstill {
+                st.sliding &= !(1 << i);
+                st.cusum[i] = zero;
+                accepted |= 1 << i;
+            } else if locked || nu < -low_gate || g >= threshold {
                 st.sliding |= 1 << i;
                 out.axle_flags[i] |= AxleFlags::SLIDING;
             } else if nu > high_gate {
@@ -552,15 +632,26 @@ impl<T: Float> ReferenceSpeed<T> {
         for (i, reading) in c.usable.iter().enumerate().take(n) {
             if let (true, Some(y)) = (accepted & (1 << i) != 0, *reading) {
                 let nu = y - st.speed;
-                let (kv, kb) = st.cov.update_speed(d.axle_variance);
+                let (kv, kb) = st.cov.update_speed(axle_variance);
                 st.speed = st.speed + kv * nu;
                 st.bias = st.bias + kb * nu;
                 out.axles_used |= 1 << i;
             }
         }
+        // The creep is common to the axles and lasts: averaging them cannot
+        // remove it, so v̂ carries it. Its variance C (a considered error,
+        // not a state) is σ_c² of the last period an axle updated, and is
+        // kept while nothing does (dead reckoning starts from that anchor).
+        if out.axles_used != 0 {
+            st.creep_variance = creep_variance;
+        }
         if let Some(z) = c.ground {
             let nu = z - st.speed;
             let (kv, kb) = st.cov.update_speed(d.ground_variance);
+            // The ground speed measures v itself: the creep v̂ carries
+            // falls with the weight the update gives it.
+            let keep = T::one() - kv;
+            st.creep_variance = st.creep_variance * keep * keep;
             st.speed = st.speed + kv * nu;
             st.bias = st.bias + kb * nu;
             out.ground_speed_used = true;
@@ -611,7 +702,7 @@ impl<T: Float> ReferenceSpeed<T> {
         if sd_b > range {
             st.cov.scale_bias(range / sd_b);
         }
-        out.variance_m2_s2 = st.cov.p_vv();
+        out.variance_m2_s2 = st.cov.p_vv() + st.creep_variance;
         out.bias_m_s2 = st.bias;
         out.bias_variance_m2_s4 = st.cov.p_bb();
         out.speed_bias_covariance_m2_s3 = st.cov.p_vb();

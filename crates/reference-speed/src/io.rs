@@ -221,7 +221,9 @@ flags! {
 pub struct ReferenceSpeedOutput<T> {
     /// v̂ [m/s]: the reference speed, in [0, `max_speed_m_s`].
     pub speed_m_s: T,
-    /// [m²/s²]: the variance of v̂. Kalman: P_vv. Fastest axle: the
+    /// [m²/s²]: the variance of v̂. Kalman: P_vv + C, C the variance of
+    /// the creep of the axles v̂ last followed
+    /// (`kalman.creep_per_acceleration_s`). Fastest axle: the
     /// variance of a uniform distribution between the fastest plausible
     /// axle and v̂, (v̂ − max_i y_i)²/12 (0 while an axle sets v̂: the
     /// baseline believes it), v̂²/12 without any reading.
@@ -229,7 +231,7 @@ pub struct ReferenceSpeedOutput<T> {
     /// v̄ [m/s]: a speed the car is taken not to exceed, for the decisions
     /// that must not rest on an estimate that may be too low (the
     /// anti-slip cut-out), in [v̂, `max_speed_m_s`]. Kalman:
-    /// v̂ + k·√P_vv (k = `kalman.speed_bound_sigma`). Fastest axle: the
+    /// v̂ + k·σ_v, σ_v² = `variance_m2_s2` (k = `kalman.speed_bound_sigma`). Fastest axle: the
     /// larger of v̂ and the fastest usable axle (v̂ is below it only while
     /// the a_max cap holds it back). Before the first estimate, or
     /// without any usable reading on the fastest-axle ramp:

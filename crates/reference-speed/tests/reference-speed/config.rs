@@ -26,6 +26,48 @@ const CASES: &[(&str, Edit, f64, &str)] = &[
         "in [0, 1)",
     ),
     (
+        "rejoin_fraction",
+        |c, v| c.rejoin_fraction = v,
+        -0.1,
+        "in [0, 1)",
+    ),
+    (
+        "kalman.creep_per_acceleration_s",
+        |c, v| c.kalman.creep_per_acceleration_s = v,
+        -0.2,
+        ">= 0",
+    ),
+    (
+        "kalman.creep_time_s",
+        |c, v| c.kalman.creep_time_s = v,
+        -0.1,
+        ">= 0",
+    ),
+    (
+        "kalman.grade_walk_m_s2_per_sqrt_m",
+        |c, v| c.kalman.grade_walk_m_s2_per_sqrt_m = v,
+        -1e-4,
+        ">= 0",
+    ),
+    (
+        "kalman.standstill_speed_m_s",
+        |c, v| c.kalman.standstill_speed_m_s = v,
+        -0.05,
+        ">= 0",
+    ),
+    (
+        "kalman.standstill_deceleration_m_s2",
+        |c, v| c.kalman.standstill_deceleration_m_s2 = v,
+        -0.1,
+        ">= 0",
+    ),
+    (
+        "kalman.standstill_time_s",
+        |c, v| c.kalman.standstill_time_s = v,
+        -1.0,
+        ">= 0",
+    ),
+    (
         "tacho.low_reading_m_s",
         |c, v| c.tacho.low_reading_m_s = v,
         -3.0,

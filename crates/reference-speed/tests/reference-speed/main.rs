@@ -4,6 +4,7 @@
 
 mod common;
 mod config;
+mod creep;
 mod faults;
 mod gradient;
 mod nees;

@@ -37,7 +37,13 @@ fn nees(out: &ReferenceSpeedOutput<f64>, car: &Car) -> f64 {
 /// The mean ε at each instant of `CHECKS` over the runs, for `axles` rolling
 /// axles and, if `ground`, a ground-speed sensor.
 fn mean_nees(axles: usize, ground: bool, sensors: Sensors) -> [f64; 3] {
-    let config = ReferenceSpeedConfig::<f64>::with_kind(EstimatorKind::Kalman, axles);
+    // The truth here has white tacho noise only, no creep (its axles roll
+    // unbraked) and no gradient: the creep and gradient terms of the model,
+    // which it does not have, are off (`creep.rs` tests them against a
+    // truth that creeps).
+    let mut config = ReferenceSpeedConfig::<f64>::with_kind(EstimatorKind::Kalman, axles);
+    config.kalman.creep_per_acceleration_s = 0.0;
+    config.kalman.grade_walk_m_s2_per_sqrt_m = 0.0;
     let sigma_b0 = config.kalman.initial_bias_sd_m_s2;
     let mut sums = [0.0; 3];
     for run in 0..RUNS {

@@ -83,12 +83,14 @@ fn every_quantity_key_carries_its_unit() {
         "_m_s2",
         "_m2_s3",
         "_m_s2_per_sqrt_s",
+        "_m_s2_per_sqrt_m",
         "_sigma",
     ];
     let dimensionless = [
         "kind",
         "axle_count",
         "gate_fraction",
+        "rejoin_fraction",
         "fallback_deceleration_ratio",
     ];
     let mut leaves = Vec::new();
@@ -108,8 +110,8 @@ fn every_quantity_key_carries_its_unit() {
             "`{key}` has no unit suffix"
         );
     }
-    // 29 float parameters (each tested in tests/config.rs) + kind + axle_count
-    assert_eq!(leaves.len(), 31, "{leaves:?}");
+    // 36 float parameters (each tested in tests/config.rs) + kind + axle_count
+    assert_eq!(leaves.len(), 38, "{leaves:?}");
 }
 
 #[test]

@@ -7,12 +7,12 @@
 //! 0.27 %) and the mean NEES (v̂ − v)²/σ² (consistent: 1); at every unit's
 //! first cut-out, v̂ + 3σ − v (the cut-out is decided on v̂ + 3σ, so it
 //! must not be below v); below the cut-out, how far v̂ falls under v while
-//! the car still moves. `cargo test -p antislip-sim --test sim speed_bound
+//! the car still moves (v̂ + 3σ must stay above v there too: no collapse of
+//! v̂ onto locked wheels). The 3 % downhill car must lock no axle above the
+//! cut-out. `cargo test -p antislip-sim --test sim speed_bound
 //! -- --nocapture` prints the table.
 
-use antislip_sim::{
-    ControllerSample, Recorder, SpeedSample, StopReason, VehicleSample, run,
-};
+use antislip_sim::{ControllerSample, Recorder, SpeedSample, StopReason, VehicleSample, run};
 
 use crate::common::scenario;
 
@@ -70,6 +70,8 @@ struct Bound {
     /// max of v − v̂ over the braking samples below the cut-out speed while
     /// the car moves (v > 0.05 m/s) [m/s]: the collapse of v̂.
     low_speed_deficit_m_s: f64,
+    /// Those samples with v > v̂ + 3σ.
+    low_speed_beyond: usize,
     lock_above_cut_out_s: f64,
     stopped: bool,
 }
@@ -80,9 +82,18 @@ fn measure(name: &str, overrides: &[(&str, &str)]) -> Bound {
     let s = scenario(name, overrides);
     let mut log = BoundLog::default();
     let r = run(&s, &mut log);
-    assert_eq!(log.vehicle.len(), log.variance.len(), "{name}: one σ a period");
-    assert_eq!(log.vehicle.len(), log.demand.len(), "{name}: one demand a period");
+    assert_eq!(
+        log.vehicle.len(),
+        log.variance.len(),
+        "{name}: one σ a period"
+    );
+    assert_eq!(
+        log.vehicle.len(),
+        log.demand.len(),
+        "{name}: one demand a period"
+    );
     let (mut n, mut beyond, mut nees, mut deficit) = (0_usize, 0_usize, 0.0, 0.0_f64);
+    let mut low_beyond = 0;
     for (k, &(v, est)) in log.vehicle.iter().enumerate() {
         if !(log.demand[k] > 0.0 && v > 0.0) {
             continue;
@@ -96,6 +107,7 @@ fn measure(name: &str, overrides: &[(&str, &str)]) -> Bound {
         nees += e * e / var;
         if v < CUT_OUT_M_S && v > 0.05 {
             deficit = deficit.max(v - est);
+            low_beyond += usize::from(v > est + 3.0 * var.sqrt());
         }
     }
     let mut margin = f64::INFINITY;
@@ -112,6 +124,7 @@ fn measure(name: &str, overrides: &[(&str, &str)]) -> Bound {
         margin_at_cut_out_m_s: margin,
         speed_at_cut_out_m_s: at,
         low_speed_deficit_m_s: deficit,
+        low_speed_beyond: low_beyond,
         lock_above_cut_out_s: r.metrics.wheel_lock_time_above_cut_out_s,
         stopped: r.stop_reason == StopReason::Standstill,
     }
@@ -125,7 +138,11 @@ const RUNS: &[(&str, &str, &[(&str, &str)])] = &[
     ("metro-4-dry-low-dry-kalman", "dry-low-dry", &[]),
     ("metro-4-low-adhesion-kalman", "low adhesion", &[]),
     ("metro-4-low-adhesion-pneumatic", "pneumatic", &[]),
-    ("metro-4-low-adhesion-pneumatic-bogie", "pneumatic bogie", &[]),
+    (
+        "metro-4-low-adhesion-pneumatic-bogie",
+        "pneumatic bogie",
+        &[],
+    ),
     ("metro-4-tacho-dropout-kalman", "tacho dropout", &[]),
     (
         "metro-4-low-adhesion-kalman",
@@ -138,19 +155,20 @@ const RUNS: &[(&str, &str, &[(&str, &str)])] = &[
 fn the_speed_bound_is_a_bound_on_every_four_axle_stop() {
     let mut failures = Vec::new();
     println!(
-        "| run | braking samples | beyond 3σ | mean NEES | v̂+3σ−v at cut-out [m/s] | v at cut-out [m/s] | v−v̂ below cut-out [m/s] | lock above cut-out [s] |"
+        "| run | braking samples | beyond 3σ | mean NEES | v̂+3σ−v at cut-out [m/s] | v at cut-out [m/s] | max v−v̂ below cut-out [m/s] | v > v̂+3σ there | lock above cut-out [s] |"
     );
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|");
     for (name, label, overrides) in RUNS {
         let b = measure(name, overrides);
         println!(
-            "| {label} | {} | {:.2} % | {:.2} | {:+.3} | {:.3} | {:.3} | {:.3} |",
+            "| {label} | {} | {:.2} % | {:.2} | {:+.3} | {:.3} | {:.3} | {} | {:.3} |",
             b.braking_samples,
             100.0 * b.beyond_3_sigma,
             b.mean_nees,
             b.margin_at_cut_out_m_s,
             b.speed_at_cut_out_m_s,
             b.low_speed_deficit_m_s,
+            b.low_speed_beyond,
             b.lock_above_cut_out_s,
         );
         let mut fail = |what: String| failures.push(format!("{label}: {what}"));
@@ -163,8 +181,26 @@ fn the_speed_bound_is_a_bound_on_every_four_axle_stop() {
         if b.mean_nees > 3.0 {
             fail(format!("mean NEES {:.2}", b.mean_nees));
         }
+        if b.low_speed_beyond > 0 {
+            fail(format!(
+                "below the cut-out, v > v̂ + 3σ in {} samples while the car moves (v − v̂ up to {:.3} m/s)",
+                b.low_speed_beyond, b.low_speed_deficit_m_s
+            ));
+        }
+        if *name == "metro-4-downhill-3pct-kalman" && b.lock_above_cut_out_s > 0.0 {
+            fail(format!(
+                "locks {:.3} s above the cut-out",
+                b.lock_above_cut_out_s
+            ));
+        }
+        if !b.margin_at_cut_out_m_s.is_finite() {
+            fail("no unit cuts out".into());
+        }
         if b.margin_at_cut_out_m_s < 0.0 {
-            fail(format!("v̂ + 3σ − v = {:.3} m/s at a cut-out", b.margin_at_cut_out_m_s));
+            fail(format!(
+                "v̂ + 3σ − v = {:.3} m/s at a cut-out",
+                b.margin_at_cut_out_m_s
+            ));
         }
     }
     assert!(failures.is_empty(), "{failures:#?}");
