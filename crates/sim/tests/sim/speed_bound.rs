@@ -130,9 +130,16 @@ fn measure(name: &str, overrides: &[(&str, &str)]) -> Bound {
     }
 }
 
+/// A shipped scenario, its label and its overrides.
+type Run = (
+    &'static str,
+    &'static str,
+    &'static [(&'static str, &'static str)],
+);
+
 /// Every shipped four-axle scenario with the Kalman reference speed, and
 /// the rule-based WSP on the low-adhesion car.
-const RUNS: &[(&str, &str, &[(&str, &str)])] = &[
+const RUNS: &[Run] = &[
     ("metro-4-cleaning-kalman", "cleaning", &[]),
     ("metro-4-downhill-3pct-kalman", "downhill 3 %", &[]),
     ("metro-4-dry-low-dry-kalman", "dry-low-dry", &[]),

@@ -411,15 +411,18 @@ fn the_units_run_at_once_to_the_one_thread_result_bit_for_bit() {
     run(&cases[1].0, &mut log);
     assert!(log.speed.iter().any(|(_, s)| s.tacho_faults & 0b10 != 0));
 
-    // And the sequential build before the units ran at once (c215e78^,
-    // `antislip run` with these settings, --json) gave these bits.
+    // And `antislip run` with these settings, --json, gave these bits (the
+    // sequential build before the units ran at once, c215e78^, gave
+    // 103.36796197906138 m and 9.923823674227368 m/s with the same
+    // reference speed; issue 23's speed bound changed the estimate, so the
+    // bits are the CLI's after it).
     let r = run(&cases[0].0, &mut NullRecorder);
     assert_eq!(
         r.metrics.distance_m.to_bits(),
-        103.36796197906138_f64.to_bits()
+        103.36472037436673_f64.to_bits()
     );
     assert_eq!(
         r.metrics.final_speed_m_s.to_bits(),
-        9.923823674227368_f64.to_bits()
+        9.921832329485046_f64.to_bits()
     );
 }
