@@ -353,6 +353,10 @@ fn printed_run_one_after_the_other(s: &Scenario) -> String {
         .install(|| printed_run(s))
 }
 
+/// The pinned bits of the noisy short stop (see the test).
+const PINNED_DISTANCE_M: f64 = 103.04821757589633;
+const PINNED_FINAL_SPEED_M_S: f64 = 9.627132274630565;
+
 #[test]
 fn the_units_run_at_once_to_the_one_thread_result_bit_for_bit() {
     // On the estimation periods a plain `run` runs the four units at once
@@ -411,17 +415,15 @@ fn the_units_run_at_once_to_the_one_thread_result_bit_for_bit() {
     run(&cases[1].0, &mut log);
     assert!(log.speed.iter().any(|(_, s)| s.tacho_faults & 0b10 != 0));
 
-    // And these bits: pinned when the ideal sample's noise came to be
-    // drawn by each axle's own stream (3f37167; before it, the sensors'
-    // shared stream in axle order gave 103.36796197906138 m and
-    // 9.923823674227368 m/s, the sequential build's).
+    // And these bits (this run's, pinned; `antislip run` runs the same code): the
+    // sequential build before the units ran at once (c215e78^) gave
+    // 103.36796197906138 m and 9.923823674227368 m/s; since then the ideal
+    // sample's noise is drawn by each axle's own stream (3f37167) and
+    // issue 23's speed bound changed the estimate.
     let r = run(&cases[0].0, &mut NullRecorder);
-    assert_eq!(
-        r.metrics.distance_m.to_bits(),
-        103.05068102209852_f64.to_bits()
-    );
+    assert_eq!(r.metrics.distance_m.to_bits(), PINNED_DISTANCE_M.to_bits());
     assert_eq!(
         r.metrics.final_speed_m_s.to_bits(),
-        9.62858069551612_f64.to_bits()
+        PINNED_FINAL_SPEED_M_S.to_bits()
     );
 }
