@@ -4,6 +4,8 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
+pub use crate::safety::EXIT_CODES;
+
 /// Railway wheel-slide protection: simulate braking runs, log them to MCAP,
 /// compare controllers and plot the paper's figures.
 #[derive(Debug, Parser)]
@@ -11,7 +13,8 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
     name = "antislip",
     version,
     propagate_version = true,
-    max_term_width = 100
+    max_term_width = 100,
+    after_help = EXIT_CODES
 )]
 pub struct Cli {
     /// What to do.
@@ -23,20 +26,28 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Run a scenario, write its MCAP log and print the metrics.
+    #[command(after_help = EXIT_CODES)]
     Run(RunArgs),
     /// Run several controllers or scenarios and print their metrics side by side.
+    #[command(after_help = EXIT_CODES)]
     Compare(CompareArgs),
     /// Validate scenario files without running them.
+    #[command(after_help = EXIT_CODES)]
     Check(CheckArgs),
     /// Print an adhesion curve's peak and a table of its values.
+    #[command(after_help = EXIT_CODES)]
     Curve(CurveArgs),
     /// Draw the paper's figures (5–9) from one or more logs.
+    #[command(after_help = EXIT_CODES)]
     Plot(PlotArgs),
     /// Show the channels, schemas, counts, time range and metadata of a log.
+    #[command(after_help = EXIT_CODES)]
     Inspect(InspectArgs),
     /// Run every variant of a sweep file on all cores; write one row per run (Parquet).
+    #[command(after_help = EXIT_CODES)]
     Sweep(SweepArgs),
     /// Summarise a sweep's Parquet table: counts and quantiles per group.
+    #[command(after_help = EXIT_CODES)]
     Summarise(SummariseArgs),
     /// Run a WSP type-test programme: each test over N seeds, each criterion
     /// judged on the worst seed (exit 1 when a criterion fails).
@@ -45,10 +56,13 @@ pub enum Command {
 }
 
 /// The exit status of `antislip suite`, as its help prints it.
+/// The codes are those of [`EXIT_CODES`], every command's.
 pub const SUITE_EXIT: &str = "Exit status: 0 every criterion of every test passed; 1 a criterion failed \
 (or, with --rerun, failed on that seed; with --compare, the table was written whatever failed: 0); \
-2 a usage error: a bad option or an invalid programme file (nothing ran); 3 the runs finished but a \
-result could not be written.";
+2 a usage error: a bad option, an invalid programme file, an output that is one of the inputs or \
+that another process is writing (nothing ran, nothing was written); 3 the runs finished but a \
+result could not be written; 130, 143, 129 stopped by SIGINT (Ctrl-C), SIGTERM, SIGHUP (128 + the \
+signal: the runs in progress finish, nothing is written; a second signal quits at once).";
 
 /// Changes applied to a scenario file before it is validated.
 #[derive(Debug, Clone, Default, Args)]
@@ -355,8 +369,10 @@ pub struct SuiteArgs {
         default_value = "suites/en15595-style.toml"
     )]
     pub programme: PathBuf,
-    /// Seeds per test (and grid point), replacing the programme's `seeds`.
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=100_000))]
+    /// Seeds per test (and grid point), replacing the programme's `seeds`
+    /// (1 to 1000000, `antislip_sim::sweep::MAX_RUNS`, the limit of runs of
+    /// a sweep file and a programme too).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=antislip_sim::sweep::MAX_RUNS))]
     pub seeds: Option<u64>,
     /// A change to every test's scenario, applied after the programme's:
     /// a dotted key and a TOML value (repeatable), e.g.

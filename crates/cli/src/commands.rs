@@ -15,19 +15,21 @@ use serde_json::{Value, json};
 
 use crate::cli::{CheckArgs, CompareArgs, ControllerChoice, CurveArgs, RunArgs};
 use crate::log::{self, LogWriter, PendingFile, RunMetadata};
+use crate::safety;
 use crate::table;
 
 /// Reads and validates a scenario with overrides.
 ///
 /// # Errors
-/// The simulator's [`antislip_sim::ScenarioError`]: file, line, field, what to change.
+/// The simulator's [`antislip_sim::ScenarioError`]: file, line, field, what
+/// to change, as a usage error (exit 2).
 pub fn load(path: &Path, overrides: &[(String, String)]) -> Result<Scenario> {
     let overrides = overrides
         .iter()
         .map(|(key, value)| Override::from_key_value(key, value, format!("--set {key}={value}")))
         .collect::<std::result::Result<Vec<_>, _>>()
-        .map_err(|e| anyhow::anyhow!("{}: --set: {e}", path.display()))?;
-    Scenario::from_file_with_overrides(path, &overrides).map_err(anyhow::Error::new)
+        .map_err(|e| safety::usage(format!("{}: --set: {e}", path.display())))?;
+    Scenario::from_file_with_overrides(path, &overrides).map_err(safety::usage)
 }
 
 /// What one run produced, as `--json` prints it.
@@ -77,6 +79,7 @@ pub struct Progress {
     started: Instant,
     shown: bool,
     total: u64,
+    plain: safety::PlainProgress,
 }
 
 impl Progress {
@@ -97,6 +100,7 @@ impl Progress {
             started: Instant::now(),
             shown: false,
             total,
+            plain: safety::PlainProgress::new("simulating"),
         }
     }
 
@@ -107,8 +111,15 @@ impl Progress {
             self.shown = true;
         }
         let done = (fraction.clamp(0.0, 1.0) * Self::RESOLUTION as f64) as u64;
-        self.bar
-            .set_position((index as u64 * Self::RESOLUTION + done).min(self.total));
+        let position = (index as u64 * Self::RESOLUTION + done).min(self.total);
+        self.bar.set_position(position);
+        self.plain.tick(|| {
+            format!(
+                "{:.0} % ({})",
+                100.0 * position as f64 / self.total.max(1) as f64,
+                self.bar.message()
+            )
+        });
     }
 
     /// Names the current run.
@@ -162,15 +173,20 @@ pub fn execute(
         return outcome(&result);
     };
     let pending = PendingFile::create(path)?;
-    let mut writer = LogWriter::new(pending.writer()?)?;
-    writer.metadata(log::META_ANTISLIP, log::antislip_record())?;
-    writer.metadata(log::META_SCENARIO, meta.scenario_record())?;
+    let cannot = || format!("cannot write {}", path.display());
+    let mut writer = LogWriter::new(pending.writer()?).with_context(cannot)?;
+    writer
+        .metadata(log::META_ANTISLIP, log::antislip_record())
+        .with_context(cannot)?;
+    writer
+        .metadata(log::META_SCENARIO, meta.scenario_record())
+        .with_context(cannot)?;
     let result = antislip_sim::run_with_progress(scenario, &mut writer, progress);
     let outcome = outcome(&result)?;
-    writer.metadata(log::META_SUMMARY, summary_record(&outcome)?)?;
-    let file = writer
-        .finish()
-        .with_context(|| format!("cannot write {}", path.display()))?;
+    writer
+        .metadata(log::META_SUMMARY, summary_record(&outcome)?)
+        .with_context(cannot)?;
+    let file = writer.finish().with_context(cannot)?;
     pending.commit(file)?;
     Ok(outcome)
 }
@@ -217,12 +233,24 @@ fn print_json(value: &impl Serialize) -> Result<()> {
 /// A bad scenario, or a log that cannot be written.
 pub fn run(args: &RunArgs) -> Result<ExitCode> {
     let overrides = args.scenario_options.overrides();
-    let scenario = load(&args.scenario, &overrides)?;
     let output = (!args.no_log).then(|| {
         args.output
             .clone()
             .unwrap_or_else(|| default_log_name(&args.scenario))
     });
+    if let Some(log) = &output {
+        safety::refuse_clobbering(
+            &[safety::named("the scenario", &args.scenario)],
+            &[safety::named("the log", log)],
+        )?;
+    }
+    let scenario = load(&args.scenario, &overrides)?;
+    // A signal quits at once: the hidden log being written is removed.
+    safety::handle_signals(None);
+    let _lock = output
+        .as_deref()
+        .map(safety::OutputLock::acquire)
+        .transpose()?;
     let mut bar = Progress::new(1);
     bar.message(scenario.name().to_owned());
     let outcome = execute(&scenario, &overrides, output.as_deref(), &mut |f| {
@@ -306,19 +334,31 @@ pub fn compare(args: &CompareArgs) -> Result<ExitCode> {
             if let Some(previous) = names.insert(stem.clone(), path.clone())
                 && !args.no_log
             {
-                bail!(
+                return Err(safety::usage(format!(
                     "{} and {} would both write {stem}.mcap: give the files different names",
                     previous.display(),
                     path.display()
-                );
+                )));
             }
             plan.push((scenario, overrides, log));
         }
     }
+    let inputs: Vec<_> = args
+        .scenarios
+        .iter()
+        .map(|p| safety::named("the scenario", p))
+        .collect();
+    let outputs: Vec<_> = plan
+        .iter()
+        .filter_map(|(_, _, log)| log.as_ref().map(|l| safety::named("the log", l)))
+        .collect();
+    safety::refuse_clobbering(&inputs, &outputs)?;
+    safety::handle_signals(None);
     if !args.no_log && !args.output_dir.is_dir() {
         std::fs::create_dir_all(&args.output_dir)
             .with_context(|| format!("cannot create {}", args.output_dir.display()))?;
     }
+    let _locks = safety::lock_all(plan.iter().filter_map(|(_, _, log)| log.as_deref()))?;
     let mut bar = Progress::new(plan.len());
     let mut outcomes = Vec::new();
     for (i, (scenario, overrides, log)) in plan.iter().enumerate() {
@@ -430,7 +470,7 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode> {
             }
             Err(e) => {
                 failed = true;
-                eprintln!("error: {e:#}");
+                eprintln!("error: {}", safety::readable(&format!("{e:#}")));
                 reports.push(json!({
                     "file": path.display().to_string(),
                     "ok": false,

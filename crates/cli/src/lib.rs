@@ -13,6 +13,7 @@ pub mod logfile;
 pub mod plot;
 pub mod report;
 pub mod results;
+pub mod safety;
 pub mod suite;
 pub mod summary;
 pub mod sweep;
@@ -26,7 +27,8 @@ use cli::{Cli, Command};
 /// Runs the parsed command line.
 ///
 /// # Errors
-/// Anything that stops the command; `main` prints the chain and exits 1.
+/// Anything that stops the command; `main` prints the chain and exits
+/// with its [`safety::Coded`] status, else 1 (see [`safety::EXIT_CODES`]).
 pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
     match cli.command {
         Command::Run(args) => commands::run(&args),

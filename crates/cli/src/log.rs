@@ -375,6 +375,11 @@ impl<W: Write + Seek> LogWriter<W> {
     /// # Errors
     /// When writing fails.
     pub fn metadata(&mut self, name: &str, entries: BTreeMap<String, String>) -> Result<()> {
+        // An earlier write failed: its error is the cause, not this one's
+        // ("attempted another write after a write method failed").
+        if let Some(e) = self.error.take() {
+            return Err(e);
+        }
         self.writer
             .write_metadata(&mcap::records::Metadata {
                 name: name.to_owned(),
@@ -437,6 +442,8 @@ impl<W: Write + Seek> Recorder for LogWriter<W> {
 pub struct PendingFile {
     temp: tempfile::NamedTempFile,
     target: PathBuf,
+    /// Removed if the process quits on a signal.
+    _registered: crate::safety::Registered,
 }
 
 impl PendingFile {
@@ -462,7 +469,7 @@ impl PendingFile {
             && !meta.is_file()
         {
             bail!(
-                "cannot write {}: it exists and is not a regular file (give a file name, or --no-log)",
+                "cannot write {}: it exists and is not a regular file (give a file name)",
                 target.display()
             );
         }
@@ -475,13 +482,19 @@ impl PendingFile {
         #[cfg(unix)]
         {
             use std::os::unix::fs::PermissionsExt;
-            // A log is an ordinary file, not a private temporary one.
-            builder.permissions(fs::Permissions::from_mode(0o644));
+            // A log is an ordinary file, not a private temporary one; a
+            // file replaced keeps its mode (a 0600 output stays 0600).
+            let mode = fs::metadata(target)
+                .ok()
+                .filter(fs::Metadata::is_file)
+                .map_or(0o644, |m| m.permissions().mode() & 0o7777);
+            builder.permissions(fs::Permissions::from_mode(mode));
         }
         let temp = builder
             .tempfile_in(&dir)
             .with_context(|| format!("cannot create a file in {}", dir.display()))?;
         Ok(Self {
+            _registered: crate::safety::register(temp.path()),
             temp,
             target: target.to_path_buf(),
         })

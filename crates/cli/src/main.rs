@@ -18,8 +18,21 @@ fn main() -> ExitCode {
             }) {
                 return ExitCode::FAILURE;
             }
-            let _ = writeln!(std::io::stderr(), "error: {e:#}");
-            ExitCode::FAILURE
+            let _ = writeln!(
+                std::io::stderr(),
+                "error: {}",
+                antislip_cli::safety::readable(&format!("{e:#}"))
+            );
+            if e.chain().any(|c| {
+                c.downcast_ref::<std::io::Error>()
+                    .is_some_and(|io| io.kind() == std::io::ErrorKind::StorageFull)
+            }) {
+                let _ = writeln!(
+                    std::io::stderr(),
+                    "(no space left on the device: free some space, or write elsewhere)"
+                );
+            }
+            ExitCode::from(antislip_cli::safety::code_of(&e))
         }
     }
 }

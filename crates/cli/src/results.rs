@@ -26,6 +26,52 @@ use crate::log::PendingFile;
 pub const META_SWEEP: &str = "antislip.sweep";
 /// The key of the entry that holds the antislip version.
 pub const META_VERSION: &str = "antislip.version";
+/// The key of the entry that holds the base scenario as the sweep resolves
+/// it (its file with the sweep's `[set]`, as TOML).
+pub const META_BASE: &str = "antislip.base";
+/// The key of the entry that holds the digest of the fully resolved sweep
+/// (its text, the resolved base scenario, the antislip version): 16 hex
+/// digits of FNV-1a 64. `--resume` refuses a table whose digest differs.
+pub const META_DIGEST: &str = "antislip.digest";
+/// The key of the entry that says whether the table is complete: `true`
+/// when it has every run of its sweep, `false` for a checkpoint or the
+/// rows of an interrupted sweep.
+pub const META_COMPLETE: &str = "antislip.complete";
+/// The key of the entry that holds the runs of the whole sweep (the rows
+/// of the complete table).
+pub const META_RUNS: &str = "antislip.runs";
+
+/// FNV-1a, 64 bits, of `parts` with a 0 byte after each: a stable digest
+/// (the same on every platform and release), not a cryptographic one.
+pub fn digest(parts: &[&str]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for p in parts {
+        for &b in p.as_bytes().iter().chain(&[0u8]) {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    format!("{h:016x}")
+}
+
+/// A warning for a table whose metadata says it is partial (`None` for a
+/// complete one, or one without the entry).
+pub fn partial_warning(
+    path: &Path,
+    metadata: &HashMap<String, String>,
+    rows: usize,
+) -> Option<String> {
+    if metadata.get(META_COMPLETE).map(String::as_str) != Some("false") {
+        return None;
+    }
+    let runs = metadata
+        .get(META_RUNS)
+        .map_or_else(|| "?".to_owned(), Clone::clone);
+    Some(format!(
+        "{} is a partial table: {rows} of {runs} runs (a checkpoint, or an interrupted sweep): finish it with antislip sweep --resume",
+        path.display()
+    ))
+}
 
 /// Rows of typed cells under named, typed columns.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -191,8 +237,23 @@ impl Table {
     /// # Errors
     /// When the file cannot be written.
     pub fn save_csv(&self, path: &Path) -> Result<()> {
+        self.save_csv_noting(path, None)
+    }
+
+    /// [`Table::save_csv`], with `note` (when given) as a first line
+    /// `# note` before the header: how a partial table says so (pandas
+    /// reads it with `comment="#"`).
+    ///
+    /// # Errors
+    /// When the file cannot be written.
+    pub fn save_csv_noting(&self, path: &Path, note: Option<&str>) -> Result<()> {
         let pending = PendingFile::create(path)?;
-        let mut csv = csv::Writer::from_writer(pending.writer()?);
+        let mut out = pending.writer()?;
+        if let Some(note) = note {
+            writeln!(out, "# {}", note.replace('\n', " "))
+                .with_context(|| format!("cannot write {}", path.display()))?;
+        }
+        let mut csv = csv::Writer::from_writer(out);
         csv.write_record(self.columns.iter().map(|c| c.name.as_str()))?;
         for row in &self.rows {
             csv.write_record(

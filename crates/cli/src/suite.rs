@@ -21,6 +21,7 @@ use serde_json::{Value, json};
 
 use crate::cli::SuiteArgs;
 use crate::log::PendingFile;
+use crate::safety;
 use crate::table;
 
 /// Exit status: a criterion failed.
@@ -50,6 +51,9 @@ pub struct SuiteOutcome<'a> {
     pub wall_s: f64,
     /// Threads used.
     pub jobs: usize,
+    /// The runs of the tests selected (all of them ran unless a signal
+    /// stopped the programme).
+    pub runs: u64,
 }
 
 impl SuiteOutcome<'_> {
@@ -99,7 +103,11 @@ pub fn strategies() -> Vec<Strategy> {
 }
 
 fn usage(message: impl std::fmt::Display) -> ExitCode {
-    let _ = writeln!(std::io::stderr(), "error: {message}");
+    let _ = writeln!(
+        std::io::stderr(),
+        "error: {}",
+        safety::readable(&message.to_string())
+    );
     ExitCode::from(USAGE)
 }
 
@@ -145,38 +153,86 @@ pub fn suite(args: &SuiteArgs) -> Result<ExitCode> {
     if let Some((test, index)) = &args.rerun {
         return rerun(args, &programme, test, *index);
     }
+    let outputs: Vec<_> = args
+        .html
+        .iter()
+        .map(|h| safety::named("--html", h))
+        .collect();
+    if let Err(e) = safety::refuse_clobbering(&inputs(args, &programme), &outputs) {
+        return Ok(usage(e));
+    }
     // Fail before running when the report cannot be written.
+    let _locks = match safety::lock_all(args.html.as_deref()) {
+        Ok(l) => l,
+        Err(e) => return Ok(usage(format!("{e:#}"))),
+    };
     if let Some(html) = &args.html
         && let Err(e) = PendingFile::create(html)
     {
         return Ok(usage(format!("{e:#}")));
     }
+    safety::handle_signals(Some("the runs in progress finish; nothing is written"));
     let selected = selected(&programme, &args.tests);
     let outcome = run_programme(&programme, &selected, args.jobs, "testing")?;
+    if let Some(code) = interrupted(&outcome) {
+        return Ok(code);
+    }
     let mut status = if outcome.passed() {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(FAILED)
     };
+    let mut report = None;
     if let Some(html) = &args.html {
         let written = crate::report::write(html, &outcome, args)
             .with_context(|| format!("cannot write the report {}", html.display()));
-        if let Err(e) = written {
-            let _ = writeln!(std::io::stderr(), "error: {e:#}");
-            status = ExitCode::from(NOT_WRITTEN);
+        match written {
+            Ok(()) => report = Some(html),
+            Err(e) => {
+                let _ = writeln!(std::io::stderr(), "error: {e:#}");
+                status = ExitCode::from(NOT_WRITTEN);
+            }
         }
     }
     let text = if args.json {
-        serde_json::to_string_pretty(&to_json(&outcome, args))? + "\n"
+        let mut j = to_json(&outcome, args);
+        j["report"] = json!(report.map(|p| p.display().to_string()));
+        serde_json::to_string_pretty(&j)? + "\n"
     } else {
         let mut t = render(&outcome);
-        if let Some(html) = &args.html {
+        // Only a report that was written is named.
+        if let Some(html) = report {
             let _ = writeln!(t, "report: {}", html.display());
         }
         t
     };
     crate::emit(&text)?;
     Ok(status)
+}
+
+/// The files a programme reads: the programme and every test's scenario.
+fn inputs(args: &SuiteArgs, programme: &Programme) -> Vec<(String, PathBuf)> {
+    let mut inputs = vec![safety::named("the programme", &args.programme)];
+    for t in programme.tests() {
+        inputs.push(safety::named(
+            &format!("the scenario of test {}", t.name),
+            t.sweep.base().file(),
+        ));
+    }
+    inputs
+}
+
+/// After a signal: what ran, and the exit status (128 + the signal).
+fn interrupted(outcome: &SuiteOutcome<'_>) -> Option<ExitCode> {
+    let signal = safety::stop_requested()?;
+    let done: usize = outcome.tests.iter().map(|t| t.rows.len()).sum();
+    let _ = writeln!(
+        std::io::stderr(),
+        "interrupted ({}): {done} of {} runs done, no verdict and nothing written",
+        safety::signal_name(signal),
+        outcome.runs,
+    );
+    Some(ExitCode::from(safety::signal_exit(signal)))
 }
 
 /// The tests to run: those named, or all.
@@ -214,12 +270,9 @@ pub fn run_programme<'a>(
         || std::thread::available_parallelism().map_or(1, usize::from),
         |j| j as usize,
     );
-    let work: Vec<(usize, u64)> = tests
-        .iter()
-        .enumerate()
-        .flat_map(|(t, test)| (0..test.sweep.len()).map(move |i| (t, i)))
-        .collect();
-    let bar = progress_bar(work.len() as u64, prefix);
+    let runs: u64 = tests.iter().map(|t| t.sweep.len()).sum();
+    let bar = progress_bar(runs, prefix);
+    let plain = safety::PlainProgress::new(prefix);
     let started = Instant::now();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs)
@@ -227,12 +280,25 @@ pub fn run_programme<'a>(
         .build()
         .context("cannot start the thread pool")?;
     let mut rows: Vec<(usize, Row)> = pool.install(|| {
-        work.par_iter()
-            .with_max_len(1)
-            .filter_map(|&(t, i)| {
+        // Enumerated lazily: the (test, index) pairs are never held.
+        (0..tests.len())
+            .into_par_iter()
+            .flat_map(|t| {
+                // (at most MAX_RUNS: a usize on every target)
+                let len = usize::try_from(tests[t].sweep.len()).unwrap_or(usize::MAX);
+                (0..len)
+                    .into_par_iter()
+                    .with_max_len(1)
+                    .map(move |i| (t, i as u64))
+            })
+            .filter_map(|(t, i)| {
+                if safety::stop_requested().is_some() {
+                    return None;
+                }
                 // In range: i < the test's sweep length.
                 let row = tests[t].sweep.run(i).ok();
                 bar.inc(1);
+                plain.tick(|| format!("{} of {runs} runs", bar.position()));
                 row.map(|r| (t, r))
             })
             .collect()
@@ -259,6 +325,7 @@ pub fn run_programme<'a>(
         tests: outcomes,
         wall_s,
         jobs,
+        runs,
     })
 }
 
@@ -578,15 +645,32 @@ fn rerun(args: &SuiteArgs, programme: &Programme, test: &str, index: u64) -> Res
         .map(|(k, v)| (k.clone(), v.to_string()))
         .chain([("seed".to_owned(), variant.seed.to_string())])
         .collect();
+    if let Err(e) =
+        safety::refuse_clobbering(&inputs(args, programme), &[safety::named("-o", &log)])
+    {
+        return Ok(usage(e));
+    }
+    let _lock = match safety::OutputLock::acquire(&log) {
+        Ok(l) => l,
+        Err(e) => return Ok(usage(format!("{e:#}"))),
+    };
     if let Err(e) = PendingFile::create(&log) {
         return Ok(usage(format!("{e:#}")));
     }
+    // A signal quits at once: the hidden log being written is removed.
+    safety::handle_signals(None);
     // The log and the row side by side (the same run, bit for bit).
     let (outcome, row) = rayon::join(
         || crate::commands::execute(scenario, &values, Some(&log), &mut |_| {}),
         || variant.run(),
     );
-    let outcome = outcome?;
+    let outcome = match outcome {
+        Ok(o) => o,
+        Err(e) => {
+            let _ = writeln!(std::io::stderr(), "error: {e:#}");
+            return Ok(ExitCode::from(NOT_WRITTEN));
+        }
+    };
     let verdict = t.evaluate(std::slice::from_ref(&row));
     let mut rows = vec![
         ["criterion", "limit", "value", "result"]
@@ -735,6 +819,21 @@ fn compare(args: &SuiteArgs) -> Result<ExitCode> {
             Err(e) => return Ok(usage(format!("strategy {} / {}: {e}", s.law, s.actuation))),
         }
     }
+    if let Some(p) = programmes.first() {
+        let outputs: Vec<_> = args
+            .markdown
+            .iter()
+            .map(|m| safety::named("--markdown", m))
+            .collect();
+        if let Err(e) = safety::refuse_clobbering(&inputs(args, p), &outputs) {
+            return Ok(usage(e));
+        }
+    }
+    let _locks = match safety::lock_all(args.markdown.as_deref()) {
+        Ok(l) => l,
+        Err(e) => return Ok(usage(format!("{e:#}"))),
+    };
+    safety::handle_signals(Some("the runs in progress finish; nothing is written"));
     let started = Instant::now();
     let mut lines: Vec<Vec<String>> = Vec::new();
     let mut json_out = Vec::new();
@@ -749,6 +848,9 @@ fn compare(args: &SuiteArgs) -> Result<ExitCode> {
             args.jobs,
             &format!("{} {}", s.kind_short(), s.actuation),
         )?;
+        if let Some(code) = interrupted(&outcome) {
+            return Ok(code);
+        }
         if lines.is_empty() {
             for t in &outcome.tests {
                 header.push(format!("{}: extension / utilisation", t.test.name));

@@ -6,7 +6,6 @@
 use std::collections::HashSet;
 use std::path::Path;
 use std::process::ExitCode;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
@@ -18,7 +17,10 @@ use rayon::prelude::*;
 use serde_json::{Value, json};
 
 use crate::cli::{SummariseArgs, SummaryOptions, SweepArgs};
-use crate::results::{META_SWEEP, META_VERSION, Table};
+use crate::results::{
+    self, META_BASE, META_COMPLETE, META_DIGEST, META_RUNS, META_SWEEP, META_VERSION, Table,
+};
+use crate::safety;
 use crate::summary;
 use crate::table;
 
@@ -26,7 +28,8 @@ use crate::table;
 /// that is killed keeps its rows for `--resume`.
 pub const CHECKPOINT: Duration = Duration::from_secs(30);
 
-/// Exit code of a sweep stopped by Ctrl-C (128 + SIGINT, as shells report).
+/// Exit code of a sweep stopped by Ctrl-C (128 + SIGINT, as shells report;
+/// SIGTERM gives 143, SIGHUP 129: [`safety::signal_exit`]).
 pub const INTERRUPTED: u8 = 130;
 
 /// `antislip sweep`.
@@ -35,24 +38,48 @@ pub const INTERRUPTED: u8 = 130;
 /// A bad sweep file (before anything runs), an output that cannot be
 /// written, or a `--resume` table from another sweep.
 pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
-    let sweep = Sweep::from_file(&args.sweep).map_err(anyhow::Error::new)?;
+    let mut outputs = Vec::new();
+    if let Some(o) = &args.output {
+        outputs.push(safety::named("-o", o));
+    }
+    if let Some(c) = &args.csv {
+        outputs.push(safety::named("--csv", c));
+    }
+    let mut inputs = vec![safety::named("the sweep file", &args.sweep)];
+    safety::refuse_clobbering(&inputs, &outputs)?;
+    let sweep = Sweep::from_file(&args.sweep).map_err(safety::usage)?;
+    inputs.push(safety::named("the base scenario", sweep.base().file()));
+    safety::refuse_clobbering(&inputs, &outputs)?;
     let text = std::fs::read_to_string(&args.sweep)
         .with_context(|| format!("cannot read {}", args.sweep.display()))?;
-    let metadata = [
-        (META_SWEEP, text),
-        (META_VERSION, env!("CARGO_PKG_VERSION").to_owned()),
-    ];
+    let version = env!("CARGO_PKG_VERSION");
+    let base = sweep.base().toml_text();
+    let digest = results::digest(&[&resolved_sweep(&text), &base, version]);
+    let runs = sweep.len().to_string();
+    let metadata_of = |complete: bool| {
+        [
+            (META_SWEEP, text.clone()),
+            (META_VERSION, version.to_owned()),
+            (META_BASE, base.clone()),
+            (META_DIGEST, digest.clone()),
+            (META_RUNS, runs.clone()),
+            (META_COMPLETE, complete.to_string()),
+        ]
+    };
+    let metadata = metadata_of(true);
     if let Some(index) = args.only {
-        return only(&sweep, index, args, &metadata);
+        return only(&sweep, index, args, &metadata_of(sweep.len() == 1));
     }
     let Some(output) = args.output.as_deref() else {
         bail!("give the output table with -o FILE.parquet");
     };
+    // Held to the end: a second writer of these files is refused.
+    let _locks = safety::lock_all(outputs.iter().map(|(_, p)| p.as_path()))?;
     let mut table = Table::new(sweep.columns().to_vec());
     let mut done: HashSet<u64> = HashSet::new();
     if args.resume {
         if output.exists() {
-            table = resume_from(&sweep, output)?;
+            table = resume_from(&sweep, output, &metadata)?;
             done = table.indices().into_iter().collect();
         } else {
             eprintln!(
@@ -61,32 +88,22 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
             );
         }
     }
-    let todo: Vec<u64> = (0..sweep.len()).filter(|i| !done.contains(i)).collect();
+    // Enumerated lazily: the indices are never held in memory.
+    let todo_len = sweep.len() - done.len() as u64;
+    let todo = || (0..sweep.len()).filter(|i| !done.contains(i));
     let jobs = args.jobs.map_or_else(
         || std::thread::available_parallelism().map_or(1, usize::from),
         |j| j as usize,
     );
     // Fail before running when the output cannot be written (a temporary
     // file in its directory, removed at once: nothing is replaced yet).
-    drop(crate::log::PendingFile::create(output)?);
+    drop(crate::log::PendingFile::create(output).map_err(|e| safety::usage(format!("{e:#}")))?);
 
-    let stop = Arc::new(AtomicBool::new(false));
-    let interrupted = Arc::new(AtomicBool::new(false));
-    {
-        let (stop, interrupted) = (stop.clone(), interrupted.clone());
-        // A second Ctrl-C ends at once; the table on disk is then the last
-        // checkpoint (complete, written atomically).
-        let _ = ctrlc::set_handler(move || {
-            if interrupted.swap(true, Ordering::SeqCst) {
-                std::process::exit(i32::from(INTERRUPTED));
-            }
-            stop.store(true, Ordering::SeqCst);
-            eprintln!(
-                "\nstopping: the runs in progress finish, then the rows done are written (Ctrl-C again to quit now)"
-            );
-        });
-    }
-    let bar = progress_bar(todo.len() as u64);
+    let stop = AtomicBool::new(false);
+    safety::handle_signals(Some(
+        "the runs in progress finish, then the rows done are written",
+    ));
+    let bar = progress_bar(todo_len);
     let started = Instant::now();
     let first_failure: std::sync::Mutex<Option<Row>> = std::sync::Mutex::new(None);
     let failed = AtomicUsize::new(0);
@@ -96,7 +113,7 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
     let result: Result<()> = std::thread::scope(|scope| {
         let worker = scope.spawn(|| -> Result<()> {
             let run = |index: u64| -> Option<Row> {
-                if stop.load(Ordering::SeqCst) {
+                if stop.load(Ordering::SeqCst) || safety::stop_requested().is_some() {
                     return None;
                 }
                 // In range: `todo` holds indices below the sweep's length.
@@ -124,7 +141,7 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
                 .context("cannot start the thread pool")?;
             pool.install(|| {
                 if jobs == 1 {
-                    for &index in &todo {
+                    for index in todo() {
                         match run(index) {
                             Some(row) => {
                                 if tx.send(row).is_err() {
@@ -136,9 +153,14 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
                     }
                     drop(tx);
                 } else {
-                    todo.par_iter()
+                    // (at most MAX_RUNS: a usize on every target)
+                    let len = usize::try_from(sweep.len()).unwrap_or(usize::MAX);
+                    (0..len)
+                        .into_par_iter()
                         .with_max_len(1)
-                        .for_each_with(tx, |tx, &index| {
+                        .map(|i| i as u64)
+                        .filter(|i| !done.contains(i))
+                        .for_each_with(tx, |tx, index| {
                             if let Some(row) = run(index) {
                                 let _ = tx.send(row);
                             }
@@ -147,32 +169,52 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
             });
             Ok(())
         });
+        let mut checkpoint: Result<()> = Ok(());
+        let plain = safety::PlainProgress::new("sweeping");
         for row in rx {
             table.push(&row);
             new_rows += 1;
             bar.inc(1);
-            if last_checkpoint.elapsed() >= CHECKPOINT {
+            plain.tick(|| format!("{new_rows} of {todo_len} runs"));
+            if checkpoint.is_ok() && last_checkpoint.elapsed() >= CHECKPOINT {
                 let mut snapshot = table.clone();
                 snapshot.sort_by_index();
-                snapshot.save_parquet(output, &metadata)?;
+                checkpoint = snapshot.save_parquet(output, &metadata_of(false));
+                if checkpoint.is_err() {
+                    // Stop at the first failed write: the runs still to
+                    // come could not be kept either.
+                    stop.store(true, Ordering::SeqCst);
+                }
                 last_checkpoint = Instant::now();
             }
         }
-        worker
+        let joined = worker
             .join()
-            .map_err(|_| anyhow::anyhow!("the sweep's worker thread panicked"))?
+            .map_err(|_| anyhow::anyhow!("the sweep's worker thread panicked"))?;
+        checkpoint.context("a checkpoint could not be written: the sweep stopped")?;
+        joined
     });
     bar.finish_and_clear();
     let wall = started.elapsed().as_secs_f64();
     table.sort_by_index();
     // The rows done are written whatever happened to the runs.
-    table.save_parquet(output, &metadata)?;
+    let complete = table.rows.len() as u64 == sweep.len();
+    table.save_parquet(output, &metadata_of(complete))?;
     if let Some(csv) = &args.csv {
-        table.save_csv(csv)?;
+        let note = (!complete).then(|| {
+            format!(
+                "partial: {} of {} runs of {} (interrupted or stopped): finish it with antislip sweep --resume",
+                table.rows.len(),
+                sweep.len(),
+                args.sweep.display()
+            )
+        });
+        table.save_csv_noting(csv, note.as_deref())?;
     }
     result?;
     let failed = failed.load(Ordering::SeqCst);
-    let interrupted = interrupted.load(Ordering::SeqCst);
+    let signal = safety::stop_requested();
+    let interrupted = signal.is_some();
     let rate = if wall > 0.0 {
         new_rows as f64 / wall
     } else {
@@ -228,7 +270,9 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
             table.rows.len(),
             sweep.len()
         );
-        return Ok(ExitCode::from(INTERRUPTED));
+        return Ok(ExitCode::from(
+            signal.map_or(INTERRUPTED, safety::signal_exit),
+        ));
     }
     if args.fail_fast
         && let Some(row) = first_failure.lock().ok().and_then(|f| f.clone())
@@ -257,8 +301,48 @@ fn progress_bar(len: u64) -> ProgressBar {
 
 /// The rows of an existing table, after checking that `sweep` would give
 /// the same columns, and the same values and seeds at those indices.
-fn resume_from(sweep: &Sweep, path: &Path) -> Result<Table> {
-    let (old, _) = Table::load_parquet(path)?;
+fn resume_from(sweep: &Sweep, path: &Path, metadata: &[(&str, String)]) -> Result<Table> {
+    let (old, old_meta) = Table::load_parquet(path)?;
+    let ours = |key: &str| {
+        metadata
+            .iter()
+            .find(|(k, _)| *k == key)
+            .map_or("", |(_, v)| v.as_str())
+    };
+    match old_meta.get(META_DIGEST) {
+        None => eprintln!(
+            "warning: {} has no digest of its sweep (written by an older antislip): only its columns, values and seeds are checked",
+            path.display()
+        ),
+        Some(d) if d == ours(META_DIGEST) => {}
+        Some(_) => {
+            let theirs = |key: &str| old_meta.get(key).map_or("", String::as_str);
+            let what = if theirs(META_VERSION) != ours(META_VERSION) {
+                format!(
+                    "it was written by antislip {}, this is {}",
+                    theirs(META_VERSION),
+                    ours(META_VERSION)
+                )
+            } else if resolved_sweep(theirs(META_SWEEP)) != resolved_sweep(ours(META_SWEEP)) {
+                format!(
+                    "the sweep file changed since: {}",
+                    first_difference(
+                        &resolved_sweep(theirs(META_SWEEP)),
+                        &resolved_sweep(ours(META_SWEEP))
+                    )
+                )
+            } else {
+                format!(
+                    "the base scenario changed since: {}",
+                    first_difference(theirs(META_BASE), ours(META_BASE))
+                )
+            };
+            return Err(safety::usage(format!(
+                "cannot resume {}: {what}; its rows would mix two configurations (run without --resume to start again, or write elsewhere with -o)",
+                path.display()
+            )));
+        }
+    }
     let expected: Vec<(&str, &str)> = sweep
         .columns()
         .iter()
@@ -308,6 +392,39 @@ fn resume_from(sweep: &Sweep, path: &Path) -> Result<Table> {
         table.rows.push(row.clone());
     }
     Ok(table)
+}
+
+/// The sweep file as the digest sees it: its TOML, comments and layout
+/// aside (written again by the toml crate), without `replications`
+/// (raising it keeps every row's index: `--resume` then runs the new
+/// seeds; a change from derived seeds to none is caught by the seeds).
+fn resolved_sweep(text: &str) -> String {
+    match toml::from_str::<toml::Table>(text) {
+        Ok(mut t) => {
+            t.remove("replications");
+            toml::to_string(&t).unwrap_or_else(|_| text.to_owned())
+        }
+        Err(_) => text.to_owned(),
+    }
+}
+
+/// Where two texts first differ: `line N: `old` → `new``.
+fn first_difference(old: &str, new: &str) -> String {
+    let (a, b): (Vec<&str>, Vec<&str>) = (old.lines().collect(), new.lines().collect());
+    let n = a.len().max(b.len());
+    for i in 0..n {
+        let (x, y) = (a.get(i).copied(), b.get(i).copied());
+        if x != y {
+            let show = |l: Option<&str>| {
+                l.map_or_else(
+                    || "(nothing)".to_owned(),
+                    |l| format!("`{}`", safety::cut(l.trim(), 80)),
+                )
+            };
+            return format!("line {}: {} → {}", i + 1, show(x), show(y));
+        }
+    }
+    "the same lines, other bytes".to_owned()
 }
 
 /// Cells equal bit for bit (floats by their bits, so NaN equals NaN).
@@ -435,7 +552,10 @@ fn only(
 /// # Errors
 /// A table that cannot be read, or a group or metric it does not have.
 pub fn summarise(args: &SummariseArgs) -> Result<ExitCode> {
-    let (table, _) = Table::load_parquet(&args.table)?;
+    let (table, metadata) = Table::load_parquet(&args.table)?;
+    if let Some(w) = results::partial_warning(&args.table, &metadata, table.rows.len()) {
+        eprintln!("warning: {w}");
+    }
     print_summary(&table, &args.summary_options, args.json)?;
     Ok(ExitCode::SUCCESS)
 }

@@ -1192,6 +1192,18 @@ fn parse(
             scenario_path,
         });
     }
+    let runs = tests
+        .iter()
+        .fold(0u64, |n, t| n.saturating_add(t.sweep.len()));
+    if runs > sweep::MAX_RUNS {
+        return Err(c.err(
+            &[key("seeds")],
+            format!(
+                "the programme has {runs} runs in all, more than the limit of {}: give fewer seeds or tests, or split it",
+                sweep::MAX_RUNS
+            ),
+        ));
+    }
     Ok(Programme {
         file: file.to_owned(),
         text: text.map(str::to_owned),

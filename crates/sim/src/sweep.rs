@@ -141,6 +141,12 @@ use crate::record::{
 };
 use crate::scenario::{Scenario, ScenarioError};
 
+/// The most runs a sweep may have (grid points × replications), and a
+/// test programme (all its tests together): one limit for files and the
+/// command line alike (`replications`, `seeds`, `--seeds`). Beyond it the
+/// sweep is refused before anything runs: split it into several.
+pub const MAX_RUNS: u64 = 1_000_000;
+
 /// A sweep file that cannot be used: where, which key, and what to change.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct SweepError {
@@ -318,6 +324,8 @@ pub struct RandomVariable {
     /// The column's type (float, or the choice values' type).
     pub kind: ColumnType,
     label: String,
+    /// Where the document holds it.
+    path: Vec<Seg>,
 }
 
 /// A validated sweep: see the module documentation.
@@ -825,6 +833,14 @@ pub(crate) fn parse(
     };
     let seed = count("seed", 0)?.unwrap_or(0);
     let replications = count("replications", 1)?;
+    if let Some(r) = replications.filter(|&r| r > MAX_RUNS) {
+        return Err(ctx.err(
+            &[key("replications")],
+            format!(
+                "{r} is out of range: a sweep has at most {MAX_RUNS} runs (1 <= replications <= {MAX_RUNS}); split it into several sweeps"
+            ),
+        ));
+    }
     let streams = parse_streams(doc, ctx)?;
 
     let mut origins: Vec<Origin> = Vec::new();
@@ -857,6 +873,21 @@ pub(crate) fn parse(
         grid_len = grid_len
             .checked_mul(axis.levels.len() as u64)
             .ok_or_else(|| ctx.err(&[key("axes")], "the grid has more than 2^64 points"))?;
+    }
+    let runs = grid_len.saturating_mul(replications.unwrap_or(1));
+    if runs > MAX_RUNS {
+        let place = if replications.is_some_and(|r| r > 1) {
+            key("replications")
+        } else {
+            key("axes")
+        };
+        return Err(ctx.err(
+            &[place],
+            format!(
+                "the sweep has {grid_len} grid point(s) × {} replication(s) = {runs} runs, more than the limit of {MAX_RUNS}: split it into several sweeps",
+                replications.unwrap_or(1)
+            ),
+        ));
     }
     let mut sweep = Sweep {
         file: ctx.file.to_owned(),
@@ -911,8 +942,95 @@ pub(crate) fn parse(
         })?;
         sweep.axles = sweep.axles.max(scenario.vehicle().axles());
     }
+    check_random_keys(&sweep, ctx, &mut origins)?;
     sweep.columns = columns(&sweep);
     Ok(sweep)
+}
+
+/// Every random variable's key is one the scenario has and takes its
+/// values, checked at the first grid point before anything runs (a
+/// misspelt key is an error of the sweep, not a table of failed rows):
+/// each value of a choice must be valid there (as an axis value must);
+/// a continuous distribution must have one valid value among its centre
+/// and its ends (low, high; mean ± std): draws outside the key's range
+/// stay failed rows, a key no value fits is refused.
+fn check_random_keys(
+    sweep: &Sweep,
+    ctx: &Ctx<'_>,
+    origins: &mut Vec<Origin>,
+) -> Result<(), SweepError> {
+    if sweep.random.is_empty() {
+        return Ok(());
+    }
+    let first: Vec<Override> = sweep
+        .axes
+        .iter()
+        .flat_map(|a| a.levels[0].overrides.iter().cloned())
+        .collect();
+    let point = sweep
+        .base
+        .with_overrides(&first)
+        .map_err(|e| scenario_error(ctx, &e, origins, "grid point 0"))?;
+    for var in &sweep.random {
+        let (candidates, each): (Vec<toml::Value>, bool) = match &var.distribution {
+            Distribution::Uniform { low, high } | Distribution::LogUniform { low, high } => {
+                let centre = if matches!(var.distribution, Distribution::LogUniform { .. }) {
+                    (low * high).sqrt()
+                } else {
+                    0.5 * (low + high)
+                };
+                (
+                    vec![centre, *low, *high]
+                        .into_iter()
+                        .map(toml::Value::Float)
+                        .collect(),
+                    false,
+                )
+            }
+            Distribution::Normal { mean, std } => (
+                vec![*mean, mean - std, mean + std]
+                    .into_iter()
+                    .map(toml::Value::Float)
+                    .collect(),
+                false,
+            ),
+            Distribution::Choice { values } => (
+                values
+                    .iter()
+                    .map(|c| column_cell(c, var.kind).to_toml())
+                    .collect(),
+                true,
+            ),
+        };
+        let mut first_error = None;
+        let mut any_valid = false;
+        for value in candidates {
+            let label = format!("{} (checking its key)", ctx.label(&var.path, &value));
+            origins.push(Origin {
+                label: label.clone(),
+                path: var.path.clone(),
+            });
+            let o = Override {
+                key: var.key.clone(),
+                value: Some(value),
+                label,
+            };
+            match point.with_overrides(std::slice::from_ref(&o)) {
+                Ok(_) => any_valid = true,
+                Err(e) => {
+                    let err = scenario_error(ctx, &e, origins, &o.label);
+                    if each {
+                        return Err(err);
+                    }
+                    first_error.get_or_insert(err);
+                }
+            }
+        }
+        if !any_valid && let Some(e) = first_error {
+            return Err(e);
+        }
+    }
+    Ok(())
 }
 
 fn not_a_table(ctx: &Ctx<'_>, name: &str, v: &toml::Value) -> SweepError {
@@ -1315,6 +1433,7 @@ fn parse_random(doc: &toml::Table, ctx: &Ctx<'_>) -> Result<Vec<RandomVariable>,
             distribution,
             kind,
             label,
+            path,
         });
     }
     vars.sort_by_key(|v| v.key.to_string());

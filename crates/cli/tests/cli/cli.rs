@@ -515,7 +515,7 @@ fn a_bad_override_names_the_field() {
         .args(["--set", "simulation.dt_s=-1", "-o"])
         .arg(&log)
         .assert()
-        .code(1)
+        .code(2)
         .stderr(predicate::str::contains("simulation.dt_s"))
         .stderr(predicate::str::contains("panicked").not());
     assert!(entries(dir.path()).is_empty());
@@ -531,7 +531,7 @@ fn a_failed_run_leaves_nothing_under_the_output_name() {
         .arg("-o")
         .arg(dir.path().join("missing/run.mcap"))
         .assert()
-        .code(1)
+        .code(2)
         .stderr(predicate::str::contains("does not exist"));
     // The output name is a directory: refused before the run.
     let target = dir.path().join("taken.mcap");
@@ -543,7 +543,7 @@ fn a_failed_run_leaves_nothing_under_the_output_name() {
         .arg("-o")
         .arg(&target)
         .assert()
-        .code(1)
+        .code(2)
         .stderr(predicate::str::contains("taken.mcap"))
         .stderr(predicate::str::contains("not a regular file"))
         .stderr(predicate::str::contains("panicked").not());
@@ -632,7 +632,7 @@ fn compare_checks_every_scenario_before_running() {
         .arg("-o")
         .arg(dir.path())
         .assert()
-        .code(1)
+        .code(2)
         .stderr(predicate::str::contains("unknown-preset.toml"));
     assert!(entries(dir.path()).is_empty());
 }
@@ -1211,7 +1211,10 @@ fn every_broken_scenario_gives_a_clear_message() {
             }
             let output = cmd.output().unwrap();
             let stderr = String::from_utf8_lossy(&output.stderr);
-            assert_eq!(output.status.code(), Some(1), "{sub} {name}: {stderr}");
+            // `check` reports a bad file (1); `run` refuses it as an
+            // invalid input before running (2, the exit-code table's).
+            let code = if sub == "check" { 1 } else { 2 };
+            assert_eq!(output.status.code(), Some(code), "{sub} {name}: {stderr}");
             assert!(
                 !stderr.contains("panicked"),
                 "{sub} {name} panicked: {stderr}"

@@ -5,5 +5,6 @@
 mod cli;
 mod common;
 mod layout;
+mod safety;
 mod suite;
 mod sweep;

@@ -246,8 +246,9 @@ fn resume_skips_the_rows_done_and_refuses_another_sweeps_table() {
         .args(["sweep", file.to_str().unwrap(), "--resume", "-o"])
         .arg(&out)
         .assert()
-        .code(1)
-        .stderr(predicate::str::contains("another sweep"));
+        .code(2)
+        .stderr(predicate::str::contains("cannot resume"))
+        .stderr(predicate::str::contains("low = 1600.0"));
     assert_same_rows(&load(&out).rows, &second.rows);
 }
 
@@ -261,7 +262,7 @@ fn a_bad_axis_value_is_refused_before_anything_runs() {
         .args(["sweep", file.to_str().unwrap(), "-o"])
         .arg(&out)
         .assert()
-        .code(1)
+        .code(2)
         .stderr(predicate::str::contains(format!(
             "{}:10:31",
             file.display()
@@ -348,7 +349,7 @@ fn the_output_is_complete_or_absent() {
         .args(["sweep", file.to_str().unwrap(), "-o"])
         .arg(dir.path().join("missing/r.parquet"))
         .assert()
-        .code(1)
+        .code(2)
         .stderr(predicate::str::contains("does not exist"));
     // A directory in the way: refused, nothing left beside it.
     let taken = dir.path().join("taken.parquet");
@@ -357,7 +358,7 @@ fn the_output_is_complete_or_absent() {
         .args(["sweep", file.to_str().unwrap(), "-o"])
         .arg(&taken)
         .assert()
-        .code(1);
+        .code(2);
     assert_eq!(entries(dir.path()), ["s.toml", "taken.parquet"]);
     assert!(entries(&taken).is_empty());
 }
