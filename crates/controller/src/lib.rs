@@ -5,6 +5,7 @@
 mod config;
 mod controller;
 mod error;
+mod families;
 mod gains;
 mod io;
 pub mod law;
@@ -13,8 +14,9 @@ mod reference;
 
 pub use config::{
     ControllerConfig, ControllerKind, Discretisation, Feedforward, LowSpeed, PlantModel,
-    RuleBasedConfig, SmcGains, SuperTwistingGains,
+    RuleBasedConfig, RulePhases, SmcGains, SuperTwistingGains,
 };
+pub use families::{ObserverConfig, PerturbationEsConfig, SlidingModeEsConfig};
 pub use controller::{BrakeController, Controller};
 pub use error::ConfigError;
 pub use gains::{
@@ -22,6 +24,7 @@ pub use gains::{
     explicit_smc_chattering, explicit_super_twisting_chattering, tune_super_twisting,
 };
 pub use io::{
-    ActiveLimit, ControllerInput, ControllerOutput, Diagnostics, FallbackCause, RuleState,
+    ActiveLimit, ControllerInput, ControllerOutput, Diagnostics, FallbackCause, RulePhase,
+    RuleState,
 };
 pub use reference::{ReferenceShaper, ReferenceShaperConfig};
