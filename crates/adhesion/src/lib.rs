@@ -10,6 +10,7 @@ mod golden;
 mod lanes;
 mod polach;
 mod presets;
+mod rails;
 mod real;
 mod sliding_floor;
 
@@ -20,5 +21,6 @@ pub use golden::{GoldenBracket, golden_section_max};
 pub use lanes::LaneExp;
 pub use polach::{DEFAULT_STIFFNESS, MIN_SPEED, Polach, PolachCurve, PolachParams};
 pub use presets::Preset;
+pub use rails::MeasuredRail;
 pub use real::Real;
 pub use sliding_floor::{POLACH_SLIDING_RATIO, SlidingFloor};

@@ -6,7 +6,8 @@ use std::fmt;
 use std::path::Path;
 
 use antislip_adhesion::{
-    DoubleExponential, DoubleExponentialParams, Polach, PolachParams, Preset, SlidingFloor,
+    DoubleExponential, DoubleExponentialParams, MeasuredRail, Polach, PolachParams, Preset,
+    SlidingFloor,
 };
 use antislip_controller::ControllerConfig;
 use antislip_estimator::EstimatorConfig;
@@ -331,7 +332,9 @@ pub struct RawSurface {
     pub preset: Option<String>,
     /// Explicit double-exponential parameters.
     pub double_exponential: Option<DoubleExponentialParams>,
-    /// A Polach set by name ("dry", "wet") or explicit parameters.
+    /// A Polach set by name ("dry", "wet", or a calibrated rail such as
+    /// "measured-wet", "uk-low": `antislip_adhesion::MeasuredRail`) or
+    /// explicit parameters.
     pub polach: Option<RawPolach>,
     /// A Polach set from one zero-slip friction coefficient (Open Rails mapping).
     pub polach_mu0: Option<f64>,
@@ -1288,12 +1291,19 @@ fn surface_model(path: &str, s: &RawSurface) -> Result<(SurfaceModel, String), I
             let p = match n.as_str() {
                 "dry" => PolachParams::DRY,
                 "wet" => PolachParams::WET,
-                _ => {
-                    return Err((
-                        format!("{path}.polach"),
-                        format!("unknown Polach set `{n}`: use dry or wet"),
-                    ));
-                }
+                _ => match MeasuredRail::from_name(n) {
+                    Some(rail) => rail.params(),
+                    None => {
+                        let names: Vec<_> = MeasuredRail::ALL.iter().map(|r| r.name()).collect();
+                        return Err((
+                            format!("{path}.polach"),
+                            format!(
+                                "unknown Polach set `{n}`: use dry, wet or a calibrated rail ({})",
+                                names.join(", ")
+                            ),
+                        ));
+                    }
+                },
             };
             (p, format!("polach-{n}"), "polach")
         }

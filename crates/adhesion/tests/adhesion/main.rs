@@ -4,3 +4,4 @@
 
 mod double_exponential;
 mod polach;
+mod rails;
