@@ -5,11 +5,11 @@ use core::str::FromStr;
 
 use num_traits::Float;
 
-use crate::families::{ObserverConfig, PerturbationEsConfig, SlidingModeEsConfig};
 use crate::error::{
     ConfigError, non_negative, non_negative_or_infinite, positive, positive_or_infinite,
     unit_interval,
 };
+use crate::families::{ObserverConfig, PerturbationEsConfig, SlidingModeEsConfig};
 
 /// `x` as `T` (exact for the constants of this crate; NaN only if `T`
 /// cannot hold `x`, which `f32` and `f64` always can for these values).

@@ -169,6 +169,9 @@ struct LimitedReference<T> {
     limited: bool,
     /// s = v_s − v_s,ref [m/s] (34).
     sliding_variable: T,
+    /// dv_s,ref/dt [m/s²] as the law's reference source gave it (before
+    /// the limit: the limited reference's rate is not fed forward).
+    rate: T,
 }
 
 /// What a law proposes for this period, before the supervisor's limits.
@@ -257,9 +260,12 @@ impl<T: Float> Controller<T> {
             pulse_hold_periods: periods(rb.pulse_hold_time, h).max(1),
             max_release_periods: periods(rb.max_release_time, h),
             observer_gain: p.inertia / config.observer.time_constant,
-            observer_alpha: lit(
-                1.0 - libm::exp(-(h / config.observer.time_constant).to_f64().unwrap_or(f64::NAN)),
-            ),
+            observer_alpha: lit(1.0
+                - libm::exp(
+                    -(h / config.observer.time_constant)
+                        .to_f64()
+                        .unwrap_or(f64::NAN),
+                )),
             observer_step: config.torque_max * h / config.observer.reapply_time,
             inv_weight: T::one() / (p.mass * lit::<T>(GRAVITY)),
             perturbation: PerturbationDerived::new(&config.perturbation_es, h),
@@ -277,8 +283,14 @@ impl<T: Float> Controller<T> {
             ("observer.reapply_time_s", derived.observer_step),
             ("plant", derived.inv_weight),
             ("perturbation_es", derived.perturbation.dither_rate),
-            ("perturbation_es.high_pass_hz", derived.perturbation.high_alpha),
-            ("perturbation_es.low_pass_hz", derived.perturbation.low_alpha),
+            (
+                "perturbation_es.high_pass_hz",
+                derived.perturbation.high_alpha,
+            ),
+            (
+                "perturbation_es.low_pass_hz",
+                derived.perturbation.low_alpha,
+            ),
         ] {
             crate::error::finite(parameter, value)?;
         }
@@ -322,7 +334,12 @@ impl<T: Float> Controller<T> {
 
     /// The reference after the low-speed slip-ratio limit
     /// v_s,ref ≤ η_max·v ([`crate::LowSpeed`]), and s = v_s − v_s,ref (34).
-    fn limited_reference(&self, input: &ControllerInput<T>, reference: T) -> LimitedReference<T> {
+    fn limited_reference(
+        &self,
+        input: &ControllerInput<T>,
+        reference: T,
+        rate: T,
+    ) -> LimitedReference<T> {
         let bound = self.config.low_speed.max_slip_ratio * input.vehicle_speed.max_num(T::zero());
         let limited = reference > bound;
         let value = if limited { bound } else { reference };
@@ -330,6 +347,7 @@ impl<T: Float> Controller<T> {
             value,
             limited,
             sliding_variable: input.slip_velocity - value,
+            rate,
         }
     }
 
@@ -575,19 +593,19 @@ impl<T: Float> Controller<T> {
         &self,
         input: &ControllerInput<T>,
         reference: &LimitedReference<T>,
-        reference_rate: T,
         families: Families<T>,
         phi: T,
         demand: T,
-        deceleration: T,
         cut_out: bool,
     ) -> Proposal<T> {
+        // The filtered wheel deceleration of this period ([`Self::track_wheel`]).
+        let deceleration = self.state.wheel_deceleration;
         let c = &self.config;
         let h = c.period;
         let s = reference.sliding_variable;
         let implicit = c.discretisation == Discretisation::Implicit;
         let reference_rate = if c.feedforward.reference_rate && !reference.limited {
-            reference_rate
+            reference.rate
         } else {
             T::zero()
         };
@@ -711,7 +729,7 @@ impl<T: Float> Controller<T> {
         let deceleration = self.track_wheel(input.wheel_speed);
         let cut_out = self.is_cut_out(input);
         let (families, law_reference, law_reference_rate) = self.seek(input, cut_out);
-        let reference = self.limited_reference(input, law_reference);
+        let reference = self.limited_reference(input, law_reference, law_reference_rate);
         let s = reference.sliding_variable;
         let phi = self.disturbance_estimate(input);
 
@@ -753,16 +771,7 @@ impl<T: Float> Controller<T> {
             demand
         } else {
             let proposal = if fault.is_none() {
-                let p = self.propose(
-                    input,
-                    &reference,
-                    law_reference_rate,
-                    families,
-                    phi,
-                    demand,
-                    deceleration,
-                    cut_out,
-                );
+                let p = self.propose(input, &reference, families, phi, demand, cut_out);
                 if p.torque.is_finite() && p.switching_term.is_finite() {
                     Some(p)
                 } else {

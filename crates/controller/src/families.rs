@@ -145,10 +145,7 @@ impl<T: Float> PerturbationEsConfig<T> {
             "perturbation_es.dither_amplitude_m_s",
             self.dither_amplitude,
         )?;
-        positive(
-            "perturbation_es.dither_frequency_hz",
-            self.dither_frequency,
-        )?;
+        positive("perturbation_es.dither_frequency_hz", self.dither_frequency)?;
         positive("perturbation_es.high_pass_hz", self.high_pass)?;
         positive("perturbation_es.low_pass_hz", self.low_pass)?;
         non_negative("perturbation_es.gain_m_s2", self.gain)?;
@@ -257,10 +254,7 @@ impl<T: Float> Default for SlidingModeEsConfig<T> {
 
 impl<T: Float> SlidingModeEsConfig<T> {
     pub(crate) fn validate(&self) -> Result<(), ConfigError> {
-        positive(
-            "sliding_mode_es.reference_speed_m_s2",
-            self.reference_speed,
-        )?;
+        positive("sliding_mode_es.reference_speed_m_s2", self.reference_speed)?;
         positive("sliding_mode_es.ramp_rate_per_s", self.ramp_rate)?;
         positive("sliding_mode_es.spacing", self.spacing)?;
         bounds(
@@ -533,9 +527,7 @@ impl<T: Float> PerturbationDerived<T> {
         Self {
             cos_step: lit(libm::cos(angle)),
             sin_step: lit(libm::sin(angle)),
-            dither_rate: config.dither_amplitude
-                * lit::<T>(tau)
-                * config.dither_frequency,
+            dither_rate: config.dither_amplitude * lit::<T>(tau) * config.dither_frequency,
             high_alpha: pole(config.high_pass),
             low_alpha: pole(config.low_pass),
         }
@@ -611,7 +603,13 @@ impl<T: Float> SlidingModeEs<T> {
 
     /// The next state (its reference is this period's v_s,ref [m/s]) given
     /// J [μ] and whether to adapt.
-    pub fn step(self, config: &SlidingModeEsConfig<T>, objective: T, adapt: bool, period: T) -> Self {
+    pub fn step(
+        self,
+        config: &SlidingModeEsConfig<T>,
+        objective: T,
+        adapt: bool,
+        period: T,
+    ) -> Self {
         let mut next = self;
         if !adapt || !next.started {
             next.ramp = objective;
@@ -653,11 +651,11 @@ mod tests {
         let angle: f64 = 2.0 * core::f64::consts::PI * 10.0 * 1e-3;
         let mut r = Rotation::<f64>::start();
         for k in 1..=100_000 {
-            r = r.advance(angle.cos(), angle.sin());
+            r = r.advance(libm::cos(angle), libm::sin(angle));
             if k % 997 == 0 {
                 let t = f64::from(k) * angle;
-                assert!((r.sin - t.sin()).abs() < 1e-9, "{k}");
-                assert!((r.cos - t.cos()).abs() < 1e-9, "{k}");
+                assert!((r.sin - libm::sin(t)).abs() < 1e-9, "{k}");
+                assert!((r.cos - libm::cos(t)).abs() < 1e-9, "{k}");
             }
         }
     }
@@ -692,7 +690,7 @@ mod tests {
         let (force, torque) = (20_000.0, 12_000.0);
         let omega_dot = (force * r - torque) / j;
         let gain = j / tau;
-        let alpha = 1.0 - (-h / tau).exp();
+        let alpha = 1.0 - libm::exp(-h / tau);
         let mut o = Observer::<f64>::new();
         let mut omega = 40.0;
         let mut estimate = 0.0;

@@ -16,9 +16,9 @@ pub use config::{
     ControllerConfig, ControllerKind, Discretisation, Feedforward, LowSpeed, PlantModel,
     RuleBasedConfig, RulePhases, SmcGains, SuperTwistingGains,
 };
-pub use families::{ObserverConfig, PerturbationEsConfig, SlidingModeEsConfig};
 pub use controller::{BrakeController, Controller};
 pub use error::ConfigError;
+pub use families::{ObserverConfig, PerturbationEsConfig, SlidingModeEsConfig};
 pub use gains::{
     GainWarning, GainWarnings, SuperTwistingTuning, check_gains, condition_48_bound,
     explicit_smc_chattering, explicit_super_twisting_chattering, tune_super_twisting,

@@ -39,7 +39,10 @@ fn every_peak_falls_with_speed_and_stays_near_its_level() {
         let (target, _) = rail.target();
         if !matches!(rail, MeasuredRail::Wet | MeasuredRail::Damp) {
             // a few per cent between 10 and 100 km/h
-            assert!(peaks[0] < 1.12 * target && peaks[4] > 0.9 * target, "{rail}: {peaks:?}");
+            assert!(
+                peaks[0] < 1.12 * target && peaks[4] > 0.9 * target,
+                "{rail}: {peaks:?}"
+            );
         }
     }
 }
@@ -59,7 +62,11 @@ fn damp_peaks_near_wet_and_collapses_to_0_06_at_high_creep() {
     let v = kmh(20.0);
     let damp = model(MeasuredRail::Damp).at_speed(v);
     let wet = peak_at(MeasuredRail::Wet, v);
-    assert!((damp.peak().mu - wet).abs() < 0.05 * wet, "{} vs {wet}", damp.peak().mu);
+    assert!(
+        (damp.peak().mu - wet).abs() < 0.05 * wet,
+        "{} vs {wet}",
+        damp.peak().mu
+    );
     for creep in [0.6, 0.75, 0.9] {
         let mu = damp.mu(creep * v);
         assert!((mu - 0.06).abs() < 0.004, "{creep}: {mu}");
@@ -92,7 +99,10 @@ fn names_round_trip_and_do_not_clash_with_the_paper_presets() {
         // a sliding floor: a locked wheel keeps μ0·A
         let c = model(rail).at_speed(kmh(50.0));
         let p = rail.params();
-        assert!((c.mu(1e6) - p.mu0 * p.ratio_infinite).abs() < 1e-3 * p.mu0, "{rail}");
+        assert!(
+            (c.mu(1e6) - p.mu0 * p.ratio_infinite).abs() < 1e-3 * p.mu0,
+            "{rail}"
+        );
         assert_eq!(c.mu(-0.3), -c.mu(0.3));
     }
     assert!(MeasuredRail::from_name("dry").is_none());
@@ -106,10 +116,16 @@ fn names_round_trip_and_do_not_clash_with_the_paper_presets() {
 fn f32_follows_f64() {
     for rail in MeasuredRail::ALL {
         let c64 = model(rail).at_speed(kmh(50.0));
-        let c32 = rail.model::<f32>().expect("valid").at_speed((50.0 / 3.6) as f32);
+        let c32 = rail
+            .model::<f32>()
+            .expect("valid")
+            .at_speed((50.0 / 3.6) as f32);
         for i in 1..100 {
             let v = f64::from(i) * 0.05;
-            assert!((f64::from(c32.mu(v as f32)) - c64.mu(v)).abs() < 1e-5, "{rail} {v}");
+            assert!(
+                (f64::from(c32.mu(v as f32)) - c64.mu(v)).abs() < 1e-5,
+                "{rail} {v}"
+            );
         }
     }
 }

@@ -64,17 +64,21 @@ fn perturbation_es_converges_to_the_true_peak() {
     // k·(a/2)·|μ''| = 300·0.05·μ*/v*² = 0.85 /s. Within 8 s the centre is on
     // the optimum to 2 % and the mean adhesion over the last second is within
     // the dither's own loss (½·|μ''|·a²/2 = 0.17 % of μ*) plus 0.3 %.
-    let mut config = ControllerConfig::with_kind(
-        ControllerKind::PerturbationEs,
-        Discretisation::Implicit,
-    );
+    let mut config =
+        ControllerConfig::with_kind(ControllerKind::PerturbationEs, Discretisation::Implicit);
     config.perturbation_es.initial_slip_velocity = 0.3;
     let r = closed_loop(config, 8.0, f64::INFINITY);
     let last = r.slip.len() - 1000;
     let centre = mean(&r.centre[last..]);
     let mu = mean(&r.mu[last..]);
-    println!("perturbation ES: centre {centre:.4} m/s, mean μ/μ* {:.5}", mu / WET.peak);
-    assert!((centre - WET.optimum).abs() < 0.02 * WET.optimum, "{centre}");
+    println!(
+        "perturbation ES: centre {centre:.4} m/s, mean μ/μ* {:.5}",
+        mu / WET.peak
+    );
+    assert!(
+        (centre - WET.optimum).abs() < 0.02 * WET.optimum,
+        "{centre}"
+    );
     assert!(mu > (1.0 - 0.0017 - 0.003) * WET.peak, "{mu}");
     // the tracked slip oscillates about the centre with the dither's amplitude
     let (lo, hi) = r.slip[last..]
@@ -87,10 +91,8 @@ fn perturbation_es_converges_to_the_true_peak() {
 
 #[test]
 fn perturbation_es_without_gain_stays_where_it_started() {
-    let mut config = ControllerConfig::with_kind(
-        ControllerKind::PerturbationEs,
-        Discretisation::Implicit,
-    );
+    let mut config =
+        ControllerConfig::with_kind(ControllerKind::PerturbationEs, Discretisation::Implicit);
     config.perturbation_es.initial_slip_velocity = 0.5;
     config.perturbation_es.gain = 0.0;
     let r = closed_loop(config, 2.0, f64::INFINITY);
@@ -131,7 +133,10 @@ fn both_seekers_follow_a_moved_optimum() {
         peak: 0.05,
         optimum: 2.0,
     };
-    for kind in [ControllerKind::PerturbationEs, ControllerKind::SlidingModeEs] {
+    for kind in [
+        ControllerKind::PerturbationEs,
+        ControllerKind::SlidingModeEs,
+    ] {
         let config = ControllerConfig::with_kind(kind, Discretisation::Implicit);
         let mut c = Controller::new(config).expect("valid");
         let mut plant = Wheelset::new(&config, 30.0, curve);
@@ -207,8 +212,8 @@ fn the_observer_equals_the_plant_force_in_steady_state_and_lags_by_tau() {
     let one = fraction(tau);
     let two = fraction(2.0 * tau);
     println!("observer step response: {one:.4} at τ, {two:.4} at 2τ");
-    assert!((one - (1.0 - (-1.0f64).exp())).abs() < 0.01, "{one}");
-    assert!((two - (1.0 - (-2.0f64).exp())).abs() < 0.01, "{two}");
+    assert!((one - (1.0 - libm::exp(-1.0))).abs() < 0.01, "{one}");
+    assert!((two - (1.0 - libm::exp(-2.0))).abs() < 0.01, "{two}");
     let after = at(0.8 - config.period);
     assert!((after - f2).abs() < 0.003 * f2, "{after}");
 }
@@ -224,7 +229,11 @@ fn the_observer_law_keeps_the_wheel_near_the_peak_past_it() {
     );
     let r = closed_loop(config, 4.0, 8000.0);
     let mu = mean(&r.mu[2000..]);
-    println!("observer law: mean μ/μ* {:.4}, ω_min {:.2}", mu / WET.peak, r.omega_min);
+    println!(
+        "observer law: mean μ/μ* {:.4}, ω_min {:.2}",
+        mu / WET.peak,
+        r.omega_min
+    );
     assert!(r.omega_min > 30.0, "{}", r.omega_min);
     assert!(mu > 0.95 * WET.peak, "{mu}");
     let max_slip = r.slip[500..].iter().fold(0.0_f64, |m, &x| m.max(x));
@@ -267,7 +276,10 @@ fn scripted(config: &ControllerConfig<f64>, segments: &[(f64, f64)]) -> Vec<(f64
                 vehicle_speed_bound: None,
                 wheel_speed: (v - slip) / r,
             });
-            let phase = o.diagnostics.rule_phase.expect("full phases report their phase");
+            let phase = o
+                .diagnostics
+                .rule_phase
+                .expect("full phases report their phase");
             assert_eq!(o.diagnostics.rule_state, Some(phase.action()));
             out.push((t, phase, o.torque));
             slip += rate * h;
@@ -320,23 +332,35 @@ fn the_full_threshold_phases_follow_their_table() {
     let phases: Vec<_> = r.iter().map(|&(_, p)| p).collect();
     assert_eq!(
         phases,
-        [Apply, HoldDeceleration, Release, HoldAcceleration, FastReapply, HoldAcceleration, Pulse, Release],
+        [
+            Apply,
+            HoldDeceleration,
+            Release,
+            HoldAcceleration,
+            FastReapply,
+            HoldAcceleration,
+            Pulse,
+            Release
+        ],
         "{r:?}"
     );
     // Each transition where its threshold is crossed, through the 10 ms
     // deceleration filter d = d_∞ + (d_0 − d_∞)·e^(−t/τ):
     let expected = [
         0.0,
-        0.2 + 0.01 * 3.0f64.ln(),          // 6(1 − e^(−t/τ)) > 4
-        0.2 + 1.5 / 6.0,                   // slip > 1.5 at 6 m/s²
-        0.5 + 0.01 * 14.0f64.ln(),         // 1 − 7e^(−t/τ) > 0.5
-        0.7 + 0.01 * 1.5f64.ln(),          // 4 − 3e^(−t/τ) > 2
-        0.9 + 0.01 * 3.0f64.ln(),          // 1 + 3e^(−t/τ) ≤ 2
-        1.1 + 0.01 * 2.0f64.ln(),          // e^(−t/τ) ≤ 0.5
-        1.3 + 0.01 * 3.0f64.ln(),          // 6(1 − e^(−t/τ)) > 4
+        0.2 + 0.01 * libm::log(3.0),  // 6(1 − e^(−t/τ)) > 4
+        0.2 + 1.5 / 6.0,              // slip > 1.5 at 6 m/s²
+        0.5 + 0.01 * libm::log(14.0), // 1 − 7e^(−t/τ) > 0.5
+        0.7 + 0.01 * libm::log(1.5),  // 4 − 3e^(−t/τ) > 2
+        0.9 + 0.01 * libm::log(3.0),  // 1 + 3e^(−t/τ) ≤ 2
+        1.1 + 0.01 * libm::log(2.0),  // e^(−t/τ) ≤ 0.5
+        1.3 + 0.01 * libm::log(3.0),  // 6(1 − e^(−t/τ)) > 4
     ];
     for (&(t, p), &e) in r.iter().zip(&expected) {
-        assert!((t - e).abs() <= 2.5e-3, "{p}: at {t:.4} s, expected {e:.4} s");
+        assert!(
+            (t - e).abs() <= 2.5e-3,
+            "{p}: at {t:.4} s, expected {e:.4} s"
+        );
     }
     // the torque in each phase: +T_max·h/1 s, held, −T_max·h/0.25 s,
     // +T_max·h/0.25 s, and pulses of 20 ms filling, 80 ms holding
@@ -475,8 +499,11 @@ fn f32_runs_the_new_laws() {
         ControllerKind::SlidingModeEs,
         ControllerKind::DisturbanceObserver,
     ] {
-        let mut c = Controller::new(ControllerConfig::<f32>::with_kind(kind, Discretisation::Implicit))
-            .expect("valid");
+        let mut c = Controller::new(ControllerConfig::<f32>::with_kind(
+            kind,
+            Discretisation::Implicit,
+        ))
+        .expect("valid");
         for k in 0..2000 {
             let vs = 0.5 + 0.001 * k as f32;
             let t = c
