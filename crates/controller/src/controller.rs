@@ -697,6 +697,7 @@ impl<T: Float> Controller<T> {
                     &c.observer,
                     force,
                     input.slip_velocity,
+                    c.low_speed.max_slip_ratio * input.vehicle_speed.max_num(T::zero()),
                     radius,
                     self.state.last_torque,
                     d.observer_step,

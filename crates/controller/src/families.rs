@@ -302,7 +302,13 @@ impl<T: Float> SlidingModeEsConfig<T> {
 ///   against noise) — **limit**: T_b = F̂_a·r·(1 + margin), below the torque
 ///   F̂_a·r·(1 + J/(m r²)) that holds the slip, so the wheel re-adheres;
 /// - **re-adhered** — v_s back at or below v_s,max — apply again, from the
-///   present torque.
+///   present torque;
+/// - the low-speed rule of every law ([`crate::LowSpeed`]): a slip above
+///   η_max·v also counts as past the peak, and re-adhesion then needs
+///   v_s ≤ η_max·v too (a curve whose peak lies at a fixed slip velocity
+///   has its peak at a locked wheel once v falls below it; measured on the
+///   programme's low-adhesion case before this rule: 3.7 s locked above
+///   the cut-out).
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(
@@ -424,20 +430,23 @@ impl<T: Float> Readhesion<T> {
     }
 
     /// The next phase and the torque [N·m] it asks for: `force` F̂_a [N],
-    /// `slip` v_s [m/s], `last` the previous torque [N·m], `step` the apply
-    /// ramp per period [N·m].
+    /// `slip` v_s [m/s], `slip_limit` the low-speed limit η_max·v [m/s]
+    /// (a slip beyond it counts as past the peak), `last` the previous
+    /// torque [N·m], `step` the apply ramp per period [N·m].
+    #[allow(clippy::too_many_arguments)] // one call site; the law's inputs
     pub fn step(
         self,
         config: &ObserverConfig<T>,
         force: T,
         slip: T,
+        slip_limit: T,
         radius: T,
         last: T,
         step: T,
     ) -> (Self, T) {
         let mut next = self;
         if next.limiting {
-            if slip <= next.peak_slip {
+            if slip <= next.peak_slip.min(slip_limit) {
                 // Re-adhered: forget the peak, apply again from here.
                 next = Self {
                     limiting: false,
@@ -452,8 +461,9 @@ impl<T: Float> Readhesion<T> {
             next.peak_force = force;
             next.peak_slip = slip;
         }
-        let past_peak = force < (T::one() - config.drop_fraction) * next.peak_force
-            && slip > next.peak_slip + config.slip_margin;
+        let past_peak = (force < (T::one() - config.drop_fraction) * next.peak_force
+            && slip > next.peak_slip + config.slip_margin)
+            || slip > slip_limit;
         if past_peak {
             next.limiting = true;
             return (next, force * radius * (T::one() + config.margin));
