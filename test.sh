@@ -45,6 +45,9 @@ step "cargo test (workspace: unit and integration tests, then doctests)"
 # runs the doctests against the libraries the first command built.
 cargo test --workspace --exclude antislip-py --exclude antislip-nostd-check --locked --tests
 cargo test --workspace --exclude antislip-py --exclude antislip-nostd-check --locked --doc
+step "cargo doc (-D warnings: every intra-doc link resolves, no unit bracket read as a link)"
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --exclude antislip-nostd-check --locked
+
 # The CLI binary cargo test built for the CLI's integration tests: the
 # Python comparisons and the report check below run it. (`cargo build -p
 # antislip-cli` alone resolves other features and would build it again.)

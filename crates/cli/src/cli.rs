@@ -265,10 +265,10 @@ pub struct PlotArgs {
     /// Image format.
     #[arg(long, value_enum, default_value_t = PlotFormat::Png)]
     pub format: PlotFormat,
-    /// Figure width [px].
+    /// Figure width \[px\].
     #[arg(long, default_value_t = 1200, value_parser = clap::value_parser!(u32).range(200..=10_000))]
     pub width: u32,
-    /// Figure height [px].
+    /// Figure height \[px\].
     #[arg(long, default_value_t = 800, value_parser = clap::value_parser!(u32).range(200..=10_000))]
     pub height: u32,
 }

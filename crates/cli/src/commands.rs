@@ -48,7 +48,7 @@ pub struct Outcome {
     /// Why the run ended (JSON: its serde name, `"time-limit"`, as Python
     /// and the metrics spell it; tables: its Display, "time limit").
     pub stop_reason: StopReason,
-    /// Simulated time at the end [s].
+    /// Simulated time at the end \[s\].
     pub final_time_s: f64,
     /// The log written, if any.
     pub log: Option<String>,

@@ -93,7 +93,7 @@ pub fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, groups: &[Group])
     Ok(())
 }
 
-/// Draws the figure into `path` (`.png` or `.svg`), `size` [px] per panel
+/// Draws the figure into `path` (`.png` or `.svg`), `size` \[px\] per panel
 /// (width, height): the file is complete or absent.
 ///
 /// # Errors

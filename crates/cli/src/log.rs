@@ -27,7 +27,7 @@ pub const MESSAGE_ENCODING: &str = "json";
 /// Schema encoding of every schema.
 pub const SCHEMA_ENCODING: &str = "jsonschema";
 
-/// Target uncompressed chunk size [bytes].
+/// Target uncompressed chunk size \[bytes\].
 pub const CHUNK_SIZE: u64 = 1024 * 1024;
 /// zstd level.
 pub const ZSTD_LEVEL: u32 = 3;
@@ -207,7 +207,7 @@ pub fn json_schema<T: Serialize + Default>(title: &str) -> Value {
     })
 }
 
-/// Simulated time [s] as an MCAP timestamp [ns].
+/// Simulated time \[s\] as an MCAP timestamp \[ns\].
 pub fn time_ns(t: f64) -> u64 {
     if t.is_finite() && t > 0.0 {
         // Saturates above u64::MAX ns (585 years), which no run reaches.
@@ -340,7 +340,7 @@ impl<W: Write + Seek> LogWriter<W> {
         channel.ok_or_else(|| anyhow!("a {} sample in a run of {axles} axle(s)", topic.name()))
     }
 
-    /// Writes one message on `topic` at simulated time `t` [s]. Times are
+    /// Writes one message on `topic` at simulated time `t` \[s\]. Times are
     /// kept non-decreasing across the log.
     pub fn write<T: Serialize>(&mut self, topic: Topic, t: f64, sample: &T) {
         if self.error.is_some() {

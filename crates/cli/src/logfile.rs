@@ -25,9 +25,9 @@ pub struct ChannelInfo {
     pub schema: String,
     /// Messages on the channel.
     pub message_count: u64,
-    /// First log time [ns].
+    /// First log time \[ns\].
     pub start_ns: Option<u64>,
-    /// Last log time [ns].
+    /// Last log time \[ns\].
     pub end_ns: Option<u64>,
 }
 
@@ -43,7 +43,7 @@ pub struct LogFile {
 /// The messages of one topic as columns: booleans as 0/1.
 #[derive(Debug, Clone, Default)]
 pub struct Table {
-    /// Log time [s] of each message.
+    /// Log time \[s\] of each message.
     pub t: Vec<f64>,
     /// Each numeric field.
     pub columns: BTreeMap<String, Vec<f64>>,

@@ -47,7 +47,7 @@ pub struct SuiteOutcome<'a> {
     pub programme: &'a Programme,
     /// The tests run, in the programme's order.
     pub tests: Vec<TestOutcome<'a>>,
-    /// Wall time of the runs [s].
+    /// Wall time of the runs \[s\].
     pub wall_s: f64,
     /// Threads used.
     pub jobs: usize,

@@ -12,7 +12,7 @@ use crate::results::Table;
 use crate::table;
 
 /// The metric whose positive value counts a run as locked: wheel-lock
-/// time while the vehicle is above the controller's cut-out speed [s].
+/// time while the vehicle is above the controller's cut-out speed \[s\].
 pub const LOCK_METRIC: &str = "wheel_lock_time_above_cut_out_s";
 
 /// The metrics summarised when none are named.

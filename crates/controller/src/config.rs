@@ -510,7 +510,7 @@ impl<T: Float> RuleBasedConfig<T> {
 ///   commands the demand (the rule-based baseline re-applies it at its
 ///   normal rate), so the train stops and stays braked.
 ///
-/// [`LowSpeed::OFF`] (cut-out 0, η_max = 1) is the paper-faithful setting:
+/// [`LowSpeed::off`] (cut-out 0, η_max = 1) is the paper-faithful setting:
 /// the reference is never limited below v itself.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]

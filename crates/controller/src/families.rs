@@ -72,16 +72,16 @@ pub struct PerturbationEsConfig<T> {
     /// curve the dither costs ½·|μ''|·a²/2 ≈ 1e-4 of μ, 0.2 % of the peak).
     #[cfg_attr(feature = "serde", serde(rename = "dither_amplitude_m_s"))]
     pub dither_amplitude: T,
-    /// f = ω/2π [Hz] > 0: dither frequency, below a fifth of the control
+    /// f = ω/2π \[Hz\] > 0: dither frequency, below a fifth of the control
     /// rate. Default 10 Hz (Brunton & Kutz's example).
     #[cfg_attr(feature = "serde", serde(rename = "dither_frequency_hz"))]
     pub dither_frequency: T,
-    /// ω_h/2π [Hz] > 0: cut-off of the first-order high-pass filter on J,
+    /// ω_h/2π \[Hz\] > 0: cut-off of the first-order high-pass filter on J,
     /// at most a fifth of the dither frequency. Default 2 Hz (Brunton &
     /// Kutz's example).
     #[cfg_attr(feature = "serde", serde(rename = "high_pass_hz"))]
     pub high_pass: T,
-    /// ω_l/2π [Hz] > 0: cut-off of the first-order low-pass filter on the
+    /// ω_l/2π \[Hz\] > 0: cut-off of the first-order low-pass filter on the
     /// demodulated signal, at most a fifth of the dither frequency. Default
     /// 1 Hz (a choice: attenuates the 2ω ripple of the demodulation 20×).
     #[cfg_attr(feature = "serde", serde(rename = "low_pass_hz"))]

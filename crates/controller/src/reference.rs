@@ -24,7 +24,7 @@ use crate::minmax::MinMax;
     )
 )]
 pub struct ReferenceShaperConfig<T> {
-    /// Control period h [s], > 0: the time between two `update` calls.
+    /// Control period h \[s\], > 0: the time between two `update` calls.
     #[cfg_attr(feature = "serde", serde(rename = "period_s"))]
     pub period: T,
     /// Largest rate of change of the reference [m/s²], ≥ 0; 0 = none.
@@ -33,7 +33,7 @@ pub struct ReferenceShaperConfig<T> {
     /// (about 1 m/s between surfaces) is followed within 0.2 s.
     #[cfg_attr(feature = "serde", serde(rename = "rate_limit_m_s2"))]
     pub rate_limit: T,
-    /// Time constant of the low-pass after the rate limit [s], ≥ 0; 0 = none.
+    /// Time constant of the low-pass after the rate limit \[s\], ≥ 0; 0 = none.
     /// Default 0.05.
     #[cfg_attr(feature = "serde", serde(rename = "time_constant_s"))]
     pub time_constant: T,

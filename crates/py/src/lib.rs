@@ -5,7 +5,7 @@
 //! configs come in as keyword arguments through serde (so Python takes the
 //! same field names as the TOML files), diagnostics go out as dicts, streams
 //! as numpy arrays, and every error becomes one exception of the
-//! `antislip.AntislipError` hierarchy ([`error`]).
+//! `antislip.AntislipError` hierarchy (the `error` module).
 
 mod adhesion;
 mod car;

@@ -35,7 +35,7 @@ pub struct CleaningConfig {
     /// 5 m/s of slip and 20 m/s (a sliding axle on a low-adhesion rail)
     /// deposits 1000 J per metre. A choice.
     pub work_scale_j_per_m: f64,
-    /// Length of a cell of the grid along the track [m], > 0. Default
+    /// Length of a cell of the grid along the track \[m\], > 0. Default
     /// 0.5 m: longer than an axle travels in a control period at 150 m/s
     /// (0.15 m at 1 ms), short against the axle spacing.
     pub cell_m: f64,
@@ -94,7 +94,7 @@ pub struct RailCleaning {
 }
 
 impl RailCleaning {
-    /// An unworked rail from `origin` [m] on.
+    /// An unworked rail from `origin` \[m\] on.
     pub fn new(config: CleaningConfig, origin: f64) -> Self {
         Self {
             config,
@@ -108,12 +108,12 @@ impl RailCleaning {
         (c >= 0.0 && c.is_finite()).then_some(c as usize)
     }
 
-    /// q(p) [J/m] at `position` [m]: the work every axle left there.
+    /// q(p) [J/m] at `position` \[m\]: the work every axle left there.
     pub fn work_at(&self, position: f64) -> f64 {
         self.work_by_others(position, MAX_AXLES)
     }
 
-    /// q(p) [J/m] at `position` [m] left by the axles other than `axle`
+    /// q(p) [J/m] at `position` \[m\] left by the axles other than `axle`
     /// (counting from 0; `MAX_AXLES` or more: every axle).
     pub fn work_by_others(&self, position: f64, axle: usize) -> f64 {
         self.cell(position)
@@ -136,20 +136,20 @@ impl RailCleaning {
         1.0 + self.config.gain_max * (1.0 - Real::exp(-q / self.config.work_scale_j_per_m))
     }
 
-    /// 1 + g_max·(1 − e^(−q(p)/q₀)) [–] at `position` [m] with the work of
+    /// 1 + g_max·(1 − e^(−q(p)/q₀)) [–] at `position` \[m\] with the work of
     /// every axle (what a following train would find).
     pub fn gain_at(&self, position: f64) -> f64 {
         self.gain(self.work_at(position))
     }
 
-    /// The gain [–] axle `axle` sees at `position` [m]: of the work the
+    /// The gain [–] axle `axle` sees at `position` \[m\]: of the work the
     /// other axles left there, not its own.
     pub fn gain_for(&self, axle: usize, position: f64) -> f64 {
         self.gain(self.work_by_others(position, axle))
     }
 
-    /// Axle `axle` (counting from 0, below `MAX_AXLES`) at `position` [m]
-    /// dissipated `energy_j` [J] of friction work (F_a·|v_s|·h over a
+    /// Axle `axle` (counting from 0, below `MAX_AXLES`) at `position` \[m\]
+    /// dissipated `energy_j` \[J\] of friction work (F_a·|v_s|·h over a
     /// control period h): spread over its cell, that is energy/cell [J/m],
     /// which over the periods the axle needs to cross the cell adds up to
     /// F_a·|v_s|/v.

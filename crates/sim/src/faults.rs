@@ -25,7 +25,7 @@ pub enum Fault {
     TachoDropout {
         /// The axle, 1 = the leading one.
         axle: usize,
-        /// When [s].
+        /// When \[s\].
         start_s: f64,
         /// What it reads from then on.
         #[serde(default)]
@@ -37,7 +37,7 @@ pub enum Fault {
     WheelRadius {
         /// The axle, 1 = the leading one.
         axle: usize,
-        /// When [s] (0: from the start).
+        /// When \[s\] (0: from the start).
         #[serde(default)]
         start_s: f64,
         /// δ [–], in (−0.2, 0.2).
@@ -45,22 +45,22 @@ pub enum Fault {
     },
     /// From `start_s` the accelerometer reads `bias_m_s2` more.
     AccelerometerBias {
-        /// When [s].
+        /// When \[s\].
         start_s: f64,
         /// The added bias [m/s²].
         bias_m_s2: f64,
     },
     /// From `start_s` the accelerometer holds its last reading.
     AccelerometerStuck {
-        /// When [s].
+        /// When \[s\].
         start_s: f64,
     },
     /// The ground-speed sensor gives no reading from `start_s` to `end_s`
     /// (for ever without `end_s`).
     GroundSpeedDropout {
-        /// When [s].
+        /// When \[s\].
         start_s: f64,
-        /// Until [s].
+        /// Until \[s\].
         end_s: Option<f64>,
     },
     /// From `start_s` the command that reaches `axle`'s brake actuation is
@@ -81,7 +81,7 @@ pub enum Fault {
 }
 
 impl Fault {
-    /// When the fault starts [s].
+    /// When the fault starts \[s\].
     pub fn start_s(&self) -> f64 {
         match *self {
             Self::TachoDropout { start_s, .. }
@@ -152,7 +152,7 @@ impl Faults {
         self.faults.is_empty()
     }
 
-    /// How the tacho of axle `i` (0-based) reads at time `t` [s], if it has
+    /// How the tacho of axle `i` (0-based) reads at time `t` \[s\], if it has
     /// dropped out.
     pub fn tacho(&self, i: usize, t: f64) -> Option<DropoutMode> {
         self.faults.iter().find_map(|f| match *f {
@@ -165,7 +165,7 @@ impl Faults {
         })
     }
 
-    /// δ_i of axle `i` (0-based) at time `t` [s]: the radius error of the
+    /// δ_i of axle `i` (0-based) at time `t` \[s\]: the radius error of the
     /// last wheel-radius fault begun, or `static_error` (the vehicle's own).
     pub fn radius_error(&self, i: usize, t: f64, static_error: f64) -> f64 {
         self.faults

@@ -188,7 +188,7 @@ fn creep_slip(contact: &AxleContact, mu: f64, peak_slip: f64, speed: f64) -> f64
 /// scenario's duration (10⁷: 10⁴ s at 1 ms).
 pub(crate) const IDEAL_GUARD_PERIODS: u64 = 10_000_000;
 
-/// The stopping distance [m] of the ideal adhesion-limited brake of
+/// The stopping distance \[m\] of the ideal adhesion-limited brake of
 /// `scenario`'s car on its track (SPEC §7.1), the yardstick of a run's
 /// [`Metrics::stopping_distance_extension`](crate::Metrics): what a run
 /// reports as `ideal_stopping_distance_m`, computed on its own. `None` when

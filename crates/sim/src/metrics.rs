@@ -6,11 +6,11 @@ use serde::Serialize;
 /// surface change.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Convergence {
-    /// When the surface changed [s].
+    /// When the surface changed \[s\].
     pub change_time_s: f64,
     /// Index of the new surface segment.
     pub segment: usize,
-    /// Time [s] from the change until the estimated optimum entered the
+    /// Time \[s\] from the change until the estimated optimum entered the
     /// ±5 % band and stayed there until the next change or the end; `None`
     /// if it never did.
     pub settle_time_s: Option<f64>,
@@ -32,7 +32,7 @@ pub struct FitError {
 /// Everything SPEC §7.1 asks a run to report.
 #[derive(Debug, Clone, PartialEq, Serialize, Default)]
 pub struct Metrics {
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub duration_s: f64,
     /// RMS of v_s − v_s*,true [m/s].
     pub rms_error_to_optimum_m_s: f64,
@@ -45,7 +45,7 @@ pub struct Metrics {
     /// RMS of v_s − v_s,ref over the same tracking phase [m/s]: how well the
     /// control law holds its reference, apart from the estimator's error.
     pub tracking_rms_error_to_reference_m_s: f64,
-    /// When the slip first came within 5 % of the true optimum [s].
+    /// When the slip first came within 5 % of the true optimum \[s\].
     pub tracking_start_s: Option<f64>,
     /// RMS of v_s − v_s,ref [m/s].
     pub rms_error_to_reference_m_s: f64,
@@ -68,19 +68,19 @@ pub struct Metrics {
     /// ∫ μ(v_s) dt / ∫ μ*_true dt [–] while the brake is demanded (from
     /// the demand's `start_s`).
     pub adhesion_utilisation: f64,
-    /// Stopping distance [m], when the run reached standstill.
+    /// Stopping distance \[m\], when the run reached standstill.
     pub stopping_distance_m: Option<f64>,
-    /// Stopping time [s], when the run reached standstill.
+    /// Stopping time \[s\], when the run reached standstill.
     pub stopping_time_s: Option<f64>,
     /// Stopping distance of an ideal brake that uses the full adhesion peak
-    /// all the time on the same track [m].
+    /// all the time on the same track \[m\].
     pub ideal_stopping_distance_m: Option<f64>,
     /// (d − d_ideal)/d_ideal [–], when both stopped.
     pub stopping_distance_extension: Option<f64>,
-    /// Time with the wheel locked (ω·r < 5 % of v while v > stop speed) [s].
+    /// Time with the wheel locked (ω·r < 5 % of v while v > stop speed) \[s\].
     pub wheel_lock_time_s: f64,
     /// Of that, the time while v is above the controller's cut-out speed
-    /// (`controller.low_speed.cut_out_speed_m_s`) [s]: the lock that
+    /// (`controller.low_speed.cut_out_speed_m_s`) \[s\]: the lock that
     /// matters. Below the cut-out anti-slip control is inhibited by design.
     pub wheel_lock_time_above_cut_out_s: f64,
     /// Largest slip velocity [m/s].
@@ -89,7 +89,7 @@ pub struct Metrics {
     pub controller_fallbacks: u64,
     /// Estimator samples rejected.
     pub rejected_samples: u64,
-    /// Distance travelled [m].
+    /// Distance travelled \[m\].
     pub distance_m: f64,
     /// Final vehicle speed [m/s].
     pub final_speed_m_s: f64,
@@ -98,7 +98,7 @@ pub struct Metrics {
     pub speed_estimate_rms_error_m_s: f64,
     /// Max |v̂ − v| [m/s].
     pub speed_estimate_max_error_m_s: f64,
-    /// Time with |v̂ − v| > 0.28 m/s (1 km/h) [s].
+    /// Time with |v̂ − v| > 0.28 m/s (1 km/h) \[s\].
     pub speed_estimate_off_by_1kmh_s: f64,
     /// WSP valve state changes (apply, hold, vent to another) over the run,
     /// summed over the car's valve units (a bogie valve counted once;
@@ -132,9 +132,9 @@ pub struct AxleMetrics {
     /// ∫ μ_i dt / ∫ μ*_i dt [–] while the brake is demanded (from the
     /// demand's `start_s`).
     pub adhesion_utilisation: f64,
-    /// Time locked (ω·r < 5 % of v while v > stop speed) [s].
+    /// Time locked (ω·r < 5 % of v while v > stop speed) \[s\].
     pub wheel_lock_time_s: f64,
-    /// Of that, while v is above the cut-out speed [s].
+    /// Of that, while v is above the cut-out speed \[s\].
     pub wheel_lock_time_above_cut_out_s: f64,
     /// Largest slip velocity [m/s].
     pub max_slip_m_s: f64,

@@ -9,15 +9,15 @@ use crate::vehicle::held_mu;
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct WheelsetParams {
-    /// m [kg]: mass carried by the wheelset, also its normal load (8000).
+    /// m \[kg\]: mass carried by the wheelset, also its normal load (8000).
     pub mass_kg: f64,
     /// J [kg·m²]: wheelset rotational inertia (240).
     pub inertia_kg_m2: f64,
-    /// r [m]: wheel radius (0.5).
+    /// r \[m\]: wheel radius (0.5).
     pub radius_m: f64,
     /// g [m/s²]: gravity (9.81).
     pub gravity_m_s2: f64,
-    /// l_t [m]: train length, for the curve resistance (136).
+    /// l_t \[m\]: train length, for the curve resistance (136).
     pub train_length_m: f64,
 }
 
@@ -34,13 +34,13 @@ impl Default for WheelsetParams {
 }
 
 impl WheelsetParams {
-    /// Normal load m·g [N].
+    /// Normal load m·g \[N\].
     pub fn normal_load(&self) -> f64 {
         self.mass_kg * self.gravity_m_s2
     }
 }
 
-/// Running resistance f = μ0 + μ1·v + μ2·v² [N] (7), Davis form, for v > 0:
+/// Running resistance f = μ0 + μ1·v + μ2·v² \[N\] (7), Davis form, for v > 0:
 /// the car crate's type, which the plant (the truth) and the car's brake
 /// control (its nominal model) share.
 ///
@@ -49,10 +49,10 @@ impl WheelsetParams {
 /// wheelset's share (× 8000/390000).
 pub type RunningResistance = antislip_car::RunningResistance<f64>;
 
-/// The plant state: position x [m], vehicle speed v [m/s], wheel speed ω [rad/s].
+/// The plant state: position x \[m\], vehicle speed v [m/s], wheel speed ω [rad/s].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PlantState {
-    /// x [m]: position along the track.
+    /// x \[m\]: position along the track.
     pub position: f64,
     /// v [m/s]: vehicle (body) speed.
     pub speed: f64,
@@ -80,7 +80,7 @@ impl PlantState {
 pub struct PlantInput<'a> {
     /// T_b [N·m]: applied brake torque, ≥ 0.
     pub brake_torque: f64,
-    /// W [N]: curve resistance.
+    /// W \[N\]: curve resistance.
     pub curve_resistance: f64,
     /// The rail surface under the wheel.
     pub surface: &'a Surface,
@@ -91,11 +91,11 @@ pub struct PlantInput<'a> {
 pub struct Forces {
     /// μ(v_s) [–]: adhesion coefficient.
     pub mu: f64,
-    /// F_a = μ·m·g [N] (8): adhesion force.
+    /// F_a = μ·m·g \[N\] (8): adhesion force.
     pub adhesion: f64,
-    /// f [N]: running resistance.
+    /// f \[N\]: running resistance.
     pub running_resistance: f64,
-    /// W [N]: curve resistance.
+    /// W \[N\]: curve resistance.
     pub curve_resistance: f64,
 }
 
@@ -161,7 +161,7 @@ impl Plant {
         };
     }
 
-    /// One classic RK4 step of `dt` [s], stages on the stack, then the
+    /// One classic RK4 step of `dt` \[s\], stages on the stack, then the
     /// constraints (ω ≥ 0, v ≥ 0).
     pub fn step(&self, state: &PlantState, input: &PlantInput<'_>, dt: f64) -> PlantState {
         let mut k1 = PlantState::default();

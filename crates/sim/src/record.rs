@@ -10,7 +10,7 @@ pub use crate::oracle::OracleAnswers;
 /// One axle's true state and forces, every control period.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
 pub struct PlantSample {
-    /// x_i [m]: the axle's position (the leading axle's minus its offset).
+    /// x_i \[m\]: the axle's position (the leading axle's minus its offset).
     pub position_m: f64,
     /// v [m/s]: the vehicle speed.
     pub speed_m_s: f64,
@@ -22,9 +22,9 @@ pub struct PlantSample {
     pub slip_ratio: f64,
     /// μ(v_s) [–].
     pub mu: f64,
-    /// F_a [N].
+    /// F_a \[N\].
     pub adhesion_force_n: f64,
-    /// N [N]: the axle's normal load (static share plus load transfer).
+    /// N \[N\]: the axle's normal load (static share plus load transfer).
     pub normal_load_n: f64,
     /// Index of the surface segment under the axle.
     pub surface_segment: u32,
@@ -40,7 +40,7 @@ pub struct PlantSample {
     pub true_peak_mu: f64,
     /// Whether the wheel is locked (ω·r < 5 % of v).
     pub wheel_locked: bool,
-    /// p [Pa]: the axle's brake-cylinder pressure (gauge) at this time
+    /// p \[Pa\]: the axle's brake-cylinder pressure (gauge) at this time
     /// (SPEC §11); 0 with ideal actuation (no cylinder).
     pub cylinder_pressure_pa: f64,
 }
@@ -48,7 +48,7 @@ pub struct PlantSample {
 /// The vehicle's true state and the forces on it, every control period.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
 pub struct VehicleSample {
-    /// x [m]: position of the leading axle.
+    /// x \[m\]: position of the leading axle.
     pub position_m: f64,
     /// v [m/s].
     pub speed_m_s: f64,
@@ -56,13 +56,13 @@ pub struct VehicleSample {
     pub acceleration_m_s2: f64,
     /// Rise over run of the track under the car [–].
     pub grade: f64,
-    /// Σ F_a,i [N]: the adhesion forces of all axles.
+    /// Σ F_a,i \[N\]: the adhesion forces of all axles.
     pub adhesion_force_n: f64,
-    /// f [N]: running resistance.
+    /// f \[N\]: running resistance.
     pub running_resistance_n: f64,
-    /// W [N]: curve resistance.
+    /// W \[N\]: curve resistance.
     pub curve_resistance_n: f64,
-    /// M·g·sin θ [N]: the gradient's pull (negative downhill).
+    /// M·g·sin θ \[N\]: the gradient's pull (negative downhill).
     pub gravity_force_n: f64,
     /// The speed the anti-slip units were given [m/s]: the reference-speed
     /// estimate, or the measured speed (ideal).
@@ -204,9 +204,9 @@ pub struct TrackSample {
     pub segment: u32,
     /// Weight of its current surface during a transition [0, 1].
     pub transition_weight: f64,
-    /// Curve radius [m], 0 on straight track.
+    /// Curve radius \[m\], 0 on straight track.
     pub curve_radius_m: f64,
-    /// Curve resistance W [N].
+    /// Curve resistance W \[N\].
     pub curve_resistance_n: f64,
 }
 
@@ -227,7 +227,7 @@ pub struct UnitPeriod {
 }
 
 /// Receives every sample of a run. Every method defaults to doing nothing.
-/// `t` is the simulated time [s]; `axle` counts from 0 (the leading axle).
+/// `t` is the simulated time \[s\]; `axle` counts from 0 (the leading axle).
 pub trait Recorder {
     /// Before the first sample: the number of axles the run has.
     fn start(&mut self, axles: usize) {

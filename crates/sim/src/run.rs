@@ -61,7 +61,7 @@ pub struct RunResult {
     pub metrics: Metrics,
     /// Gain-check and configuration warnings, for a user to read.
     pub warnings: Vec<String>,
-    /// Simulated time at the end [s].
+    /// Simulated time at the end \[s\].
     pub final_time_s: f64,
 }
 

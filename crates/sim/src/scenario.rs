@@ -232,9 +232,9 @@ impl Default for ReferenceSettings {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SimulationSettings {
-    /// RK4 plant step dt [s] (1e-4).
+    /// RK4 plant step dt \[s\] (1e-4).
     pub dt_s: f64,
-    /// Time limit [s] (6).
+    /// Time limit \[s\] (6).
     pub duration_s: f64,
     /// The run ends when v falls to this speed [m/s] (0.1).
     pub stop_speed_m_s: f64,
@@ -258,7 +258,7 @@ pub struct InitialState {
     pub speed_m_s: f64,
     /// v_s(0) = v(0) − r·ω(0) [m/s] (0: rolling).
     pub slip_m_s: f64,
-    /// x(0) [m] (0).
+    /// x(0) \[m\] (0).
     pub position_m: f64,
 }
 
@@ -280,7 +280,7 @@ pub enum DemandSettings {
     /// Emergency: the controller's torque limit is the demand, so the
     /// anti-slip controller tracks the optimum. The default.
     Maximum {
-        /// When the brake is applied [s] (0).
+        /// When the brake is applied \[s\] (0).
         #[serde(default)]
         start_s: f64,
     },
@@ -289,7 +289,7 @@ pub enum DemandSettings {
     Deceleration {
         /// Demanded deceleration [m/s²], > 0.
         deceleration_m_s2: f64,
-        /// When the brake is applied [s] (0).
+        /// When the brake is applied \[s\] (0).
         #[serde(default)]
         start_s: f64,
     },
@@ -297,16 +297,16 @@ pub enum DemandSettings {
     Torque {
         /// Demanded torque [N·m], ≥ 0.
         torque_n_m: f64,
-        /// When the brake is applied [s] (0).
+        /// When the brake is applied \[s\] (0).
         #[serde(default)]
         start_s: f64,
     },
-    /// A brake force of the whole vehicle at the rails [N], shared among
+    /// A brake force of the whole vehicle at the rails \[N\], shared among
     /// the axles by their static loads.
     Force {
-        /// Demanded force [N], ≥ 0.
+        /// Demanded force \[N\], ≥ 0.
         force_n: f64,
-        /// When the brake is applied [s] (0).
+        /// When the brake is applied \[s\] (0).
         #[serde(default)]
         start_s: f64,
     },
@@ -319,7 +319,7 @@ impl Default for DemandSettings {
 }
 
 impl DemandSettings {
-    /// When the brake is applied [s].
+    /// When the brake is applied \[s\].
     pub fn start_s(&self) -> f64 {
         match *self {
             Self::Maximum { start_s }
@@ -360,9 +360,9 @@ pub struct RawGradient {
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawSurface {
-    /// Start time [s].
+    /// Start time \[s\].
     pub start_s: Option<f64>,
-    /// Start position [m].
+    /// Start position \[m\].
     pub start_m: Option<f64>,
     /// A double-exponential preset: dry, wet, ice, dry-moving, wet-moving, ice-moving.
     pub preset: Option<String>,
@@ -375,10 +375,10 @@ pub struct RawSurface {
     /// A Polach set from one zero-slip friction coefficient (Open Rails mapping).
     pub polach_mu0: Option<f64>,
     /// Smooth transition from the previous surface, for a time-started
-    /// segment: time constant τ [s] of the blend 1 − e^(−Δt/τ).
+    /// segment: time constant τ \[s\] of the blend 1 − e^(−Δt/τ).
     pub transition_s: Option<f64>,
     /// Smooth transition from the previous surface, for a position-started
-    /// segment: length constant [m] of the blend 1 − e^(−Δx/λ).
+    /// segment: length constant \[m\] of the blend 1 − e^(−Δx/λ).
     pub transition_m: Option<f64>,
     /// A sliding floor for a double-exponential surface (`preset` or
     /// `double_exponential`): A = μ(∞)/μ* in [0, 1), so a locked wheel keeps
@@ -402,13 +402,13 @@ pub enum RawPolach {
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawCurve {
-    /// Entry time [s].
+    /// Entry time \[s\].
     pub start_s: Option<f64>,
-    /// Entry position [m].
+    /// Entry position \[m\].
     pub start_m: Option<f64>,
-    /// R [m], > 0.
+    /// R \[m\], > 0.
     pub radius_m: f64,
-    /// l_r [m], > 0.
+    /// l_r \[m\], > 0.
     pub length_m: f64,
 }
 
@@ -423,7 +423,7 @@ pub enum Demand {
     Deceleration(f64),
     /// A torque on every axle [N·m].
     Torque(f64),
-    /// A force of the vehicle [N].
+    /// A force of the vehicle \[N\].
     Force(f64),
 }
 

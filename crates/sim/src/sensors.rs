@@ -22,12 +22,12 @@ pub struct SensorConfig {
     /// Tacho pulses per wheel revolution; 0 = no quantisation. Real wheel
     /// speed sensors have 60–300 (REFERENCES.md).
     pub pulses_per_revolution: u32,
-    /// Resolution of the timer that stamps tacho edges [s] (1 µs).
+    /// Resolution of the timer that stamps tacho edges \[s\] (1 µs).
     pub timer_resolution_s: f64,
-    /// Averaging window of the tacho speed [s]: edges in the last window
+    /// Averaging window of the tacho speed \[s\]: edges in the last window
     /// give ω = (edges − 1)·2π/(ppr·span) (period measurement).
     pub tacho_window_s: f64,
-    /// Transport delay of every measurement [s], rounded to the plant step.
+    /// Transport delay of every measurement \[s\], rounded to the plant step.
     pub delay_s: f64,
     /// Standard deviation of the noise added to the ideal μ sample [–]
     /// (estimator measurement side "ideal").
@@ -128,7 +128,7 @@ pub struct Sensors {
 }
 
 impl Sensors {
-    /// A sensor model of `axles` tachos for plant step `dt` [s] and gravity
+    /// A sensor model of `axles` tachos for plant step `dt` \[s\] and gravity
     /// `gravity` [m/s²], seeded with `seed`. The config is validated by the
     /// scenario.
     pub fn new(config: SensorConfig, axles: usize, gravity: f64, dt: f64, seed: u64) -> Self {
@@ -150,8 +150,8 @@ impl Sensors {
         }
     }
 
-    /// Feeds the true state after a plant step ending at time `t` [s] of
-    /// length `dt` [s], with the step's acceleration v̇ [m/s²] and sin θ of
+    /// Feeds the true state after a plant step ending at time `t` \[s\] of
+    /// length `dt` \[s\], with the step's acceleration v̇ [m/s²] and sin θ of
     /// the track under the car.
     pub fn observe(
         &mut self,
@@ -210,7 +210,7 @@ impl Sensors {
         self.delayed().state
     }
 
-    /// A reading at time `t` [s]: delayed, quantised, noisy and faulty as
+    /// A reading at time `t` \[s\]: delayed, quantised, noisy and faulty as
     /// configured. The random stream is drawn in a fixed order whatever the
     /// faults (vehicle speed, each axle's wheel speed, accelerometer, ground
     /// speed), so a fault changes only what it touches.
@@ -320,7 +320,7 @@ pub(crate) fn gaussian(rng: &mut Pcg64Mcg, std: f64) -> f64 {
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ActuatorConfig {
-    /// Time constant of the first-order lag [s]; 0 = none. Car ABS models
+    /// Time constant of the first-order lag \[s\]; 0 = none. Car ABS models
     /// use 0.01–0.02 s; pneumatic brake cylinders are far slower
     /// (EN 14531: 1 s rise), wheel-slide dump valves faster (REFERENCES.md).
     pub time_constant_s: f64,
@@ -358,7 +358,7 @@ impl Actuator {
         self.applied
     }
 
-    /// Advances by `dt` [s] towards `command` [N·m]; returns the applied torque.
+    /// Advances by `dt` \[s\] towards `command` [N·m]; returns the applied torque.
     pub fn update(&mut self, command: f64, dt: f64) -> f64 {
         let tau = self.config.time_constant_s;
         let target = if tau > 0.0 {

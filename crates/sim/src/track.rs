@@ -49,14 +49,14 @@ impl SurfaceModel {
 /// position along the track.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Start {
-    /// At time t [s].
+    /// At time t \[s\].
     Time(f64),
-    /// At position x [m].
+    /// At position x \[m\].
     Position(f64),
 }
 
 impl Start {
-    /// Whether the start has been reached at time `t` [s] and position `x` [m].
+    /// Whether the start has been reached at time `t` \[s\] and position `x` \[m\].
     pub fn reached(&self, t: f64, x: f64) -> bool {
         match *self {
             Start::Time(s) => t >= s,
@@ -74,11 +74,11 @@ impl Start {
 }
 
 /// A smooth change from the previous surface: the new curve is blended in
-/// with weight 1 − e^(−Δ/τ), Δ the time [s] (or distance [m], for a segment
+/// with weight 1 − e^(−Δ/τ), Δ the time \[s\] (or distance \[m\], for a segment
 /// that starts at a position) since the segment began.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Transition {
-    /// τ: time constant [s] for time-started segments, length constant [m]
+    /// τ: time constant \[s\] for time-started segments, length constant \[m\]
     /// for position-started segments.
     pub constant: f64,
 }
@@ -101,9 +101,9 @@ pub struct SurfaceSegment {
 pub struct CurveSegment {
     /// Where the train's head enters the curve.
     pub start: Start,
-    /// R [m]: curve radius, > 0.
+    /// R \[m\]: curve radius, > 0.
     pub radius_m: f64,
-    /// l_r [m]: arc length of the curve, > 0.
+    /// l_r \[m\]: arc length of the curve, > 0.
     pub length_m: f64,
 }
 
@@ -111,7 +111,7 @@ pub struct CurveSegment {
 /// weight]: 600/R (British and common Chinese practice).
 pub const CURVE_RESISTANCE_COEFFICIENT: f64 = 600.0;
 
-/// Curve resistance W [N] (SPEC §2.2, correcting the paper's (10)):
+/// Curve resistance W \[N\] (SPEC §2.2, correcting the paper's (10)):
 /// w = 600/R when the curve is at least as long as the train,
 /// w = (600/R)·(l_r/l_t) when it is shorter; W = w·m·g/1000.
 pub fn curve_resistance(radius_m: f64, length_m: f64, train_length_m: f64, weight_n: f64) -> f64 {
@@ -206,9 +206,9 @@ pub struct TrackState {
     pub segment: usize,
     /// The surface under the wheel.
     pub surface: Surface,
-    /// Radius [m] of the curve the train is in, or `None` on straight track.
+    /// Radius \[m\] of the curve the train is in, or `None` on straight track.
     pub curve_radius: Option<f64>,
-    /// W [N]: curve resistance now.
+    /// W \[N\]: curve resistance now.
     pub curve_resistance: f64,
 }
 
@@ -242,15 +242,15 @@ impl TrackCursor {
 }
 
 impl Track {
-    /// The gradient [–] (rise over run, positive uphill) at position `x` [m]:
+    /// The gradient [–] (rise over run, positive uphill) at position `x` \[m\]:
     /// that of the last stretch begun at or before `x`, level before any.
     pub fn grade_at(&self, x: f64) -> f64 {
         let n = self.gradients.partition_point(|g| g.start_m <= x);
         n.checked_sub(1).map_or(0.0, |i| self.gradients[i].grade)
     }
 
-    /// The surface segment that applies at time `t` [s] and position `x`
-    /// [m] on its own (for an axle at its own position), without the
+    /// The surface segment that applies at time `t` \[s\] and position `x`
+    /// \[m\] on its own (for an axle at its own position), without the
     /// curve bookkeeping of [`Track::state`].
     pub fn surface_at(&self, cursor: &mut SurfaceCursor, t: f64, x: f64) -> (usize, Surface) {
         while cursor.segment + 1 < self.surfaces.len()
@@ -293,8 +293,8 @@ impl Track {
         }
     }
 
-    /// The track state at time `t` [s] and position `x` [m], given the
-    /// train length `train_length_m` [m] and weight `weight_n` [N].
+    /// The track state at time `t` \[s\] and position `x` \[m\], given the
+    /// train length `train_length_m` \[m\] and weight `weight_n` \[N\].
     ///
     /// Curves, one rule for every way of starting them: a curve acts from
     /// the moment the train's head enters it until its tail has left it
@@ -305,7 +305,7 @@ impl Track {
     /// the whole train, or the part l_r/l_t of it, is on its own curve.) A
     /// curve entered while the head is still on the previous curve's arc is
     /// geometrically impossible; the run says so in a warning
-    /// ([`TrackCursor::warnings`]).
+    /// (`TrackCursor::warnings`).
     pub fn state(
         &self,
         cursor: &mut TrackCursor,

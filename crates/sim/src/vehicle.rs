@@ -26,7 +26,7 @@ pub enum Bogie {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AxleParams {
-    /// d_i [m]: distance behind the leading axle, ≥ 0 (the first axle: 0).
+    /// d_i \[m\]: distance behind the leading axle, ≥ 0 (the first axle: 0).
     pub offset_m: f64,
     /// w_i [–]: static load share, > 0; the shares are normalised so that
     /// Σ w_i = n (1 on every axle: an equal share).
@@ -124,19 +124,19 @@ pub struct VehicleParams {
     /// A documented vehicle to start from; the other keys of the table
     /// change it.
     pub preset: Option<VehiclePreset>,
-    /// M [kg]: the whole car (body, bogies, wheelsets).
+    /// M \[kg\]: the whole car (body, bogies, wheelsets).
     pub mass_kg: f64,
-    /// r̂ [m]: the nominal wheel radius the brake control uses.
+    /// r̂ \[m\]: the nominal wheel radius the brake control uses.
     pub wheel_radius_m: f64,
     /// g [m/s²].
     pub gravity_m_s2: f64,
-    /// h [m]: height of the centre of gravity above the rail; 0 turns the
+    /// h \[m\]: height of the centre of gravity above the rail; 0 turns the
     /// load transfer off.
     pub cog_height_m: f64,
-    /// L_p [m]: distance between the bogie pivots (a two-axle vehicle
+    /// L_p \[m\]: distance between the bogie pivots (a two-axle vehicle
     /// without bogies: its wheelbase).
     pub bogie_pivot_distance_m: f64,
-    /// l_t [m]: the length the curve resistance uses (SPEC §2.2).
+    /// l_t \[m\]: the length the curve resistance uses (SPEC §2.2).
     pub length_m: f64,
     /// The axles, leading first.
     pub axles: Vec<AxleParams>,
@@ -345,7 +345,7 @@ impl Vehicle {
         self.axles
     }
 
-    /// r_i [m]: the true radius of axle `i`.
+    /// r_i \[m\]: the true radius of axle `i`.
     pub fn radius(&self, i: usize) -> f64 {
         self.radius[i]
     }
@@ -367,17 +367,17 @@ impl Vehicle {
         self.share[i]
     }
 
-    /// M [kg].
+    /// M \[kg\].
     pub fn mass(&self) -> f64 {
         self.params.mass_kg
     }
 
-    /// M·g [N].
+    /// M·g \[N\].
     pub fn weight(&self) -> f64 {
         self.params.mass_kg * self.params.gravity_m_s2
     }
 
-    /// N_i [N] (SPEC §9): (M g cos θ)·w_i/Σw + ΔN_i, with the load ΔN =
+    /// N_i \[N\] (SPEC §9): (M g cos θ)·w_i/Σw + ΔN_i, with the load ΔN =
     /// M·d·h/L_p moved from the rear bogie to the front one at deceleration
     /// `deceleration` = −v̇ [m/s²], shared equally by each bogie's axles.
     pub fn normal_load(&self, i: usize, grade: Grade, deceleration: f64) -> f64 {
@@ -507,7 +507,7 @@ impl Vehicle {
         }
     }
 
-    /// One classic RK4 step of `dt` [s], stages on the stack, then the
+    /// One classic RK4 step of `dt` \[s\], stages on the stack, then the
     /// constraints (ω_i ≥ 0, v ≥ 0).
     pub fn step(&self, state: &VehicleState, input: &VehicleInput, dt: f64) -> VehicleState {
         let mut k1 = VehicleState::default();
@@ -546,11 +546,11 @@ impl Vehicle {
     }
 }
 
-/// The vehicle's state: position x of the leading axle [m], speed v [m/s],
+/// The vehicle's state: position x of the leading axle \[m\], speed v [m/s],
 /// and each axle's angular speed ω_i [rad/s] (the first n are used).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct VehicleState {
-    /// x [m]: position of the leading axle along the track.
+    /// x \[m\]: position of the leading axle along the track.
     pub position: f64,
     /// v [m/s]: vehicle speed.
     pub speed: f64,
@@ -559,7 +559,7 @@ pub struct VehicleState {
 }
 
 impl VehicleState {
-    /// v_s,i = v − r_i·ω_i [m/s] of axle `i` with true radius `radius` [m].
+    /// v_s,i = v − r_i·ω_i [m/s] of axle `i` with true radius `radius` \[m\].
     pub fn slip_velocity(&self, i: usize, radius: f64) -> f64 {
         self.speed - radius * self.wheel_speeds[i]
     }
@@ -670,7 +670,7 @@ pub struct VehicleInput {
     pub brake_torques: [f64; MAX_AXLES],
     /// What each axle runs on.
     pub axles: [AxleContact; MAX_AXLES],
-    /// W [N]: curve resistance of the car.
+    /// W \[N\]: curve resistance of the car.
     pub curve_resistance: f64,
     /// The gradient under the car.
     pub grade: Grade,
@@ -685,9 +685,9 @@ pub struct VehicleInput {
 pub struct AxleForces {
     /// μ_i [–].
     pub mu: f64,
-    /// N_i [N].
+    /// N_i \[N\].
     pub normal_load: f64,
-    /// F_a,i = μ_i·N_i [N].
+    /// F_a,i = μ_i·N_i \[N\].
     pub adhesion: f64,
 }
 
@@ -696,11 +696,11 @@ pub struct AxleForces {
 pub struct VehicleForces {
     /// Per axle (the first n).
     pub axles: [AxleForces; MAX_AXLES],
-    /// f [N]: running resistance of the car.
+    /// f \[N\]: running resistance of the car.
     pub running_resistance: f64,
-    /// W [N]: curve resistance.
+    /// W \[N\]: curve resistance.
     pub curve_resistance: f64,
-    /// M·g·sin θ [N]: the gradient's pull (negative downhill).
+    /// M·g·sin θ \[N\]: the gradient's pull (negative downhill).
     pub gravity: f64,
     /// At v = 0: the held axles keep the car at rest (the standstill rule
     /// of [`Vehicle::derivative`]); false while moving.

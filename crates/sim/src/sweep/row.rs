@@ -130,7 +130,7 @@ pub struct Row {
     pub error: Option<String>,
     /// Why the run ended (`None` in a failed row).
     pub stop_reason: Option<StopReason>,
-    /// Simulated time at the end [s] (`None` in a failed row).
+    /// Simulated time at the end \[s\] (`None` in a failed row).
     pub final_time_s: Option<f64>,
     /// Every scalar metric, in column order (`None`: the metric has no
     /// value, such as the stopping distance of a run that did not stop;
