@@ -80,7 +80,7 @@ basis = "placeholder"
 [criteria.utilisation]
 metric = "adhesion_utilisation"
 min = 0.85
-basis = "UIC 541-05, 85 % (REFERENCES.md: unchecked)"
+basis = "UIC 541-05, 85 % (docs/references.md: unchecked)"
 
 [criteria.no-lock]
 metric = "wheel_lock_time_above_cut_out_s"

@@ -11,7 +11,7 @@ use antislip_sim::{
 };
 use antislip_wsp::{AntiSlipUnit, NoOracle, Oracle, Scalar, UnitConfig, UnitInput};
 
-/// The plant's true slip and μ, the ideal measurement of SPEC §4; none
+/// The plant's true slip and μ, the ideal measurement of model §4; none
 /// while the wheel rolls (v_s ≤ 0.05 m/s), where a sample says nothing
 /// about the peak.
 struct Truth {
@@ -137,7 +137,7 @@ fn the_unit_holds_the_optimum_without_locking() {
 #[test]
 fn the_unit_needs_no_oracle() {
     // What a brake controller has: speeds and its own commands, through the
-    // measurement (SPEC §4) on the wheel side and the body side.
+    // measurement (model §4) on the wheel side and the body side.
     for side in [MeasurementSide::Wheel, MeasurementSide::Body] {
         for slips in [run_loop::<f64>(side, false), run_loop::<f32>(side, false)] {
             for (k, &v) in slips.iter().enumerate() {

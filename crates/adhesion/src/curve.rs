@@ -14,7 +14,7 @@ pub struct Peak<T> {
 /// An adhesion curve μ(v_s): the adhesion coefficient (tangential force over
 /// normal load, [–]) as a function of the slip velocity v_s = v − rω [m/s].
 ///
-/// Every curve is odd, μ(−v_s) = −μ(v_s) (SPEC §2: a wheel faster than the
+/// Every curve is odd, μ(−v_s) = −μ(v_s) (model §2: a wheel faster than the
 /// vehicle is pushed back), and bounded.
 ///
 /// Non-finite input: `mu(NaN)` and `slope(NaN)` are NaN (a NaN slip has no

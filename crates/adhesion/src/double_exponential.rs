@@ -27,7 +27,7 @@ impl DoubleExponentialParams {
     }
 }
 
-/// The double-exponential adhesion curve of the paper, equation (4) (SPEC §3.1):
+/// The double-exponential adhesion curve of the paper, equation (4) (model §3.1):
 ///
 /// μ(v_s) = c1·e^(−a·v_s) − c2·e^(−b·v_s) for v_s ≥ 0, extended oddly,
 /// μ(v_s) = −μ(−v_s), for v_s < 0.
@@ -188,7 +188,7 @@ impl<T: Real> DoubleExponential<T> {
     }
 
     /// The gradient ∂μ/∂β at slip velocity `slip_velocity` [m/s], for
-    /// v_s ≥ 0 (SPEC §5.1, the regressor of the extended RLS):
+    /// v_s ≥ 0 (model §5.1, the regressor of the extended RLS):
     ///
     /// φ = [e^(−a·v), −e^(−b·v), −c1·v·e^(−a·v), c2·v·e^(−b·v)]
     ///
@@ -224,7 +224,7 @@ impl<T: Real> AdhesionCurve<T> for DoubleExponential<T> {
         self.b * self.c2 * eb - self.a * self.c1 * ea
     }
 
-    /// The closed-form peak (SPEC §3.1): v_s* = ln(c2·b / (c1·a)) / (b − a).
+    /// The closed-form peak (model §3.1): v_s* = ln(c2·b / (c1·a)) / (b − a).
     #[inline]
     fn peak(&self) -> Peak<T> {
         let slip_velocity = (self.c2 * self.b / (self.c1 * self.a)).ln() / (self.b - self.a);

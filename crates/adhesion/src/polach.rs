@@ -43,7 +43,7 @@ pub const DEFAULT_STIFFNESS: f64 = 240.4;
 
 impl PolachParams {
     /// Polach (2005)'s dry set (kA = 1.00, kS = 0.40, μ0 = 0.55, A = 0.40,
-    /// B = 0.60 s/m; quoted in REFERENCES.md as not checked against the
+    /// B = 0.60 s/m; quoted in docs/references.md as not checked against the
     /// primary text), with [`DEFAULT_STIFFNESS`].
     pub const DRY: Self = Self {
         mu0: 0.55,

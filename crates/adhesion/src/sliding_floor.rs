@@ -3,7 +3,7 @@ use crate::{AdhesionCurve, ParameterError, Peak, Real};
 
 /// Polach's ratio of the friction at infinite slip velocity to the maximum
 /// friction, A = 0.40, in both of his measured sets (Polach 2005, as the
-/// Open Rails simulator uses it; REFERENCES.md): the default sliding floor
+/// Open Rails simulator uses it; docs/references.md): the default sliding floor
 /// ratio of a plant curve.
 pub const POLACH_SLIDING_RATIO: f64 = 0.4;
 

@@ -54,7 +54,7 @@ pub struct Outcome {
     pub log: Option<String>,
     /// Gain-check and other warnings.
     pub warnings: Vec<String>,
-    /// The metrics of SPEC §7.1.
+    /// The metrics of model §7.1.
     pub metrics: Value,
 }
 

@@ -86,7 +86,7 @@ pub enum Topic {
     /// `/track`: [`TrackSample`], every control period.
     Track,
     /// `/speed`: [`SpeedSample`], every control period of a scenario with a
-    /// reference-speed estimator (SPEC §10); absent otherwise.
+    /// reference-speed estimator (model §10); absent otherwise.
     Speed,
     /// `/axle{axle + 1}/{stream}`.
     Axle {

@@ -60,9 +60,9 @@ pub enum Figure {
     BrakeTorque,
     /// Fig. 9: tracking error.
     TrackingError,
-    /// Every axle's slip and brake torque (SPEC §9), one series per axle.
+    /// Every axle's slip and brake torque (model §9), one series per axle.
     Axles,
-    /// The reference-speed estimate v̂ against the true speed v (SPEC §10).
+    /// The reference-speed estimate v̂ against the true speed v (model §10).
     SpeedEstimate,
 }
 
@@ -947,7 +947,7 @@ fn axles_figure<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunDa
     )
 }
 
-/// |v̂ − v| above which SPEC §10 counts the estimate as off: 1 km/h [m/s].
+/// |v̂ − v| above which model §10 counts the estimate as off: 1 km/h [m/s].
 const SPEED_ERROR_BAND_M_S: f64 = 1.0 / 3.6;
 
 // The titles put a no-break space after v̂: the font renderer draws the

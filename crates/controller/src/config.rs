@@ -18,7 +18,7 @@ pub(crate) fn lit<T: Float>(x: f64) -> T {
     T::from(x).unwrap_or_else(T::nan)
 }
 
-/// Nominal wheelset model the controller inverts (SPEC §1, §6): the mass
+/// Nominal wheelset model the controller inverts (model §1, §6): the mass
 /// and inertia in Φ̂ and the gain J/r from a desired ṡ to a torque.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -153,7 +153,7 @@ impl FromStr for ControllerKind {
 }
 
 /// How the continuous-time sliding laws are discretised at the period h
-/// (SPEC §6). Ignored by [`ControllerKind::None`] and
+/// (model §6). Ignored by [`ControllerKind::None`] and
 /// [`ControllerKind::RuleBased`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -265,7 +265,7 @@ impl<T: Float> Default for SuperTwistingGains<T> {
 }
 
 /// Which terms of Φ̂ and of the reference feed forward into
-/// T_b = (J/r)·(Φ̂ + v̇_s,ref + u) (SPEC §6). All on by default.
+/// T_b = (J/r)·(Φ̂ + v̇_s,ref + u) (model §6). All on by default.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
@@ -293,7 +293,7 @@ impl Default for Feedforward {
 /// ([`ControllerKind::RuleBased`]).
 ///
 /// The defaults are choices, reasoned on the paper's Table 1 curves and
-/// the brake facts in `REFERENCES.md`; none is a value taken from a
+/// the brake facts in `docs/references.md`; none is a value taken from a
 /// standard (EN 15595 prescribes tests, not thresholds):
 ///
 /// - slip thresholds: on every Table 1 surface μ stays within 93 % of its

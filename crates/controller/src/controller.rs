@@ -189,7 +189,7 @@ struct Proposal<T> {
     families: Families<T>,
 }
 
-/// The brake controller of SPEC §6: the configured law (enum dispatch, no
+/// The brake controller of model §6: the configured law (enum dispatch, no
 /// `dyn`, no allocation) inside the supervisor shared by all laws.
 ///
 /// Each period, with s = v_s − v_s,ref (34) and

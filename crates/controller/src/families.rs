@@ -288,7 +288,7 @@ impl<T: Float> SlidingModeEsConfig<T> {
 /// F̂_a·r = G(s)·(T_b + J_n·s·ω),   G(s) = 1/(τs + 1)
 /// ```
 ///
-/// (the issue writes T_b − J_n·s·ω in the traction convention; with SPEC
+/// (the issue writes T_b − J_n·s·ω in the traction convention; with model
 /// (6), J·ω̇ = F_a·r − T_b, the braking form has +). It is computed without
 /// differentiating ω: F̂_a·r = z + (J_n/τ)·ω, ż = (T_b − (J_n/τ)·ω − z)/τ,
 /// z discretised exactly for a held input (z ← z + (1 − e^(−h/τ))·(u − z)).

@@ -1,5 +1,5 @@
 //! The discrete sliding laws as pure functions of the sliding variable:
-//! what ṡ (= u) each asks for over the next period (SPEC §6).
+//! what ṡ (= u) each asks for over the next period (model §6).
 //!
 //! Only `+ − × ÷`, `sqrt` and `abs` are used (all IEEE-exact), so host and
 //! MCU give the same bits.
@@ -71,7 +71,7 @@ pub fn super_twisting_explicit<T: Float>(
     }
 }
 
-/// Implicit (backward Euler, set-valued sign) super-twisting, SPEC §6. With
+/// Implicit (backward Euler, set-valued sign) super-twisting, model §6. With
 /// q = s_k + h·u_sw,k:
 ///
 /// - |q| ≤ h²·k2: s_{k+1} = 0 and u_sw,k+1 = −s_k/h;

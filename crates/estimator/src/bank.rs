@@ -109,7 +109,7 @@ pub struct BankConfig<T> {
     /// Weight w \[–\], ≥ 0 and finite, of a pseudo-sample μ(0) = 0 at zero
     /// slip that never fades, in units of one sample (the bank's samples
     /// weigh Σ λ^(n−i) ≈ 20 with λ = 0.95): each candidate minimises its
-    /// cost plus w (c1 − c2)². No creep force at zero creep: SPEC §3.1's
+    /// cost plus w (c1 − c2)². No creep force at zero creep: model §3.1's
     /// physical curves have c1 = c2 (every preset does), and a candidate
     /// that fits with c1 ≠ c2 puts a step of c1 − c2 at zero slip. Without
     /// it, samples along a short stretch of slip, or taken while the surface

@@ -138,7 +138,7 @@ enum Slot<T> {
     Rejected,
 }
 
-/// The online estimator (SPEC §5): every period, one sample updates the
+/// The online estimator (model §5): every period, one sample updates the
 /// RLS and the searcher finds the optimum of the updated curve.
 ///
 /// ```

@@ -1,4 +1,4 @@
-//! Adhesion measurement (SPEC §4): turns measured speeds, the brake torque
+//! Adhesion measurement (model §4): turns measured speeds, the brake torque
 //! and the nominal running resistance into samples (v̂_s, μ̂) for the RLS.
 //!
 //! # The filter
@@ -39,7 +39,7 @@ use crate::error::{ConfigError, check};
 use crate::float::{Float, c};
 use crate::sample::Sample;
 
-/// Which force balance reconstructs the adhesion force (SPEC §4).
+/// Which force balance reconstructs the adhesion force (model §4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
@@ -139,7 +139,7 @@ pub struct MeasurementInput<T> {
     pub wheel_speed: T,
     /// Applied brake torque T_b \[N·m\] (≥ 0 while braking).
     pub brake_torque: T,
-    /// Nominal running plus curve resistance f + W \[N\] (SPEC §2.1, §2.2);
+    /// Nominal running plus curve resistance f + W \[N\] (model §2.1, §2.2);
     /// used by the body side only.
     pub resistance_force: T,
 }
@@ -218,7 +218,7 @@ impl Coefficients<f64> {
 /// Number of input channels: v, ω, T_b, f + W.
 const CHANNELS: usize = 4;
 
-/// The adhesion measurement of SPEC §4: filters the inputs and reconstructs
+/// The adhesion measurement of model §4: filters the inputs and reconstructs
 /// (v̂_s, μ̂) from the wheel-side or body-side force balance. See the module
 /// documentation for the filter.
 ///
@@ -361,7 +361,7 @@ impl<T: Float> Measurement<T> {
         (sample.slip_velocity.is_finite() && sample.mu.is_finite()).then_some(sample)
     }
 
-    /// The ideal measurement (SPEC §4, §7): passes the plant's true slip
+    /// The ideal measurement (model §4, §7): passes the plant's true slip
     /// velocity \[m/s\] and adhesion coefficient \[–\] through, unfiltered;
     /// `None` if either is not finite. Works whatever the configured side.
     pub fn ideal(&mut self, slip_velocity: T, mu: T) -> Option<Sample<T>> {

@@ -1,4 +1,4 @@
-//! The physical set of the double exponential (SPEC §3.1) with margins, and
+//! The physical set of the double exponential (model §3.1) with margins, and
 //! the projection onto it that every RLS variant applies after each update.
 
 use antislip_adhesion::Real;
@@ -7,7 +7,7 @@ use crate::error::{ConfigError, check};
 use crate::float::c;
 
 /// The physical set that β is projected onto after every update, with its
-/// margins (SPEC §3.1: c1, c2 > 0, 0 < a < b, c2 b > c1 a).
+/// margins (model §3.1: c1, c2 > 0, 0 < a < b, c2 b > c1 a).
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(

@@ -1,9 +1,9 @@
 //! Recursive least squares of the double-exponential curve, the paper's
-//! (11)–(19) as corrected by SPEC §5.1, in three variants behind one
+//! (11)–(19) as corrected by model §5.1, in three variants behind one
 //! [`Rls`]:
 //!
 //! - [`RlsVariant::Full`]: the extended RLS over β = [c1, c2, a, b] that
-//!   SPEC §5.1 specifies (below);
+//!   model §5.1 specifies (below);
 //! - [`RlsVariant::Linear`]: plain, exact RLS of (c1, c2) with a, b fixed;
 //! - [`RlsVariant::Bank`] (default): the linear RLS run for every (a, b) of
 //!   a grid at once, the least-cost candidate refined between grid points
@@ -65,7 +65,7 @@
 //!   compare with them), and bounds P from both sides whatever the
 //!   excitation; directional forgetting bounds P only from above and needs
 //!   more tuning.
-//! - **Projection** onto the physical set of SPEC §3.1 after every update,
+//! - **Projection** onto the physical set of model §3.1 after every update,
 //!   with margins ([`Projection`]): each of c1, c2 clamped to
 //!   `coefficient_range`, a and b to `rate_range`, then b ≥ `rate_ratio`·a
 //!   (b raised), then c2 b ≥ `rise_ratio`·c1 a (c2 raised, or c1 lowered if

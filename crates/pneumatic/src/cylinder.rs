@@ -1,4 +1,4 @@
-//! The brake cylinder behind the WSP valves (SPEC §11): its pressure under
+//! The brake cylinder behind the WSP valves (model §11): its pressure under
 //! apply, hold and vent, the torque it gives and the air it vents.
 
 use crate::error::{ConfigError, non_negative, positive, within};
@@ -14,7 +14,7 @@ pub const NORMAL_PRESSURE_PA: f64 = 101_325.0;
 /// [`crate::ValveModulator::new`]. SI units; pressures are gauge pressures
 /// (above atmosphere).
 ///
-/// SPEC §11:
+/// model §11:
 ///
 /// ```text
 /// apply: ṗ = (p_c − p)/τ_a     hold: ṗ = 0     vent: ṗ = −p/τ_v
@@ -143,7 +143,7 @@ impl<T: Scalar> BrakeCylinderConfig<T> {
     }
 
     /// T_b [N·m] = K_b·max(p − p_0, 0) at cylinder pressure `pressure_pa`
-    /// \[Pa\] (SPEC §11). 0 for a NaN pressure.
+    /// \[Pa\] (model §11). 0 for a NaN pressure.
     pub fn torque(&self, pressure_pa: T) -> T {
         self.rigging_gain_n_m_per_pa * (pressure_pa - self.return_spring_pressure_pa).max(T::zero())
     }
@@ -186,7 +186,7 @@ impl<T: Scalar> BrakeCylinderConfig<T> {
 
     /// The pressure \[Pa\] after `duration_s` \[s\] in state `valve` with the
     /// demand pressure `demand_pressure_pa` \[Pa\] held constant, from
-    /// `pressure_pa` \[Pa\]: the exact solution of SPEC §11's equations,
+    /// `pressure_pa` \[Pa\]: the exact solution of model §11's equations,
     ///
     /// ```text
     /// apply: p(t+Δt) = p_c + (p − p_c)·e^(−Δt/τ_a)
@@ -293,7 +293,7 @@ pub struct CylinderOutput<T> {
 }
 
 /// A brake cylinder's pressure p \[Pa\] under its valve state: the plant of
-/// SPEC §11 for the simulator, and the model a
+/// model §11 for the simulator, and the model a
 /// [`crate::ValveModulator`] can run of the cylinder it drives (one
 /// equation for both).
 ///

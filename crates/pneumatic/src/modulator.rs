@@ -1,6 +1,6 @@
-//! The valve modulator (SPEC §11): the anti-slip unit's continuous torque
+//! The valve modulator (model §11): the anti-slip unit's continuous torque
 //! command turned into apply / hold / vent, with a minimum dwell and the
-//! watchdog of SPEC §6.
+//! watchdog of model §6.
 
 use core::fmt;
 
@@ -71,7 +71,7 @@ pub struct ValveModulatorConfig<T> {
     /// \[s\]: every valve state lasts at least this long (rounded up to whole
     /// periods, at least one) unless a fault or the watchdog forces apply;
     /// ≥ 0. Default 10 ms, **a choice**: of the order of the 0.01–0.02 s
-    /// actuator lags of car ABS models (REFERENCES.md), which a solenoid
+    /// actuator lags of car ABS models (docs/references.md), which a solenoid
     /// valve does not beat.
     pub minimum_dwell_s: T,
     /// \[s\]: no valve vents continuously longer than this (rounded down to
@@ -261,7 +261,7 @@ impl fmt::Display for ModulatorFault {
 }
 
 /// Running totals since construction or [`ValveModulator::reset`]: the
-/// metrics of SPEC §11 for one valve (one axle, or one bogie).
+/// metrics of model §11 for one valve (one axle, or one bogie).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ModulatorCounters<T> {
@@ -335,7 +335,7 @@ struct State<T> {
     counters: ModulatorCounters<T>,
 }
 
-/// The valve modulator of SPEC §11: called once per period h with the
+/// The valve modulator of model §11: called once per period h with the
 /// anti-slip unit's torque command, the demand pressure and (with a
 /// transducer) the cylinder pressure; returns the valve state for the
 /// coming period.

@@ -2,7 +2,7 @@
 
 use core::fmt;
 
-/// What the WSP valves of one cylinder do during a period (SPEC §11).
+/// What the WSP valves of one cylinder do during a period (model §11).
 ///
 /// A WSP valve unit has a holding valve (closes the supply from the
 /// distributor or relay valve to the cylinder) and a vent (dump) valve

@@ -25,7 +25,7 @@ fn config(kind: Option<&str>, config: Option<&Bound<'_, PyDict>>) -> Result<Cont
 }
 
 /// A brake controller with its demand limit, saturation, anti-windup and
-/// fail-safes (SPEC §6). ``kind`` is ``"none"``, ``"smc"``, ``"stsmc"``
+/// fail-safes (model §6). ``kind`` is ``"none"``, ``"smc"``, ``"stsmc"``
 /// (super-twisting, the default) or ``"rule-based"``; the keyword arguments
 /// are the fields of the ``[controller]`` table (``discretisation``
 /// ``"implicit"`` or ``"explicit"``, ``period`` h [s], ``plant``
@@ -122,7 +122,7 @@ impl PyController {
     }
 }
 
-/// The gain checks of SPEC §6 as sentences: condition (48) with the
+/// The gain checks of model §6 as sentences: condition (48) with the
 /// disturbance-rate bound Δ [m/s³], and the chattering of explicit
 /// discretisations. ``config`` is a controller configuration dict (default:
 /// the paper's). Warnings, never refusals.

@@ -50,7 +50,7 @@ fn ser(e: crate::convert::SerError) -> Error {
     Error::Internal(format!("cannot convert diagnostics: {e}"))
 }
 
-/// Recursive least squares of β = [c1, c2, a, b] (SPEC §5.1), the
+/// Recursive least squares of β = [c1, c2, a, b] (model §5.1), the
 /// extended (Gauss–Newton) form with projection, trace bound and sample
 /// gating. Keyword arguments: the fields of the ``[estimator.rls]`` table
 /// (``forgetting`` λ in (0, 1], ``regularisation`` σ > 0, ``initial`` a
@@ -179,7 +179,7 @@ struct Beta {
     b: f64,
 }
 
-/// The adhesion measurement (SPEC §4): filtered derivatives of the measured
+/// The adhesion measurement (model §4): filtered derivatives of the measured
 /// speeds turned into samples (v̂_s [m/s], μ̂ [–]). Keyword arguments: the
 /// fields of ``[estimator.measurement]`` (``side`` ``"wheel"``, ``"body"``
 /// or ``"ideal"``, ``cutoff_frequency_hz``, ``period_s``, ``mass_kg``,
@@ -252,7 +252,7 @@ impl PyMeasurement {
     }
 }
 
-/// An optimum searcher (SPEC §5.2): maximises μ(v_s; β̂) over its bounds.
+/// An optimum searcher (model §5.2): maximises μ(v_s; β̂) over its bounds.
 /// ``kind`` is ``"de"`` (differential evolution, the paper's; keywords
 /// ``population``, ``generations``, ``crossover``, ``f0``,
 /// ``bounds_m_s``, ``seed``, ``warm_start``, ``spread_tolerance_m_s``,

@@ -449,7 +449,7 @@ impl PyRunResult {
         &self.stop_reason
     }
 
-    /// The metrics of SPEC §7.1 (``rms_error_to_optimum_m_s``,
+    /// The metrics of model §7.1 (``rms_error_to_optimum_m_s``,
     /// ``stopping_distance_m``, ``torque_total_variation_per_s``, …), as
     /// ``antislip run --json`` prints them (NaN kept as NaN).
     #[getter]
@@ -697,7 +697,7 @@ fn check_input(brake_torque: f64, curve_resistance: f64) -> Result<()> {
     Ok(())
 }
 
-/// The wheelset braking model (SPEC §2, sign-corrected):
+/// The wheelset braking model (model §2, sign-corrected):
 /// ẋ = v, m·v̇ = −F_a − f − W, J·ω̇ = F_a·r − T_b, F_a = μ(v_s)·m·g, stepped
 /// with RK4. ``wheelset``: ``mass_kg``, ``inertia_kg_m2``, ``radius_m``,
 /// ``gravity_m_s2``, ``train_length_m``; ``resistance``: ``constant_n``,
@@ -868,7 +868,7 @@ impl PyPlant {
     }
 }
 
-/// Curve resistance W [N] (SPEC §2.2): w = 600/R per kN of weight when the
+/// Curve resistance W [N] (model §2.2): w = 600/R per kN of weight when the
 /// curve (length ``length_m``) is at least as long as the train
 /// (``train_length_m``), w·l_r/l_t when it is shorter; W = w·weight/1000,
 /// with ``weight_n`` = m·g [N] and ``radius_m`` R [m].

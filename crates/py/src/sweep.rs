@@ -1,4 +1,4 @@
-//! Sweeps (SPEC §12): the simulator's one implementation of the sweep file
+//! Sweeps (model §12): the simulator's one implementation of the sweep file
 //! (`antislip_sim::Sweep`), and batches of its runs that execute in Rust
 //! without the GIL, on any thread, process or cluster worker.
 //!

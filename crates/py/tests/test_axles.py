@@ -127,7 +127,7 @@ def test_metrics_pool_the_axles_of_the_streams(run: antislip.RunResult) -> None:
     error = plant["slip_m_s"] - plant["true_optimal_slip_m_s"]
     assert m["rms_error_to_optimum_m_s"] == pytest.approx(math.sqrt(np.mean(error**2)), rel=1e-12)
     assert m["wheel_lock_time_s"] == pytest.approx(plant["wheel_locked"].any(axis=1).sum() * PERIOD, abs=1e-12)
-    # The speed-estimate metrics of SPEC §10 from the vehicle stream.
+    # The speed-estimate metrics of model §10 from the vehicle stream.
     e = vehicle["speed_error_m_s"]
     assert m["speed_estimate_rms_error_m_s"] == pytest.approx(math.sqrt(np.mean(e**2)), rel=1e-12)
     assert m["speed_estimate_max_error_m_s"] == float(np.abs(e).max())

@@ -1,4 +1,4 @@
-"""antislip.Sweep: the simulator's sweep engine from Python (SPEC §12).
+"""antislip.Sweep: the simulator's sweep engine from Python (model §12).
 
 The sweep of tests/data/sweep-small.toml: 2 laws × 2 first surfaces × 50
 replications = 200 runs of 0.25 s, with a uniform and a normal draw per

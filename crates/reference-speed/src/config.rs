@@ -16,7 +16,7 @@ use crate::error::{
 /// The largest number of axles an estimator takes (a car has 2–8).
 pub const MAX_AXLES: usize = 8;
 
-/// g [m/s²]: gravity, as SPEC §1 fixes it (9.81 m/s²).
+/// g [m/s²]: gravity, as model §1 fixes it (9.81 m/s²).
 pub const GRAVITY_M_S2: f64 = 9.81;
 
 /// `x` as `T` (exact for the constants of this crate; NaN only if `T`
@@ -26,7 +26,7 @@ pub(crate) fn lit<T: Float>(x: f64) -> T {
     T::from(x).unwrap_or_else(T::nan)
 }
 
-/// Which estimator computes v̂ (SPEC §10).
+/// Which estimator computes v̂ (model §10).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
@@ -104,7 +104,7 @@ impl FromStr for EstimatorKind {
 /// - `low_reading_m_s` = 3 m/s, more than twice the slip velocity a WSP
 ///   holds a sliding axle at (the paper's optimum is 1.21 m/s), so a
 ///   controlled slide is never flagged; `low_reading_time_s` = 1 s, the
-///   time Open Rails lets a slip last before it flags it (REFERENCES.md);
+///   time Open Rails lets a slip last before it flags it (docs/references.md);
 /// - `frozen_time_s` = 0.2 s and `frozen_change_m_s` = 0.5 m/s: a toothed
 ///   wheel of 60 teeth on a 0.45 m wheel gives a pulse every 94 ms at
 ///   0.5 m/s, during which the car changes speed by < 0.1 m/s at 1 m/s²,
@@ -163,7 +163,7 @@ impl<T: Float> TachoCheckConfig<T> {
 /// Noise model, gate and accelerometer checks of the Kalman filter on the
 /// state x = (v, b): the car's speed and the accelerometer's bias.
 ///
-/// Model, per period h (SPEC §10):
+/// Model, per period h (model §10):
 ///
 /// ```text
 /// accelerometer usable:  v⁻ = v + h·(a_m − b − g·sin θ),  b⁻ = b
@@ -198,7 +198,7 @@ pub struct KalmanConfig<T> {
     /// sets the σ term of the gates, 3·√(P_vv + σ_y²) ≈ 0.6 m/s.
     pub axle_noise_m_s: T,
     /// σ_g [m/s] > 0: standard deviation of one ground-speed reading.
-    /// Default 0.05 m/s: REFERENCES.md quotes a peak error of ≈ 0.47 km/h
+    /// Default 0.05 m/s: docs/references.md quotes a peak error of ≈ 0.47 km/h
     /// (0.13 m/s) for cross-correlated radars, taken here as about 3 σ.
     pub ground_speed_noise_m_s: T,
     /// σ_a [m/s²] > 0: standard deviation of one accelerometer sample
@@ -304,7 +304,7 @@ pub struct KalmanConfig<T> {
     /// ramp). Below 1 the ramp over-estimates v while the car's
     /// deceleration holds: the units see more slip than there is and brake
     /// less, and the car settles where its deceleration is ρ times the last
-    /// one (the safe side of SPEC §10, at the cost of utilisation). At 1 —
+    /// one (the safe side of model §10, at the cost of utilisation). At 1 —
     /// or at d_max — a fall of the deceleration (a wheel sliding past the
     /// peak) makes v̂ under-estimate v, the units brake harder, the wheels
     /// slide deeper. Measured (issue 14; metro-4 car from 12 m/s on the
@@ -491,7 +491,7 @@ impl<T: Float> KalmanConfig<T> {
 /// its unit.
 ///
 /// The rate bounds `d_max_m_s2` and `a_max_m_s2` are the fastest-axle rule
-/// of SPEC §10; the Kalman filter's fallback, when it has nothing to
+/// of model §10; the Kalman filter's fallback, when it has nothing to
 /// predict with, is bounded by `d_max_m_s2`
 /// (`kalman.fallback_deceleration_ratio`). The gates decide which axle is sliding
 /// (both estimators flag it; the Kalman filter leaves it out): an axle is
@@ -513,10 +513,10 @@ pub struct ReferenceSpeedConfig<T> {
     /// The estimator. Default: Kalman (`"kalman"`).
     pub kind: EstimatorKind,
     /// h \[s\] > 0: the time between two `update` calls. Default 1 ms,
-    /// the controller's default period (SPEC §7).
+    /// the controller's default period (model §7).
     pub period_s: T,
     /// n in 1..=[`MAX_AXLES`]: the axles whose readings count; entries of
-    /// the input beyond them are ignored. Default 4 (a metro car, SPEC §9).
+    /// the input beyond them are ignored. Default 4 (a metro car, model §9).
     pub axle_count: usize,
     /// [m/s] > 0: the largest plausible speed. Readings above it count as
     /// no reading; v̂ and its standard deviation never exceed it. Default
@@ -526,7 +526,7 @@ pub struct ReferenceSpeedConfig<T> {
     /// v̂ never falls faster than this (fastest axle), and falls at it
     /// when nothing can be measured or predicted (both). Default 2 m/s²
     /// (a choice: the commonly quoted emergency deceleration of
-    /// 1.2–1.4 m/s², unchecked in REFERENCES.md, plus g·0.04 ≈ 0.39 m/s²
+    /// 1.2–1.4 m/s², unchecked in docs/references.md, plus g·0.04 ≈ 0.39 m/s²
     /// for braking up a 4 % gradient, and below the dry-rail adhesion
     /// limit μ*·g ≈ 2.8 m/s² of the paper's Table 1).
     pub d_max_m_s2: T,
@@ -564,7 +564,7 @@ pub struct ReferenceSpeedConfig<T> {
     pub fast_gate_m_s: T,
     /// [–] in [0, 1): the relative floor of both gates, as a fraction of
     /// the prediction. Default 0.02: wheel radii within about ±1 % of r̂
-    /// (r_i = r̂·(1 + δ_i), SPEC §9) keep their axles in the Kalman estimate
+    /// (r_i = r̂·(1 + δ_i), model §9) keep their axles in the Kalman estimate
     /// (the lowest axle lies up to 2δ below an estimate that the others
     /// pull up); a wheel further off reads like a slide and is left out if
     /// large, and pulls the estimate up if small.

@@ -135,7 +135,7 @@ struct Checked<T> {
     accel: Option<T>,
 }
 
-/// A reference-speed estimator (SPEC §10): called once per period h with
+/// A reference-speed estimator (model §10): called once per period h with
 /// the axle speeds and, optionally, an accelerometer, a ground-speed sensor
 /// and the gradient; returns v̂, its variance, an upper bound v̄ of v and the diagnostics.
 ///
@@ -395,7 +395,7 @@ impl<T: Float> ReferenceSpeed<T> {
             .max(self.config.gate_fraction * v.abs())
     }
 
-    /// The fastest-axle rule (SPEC §10).
+    /// The fastest-axle rule (model §10).
     fn fastest_axle(&mut self, c: &Checked<T>, out: &mut ReferenceSpeedOutput<T>) {
         let n = self.config.axle_count;
         let zero = T::zero();

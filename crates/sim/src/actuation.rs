@@ -1,5 +1,5 @@
 //! The brake actuation between each axle's anti-slip unit and its brake
-//! torque (SPEC §11): the ideal continuous actuator (the default: the
+//! torque (model §11): the ideal continuous actuator (the default: the
 //! command applied as given, or through `[actuator]`'s lag), or pneumatic
 //! valves on brake cylinders (`[actuation] kind = "pneumatic"`), one valve
 //! unit per axle or per bogie.
@@ -29,7 +29,7 @@ pub enum ActuationKind {
     #[default]
     Ideal,
     /// WSP valves (apply / hold / vent) on a brake cylinder per axle
-    /// (SPEC §11), driven by a valve modulator.
+    /// (model §11), driven by a valve modulator.
     Pneumatic,
 }
 
@@ -255,7 +255,7 @@ impl PneumaticActuation {
     }
 
     /// The modulator configuration of a valve unit serving `axles` axles:
-    /// one axle's, with the volume of all their cylinders (SPEC §11's
+    /// one axle's, with the volume of all their cylinders (model §11's
     /// bogie valve; each axle's torque is K_b·max(p − p_0, 0) of the shared
     /// pressure).
     pub fn valve_config(&self, axles: usize) -> ValveModulatorConfig<f64> {

@@ -1,4 +1,4 @@
-//! Adhesion recovery along the car, the "cleaning effect" (SPEC §9): axles
+//! Adhesion recovery along the car, the "cleaning effect" (model §9): axles
 //! that slide dissipate friction work on the rail, which raises the
 //! adhesion the following axles find there.
 //!

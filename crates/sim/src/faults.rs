@@ -1,7 +1,7 @@
-//! Sensor faults of SPEC §10, each a scenario setting with a start time
+//! Sensor faults of model §10, each a scenario setting with a start time
 //! (`[[faults]]`): a tacho that drops out (reads 0 or holds its last value),
 //! a wheel-radius error, a biased or stuck accelerometer, a ground-speed
-//! sensor that drops out; and one actuation fault (SPEC §11): a release
+//! sensor that drops out; and one actuation fault (model §11): a release
 //! command stuck on, which the valve watchdog must end.
 
 use serde::{Deserialize, Serialize};

@@ -1,4 +1,4 @@
-//! The ideal adhesion-limited stop of SPEC §7.1 for the car, the yardstick
+//! The ideal adhesion-limited stop of model §7.1 for the car, the yardstick
 //! of a run's stopping-distance extension.
 
 use crate::cleaning::RailCleaning;
@@ -7,7 +7,7 @@ use crate::scenario::Scenario;
 use crate::track::{SurfaceCursor, TrackCursor};
 use crate::vehicle::{AxleContact, Grade, MAX_AXLES, Vehicle};
 
-/// The ideal brake of SPEC §7.1 for the car: the same car with the same
+/// The ideal brake of model §7.1 for the car: the same car with the same
 /// demand on the same track (resistances, gradient, load transfer, the
 /// inertia of its turning wheels), whose every axle gives at every instant
 /// what its demand asks of the rail, or the full adhesion peak μ*_i·N_i of
@@ -35,7 +35,7 @@ pub(crate) struct IdealBrake {
     axle_cursors: [SurfaceCursor; MAX_AXLES],
     stopped_at: Option<f64>,
     /// The friction work its own axles left on the rail (the cleaning
-    /// effect, SPEC §9), apart from the real car's.
+    /// effect, model §9), apart from the real car's.
     cleaning: RailCleaning,
 }
 
@@ -189,7 +189,7 @@ fn creep_slip(contact: &AxleContact, mu: f64, peak_slip: f64, speed: f64) -> f64
 pub(crate) const IDEAL_GUARD_PERIODS: u64 = 10_000_000;
 
 /// The stopping distance \[m\] of the ideal adhesion-limited brake of
-/// `scenario`'s car on its track (SPEC §7.1), the yardstick of a run's
+/// `scenario`'s car on its track (model §7.1), the yardstick of a run's
 /// [`Metrics::stopping_distance_extension`](crate::Metrics): what a run
 /// reports as `ideal_stopping_distance_m`, computed on its own. `None` when
 /// the ideal car does not reach the stop speed within the scenario's

@@ -1,4 +1,4 @@
-//! The metrics of SPEC §7.1, accumulated during a run.
+//! The metrics of model §7.1, accumulated during a run.
 
 use serde::Serialize;
 
@@ -29,7 +29,7 @@ pub struct FitError {
     pub mean_squared_error: f64,
 }
 
-/// Everything SPEC §7.1 asks a run to report.
+/// Everything model §7.1 asks a run to report.
 #[derive(Debug, Clone, PartialEq, Serialize, Default)]
 pub struct Metrics {
     /// Simulated time \[s\].
@@ -94,7 +94,7 @@ pub struct Metrics {
     /// Final vehicle speed [m/s].
     pub final_speed_m_s: f64,
     /// RMS of v̂ − v over the control periods [m/s]: the speed the
-    /// anti-slip units were given against the truth (SPEC §10).
+    /// anti-slip units were given against the truth (model §10).
     pub speed_estimate_rms_error_m_s: f64,
     /// Max |v̂ − v| [m/s].
     pub speed_estimate_max_error_m_s: f64,
@@ -102,7 +102,7 @@ pub struct Metrics {
     pub speed_estimate_off_by_1kmh_s: f64,
     /// WSP valve state changes (apply, hold, vent to another) over the run,
     /// summed over the car's valve units (a bogie valve counted once;
-    /// SPEC §11). 0 with ideal actuation (no valves).
+    /// model §11). 0 with ideal actuation (no valves).
     pub valve_switchings: u64,
     /// Air vented by the WSP valves from the brake cylinders \[NL\], summed
     /// over the axles' cylinders: normal litres of DIN 1343 (0 °C,

@@ -1,5 +1,5 @@
 //! The simulator's [`Oracle`]: what only a simulation knows, given to the
-//! anti-slip unit when the scenario asks for it (SPEC §4's ideal
+//! anti-slip unit when the scenario asks for it (model §4's ideal
 //! measurement, `reference.source = "true-optimum"`,
 //! `reference.adhesion_feedforward = "true-curve"`).
 

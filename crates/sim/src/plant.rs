@@ -1,11 +1,11 @@
-//! The wheelset braking model of SPEC §2 (sign-corrected) and its RK4 step.
+//! The wheelset braking model of model §2 (sign-corrected) and its RK4 step.
 
 use antislip_adhesion::Peak;
 
 use crate::track::Surface;
 use crate::vehicle::held_mu;
 
-/// Mechanical parameters of the single-wheelset model (SPEC §1, paper Table 3).
+/// Mechanical parameters of the single-wheelset model (model §1, paper Table 3).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct WheelsetParams {
@@ -99,7 +99,7 @@ pub struct Forces {
     pub curve_resistance: f64,
 }
 
-/// The wheelset model (SPEC §2):
+/// The wheelset model (model §2):
 ///
 /// ẋ = v; m·v̇ = −F_a − f − W (5); J·ω̇ = F_a·r − T_b (6, sign corrected);
 /// F_a = μ(v_s)·m·g (8).

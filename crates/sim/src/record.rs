@@ -41,7 +41,7 @@ pub struct PlantSample {
     /// Whether the wheel is locked (ω·r < 5 % of v).
     pub wheel_locked: bool,
     /// p \[Pa\]: the axle's brake-cylinder pressure (gauge) at this time
-    /// (SPEC §11); 0 with ideal actuation (no cylinder).
+    /// (model §11); 0 with ideal actuation (no cylinder).
     pub cylinder_pressure_pa: f64,
 }
 
@@ -71,7 +71,7 @@ pub struct VehicleSample {
     pub speed_error_m_s: f64,
 }
 
-/// The reference-speed estimator (SPEC §10), every control period of a
+/// The reference-speed estimator (model §10), every control period of a
 /// scenario that has one.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
 pub struct SpeedSample {
@@ -188,7 +188,7 @@ pub struct ControllerSample {
     pub cut_out: bool,
     /// The state of the axle's WSP valve unit over the coming control
     /// period, as its modulator chose it from this period's command
-    /// (SPEC §11): 0 apply, 1 hold, 2 vent. 0 (apply: no valves) with ideal
+    /// (model §11): 0 apply, 1 hold, 2 vent. 0 (apply: no valves) with ideal
     /// actuation.
     pub valve: u8,
     /// The valve watchdog's lockout forces apply (after a vent as long as

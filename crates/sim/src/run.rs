@@ -2,7 +2,7 @@
 //! estimator and one anti-slip unit per axle (each running its estimator
 //! every estimation period and its controller every control period), the
 //! brake actuation (ideal, or valves and cylinders stepped every dt),
-//! zero-order hold in between (SPEC §7, §9, §10, §11).
+//! zero-order hold in between (model §7, §9, §10, §11).
 
 use std::sync::OnceLock;
 
@@ -57,7 +57,7 @@ impl std::fmt::Display for StopReason {
 pub struct RunResult {
     /// Why the run ended.
     pub stop_reason: StopReason,
-    /// The metrics of SPEC §7.1 (and §10 for the speed estimate).
+    /// The metrics of model §7.1 (and §10 for the speed estimate).
     pub metrics: Metrics,
     /// Gain-check and configuration warnings, for a user to read.
     pub warnings: Vec<String>,
@@ -394,7 +394,7 @@ impl<'a> Simulation<'a> {
             let before = self.state.speed;
             self.state = self.vehicle.step(&self.state, &input, f.dt);
             self.acceleration = (self.state.speed - before) / f.dt;
-            // The load transfer of the next step uses this step's v̇ (SPEC §9).
+            // The load transfer of the next step uses this step's v̇ (model §9).
             input.deceleration = -self.acceleration;
             step += 1;
             self.sensors.observe(
@@ -852,7 +852,7 @@ impl<'a> Simulation<'a> {
         recorder.estimator(t, i, &record);
     }
 
-    /// Mean of (μ̂ − μ)² over v_s ∈ [0, v_s*] at 200 points (SPEC §7.1), μ
+    /// Mean of (μ̂ − μ)² over v_s ∈ [0, v_s*] at 200 points (model §7.1), μ
     /// the curve the axle's wheels see (with the cleaning gain).
     fn fit_error(
         &self,

@@ -100,12 +100,12 @@ pub struct RawScenario {
     /// only).
     #[serde(default)]
     pub actuator: ActuatorConfig,
-    /// How the units' torque commands become brake torques (SPEC §11): the
+    /// How the units' torque commands become brake torques (model §11): the
     /// ideal continuous actuator (default) or pneumatic valves on brake
     /// cylinders, per axle or per bogie.
     #[serde(default)]
     pub actuation: ActuationSettings,
-    /// The online estimator: measurement (SPEC §4), RLS and optimum searcher.
+    /// The online estimator: measurement (model §4), RLS and optimum searcher.
     #[serde(default)]
     pub estimator: EstimatorConfig<f64>,
     /// The reference shaper between the estimator and the controller.
@@ -114,20 +114,20 @@ pub struct RawScenario {
     /// The brake controller.
     #[serde(default)]
     pub controller: ControllerConfig<f64>,
-    /// The vehicle (SPEC §9): several axles on one body. Without it the
+    /// The vehicle (model §9): several axles on one body. Without it the
     /// vehicle is the paper's single wheelset of `[wheelset]`.
     #[serde(default)]
     pub vehicle: Option<VehicleParams>,
-    /// The reference-speed estimator (SPEC §10) that gives every axle's
+    /// The reference-speed estimator (model §10) that gives every axle's
     /// anti-slip unit the vehicle speed. Without it the units get the
     /// measured vehicle speed of `[sensors]` (the paper's assumption:
     /// "ideal"; `kind = "ideal"` says so explicitly).
     #[serde(default)]
     pub speed_estimator: Option<ReferenceSpeedConfig<f64>>,
-    /// The adhesion recovery along the car (SPEC §9); off by default.
+    /// The adhesion recovery along the car (model §9); off by default.
     #[serde(default)]
     pub cleaning: CleaningConfig,
-    /// Sensor faults, each with its start time (SPEC §10).
+    /// Sensor faults, each with its start time (model §10).
     #[serde(default)]
     pub faults: Vec<Fault>,
     /// The car as its brake control knows it, where that differs from the
@@ -176,7 +176,7 @@ pub enum ReferenceSource {
     #[default]
     Estimator,
     /// The plant's true optimum (an oracle): isolates the controller from
-    /// the estimator, as SPEC §6's prototype with an ideal reference did.
+    /// the estimator, as model §6's prototype with an ideal reference did.
     TrueOptimum,
 }
 
@@ -189,7 +189,7 @@ pub enum AdhesionFeedforward {
     #[default]
     EstimatedCurve,
     /// The plant's true curve (an oracle). With `source = "true-optimum"`
-    /// this is the ideal-knowledge loop of SPEC §6's prototype: only the
+    /// this is the ideal-knowledge loop of model §6's prototype: only the
     /// control law differs from a perfect one, so estimator error and
     /// control-law error can be told apart.
     TrueCurve,

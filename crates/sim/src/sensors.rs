@@ -20,7 +20,7 @@ pub struct SensorConfig {
     /// Standard deviation of the Gaussian noise on each wheel speed [rad/s].
     pub wheel_speed_noise_rad_s: f64,
     /// Tacho pulses per wheel revolution; 0 = no quantisation. Real wheel
-    /// speed sensors have 60–300 (REFERENCES.md).
+    /// speed sensors have 60–300 (docs/references.md).
     pub pulses_per_revolution: u32,
     /// Resolution of the timer that stamps tacho edges \[s\] (1 µs).
     pub timer_resolution_s: f64,
@@ -45,7 +45,7 @@ pub struct SensorConfig {
     /// Whether the car has a ground-speed sensor (radar, GNSS).
     pub ground_speed: bool,
     /// Standard deviation of its noise [m/s]. Default 0.05 m/s: the
-    /// cross-correlated radars' ≈ 0.47 km/h peak error (REFERENCES.md) taken
+    /// cross-correlated radars' ≈ 0.47 km/h peak error (docs/references.md) taken
     /// as about 3σ.
     pub ground_speed_noise_m_s: f64,
 }
@@ -322,7 +322,7 @@ pub(crate) fn gaussian(rng: &mut Pcg64Mcg, std: f64) -> f64 {
 pub struct ActuatorConfig {
     /// Time constant of the first-order lag \[s\]; 0 = none. Car ABS models
     /// use 0.01–0.02 s; pneumatic brake cylinders are far slower
-    /// (EN 14531: 1 s rise), wheel-slide dump valves faster (REFERENCES.md).
+    /// (EN 14531: 1 s rise), wheel-slide dump valves faster (docs/references.md).
     pub time_constant_s: f64,
     /// Largest rate of change of the applied torque [N·m/s]; 0 = unlimited.
     pub rate_limit_n_m_per_s: f64,

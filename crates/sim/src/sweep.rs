@@ -1,4 +1,4 @@
-//! Sweeps and Monte Carlo (SPEC §12): a base scenario, axes whose product
+//! Sweeps and Monte Carlo (model §12): a base scenario, axes whose product
 //! is a grid, random variables, replications; one [`Row`] per run.
 //!
 //! # The sweep file

@@ -1,5 +1,5 @@
 //! The track: rail-surface segments and curves, each starting at a time or
-//! a position (SPEC §7), and the curve resistance of SPEC §2.2.
+//! a position (model §7), and the curve resistance of model §2.2.
 
 use antislip_adhesion::{
     AdhesionCurve, DoubleExponential, Peak, Polach, Real, SlidingFloor, numeric_peak,
@@ -10,7 +10,7 @@ use antislip_adhesion::{
 pub enum SurfaceModel {
     /// The double-exponential curve (4).
     DoubleExponential(DoubleExponential<f64>),
-    /// The Polach model, speed-dependent (SPEC §3.2); its own ratio A of
+    /// The Polach model, speed-dependent (model §3.2); its own ratio A of
     /// sliding to maximum friction gives it a sliding floor.
     Polach(Polach<f64>),
     /// A double-exponential curve with a sliding floor: beyond the peak it
@@ -107,11 +107,11 @@ pub struct CurveSegment {
     pub length_m: f64,
 }
 
-/// The specific curve resistance coefficient of SPEC §2.2 [N per kN of
+/// The specific curve resistance coefficient of model §2.2 [N per kN of
 /// weight]: 600/R (British and common Chinese practice).
 pub const CURVE_RESISTANCE_COEFFICIENT: f64 = 600.0;
 
-/// Curve resistance W \[N\] (SPEC §2.2, correcting the paper's (10)):
+/// Curve resistance W \[N\] (model §2.2, correcting the paper's (10)):
 /// w = 600/R when the curve is at least as long as the train,
 /// w = (600/R)·(l_r/l_t) when it is shorter; W = w·m·g/1000.
 pub fn curve_resistance(radius_m: f64, length_m: f64, train_length_m: f64, weight_n: f64) -> f64 {
@@ -299,7 +299,7 @@ impl Track {
     /// Curves, one rule for every way of starting them: a curve acts from
     /// the moment the train's head enters it until its tail has left it
     /// (l_r + l_t later), or until the head enters another curve, which ends
-    /// it: at most one curve acts at a time, so its resistance W (SPEC §2.2)
+    /// it: at most one curve acts at a time, so its resistance W (model §2.2)
     /// and the logged radius always belong to the same curve. (Adding the
     /// resistances of two curves would count the train twice: each W assumes
     /// the whole train, or the part l_r/l_t of it, is on its own curve.) A

@@ -1,6 +1,6 @@
-//! The car of SPEC §9: n axles (1–8) on one body, each with its own rotation,
+//! The car of model §9: n axles (1–8) on one body, each with its own rotation,
 //! normal load and adhesion; load transfer under braking; the gradient;
-//! per-axle wheel radii. The single wheelset of SPEC §2 is the case n = 1.
+//! per-axle wheel radii. The single wheelset of model §2 is the case n = 1.
 
 use antislip_adhesion::{AdhesionCurve, Peak, numeric_peak};
 use serde::{Deserialize, Serialize};
@@ -56,16 +56,16 @@ impl Default for AxleParams {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum VehiclePreset {
-    /// A four-axle metro car on two bogies (Bo'Bo' or 2'2'), as SPEC §9
+    /// A four-axle metro car on two bogies (Bo'Bo' or 2'2'), as model §9
     /// describes a typical one. Sources and choices:
     /// - axle load 15.5 t, so M = 62 t: Delhi Metro RS-3 axle loads of
-    ///   15.4–15.8 t (REFERENCES.md); an Indore metro car of 22 m weighs
+    ///   15.4–15.8 t (docs/references.md); an Indore metro car of 22 m weighs
     ///   60 t (a news report seen through the search tool);
     /// - wheelbase 2.5 m: the Bombardier FLEXX Metro 3000 bogie of the Delhi
     ///   MOVIA cars (its data sheet, seen through the search tool);
-    /// - bogie pivots 15.0 m apart, car length 22 m: a choice inside SPEC
-    ///   §9's 12.6–15.7 m for a 22 m car;
-    /// - wheel radius 0.43 m (Ø 860 mm): a choice inside SPEC §9's
+    /// - bogie pivots 15.0 m apart, car length 22 m: a choice inside
+    ///   model §9's 12.6–15.7 m for a 22 m car;
+    /// - wheel radius 0.43 m (Ø 860 mm): a choice inside model §9's
     ///   0.42–0.46 m;
     /// - centre of gravity 1.4 m above the rail: an assumption (no source
     ///   here);
@@ -136,7 +136,7 @@ pub struct VehicleParams {
     /// L_p \[m\]: distance between the bogie pivots (a two-axle vehicle
     /// without bogies: its wheelbase).
     pub bogie_pivot_distance_m: f64,
-    /// l_t \[m\]: the length the curve resistance uses (SPEC §2.2).
+    /// l_t \[m\]: the length the curve resistance uses (model §2.2).
     pub length_m: f64,
     /// The axles, leading first.
     pub axles: Vec<AxleParams>,
@@ -305,7 +305,7 @@ impl Vehicle {
         Ok(v)
     }
 
-    /// The paper's single wheelset (SPEC §2) as a one-axle vehicle: the
+    /// The paper's single wheelset (model §2) as a one-axle vehicle: the
     /// wheelset's mass, inertia and radius, no load transfer.
     pub fn single_wheelset(
         wheelset: &crate::plant::WheelsetParams,
@@ -351,7 +351,7 @@ impl Vehicle {
     }
 
     /// The true radius of axle `i` becomes r̂·(1 + `error`) (a wheel-radius
-    /// fault that starts during a run, SPEC §10); `error` in (−0.2, 0.2),
+    /// fault that starts during a run, model §10); `error` in (−0.2, 0.2),
     /// validated with the fault.
     pub fn set_radius_error(&mut self, i: usize, error: f64) {
         self.radius[i] = self.params.wheel_radius_m * (1.0 + error);
@@ -377,7 +377,7 @@ impl Vehicle {
         self.params.mass_kg * self.params.gravity_m_s2
     }
 
-    /// N_i \[N\] (SPEC §9): (M g cos θ)·w_i/Σw + ΔN_i, with the load ΔN =
+    /// N_i \[N\] (model §9): (M g cos θ)·w_i/Σw + ΔN_i, with the load ΔN =
     /// M·d·h/L_p moved from the rear bogie to the front one at deceleration
     /// `deceleration` = −v̇ [m/s²], shared equally by each bogie's axles.
     pub fn normal_load(&self, i: usize, grade: Grade, deceleration: f64) -> f64 {
@@ -452,7 +452,7 @@ impl Vehicle {
         f
     }
 
-    /// The state derivative (SPEC §9) at `state` under `input`, into `dx`.
+    /// The state derivative (model §9) at `state` under `input`, into `dx`.
     ///
     /// ẋ = v; M·v̇ = −Σ F_a,i − f − W − M·g·sin θ; J_i·ω̇_i = F_a,i·r_i − T_b,i.
     /// A locked axle (ω_i = 0 with T_b,i ≥ F_a,i·r_i) stays locked.
@@ -584,7 +584,7 @@ impl VehicleState {
 pub struct AxleContact {
     /// The rail surface under the axle.
     pub surface: Surface,
-    /// 1 + g_max·(1 − e^(−q/q₀)) [–] (SPEC §9 "cleaning effect"); 1 off.
+    /// 1 + g_max·(1 − e^(−q/q₀)) [–] (model §9 "cleaning effect"); 1 off.
     pub gain: f64,
     /// The curve the gain may not lift μ above (the dry rail), when the
     /// gain is above 1.

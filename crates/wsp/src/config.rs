@@ -50,14 +50,14 @@ const PERIOD_TOLERANCE: f64 = 1e-6;
     )
 )]
 pub struct UnitConfig<T> {
-    /// The online estimator: the adhesion measurement (SPEC §4), the RLS
+    /// The online estimator: the adhesion measurement (model §4), the RLS
     /// (§5.1) and the optimum searcher (§5.2), run every `estimator.period_s`.
     pub estimator: EstimatorConfig<T>,
     /// The reference shaper between the optimum and the controller (rate
     /// limit and low-pass), run every control period; `reference.period_s`
     /// must equal `controller.period_s`.
     pub reference: ReferenceShaperConfig<T>,
-    /// The controller and the supervisor every law shares (SPEC §6); its
+    /// The controller and the supervisor every law shares (model §6); its
     /// `period_s` is the unit's control period h.
     pub controller: ControllerConfig<T>,
 }

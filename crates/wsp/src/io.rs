@@ -41,7 +41,7 @@ pub struct UnitInput<T> {
     /// actuator). Read by the wheel-side measurement, on estimation periods.
     pub applied_torque_n_m: Option<T>,
     /// f + W \[N\]: the nominal running plus curve resistance the brake
-    /// control knows (SPEC §2.1, §2.2), 0 when it knows none. Fed forward by
+    /// control knows (model §2.1, §2.2), 0 when it knows none. Fed forward by
     /// the controller (if `controller.feedforward.resistance`) and read by
     /// the body-side measurement.
     pub resistance_force_n: T,
@@ -151,7 +151,7 @@ pub struct UnitOutput<T> {
     /// β̂ = [c1 \[–\], c2 \[–\], a \[s/m\], b \[s/m\]]: the estimated curve the
     /// feedforward read this period (before the first sample: β₀).
     pub parameters: [T; 4],
-    /// The exact peak (SPEC §3.1) of β̂: v_s* \[m/s\], μ* \[–\]. Updated
+    /// The exact peak (model §3.1) of β̂: v_s* \[m/s\], μ* \[–\]. Updated
     /// when the estimator runs.
     pub peak: Peak<T>,
     /// What the estimator did this period, with its output when it ran

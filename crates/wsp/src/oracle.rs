@@ -16,7 +16,7 @@ use antislip_estimator::Sample;
 /// draws it from a stream of its own (one per unit), so a car's units can
 /// run at once with the same bits as one after the other.
 pub trait Oracle<T> {
-    /// The ideal measurement (SPEC §4): the plant's true slip velocity
+    /// The ideal measurement (model §4): the plant's true slip velocity
     /// \[m/s\] and adhesion coefficient \[–\], optionally with noise. `None`:
     /// no sample this period.
     fn ideal_sample(&mut self) -> Option<Sample<T>> {

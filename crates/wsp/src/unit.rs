@@ -12,7 +12,7 @@ use crate::{
     UnitOutput,
 };
 
-/// One axle's anti-slip control (SPEC §4–§6; the paper's Figure 4):
+/// One axle's anti-slip control (model §4–§6; the paper's Figure 4):
 /// measurement → RLS → optimum search → reference shaper → controller →
 /// supervisor, updated once per control period h.
 ///
@@ -63,7 +63,7 @@ pub struct AntiSlipUnit<T: Scalar> {
 /// Everything that changes from period to period.
 #[derive(Debug, Clone, PartialEq)]
 struct State<T: Scalar> {
-    /// Turns measured speeds and torques into samples (SPEC §4).
+    /// Turns measured speeds and torques into samples (model §4).
     measurement: Measurement<T>,
     estimator: OnlineEstimator<T>,
     shaper: ReferenceShaper<T>,

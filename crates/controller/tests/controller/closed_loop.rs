@@ -1,4 +1,4 @@
-//! Every controller on the corrected wheelset (SPEC §2) with an adhesion
+//! Every controller on the corrected wheelset (model §2) with an adhesion
 //! peak below the demand: the no-anti-slip baseline locks the wheel, the
 //! others do not, and the implicit laws do not chatter.
 
@@ -111,7 +111,7 @@ fn implicit_laws_do_not_chatter_and_explicit_super_twisting_is_worst() {
     // (SMC) or of T_max (super-twisting at k1 = 2000, whose unsaturated
     // swing (J/r)·2k1·√|s| is far beyond it). The total variation of such a
     // train is ≈ 2·T_hold/h whatever the pulse height, so it is the same for
-    // both; the slip error shows that super-twisting is the worse (SPEC §6).
+    // both; the slip error shows that super-twisting is the worse (model §6).
     assert!(tv_est > 0.9 * 2.0 * 3650.0 / 1e-3 && tv_esmc > 0.9 * 2.0 * 3650.0 / 1e-3);
     assert!(e_est > 2.0 * e_esmc);
     // The implicit laws settle to a constant torque: no variation at all

@@ -1,5 +1,5 @@
 //! The discretisations on the surrogate ṡ = (r/J)·T − Φ with a known
-//! constant Φ, integrated exactly between control updates (SPEC §6, issue 4).
+//! constant Φ, integrated exactly between control updates (model §6, issue 4).
 
 use crate::common;
 

@@ -30,7 +30,7 @@ impl<T: Real> Default for ClosedFormConfig<T> {
     }
 }
 
-/// The double exponential's peak in closed form (SPEC §3.1),
+/// The double exponential's peak in closed form (model §3.1),
 /// [`DoubleExponential::peak`](AdhesionCurve::peak), clamped to the bounds:
 ///
 /// v_s* = ln(c2 b / (c1 a)) / (b − a),  μ* = μ(v_s*)

@@ -154,7 +154,7 @@ impl<T: Real> DeConfig<T> {
 ///
 /// F(1) = 2·F0 and F(G_m) = F0·2^(e^(1−G_m)) (≈ F0). Algorithm 1's line 8
 /// prints the exponent without the outer e^(·), F = F0·2^(1 − G_m/(G_m+1−G)),
-/// which would fall from 2·F0 to F0·2^(1−G_m) ≈ 0; SPEC §5.2 follows (22).
+/// which would fall from 2·F0 to F0·2^(1−G_m) ≈ 0; model §5.2 follows (22).
 pub fn mutation_factor<T: Real>(f0: T, generation: u32, generations: u32) -> T {
     let gm = T::from_f64(f64::from(generations));
     let g = T::from_f64(f64::from(generation));

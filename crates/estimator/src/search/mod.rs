@@ -1,4 +1,4 @@
-//! Optimal-slip searchers (SPEC §5.2): maximise μ(v_s; β̂) over a bounded
+//! Optimal-slip searchers (model §5.2): maximise μ(v_s; β̂) over a bounded
 //! slip range, the paper's (20)–(21).
 //!
 //! Four interchangeable searchers behind [`OptimumSearch`]:

@@ -122,7 +122,7 @@ fn every_searcher_gives_the_same_optimum() {
     }
 }
 
-/// The extended RLS (SPEC §5.1 as written) on the same step is far slower:
+/// The extended RLS (model §5.1 as written) on the same step is far slower:
 /// documented here, not a requirement (the crate README explains why).
 #[test]
 fn extended_rls_is_slow_on_the_same_step() {

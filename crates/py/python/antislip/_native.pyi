@@ -194,7 +194,7 @@ class Rls:
 
 @final
 class Measurement:
-    """The adhesion measurement of SPEC §4; keywords as ``[estimator.measurement]``."""
+    """The adhesion measurement of model §4; keywords as ``[estimator.measurement]``."""
 
     def __new__(cls, **config: Any) -> Measurement: ...
     def update(
@@ -421,7 +421,7 @@ class PlantState:
 
 @final
 class Plant:
-    """The single-wheelset braking model (SPEC §2, a car of one axle),
+    """The single-wheelset braking model (model §2, a car of one axle),
     stepped with RK4; scenarios with a ``[vehicle]`` run the n-axle car."""
 
     def __new__(

@@ -189,7 +189,7 @@ def _arrow() -> Any:
 
 
 class Sweep:
-    """A sweep (SPEC §12): a base scenario, axes whose product is a grid,
+    """A sweep (model §12): a base scenario, axes whose product is a grid,
     random variables drawn from the sweep's seed and each run's index, and
     replications; one row per run, the same rows as ``antislip sweep``.
 

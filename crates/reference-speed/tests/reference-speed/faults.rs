@@ -1,4 +1,4 @@
-//! The sensor faults of SPEC §10, each against an independent truth: a tacho
+//! The sensor faults of model §10, each against an independent truth: a tacho
 //! that drops out (0, NaN) or holds its value, a wheel-radius error, a
 //! biased, stuck or wild accelerometer, a ground-speed dropout, no sensor at
 //! all. Each estimate either stays close to the truth or falls back to the

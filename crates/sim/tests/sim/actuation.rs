@@ -1,4 +1,4 @@
-//! Pneumatic brake actuation in the closed loop (SPEC §11): the 4-axle car
+//! Pneumatic brake actuation in the closed loop (model §11): the 4-axle car
 //! stops on valves; the vented air, the valve switchings and the watchdog
 //! recounted from the log against the metrics; bogie valves; the ideal
 //! actuation unchanged.
@@ -135,7 +135,7 @@ fn bogie_valves_on_identical_axles_give_the_per_axle_stop_with_half_the_valves()
     assert_eq!(a.metrics.valve_switchings, 2 * b.metrics.valve_switchings);
 }
 
-/// Checks the logged pressures of every axle against SPEC §11's closed
+/// Checks the logged pressures of every axle against model §11's closed
 /// form over each control period (hold: the same bits; vent and apply: the
 /// exponentials, with p_c from the logged demand), and returns each axle's
 /// vented air recounted from the log: Σ over vent periods of

@@ -60,7 +60,7 @@ fn same_scenario_and_seed_give_the_same_bits_and_another_seed_other_noise() {
     );
 }
 
-/// The paper's comparison (SPEC §6), at its scenario A. Over the tracking
+/// The paper's comparison (model §6), at its scenario A. Over the tracking
 /// phase (after the approach, which the torque limit sets), implicit STSMC
 /// holds its reference more closely than explicit SMC, with at least 100×
 /// less torque total variation; explicit STSMC with the paper's gains
@@ -128,7 +128,7 @@ fn paper_scenario_a_implicit_stsmc_beats_explicit_smc_and_explicit_stsmc_does_wo
     assert!(implicit_st.adhesion_utilisation > 0.98);
 }
 
-/// SPEC §6's prototype setting: scenario A with the true optimum as the
+/// model §6's prototype setting: scenario A with the true optimum as the
 /// (shaped) reference, so only the control laws differ. Implicit STSMC
 /// tracks the true optimum with a smaller RMS error than explicit SMC and at
 /// least 100× less torque total variation; explicit STSMC with the paper's

@@ -24,7 +24,7 @@ fn plant() -> Plant {
     }
 }
 
-/// An independent transcription of SPEC §2 for a rolling wheel (no lock),
+/// An independent transcription of model §2 for a rolling wheel (no lock),
 /// with std's exp and its own RK4.
 fn reference_derivative(s: [f64; 3], torque: f64, w_res: f64) -> [f64; 3] {
     let (m, j, r, g) = (8000.0, 240.0, 0.5, 9.81);

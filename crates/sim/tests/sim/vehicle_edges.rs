@@ -1,4 +1,4 @@
-//! Issue 14's edges of the car (SPEC §7.1, §9): the ideal car stop on a
+//! Issue 14's edges of the car (model §7.1, §9): the ideal car stop on a
 //! rail that changes under the axles, the cleaning effect in the metrics and
 //! the ideal stop, and standstill on a gradient. Each test failed before
 //! its fix.

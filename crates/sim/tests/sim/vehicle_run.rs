@@ -2,7 +2,7 @@
 //! independent truths from its log: the momentum balance of the body and of
 //! every axle, the normal loads against the weight, the paper's strategy on
 //! low adhesion with the Kalman reference speed, and every sensor fault of
-//! SPEC §10 (the car keeps braking and no axle locks above the cut-out, or
+//! model §10 (the car keeps braking and no axle locks above the cut-out, or
 //! the estimator says it fell back).
 
 use antislip_sim::{
@@ -33,7 +33,7 @@ fn trapezoid(samples: &[(f64, f64)]) -> f64 {
 
 #[test]
 fn momentum_of_the_body_and_of_each_axle_balance_over_a_logged_run() {
-    // 3 % downhill, ideal speed, a curve: every force of (SPEC §9) acts.
+    // 3 % downhill, ideal speed, a curve: every force of (model §9) acts.
     let s = short_stop(&[
         ("speed_estimator.kind", "\"ideal\""),
         ("track.gradient", "[{ start_m = 0.0, grade = -0.03 }]"),

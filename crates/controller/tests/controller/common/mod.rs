@@ -20,7 +20,7 @@ pub fn surrogate_config(
     }
 }
 
-/// The surrogate of SPEC §6 with a known constant Φ: ṡ = (r/J)·T − Φ,
+/// The surrogate of model §6 with a known constant Φ: ṡ = (r/J)·T − Φ,
 /// integrated exactly between control updates (T is held, so ṡ is constant).
 pub struct Surrogate {
     pub s: f64,
@@ -102,7 +102,7 @@ impl Rational {
     }
 }
 
-/// The corrected wheelset of SPEC §2 (no resistance): m v̇ = −F_a,
+/// The corrected wheelset of model §2 (no resistance): m v̇ = −F_a,
 /// J ω̇ = F_a r − T_b, ω ≥ 0, integrated by RK4.
 pub struct Wheelset {
     pub v: f64,
@@ -153,7 +153,7 @@ impl Wheelset {
         self.omega = (w + dt / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)).max(0.0);
     }
 
-    /// The ideal measurement of SPEC §4, the true force as the estimate.
+    /// The ideal measurement of model §4, the true force as the estimate.
     pub fn input(&self, reference: f64, demand: f64) -> ControllerInput<f64> {
         ControllerInput {
             slip_velocity: self.slip(),

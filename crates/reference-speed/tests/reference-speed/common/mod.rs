@@ -1,6 +1,6 @@
 //! An independent truth for the tests: a car whose speed is integrated
 //! exactly over each period at a piecewise-constant acceleration, seeded
-//! Gaussian sensor noise, and the sensor models of SPEC §9–§10 written out
+//! Gaussian sensor noise, and the sensor models of model §9–§10 written out
 //! here (not taken from the crate).
 #![allow(dead_code)]
 
@@ -13,7 +13,7 @@ use rand_pcg::Pcg64Mcg;
 
 /// The control period [s] of every test.
 pub const H: f64 = 1e-3;
-/// g [m/s²], SPEC §1.
+/// g [m/s²], model §1.
 pub const G: f64 = 9.81;
 
 /// Seeded Gaussian noise.

@@ -1,4 +1,4 @@
-//! A small wheelset plant for the tests (SPEC §2 without resistance,
+//! A small wheelset plant for the tests (model §2 without resistance,
 //! explicit Euler at 0.1 ms) and a closed loop that records what the unit
 //! was given and returned.
 
