@@ -5,7 +5,6 @@
 mod config;
 mod controller;
 mod error;
-mod families;
 mod gains;
 mod io;
 pub mod law;
@@ -14,17 +13,15 @@ mod reference;
 
 pub use config::{
     ControllerConfig, ControllerKind, Discretisation, Feedforward, LowSpeed, PlantModel,
-    RuleBasedConfig, RulePhases, SmcGains, SuperTwistingGains,
+    RuleBasedConfig, SmcGains, SuperTwistingGains,
 };
 pub use controller::{BrakeController, Controller};
 pub use error::ConfigError;
-pub use families::{ObserverConfig, PerturbationEsConfig, SlidingModeEsConfig};
 pub use gains::{
     GainWarning, GainWarnings, SuperTwistingTuning, check_gains, condition_48_bound,
     explicit_smc_chattering, explicit_super_twisting_chattering, tune_super_twisting,
 };
 pub use io::{
-    ActiveLimit, ControllerInput, ControllerOutput, Diagnostics, FallbackCause, RulePhase,
-    RuleState,
+    ActiveLimit, ControllerInput, ControllerOutput, Diagnostics, FallbackCause, RuleState,
 };
 pub use reference::{ReferenceShaper, ReferenceShaperConfig};

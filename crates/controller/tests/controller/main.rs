@@ -4,7 +4,6 @@
 
 mod closed_loop;
 mod common;
-mod families;
 mod low_speed;
 mod properties;
 mod rule_based;
