@@ -223,8 +223,16 @@ def test_the_cli_and_python_give_the_same_rows(cli: str, small: antislip.Sweep, 
         meta = pq.read_metadata(path).metadata or {}
         return {k.decode(): v.decode() for k, v in meta.items() if k.startswith(b"antislip.")}
 
-    assert ours_only(out) == {"antislip.sweep": SMALL.read_text(), "antislip.version": antislip.__version__}
-    assert ours_only(ours) == ours_only(out)
+    shared = {"antislip.sweep": SMALL.read_text(), "antislip.version": antislip.__version__}
+    cli_meta = ours_only(out)
+    assert {k: cli_meta.get(k) for k in shared} == shared
+    # The CLI's table also says it is complete and of how many runs, and
+    # holds what it was made from (the resolved base and the digest its
+    # --resume checks, issue 26).
+    assert cli_meta["antislip.complete"] == "true"
+    assert cli_meta["antislip.runs"] == str(len(small))
+    assert cli_meta["antislip.digest"] and "py-short" in cli_meta["antislip.base"]
+    assert ours_only(ours) == shared
     # The CLI reads the file Python writes (it resumes it: nothing left to run).
     resumed = subprocess.run([cli, "sweep", str(SMALL), "-o", str(ours), "--resume"], capture_output=True, text=True, timeout=600)
     assert resumed.returncode == 0, resumed.stderr
