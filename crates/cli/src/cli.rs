@@ -53,6 +53,9 @@ pub enum Command {
     /// judged on the worst seed (exit 1 when a criterion fails).
     #[command(after_help = SUITE_EXIT)]
     Suite(SuiteArgs),
+    /// List the scenarios, sweeps and programmes here, each with its description.
+    #[command(after_help = EXIT_CODES)]
+    List(ListArgs),
 }
 
 /// The exit status of `antislip suite`, as its help prints it.
@@ -207,11 +210,26 @@ pub struct CheckArgs {
     #[arg(value_name = "SCENARIO.toml", required = true)]
     pub scenarios: Vec<PathBuf>,
     /// Print the result as JSON on stdout.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "resolved")]
     pub json: bool,
+    /// Print each scenario as the simulator reads it, every default filled
+    /// in (TOML on stdout: a valid scenario file, giving the same run).
+    #[arg(long)]
+    pub resolved: bool,
     #[command(flatten)]
     #[allow(missing_docs)]
     pub scenario_options: ScenarioOptions,
+}
+
+/// `antislip list`.
+#[derive(Debug, Args)]
+pub struct ListArgs {
+    /// The directory holding `scenarios/`, `sweeps/` and `suites/`.
+    #[arg(value_name = "DIR", default_value = ".")]
+    pub dir: PathBuf,
+    /// Print the list as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `antislip curve`.

@@ -442,11 +442,23 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode> {
     for path in &args.scenarios {
         match load(path, &overrides) {
             Ok(scenario) => {
-                let warnings = scenario_warnings(&scenario);
+                let warnings = scenario.warnings();
                 for w in &warnings {
                     eprintln!("warning: {}: {w}", path.display());
                 }
-                if !args.json {
+                let acknowledged = scenario.acknowledged_warnings();
+                if args.resolved {
+                    let text = scenario
+                        .resolved_toml()
+                        .map_err(|e| anyhow::anyhow!("writing {} as TOML: {e}", path.display()))?;
+                    crate::emit(&format!(
+                        "# {}, every default filled in (antislip check --resolved)\n{text}",
+                        path.display()
+                    ))?;
+                } else if !args.json {
+                    for w in &acknowledged {
+                        crate::emit(&format!("acknowledged: {}: {w}\n", path.display()))?;
+                    }
                     crate::emit(&format!(
                         "ok: {} ({}: {} surface segment(s), controller {}, {} s)\n",
                         path.display(),
@@ -466,6 +478,7 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode> {
                     "name": scenario.name(),
                     "errors": [],
                     "warnings": warnings,
+                    "acknowledged_warnings": acknowledged,
                 }));
             }
             Err(e) => {
@@ -488,11 +501,6 @@ pub fn check(args: &CheckArgs) -> Result<ExitCode> {
     } else {
         ExitCode::SUCCESS
     })
-}
-
-/// Warnings about a valid scenario that `check` can give without running it.
-fn scenario_warnings(scenario: &Scenario) -> Vec<String> {
-    scenario.warnings()
 }
 
 /// A curve named on the command line.

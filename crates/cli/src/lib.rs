@@ -8,6 +8,7 @@ pub mod cli;
 pub mod commands;
 pub mod distribution;
 pub mod inspect;
+pub mod list;
 pub mod log;
 pub mod logfile;
 pub mod plot;
@@ -40,6 +41,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Sweep(args) => sweep::sweep(&args),
         Command::Summarise(args) => sweep::summarise(&args),
         Command::Suite(args) => suite::suite(&args),
+        Command::List(args) => list::list(&args),
     }
 }
 

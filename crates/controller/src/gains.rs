@@ -107,12 +107,123 @@ pub enum GainWarning {
     },
 }
 
+impl GainWarning {
+    /// Every warning's code, in the order of [`GainWarning::code`]'s match:
+    /// what a scenario's `acknowledged_warnings` may list.
+    pub const CODES: [&'static str; 5] = [
+        "condition-48",
+        "smc-chattering",
+        "smc-linear-overshoot",
+        "stsmc-chattering",
+        "invalid-disturbance-bound",
+    ];
+
+    /// A short stable name of the warning's kind, for a configuration to
+    /// acknowledge it (the paper's own gains fail condition (48), and a
+    /// study of them runs them knowingly). Both halves of (48) are
+    /// `condition-48`.
+    ///
+    /// ```
+    /// use antislip_controller::GainWarning;
+    ///
+    /// let w = GainWarning::K1NotAboveTwo { k1: 1.0 };
+    /// assert_eq!(w.code(), "condition-48");
+    /// assert!(GainWarning::CODES.contains(&w.code()));
+    /// ```
+    pub fn code(&self) -> &'static str {
+        match self {
+            Self::K1NotAboveTwo { .. } | Self::K2BelowCondition48 { .. } => Self::CODES[0],
+            Self::SmcChattering { .. } => Self::CODES[1],
+            Self::SmcLinearOvershoot { .. } => Self::CODES[2],
+            Self::SuperTwistingChattering { .. } => Self::CODES[3],
+            Self::InvalidDisturbanceBound { .. } => Self::CODES[4],
+        }
+    }
+}
+
+/// A number printed with four significant digits (fixed notation from
+/// 10⁻⁴ to 10⁶, scientific outside; as `{}` prints it when it is 0 or not
+/// finite): a warning reads 0.01189, not 0.011892738461538462.
+///
+/// ```
+/// use antislip_controller::Significant;
+///
+/// assert_eq!(Significant(0.011892738461538462).to_string(), "0.01189");
+/// assert_eq!(Significant(500.50049).to_string(), "500.5");
+/// assert_eq!(Significant(2000.0).to_string(), "2000");
+/// assert_eq!(Significant(1.5).to_string(), "1.5");
+/// assert_eq!(Significant(-3.0e-7).to_string(), "-3.000e-7");
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Significant(pub f64);
+
+impl fmt::Display for Significant {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let x = self.0;
+        if x == 0.0 || !x.is_finite() {
+            return write!(f, "{x}");
+        }
+        let exponent = libm::floor(libm::log10(libm::fabs(x)));
+        if !(-4.0..6.0).contains(&exponent) {
+            return write!(f, "{x:.3e}");
+        }
+        // Rounded to 4 significant digits, then printed with the digits it
+        // needs (no trailing zeros after the point).
+        let decimals = (3.0 - exponent).max(0.0) as usize;
+        let scale = libm::pow(10.0, decimals as f64);
+        let rounded = libm::round(x * scale) / scale;
+        let mut buffer = FixedText::<32>::default();
+        // 32 bytes hold any number of 4 significant digits from 1e-4 to 1e6.
+        let _ = fmt::write(&mut buffer, format_args!("{rounded:.decimals$}"));
+        let text = buffer.as_str();
+        let text = if text.contains('.') {
+            text.trim_end_matches('0').trim_end_matches('.')
+        } else {
+            text
+        };
+        f.write_str(text)
+    }
+}
+
+/// A fixed-capacity text buffer (no allocation), for [`Significant`].
+struct FixedText<const N: usize> {
+    bytes: [u8; N],
+    len: usize,
+}
+
+impl<const N: usize> Default for FixedText<N> {
+    fn default() -> Self {
+        Self {
+            bytes: [0; N],
+            len: 0,
+        }
+    }
+}
+
+impl<const N: usize> FixedText<N> {
+    fn as_str(&self) -> &str {
+        core::str::from_utf8(&self.bytes[..self.len]).unwrap_or("")
+    }
+}
+
+impl<const N: usize> fmt::Write for FixedText<N> {
+    fn write_str(&mut self, s: &str) -> fmt::Result {
+        let end = self.len + s.len();
+        let slot = self.bytes.get_mut(self.len..end).ok_or(fmt::Error)?;
+        slot.copy_from_slice(s.as_bytes());
+        self.len = end;
+        Ok(())
+    }
+}
+
 impl fmt::Display for GainWarning {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let s = Significant;
         match *self {
             Self::K1NotAboveTwo { k1 } => write!(
                 f,
-                "super-twisting gain k1 = {k1} violates condition (48): it must exceed 2"
+                "super-twisting gain k1 = {} violates condition (48): it must exceed 2",
+                s(k1)
             ),
             Self::K2BelowCondition48 {
                 k2,
@@ -121,9 +232,12 @@ impl fmt::Display for GainWarning {
                 disturbance_rate_bound,
             } => write!(
                 f,
-                "super-twisting gain k2 = {k2} violates condition (48): with k1 = {k1} and \
-                 Δ = {disturbance_rate_bound} m/s³ it must exceed {bound:.4} (the Lyapunov \
-                 proof does not cover these gains)"
+                "super-twisting gain k2 = {} violates condition (48): with k1 = {} and \
+                 Δ = {} m/s³ it must exceed {} (the Lyapunov proof does not cover these gains)",
+                s(k2),
+                s(k1),
+                s(disturbance_rate_bound),
+                s(bound)
             ),
             Self::SmcChattering {
                 band,
@@ -131,13 +245,17 @@ impl fmt::Display for GainWarning {
                 gamma2,
             } => write!(
                 f,
-                "explicit SMC chatters with |s| up to h·γ2 = {band:.4e} m/s (h = {period} s, \
-                 γ2 = {gamma2}); the implicit discretisation does not"
+                "explicit SMC chatters with |s| up to h·γ2 = {} m/s (h = {} s, γ2 = {}); the \
+                 implicit discretisation does not",
+                s(band),
+                s(period),
+                s(gamma2)
             ),
             Self::SmcLinearOvershoot { period_gain } => write!(
                 f,
-                "explicit SMC: h·γ1 = {period_gain} ≥ 1, the linear term overshoots the \
-                 surface every period (diverges at ≥ 2); shorten h or lower γ1"
+                "explicit SMC: h·γ1 = {} ≥ 1, the linear term overshoots the surface every \
+                 period (diverges at ≥ 2); shorten h or lower γ1",
+                s(period_gain)
             ),
             Self::SuperTwistingChattering {
                 amplitude,
@@ -145,13 +263,17 @@ impl fmt::Display for GainWarning {
                 k1,
             } => write!(
                 f,
-                "explicit super-twisting oscillates with |s| ≈ (h·k1/2)² = {amplitude:.4e} m/s \
-                 (h = {period} s, k1 = {k1}); the implicit discretisation does not"
+                "explicit super-twisting oscillates with |s| ≈ (h·k1/2)² = {} m/s (h = {} s, \
+                 k1 = {}); the implicit discretisation does not",
+                s(amplitude),
+                s(period),
+                s(k1)
             ),
             Self::InvalidDisturbanceBound { value } => write!(
                 f,
-                "disturbance-rate bound Δ = {value} must be finite and >= 0; condition (48) \
-                 not checked"
+                "disturbance-rate bound Δ = {} must be finite and >= 0; condition (48) not \
+                 checked",
+                s(value)
             ),
         }
     }

@@ -18,7 +18,7 @@ pub use config::{
 pub use controller::{BrakeController, Controller};
 pub use error::ConfigError;
 pub use gains::{
-    GainWarning, GainWarnings, SuperTwistingTuning, check_gains, condition_48_bound,
+    GainWarning, GainWarnings, Significant, SuperTwistingTuning, check_gains, condition_48_bound,
     explicit_smc_chattering, explicit_super_twisting_chattering, tune_super_twisting,
 };
 pub use io::{

@@ -358,6 +358,14 @@ impl PyScenario {
         guard(|| Ok(self.0.warnings()))
     }
 
+    /// The gain-check warnings that apply and that the scenario
+    /// acknowledges (``acknowledged_warnings = ["condition-48"]``): left
+    /// out of :attr:`warnings`.
+    #[getter]
+    fn acknowledged_warnings(&self) -> Result<Vec<String>> {
+        guard(|| Ok(self.0.acknowledged_warnings()))
+    }
+
     /// Runs the scenario to its end without holding the GIL (threads run
     /// scenarios in parallel). ``streams``: ``None`` (the default) or
     /// ``True`` records every stream, ``False`` none (metrics only, the

@@ -188,6 +188,15 @@ def test_to_pandas_without_pandas_says_how_to_get_it(short_result: antislip.RunR
 def test_warnings_are_the_gain_checks(short: antislip.Scenario, short_result: antislip.RunResult) -> None:
     assert short.warnings == short_result.warnings
     assert any("(48)" in w for w in short.warnings)
+    assert short.acknowledged_warnings == []
+
+
+def test_a_shipped_scenario_acknowledges_the_papers_gains() -> None:
+    scenario = antislip.Scenario.from_file(SCENARIOS / "paper-straight.toml")
+    assert scenario.warnings == []
+    [acknowledged] = scenario.acknowledged_warnings
+    assert "k2 = 1.5 violates condition (48)" in acknowledged
+    assert "Δ = 0.01189 m/s³" in acknowledged and "exceed 500.5 " in acknowledged
 
 
 def brake_start_s(path: pathlib.Path) -> float:

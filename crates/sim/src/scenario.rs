@@ -9,7 +9,7 @@ use antislip_adhesion::{
     DoubleExponential, DoubleExponentialParams, MeasuredRail, Polach, PolachParams, Preset,
     SlidingFloor,
 };
-use antislip_controller::ControllerConfig;
+use antislip_controller::{ControllerConfig, GainWarning};
 use antislip_estimator::EstimatorConfig;
 use serde::{Deserialize, Serialize};
 
@@ -135,6 +135,12 @@ pub struct RawScenario {
     /// follows `[vehicle]` (or `[wheelset]`).
     #[serde(default)]
     pub nominal: NominalSettings,
+    /// Gain-check warnings this scenario runs knowingly, by code (one of
+    /// `antislip_controller::GainWarning::CODES`, e.g. `"condition-48"` for
+    /// the paper's own super-twisting gains): not printed as warnings,
+    /// listed by `antislip check` as acknowledged.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub acknowledged_warnings: Vec<String>,
 }
 
 /// The `[nominal]` table: the brake control's model of the car where it
@@ -651,6 +657,77 @@ impl Scenario {
         &self.settings
     }
 
+    /// The scenario as a TOML document with every default filled in (what
+    /// `antislip check --resolved` prints): a scenario file that gives the
+    /// same settings, the same car and the same run. The keys that follow
+    /// other settings where the file leaves them out (the nominal models
+    /// follow each axle, the running resistance the mass, `[wheelset]`
+    /// is not read beside `[vehicle]`) are left out again, so that they
+    /// keep following; the document's last lines name them.
+    ///
+    /// # Errors
+    /// When a setting cannot be written as TOML (none of the validated
+    /// ones: a message, not a panic, should one be added that cannot).
+    pub fn resolved_toml(&self) -> Result<String, String> {
+        let mut table = toml::Table::try_from(&self.settings).map_err(|e| e.to_string())?;
+        let given = |path: &str| {
+            path.parse::<KeyPath>()
+                .ok()
+                .is_some_and(|p| document::get(&self.document, &p).is_some())
+        };
+        let mut following = Vec::new();
+        let mut leave_out = |table: &mut toml::Table, path: &str, why: &str| {
+            let mut keys = path.split('.').collect::<Vec<_>>();
+            let last = keys.pop().unwrap_or_default();
+            let mut here = Some(table);
+            for key in keys {
+                here = here
+                    .and_then(|t| t.get_mut(key))
+                    .and_then(toml::Value::as_table_mut);
+            }
+            if here.and_then(|t| t.remove(last)).is_some() {
+                following.push(format!("{path}: {why}"));
+            }
+        };
+        let vehicle = self.settings.vehicle.is_some();
+        if vehicle {
+            leave_out(&mut table, "wheelset", "not read beside [vehicle]");
+        }
+        if vehicle && !given("resistance") {
+            leave_out(
+                &mut table,
+                "resistance",
+                "the OSRD share of the mass (the vehicle's, the nominal one's)",
+            );
+        }
+        let follower = if vehicle {
+            "each axle of [vehicle]"
+        } else {
+            "[wheelset]"
+        };
+        for key in [
+            "controller.plant.mass_kg",
+            "controller.plant.inertia_kg_m2",
+            "controller.plant.radius_m",
+            "estimator.measurement.mass_kg",
+            "estimator.measurement.inertia_kg_m2",
+            "estimator.measurement.radius_m",
+            "estimator.measurement.gravity_m_s2",
+        ] {
+            if !given(key) {
+                leave_out(&mut table, key, follower);
+            }
+        }
+        let mut text = toml::to_string(&table).map_err(|e| e.to_string())?;
+        if !following.is_empty() {
+            text.push_str("\n# Left out, following other settings as in the file:\n");
+            for line in following {
+                text.push_str(&format!("#   {line}\n"));
+            }
+        }
+        Ok(text)
+    }
+
     /// The scenario's name.
     pub fn name(&self) -> &str {
         &self.settings.name
@@ -743,9 +820,22 @@ impl Scenario {
     /// Warnings for a user to read: the controller's gain checks (condition
     /// (48), discrete-time chattering), with Δ from
     /// [`Scenario::disturbance_rate_bound`].
+    /// Acknowledged ones (`acknowledged_warnings`) are left out: see
+    /// [`Scenario::acknowledged_warnings`].
     pub fn warnings(&self) -> Vec<String> {
+        self.gain_warnings(false)
+    }
+
+    /// The gain-check warnings the scenario acknowledges and that do apply.
+    pub fn acknowledged_warnings(&self) -> Vec<String> {
+        self.gain_warnings(true)
+    }
+
+    fn gain_warnings(&self, acknowledged: bool) -> Vec<String> {
+        let listed = &self.settings.acknowledged_warnings;
         antislip_controller::check_gains(&self.settings.controller, self.disturbance_rate_bound())
             .iter()
+            .filter(|w| listed.iter().any(|c| c == w.code()) == acknowledged)
             .map(ToString::to_string)
             .collect()
     }
@@ -1042,6 +1132,19 @@ fn validate(
         DemandSettings::Torque { torque_n_m, .. } => Demand::Torque(torque_n_m),
         DemandSettings::Force { force_n, .. } => Demand::Force(force_n),
     };
+    for (i, code) in raw.acknowledged_warnings.iter().enumerate() {
+        check(
+            GainWarning::CODES.contains(&code.as_str()),
+            &format!("acknowledged_warnings[{i}]"),
+            || {
+                format!(
+                    "`{code}` is not a warning's code: one of {}",
+                    GainWarning::CODES.map(|c| format!("\"{c}\"")).join(", ")
+                )
+            },
+        )
+        .map_err(fail)?;
+    }
     // The estimator and controller validate their own configs.
     check(
         (raw.estimator.measurement.period - raw.estimator.period).abs() <= 1e-12,

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use predicates::prelude::*;
 use serde_json::Value;
 
-use crate::common::{antislip, entries, manifest_dir, paper_straight};
+use crate::common::{antislip, entries, manifest_dir, paper_straight, write};
 
 /// The per-axle streams: `/axle{i}/{stream}`.
 const AXLE_STREAMS: [&str; 4] = ["plant", "sensors", "estimator", "controller"];
@@ -295,6 +295,124 @@ fn check_accepts_every_shipped_scenario() {
     let reports: Value = serde_json::from_slice(&out.get_output().stdout).unwrap();
     assert_eq!(reports.as_array().unwrap().len(), shipped().len());
     assert!(reports.as_array().unwrap().iter().all(|r| r["ok"] == true));
+}
+
+#[test]
+fn check_resolved_prints_a_scenario_that_runs_the_same() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = antislip()
+        .args(["check", "--resolved"])
+        .arg(paper_straight())
+        .assert()
+        .success();
+    let text = String::from_utf8(out.get_output().stdout.clone()).unwrap();
+    assert!(
+        text.starts_with("# "),
+        "a header comment names the file: {text}"
+    );
+    for key in ["k1_sqrt_m_per_s", "dt_s", "[estimator.rls]"] {
+        assert!(text.contains(key), "every default is written: {key}");
+    }
+    let resolved = write(dir.path(), "resolved.toml", &text);
+    let metrics = |file: &Path| -> Value {
+        let out = antislip()
+            .arg("run")
+            .arg(file)
+            .arg("--json")
+            .arg("-o")
+            .arg(dir.path().join(format!(
+                "{}.mcap",
+                file.file_stem().unwrap().to_string_lossy()
+            )))
+            .assert()
+            .success();
+        let result: Value = serde_json::from_slice(&out.get_output().stdout).unwrap();
+        result["metrics"].clone()
+    };
+    assert_eq!(metrics(&resolved), metrics(&paper_straight()));
+}
+
+#[test]
+fn an_acknowledged_warning_is_listed_by_check_and_not_warned() {
+    antislip()
+        .arg("check")
+        .arg(paper_straight())
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("acknowledged: "))
+        .stdout(predicate::str::contains(
+            "Δ = 0.01189 m/s³ it must exceed 500.5 ",
+        ))
+        .stderr(predicate::str::contains("warning").not());
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(paper_straight())
+        .unwrap()
+        .replace("acknowledged_warnings = [\"condition-48\"]", "");
+    let plain = write(dir.path(), "plain.toml", &text);
+    antislip()
+        .arg("check")
+        .arg(&plain)
+        .assert()
+        .success()
+        .stderr(
+            predicate::str::contains("warning: ").and(predicate::str::contains("condition (48)")),
+        )
+        .stdout(predicate::str::contains("acknowledged").not());
+}
+
+#[test]
+fn list_names_every_shipped_file_with_its_description() {
+    let root = manifest_dir().join("../..");
+    let out = antislip()
+        .arg("list")
+        .arg(&root)
+        .arg("--json")
+        .assert()
+        .success();
+    let entries: Value = serde_json::from_slice(&out.get_output().stdout).unwrap();
+    let entries = entries.as_array().unwrap();
+    let of = |kind: &str| entries.iter().filter(|e| e["kind"] == kind).count();
+    assert_eq!(of("scenario"), shipped().len());
+    assert_eq!(
+        of("sweep"),
+        std::fs::read_dir(root.join("sweeps")).unwrap().count()
+    );
+    assert_eq!(
+        of("programme"),
+        std::fs::read_dir(root.join("suites")).unwrap().count()
+    );
+    for e in entries {
+        assert!(!e["description"].as_str().unwrap().is_empty(), "{e}");
+    }
+    let paper = entries
+        .iter()
+        .find(|e| {
+            e["file"]
+                .as_str()
+                .unwrap()
+                .ends_with("scenarios/paper-straight.toml")
+        })
+        .expect("the paper's scenario");
+    assert_eq!(paper["name"], "paper-straight");
+    assert_eq!(paper["runs_with"], "antislip run");
+    // The table, from the repository's root, says how to run each kind.
+    antislip()
+        .arg("list")
+        .current_dir(&root)
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("scenarios (antislip run FILE):"))
+        .stdout(predicate::str::contains("\nscenarios/paper-straight.toml "));
+    // Somewhere without them: a clear error, exit 2 (a usage error).
+    let empty = tempfile::tempdir().unwrap();
+    antislip()
+        .arg("list")
+        .arg(empty.path())
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains(
+            "has no scenarios/, sweeps/ or suites/ directory",
+        ));
 }
 
 #[test]
