@@ -8,7 +8,7 @@ use std::process::ExitCode;
 use std::sync::Once;
 
 use antislip_adhesion::{AdhesionCurve, DoubleExponential};
-use antislip_sim::Scenario;
+use antislip_sim::{SPEED_ERROR_BAND_M_S, Scenario};
 use anyhow::{Context, Result, anyhow, bail};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -946,9 +946,6 @@ fn axles_figure<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunDa
         true,
     )
 }
-
-/// |v̂ − v| above which model §10 counts the estimate as off: 1 km/h [m/s].
-const SPEED_ERROR_BAND_M_S: f64 = 1.0 / 3.6;
 
 // The titles put a no-break space after v̂: the font renderer draws the
 // combining circumflex as a glyph of its own, which swallows a plain space.

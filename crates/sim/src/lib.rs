@@ -23,7 +23,7 @@ pub use cleaning::{CleaningConfig, RailCleaning};
 pub use document::{KeyPath, KeySegment, Override};
 pub use faults::{DropoutMode, Fault, Faults};
 pub use ideal::ideal_stopping_distance;
-pub use metrics::{AxleMetrics, Convergence, FitError, Metrics};
+pub use metrics::{AxleMetrics, Convergence, FitError, Metrics, SPEED_ERROR_BAND_M_S};
 pub use plant::{Forces, Plant, PlantInput, PlantState, RunningResistance, WheelsetParams};
 pub use record::{
     AxleLog, ControllerSample, EstimatorSample, MemoryRecorder, NullRecorder, OracleAnswers,

@@ -29,6 +29,10 @@ pub struct FitError {
     pub mean_squared_error: f64,
 }
 
+/// |v̂ − v| above which the speed estimate counts as off (model §10): 1 km/h
+/// = 1/3.6 m/s [m/s]. The metric and the figures' band use this one value.
+pub const SPEED_ERROR_BAND_M_S: f64 = 1.0 / 3.6;
+
 /// Everything model §7.1 asks a run to report.
 #[derive(Debug, Clone, PartialEq, Serialize, Default)]
 pub struct Metrics {
@@ -98,7 +102,7 @@ pub struct Metrics {
     pub speed_estimate_rms_error_m_s: f64,
     /// Max |v̂ − v| [m/s].
     pub speed_estimate_max_error_m_s: f64,
-    /// Time with |v̂ − v| > 0.28 m/s (1 km/h) \[s\].
+    /// Time with |v̂ − v| > [`SPEED_ERROR_BAND_M_S`] (1 km/h) \[s\].
     pub speed_estimate_off_by_1kmh_s: f64,
     /// WSP valve state changes (apply, hold, vent to another) over the run,
     /// summed over the car's valve units (a bogie valve counted once;

@@ -19,7 +19,9 @@ use antislip_wsp::{EstimationStep, UnitConfig, UnitOutput};
 use crate::actuation::Brakes;
 use crate::cleaning::RailCleaning;
 use crate::ideal::{IDEAL_GUARD_PERIODS, IdealBrake};
-use crate::metrics::{Accumulator, Convergence, FitError, Metrics, WheelCondition};
+use crate::metrics::{
+    Accumulator, Convergence, FitError, Metrics, SPEED_ERROR_BAND_M_S, WheelCondition,
+};
 use crate::oracle::{IdealNoise, OracleAnswers, SimOracle};
 use crate::record::{
     ControllerSample, EstimatorSample, PlantSample, Recorder, SensorSample, SpeedSample,
@@ -460,7 +462,7 @@ impl<'a> Simulation<'a> {
         e.0 += 1;
         e.1 += error * error;
         e.2 = e.2.max(error.abs());
-        e.3 += u64::from(error.abs() > 0.28);
+        e.3 += u64::from(error.abs() > SPEED_ERROR_BAND_M_S);
         let (weight, middle) = (f.weight, f.middle);
         recorder.vehicle(
             t,
