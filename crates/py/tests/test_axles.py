@@ -131,7 +131,7 @@ def test_metrics_pool_the_axles_of_the_streams(run: antislip.RunResult) -> None:
     e = vehicle["speed_error_m_s"]
     assert m["speed_estimate_rms_error_m_s"] == pytest.approx(math.sqrt(np.mean(e**2)), rel=1e-12)
     assert m["speed_estimate_max_error_m_s"] == float(np.abs(e).max())
-    assert m["speed_estimate_off_by_1kmh_s"] == pytest.approx((np.abs(e) > 0.28).sum() * PERIOD, abs=1e-9)
+    assert m["speed_estimate_off_by_1kmh_s"] == pytest.approx((np.abs(e) > 1 / 3.6).sum() * PERIOD, abs=1e-9)  # 1 km/h
 
 
 def test_without_an_estimator_there_is_no_speed_stream(metro: antislip.Scenario) -> None:
