@@ -45,6 +45,25 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
     if let Some(c) = &args.csv {
         outputs.push(safety::named("--csv", c));
     }
+    let options = &args.summary_options;
+    if let Some(p) = &options.plot {
+        outputs.push(safety::named("--plot", p));
+    }
+    // Every option is read or refused: --by and --metrics shape the summary
+    // and the figure, and without either they would do nothing.
+    if !args.summary
+        && options.plot.is_none()
+        && !(options.by.is_empty() && options.metrics.is_empty())
+    {
+        return Err(safety::usage(
+            "--by and --metrics shape the summary: give --summary (print it) or --plot FILE (draw it), or leave them out",
+        ));
+    }
+    if args.only.is_some() && (args.summary || options.plot.is_some()) {
+        return Err(safety::usage(
+            "--only re-runs one row: --summary and --plot summarise a whole table (use `antislip summarise TABLE`)",
+        ));
+    }
     let mut inputs = vec![safety::named("the sweep file", &args.sweep)];
     safety::refuse_clobbering(&inputs, &outputs)?;
     let sweep = Sweep::from_file(&args.sweep).map_err(safety::usage)?;
@@ -220,12 +239,12 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
     } else {
         0.0
     };
-    let groups = if args.summary {
-        Some(summary::summarise(
-            &table,
-            &args.summary_options.by,
-            &args.summary_options.metrics,
-        )?)
+    let groups = if args.summary || options.plot.is_some() {
+        let groups = summary::summarise(&table, &options.by, &options.metrics)?;
+        if let Some(path) = &options.plot {
+            crate::distribution::write(&groups, path, DISTRIBUTION_SIZE)?;
+        }
+        Some(groups).filter(|_| args.summary)
     } else {
         None
     };
@@ -547,6 +566,9 @@ fn only(
     })
 }
 
+/// The distribution figure's size [px].
+const DISTRIBUTION_SIZE: (u32, u32) = (1200, 420);
+
 /// `antislip summarise`.
 ///
 /// # Errors
@@ -563,7 +585,7 @@ pub fn summarise(args: &SummariseArgs) -> Result<ExitCode> {
 fn print_summary(table: &Table, options: &SummaryOptions, as_json: bool) -> Result<()> {
     let groups = summary::summarise(table, &options.by, &options.metrics)?;
     if let Some(path) = &options.plot {
-        crate::distribution::write(&groups, path, (1200, 420))?;
+        crate::distribution::write(&groups, path, DISTRIBUTION_SIZE)?;
     }
     if as_json {
         crate::emit(&(serde_json::to_string_pretty(&groups)? + "\n"))?;

@@ -523,3 +523,61 @@ fn summarise_plots_each_metrics_distribution_per_group() {
     assert!(!bad.exists());
     assert_eq!(entries(dir.path()).len(), 4, "{:?}", entries(dir.path()));
 }
+
+#[test]
+fn sweep_plot_draws_the_same_figure_as_summarise_and_unread_options_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = write(dir.path(), "s.toml", &short_sweep(2, 0.05));
+    let out = dir.path().join("r.parquet");
+    let swept = dir.path().join("sweep.svg");
+    antislip()
+        .args(["sweep", file.to_str().unwrap(), "-o"])
+        .arg(&out)
+        .args(["--by", "controller.kind", "--plot"])
+        .arg(&swept)
+        .assert()
+        .success()
+        // --plot alone draws; the summary prints only with --summary.
+        .stdout(predicate::str::contains("median").not());
+    let summarised = dir.path().join("summarise.svg");
+    antislip()
+        .arg("summarise")
+        .arg(&out)
+        .args(["--by", "controller.kind", "--plot"])
+        .arg(&summarised)
+        .assert()
+        .success();
+    assert_eq!(fs::read(&swept).unwrap(), fs::read(&summarised).unwrap());
+    // --by without --summary or --plot would do nothing: refused, nothing run.
+    let other = dir.path().join("other.parquet");
+    antislip()
+        .args(["sweep", file.to_str().unwrap(), "-o"])
+        .arg(&other)
+        .args(["--by", "controller.kind"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains(
+            "give --summary (print it) or --plot FILE",
+        ));
+    assert!(!other.exists());
+    antislip()
+        .args(["sweep", file.to_str().unwrap(), "--only", "0", "--summary"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("--only re-runs one row"));
+    // The figure may not replace an input.
+    let before = fs::read(&file).unwrap();
+    antislip()
+        .args(["sweep", file.to_str().unwrap(), "-o"])
+        .arg(&other)
+        .arg("--plot")
+        .arg(&file)
+        .assert()
+        .code(2);
+    assert_eq!(
+        fs::read(&file).unwrap(),
+        before,
+        "the sweep file is untouched"
+    );
+    assert!(!other.exists());
+}
