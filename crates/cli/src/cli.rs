@@ -346,6 +346,10 @@ pub struct SweepArgs {
     /// Re-run the one variant with this index and print its row.
     #[arg(long, value_name = "INDEX")]
     pub only: Option<u64>,
+    /// With --only: also write that run's full MCAP log (what `antislip
+    /// run` writes), atomically.
+    #[arg(long, value_name = "LOG.mcap", requires = "only")]
+    pub log: Option<PathBuf>,
     /// Stop at the first failed variant and exit 1 (the rows done are
     /// written); without it a failure is a row and the exit code is 0.
     #[arg(long)]
@@ -362,6 +366,18 @@ pub struct SweepArgs {
     /// Print the result (the summary, or the `--only` row) as JSON on stdout.
     #[arg(long)]
     pub json: bool,
+    /// A change to the base scenario of every run, as if in the file's
+    /// `[set]` (replacing the same key there; an axis or case that sets
+    /// the key still wins): a dotted key and a TOML value (repeatable),
+    /// e.g. `--set controller.kind=rule-based`. Recorded in the table's
+    /// metadata; `--resume` needs the same changes.
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = parse_key_value)]
+    pub set: Vec<(String, String)>,
+    /// Runs per grid point, replacing the file's `replications` (seeds
+    /// derived per replication; 1 to 1000000). Raising it and `--resume`
+    /// adds runs and keeps the rows done.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=antislip_sim::sweep::MAX_RUNS))]
+    pub replications: Option<u64>,
 }
 
 /// `antislip summarise`.

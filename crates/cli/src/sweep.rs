@@ -10,7 +10,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use antislip_sim::{Cell, Row, Sweep};
+use antislip_sim::{Cell, Override, Row, Sweep};
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
@@ -45,6 +45,20 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
     if let Some(c) = &args.csv {
         outputs.push(safety::named("--csv", c));
     }
+    if let Some(log) = &args.log {
+        outputs.push(safety::named("--log", log));
+    }
+    if let Some(o) = args
+        .output
+        .as_ref()
+        .filter(|o| o.extension().is_some_and(|e| e == "mcap"))
+    {
+        return Err(safety::usage(format!(
+            "-o {} is the Parquet table: the run's MCAP log is --log {} (with --only N)",
+            o.display(),
+            o.display()
+        )));
+    }
     let options = &args.summary_options;
     if let Some(p) = &options.plot {
         outputs.push(safety::named("--plot", p));
@@ -67,10 +81,11 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
     let mut inputs = vec![safety::named("the sweep file", &args.sweep)];
     safety::refuse_clobbering(&inputs, &outputs)?;
     let sweep = Sweep::from_file(&args.sweep).map_err(safety::usage)?;
-    inputs.push(safety::named("the base scenario", sweep.base().file()));
-    safety::refuse_clobbering(&inputs, &outputs)?;
     let text = std::fs::read_to_string(&args.sweep)
         .with_context(|| format!("cannot read {}", args.sweep.display()))?;
+    let (sweep, text) = with_command_line_changes(sweep, text, args)?;
+    inputs.push(safety::named("the base scenario", sweep.base().file()));
+    safety::refuse_clobbering(&inputs, &outputs)?;
     let version = env!("CARGO_PKG_VERSION");
     let base = sweep.base().toml_text();
     let digest = results::digest(&[&resolved_sweep(&text), &base, version]);
@@ -477,7 +492,10 @@ fn only(
     args: &SweepArgs,
     metadata: &[(&str, String)],
 ) -> Result<ExitCode> {
-    let row = sweep.run(index).map_err(anyhow::Error::new)?;
+    let row = match &args.log {
+        None => sweep.run(index).map_err(anyhow::Error::new)?,
+        Some(log) => run_with_log(sweep, index, log)?,
+    };
     let columns = sweep.columns();
     let cells = row.cells(columns);
     let mut compared: Option<(String, Vec<String>)> = None;
@@ -564,6 +582,88 @@ fn only(
     } else {
         ExitCode::SUCCESS
     })
+}
+
+/// The sweep with `--set` and `--replications` applied, and the text that
+/// stands for it in the table's metadata and digest: the file itself
+/// without them; with them, the changed document after a comment naming
+/// the changes (so `--resume` with other changes is refused, as a changed
+/// file is).
+fn with_command_line_changes(
+    sweep: Sweep,
+    text: String,
+    args: &SweepArgs,
+) -> Result<(Sweep, String)> {
+    if args.set.is_empty() && args.replications.is_none() {
+        return Ok((sweep, text));
+    }
+    let file = args.sweep.display().to_string();
+    let mut document: toml::Table = text
+        .parse()
+        .with_context(|| format!("reading {file} as TOML"))?;
+    let mut changes = Vec::new();
+    if !args.set.is_empty() {
+        let set = document
+            .entry("set")
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        let Some(set) = set.as_table_mut() else {
+            return Err(safety::usage(format!("{file}: `set` is not a table")));
+        };
+        for (key, value) in &args.set {
+            let change = Override::from_key_value(key, value, format!("--set {key}={value}"))
+                .map_err(safety::usage)?;
+            if let Some(value) = change.value {
+                set.insert(key.clone(), value);
+            }
+            changes.push(change.label);
+        }
+    }
+    if let Some(n) = args.replications {
+        let n = i64::try_from(n).map_err(|_| safety::usage("--replications is too large"))?;
+        document.insert("replications".into(), toml::Value::Integer(n));
+        changes.push(format!("--replications {n}"));
+    }
+    let dir = args.sweep.parent().unwrap_or_else(|| Path::new("."));
+    let changed = Sweep::from_document(document.clone(), &file, dir)
+        .map_err(|e| safety::usage(format!("{e} (with {})", changes.join(" "))))?;
+    let text = format!(
+        "# {file} with {}\n{}",
+        changes.join(" "),
+        toml::to_string(&document).context("writing the changed sweep as TOML")?
+    );
+    drop(sweep);
+    Ok((changed, text))
+}
+
+/// Row `index` of `sweep`, with its run's MCAP log written to `log` (the
+/// log's run and the row's side by side: the same run, bit for bit).
+fn run_with_log(sweep: &Sweep, index: u64, log: &Path) -> Result<Row> {
+    let variant = sweep.variant(index).map_err(safety::usage)?;
+    let scenario = variant
+        .scenario
+        .as_ref()
+        .map_err(|e| anyhow::anyhow!("row {index} has no scenario to log: {e}"))?;
+    let values: Vec<(String, String)> = variant
+        .values
+        .iter()
+        .map(|(k, v)| (k.clone(), v.to_string()))
+        .chain([("seed".to_owned(), variant.seed.to_string())])
+        .collect();
+    let _lock = safety::OutputLock::acquire(log).map_err(|e| safety::usage(format!("{e:#}")))?;
+    drop(crate::log::PendingFile::create(log).map_err(|e| safety::usage(format!("{e:#}")))?);
+    // A signal quits at once: the hidden log being written is removed.
+    safety::handle_signals(None);
+    let (outcome, row) = rayon::join(
+        || crate::commands::execute(scenario, &values, Some(log), &mut |_| {}),
+        || variant.run(),
+    );
+    outcome.map_err(|e| {
+        anyhow::Error::new(safety::Coded {
+            code: safety::NOT_WRITTEN,
+            message: format!("{e:#}"),
+        })
+    })?;
+    Ok(row)
 }
 
 /// The distribution figure's size [px].

@@ -581,3 +581,129 @@ fn sweep_plot_draws_the_same_figure_as_summarise_and_unread_options_are_refused(
     );
     assert!(!other.exists());
 }
+
+#[test]
+fn sweep_set_and_replications_equal_the_file_that_says_them_and_resume_checks_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = write(dir.path(), "s.toml", &short_sweep(2, 0.05));
+    let said = write(dir.path(), "said.toml", &short_sweep(3, 0.03));
+    let run = |file: &Path, name: &str, extra: &[&str]| {
+        let out = dir.path().join(format!("{name}.parquet"));
+        let csv = dir.path().join(format!("{name}.csv"));
+        antislip()
+            .arg("sweep")
+            .arg(file)
+            .arg("-o")
+            .arg(&out)
+            .arg("--csv")
+            .arg(&csv)
+            .args(extra)
+            .assert()
+            .success();
+        (out, fs::read_to_string(&csv).unwrap())
+    };
+    let (_, from_file) = run(&said, "said", &[]);
+    let (changed, from_options) = run(
+        &file,
+        "options",
+        &["--replications", "3", "--set", "simulation.duration_s=0.03"],
+    );
+    assert_eq!(from_options, from_file, "the same 6 runs, the same rows");
+    assert_eq!(load(&changed).rows.len(), 6);
+    // --resume with other changes than the table's: refused, as a changed file is.
+    antislip()
+        .arg("sweep")
+        .arg(&file)
+        .arg("-o")
+        .arg(&changed)
+        .args([
+            "--resume",
+            "--replications",
+            "3",
+            "--set",
+            "simulation.duration_s=0.04",
+        ])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains(
+            "\"simulation.duration_s\" = 0.03` → `\"simulation.duration_s\" = 0.04`",
+        ));
+    // A bad value names the option.
+    antislip()
+        .arg("sweep")
+        .arg(&file)
+        .arg("-o")
+        .arg(dir.path().join("bad.parquet"))
+        .args(["--set", "simulation.duration_s=-1"])
+        .assert()
+        .code(2)
+        .stderr(
+            predicate::str::contains("duration_s")
+                .and(predicate::str::contains("--set simulation.duration_s=-1")),
+        );
+    assert!(!dir.path().join("bad.parquet").exists());
+}
+
+#[test]
+fn sweep_only_writes_the_rows_full_log_and_it_is_the_rows_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = write(dir.path(), "s.toml", &short_sweep(2, 0.05));
+    let log = dir.path().join("row3.mcap");
+    let out = antislip()
+        .arg("sweep")
+        .arg(&file)
+        .args(["--only", "3", "--json", "--log"])
+        .arg(&log)
+        .assert()
+        .success();
+    let row: Value = serde_json::from_slice(&out.get_output().stdout).unwrap();
+    // The log's metrics (its summary metadata, as `inspect --json` shows)
+    // are the row's, bit for bit.
+    let inspected = antislip()
+        .args(["inspect", "--json"])
+        .arg(&log)
+        .assert()
+        .success();
+    let inspected: Value = serde_json::from_slice(&inspected.get_output().stdout).unwrap();
+    let metrics: Value = serde_json::from_str(
+        inspected["metadata"]["summary"]["metrics"]
+            .as_str()
+            .unwrap(),
+    )
+    .unwrap();
+    for key in [
+        "adhesion_utilisation",
+        "max_slip_m_s",
+        "rms_error_to_optimum_m_s",
+        "distance_m",
+    ] {
+        let value = row["row"][key]
+            .as_f64()
+            .unwrap_or_else(|| panic!("the row's {key}: {row}"));
+        assert_eq!(metrics[key].as_f64(), Some(value), "{key}");
+    }
+    assert_eq!(
+        inspected["metadata"]["scenario"]["seed"].as_str(),
+        Some(row["row"]["seed"].to_string().as_str()),
+        "the row's seed"
+    );
+    // -o X.mcap is the table's option: refused with the right one named.
+    antislip()
+        .arg("sweep")
+        .arg(&file)
+        .args(["--only", "3", "-o"])
+        .arg(dir.path().join("row.mcap"))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("--log"));
+    // --log may not replace an input.
+    let before = fs::read(&file).unwrap();
+    antislip()
+        .arg("sweep")
+        .arg(&file)
+        .args(["--only", "3", "--log"])
+        .arg(&file)
+        .assert()
+        .code(2);
+    assert_eq!(fs::read(&file).unwrap(), before);
+}
