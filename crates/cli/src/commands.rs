@@ -267,6 +267,27 @@ pub fn run(args: &RunArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// The per-axle metrics as one table: a row per metric, a column per axle
+/// (`axle 1` … `axle n`).
+fn axle_table(axles: &[serde_json::Value]) -> String {
+    let columns: Vec<Vec<(String, serde_json::Value)>> = axles.iter().map(table::flatten).collect();
+    let mut header = vec!["per-axle metric".to_owned()];
+    header.extend((1..=axles.len()).map(|i| format!("axle {i}")));
+    let mut rows = vec![header];
+    for (r, (name, _)) in columns[0].iter().enumerate() {
+        let mut row = vec![name.clone()];
+        for column in &columns {
+            row.push(
+                column
+                    .get(r)
+                    .map_or_else(|| "–".to_owned(), |(_, v)| table::cell(v)),
+            );
+        }
+        rows.push(row);
+    }
+    table::render(&rows)
+}
+
 /// The human summary of one run.
 pub fn run_report(outcome: &Outcome) -> String {
     let mut out = String::new();
@@ -290,11 +311,23 @@ pub fn run_report(outcome: &Outcome) -> String {
         let _ = writeln!(out, "log         {log}");
     }
     out.push('\n');
+    let mut car = outcome.metrics.clone();
+    let axles = car
+        .as_object_mut()
+        .and_then(|m| m.remove("axles"))
+        .and_then(|a| a.as_array().cloned())
+        .unwrap_or_default();
     let mut rows = vec![vec!["metric".to_owned(), "value".to_owned()]];
-    for (k, v) in table::flatten(&outcome.metrics) {
+    for (k, v) in table::flatten(&car) {
         rows.push(vec![k, table::cell(&v)]);
     }
     out.push_str(&table::render(&rows));
+    // A car's axles side by side, numbered from 1 as the log's topics
+    // (/axle1/…) are; a single wheelset's one axle is the run itself.
+    if axles.len() > 1 {
+        out.push('\n');
+        out.push_str(&axle_table(&axles));
+    }
     if !outcome.warnings.is_empty() {
         let _ = writeln!(
             out,

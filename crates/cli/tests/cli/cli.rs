@@ -1356,3 +1356,59 @@ fn every_broken_scenario_gives_a_clear_message() {
         "a failed run left a file"
     );
 }
+
+#[test]
+fn a_car_run_prints_its_metrics_then_one_table_with_a_column_per_axle() {
+    let file = manifest_dir().join("../../scenarios/metro-4-low-adhesion-kalman.toml");
+    let args = [
+        "--no-log",
+        "--set",
+        "simulation.duration_s=1",
+        "--set",
+        "demand.start_s=0.5",
+    ];
+    let text = antislip()
+        .arg("run")
+        .arg(&file)
+        .args(args)
+        .assert()
+        .success();
+    let text = String::from_utf8(text.get_output().stdout.clone()).unwrap();
+    assert!(
+        !text.contains("axles["),
+        "no per-axle repeats in the car's table: {text}"
+    );
+    let header = text
+        .lines()
+        .find(|l| l.starts_with("per-axle metric"))
+        .unwrap_or_else(|| panic!("a per-axle table: {text}"));
+    let columns: Vec<&str> = header.split_whitespace().collect();
+    assert_eq!(
+        columns[2..],
+        ["axle", "1", "axle", "2", "axle", "3", "axle", "4"]
+    );
+    // Each cell is the JSON's value for that axle.
+    let json = antislip()
+        .arg("run")
+        .arg(&file)
+        .args(args)
+        .arg("--json")
+        .assert()
+        .success();
+    let json: Value = serde_json::from_slice(&json.get_output().stdout).unwrap();
+    let row = text
+        .lines()
+        .find(|l| l.starts_with("max_slip_m_s ") && l.split_whitespace().count() == 5)
+        .expect("the per-axle max slip row");
+    for (i, cell) in row.split_whitespace().skip(1).enumerate() {
+        let value = json["metrics"]["axles"][i]["max_slip_m_s"]
+            .as_f64()
+            .unwrap();
+        let shown: f64 = cell.parse().unwrap();
+        assert!(
+            (shown - value).abs() <= 1e-5 * value.abs(),
+            "axle {}: {cell} vs {value}",
+            i + 1
+        );
+    }
+}
