@@ -617,7 +617,7 @@ fn fig6<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunData]) -> 
             }
         };
         series.push(Series::new(
-            label("estimated v̂_s*"),
+            label("estimated v_s*,est"),
             xy(&e.t, e.column("optimal_slip_m_s")?),
             colour(r),
         ));
@@ -947,8 +947,10 @@ fn axles_figure<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunDa
     )
 }
 
-// The titles put a no-break space after v̂: the font renderer draws the
-// combining circumflex as a glyph of its own, which swallows a plain space.
+/// How the figures write an estimate's hat: the fonts plotters renders
+/// with draw a combining circumflex (v̂) as a glyph of its own beside its
+/// letter ("vˆ"), so the figures write `v_est` (and `v_s*,est`) instead.
+pub const ESTIMATE_OF_V: &str = "v_est";
 
 fn speed_figure<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunData]) -> Result<()> {
     let mut speeds = Vec::new();
@@ -970,7 +972,7 @@ fn speed_figure<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunDa
             truth.dashed(DASHES[(r - 1) % DASHES.len()])
         });
         speeds.push(Series::new(
-            label("estimate v̂"),
+            label(&format!("estimate {ESTIMATE_OF_V}")),
             xy(&v.t, v.column("speed_estimate_m_s")?),
             colour(r),
         ));
@@ -1003,7 +1005,7 @@ fn speed_figure<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunDa
     panel(
         &top,
         &Axes {
-            title: "reference speed: the estimate v̂\u{a0} given to the anti-slip units (from /vehicle), and the true v",
+            title: "reference speed: the estimate v_est given to the anti-slip units (from /vehicle), and the true v",
             x_desc: "time t [s]",
             y_desc: "speed [m/s]",
             x: None,
@@ -1015,7 +1017,7 @@ fn speed_figure<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunDa
     panel(
         &bottom,
         &Axes {
-            title: "speed error v̂\u{a0} − v",
+            title: "speed error v_est − v",
             x_desc: "time t [s]",
             y_desc: "error [m/s]",
             x: None,

@@ -191,7 +191,7 @@ fn traces_figure(w: &Worst) -> Result<(String, usize)> {
     let speed = vec![
         Series::new("true v".to_owned(), xy(&tr.t, &tr.speed), BLACK),
         Series::new(
-            "v̂\u{a0} given to the units".to_owned(),
+            format!("{} given to the units", plot::ESTIMATE_OF_V),
             xy(&tr.t, &tr.estimate),
             plot::colour(3),
         )

@@ -1127,7 +1127,12 @@ fn plot_shows_every_axle_and_the_speed_estimate() {
     assert!(!has_text(&axles, "axle 5"));
     assert!(axles.contains("4 axle(s)"));
     let speed = fs::read_to_string(figures.join("speed-estimate.svg")).unwrap();
-    assert!(has_text(&speed, "estimate v̂") && has_text(&speed, "true v"));
+    assert!(has_text(&speed, "estimate v_est") && has_text(&speed, "true v"));
+    // No combining circumflex: the figures' font draws it beside its letter ("vˆ").
+    assert!(
+        !speed.contains('\u{302}'),
+        "a combining circumflex in the figure"
+    );
     // The paper's figures are of the leading axle.
     let fig7 = fs::read_to_string(figures.join("fig7-slip-tracking.svg")).unwrap();
     assert!(fig7.contains("(axle 1)"));
@@ -1149,7 +1154,7 @@ fn plot_shows_every_axle_and_the_speed_estimate() {
     let fig7 = fs::read_to_string(one.join("fig7-slip-tracking.svg")).unwrap();
     assert!(!fig7.contains("(axle 1)"));
     let speed = fs::read_to_string(one.join("speed-estimate.svg")).unwrap();
-    assert!(has_text(&speed, "estimate v̂") && has_text(&speed, "true v"));
+    assert!(has_text(&speed, "estimate v_est") && has_text(&speed, "true v"));
 }
 
 /// What a Foxglove layout refers to: every message path a panel plots
