@@ -289,6 +289,21 @@ pub struct PlotArgs {
     /// Figure height \[px\].
     #[arg(long, default_value_t = 800, value_parser = clap::value_parser!(u32).range(200..=10_000))]
     pub height: u32,
+    /// Draw from this simulated time on \[s\] (default: the log's start).
+    #[arg(long, value_name = "S", value_parser = parse_time)]
+    pub from: Option<f64>,
+    /// Draw up to this simulated time \[s\] (default: the log's end).
+    #[arg(long, value_name = "S", value_parser = parse_time)]
+    pub to: Option<f64>,
+}
+
+fn parse_time(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(t) if t.is_finite() && t >= 0.0 => Ok(t),
+        _ => Err(format!(
+            "`{s}` is not a time in seconds (a finite number >= 0)"
+        )),
+    }
 }
 
 /// `antislip inspect`.

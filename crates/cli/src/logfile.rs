@@ -70,6 +70,19 @@ impl Table {
     pub fn is_empty(&self) -> bool {
         self.t.is_empty()
     }
+
+    /// Keeps the rows with `from <= t <= to` [s].
+    pub fn keep_window(&mut self, from: f64, to: f64) {
+        let keep: Vec<bool> = self.t.iter().map(|&t| (from..=to).contains(&t)).collect();
+        let filter = |values: &mut Vec<f64>| {
+            let mut k = keep.iter();
+            values.retain(|_| k.next().copied().unwrap_or(false));
+        };
+        filter(&mut self.t);
+        for column in self.columns.values_mut() {
+            filter(column);
+        }
+    }
 }
 
 impl LogFile {

@@ -193,6 +193,18 @@ impl RunData {
         })
     }
 
+    /// Keeps the samples with `from <= t <= to` [s] in every stream.
+    fn keep_window(&mut self, from: f64, to: f64) {
+        let axles = std::iter::once(&mut self.lead).chain(&mut self.rest);
+        for axle in axles {
+            for table in [&mut axle.plant, &mut axle.controller, &mut axle.estimator] {
+                table.keep_window(from, to);
+            }
+        }
+        self.vehicle.keep_window(from, to);
+        self.track.keep_window(from, to);
+    }
+
     /// Every axle, the leading one first.
     fn axles(&self) -> impl Iterator<Item = &AxleData> {
         std::iter::once(&self.lead).chain(&self.rest)
@@ -708,17 +720,22 @@ fn fig7<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunData]) -> 
         true,
     )?;
     // Zoomed panels: after the start and after each surface change.
+    // (After the first sample drawn: with `plot --from`, the window's start.)
     let end = runs
         .iter()
         .filter_map(|r| r.lead.plant.t.last().copied())
         .fold(0.0, f64::max);
-    let mut windows = vec![0.0];
+    let first = runs
+        .iter()
+        .filter_map(|r| r.lead.plant.t.first().copied())
+        .fold(end, f64::min);
+    let mut windows = vec![first];
     windows.extend(runs.first().map(RunData::changes).unwrap_or_default());
     windows.truncate(4);
-    let width = 0.5f64.min(end.max(1e-3));
+    let width = 0.5f64.min((end - first).max(1e-3));
     let panels = bottom.split_evenly((1, windows.len()));
     for (area, &start) in panels.iter().zip(&windows) {
-        let x0 = (start - 0.05 * width).max(0.0);
+        let x0 = (start - 0.05 * width).max(first);
         let x1 = (x0 + width).min(end.max(x0 + 1e-3));
         panel(
             area,
@@ -1082,13 +1099,34 @@ pub fn render(
 /// # Errors
 /// When a log cannot be read or a figure written.
 pub fn plot(args: &PlotArgs) -> Result<ExitCode> {
-    let runs = args
+    let mut runs = args
         .logs
         .iter()
         .map(|p| RunData::load(p))
         .collect::<Result<Vec<_>>>()?;
     if runs.iter().all(|r| r.lead.plant.is_empty()) {
         bail!("the logs hold no samples");
+    }
+    if args.from.is_some() || args.to.is_some() {
+        let (from, to) = (args.from.unwrap_or(0.0), args.to.unwrap_or(f64::INFINITY));
+        if from >= to {
+            return Err(crate::safety::usage(format!(
+                "--from {from} is not before --to {to}: the window is empty"
+            )));
+        }
+        let end = runs
+            .iter()
+            .filter_map(|r| r.lead.plant.t.last().copied())
+            .fold(0.0_f64, f64::max);
+        for run in &mut runs {
+            run.keep_window(from, to);
+        }
+        if runs.iter().all(|r| r.lead.plant.is_empty()) {
+            return Err(crate::safety::usage(format!(
+                "no sample between {from} s and {to} s: the logs run from 0 to {} s",
+                crate::table::number(end)
+            )));
+        }
     }
     std::fs::create_dir_all(&args.output_dir)
         .with_context(|| format!("cannot create {}", args.output_dir.display()))?;

@@ -1417,3 +1417,72 @@ fn a_car_run_prints_its_metrics_then_one_table_with_a_column_per_axle() {
         );
     }
 }
+
+/// The text of every `<text>` element of an SVG.
+fn svg_texts(svg: &str) -> Vec<String> {
+    svg.split("<text")
+        .skip(1)
+        .filter_map(|t| t.split_once('>').map(|(_, rest)| rest))
+        .filter_map(|rest| {
+            rest.split_once("</text>")
+                .map(|(text, _)| text.trim().to_owned())
+        })
+        .collect()
+}
+
+#[test]
+fn plot_draws_a_time_window_and_refuses_an_empty_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("a.mcap");
+    run_to(
+        &paper_straight(),
+        &log,
+        &["--set", "simulation.duration_s=1"],
+    );
+    let figures = dir.path().join("w");
+    antislip()
+        .arg("plot")
+        .arg(&log)
+        .args(["--format", "svg", "--from", "0.2", "--to", "0.4", "-o"])
+        .arg(&figures)
+        .assert()
+        .success();
+    let fig7 = fs::read_to_string(figures.join("fig7-slip-tracking.svg")).unwrap();
+    let texts = svg_texts(&fig7);
+    // The time axis ticks (numbers after the "time t [s]" label) lie in the window.
+    let ticks: Vec<f64> = texts
+        .iter()
+        .skip_while(|t| t.as_str() != "time t [s]")
+        .take_while(|t| !t.starts_with("slip"))
+        .filter_map(|t| t.parse().ok())
+        .filter(|&v: &f64| v < 1.0)
+        .collect();
+    assert!(ticks.contains(&0.2) && ticks.contains(&0.4), "{texts:?}");
+    assert!(
+        ticks.iter().all(|&t| (0.2..=0.4).contains(&t) || t > 1.0),
+        "{ticks:?}"
+    );
+    assert!(
+        texts.iter().any(|t| t.starts_with("zoom 0.2")),
+        "the zoom starts in the window: {texts:?}"
+    );
+    for (extra, message) in [
+        (
+            ["--from", "3", "--to", "4"],
+            "no sample between 3 s and 4 s: the logs run from 0 to 1 s",
+        ),
+        (["--from", "0.5", "--to", "0.5"], "is not before --to"),
+        (["--from", "nan", "--to", "0.5"], "not a time in seconds"),
+    ] {
+        antislip()
+            .arg("plot")
+            .arg(&log)
+            .args(extra)
+            .arg("-o")
+            .arg(dir.path().join("x"))
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains(message));
+    }
+    assert!(!dir.path().join("x").exists() || entries(&dir.path().join("x")).is_empty());
+}
