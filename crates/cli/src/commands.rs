@@ -45,8 +45,8 @@ pub struct Outcome {
     pub controller: String,
     /// Controller discretisation.
     pub discretisation: String,
-    /// Why the run ended (JSON: its serde name, `"time-limit"`, as Python
-    /// and the metrics spell it; tables: its Display, "time limit").
+    /// Why the run ended (its one spelling, `"time-limit"`, in tables, JSON,
+    /// Parquet and Python).
     pub stop_reason: StopReason,
     /// Simulated time at the end \[s\].
     pub final_time_s: f64,

@@ -45,12 +45,22 @@ pub enum StopReason {
     TimeLimit,
 }
 
+impl StopReason {
+    /// Every reason.
+    pub const ALL: [Self; 2] = [Self::Standstill, Self::TimeLimit];
+
+    /// Its one spelling: in tables, JSON, Parquet and Python alike.
+    pub const fn name(self) -> &'static str {
+        match self {
+            StopReason::Standstill => "standstill",
+            StopReason::TimeLimit => "time-limit",
+        }
+    }
+}
+
 impl std::fmt::Display for StopReason {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            StopReason::Standstill => "standstill",
-            StopReason::TimeLimit => "time limit",
-        })
+        f.write_str(self.name())
     }
 }
 

@@ -185,10 +185,7 @@ impl Row {
 /// The stop reason as the table spells it (its serde name:
 /// `"standstill"`, `"time-limit"`).
 pub fn stop_reason_name(reason: StopReason) -> &'static str {
-    match reason {
-        StopReason::Standstill => "standstill",
-        StopReason::TimeLimit => "time-limit",
-    }
+    reason.name()
 }
 
 pub(crate) fn to_i64(x: u64) -> i64 {

@@ -11,6 +11,7 @@ mod resolved;
 mod scenario_errors;
 mod sensors;
 mod speed_bound;
+mod spelling;
 mod stop_edges;
 mod track;
 mod vehicle_edges;
