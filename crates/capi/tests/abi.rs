@@ -660,12 +660,14 @@ fn errors_are_codes_with_messages() {
         assert!(u.is_null());
 
         // Scenario text: a TOML error names the line; not UTF-8 is refused.
+        h = ptr::null_mut();
         let text = "name = \"x\"\n[controller]\nperiod_s = -1.0\n";
         assert_eq!(
             antislip_car_f64_from_scenario(text.as_ptr().cast(), text.len(), &mut h),
             AntislipStatus::Scenario
         );
-        assert!(last_error().contains("period_s"), "{}", last_error());
+        let message = last_error();
+        assert!(message.contains("period_s") && message.contains(":3"), "{message}");
         let bytes = [b'n', 0xff, b'\n'];
         assert_eq!(
             antislip_car_f64_from_scenario(bytes.as_ptr().cast(), 3, &mut h),
