@@ -177,3 +177,34 @@ pub(crate) fn guard(body: impl FnOnce() -> Result<(), Error>) -> AntislipStatus 
         }
     }
 }
+
+#[cfg(all(test, feature = "std"))]
+#[allow(unsafe_code)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_panic_becomes_a_status_not_an_unwind() {
+        let status = guard(|| panic!("boom {}", 7));
+        assert_eq!(status, AntislipStatus::Panicked);
+        // SAFETY: the thread's NUL-terminated last message.
+        let message = unsafe { core::ffi::CStr::from_ptr(last_message()) };
+        let message = message.to_string_lossy();
+        assert!(message.contains("panicked") && message.contains("boom 7"), "{message}");
+        // A success leaves the last error as it was.
+        assert_eq!(guard(|| Ok(())), AntislipStatus::Ok);
+        // SAFETY: as above.
+        let again = unsafe { core::ffi::CStr::from_ptr(last_message()) };
+        assert_eq!(again.to_string_lossy(), message);
+    }
+
+    #[test]
+    fn every_code_round_trips() {
+        for (k, s) in AntislipStatus::ALL.into_iter().enumerate() {
+            assert_eq!(s as i32, k as i32);
+            assert_eq!(AntislipStatus::from_code(k as i32), Some(s));
+        }
+        assert_eq!(AntislipStatus::from_code(-1), None);
+        assert_eq!(AntislipStatus::from_code(10), None);
+    }
+}
