@@ -48,6 +48,17 @@ cargo test --workspace --exclude antislip-py --exclude antislip-nostd-check --lo
 step "cargo doc (-D warnings: every intra-doc link resolves, no unit bracket read as a link)"
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --exclude antislip-nostd-check --locked
 
+step "C example: examples/c/car_trace.c built with the system C compiler against the C ABI's host staticlib"
+# -Werror -pedantic C99 against the committed header (whose staleness the
+# capi header test above checks); the capi c_trace test then runs this
+# binary over a recorded trace and compares its outputs with the Rust car
+# unit's, bit for bit.
+cargo build -p antislip-capi --locked
+cc -std=c99 -O1 -Wall -Wextra -pedantic -Werror -Icrates/capi/include \
+    examples/c/car_trace.c target/debug/libantislip_capi.a -lpthread -ldl -lm \
+    -o target/debug/car_trace
+ANTISLIP_CAR_TRACE_BIN="$PWD/target/debug/car_trace" cargo test -p antislip-capi --locked --test c_trace
+
 # The CLI binary cargo test built for the CLI's integration tests: the
 # Python comparisons and the report check below run it. (`cargo build -p
 # antislip-cli` alone resolves other features and would build it again.)
@@ -76,6 +87,10 @@ done
 cargo rustc -p antislip-nostd-check --lib --locked -- -C panic=abort
 if [ "$have_target" = 1 ]; then
     cargo build -p antislip-nostd-check --target "$TARGET" --locked
+    # The C ABI as a no_std staticlib for C firmware (no TOML, no heap:
+    # handles placed by *_init; its own panic handler). Cargo drops the
+    # cdylib crate type there, with a warning.
+    cargo build -p antislip-capi --no-default-features --features panic-handler --target "$TARGET" --locked
 else
     loud "CROSS-BUILD SKIPPED: the $TARGET target could not be installed; only the host no_std staticlib check ran"
 fi

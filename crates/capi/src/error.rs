@@ -162,7 +162,11 @@ pub(crate) fn guard(body: impl FnOnce() -> Result<(), Error>) -> AntislipStatus 
             let what = payload
                 .downcast_ref::<&str>()
                 .copied()
-                .or_else(|| payload.downcast_ref::<std::string::String>().map(|s| s.as_str()))
+                .or_else(|| {
+                    payload
+                        .downcast_ref::<std::string::String>()
+                        .map(|s| s.as_str())
+                })
                 .unwrap_or("(no message)");
             Err(Error::new(AntislipStatus::Panicked).with(format_args!("{what}")))
         }
@@ -190,7 +194,10 @@ mod tests {
         // SAFETY: the thread's NUL-terminated last message.
         let message = unsafe { core::ffi::CStr::from_ptr(last_message()) };
         let message = message.to_string_lossy();
-        assert!(message.contains("panicked") && message.contains("boom 7"), "{message}");
+        assert!(
+            message.contains("panicked") && message.contains("boom 7"),
+            "{message}"
+        );
         // A success leaves the last error as it was.
         assert_eq!(guard(|| Ok(())), AntislipStatus::Ok);
         // SAFETY: as above.

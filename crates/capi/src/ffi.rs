@@ -8,8 +8,8 @@ use core::ffi::{c_char, c_void};
 use crate::error::{AntislipStatus, Error, guard, last_message};
 use crate::handle::{AxleHandle, CarHandle};
 use crate::types::{
-    AntislipAxleConfig, AntislipAxleInput, AntislipAxleOutput, AntislipCarConfig,
-    AntislipCarInput, AntislipCarOutput,
+    AntislipAxleConfig, AntislipAxleInput, AntislipAxleOutput, AntislipCarConfig, AntislipCarInput,
+    AntislipCarOutput,
 };
 
 /// A car unit in `double` (opaque): create it with `antislip_car_f64_new`
@@ -141,7 +141,7 @@ unsafe fn placed<H>(
             return Err(null());
         }
         let (need, align) = (core::mem::size_of::<H>(), core::mem::align_of::<H>());
-        if size < need || (memory as usize) % align != 0 {
+        if size < need || !(memory as usize).is_multiple_of(align) {
             return Err(Error::new(AntislipStatus::Memory).with(format_args!(
                 "{size} bytes at {memory:p}: need at least {need} bytes aligned to {align}"
             )));
@@ -233,8 +233,8 @@ pub unsafe extern "C" fn antislip_car_f64_new(
 #[cfg(feature = "std")]
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn antislip_car_f64_free(car: *mut AntislipCarF64) {
-    // SAFETY: forwarded contract.
     let _ = guard(|| {
+        // SAFETY: forwarded contract.
         unsafe { unbox(car) };
         Ok(())
     });
@@ -270,7 +270,11 @@ pub unsafe extern "C" fn antislip_car_f64_init(
     car: *mut *mut AntislipCarF64,
 ) -> AntislipStatus {
     // SAFETY: forwarded contract.
-    unsafe { placed(memory, size, car, || Ok(AntislipCarF64(CarHandle::new(get(config)?)?))) }
+    unsafe {
+        placed(memory, size, car, || {
+            Ok(AntislipCarF64(CarHandle::new(get(config)?)?))
+        })
+    }
 }
 
 /// Runs one control period with `*input` and writes the result to
@@ -406,8 +410,8 @@ pub unsafe extern "C" fn antislip_car_f32_new(
 #[cfg(feature = "std")]
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn antislip_car_f32_free(car: *mut AntislipCarF32) {
-    // SAFETY: forwarded contract.
     let _ = guard(|| {
+        // SAFETY: forwarded contract.
         unsafe { unbox(car) };
         Ok(())
     });
@@ -437,7 +441,11 @@ pub unsafe extern "C" fn antislip_car_f32_init(
     car: *mut *mut AntislipCarF32,
 ) -> AntislipStatus {
     // SAFETY: forwarded contract.
-    unsafe { placed(memory, size, car, || Ok(AntislipCarF32(CarHandle::new(get(config)?)?))) }
+    unsafe {
+        placed(memory, size, car, || {
+            Ok(AntislipCarF32(CarHandle::new(get(config)?)?))
+        })
+    }
 }
 
 /// As `antislip_car_f64_update`, in `float`.
@@ -558,8 +566,8 @@ pub unsafe extern "C" fn antislip_axle_f64_new(
 #[cfg(feature = "std")]
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn antislip_axle_f64_free(axle: *mut AntislipAxleF64) {
-    // SAFETY: forwarded contract.
     let _ = guard(|| {
+        // SAFETY: forwarded contract.
         unsafe { unbox(axle) };
         Ok(())
     });
@@ -590,7 +598,11 @@ pub unsafe extern "C" fn antislip_axle_f64_init(
     axle: *mut *mut AntislipAxleF64,
 ) -> AntislipStatus {
     // SAFETY: forwarded contract.
-    unsafe { placed(memory, size, axle, || Ok(AntislipAxleF64(AxleHandle::new(get(config)?)?))) }
+    unsafe {
+        placed(memory, size, axle, || {
+            Ok(AntislipAxleF64(AxleHandle::new(get(config)?)?))
+        })
+    }
 }
 
 /// Runs one control period (see `antislip_car_f64_update`).
@@ -677,8 +689,8 @@ pub unsafe extern "C" fn antislip_axle_f32_new(
 #[cfg(feature = "std")]
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn antislip_axle_f32_free(axle: *mut AntislipAxleF32) {
-    // SAFETY: forwarded contract.
     let _ = guard(|| {
+        // SAFETY: forwarded contract.
         unsafe { unbox(axle) };
         Ok(())
     });
@@ -708,7 +720,11 @@ pub unsafe extern "C" fn antislip_axle_f32_init(
     axle: *mut *mut AntislipAxleF32,
 ) -> AntislipStatus {
     // SAFETY: forwarded contract.
-    unsafe { placed(memory, size, axle, || Ok(AntislipAxleF32(AxleHandle::new(get(config)?)?))) }
+    unsafe {
+        placed(memory, size, axle, || {
+            Ok(AntislipAxleF32(AxleHandle::new(get(config)?)?))
+        })
+    }
 }
 
 /// As `antislip_axle_f64_update`, in `float`.
@@ -827,10 +843,12 @@ pub unsafe extern "C" fn antislip_axle_f64_from_scenario(
             let car = scenario.car();
             let i = usize::try_from(axle).unwrap_or(usize::MAX);
             if i >= car.axle_count {
-                return Err(Error::new(AntislipStatus::InvalidArgument).with(format_args!(
-                    "axle = {axle}: the scenario's car has {} axles",
-                    car.axle_count
-                )));
+                return Err(
+                    Error::new(AntislipStatus::InvalidArgument).with(format_args!(
+                        "axle = {axle}: the scenario's car has {} axles",
+                        car.axle_count
+                    )),
+                );
             }
             Ok(AntislipAxleF64(AxleHandle::from_rust(car.units[i])?))
         })

@@ -7,8 +7,8 @@ use antislip_wsp::{AntiSlipUnit, Scalar, UnitOutput};
 
 use crate::error::{AntislipStatus, Error};
 use crate::types::{
-    AntislipAxleConfig, AntislipAxleInput, AntislipAxleOutput, AntislipCarConfig,
-    AntislipCarInput, AntislipCarOutput,
+    AntislipAxleConfig, AntislipAxleInput, AntislipAxleOutput, AntislipCarConfig, AntislipCarInput,
+    AntislipCarOutput,
 };
 
 /// A car unit with its last output.
@@ -35,7 +35,7 @@ impl<T: Scalar + Send> CarHandle<T> {
     }
 
     pub(crate) fn new(config: &AntislipCarConfig<T>) -> Result<Self, Error> {
-        Self::from_rust(config.to_rust()?)
+        Self::from_rust(config.rust()?)
     }
 
     pub(crate) fn update(
@@ -45,7 +45,7 @@ impl<T: Scalar + Send> CarHandle<T> {
         if self.poisoned {
             return Err(Error::new(AntislipStatus::Poisoned));
         }
-        let input = input.to_rust()?;
+        let input = input.rust()?;
         // Stays set if the update panics (host: caught by the guard).
         self.poisoned = true;
         let out = self.unit.update(&input);
@@ -78,9 +78,11 @@ impl<T: Scalar + Send> CarHandle<T> {
         let last = self.last()?;
         match usize::try_from(axle) {
             Ok(i) if i < n => Ok(AntislipAxleOutput::from_rust(&last.units[i])),
-            _ => Err(Error::new(AntislipStatus::InvalidArgument).with(format_args!(
-                "axle = {axle}: must be below the car's axle_count {n}"
-            ))),
+            _ => Err(
+                Error::new(AntislipStatus::InvalidArgument).with(format_args!(
+                    "axle = {axle}: must be below the car's axle_count {n}"
+                )),
+            ),
         }
     }
 
@@ -111,7 +113,7 @@ impl<T: Scalar> AxleHandle<T> {
     }
 
     pub(crate) fn new(config: &AntislipAxleConfig<T>) -> Result<Self, Error> {
-        Self::from_rust(config.to_rust()?)
+        Self::from_rust(config.rust()?)
     }
 
     pub(crate) fn update(
@@ -122,7 +124,7 @@ impl<T: Scalar> AxleHandle<T> {
             return Err(Error::new(AntislipStatus::Poisoned));
         }
         self.poisoned = true;
-        let out = self.unit.update(&input.to_rust());
+        let out = self.unit.update(&input.rust());
         self.poisoned = false;
         self.last = Some(out);
         Ok(AntislipAxleOutput::from_rust(&out))

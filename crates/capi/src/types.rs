@@ -113,10 +113,12 @@ impl<T: Scalar> UnitParams<T> {
             ANTISLIP_MEASUREMENT_WHEEL => MeasurementSide::Wheel,
             ANTISLIP_MEASUREMENT_BODY => MeasurementSide::Body,
             other => {
-                return Err(Error::new(AntislipStatus::InvalidArgument).with(format_args!(
-                    "measurement_side = {other}: must be ANTISLIP_MEASUREMENT_WHEEL (0) or \
+                return Err(
+                    Error::new(AntislipStatus::InvalidArgument).with(format_args!(
+                        "measurement_side = {other}: must be ANTISLIP_MEASUREMENT_WHEEL (0) or \
                      ANTISLIP_MEASUREMENT_BODY (1)"
-                )));
+                    )),
+                );
             }
         };
         let mut unit = UnitConfig::<T>::default()
@@ -236,23 +238,24 @@ impl<T: Scalar> Default for AntislipCarConfig<T> {
 impl<T: Scalar> AntislipCarConfig<T> {
     /// The Rust configuration this struct describes (not yet validated:
     /// `CarUnit::new` does that).
-    pub(crate) fn to_rust(&self) -> Result<CarConfig<T>, Error> {
+    pub(crate) fn rust(&self) -> Result<CarConfig<T>, Error> {
         check_size::<Self>(self.struct_size)?;
         let n = self.axle_count as usize;
         if !(1..=N).contains(&n) {
-            return Err(Error::new(AntislipStatus::InvalidConfig).with(format_args!(
-                "axle_count = {n}: must be in 1..={N}"
-            )));
+            return Err(Error::new(AntislipStatus::InvalidConfig)
+                .with(format_args!("axle_count = {n}: must be in 1..={N}")));
         }
         let kind = match self.reference_speed {
             ANTISLIP_REFERENCE_SPEED_NONE => None,
             ANTISLIP_REFERENCE_SPEED_KALMAN => Some(EstimatorKind::Kalman),
             ANTISLIP_REFERENCE_SPEED_FASTEST_AXLE => Some(EstimatorKind::FastestAxle),
             other => {
-                return Err(Error::new(AntislipStatus::InvalidArgument).with(format_args!(
-                    "reference_speed = {other}: must be ANTISLIP_REFERENCE_SPEED_NONE (0), \
+                return Err(
+                    Error::new(AntislipStatus::InvalidArgument).with(format_args!(
+                        "reference_speed = {other}: must be ANTISLIP_REFERENCE_SPEED_NONE (0), \
                      _KALMAN (1) or _FASTEST_AXLE (2)"
-                )));
+                    )),
+                );
             }
         };
         let resistance = antislip_car::RunningResistance {
@@ -352,7 +355,7 @@ impl<T: Scalar> Default for AntislipAxleConfig<T> {
 }
 
 impl<T: Scalar> AntislipAxleConfig<T> {
-    pub(crate) fn to_rust(&self) -> Result<UnitConfig<T>, Error> {
+    pub(crate) fn rust(&self) -> Result<UnitConfig<T>, Error> {
         check_size::<Self>(self.struct_size)?;
         UnitParams {
             measurement_side: self.measurement_side,
@@ -432,7 +435,7 @@ fn unopt<T: Scalar>(value: Option<T>) -> (u8, T) {
 
 impl<T: Scalar> AntislipCarInput<T> {
     /// The Rust input.
-    pub(crate) fn to_rust(&self) -> Result<CarInput<T>, Error> {
+    pub(crate) fn rust(&self) -> Result<CarInput<T>, Error> {
         let v = self.demand_value;
         let demand = match self.demand_kind {
             ANTISLIP_DEMAND_RELEASED => BrakeDemand::Released,
@@ -441,10 +444,12 @@ impl<T: Scalar> AntislipCarInput<T> {
             ANTISLIP_DEMAND_FORCE => BrakeDemand::Force(v),
             ANTISLIP_DEMAND_DECELERATION => BrakeDemand::Deceleration(v),
             other => {
-                return Err(Error::new(AntislipStatus::InvalidArgument).with(format_args!(
-                    "demand_kind = {other}: must be one of ANTISLIP_DEMAND_RELEASED (0) .. \
+                return Err(
+                    Error::new(AntislipStatus::InvalidArgument).with(format_args!(
+                        "demand_kind = {other}: must be one of ANTISLIP_DEMAND_RELEASED (0) .. \
                      ANTISLIP_DEMAND_DECELERATION (4)"
-                )));
+                    )),
+                );
             }
         };
         Ok(CarInput {
@@ -629,11 +634,14 @@ pub struct AntislipAxleInput<T> {
 }
 
 impl<T: Scalar> AntislipAxleInput<T> {
-    pub(crate) fn to_rust(&self) -> UnitInput<T> {
+    pub(crate) fn rust(&self) -> UnitInput<T> {
         UnitInput {
             wheel_speed_rad_s: self.wheel_speed_rad_s,
             vehicle_speed_m_s: self.vehicle_speed_m_s,
-            vehicle_speed_bound_m_s: opt(self.has_vehicle_speed_bound, self.vehicle_speed_bound_m_s),
+            vehicle_speed_bound_m_s: opt(
+                self.has_vehicle_speed_bound,
+                self.vehicle_speed_bound_m_s,
+            ),
             demand_torque_n_m: self.demand_torque_n_m,
             applied_torque_n_m: opt(self.has_applied_torque, self.applied_torque_n_m),
             resistance_force_n: self.resistance_force_n,
@@ -752,9 +760,9 @@ impl<T: Scalar> AntislipAxleOutput<T> {
             fallback: u8::from(out.health.fallback),
             failsafe: u8::from(out.health.failsafe),
             cut_out: u8::from(out.health.cut_out),
-            estimator_health: u8::from(e.insufficient_excitation)
-                * ANTISLIP_ESTIMATOR_INSUFFICIENT_EXCITATION
-                | u8::from(e.covariance_at_bound) * ANTISLIP_ESTIMATOR_COVARIANCE_AT_BOUND,
+            estimator_health: (u8::from(e.insufficient_excitation)
+                * ANTISLIP_ESTIMATOR_INSUFFICIENT_EXCITATION)
+                | (u8::from(e.covariance_at_bound) * ANTISLIP_ESTIMATOR_COVARIANCE_AT_BOUND),
         }
     }
 }

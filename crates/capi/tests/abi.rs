@@ -4,6 +4,8 @@
 //! sequences; every error path returns its code and a message naming the
 //! field; placement and reset behave.
 #![allow(unsafe_code)]
+// The structs are filled field by field after their default, as C does.
+#![allow(clippy::field_reassign_with_default)]
 
 use core::ffi::{CStr, c_void};
 use std::ptr;
@@ -131,29 +133,35 @@ fn input_strategy() -> impl Strategy<Value = CarInput<f64>> {
         (0..5u8, 0.0..20_000.0f64),
         0.0..500.0f64,
     )
-        .prop_map(|(v, slips, applied, acc, ground, grad, speed, demand, curve)| {
-            let mut wheel = [f64::NAN; 8];
-            for (w, (slip, nan)) in wheel.iter_mut().zip(&slips) {
-                *w = if *nan == 0 { f64::NAN } else { (v - slip.max(-v)).max(0.0) / 0.5 };
-            }
-            CarInput {
-                time_s: 0.0,
-                wheel_speeds_rad_s: wheel,
-                acceleration_m_s2: acc,
-                ground_speed_m_s: ground,
-                gradient: grad,
-                vehicle_speed_m_s: speed,
-                demand: match demand.0 {
-                    0 => BrakeDemand::Released,
-                    1 => BrakeDemand::Maximum,
-                    2 => BrakeDemand::AxleTorque(demand.1),
-                    3 => BrakeDemand::Force(demand.1 * 5.0),
-                    _ => BrakeDemand::Deceleration(demand.1 / 10_000.0),
-                },
-                curve_resistance_n: curve,
-                applied_torques_n_m: core::array::from_fn(|i| applied[i]),
-            }
-        })
+        .prop_map(
+            |(v, slips, applied, acc, ground, grad, speed, demand, curve)| {
+                let mut wheel = [f64::NAN; 8];
+                for (w, (slip, nan)) in wheel.iter_mut().zip(&slips) {
+                    *w = if *nan == 0 {
+                        f64::NAN
+                    } else {
+                        (v - slip.max(-v)).max(0.0) / 0.5
+                    };
+                }
+                CarInput {
+                    time_s: 0.0,
+                    wheel_speeds_rad_s: wheel,
+                    acceleration_m_s2: acc,
+                    ground_speed_m_s: ground,
+                    gradient: grad,
+                    vehicle_speed_m_s: speed,
+                    demand: match demand.0 {
+                        0 => BrakeDemand::Released,
+                        1 => BrakeDemand::Maximum,
+                        2 => BrakeDemand::AxleTorque(demand.1),
+                        3 => BrakeDemand::Force(demand.1 * 5.0),
+                        _ => BrakeDemand::Deceleration(demand.1 / 10_000.0),
+                    },
+                    curve_resistance_n: curve,
+                    applied_torques_n_m: core::array::from_fn(|i| applied[i]),
+                }
+            },
+        )
 }
 
 /// The C input for a Rust input, written out field by field here (not
@@ -168,10 +176,22 @@ fn c_input(i: &CarInput<f64>) -> AntislipCarInputF64 {
             *v = x;
         }
     };
-    put(i.acceleration_m_s2, &mut c.has_acceleration, &mut c.acceleration_m_s2);
-    put(i.ground_speed_m_s, &mut c.has_ground_speed, &mut c.ground_speed_m_s);
+    put(
+        i.acceleration_m_s2,
+        &mut c.has_acceleration,
+        &mut c.acceleration_m_s2,
+    );
+    put(
+        i.ground_speed_m_s,
+        &mut c.has_ground_speed,
+        &mut c.ground_speed_m_s,
+    );
     put(i.gradient, &mut c.has_gradient, &mut c.gradient);
-    put(i.vehicle_speed_m_s, &mut c.has_vehicle_speed, &mut c.vehicle_speed_m_s);
+    put(
+        i.vehicle_speed_m_s,
+        &mut c.has_vehicle_speed,
+        &mut c.vehicle_speed_m_s,
+    );
     (c.demand_kind, c.demand_value) = match i.demand {
         BrakeDemand::Released => (ANTISLIP_DEMAND_RELEASED, 0.0),
         BrakeDemand::Maximum => (ANTISLIP_DEMAND_MAXIMUM, 0.0),
@@ -193,16 +213,31 @@ fn c_input(i: &CarInput<f64>) -> AntislipCarInputF64 {
 /// The C output equals the Rust output in every field it carries.
 fn assert_car_eq(c: &AntislipCarOutputF64, r: &CarOutput<f64>, n: usize, k: usize) {
     for i in 0..n {
-        assert!(bits_eq(c.torque_commands_n_m[i], r.torque_commands_n_m[i]), "period {k}");
-        assert!(bits_eq(c.demand_torques_n_m[i], r.demand_torques_n_m[i]), "period {k}");
-        assert!(bits_eq(c.unit_torques_n_m[i], r.units[i].torque_n_m), "period {k}");
+        assert!(
+            bits_eq(c.torque_commands_n_m[i], r.torque_commands_n_m[i]),
+            "period {k}"
+        );
+        assert!(
+            bits_eq(c.demand_torques_n_m[i], r.demand_torques_n_m[i]),
+            "period {k}"
+        );
+        assert!(
+            bits_eq(c.unit_torques_n_m[i], r.units[i].torque_n_m),
+            "period {k}"
+        );
         assert_eq!(c.follows[i], r.follows[i].unwrap_or(ANTISLIP_FOLLOWS_NONE));
     }
     assert!(bits_eq(c.speed_m_s, r.speed_m_s), "period {k}");
-    assert!(bits_eq(c.speed_bound_m_s, r.speed_bound_m_s.unwrap_or(f64::NAN)));
+    assert!(bits_eq(
+        c.speed_bound_m_s,
+        r.speed_bound_m_s.unwrap_or(f64::NAN)
+    ));
     let s = r.reference_speed.as_ref();
     assert_eq!(c.has_reference_speed, u8::from(s.is_some()));
-    assert!(bits_eq(c.speed_variance_m2_s2, s.map_or(f64::NAN, |s| s.variance_m2_s2)));
+    assert!(bits_eq(
+        c.speed_variance_m2_s2,
+        s.map_or(f64::NAN, |s| s.variance_m2_s2)
+    ));
     assert!(bits_eq(c.bias_m_s2, s.map_or(f64::NAN, |s| s.bias_m_s2)));
     assert_eq!(c.axles_used, s.map_or(0, |s| s.axles_used));
     let h = &r.health;
@@ -240,7 +275,10 @@ fn assert_axle_eq(c: &AntislipAxleOutputF64, r: &UnitOutput<f64>) {
         assert!(bits_eq(*a, *b));
     }
     let sample = r.estimation.sample();
-    assert_eq!(c.estimation == ANTISLIP_ESTIMATION_UPDATED, sample.is_some());
+    assert_eq!(
+        c.estimation == ANTISLIP_ESTIMATION_UPDATED,
+        sample.is_some()
+    );
     assert_eq!(
         c.estimation == ANTISLIP_ESTIMATION_SKIPPED,
         !r.estimation.is_estimation_period()
@@ -263,7 +301,11 @@ fn compare_car(config: &AntislipCarConfigF64, rust: CarConfig<f64>, inputs: &[Ca
     let n = rust.axle_count;
     // SAFETY: a live handle.
     assert_eq!(unsafe { antislip_car_f64_axle_count(handle) } as usize, n);
-    assert!(bits_eq(unsafe { antislip_car_f64_period_s(handle) }, rust.period_s()));
+    assert!(bits_eq(
+        // SAFETY: a live handle.
+        unsafe { antislip_car_f64_period_s(handle) },
+        rust.period_s()
+    ));
     for (k, input) in inputs.iter().enumerate() {
         let mut input = *input;
         input.time_s = k as f64 * rust.period_s();
@@ -427,7 +469,10 @@ fn f32_units() {
                 *w = (v - slip * (1.0 + a as f32 * 0.1)) / 0.5;
             }
             let mut c_in = AntislipCarInputF32::default();
-            assert_eq!(antislip_car_f32_input_default(&mut c_in), AntislipStatus::Ok);
+            assert_eq!(
+                antislip_car_f32_input_default(&mut c_in),
+                AntislipStatus::Ok
+            );
             c_in.time_s = input.time_s;
             c_in.wheel_speeds_rad_s = input.wheel_speeds_rad_s;
             c_in.acceleration_m_s2 = -1.0;
@@ -435,14 +480,26 @@ fn f32_units() {
             c_in.demand_kind = ANTISLIP_DEMAND_DECELERATION;
             c_in.demand_value = 1.2;
             let mut out = AntislipCarOutputF32::default_for_test();
-            assert_eq!(antislip_car_f32_update(handle, &c_in, &mut out), AntislipStatus::Ok);
+            assert_eq!(
+                antislip_car_f32_update(handle, &c_in, &mut out),
+                AntislipStatus::Ok
+            );
             let r = car.update(&input);
             for i in 0..4 {
-                assert_eq!(out.torque_commands_n_m[i].to_bits(), r.torque_commands_n_m[i].to_bits());
+                assert_eq!(
+                    out.torque_commands_n_m[i].to_bits(),
+                    r.torque_commands_n_m[i].to_bits()
+                );
                 let mut axle = AntislipAxleOutputF32::default_for_test();
-                assert_eq!(antislip_car_f32_axle_output(handle, i as u32, &mut axle), AntislipStatus::Ok);
+                assert_eq!(
+                    antislip_car_f32_axle_output(handle, i as u32, &mut axle),
+                    AntislipStatus::Ok
+                );
                 assert_eq!(axle.peak_mu.to_bits(), r.units[i].peak.mu.to_bits());
-                assert_eq!(axle.slip_velocity_m_s.to_bits(), r.units[i].slip_velocity_m_s.to_bits());
+                assert_eq!(
+                    axle.slip_velocity_m_s.to_bits(),
+                    r.units[i].slip_velocity_m_s.to_bits()
+                );
             }
             assert_eq!(out.speed_m_s.to_bits(), r.speed_m_s.to_bits());
         }
@@ -475,10 +532,21 @@ fn f32_units() {
                 has_applied_torque: 0,
             };
             let mut out = AntislipAxleOutputF32::default_for_test();
-            assert_eq!(antislip_axle_f32_update(axle, &c_in, &mut out), AntislipStatus::Ok);
+            assert_eq!(
+                antislip_axle_f32_update(axle, &c_in, &mut out),
+                AntislipStatus::Ok
+            );
             let r = unit.update(&input);
-            assert_eq!(out.torque_n_m.to_bits(), r.torque_n_m.to_bits(), "period {k}");
-            assert_eq!(out.optimum_m_s.to_bits(), r.optimum_m_s.to_bits(), "period {k}");
+            assert_eq!(
+                out.torque_n_m.to_bits(),
+                r.torque_n_m.to_bits(),
+                "period {k}"
+            );
+            assert_eq!(
+                out.optimum_m_s.to_bits(),
+                r.optimum_m_s.to_bits(),
+                "period {k}"
+            );
         }
         antislip_axle_f32_free(axle);
     }
@@ -501,13 +569,19 @@ fn reset_repeats_the_first_run() {
         let mut h = ptr::null_mut();
         assert_eq!(antislip_car_f64_new(&c, &mut h), AntislipStatus::Ok);
         let mut out = AntislipCarOutputF64::default_for_test();
-        assert_eq!(antislip_car_f64_output(h, &mut out), AntislipStatus::NotUpdated);
+        assert_eq!(
+            antislip_car_f64_output(h, &mut out),
+            AntislipStatus::NotUpdated
+        );
         let run = |h: *mut AntislipCarF64| -> Vec<u64> {
             inputs
                 .iter()
                 .flat_map(|i| {
                     let mut out = AntislipCarOutputF64::default_for_test();
-                    assert_eq!(antislip_car_f64_update(h, &c_input(i), &mut out), AntislipStatus::Ok);
+                    assert_eq!(
+                        antislip_car_f64_update(h, &c_input(i), &mut out),
+                        AntislipStatus::Ok
+                    );
                     out.torque_commands_n_m.map(f64::to_bits)
                 })
                 .collect()
@@ -515,11 +589,20 @@ fn reset_repeats_the_first_run() {
         let first = run(h);
         let mut last = AntislipCarOutputF64::default_for_test();
         assert_eq!(antislip_car_f64_output(h, &mut last), AntislipStatus::Ok);
-        assert_eq!(last.torque_commands_n_m.map(f64::to_bits)[..], first[first.len() - 8..]);
+        assert_eq!(
+            last.torque_commands_n_m.map(f64::to_bits)[..],
+            first[first.len() - 8..]
+        );
         assert_eq!(antislip_car_f64_reset(h), AntislipStatus::Ok);
-        assert_eq!(antislip_car_f64_output(h, &mut out), AntislipStatus::NotUpdated);
+        assert_eq!(
+            antislip_car_f64_output(h, &mut out),
+            AntislipStatus::NotUpdated
+        );
         assert_eq!(run(h), first);
-        assert!(first.iter().any(|&b| f64::from_bits(b) > 0.0), "the car brakes");
+        assert!(
+            first.iter().any(|&b| f64::from_bits(b) > 0.0),
+            "the car brakes"
+        );
         antislip_car_f64_free(h);
     }
 }
@@ -539,14 +622,27 @@ fn init_places_the_handle_in_caller_memory() {
         assert_eq!(antislip_car_f64_config_default(&mut c), AntislipStatus::Ok);
         let base = memory.as_mut_ptr().cast::<c_void>();
         let mut h = ptr::null_mut();
-        assert_eq!(antislip_car_f64_init(base, size - 1, &c, &mut h), AntislipStatus::Memory);
+        assert_eq!(
+            antislip_car_f64_init(base, size - 1, &c, &mut h),
+            AntislipStatus::Memory
+        );
         assert!(h.is_null());
-        assert!(last_error().contains(&format!("need at least {size} bytes")), "{}", last_error());
+        assert!(
+            last_error().contains(&format!("need at least {size} bytes")),
+            "{}",
+            last_error()
+        );
         if align > 1 {
             let odd = base.cast::<u8>().add(1).cast::<c_void>();
-            assert_eq!(antislip_car_f64_init(odd, size, &c, &mut h), AntislipStatus::Memory);
+            assert_eq!(
+                antislip_car_f64_init(odd, size, &c, &mut h),
+                AntislipStatus::Memory
+            );
         }
-        assert_eq!(antislip_car_f64_init(base, size, &c, &mut h), AntislipStatus::Ok);
+        assert_eq!(
+            antislip_car_f64_init(base, size, &c, &mut h),
+            AntislipStatus::Ok
+        );
         assert_eq!(h.cast::<c_void>(), base);
         let mut boxed = ptr::null_mut();
         assert_eq!(antislip_car_f64_new(&c, &mut boxed), AntislipStatus::Ok);
@@ -562,9 +658,18 @@ fn init_places_the_handle_in_caller_memory() {
                 AntislipCarOutputF64::default_for_test(),
                 AntislipCarOutputF64::default_for_test(),
             );
-            assert_eq!(antislip_car_f64_update(h, &c_input(&i), &mut a), AntislipStatus::Ok);
-            assert_eq!(antislip_car_f64_update(boxed, &c_input(&i), &mut b), AntislipStatus::Ok);
-            assert_eq!(a.torque_commands_n_m.map(f64::to_bits), b.torque_commands_n_m.map(f64::to_bits));
+            assert_eq!(
+                antislip_car_f64_update(h, &c_input(&i), &mut a),
+                AntislipStatus::Ok
+            );
+            assert_eq!(
+                antislip_car_f64_update(boxed, &c_input(&i), &mut b),
+                AntislipStatus::Ok
+            );
+            assert_eq!(
+                a.torque_commands_n_m.map(f64::to_bits),
+                b.torque_commands_n_m.map(f64::to_bits)
+            );
         }
         antislip_car_f64_free(boxed);
         // The placed handle is simply forgotten with its memory.
@@ -572,7 +677,11 @@ fn init_places_the_handle_in_caller_memory() {
     // The other handles' sizes are consistent too.
     assert!(antislip_car_f32_size() < size && antislip_axle_f64_size() < size);
     assert!(antislip_axle_f32_size() <= antislip_axle_f64_size());
-    for a in [antislip_car_f32_align(), antislip_axle_f64_align(), antislip_axle_f32_align()] {
+    for a in [
+        antislip_car_f32_align(),
+        antislip_axle_f64_align(),
+        antislip_axle_f32_align(),
+    ] {
         assert!(a.is_power_of_two());
     }
 }
@@ -583,12 +692,24 @@ fn errors_are_codes_with_messages() {
     // SAFETY: the pointers are valid or deliberately NULL.
     unsafe {
         let mut h: *mut AntislipCarF64 = ptr::null_mut();
-        assert_eq!(antislip_car_f64_new(ptr::null(), &mut h), AntislipStatus::NullPointer);
+        assert_eq!(
+            antislip_car_f64_new(ptr::null(), &mut h),
+            AntislipStatus::NullPointer
+        );
         assert!(h.is_null());
         let c = AntislipCarConfigF64::default();
-        assert_eq!(antislip_car_f64_new(&c, ptr::null_mut()), AntislipStatus::NullPointer);
-        assert_eq!(antislip_car_f64_config_default(ptr::null_mut()), AntislipStatus::NullPointer);
-        assert_eq!(antislip_car_f64_reset(ptr::null_mut()), AntislipStatus::NullPointer);
+        assert_eq!(
+            antislip_car_f64_new(&c, ptr::null_mut()),
+            AntislipStatus::NullPointer
+        );
+        assert_eq!(
+            antislip_car_f64_config_default(ptr::null_mut()),
+            AntislipStatus::NullPointer
+        );
+        assert_eq!(
+            antislip_car_f64_reset(ptr::null_mut()),
+            AntislipStatus::NullPointer
+        );
         assert_eq!(
             antislip_car_f64_update(ptr::null_mut(), ptr::null(), ptr::null_mut()),
             AntislipStatus::NullPointer
@@ -608,7 +729,11 @@ fn errors_are_codes_with_messages() {
         };
         let mut bad = c;
         bad.struct_size -= 8;
-        refused(bad, AntislipStatus::StructSize, &["struct_size", "config_default"]);
+        refused(
+            bad,
+            AntislipStatus::StructSize,
+            &["struct_size", "config_default"],
+        );
         for count in [0, 9] {
             let mut bad = c;
             bad.axle_count = count;
@@ -616,7 +741,11 @@ fn errors_are_codes_with_messages() {
         }
         let mut bad = c;
         bad.mass_kg = -1.0;
-        refused(bad, AntislipStatus::InvalidConfig, &["mass_kg", "-1", "> 0"]);
+        refused(
+            bad,
+            AntislipStatus::InvalidConfig,
+            &["mass_kg", "-1", "> 0"],
+        );
         let mut bad = c;
         bad.axle_load_share[0] = 0.5;
         refused(bad, AntislipStatus::InvalidConfig, &["load_share"]);
@@ -625,13 +754,25 @@ fn errors_are_codes_with_messages() {
         refused(bad, AntislipStatus::InvalidConfig, &["period"]);
         let mut bad = c;
         bad.estimation_period_s = 24.5e-3;
-        refused(bad, AntislipStatus::InvalidConfig, &["estimator.period_s", "whole multiple"]);
+        refused(
+            bad,
+            AntislipStatus::InvalidConfig,
+            &["estimator.period_s", "whole multiple"],
+        );
         let mut bad = c;
         bad.reference_speed = 3;
-        refused(bad, AntislipStatus::InvalidArgument, &["reference_speed = 3"]);
+        refused(
+            bad,
+            AntislipStatus::InvalidArgument,
+            &["reference_speed = 3"],
+        );
         let mut bad = c;
         bad.measurement_side = 2;
-        refused(bad, AntislipStatus::InvalidArgument, &["measurement_side = 2"]);
+        refused(
+            bad,
+            AntislipStatus::InvalidArgument,
+            &["measurement_side = 2"],
+        );
 
         // Update with an unknown demand kind writes nothing.
         assert_eq!(antislip_car_f64_new(&c, &mut h), AntislipStatus::Ok);
@@ -639,15 +780,30 @@ fn errors_are_codes_with_messages() {
         input.demand_kind = 7;
         let mut out = AntislipCarOutputF64::default_for_test();
         out.speed_m_s = 123.0;
-        assert_eq!(antislip_car_f64_update(h, &input, &mut out), AntislipStatus::InvalidArgument);
+        assert_eq!(
+            antislip_car_f64_update(h, &input, &mut out),
+            AntislipStatus::InvalidArgument
+        );
         assert_eq!(out.speed_m_s, 123.0);
         assert!(last_error().contains("demand_kind = 7"));
         let mut axle = AntislipAxleOutputF64::default_for_test();
-        assert_eq!(antislip_car_f64_axle_output(h, 0, &mut axle), AntislipStatus::NotUpdated);
+        assert_eq!(
+            antislip_car_f64_axle_output(h, 0, &mut axle),
+            AntislipStatus::NotUpdated
+        );
         input.demand_kind = ANTISLIP_DEMAND_RELEASED;
-        assert_eq!(antislip_car_f64_update(h, &input, ptr::null_mut()), AntislipStatus::Ok);
-        assert_eq!(antislip_car_f64_axle_output(h, 3, &mut axle), AntislipStatus::Ok);
-        assert_eq!(antislip_car_f64_axle_output(h, 4, &mut axle), AntislipStatus::InvalidArgument);
+        assert_eq!(
+            antislip_car_f64_update(h, &input, ptr::null_mut()),
+            AntislipStatus::Ok
+        );
+        assert_eq!(
+            antislip_car_f64_axle_output(h, 3, &mut axle),
+            AntislipStatus::Ok
+        );
+        assert_eq!(
+            antislip_car_f64_axle_output(h, 4, &mut axle),
+            AntislipStatus::InvalidArgument
+        );
         assert!(last_error().contains("axle = 4"));
         antislip_car_f64_free(h);
 
@@ -655,7 +811,10 @@ fn errors_are_codes_with_messages() {
         let mut a = AntislipAxleConfigF64::default();
         a.radius_m = 0.0;
         let mut u = ptr::null_mut();
-        assert_eq!(antislip_axle_f64_new(&a, &mut u), AntislipStatus::InvalidConfig);
+        assert_eq!(
+            antislip_axle_f64_new(&a, &mut u),
+            AntislipStatus::InvalidConfig
+        );
         assert!(last_error().contains("radius"), "{}", last_error());
         assert!(u.is_null());
 
@@ -667,7 +826,10 @@ fn errors_are_codes_with_messages() {
             AntislipStatus::Scenario
         );
         let message = last_error();
-        assert!(message.contains("period_s") && message.contains(":3"), "{message}");
+        assert!(
+            message.contains("period_s") && message.contains(":3"),
+            "{message}"
+        );
         let bytes = [b'n', 0xff, b'\n'];
         assert_eq!(
             antislip_car_f64_from_scenario(bytes.as_ptr().cast(), 3, &mut h),
@@ -690,7 +852,10 @@ fn scenario_text_gives_the_scenarios_car() {
 }
 
 fn scenario_car() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/metro-4-low-adhesion-pneumatic.toml");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenarios/metro-4-low-adhesion-pneumatic.toml"
+    );
     let text = std::fs::read_to_string(path).expect("reads");
     let scenario = antislip_sim::Scenario::from_toml(&text, "s").expect("validates");
     let mut car = CarUnit::new(*scenario.car()).expect("builds");
@@ -714,7 +879,10 @@ fn scenario_car() {
                 ..CarInput::default()
             };
             let mut out = AntislipCarOutputF64::default_for_test();
-            assert_eq!(antislip_car_f64_update(h, &c_input(&i), &mut out), AntislipStatus::Ok);
+            assert_eq!(
+                antislip_car_f64_update(h, &c_input(&i), &mut out),
+                AntislipStatus::Ok
+            );
             assert_car_eq(&out, &car.update(&i), 4, k as usize);
         }
         antislip_car_f64_free(h);
@@ -745,7 +913,10 @@ fn scenario_car() {
                 has_vehicle_speed_bound: 1,
                 has_applied_torque: 1,
             };
-            assert_eq!(antislip_axle_f64_update(u, &c_in, &mut out), AntislipStatus::Ok);
+            assert_eq!(
+                antislip_axle_f64_update(u, &c_in, &mut out),
+                AntislipStatus::Ok
+            );
             assert_axle_eq(&out, &unit.update(&input));
         }
         assert_eq!(
@@ -787,7 +958,10 @@ fn create_fits_a_two_mib_stack() {
                 let mut h = ptr::null_mut();
                 assert_eq!(antislip_car_f64_new(&c, &mut h), AntislipStatus::Ok);
                 let i = AntislipCarInputF64::default();
-                assert_eq!(antislip_car_f64_update(h, &i, ptr::null_mut()), AntislipStatus::Ok);
+                assert_eq!(
+                    antislip_car_f64_update(h, &i, ptr::null_mut()),
+                    AntislipStatus::Ok
+                );
                 antislip_car_f64_free(h);
                 let c = AntislipCarConfigF32::default();
                 let mut h = ptr::null_mut();

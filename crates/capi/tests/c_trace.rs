@@ -296,7 +296,15 @@ fn c_program(dir: &Path) -> PathBuf {
     let bin = dir.join("car_trace");
     let cc = std::env::var("CC").unwrap_or_else(|_| "cc".to_owned());
     let status = Command::new(&cc)
-        .args(["-std=c99", "-O1", "-Wall", "-Wextra", "-pedantic", "-Werror", "-I"])
+        .args([
+            "-std=c99",
+            "-O1",
+            "-Wall",
+            "-Wextra",
+            "-pedantic",
+            "-Werror",
+            "-I",
+        ])
         .arg(root().join("crates/capi/include"))
         .arg(root().join("examples/c/car_trace.c"))
         .arg(&lib)
@@ -304,7 +312,10 @@ fn c_program(dir: &Path) -> PathBuf {
         .arg(&bin)
         .status()
         .unwrap_or_else(|e| panic!("{cc} does not run: {e}"));
-    assert!(status.success(), "{cc} failed to compile examples/c/car_trace.c");
+    assert!(
+        status.success(),
+        "{cc} failed to compile examples/c/car_trace.c"
+    );
     bin
 }
 
@@ -330,12 +341,18 @@ fn c_example_equals_the_rust_car_unit_bit_for_bit() {
     for (k, (input, period)) in inputs.iter().zip(&periods).enumerate() {
         let out = car.update(input);
         for i in 0..n {
-            assert_eq!(out.unit_inputs[i], period.units[i].input, "period {k}, axle {i}: input");
-            assert_eq!(out.units[i], period.units[i].output, "period {k}, axle {i}: output");
+            assert_eq!(
+                out.unit_inputs[i], period.units[i].input,
+                "period {k}, axle {i}: input"
+            );
+            assert_eq!(
+                out.units[i], period.units[i].output,
+                "period {k}, axle {i}: output"
+            );
         }
         follows_seen |= out.follows[1].is_some();
-        for i in 0..n {
-            estimated[i] += usize::from(out.units[i].estimation.sample().is_some());
+        for (i, count) in estimated.iter_mut().enumerate().take(n) {
+            *count += usize::from(out.units[i].estimation.sample().is_some());
             reduced += usize::from(
                 out.torque_commands_n_m[i] < 0.9 * out.demand_torques_n_m[i]
                     && out.health.cut_out == 0,
@@ -343,11 +360,20 @@ fn c_example_equals_the_rust_car_unit_bit_for_bit() {
         }
         expected.push(expected_line(&out, n));
     }
-    assert!(follows_seen, "axle 2's dropped tacho is found and it follows");
+    assert!(
+        follows_seen,
+        "axle 2's dropped tacho is found and it follows"
+    );
     // Not a trivial trace: every unit's estimator ran on samples, and
     // anti-slip control cut the demand by more than 10 % in many periods.
-    assert!(estimated.iter().all(|&k| k > 100), "samples per axle: {estimated:?}");
-    assert!(reduced > 1000, "{reduced} axle-periods with the command cut");
+    assert!(
+        estimated.iter().all(|&k| k > 100),
+        "samples per axle: {estimated:?}"
+    );
+    assert!(
+        reduced > 1000,
+        "{reduced} axle-periods with the command cut"
+    );
 
     // The C program over the same file.
     let dir = std::env::temp_dir().join(format!("antislip-capi-trace-{}", std::process::id()));

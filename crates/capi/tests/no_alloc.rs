@@ -46,19 +46,31 @@ fn update_output_and_reset_never_allocate() {
     unsafe {
         let before_create = count();
         let mut c64 = AntislipCarConfigF64::default();
-        assert_eq!(antislip_car_f64_config_default(&mut c64), AntislipStatus::Ok);
+        assert_eq!(
+            antislip_car_f64_config_default(&mut c64),
+            AntislipStatus::Ok
+        );
         let mut car64 = ptr::null_mut();
         assert_eq!(antislip_car_f64_new(&c64, &mut car64), AntislipStatus::Ok);
         let mut c32 = AntislipCarConfigF32::default();
-        assert_eq!(antislip_car_f32_config_default(&mut c32), AntislipStatus::Ok);
+        assert_eq!(
+            antislip_car_f32_config_default(&mut c32),
+            AntislipStatus::Ok
+        );
         let mut car32 = ptr::null_mut();
         assert_eq!(antislip_car_f32_new(&c32, &mut car32), AntislipStatus::Ok);
         let mut a64 = AntislipAxleConfigF64::default();
-        assert_eq!(antislip_axle_f64_config_default(&mut a64), AntislipStatus::Ok);
+        assert_eq!(
+            antislip_axle_f64_config_default(&mut a64),
+            AntislipStatus::Ok
+        );
         let mut axle64 = ptr::null_mut();
         assert_eq!(antislip_axle_f64_new(&a64, &mut axle64), AntislipStatus::Ok);
         let mut a32 = AntislipAxleConfigF32::default();
-        assert_eq!(antislip_axle_f32_config_default(&mut a32), AntislipStatus::Ok);
+        assert_eq!(
+            antislip_axle_f32_config_default(&mut a32),
+            AntislipStatus::Ok
+        );
         let mut axle32 = ptr::null_mut();
         assert_eq!(antislip_axle_f32_new(&a32, &mut axle32), AntislipStatus::Ok);
         // The counter counts: create allocated (one box per handle).
@@ -71,8 +83,14 @@ fn update_output_and_reset_never_allocate() {
         let mut ax32: AntislipAxleOutputF32 = std::mem::zeroed();
         let mut in64: AntislipCarInputF64 = std::mem::zeroed();
         let mut in32: AntislipCarInputF32 = std::mem::zeroed();
-        assert_eq!(antislip_car_f64_input_default(&mut in64), AntislipStatus::Ok);
-        assert_eq!(antislip_car_f32_input_default(&mut in32), AntislipStatus::Ok);
+        assert_eq!(
+            antislip_car_f64_input_default(&mut in64),
+            AntislipStatus::Ok
+        );
+        assert_eq!(
+            antislip_car_f32_input_default(&mut in32),
+            AntislipStatus::Ok
+        );
         for k in 0..5000u32 {
             let t = f64::from(k) * 1e-3;
             let v = 22.0 - t;
@@ -92,13 +110,28 @@ fn update_output_and_reset_never_allocate() {
             in32.time_s = t as f32;
             in32.demand_kind = ANTISLIP_DEMAND_MAXIMUM;
             in32.wheel_speeds_rad_s = in64.wheel_speeds_rad_s.map(|w| w as f32);
-            assert_eq!(antislip_car_f64_update(car64, &in64, &mut out64), AntislipStatus::Ok);
-            assert_eq!(antislip_car_f32_update(car32, &in32, &mut out32), AntislipStatus::Ok);
+            assert_eq!(
+                antislip_car_f64_update(car64, &in64, &mut out64),
+                AntislipStatus::Ok
+            );
+            assert_eq!(
+                antislip_car_f32_update(car32, &in32, &mut out32),
+                AntislipStatus::Ok
+            );
             for i in 0..4 {
-                assert_eq!(antislip_car_f64_axle_output(car64, i, &mut ax64), AntislipStatus::Ok);
-                assert_eq!(antislip_car_f32_axle_output(car32, i, &mut ax32), AntislipStatus::Ok);
+                assert_eq!(
+                    antislip_car_f64_axle_output(car64, i, &mut ax64),
+                    AntislipStatus::Ok
+                );
+                assert_eq!(
+                    antislip_car_f32_axle_output(car32, i, &mut ax32),
+                    AntislipStatus::Ok
+                );
             }
-            assert_eq!(antislip_car_f64_output(car64, &mut out64), AntislipStatus::Ok);
+            assert_eq!(
+                antislip_car_f64_output(car64, &mut out64),
+                AntislipStatus::Ok
+            );
             let axle_in = AntislipAxleInputF64 {
                 wheel_speed_rad_s: in64.wheel_speeds_rad_s[0],
                 vehicle_speed_m_s: v,
@@ -119,9 +152,18 @@ fn update_output_and_reset_never_allocate() {
                 has_vehicle_speed_bound: 0,
                 has_applied_torque: 0,
             };
-            assert_eq!(antislip_axle_f64_update(axle64, &axle_in, &mut ax64), AntislipStatus::Ok);
-            assert_eq!(antislip_axle_f32_update(axle32, &axle_in32, &mut ax32), AntislipStatus::Ok);
-            assert_eq!(antislip_axle_f64_output(axle64, &mut ax64), AntislipStatus::Ok);
+            assert_eq!(
+                antislip_axle_f64_update(axle64, &axle_in, &mut ax64),
+                AntislipStatus::Ok
+            );
+            assert_eq!(
+                antislip_axle_f32_update(axle32, &axle_in32, &mut ax32),
+                AntislipStatus::Ok
+            );
+            assert_eq!(
+                antislip_axle_f64_output(axle64, &mut ax64),
+                AntislipStatus::Ok
+            );
             if k == 2500 {
                 assert_eq!(antislip_car_f64_reset(car64), AntislipStatus::Ok);
                 assert_eq!(antislip_car_f32_reset(car32), AntislipStatus::Ok);
