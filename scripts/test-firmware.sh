@@ -92,6 +92,24 @@ if [ "$rc" != 0 ] || ! grep -qx done "$out/qemu.txt"; then
     exit 1
 fi
 grep '^checksum' "$out/qemu.txt" >"$out/qemu-checksums.txt" || true
+
+# The car row runs in a firmware of its own (--features car): in the same
+# binary the car's code changes how LTO inlines the unit pipelines' shared
+# code, and so their counts. Its checksums join the others'; then the
+# default firmware is put back for the flash and RAM report.
+step "the car row: the firmware with --features car, under qemu"
+cargo build --release --locked -p antislip-firmware --features car
+rc=0
+timeout 300 qemu-system-arm -machine mps2-an386 -cpu cortex-m4 -nographic \
+    -icount shift=0 -semihosting-config enable=on,target=native \
+    -kernel "$ELF" >"$out/qemu-car.txt" 2>&1 || rc=$?
+if [ "$rc" != 0 ] || ! grep -qx done "$out/qemu-car.txt"; then
+    cat "$out/qemu-car.txt"
+    echo "FAIL: the car firmware did not run to the end under qemu (exit status $rc)" >&2
+    exit 1
+fi
+grep '^checksum' "$out/qemu-car.txt" >>"$out/qemu-checksums.txt" || true
+cargo build --release --locked -p antislip-firmware
 cat "$out/qemu-checksums.txt"
 
 step "compare host and qemu"
@@ -121,6 +139,7 @@ done
 
 step "instruction counts (qemu -icount shift=0: instructions on an emulator, NOT cycles on silicon)"
 grep -E '^(calibration|state|ram)' "$out/qemu.txt"
+grep -E '^ram' "$out/qemu-car.txt" | sed 's/^/car firmware: /'
 echo "(SysTick on the processor clock: 25 MHz in qemu's mps2, so 40 instructions per tick under -icount shift=0)"
 # Budget: one 16 ms estimation period at 168 MHz = 2 688 000 cycles.
 awk -v budget=2688000 '
@@ -140,14 +159,14 @@ awk -v budget=2688000 '
                 printf "%-4s %-18s %14s %14s (one RLS bank update)\n", a[1], a[2], mean[k, "update"], max[k, "update"]
             }
         }
-    }' "$out/qemu.txt"
+    }' "$out/qemu.txt" "$out/qemu-car.txt"
 echo "(period = the 16 unit updates of one 16 ms estimation period, the first of which runs the estimator; budget 2 688 000 cycles; instructions per cycle on silicon vary)"
 grep '^kernel' "$out/qemu.txt" | awk '{ printf "kernel %s: e^x %s (libm %s), one mu evaluation %s instructions per call (mean of %s calls)\n", $2, $6, $10, $8, $4 }'
 
 # One JSON row per pipeline and precision, as the firmware printed them.
 {
     echo "["
-    grep '^count ' "$out/qemu.txt" | sed 's/^count /  /; $!s/$/,/'
+    cat "$out/qemu.txt" "$out/qemu-car.txt" | grep '^count ' | sed 's/^count /  /; $!s/$/,/'
     echo "]"
 } >counts.json
 if command -v python3 >/dev/null 2>&1; then

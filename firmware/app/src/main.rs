@@ -14,6 +14,9 @@
 //! retires one instruction per virtual nanosecond, whatever the instruction.
 #![no_std]
 #![no_main]
+// The car build (`--features car`) runs only the car row: the unit
+// pipelines' reporting is compiled but unused there.
+#![cfg_attr(feature = "car", allow(dead_code, unused_imports))]
 
 use core::arch::asm;
 
@@ -21,6 +24,8 @@ use antislip_fw_loop::{
     BUDGET_INSTRUCTIONS, Clock, Fp, Pipeline, Stat, bank_line, bank_update, checksum_line, run,
     simulator_line,
 };
+#[cfg(feature = "car")]
+use antislip_fw_loop::{car_line, run_car};
 use cortex_m::peripheral::SYST;
 use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m_rt::entry;
@@ -143,6 +148,38 @@ fn report<T: Fp>(clock: &mut SysTickClock, ratio: (u64, u64)) {
     );
 }
 
+/// The four-axle car unit's row (`--features car`): its checksum line, its
+/// instruction counts per car update and per 16 ms period, its JSON row.
+#[cfg(feature = "car")]
+fn car_report<T: Fp>(clock: &mut SysTickClock, ratio: (u64, u64)) {
+    let car = run_car::<T>(clock);
+    hprintln!("{}", car_line::<T>(&car));
+    icount(
+        T::NAME,
+        "car-4-paper-closed-form",
+        "update",
+        &car.update,
+        ratio,
+    );
+    icount(
+        T::NAME,
+        "car-4-paper-closed-form",
+        "period",
+        &car.period,
+        ratio,
+    );
+    hprintln!(
+        "count {{\"pipeline\": \"car, 4 axles, paper RLS + closed form\", \"precision\": \"{}\", \"periods\": {}, \"mean_instructions\": {}, \"max_instructions\": {}, \"budget_instructions\": {}, \"car_update_mean_instructions\": {}, \"car_update_max_instructions\": {}}}",
+        T::NAME,
+        car.periods,
+        car.period.mean_scaled(|t| instr(t, ratio)),
+        instr(car.period.max, ratio),
+        BUDGET_INSTRUCTIONS,
+        car.update.mean_scaled(|t| instr(t, ratio)),
+        instr(car.update.max, ratio)
+    );
+}
+
 /// Instructions per call of e^x and of μ (means over `calls` calls).
 fn kernels<T: Fp>(clock: &mut SysTickClock, ratio: (u64, u64), calls: u32) {
     let k = antislip_fw_loop::kernels::<T>(clock, calls);
@@ -229,12 +266,20 @@ fn main() -> ! {
         ratio.1,
         instr(1, ratio)
     );
-    sizes::<f32>();
-    sizes::<f64>();
-    kernels::<f32>(&mut clock, ratio, 10_000);
-    kernels::<f64>(&mut clock, ratio, 1_000);
-    report::<f32>(&mut clock, ratio);
-    report::<f64>(&mut clock, ratio);
+    #[cfg(not(feature = "car"))]
+    {
+        sizes::<f32>();
+        sizes::<f64>();
+        kernels::<f32>(&mut clock, ratio, 10_000);
+        kernels::<f64>(&mut clock, ratio, 1_000);
+        report::<f32>(&mut clock, ratio);
+        report::<f64>(&mut clock, ratio);
+    }
+    #[cfg(feature = "car")]
+    {
+        car_report::<f32>(&mut clock, ratio);
+        car_report::<f64>(&mut clock, ratio);
+    }
     hprintln!(
         "ram statics {} bytes, stack high-water {} bytes",
         (&raw mut __sheap) as usize - 0x2000_0000,

@@ -3,7 +3,8 @@
 //! the f64 default pipeline reproduced the simulator's own outputs.
 
 use antislip_fw_loop::{
-    Fp, NoClock, Pipeline, bank_line, bank_update, checksum_line, run, simulator_line,
+    Fp, NoClock, Pipeline, bank_line, bank_update, car_line, checksum_line, run, run_car,
+    simulator_line,
 };
 
 fn report<T: Fp>() {
@@ -16,6 +17,7 @@ fn report<T: Fp>() {
     }
     let (stat, checksum) = bank_update::<T>(&mut NoClock);
     println!("{}", bank_line::<T>(&stat, checksum));
+    println!("{}", car_line::<T>(&run_car::<T>(&mut NoClock)));
 }
 
 fn main() {

@@ -649,3 +649,161 @@ pub fn kernels<T: Fp>(clock: &mut impl Clock, calls: u32) -> Kernels {
         libm_exp: t3 - t2,
     }
 }
+
+/// The car row's axle count.
+pub const CAR_AXLES: usize = 4;
+
+/// The car row's car (`antislip-car`): four of the paper's wheelsets
+/// (8000 kg, 240 kg·m², 0.5 m) on two bogies, 32 t, each axle's unit the
+/// "paper RLS + closed form" pipeline with the wheel-side measurement (the
+/// car unit has no oracle: its samples come from its own tacho and
+/// command), the Kalman reference-speed estimator on the four tachos.
+pub fn car_config<T: Fp>() -> antislip_car::CarConfig<T, CAR_AXLES> {
+    let mut unit = Pipeline::PaperClosedForm.config::<T>();
+    unit.estimator.measurement.side = MeasurementSide::Wheel;
+    let mass = t::<T>(32_000.0);
+    let mut car = antislip_car::CarConfig::<T, CAR_AXLES>::uniform(
+        CAR_AXLES,
+        mass,
+        t(9.81),
+        antislip_car::RunningResistance::osrd_commuter_share(mass),
+        antislip_car::AxleNominal::default(),
+        unit,
+    );
+    car.axles[2].bogie = 1;
+    car.axles[3].bogie = 1;
+    car.reference_speed = Some(antislip_reference_speed::ReferenceSpeedConfig {
+        period_s: unit.controller.period,
+        axle_count: CAR_AXLES,
+        ..antislip_reference_speed::ReferenceSpeedConfig::default()
+    });
+    car
+}
+
+/// What the car row produced.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct CarSummary {
+    /// FNV-1a of every period's torque commands, speed estimate, bound and
+    /// health, and every unit's output ([`fold`]).
+    pub checksum: u64,
+    /// Estimation periods run (16 car updates each).
+    pub periods: usize,
+    /// One car update.
+    pub update: Stat,
+    /// One whole 16 ms period: its 16 car updates.
+    pub period: Stat,
+    /// Unit periods whose estimator ran on a sample, over all axles.
+    pub samples: u64,
+    /// Axle periods whose command was below 90 % of its demand (anti-slip
+    /// control acting).
+    pub reduced: u64,
+    /// The last period's speed estimate v̂ [m/s], as f64.
+    pub last_speed_m_s: f64,
+}
+
+/// The accelerometer reading of control period `k` [m/s²]: the table's
+/// vehicle speed differenced over the 1 ms period (0 on the first).
+fn acceleration(k: usize) -> f64 {
+    if k == 0 {
+        0.0
+    } else {
+        (inputs::CONTROL[k][1] - inputs::CONTROL[k - 1][1]) / 1e-3
+    }
+}
+
+/// Runs the four-axle car unit ([`car_config`]) in precision `T` over the
+/// input table: every 1 ms the table's wheel speed ω on each axle i scaled
+/// by (1 − 0.002·i) (so the axles differ), an accelerometer reading the
+/// table's v̇ ([`acceleration`]; the Kalman estimator fuses it with the four
+/// tachos), the table's demand torque on every axle, its resistance as the
+/// curve resistance W. Open loop: the commands do not move the recorded
+/// wheels, so this measures the cost and the bits, not the control.
+///
+/// # Panics
+/// If the car's configuration fails validation (it does not).
+pub fn run_car<T: Fp>(clock: &mut impl Clock) -> CarSummary {
+    use antislip_car::{BrakeDemand, CarInput, CarUnit};
+    let mut car = CarUnit::new(car_config::<T>()).expect("car config");
+    let mut fnv = Fnv::default();
+    let mut sum = CarSummary {
+        periods: inputs::SAMPLES.len(),
+        ..CarSummary::default()
+    };
+    for i in 0..sum.periods {
+        let rows = &inputs::CONTROL[i * inputs::EVERY..(i + 1) * inputs::EVERY];
+        let mut period_ticks = 0;
+        for (j, row) in rows.iter().enumerate() {
+            let k = i * inputs::EVERY + j;
+            let input = black_box(CarInput::<T, CAR_AXLES> {
+                time_s: t::<T>(k as f64 * 1e-3),
+                wheel_speeds_rad_s: core::array::from_fn(|a| {
+                    t::<T>(row[0] * (1.0 - 0.002 * a as f64))
+                }),
+                acceleration_m_s2: Some(t::<T>(acceleration(k))),
+                demand: BrakeDemand::AxleTorque(t::<T>(row[2])),
+                curve_resistance_n: t::<T>(row[3]),
+                ..CarInput::default()
+            });
+            let t0 = clock.now();
+            let out = car.update(&input);
+            let t1 = clock.now();
+            sum.update.add(t1 - t0);
+            period_ticks += t1 - t0;
+            for a in 0..CAR_AXLES {
+                sum.samples += u64::from(out.units[a].estimation.sample().is_some());
+                sum.reduced +=
+                    u64::from(out.torque_commands_n_m[a] < t::<T>(0.9) * out.demand_torques_n_m[a]);
+                fnv.float(out.torque_commands_n_m[a]);
+                fnv.float(out.demand_torques_n_m[a]);
+                fold(&mut fnv, &out.units[a]);
+            }
+            sum.last_speed_m_s = Real::to_f64(out.speed_m_s);
+            fnv.float(out.speed_m_s);
+            fnv.float(out.speed_bound_m_s.unwrap_or_else(T::nan));
+            let h = out.health;
+            for m in [
+                h.tacho_faults,
+                h.frozen_tachos,
+                h.released,
+                h.fallback,
+                h.failsafe,
+            ] {
+                fnv.word(u64::from(m));
+            }
+            fnv.word(u64::from(h.cut_out) | u64::from(h.speed) << 8);
+        }
+        sum.period.add(period_ticks);
+    }
+    sum.checksum = fnv.0;
+    sum
+}
+
+/// The car row's checksum line: `checksum <precision> car-4-paper-closed-form
+/// 0x… periods … samples … reduced … speed …`.
+pub struct CarLine {
+    precision: &'static str,
+    summary: CarSummary,
+}
+
+/// The car line of [`run_car`]'s result in precision `T`.
+pub fn car_line<T: Fp>(summary: &CarSummary) -> CarLine {
+    CarLine {
+        precision: T::NAME,
+        summary: *summary,
+    }
+}
+
+impl core::fmt::Display for CarLine {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(
+            f,
+            "checksum {} car-4-paper-closed-form 0x{:016x} periods {} samples {} reduced {} speed {:?}",
+            self.precision,
+            self.summary.checksum,
+            self.summary.periods,
+            self.summary.samples,
+            self.summary.reduced,
+            self.summary.last_speed_m_s
+        )
+    }
+}
