@@ -1,0 +1,103 @@
+//! The controller side: antislip's car unit behind the frame map, as a WSP
+//! electronics box on a bench would run it.
+
+use antislip_car::{BrakeDemand, CarConfig, CarConfigError, CarOutput, CarUnit, MAX_AXLES};
+
+use crate::frame::{Command, END, Frame, FrameError, Sense, decode_demand};
+
+/// What [`Ecu::handle`] did with a unit of frames.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Handled {
+    /// A period's sense frames: the car unit ran and its reply is written.
+    Replied,
+    /// Only slow frames (the demand): nothing to answer.
+    Nothing,
+    /// The bench's end frame: the run is over.
+    End,
+}
+
+/// The car unit as the controller of a bench.
+#[derive(Debug, Clone)]
+pub struct Ecu {
+    /// Boxed: a car unit is ≈ 0.3 MB.
+    car: Box<CarUnit<f64>>,
+    axles: u8,
+    demand: BrakeDemand<f64>,
+    sense: Vec<Frame>,
+    periods: u64,
+}
+
+impl Ecu {
+    /// A controller running `config`'s car unit for a car of `axles` axles.
+    ///
+    /// # Errors
+    /// The car unit's configuration error.
+    pub fn new(config: CarConfig<f64>, axles: usize) -> Result<Self, CarConfigError> {
+        Ok(Self {
+            car: Box::new(CarUnit::new(config)?),
+            axles: axles.min(MAX_AXLES) as u8,
+            demand: BrakeDemand::Released,
+            sense: Vec::with_capacity(32),
+            periods: 0,
+        })
+    }
+
+    /// The control periods run so far.
+    pub fn periods(&self) -> u64 {
+        self.periods
+    }
+
+    /// Takes one unit of frames (demand frames anywhere in it, then a
+    /// period's sense frames, sync first) and writes the reply to `reply`
+    /// (cleared first).
+    ///
+    /// # Errors
+    /// A [`FrameError`] for frames that do not follow the map (the car
+    /// unit is not run).
+    pub fn handle(&mut self, frames: &[Frame], reply: &mut Vec<Frame>) -> Result<Handled, FrameError> {
+        reply.clear();
+        self.sense.clear();
+        let mut end = false;
+        for frame in frames {
+            if let Some(demand) = decode_demand(frame)? {
+                self.demand = demand;
+            } else if frame.id == END {
+                end = true;
+            } else {
+                self.sense.push(*frame);
+            }
+        }
+        if end {
+            return Ok(Handled::End);
+        }
+        if self.sense.is_empty() {
+            return Ok(Handled::Nothing);
+        }
+        let sense = Sense::decode(&self.sense, self.demand)?;
+        if sense.axles != self.axles {
+            return Err(FrameError::Axles { axles: sense.axles });
+        }
+        let out = self.car.update(&sense.input);
+        self.periods += 1;
+        command(sense.seq, self.axles, &out).encode(reply)?;
+        Ok(Handled::Replied)
+    }
+}
+
+/// The reply a car unit's output gives for period `seq`.
+pub fn command(seq: u32, axles: u8, out: &CarOutput<f64>) -> Command {
+    let mut reference = [0.0; MAX_AXLES];
+    for (r, unit) in reference.iter_mut().zip(&out.units) {
+        *r = unit.controller.reference;
+    }
+    Command {
+        seq,
+        axles,
+        health: out.health,
+        speed_m_s: out.speed_m_s,
+        speed_bound_m_s: out.speed_bound_m_s,
+        torque_commands_n_m: out.torque_commands_n_m,
+        demand_torques_n_m: out.demand_torques_n_m,
+        reference_slip_m_s: reference,
+    }
+}

@@ -1,0 +1,14 @@
+#![doc = include_str!("../README.md")]
+
+pub mod bench;
+pub mod clock;
+mod ecu;
+pub mod frame;
+pub mod transport;
+
+pub use bench::{
+    BenchConfig, BenchPlant, BenchStats, Event, Fault, FaultKind, Mode, run_bench,
+};
+pub use ecu::{Ecu, Handled, command};
+pub use frame::{Command, Frame, FrameError, Sense};
+pub use transport::{Loopback, Transport, Udp};
