@@ -154,15 +154,17 @@ mod tests {
 
     #[test]
     fn absolute_deadlines_do_not_drift() {
-        // 20 periods of 2 ms take at least 19 × 2 ms after the first
-        // wake-up, whatever the lateness (no timing upper bound asserted:
-        // a shared machine).
-        let mut timer = Periodic::new(Duration::from_millis(2));
-        timer.wait();
+        // 20 deadlines 2 ms apart, the first at creation: the 20th wake-up
+        // is at least 19 × 2 ms after it, and each reports its lateness
+        // from its own deadline (no upper bound asserted: a shared machine).
         let start = now();
-        for _ in 0..19 {
-            timer.wait();
+        let mut timer = Periodic::new(Duration::from_millis(2));
+        for k in 0..20u32 {
+            let late = timer.wait();
+            let deadline = start + Duration::from_millis(2) * k;
+            assert!(now() >= deadline, "woke before deadline {k}");
+            assert!(late <= now() - deadline + Duration::from_millis(1));
         }
-        assert!(now() - start >= Duration::from_millis(38));
+        assert!(now() - start >= Duration::from_millis(38), "{:?}", now() - start);
     }
 }

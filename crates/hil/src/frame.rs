@@ -348,7 +348,7 @@ impl Sense {
     pub fn decode(frames: &[Frame], demand: BrakeDemand<f64>) -> Result<Self, FrameError> {
         let (seq, n, d) = decode_sync(frames, SENSE_SYNC)?;
         let (present, applied) = (d[5], d[6]);
-        if present & !0x0F != 0 || applied >> n != 0 {
+        if present & !0x0F != 0 || u16::from(applied) >> n != 0 {
             return Err(FrameError::Unexpected { id: SENSE_SYNC });
         }
         let mut allowed = vec![TIME, CURVE_RESISTANCE];
