@@ -28,11 +28,12 @@ pub struct Ecu {
 }
 
 impl Ecu {
-    /// A controller running `config`'s car unit for a car of `axles` axles.
+    /// A controller running `config`'s car unit.
     ///
     /// # Errors
     /// The car unit's configuration error.
-    pub fn new(config: CarConfig<f64>, axles: usize) -> Result<Self, CarConfigError> {
+    pub fn new(config: CarConfig<f64>) -> Result<Self, CarConfigError> {
+        let axles = config.axle_count;
         Ok(Self {
             car: Box::new(CarUnit::new(config)?),
             axles: axles.min(MAX_AXLES) as u8,
@@ -100,4 +101,50 @@ pub fn command(seq: u32, axles: u8, out: &CarOutput<f64>) -> Command {
         demand_torques_n_m: out.demand_torques_n_m,
         reference_slip_m_s: reference,
     }
+}
+
+/// What [`serve`] counted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+pub struct EcuStats {
+    /// Control periods the car unit ran.
+    pub periods: u64,
+    /// Datagrams that broke the frame map (ignored, no reply).
+    pub invalid: u64,
+    /// Whether the bench's end frame arrived (`false`: `idle` ran out).
+    pub ended: bool,
+}
+
+/// Runs `ecu` behind `link` until the bench's end frame, or until nothing
+/// arrives for `idle` (`None`: wait for ever). A unit of frames off the
+/// map is reported to stderr, counted and not answered (the bench's
+/// watchdog sees a missing reply).
+///
+/// # Errors
+/// The transport's I/O errors.
+pub fn serve(
+    ecu: &mut Ecu,
+    link: &mut impl crate::Transport,
+    idle: Option<std::time::Duration>,
+) -> std::io::Result<EcuStats> {
+    let mut stats = EcuStats::default();
+    let (mut frames, mut reply) = (Vec::with_capacity(32), Vec::with_capacity(32));
+    loop {
+        if !link.recv(idle, &mut frames)? {
+            break;
+        }
+        match ecu.handle(&frames, &mut reply) {
+            Ok(Handled::Replied) => link.send(&reply)?,
+            Ok(Handled::Nothing) => {}
+            Ok(Handled::End) => {
+                stats.ended = true;
+                break;
+            }
+            Err(e) => {
+                stats.invalid += 1;
+                eprintln!("ecu: period frames ignored: {e}");
+            }
+        }
+    }
+    stats.periods = ecu.periods();
+    Ok(stats)
 }

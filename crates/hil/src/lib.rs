@@ -9,6 +9,6 @@ pub mod transport;
 pub use bench::{
     BenchConfig, BenchPlant, BenchStats, Event, Fault, FaultKind, Mode, run_bench,
 };
-pub use ecu::{Ecu, Handled, command};
+pub use ecu::{Ecu, EcuStats, Handled, command, serve};
 pub use frame::{Command, Frame, FrameError, Sense};
 pub use transport::{Loopback, Transport, Udp};
