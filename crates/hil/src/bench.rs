@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 use antislip_car::{BrakeDemand, CarInput, MAX_AXLES};
 
 use crate::clock::{Lateness, Periodic, request_fifo};
-use crate::frame::{Command, DEMAND_CYCLE_S, END, Frame, Sense, demand_frame};
+use crate::frame::{Command, DEMAND_CYCLE_S, END, Frame, PING, PONG, Sense, demand_frame};
 use crate::transport::Transport;
 
 /// The simulated car as the bench drives it, one control period at a time
@@ -163,10 +163,13 @@ pub struct BenchConfig {
     pub hold_periods: u64,
     /// The faults to inject.
     pub faults: Vec<Fault>,
+    /// How long to wait for the controller to answer the first ping.
+    pub connect_timeout: Duration,
 }
 
 impl Default for BenchConfig {
-    /// Lock-step (5 s timeout), no delay, hold 5 periods, no faults.
+    /// Lock-step (5 s timeout), no delay, hold 5 periods, no faults, 10 s
+    /// to connect.
     fn default() -> Self {
         Self {
             mode: Mode::LockStep {
@@ -175,6 +178,7 @@ impl Default for BenchConfig {
             delay_periods: 0,
             hold_periods: 5,
             faults: Vec::new(),
+            connect_timeout: Duration::from_secs(10),
         }
     }
 }
@@ -352,6 +356,7 @@ pub fn run_bench(
     };
     let mut frames = Vec::with_capacity(32);
     let mut reply_frames = Vec::with_capacity(32);
+    handshake(link, config.connect_timeout, &mut reply_frames)?;
     let mut late: Option<Command> = None;
     let mut frozen: Option<u32> = None;
     let mut last_demand: Option<BrakeDemand<f64>> = None;
@@ -542,4 +547,38 @@ pub fn run_bench(
     }])?;
     stats.wall_time_s = started.elapsed().as_secs_f64();
     Ok(stats)
+}
+
+/// Pings the controller every 50 ms until it answers (so that period 0 is
+/// not lost to a controller still starting), at most `timeout`.
+fn handshake(
+    link: &mut impl Transport,
+    timeout: Duration,
+    frames: &mut Vec<Frame>,
+) -> io::Result<()> {
+    let start = Instant::now();
+    let ping = [Frame {
+        id: PING,
+        dlc: 0,
+        data: [0; 8],
+    }];
+    while start.elapsed() < timeout {
+        link.send(&ping)?;
+        let until = Instant::now() + Duration::from_millis(50);
+        while let Some(left) = until.checked_duration_since(Instant::now()) {
+            if !link.recv(Some(left), frames)? {
+                break;
+            }
+            if frames.iter().any(|f| f.id == PONG) {
+                return Ok(());
+            }
+        }
+    }
+    Err(io::Error::new(
+        io::ErrorKind::TimedOut,
+        format!(
+            "no controller answered the bench's ping within {:.1} s (is `antislip ecu` running on that port?)",
+            timeout.as_secs_f64()
+        ),
+    ))
 }

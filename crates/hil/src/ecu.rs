@@ -3,7 +3,7 @@
 
 use antislip_car::{BrakeDemand, CarConfig, CarConfigError, CarOutput, CarUnit, MAX_AXLES};
 
-use crate::frame::{Command, END, Frame, FrameError, Sense, decode_demand};
+use crate::frame::{Command, END, Frame, FrameError, PING, PONG, Sense, decode_demand};
 
 /// What [`Ecu::handle`] did with a unit of frames.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -62,6 +62,13 @@ impl Ecu {
         for frame in frames {
             if let Some(demand) = decode_demand(frame)? {
                 self.demand = demand;
+            } else if frame.id == PING {
+                reply.push(Frame {
+                    id: PONG,
+                    dlc: 0,
+                    data: [0; 8],
+                });
+                return Ok(Handled::Replied);
             } else if frame.id == END {
                 end = true;
             } else {

@@ -83,6 +83,10 @@ pub const APPLIED_TORQUE_BASE: u16 = 0x120;
 pub const DEMAND_BASE: u16 = 0x300;
 /// Plant → controller: the end of the run (no data): the controller exits.
 pub const END: u16 = 0x7F0;
+/// Plant → controller, before period 0: are you there (no data)?
+pub const PING: u16 = 0x7F1;
+/// Controller → plant: the answer to [`PING`] (no data).
+pub const PONG: u16 = 0x7F2;
 /// The demand frame's cycle \[s\] (it is also sent whenever it changes).
 pub const DEMAND_CYCLE_S: f64 = 0.048;
 

@@ -121,6 +121,7 @@ fn lock_step(delay: u64, faults: Vec<Fault>) -> BenchConfig {
         delay_periods: delay,
         hold_periods: 5,
         faults,
+        connect_timeout: Duration::from_secs(10),
     }
 }
 
