@@ -53,6 +53,10 @@ pub enum Command {
     /// judged on the worst seed (exit 1 when a criterion fails).
     #[command(after_help = SUITE_EXIT)]
     Suite(SuiteArgs),
+    /// Run the scenario's car unit as a bench's controller (the other side
+    /// of `antislip hil`), over UDP on 127.0.0.1.
+    #[command(after_help = EXIT_CODES)]
+    Ecu(crate::ecu::EcuArgs),
 }
 
 /// The exit status of `antislip suite`, as its help prints it.
