@@ -3,7 +3,11 @@
 
 use antislip_car::{BrakeDemand, CarConfig, CarConfigError, CarOutput, CarUnit, MAX_AXLES};
 
-use crate::frame::{Command, END, Frame, FrameError, PING, PONG, Sense, decode_demand};
+use antislip_wsp::EstimationStep;
+
+use crate::frame::{
+    AxleEstimate, Command, END, Frame, FrameError, PING, PONG, Sense, decode_demand,
+};
 
 /// What [`Ecu::handle`] did with a unit of frames.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -25,6 +29,9 @@ pub struct Ecu {
     demand: BrakeDemand<f64>,
     sense: Vec<Frame>,
     periods: u64,
+    /// Each axle's estimate as last sent (sent again only on an estimation
+    /// period or when it changed).
+    sent: [Option<AxleEstimate>; MAX_AXLES],
 }
 
 impl Ecu {
@@ -40,6 +47,7 @@ impl Ecu {
             demand: BrakeDemand::Released,
             sense: Vec::with_capacity(32),
             periods: 0,
+            sent: [None; MAX_AXLES],
         })
     }
 
@@ -87,16 +95,50 @@ impl Ecu {
         }
         let out = self.car.update(&sense.input);
         self.periods += 1;
-        command(sense.seq, self.axles, &out).encode(reply)?;
+        let mut c = command(sense.seq, self.axles, &out);
+        for (e, sent) in c.estimates.iter_mut().zip(self.sent.iter_mut()) {
+            let changed = match (*e, *sent) {
+                (Some(now), Some(last)) => !same_estimate(&now, &last),
+                _ => true,
+            };
+            if e.is_some_and(|e| e.estimation_period) || changed {
+                *sent = *e;
+            } else {
+                *e = None;
+            }
+        }
+        c.encode(reply)?;
         Ok(Handled::Replied)
     }
 }
 
-/// The reply a car unit's output gives for period `seq`.
+/// Bit for bit the same estimate (the estimation-period flag and the
+/// rejected count, which only an estimation period carries, aside).
+fn same_estimate(a: &AxleEstimate, b: &AxleEstimate) -> bool {
+    a.optimum_m_s.to_bits() == b.optimum_m_s.to_bits()
+        && a.peak_mu.to_bits() == b.peak_mu.to_bits()
+        && a.parameters.map(f64::to_bits) == b.parameters.map(f64::to_bits)
+}
+
+/// The whole reply a car unit's output gives for period `seq` (every
+/// axle's estimate included).
 pub fn command(seq: u32, axles: u8, out: &CarOutput<f64>) -> Command {
     let mut reference = [0.0; MAX_AXLES];
-    for (r, unit) in reference.iter_mut().zip(&out.units) {
-        *r = unit.controller.reference;
+    let mut estimates = [None; MAX_AXLES];
+    let mut fallback = 0u8;
+    for (i, unit) in out.units.iter().enumerate().take(usize::from(axles)) {
+        reference[i] = unit.controller.reference;
+        fallback |= u8::from(unit.controller.fallback) << i;
+        estimates[i] = Some(AxleEstimate {
+            estimation_period: unit.estimation.is_estimation_period(),
+            optimum_m_s: unit.optimum_m_s,
+            peak_mu: unit.peak.mu,
+            parameters: unit.parameters,
+            rejected_samples: match &unit.estimation {
+                EstimationStep::Updated { output, .. } => Some(u64::from(output.rls.rejected)),
+                _ => None,
+            },
+        });
     }
     Command {
         seq,
@@ -107,6 +149,8 @@ pub fn command(seq: u32, axles: u8, out: &CarOutput<f64>) -> Command {
         torque_commands_n_m: out.torque_commands_n_m,
         demand_torques_n_m: out.demand_torques_n_m,
         reference_slip_m_s: reference,
+        fallback,
+        estimates,
     }
 }
 

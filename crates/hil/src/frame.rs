@@ -92,7 +92,9 @@ pub const DEMAND_CYCLE_S: f64 = 0.048;
 
 /// Controller → plant: the command sync frame, first of a reply: bytes
 /// 0–3 the echoed sequence counter (u32), 4 the axle count, 5 flags (bit 0:
-/// a speed bound follows), 6–7 reserved (0).
+/// a speed bound follows), 6 the fallback mask (bit i: axle i's controller
+/// fell back this period), 7 the estimate mask (bit i: axle i's estimate
+/// frames follow, with [`ESTIMATE_SYNC`]).
 pub const COMMAND_SYNC: u16 = 0x080;
 /// Controller → plant: the status frame, the car's health bits
 /// ([`CarHealth`]): bytes 0–5 the masks tacho_faults, frozen_tachos,
@@ -113,6 +115,25 @@ pub const DEMAND_TORQUE_BASE: u16 = 0x0A0;
 /// axle i's law tracked (for the tracking metrics), at
 /// `REFERENCE_SLIP_BASE + i`.
 pub const REFERENCE_SLIP_BASE: u16 = 0x0B0;
+
+/// Controller → plant, diagnostic, in a reply with estimates: byte 0 the
+/// estimation-period mask (bit i: axle i's estimator had its turn this
+/// period), byte 1 the rejected-count mask (bit i: axle i's
+/// [`REJECTED_BASE`] frame follows), 2–7 reserved (0).
+pub const ESTIMATE_SYNC: u16 = 0x084;
+/// Controller → plant, diagnostic: v̂_s*,i \[m/s\], axle i's estimated
+/// optimal slip, at `OPTIMUM_BASE + i`.
+pub const OPTIMUM_BASE: u16 = 0x0C0;
+/// Controller → plant, diagnostic: μ̂*_i \[–\], axle i's estimated peak
+/// adhesion, at `PEAK_MU_BASE + i`.
+pub const PEAK_MU_BASE: u16 = 0x0C8;
+/// Controller → plant, diagnostic: axle i's estimated curve β̂ (eq. (4)):
+/// c1 \[–\] at `PARAMETER_BASE + i`, c2 \[–\] at `PARAMETER_BASE + 8 + i`,
+/// a \[s/m\] at `+ 16 + i`, b \[s/m\] at `+ 24 + i`.
+pub const PARAMETER_BASE: u16 = 0x0D0;
+/// Controller → plant, diagnostic: axle i's RLS rejected samples so far
+/// (u64), at `REJECTED_BASE + i`, when its RLS ran this period.
+pub const REJECTED_BASE: u16 = 0x0F0;
 
 /// Present bit: an accelerometer frame follows.
 pub const PRESENT_ACCELEROMETER: u8 = 1 << 0;
@@ -214,6 +235,27 @@ pub struct Command {
     pub demand_torques_n_m: [f64; MAX_AXLES],
     /// v_s,ref,i \[m/s\]: each axle's tracked reference slip (diagnostic).
     pub reference_slip_m_s: [f64; MAX_AXLES],
+    /// Bit i: axle i's controller fell back this period.
+    pub fallback: u8,
+    /// Each axle's adhesion estimate, when the reply carries it (on its
+    /// estimation periods and whenever it changed since the last reply
+    /// that carried it).
+    pub estimates: [Option<AxleEstimate>; MAX_AXLES],
+}
+
+/// One axle's adhesion estimate in a reply (diagnostic frames).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct AxleEstimate {
+    /// This period was the estimator's turn.
+    pub estimation_period: bool,
+    /// v̂_s* \[m/s\]: the estimated optimal slip velocity.
+    pub optimum_m_s: f64,
+    /// μ̂* \[–\]: the estimated peak adhesion.
+    pub peak_mu: f64,
+    /// β̂ = \[c1 \[–\], c2 \[–\], a \[s/m\], b \[s/m\]\] (eq. (4)).
+    pub parameters: [f64; 4],
+    /// The RLS's rejected samples so far, when it ran this period.
+    pub rejected_samples: Option<u64>,
 }
 
 impl Default for Command {
@@ -228,6 +270,8 @@ impl Default for Command {
             torque_commands_n_m: [0.0; MAX_AXLES],
             demand_torques_n_m: [0.0; MAX_AXLES],
             reference_slip_m_s: [0.0; MAX_AXLES],
+            fallback: 0,
+            estimates: [None; MAX_AXLES],
         }
     }
 }
@@ -447,7 +491,15 @@ impl Command {
     pub fn encode(&self, out: &mut Vec<Frame>) -> Result<(), FrameError> {
         let n = check_axles(self.axles)?;
         let flags = flagged(self.speed_bound_m_s, 1);
-        out.push(sync(COMMAND_SYNC, self.seq, self.axles, flags, 0));
+        let mask = |f: &dyn Fn(&AxleEstimate) -> bool| {
+            (0..n)
+                .filter(|&i| self.estimates[i].as_ref().is_some_and(f))
+                .fold(0u8, |m, i| m | (1 << i))
+        };
+        let estimates = mask(&|_| true);
+        let mut frame = sync(COMMAND_SYNC, self.seq, self.axles, flags, self.fallback);
+        frame.data[7] = estimates;
+        out.push(frame);
         let h = self.health;
         let speed = h.speed.to_le_bytes();
         out.push(Frame {
@@ -477,6 +529,31 @@ impl Command {
                 out.push(Frame::f64(axle_id(base, i), *v));
             }
         }
+        if estimates != 0 {
+            let mut data = [0u8; 8];
+            data[0] = mask(&|e| e.estimation_period);
+            data[1] = mask(&|e| e.rejected_samples.is_some());
+            out.push(Frame {
+                id: ESTIMATE_SYNC,
+                dlc: 8,
+                data,
+            });
+            for (i, e) in self.estimates.iter().enumerate().take(n) {
+                let Some(e) = e else { continue };
+                out.push(Frame::f64(axle_id(OPTIMUM_BASE, i), e.optimum_m_s));
+                out.push(Frame::f64(axle_id(PEAK_MU_BASE, i), e.peak_mu));
+                for (j, p) in e.parameters.iter().enumerate() {
+                    out.push(Frame::f64(axle_id(PARAMETER_BASE + 8 * j as u16, i), *p));
+                }
+                if let Some(r) = e.rejected_samples {
+                    out.push(Frame {
+                        id: axle_id(REJECTED_BASE, i),
+                        dlc: 8,
+                        data: r.to_le_bytes(),
+                    });
+                }
+            }
+        }
         Ok(())
     }
 
@@ -487,7 +564,8 @@ impl Command {
     pub fn decode(frames: &[Frame]) -> Result<Self, FrameError> {
         let (seq, n, d) = decode_sync(frames, COMMAND_SYNC)?;
         let bound = d[5] & 1 != 0;
-        if d[5] & !1 != 0 {
+        let (fallback, estimates) = (d[6], d[7]);
+        if d[5] & !1 != 0 || u16::from(fallback) >> n != 0 || u16::from(estimates) >> n != 0 {
             return Err(FrameError::Unexpected { id: COMMAND_SYNC });
         }
         let mut allowed = vec![STATUS, SPEED_ESTIMATE];
@@ -497,7 +575,37 @@ impl Command {
         for base in [TORQUE_COMMAND_BASE, DEMAND_TORQUE_BASE, REFERENCE_SLIP_BASE] {
             allowed.extend((0..n).map(|i| axle_id(base, i)));
         }
+        let (mut periods, mut rejected) = (0u8, 0u8);
+        if estimates != 0 {
+            let e = frames[1..]
+                .iter()
+                .find(|f| f.id == ESTIMATE_SYNC)
+                .ok_or(FrameError::Missing { id: ESTIMATE_SYNC })?;
+            if e.dlc != 8 {
+                return Err(FrameError::Length {
+                    id: ESTIMATE_SYNC,
+                    dlc: e.dlc,
+                    expected: 8,
+                });
+            }
+            (periods, rejected) = (e.data[0], e.data[1]);
+            if (periods | rejected) & !estimates != 0 || e.data[2..].iter().any(|&b| b != 0) {
+                return Err(FrameError::Unexpected { id: ESTIMATE_SYNC });
+            }
+            allowed.push(ESTIMATE_SYNC);
+            for i in (0..n).filter(|&i| estimates & (1 << i) != 0) {
+                allowed.push(axle_id(OPTIMUM_BASE, i));
+                allowed.push(axle_id(PEAK_MU_BASE, i));
+                allowed.extend((0..4).map(|j| axle_id(PARAMETER_BASE + 8 * j, i)));
+                if rejected & (1 << i) != 0 {
+                    allowed.push(axle_id(REJECTED_BASE, i));
+                }
+            }
+        }
         only(frames, &allowed)?;
+        if frames[1..].iter().filter(|f| f.id == ESTIMATE_SYNC).count() > 1 {
+            return Err(FrameError::Unexpected { id: ESTIMATE_SYNC });
+        }
         let status = frames[1..]
             .iter()
             .find(|f| f.id == STATUS)
@@ -529,12 +637,47 @@ impl Command {
             } else {
                 None
             },
+            fallback,
             ..Command::default()
         };
         for i in 0..n {
             command.torque_commands_n_m[i] = c.value(axle_id(TORQUE_COMMAND_BASE, i))?;
             command.demand_torques_n_m[i] = c.value(axle_id(DEMAND_TORQUE_BASE, i))?;
             command.reference_slip_m_s[i] = c.value(axle_id(REFERENCE_SLIP_BASE, i))?;
+            if estimates & (1 << i) == 0 {
+                continue;
+            }
+            let mut parameters = [0.0; 4];
+            for (j, p) in parameters.iter_mut().enumerate() {
+                *p = c.value(axle_id(PARAMETER_BASE + 8 * j as u16, i))?;
+            }
+            let rejected_samples = if rejected & (1 << i) != 0 {
+                let id = axle_id(REJECTED_BASE, i);
+                let f = frames[1..]
+                    .iter()
+                    .find(|f| f.id == id)
+                    .ok_or(FrameError::Missing { id })?;
+                if f.dlc != 8 {
+                    return Err(FrameError::Length {
+                        id,
+                        dlc: f.dlc,
+                        expected: 8,
+                    });
+                }
+                if frames[1..].iter().filter(|f| f.id == id).count() > 1 {
+                    return Err(FrameError::Unexpected { id });
+                }
+                Some(u64::from_le_bytes(f.data))
+            } else {
+                None
+            };
+            command.estimates[i] = Some(AxleEstimate {
+                estimation_period: periods & (1 << i) != 0,
+                optimum_m_s: c.value(axle_id(OPTIMUM_BASE, i))?,
+                peak_mu: c.value(axle_id(PEAK_MU_BASE, i))?,
+                parameters,
+                rejected_samples,
+            });
         }
         Ok(command)
     }

@@ -10,5 +10,5 @@ pub use bench::{
     BenchConfig, BenchPlant, BenchStats, Event, Fault, FaultKind, Mode, run_bench,
 };
 pub use ecu::{Ecu, EcuStats, Handled, command, serve};
-pub use frame::{Command, Frame, FrameError, Sense};
+pub use frame::{AxleEstimate, Command, Frame, FrameError, Sense};
 pub use transport::{Loopback, Transport, Udp};

@@ -3,6 +3,7 @@
 //! are errors, never panics; the bus-load arithmetic against hand counts.
 
 use antislip_car::{BrakeDemand, CarHealth, CarInput, MAX_AXLES};
+use antislip_hil::AxleEstimate;
 use antislip_hil::frame::{
     self, COMMAND_SYNC, Command, Frame, FrameError, SENSE_SYNC, Sense, bus_load, decode_demand,
     demand_frame, worst_case_frame_bits,
@@ -56,8 +57,9 @@ fn command() -> impl Strategy<Value = Command> {
         prop::array::uniform8(any_bits()),
         prop::array::uniform8(any_bits()),
         prop::array::uniform8(any_bits()),
+        (any::<u8>(), prop::array::uniform8(prop::option::of(estimate()))),
     )
-        .prop_map(|(seq, axles, (m, speed), v, bound, tc, td, rs)| {
+        .prop_map(|(seq, axles, (m, speed), v, bound, tc, td, rs, (fallback, estimates))| {
             let n = usize::from(axles);
             let mut c = Command {
                 seq,
@@ -78,8 +80,35 @@ fn command() -> impl Strategy<Value = Command> {
             c.torque_commands_n_m[..n].copy_from_slice(&tc[..n]);
             c.demand_torques_n_m[..n].copy_from_slice(&td[..n]);
             c.reference_slip_m_s[..n].copy_from_slice(&rs[..n]);
+            c.fallback = if n == 8 { fallback } else { fallback & ((1 << n) - 1) };
+            c.estimates[..n].copy_from_slice(&estimates[..n]);
             c
         })
+}
+
+fn estimate() -> impl Strategy<Value = AxleEstimate> {
+    (any::<bool>(), any_bits(), any_bits(), prop::array::uniform4(any_bits()), prop::option::of(any::<u64>()))
+        .prop_map(|(estimation_period, optimum_m_s, peak_mu, parameters, rejected_samples)| AxleEstimate {
+            estimation_period,
+            optimum_m_s,
+            peak_mu,
+            parameters,
+            rejected_samples,
+        })
+}
+
+fn same_estimate(a: &Option<AxleEstimate>, b: &Option<AxleEstimate>) -> bool {
+    match (a, b) {
+        (None, None) => true,
+        (Some(a), Some(b)) => {
+            a.estimation_period == b.estimation_period
+                && a.optimum_m_s.to_bits() == b.optimum_m_s.to_bits()
+                && a.peak_mu.to_bits() == b.peak_mu.to_bits()
+                && a.parameters.map(f64::to_bits) == b.parameters.map(f64::to_bits)
+                && a.rejected_samples == b.rejected_samples
+        }
+        _ => false,
+    }
 }
 
 fn bits_opt(x: Option<f64>) -> Option<u64> {
@@ -106,6 +135,8 @@ fn same_command(a: &Command, b: &Command) -> bool {
         && a.torque_commands_n_m.map(f64::to_bits) == b.torque_commands_n_m.map(f64::to_bits)
         && a.demand_torques_n_m.map(f64::to_bits) == b.demand_torques_n_m.map(f64::to_bits)
         && a.reference_slip_m_s.map(f64::to_bits) == b.reference_slip_m_s.map(f64::to_bits)
+        && a.fallback == b.fallback
+        && a.estimates.iter().zip(&b.estimates).all(|(x, y)| same_estimate(x, y))
 }
 
 /// Through the 16-byte wire layout and back.
@@ -154,7 +185,10 @@ proptest! {
         let mut frames = Vec::new();
         c.encode(&mut frames).expect("valid axle count");
         let n = usize::from(c.axles);
-        prop_assert_eq!(frames.len(), 3 + 3 * n + usize::from(c.speed_bound_m_s.is_some()));
+        let estimates = c.estimates[..n].iter().flatten();
+        let estimate_frames: usize = estimates.clone().map(|e| 6 + usize::from(e.rejected_samples.is_some())).sum();
+        let estimate_sync = usize::from(estimates.count() > 0);
+        prop_assert_eq!(frames.len(), 3 + 3 * n + usize::from(c.speed_bound_m_s.is_some()) + estimate_sync + estimate_frames);
         let back = Command::decode(&wire(&frames)).expect("decodes");
         prop_assert!(same_command(&back, &c), "{:?} != {:?}", back, c);
     }
