@@ -1,0 +1,317 @@
+//! `antislip hil`: the simulated car (the simulator's plant without its
+//! brake control) on a hardware-in-the-loop bench, exchanging CAN-sized
+//! frames with a controller in another process (`antislip ecu`, or any
+//! program that speaks docs/hil-frames.md) over UDP on 127.0.0.1.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use antislip_hil::{AxleEstimate, BenchConfig, BenchPlant, BenchStats, Command, Fault, Mode};
+use antislip_sim::{
+    AxleReport, CarPlant, EstimateReport, MAX_AXLES, NullRecorder, OutsideReply, Recorder, Reply,
+    Scenario, StopReason,
+};
+use anyhow::{Context, Result, anyhow};
+use clap::Args;
+use serde::Serialize;
+use serde_json::Value;
+
+use crate::cli::ScenarioOptions;
+use crate::commands::load;
+use crate::ecu::DEFAULT_PORT;
+
+/// `antislip hil`.
+#[derive(Debug, Args)]
+pub struct HilArgs {
+    /// The scenario whose car (vehicle, rail, sensors, actuation) the bench
+    /// simulates; its brake control runs elsewhere.
+    #[arg(value_name = "SCENARIO.toml")]
+    pub scenario: PathBuf,
+    /// The controller's UDP port on 127.0.0.1.
+    #[arg(long, value_name = "PORT", default_value_t = DEFAULT_PORT)]
+    pub port: u16,
+    /// Lock-step (the default): the plant waits for the reply to each
+    /// period; deterministic.
+    #[arg(long, conflicts_with = "wall_clock")]
+    pub lock_step: bool,
+    /// Wall-clock: each period starts at its absolute deadline k·h (1 kHz
+    /// for h = 1 ms); a reply later than --window-us is missing.
+    #[arg(long)]
+    pub wall_clock: bool,
+    /// Wall-clock mode: the reply's window after the period's start [µs].
+    #[arg(long, value_name = "US", default_value_t = 800)]
+    pub window_us: u64,
+    /// Lock-step mode: how long to wait for one reply before it counts as
+    /// missing [s].
+    #[arg(long, value_name = "S", default_value_t = 5.0)]
+    pub timeout_s: f64,
+    /// d: apply the reply to period k at period k + d (a bus and
+    /// actuation delay).
+    #[arg(long, value_name = "D", default_value_t = 0)]
+    pub delay_periods: u64,
+    /// Periods the last fresh command is held before the watchdog trips
+    /// to the safe state (the demand without WSP).
+    #[arg(long, value_name = "N", default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
+    pub hold_periods: u64,
+    /// Inject a link fault: KIND@START_S[+PERIODS], KIND one of
+    /// lost-sense, lost-reply, late-reply, frozen-seq, silent (repeatable).
+    #[arg(long = "fault", value_name = "FAULT", value_parser = parse_fault)]
+    pub faults: Vec<Fault>,
+    /// Run the controller in this process (the scenario's car unit behind
+    /// the same frames, no UDP): the in-process comparison run.
+    #[arg(long)]
+    pub in_process: bool,
+    /// Ask for SCHED_FIFO at this priority in wall-clock mode (a warning
+    /// when not permitted; 0: do not ask).
+    #[arg(long, value_name = "P", default_value_t = 10)]
+    pub fifo_priority: i32,
+    /// Print the result as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub scenario_options: ScenarioOptions,
+}
+
+fn parse_fault(s: &str) -> Result<Fault, String> {
+    s.parse()
+}
+
+/// What a bench run produced, as `--json` prints it.
+#[derive(Debug, Serialize)]
+pub struct HilOutcome {
+    /// Scenario name.
+    pub scenario: String,
+    /// Scenario file.
+    pub file: String,
+    /// Seed.
+    pub seed: u64,
+    /// Why the run ended.
+    pub stop_reason: StopReason,
+    /// Simulated time at the end \[s\].
+    pub final_time_s: f64,
+    /// Warnings.
+    pub warnings: Vec<String>,
+    /// The metrics the controller's reports did not feed (absent: 0 in
+    /// `metrics`).
+    pub absent_metrics: Vec<String>,
+    /// The plant's metrics (model §7.1), as `antislip run` prints them.
+    pub metrics: Value,
+    /// The bench's counts: replies, faults, holds, the watchdog, timing.
+    pub bench: BenchStats,
+}
+
+/// The simulator's plant as the bench drives it.
+struct SimPlant<'s, R: Recorder> {
+    plant: CarPlant<'s>,
+    scenario: &'s Scenario,
+    recorder: R,
+    /// Each axle's estimate as last reported (a reply carries it only when
+    /// it changed or on an estimation period).
+    estimates: [Option<AxleEstimate>; MAX_AXLES],
+    input: Option<antislip_car::CarInput<f64>>,
+    error: Option<anyhow::Error>,
+}
+
+impl<R: Recorder> SimPlant<'_, R> {
+    fn fail(&mut self, e: impl std::fmt::Display) {
+        if self.error.is_none() {
+            self.error = Some(anyhow!("{e}"));
+        }
+    }
+}
+
+impl<R: Recorder> BenchPlant for SimPlant<'_, R> {
+    fn axles(&self) -> usize {
+        self.plant.axles()
+    }
+    fn period_s(&self) -> f64 {
+        self.plant.period_s()
+    }
+    fn stopped(&self) -> bool {
+        self.plant.stopped().is_some() || self.error.is_some()
+    }
+    fn sense(&mut self) -> antislip_car::CarInput<f64> {
+        let input = self.plant.sense();
+        self.input = Some(input);
+        input
+    }
+    fn actuate(&mut self, reply: Option<&Command>) {
+        let n = self.plant.axles();
+        let reply = match reply {
+            Some(c) => {
+                let mut axles = [AxleReport::default(); MAX_AXLES];
+                for (i, report) in axles.iter_mut().enumerate().take(n) {
+                    if let Some(e) = c.estimates[i] {
+                        self.estimates[i] = Some(e);
+                    }
+                    let estimate = c.estimates[i].or_else(|| {
+                        self.estimates[i].map(|e| AxleEstimate {
+                            estimation_period: false,
+                            rejected_samples: None,
+                            ..e
+                        })
+                    });
+                    *report = AxleReport {
+                        reference_m_s: Some(c.reference_slip_m_s[i]),
+                        fallback: Some(c.fallback & (1 << i) != 0),
+                        estimate: estimate.map(|e| EstimateReport {
+                            estimation_period: e.estimation_period,
+                            optimum_m_s: e.optimum_m_s,
+                            peak_mu: e.peak_mu,
+                            parameters: e.parameters,
+                            rejected_samples: e.rejected_samples,
+                        }),
+                    };
+                }
+                OutsideReply {
+                    torque_commands_n_m: c.torque_commands_n_m,
+                    demand_torques_n_m: c.demand_torques_n_m,
+                    speed_m_s: Some(c.speed_m_s),
+                    speed_bound_m_s: c.speed_bound_m_s,
+                    health: Some(c.health),
+                    axles,
+                }
+            }
+            None => {
+                // The safe state: no WSP; every axle's brake follows the
+                // demand (the car's nominal demand torque: what the
+                // pneumatic back-up applies), nothing reported.
+                let input = self.input.unwrap_or_default();
+                let car = self.scenario.car();
+                let speed = input.vehicle_speed_m_s.unwrap_or(0.0);
+                let mut demands = [0.0; MAX_AXLES];
+                for (i, d) in demands.iter_mut().enumerate().take(n) {
+                    *d = car.demand_torque(i, input.demand, speed, input.curve_resistance_n);
+                }
+                OutsideReply::commands(demands, demands)
+            }
+        };
+        if let Err(e) = self.plant.actuate(Reply::Outside(&reply), &mut self.recorder) {
+            self.fail(e);
+        }
+    }
+    fn advance(&mut self) {
+        if self.plant.stopped().is_some() {
+            return;
+        }
+        for _ in 0..self.plant.steps_per_period() {
+            if let Err(e) = self.plant.step() {
+                self.fail(e);
+                return;
+            }
+        }
+    }
+}
+
+/// Runs `antislip hil`.
+///
+/// # Errors
+/// An invalid scenario or option (exit 2), a scenario whose brake control
+/// needs the plant's truth (exit 2), no controller answering, an I/O error.
+pub fn hil(args: &HilArgs) -> Result<ExitCode> {
+    let scenario = load(&args.scenario, &args.scenario_options.overrides())?;
+    if !args.timeout_s.is_finite() || args.timeout_s <= 0.0 {
+        return Err(crate::safety::usage(format!(
+            "--timeout-s {} is out of range: a number of seconds > 0",
+            args.timeout_s
+        )));
+    }
+    let plant = CarPlant::outside(&scenario)
+        .map_err(|e| crate::safety::usage(format!("{}: {e}", args.scenario.display())))?;
+    let config = BenchConfig {
+        mode: if args.wall_clock {
+            Mode::WallClock {
+                window: Duration::from_micros(args.window_us),
+                fifo_priority: (args.fifo_priority > 0).then_some(args.fifo_priority),
+            }
+        } else {
+            Mode::LockStep {
+                timeout: Duration::from_secs_f64(args.timeout_s),
+            }
+        },
+        delay_periods: args.delay_periods,
+        hold_periods: args.hold_periods,
+        faults: args.faults.clone(),
+        connect_timeout: Duration::from_secs(10),
+    };
+    let mut sim = SimPlant {
+        plant,
+        scenario: &scenario,
+        recorder: NullRecorder,
+        estimates: [None; MAX_AXLES],
+        input: None,
+        error: None,
+    };
+    let stats = if args.in_process {
+        let ecu = antislip_hil::Ecu::new(*scenario.car())
+            .map_err(|e| crate::safety::usage(format!("{}: {e}", args.scenario.display())))?;
+        antislip_hil::run_bench(&mut sim, &mut antislip_hil::Loopback::new(ecu), &config)?
+    } else {
+        let mut link = antislip_hil::Udp::connect(args.port)
+            .with_context(|| format!("cannot open a UDP socket to 127.0.0.1:{}", args.port))?;
+        antislip_hil::run_bench(&mut sim, &mut link, &config)?
+    };
+    if let Some(e) = sim.error.take() {
+        return Err(e.context("the plant refused the bench's command"));
+    }
+    let result = sim.plant.finish();
+    let outcome = HilOutcome {
+        scenario: scenario.name().to_owned(),
+        file: scenario.file().to_owned(),
+        seed: scenario.seed(),
+        stop_reason: result.stop_reason,
+        final_time_s: result.final_time_s,
+        warnings: result.warnings.clone(),
+        absent_metrics: result.absent_metrics.clone(),
+        metrics: serde_json::to_value(&result.metrics).context("cannot encode the metrics")?,
+        bench: stats,
+    };
+    for w in &outcome.warnings {
+        eprintln!("warning: {}: {w}", outcome.file);
+    }
+    if args.json {
+        crate::emit(&(serde_json::to_string_pretty(&outcome)? + "\n"))?;
+    } else {
+        crate::emit(&report(&outcome))?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn report(o: &HilOutcome) -> String {
+    let b = &o.bench;
+    let mut rows = vec![vec!["bench".to_owned(), "value".to_owned()]];
+    let mut row = |k: &str, v: String| rows.push(vec![k.to_owned(), v]);
+    row("mode", b.mode.to_owned());
+    row("periods", b.periods.to_string());
+    row("fresh replies", b.fresh_replies.to_string());
+    row("missing / stale / invalid", format!("{} / {} / {}", b.missing_replies, b.stale_replies, b.invalid_replies));
+    row("held periods", b.held_periods.to_string());
+    row("watchdog trips", b.watchdog_trips.to_string());
+    row("safe-state periods", b.safe_state_periods.to_string());
+    row("deadline misses", b.deadline_misses.to_string());
+    row("wall time [s]", crate::table::number(b.wall_time_s));
+    let mut out = format!(
+        "scenario    {} ({}), seed {}\nstopped     {} at {} s\n\n",
+        o.scenario,
+        o.file,
+        o.seed,
+        o.stop_reason,
+        crate::table::number(o.final_time_s)
+    );
+    out.push_str(&crate::table::render(&rows));
+    out.push('\n');
+    let mut rows = vec![vec!["metric".to_owned(), "value".to_owned()]];
+    for (k, v) in crate::table::flatten(&o.metrics) {
+        rows.push(vec![k, crate::table::cell(&v)]);
+    }
+    out.push_str(&crate::table::render(&rows));
+    if !o.absent_metrics.is_empty() {
+        out.push_str(&format!(
+            "\nabsent (not reported by the controller): {}\n",
+            o.absent_metrics.join(", ")
+        ));
+    }
+    out
+}
