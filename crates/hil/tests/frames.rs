@@ -295,3 +295,63 @@ fn worst_case_frame_lengths_match_the_published_counts() {
     let frames = vec![Frame::f64(0x100, 1.0); 100];
     assert!((bus_load(&frames, 1.0, 500e3) - 0.027).abs() < 1e-15);
 }
+
+/// The counts docs/hil-frames.md states for the four-axle metro car
+/// (accelerometer, Kalman speed bound, h = 1 ms, estimation every 16 ms).
+#[test]
+fn the_documented_bus_load_of_the_four_axle_car() {
+    let mut input = CarInput::<f64> {
+        acceleration_m_s2: Some(0.0),
+        vehicle_speed_m_s: Some(22.0),
+        ..CarInput::default()
+    };
+    input.wheel_speeds_rad_s[..4].copy_from_slice(&[51.0; 4]);
+    let sense = |input: CarInput<f64>| {
+        let mut f = Vec::new();
+        Sense { seq: 7, axles: 4, input }.encode(&mut f).expect("valid");
+        f
+    };
+    let ideal = sense(input);
+    input.applied_torques_n_m[..4].copy_from_slice(&[Some(1.0); 4]);
+    let pneumatic = sense(input);
+    let mut c = Command {
+        axles: 4,
+        speed_bound_m_s: Some(22.0),
+        ..Command::default()
+    };
+    let mut plain = Vec::new();
+    c.encode(&mut plain).expect("valid");
+    for e in &mut c.estimates[..4] {
+        *e = Some(AxleEstimate {
+            estimation_period: true,
+            rejected_samples: Some(0),
+            ..AxleEstimate::default()
+        });
+    }
+    let mut estimating = Vec::new();
+    c.encode(&mut estimating).expect("valid");
+    assert_eq!((ideal.len(), pneumatic.len()), (9, 13));
+    assert_eq!((plain.len(), estimating.len()), (16, 16 + 29));
+    // 48 ms at h = 1 ms: 48 sense units, 45 plain replies, 3 with the
+    // estimates (every 16 ms), one demand frame.
+    let demand = demand_frame(BrakeDemand::Deceleration(1.2)).expect("a frame");
+    let mut window = vec![demand];
+    for k in 0..48 {
+        window.extend(&ideal);
+        window.extend(if k % 16 == 0 { &estimating } else { &plain });
+    }
+    assert_eq!(window.len(), 1288);
+    let at = |rate: f64| bus_load(&window, 48e-3, rate);
+    assert!((at(500e3) - 7.245).abs() < 1e-12, "{}", at(500e3));
+    assert!((at(1e6) - 3.6225).abs() < 1e-12, "{}", at(1e6));
+    // At h = 16 ms every period estimates: 3 periods in 48 ms.
+    let mut window = vec![demand];
+    for _ in 0..3 {
+        window.extend(&ideal);
+        window.extend(&estimating);
+    }
+    assert_eq!(window.len(), 163);
+    let at = |rate: f64| bus_load(&window, 48e-3, rate);
+    assert!((at(500e3) - 0.916_875).abs() < 1e-12, "{}", at(500e3));
+    assert!((at(1e6) - 0.458_437_5).abs() < 1e-12, "{}", at(1e6));
+}
