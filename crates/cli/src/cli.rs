@@ -53,6 +53,10 @@ pub enum Command {
     /// judged on the worst seed (exit 1 when a criterion fails).
     #[command(after_help = SUITE_EXIT)]
     Suite(SuiteArgs),
+    /// Run the scenario's car on a hardware-in-the-loop bench: its brake
+    /// control is a controller in another process (`antislip ecu`), over UDP.
+    #[command(after_help = EXIT_CODES)]
+    Hil(crate::hil::HilArgs),
     /// Run the scenario's car unit as a bench's controller (the other side
     /// of `antislip hil`), over UDP on 127.0.0.1.
     #[command(after_help = EXIT_CODES)]

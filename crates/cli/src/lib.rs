@@ -8,6 +8,7 @@ pub mod cli;
 pub mod commands;
 pub mod distribution;
 pub mod ecu;
+pub mod hil;
 pub mod inspect;
 pub mod log;
 pub mod logfile;
@@ -42,6 +43,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Summarise(args) => sweep::summarise(&args),
         Command::Suite(args) => suite::suite(&args),
         Command::Ecu(args) => ecu::ecu(&args),
+        Command::Hil(args) => hil::hil(&args),
     }
 }
 
