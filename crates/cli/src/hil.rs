@@ -7,11 +7,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-use antislip_hil::{AxleEstimate, BenchConfig, BenchPlant, BenchStats, Command, Fault, Mode};
-use antislip_sim::{
-    AxleReport, CarPlant, EstimateReport, MAX_AXLES, NullRecorder, OutsideReply, Recorder, Reply,
-    Scenario, StopReason,
-};
+use antislip_hil::{BenchConfig, BenchError, BenchStats, Fault, Mode, bench_scenario};
+use antislip_sim::{NullRecorder, PlantError, StopReason};
 use anyhow::{Context, Result, anyhow};
 use clap::Args;
 use serde::Serialize;
@@ -102,109 +99,6 @@ pub struct HilOutcome {
     pub bench: BenchStats,
 }
 
-/// The simulator's plant as the bench drives it.
-struct SimPlant<'s, R: Recorder> {
-    plant: CarPlant<'s>,
-    scenario: &'s Scenario,
-    recorder: R,
-    /// Each axle's estimate as last reported (a reply carries it only when
-    /// it changed or on an estimation period).
-    estimates: [Option<AxleEstimate>; MAX_AXLES],
-    input: Option<antislip_car::CarInput<f64>>,
-    error: Option<anyhow::Error>,
-}
-
-impl<R: Recorder> SimPlant<'_, R> {
-    fn fail(&mut self, e: impl std::fmt::Display) {
-        if self.error.is_none() {
-            self.error = Some(anyhow!("{e}"));
-        }
-    }
-}
-
-impl<R: Recorder> BenchPlant for SimPlant<'_, R> {
-    fn axles(&self) -> usize {
-        self.plant.axles()
-    }
-    fn period_s(&self) -> f64 {
-        self.plant.period_s()
-    }
-    fn stopped(&self) -> bool {
-        self.plant.stopped().is_some() || self.error.is_some()
-    }
-    fn sense(&mut self) -> antislip_car::CarInput<f64> {
-        let input = self.plant.sense();
-        self.input = Some(input);
-        input
-    }
-    fn actuate(&mut self, reply: Option<&Command>) {
-        let n = self.plant.axles();
-        let reply = match reply {
-            Some(c) => {
-                let mut axles = [AxleReport::default(); MAX_AXLES];
-                for (i, report) in axles.iter_mut().enumerate().take(n) {
-                    if let Some(e) = c.estimates[i] {
-                        self.estimates[i] = Some(e);
-                    }
-                    let estimate = c.estimates[i].or_else(|| {
-                        self.estimates[i].map(|e| AxleEstimate {
-                            estimation_period: false,
-                            rejected_samples: None,
-                            ..e
-                        })
-                    });
-                    *report = AxleReport {
-                        reference_m_s: Some(c.reference_slip_m_s[i]),
-                        fallback: Some(c.fallback & (1 << i) != 0),
-                        estimate: estimate.map(|e| EstimateReport {
-                            estimation_period: e.estimation_period,
-                            optimum_m_s: e.optimum_m_s,
-                            peak_mu: e.peak_mu,
-                            parameters: e.parameters,
-                            rejected_samples: e.rejected_samples,
-                        }),
-                    };
-                }
-                OutsideReply {
-                    torque_commands_n_m: c.torque_commands_n_m,
-                    demand_torques_n_m: c.demand_torques_n_m,
-                    speed_m_s: Some(c.speed_m_s),
-                    speed_bound_m_s: c.speed_bound_m_s,
-                    health: Some(c.health),
-                    axles,
-                }
-            }
-            None => {
-                // The safe state: no WSP; every axle's brake follows the
-                // demand (the car's nominal demand torque: what the
-                // pneumatic back-up applies), nothing reported.
-                let input = self.input.unwrap_or_default();
-                let car = self.scenario.car();
-                let speed = input.vehicle_speed_m_s.unwrap_or(0.0);
-                let mut demands = [0.0; MAX_AXLES];
-                for (i, d) in demands.iter_mut().enumerate().take(n) {
-                    *d = car.demand_torque(i, input.demand, speed, input.curve_resistance_n);
-                }
-                OutsideReply::commands(demands, demands)
-            }
-        };
-        if let Err(e) = self.plant.actuate(Reply::Outside(&reply), &mut self.recorder) {
-            self.fail(e);
-        }
-    }
-    fn advance(&mut self) {
-        if self.plant.stopped().is_some() {
-            return;
-        }
-        for _ in 0..self.plant.steps_per_period() {
-            if let Err(e) = self.plant.step() {
-                self.fail(e);
-                return;
-            }
-        }
-    }
-}
-
 /// Runs `antislip hil`.
 ///
 /// # Errors
@@ -218,8 +112,6 @@ pub fn hil(args: &HilArgs) -> Result<ExitCode> {
             args.timeout_s
         )));
     }
-    let plant = CarPlant::outside(&scenario)
-        .map_err(|e| crate::safety::usage(format!("{}: {e}", args.scenario.display())))?;
     let config = BenchConfig {
         mode: if args.wall_clock {
             Mode::WallClock {
@@ -236,27 +128,26 @@ pub fn hil(args: &HilArgs) -> Result<ExitCode> {
         faults: args.faults.clone(),
         connect_timeout: Duration::from_secs(10),
     };
-    let mut sim = SimPlant {
-        plant,
-        scenario: &scenario,
-        recorder: NullRecorder,
-        estimates: [None; MAX_AXLES],
-        input: None,
-        error: None,
-    };
-    let stats = if args.in_process {
+    let ran = if args.in_process {
         let ecu = antislip_hil::Ecu::new(*scenario.car())
             .map_err(|e| crate::safety::usage(format!("{}: {e}", args.scenario.display())))?;
-        antislip_hil::run_bench(&mut sim, &mut antislip_hil::Loopback::new(ecu), &config)?
+        let mut link = antislip_hil::Loopback::new(ecu);
+        bench_scenario(&scenario, &mut link, &config, NullRecorder)
     } else {
         let mut link = antislip_hil::Udp::connect(args.port)
             .with_context(|| format!("cannot open a UDP socket to 127.0.0.1:{}", args.port))?;
-        antislip_hil::run_bench(&mut sim, &mut link, &config)?
+        bench_scenario(&scenario, &mut link, &config, NullRecorder)
     };
-    if let Some(e) = sim.error.take() {
-        return Err(e.context("the plant refused the bench's command"));
-    }
-    let result = sim.plant.finish();
+    let (result, stats) = match ran {
+        Ok(r) => r,
+        Err(BenchError::Plant(e @ PlantError::Oracle { .. })) => {
+            return Err(crate::safety::usage(format!(
+                "{}: {e}",
+                args.scenario.display()
+            )));
+        }
+        Err(e) => return Err(anyhow!("{}: {e}", args.scenario.display())),
+    };
     let outcome = HilOutcome {
         scenario: scenario.name().to_owned(),
         file: scenario.file().to_owned(),
@@ -286,7 +177,13 @@ fn report(o: &HilOutcome) -> String {
     row("mode", b.mode.to_owned());
     row("periods", b.periods.to_string());
     row("fresh replies", b.fresh_replies.to_string());
-    row("missing / stale / invalid", format!("{} / {} / {}", b.missing_replies, b.stale_replies, b.invalid_replies));
+    row(
+        "missing / stale / invalid",
+        format!(
+            "{} / {} / {}",
+            b.missing_replies, b.stale_replies, b.invalid_replies
+        ),
+    );
     row("held periods", b.held_periods.to_string());
     row("watchdog trips", b.watchdog_trips.to_string());
     row("safe-state periods", b.safe_state_periods.to_string());

@@ -44,7 +44,14 @@ impl Drop for Ecu {
 
 fn ecu(file: &str, port: u16) -> Ecu {
     let child = Command::new(bin())
-        .args(["ecu", &scenario(file), "--port", &port.to_string(), "--idle-timeout-s", "120"])
+        .args([
+            "ecu",
+            &scenario(file),
+            "--port",
+            &port.to_string(),
+            "--idle-timeout-s",
+            "120",
+        ])
         .args(SETS)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
@@ -76,14 +83,20 @@ fn json(args: &[&str]) -> Value {
 fn hil(file: &str, port: u16, extra: &[&str]) -> Value {
     let path = scenario(file);
     let port = port.to_string();
-    json_with(&["hil", path.as_str(), "--port", port.as_str(), "--json"], extra)
+    json_with(
+        &["hil", path.as_str(), "--port", port.as_str(), "--json"],
+        extra,
+    )
 }
 
 fn over_udp(file: &str, port: u16, extra: &[&str]) -> Value {
     let mut controller = ecu(file, port);
     let out = hil(file, port, extra);
     let status = controller.0.wait().expect("the controller ends");
-    assert!(status.success(), "antislip ecu ended by the bench's end frame");
+    assert!(
+        status.success(),
+        "antislip ecu ended by the bench's end frame"
+    );
     out
 }
 
@@ -116,9 +129,15 @@ fn a_delay_over_udp_equals_the_in_process_delayed_run() {
     assert_eq!(delayed["metrics"], local["metrics"]);
     assert_eq!(delayed["bench"]["fresh_replies"], 7001 - 3);
     let undelayed = hil(METRO, 0, &["--in-process"]);
-    assert_ne!(undelayed["metrics"], delayed["metrics"], "the delay changes the run");
+    assert_ne!(
+        undelayed["metrics"], delayed["metrics"],
+        "the delay changes the run"
+    );
     let run = json(&["run", &scenario(METRO), "--no-log", "--json"]);
-    assert_eq!(undelayed["metrics"], run["metrics"], "in-process d = 0 is antislip run");
+    assert_eq!(
+        undelayed["metrics"], run["metrics"],
+        "in-process d = 0 is antislip run"
+    );
 }
 
 #[test]
@@ -127,7 +146,10 @@ fn faults_over_udp_reach_the_watchdog_and_are_counted() {
     // still ends like a normal one.
     let out = over_udp(METRO, 47_204, &["--fault", "lost-reply@6+3"]);
     let b = &out["bench"];
-    assert_eq!((b["lost_replies"].as_u64(), b["held_periods"].as_u64()), (Some(3), Some(3)));
+    assert_eq!(
+        (b["lost_replies"].as_u64(), b["held_periods"].as_u64()),
+        (Some(3), Some(3))
+    );
     assert_eq!(b["watchdog_trips"], 0);
     let kinds: Vec<&str> = b["events"]
         .as_array()
@@ -135,7 +157,17 @@ fn faults_over_udp_reach_the_watchdog_and_are_counted() {
         .iter()
         .map(|e| e["kind"].as_str().expect("a kind"))
         .collect();
-    assert_eq!(kinds, ["lost-reply", "hold", "lost-reply", "hold", "lost-reply", "hold"]);
+    assert_eq!(
+        kinds,
+        [
+            "lost-reply",
+            "hold",
+            "lost-reply",
+            "hold",
+            "lost-reply",
+            "hold"
+        ]
+    );
     // A silent controller from 6 s: 5 held periods, then the safe state to
     // the end (7 s: periods 6006..=7000), the controller's metrics absent.
     let out = over_udp(METRO, 47_205, &["--fault", "silent@6"]);

@@ -165,6 +165,10 @@ mod tests {
             assert!(now() >= deadline, "woke before deadline {k}");
             assert!(late <= now() - deadline + Duration::from_millis(1));
         }
-        assert!(now() - start >= Duration::from_millis(38), "{:?}", now() - start);
+        assert!(
+            now() - start >= Duration::from_millis(38),
+            "{:?}",
+            now() - start
+        );
     }
 }

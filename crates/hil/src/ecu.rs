@@ -63,7 +63,11 @@ impl Ecu {
     /// # Errors
     /// A [`FrameError`] for frames that do not follow the map (the car
     /// unit is not run).
-    pub fn handle(&mut self, frames: &[Frame], reply: &mut Vec<Frame>) -> Result<Handled, FrameError> {
+    pub fn handle(
+        &mut self,
+        frames: &[Frame],
+        reply: &mut Vec<Frame>,
+    ) -> Result<Handled, FrameError> {
         reply.clear();
         self.sense.clear();
         let mut end = false;

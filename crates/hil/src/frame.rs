@@ -184,10 +184,16 @@ impl core::fmt::Display for FrameError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match *self {
             FrameError::Length { id, dlc, expected } => {
-                write!(f, "frame 0x{id:03X}: {dlc} data bytes, the map has {expected}")
+                write!(
+                    f,
+                    "frame 0x{id:03X}: {dlc} data bytes, the map has {expected}"
+                )
             }
             FrameError::NoSync { expected } => {
-                write!(f, "the period's frames do not start with sync frame 0x{expected:03X}")
+                write!(
+                    f,
+                    "the period's frames do not start with sync frame 0x{expected:03X}"
+                )
             }
             FrameError::Axles { axles } => {
                 write!(f, "axle count {axles} is out of range: [1, {MAX_AXLES}]")
@@ -195,7 +201,10 @@ impl core::fmt::Display for FrameError {
             FrameError::Demand => f.write_str("the brake demand's kind has no frame in the map"),
             FrameError::Missing { id } => write!(f, "announced frame 0x{id:03X} is missing"),
             FrameError::Unexpected { id } => {
-                write!(f, "frame 0x{id:03X} is not expected here (not in the map, not announced, or repeated)")
+                write!(
+                    f,
+                    "frame 0x{id:03X} is not expected here (not in the map, not announced, or repeated)"
+                )
             }
         }
     }
@@ -377,7 +386,10 @@ impl Sense {
         }
         out.push(Frame::f64(CURVE_RESISTANCE, s.curve_resistance_n));
         for i in 0..n {
-            out.push(Frame::f64(axle_id(WHEEL_SPEED_BASE, i), s.wheel_speeds_rad_s[i]));
+            out.push(Frame::f64(
+                axle_id(WHEEL_SPEED_BASE, i),
+                s.wheel_speeds_rad_s[i],
+            ));
         }
         for i in 0..n {
             if let Some(t) = s.applied_torques_n_m[i] {
@@ -699,4 +711,23 @@ pub fn worst_case_frame_bits(dlc: u8) -> u32 {
 pub fn bus_load(frames: &[Frame], period_s: f64, bitrate_bit_s: f64) -> f64 {
     let bits: u32 = frames.iter().map(|f| worst_case_frame_bits(f.dlc)).sum();
     f64::from(bits) / period_s / bitrate_bit_s
+}
+
+/// Whether `frames` (in arrival order, as a CAN socket reads them) make
+/// one whole unit: a single slow or control frame (demand, ping, pong,
+/// end), or a sync frame and everything it announces. A unit that can
+/// never complete (an unknown first frame, a malformed announcement) also
+/// counts as whole: its decoder then says what is wrong.
+pub fn unit_complete(frames: &[Frame]) -> bool {
+    let Some(first) = frames.first() else {
+        return false;
+    };
+    match first.id {
+        SENSE_SYNC => !matches!(
+            Sense::decode(frames, BrakeDemand::Released),
+            Err(FrameError::Missing { .. })
+        ),
+        COMMAND_SYNC => !matches!(Command::decode(frames), Err(FrameError::Missing { .. })),
+        _ => true,
+    }
 }

@@ -156,7 +156,12 @@ impl Transport for Udp {
                 unpack(&self.buffer[..len], out)?;
                 Ok(true)
             }
-            Err(e) if matches!(e.kind(), io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut) => {
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut
+                ) =>
+            {
                 Ok(false)
             }
             // Linux reports an earlier datagram to a closed port this way.

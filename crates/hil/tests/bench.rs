@@ -157,10 +157,18 @@ fn udp_lock_step_equals_the_in_process_run_bit_for_bit() {
         assert_eq!(local.len(), 600);
         assert!(local == udp, "delay {delay}: the UDP run's torques differ");
         // The brake was applied (the test is not comparing zeros).
-        assert!(local.iter().flatten().any(|t| f64::from_bits(t[0]) > 1000.0));
+        assert!(
+            local
+                .iter()
+                .flatten()
+                .any(|t| f64::from_bits(t[0]) > 1000.0)
+        );
         for s in [&local_stats, &udp_stats] {
             assert_eq!(s.fresh_replies, 600 - delay);
-            assert_eq!((s.held_periods, s.watchdog_trips, s.missing_replies), (0, 0, 0));
+            assert_eq!(
+                (s.held_periods, s.watchdog_trips, s.missing_replies),
+                (0, 0, 0)
+            );
         }
         assert_eq!(udp_stats.datagrams_received, 600);
     }
@@ -193,7 +201,10 @@ fn each_fault_reaches_the_hold_or_the_watchdog() {
     // Lost replies for 6 periods: 5 held, then the watchdog trips and the
     // safe state latches to the end.
     let (a, s) = faulted("lost-reply@0.2+6");
-    assert_eq!((s.lost_replies, s.held_periods, s.watchdog_trips), (6, 5, 1));
+    assert_eq!(
+        (s.lost_replies, s.held_periods, s.watchdog_trips),
+        (6, 5, 1)
+    );
     assert_eq!(s.watchdog_trip_time_s, Some(205.0 * 1e-3));
     assert_eq!(s.safe_state_periods, 400 - 205);
     assert!(a[205..].iter().all(Option::is_none));
@@ -210,10 +221,17 @@ fn each_fault_reaches_the_hold_or_the_watchdog() {
     assert_eq!(s.watchdog_trip_time_s, Some(206.0 * 1e-3));
     // A silent controller.
     let (a, s) = faulted("silent@0.3");
-    assert_eq!((s.silent_periods, s.held_periods, s.watchdog_trips), (100, 5, 1));
+    assert_eq!(
+        (s.silent_periods, s.held_periods, s.watchdog_trips),
+        (100, 5, 1)
+    );
     assert_eq!(s.safe_state_periods, 95);
     assert!(a[305..].iter().all(Option::is_none));
-    assert!(s.events.iter().any(|e| e.kind == "watchdog-trip" && e.period == 305));
+    assert!(
+        s.events
+            .iter()
+            .any(|e| e.kind == "watchdog-trip" && e.period == 305)
+    );
 }
 
 #[test]
@@ -255,8 +273,17 @@ fn wall_clock_runs_and_records_its_lateness() {
     assert_eq!(lateness.counts.iter().sum::<u64>(), 1000);
     assert_eq!(s.mode, "wall-clock");
     // Every period is accounted for: applied fresh, held or safe.
-    assert_eq!(s.fresh_replies + s.held_periods + s.safe_state_periods, 1000);
+    assert_eq!(
+        s.fresh_replies + s.held_periods + s.safe_state_periods,
+        1000
+    );
     assert!(s.wall_time_s >= 0.998);
-    eprintln!("wall-clock: {lateness:?}, {} deadline misses, {} fresh, {} held, {} safe, warning {:?}",
-        s.deadline_misses, s.fresh_replies, s.held_periods, s.safe_state_periods, s.priority_warning);
+    eprintln!(
+        "wall-clock: {lateness:?}, {} deadline misses, {} fresh, {} held, {} safe, warning {:?}",
+        s.deadline_misses,
+        s.fresh_replies,
+        s.held_periods,
+        s.safe_state_periods,
+        s.priority_warning
+    );
 }

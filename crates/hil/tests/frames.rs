@@ -57,44 +57,63 @@ fn command() -> impl Strategy<Value = Command> {
         prop::array::uniform8(any_bits()),
         prop::array::uniform8(any_bits()),
         prop::array::uniform8(any_bits()),
-        (any::<u8>(), prop::array::uniform8(prop::option::of(estimate()))),
+        (
+            any::<u8>(),
+            prop::array::uniform8(prop::option::of(estimate())),
+        ),
     )
-        .prop_map(|(seq, axles, (m, speed), v, bound, tc, td, rs, (fallback, estimates))| {
-            let n = usize::from(axles);
-            let mut c = Command {
-                seq,
-                axles,
-                health: CarHealth {
-                    tacho_faults: m[0],
-                    frozen_tachos: m[1],
-                    released: m[2],
-                    fallback: m[3],
-                    failsafe: m[4],
-                    cut_out: m[5],
-                    speed,
-                },
-                speed_m_s: v,
-                speed_bound_m_s: bound,
-                ..Command::default()
-            };
-            c.torque_commands_n_m[..n].copy_from_slice(&tc[..n]);
-            c.demand_torques_n_m[..n].copy_from_slice(&td[..n]);
-            c.reference_slip_m_s[..n].copy_from_slice(&rs[..n]);
-            c.fallback = if n == 8 { fallback } else { fallback & ((1 << n) - 1) };
-            c.estimates[..n].copy_from_slice(&estimates[..n]);
-            c
-        })
+        .prop_map(
+            |(seq, axles, (m, speed), v, bound, tc, td, rs, (fallback, estimates))| {
+                let n = usize::from(axles);
+                let mut c = Command {
+                    seq,
+                    axles,
+                    health: CarHealth {
+                        tacho_faults: m[0],
+                        frozen_tachos: m[1],
+                        released: m[2],
+                        fallback: m[3],
+                        failsafe: m[4],
+                        cut_out: m[5],
+                        speed,
+                    },
+                    speed_m_s: v,
+                    speed_bound_m_s: bound,
+                    ..Command::default()
+                };
+                c.torque_commands_n_m[..n].copy_from_slice(&tc[..n]);
+                c.demand_torques_n_m[..n].copy_from_slice(&td[..n]);
+                c.reference_slip_m_s[..n].copy_from_slice(&rs[..n]);
+                c.fallback = if n == 8 {
+                    fallback
+                } else {
+                    fallback & ((1 << n) - 1)
+                };
+                c.estimates[..n].copy_from_slice(&estimates[..n]);
+                c
+            },
+        )
 }
 
 fn estimate() -> impl Strategy<Value = AxleEstimate> {
-    (any::<bool>(), any_bits(), any_bits(), prop::array::uniform4(any_bits()), prop::option::of(any::<u64>()))
-        .prop_map(|(estimation_period, optimum_m_s, peak_mu, parameters, rejected_samples)| AxleEstimate {
-            estimation_period,
-            optimum_m_s,
-            peak_mu,
-            parameters,
-            rejected_samples,
-        })
+    (
+        any::<bool>(),
+        any_bits(),
+        any_bits(),
+        prop::array::uniform4(any_bits()),
+        prop::option::of(any::<u64>()),
+    )
+        .prop_map(
+            |(estimation_period, optimum_m_s, peak_mu, parameters, rejected_samples)| {
+                AxleEstimate {
+                    estimation_period,
+                    optimum_m_s,
+                    peak_mu,
+                    parameters,
+                    rejected_samples,
+                }
+            },
+        )
 }
 
 fn same_estimate(a: &Option<AxleEstimate>, b: &Option<AxleEstimate>) -> bool {
@@ -136,7 +155,10 @@ fn same_command(a: &Command, b: &Command) -> bool {
         && a.demand_torques_n_m.map(f64::to_bits) == b.demand_torques_n_m.map(f64::to_bits)
         && a.reference_slip_m_s.map(f64::to_bits) == b.reference_slip_m_s.map(f64::to_bits)
         && a.fallback == b.fallback
-        && a.estimates.iter().zip(&b.estimates).all(|(x, y)| same_estimate(x, y))
+        && a.estimates
+            .iter()
+            .zip(&b.estimates)
+            .all(|(x, y)| same_estimate(x, y))
 }
 
 /// Through the 16-byte wire layout and back.
@@ -257,7 +279,10 @@ fn malformed_frames_name_what_is_wrong() {
     );
     let mut sync = Frame::f64(COMMAND_SYNC, 0.0);
     sync.data[4] = 9;
-    assert_eq!(Command::decode(&[sync]), Err(FrameError::Axles { axles: 9 }));
+    assert_eq!(
+        Command::decode(&[sync]),
+        Err(FrameError::Axles { axles: 9 })
+    );
     assert_eq!(
         FrameError::Axles { axles: 9 }.to_string(),
         "axle count 9 is out of range: [1, 8]"
@@ -279,7 +304,10 @@ fn malformed_frames_name_what_is_wrong() {
     pack(&[short], &mut bytes);
     bytes[4] = 9;
     let err = unpack(&bytes, &mut Vec::new()).expect_err("DLC 9");
-    assert!(err.to_string().contains("DLC 9 is out of range: [0, 8]"), "{err}");
+    assert!(
+        err.to_string().contains("DLC 9 is out of range: [0, 8]"),
+        "{err}"
+    );
     let err = unpack(&bytes[..15], &mut Vec::new()).expect_err("15 bytes");
     assert!(err.to_string().contains("15 bytes"), "{err}");
 }
@@ -308,7 +336,13 @@ fn the_documented_bus_load_of_the_four_axle_car() {
     input.wheel_speeds_rad_s[..4].copy_from_slice(&[51.0; 4]);
     let sense = |input: CarInput<f64>| {
         let mut f = Vec::new();
-        Sense { seq: 7, axles: 4, input }.encode(&mut f).expect("valid");
+        Sense {
+            seq: 7,
+            axles: 4,
+            input,
+        }
+        .encode(&mut f)
+        .expect("valid");
         f
     };
     let ideal = sense(input);
@@ -354,4 +388,24 @@ fn the_documented_bus_load_of_the_four_axle_car() {
     let at = |rate: f64| bus_load(&window, 48e-3, rate);
     assert!((at(500e3) - 0.916_875).abs() < 1e-12, "{}", at(500e3));
     assert!((at(1e6) - 0.458_437_5).abs() < 1e-12, "{}", at(1e6));
+}
+
+proptest! {
+    /// Frame by frame, a unit is whole exactly when its last frame has
+    /// arrived (what a SocketCAN reader waits for).
+    #[test]
+    fn a_unit_is_complete_exactly_at_its_last_frame(s in sense(), c in command()) {
+        let mut frames = Vec::new();
+        s.encode(&mut frames).expect("valid");
+        for k in 1..frames.len() {
+            prop_assert!(!frame::unit_complete(&frames[..k]), "sense, {} of {}", k, frames.len());
+        }
+        prop_assert!(frame::unit_complete(&frames));
+        let mut frames = Vec::new();
+        c.encode(&mut frames).expect("valid");
+        for k in 1..frames.len() {
+            prop_assert!(!frame::unit_complete(&frames[..k]), "command, {} of {}", k, frames.len());
+        }
+        prop_assert!(frame::unit_complete(&frames));
+    }
 }

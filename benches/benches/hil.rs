@@ -1,0 +1,74 @@
+//! Issue 22's performance goal: the four-axle 80 km/h stop
+//! (`scenarios/metro-4-low-adhesion-kalman.toml`, with the wheel-side
+//! measurement: an outside controller has no oracle) in lock-step over UDP
+//! on 127.0.0.1 costs at most 1 s of wall time more than the in-process
+//! run. Side by side in one run: `antislip run`'s loop, the bench with the
+//! car unit behind the frame map in the same process (Loopback: the
+//! frames' cost alone), and the bench over UDP with the controller
+//! (`antislip_hil::serve`, what `antislip ecu` runs) on another thread.
+//!
+//! `cargo bench -p antislip-benches --bench hil`.
+
+use std::hint::black_box;
+use std::thread;
+use std::time::Duration;
+
+use antislip_hil::{BenchConfig, Ecu, Loopback, Udp, bench_scenario, serve};
+use antislip_sim::{NullRecorder, Override, Scenario, run};
+use criterion::{Criterion, criterion_group, criterion_main};
+
+fn scenario() -> Scenario {
+    let path = format!(
+        "{}/../scenarios/metro-4-low-adhesion-kalman.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let side = Override::from_cli("estimator.measurement.side=wheel").expect("an override");
+    Scenario::from_file_with_overrides(&path, &[side]).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn over_udp(s: &Scenario, config: &BenchConfig) -> f64 {
+    let mut server = Udp::listen(0).expect("a free port");
+    let port = server.local_port().expect("bound");
+    let car = *s.car();
+    let controller = thread::spawn(move || {
+        let mut ecu = Ecu::new(car).expect("a valid car");
+        serve(&mut ecu, &mut server, Some(Duration::from_secs(30))).expect("serves")
+    });
+    let mut link = Udp::connect(port).expect("a socket");
+    let (result, _) = bench_scenario(s, &mut link, config, NullRecorder).expect("runs");
+    controller.join().expect("the controller");
+    result.final_time_s
+}
+
+fn hil(c: &mut Criterion) {
+    let s = scenario();
+    let config = BenchConfig::default();
+    let reference = run(&s, &mut NullRecorder);
+    let mut link = Loopback::new(Ecu::new(*s.car()).expect("a valid car"));
+    let (local, _) = bench_scenario(&s, &mut link, &config, NullRecorder).expect("runs");
+    assert_eq!(local.metrics, reference.metrics, "the bench equals the run");
+    println!(
+        "{}: {:.1} s simulated, {:?}",
+        s.name(),
+        reference.final_time_s,
+        reference.stop_reason
+    );
+    let mut group = c.benchmark_group("4-axle 80 km/h stop: in-process vs lock-step HiL");
+    group.sample_size(10);
+    group.bench_function("in-process (antislip run)", |b| {
+        b.iter(|| run(black_box(&s), &mut NullRecorder))
+    });
+    group.bench_function("bench, loopback (frames, no UDP)", |b| {
+        b.iter(|| {
+            let mut link = Loopback::new(Ecu::new(*s.car()).expect("a valid car"));
+            bench_scenario(black_box(&s), &mut link, &config, NullRecorder).expect("runs")
+        })
+    });
+    group.bench_function("bench, lock-step over UDP (controller thread)", |b| {
+        b.iter(|| over_udp(black_box(&s), &config))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, hil);
+criterion_main!(benches);
