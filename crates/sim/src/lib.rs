@@ -29,7 +29,10 @@ pub use record::{
     AxleLog, ControllerSample, EstimatorSample, MemoryRecorder, NullRecorder, OracleAnswers,
     PlantSample, Recorder, SensorSample, SpeedSample, TrackSample, UnitPeriod, VehicleSample,
 };
-pub use run::{RunResult, StopReason, UNIT_THREADS_VAR, run, run_with_progress, unit_config};
+pub use run::{
+    AxleReport, CarPlant, EstimateReport, OutsideReply, PlantError, Reply, RunResult, StopReason,
+    UNIT_THREADS_VAR, run, run_with_progress, unit_config,
+};
 pub use scenario::{
     AdhesionFeedforward, Demand, DemandSettings, InitialState, RawCurve, RawPolach, RawScenario,
     RawSurface, RawTrack, Scenario, ScenarioError, SimulationSettings,

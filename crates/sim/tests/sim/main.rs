@@ -3,6 +3,7 @@
 //! file.
 
 mod actuation;
+mod car_plant;
 mod car_truth;
 mod closed_loop;
 mod common;
