@@ -11,7 +11,7 @@
 
 use std::hint::black_box;
 use std::thread;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use antislip_hil::{BenchConfig, Ecu, Loopback, Udp, bench_scenario, serve};
 use antislip_sim::{NullRecorder, Override, Scenario, run};
@@ -53,6 +53,21 @@ fn hil(c: &mut Criterion) {
         reference.final_time_s,
         reference.stop_reason
     );
+    // Interleaved side by side (a shared machine's load drifts over the
+    // minutes criterion's groups take one after the other): each round
+    // times one in-process run and one lock-step UDP run back to back.
+    for round in 1..=3 {
+        let t = Instant::now();
+        black_box(run(&s, &mut NullRecorder));
+        let local = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        black_box(over_udp(&s, &config));
+        let udp = t.elapsed().as_secs_f64();
+        println!(
+            "round {round}: in-process {local:.3} s, lock-step UDP {udp:.3} s, difference {:+.3} s",
+            udp - local
+        );
+    }
     let mut group = c.benchmark_group("4-axle 80 km/h stop: in-process vs lock-step HiL");
     group.sample_size(10);
     group.bench_function("in-process (antislip run)", |b| {

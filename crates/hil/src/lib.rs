@@ -5,6 +5,8 @@ pub mod clock;
 mod ecu;
 pub mod frame;
 mod plant;
+#[cfg(all(target_os = "linux", feature = "socketcan"))]
+pub mod socketcan;
 pub mod transport;
 
 pub use bench::{BenchConfig, BenchPlant, BenchStats, Event, Fault, FaultKind, Mode, run_bench};

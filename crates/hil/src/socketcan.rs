@@ -59,9 +59,17 @@ impl Transport for SocketCan {
                     let Some(left) = d.checked_duration_since(Instant::now()) else {
                         return Ok(false);
                     };
-                    match self.socket.read_frame_timeout(left.max(Duration::from_micros(1))) {
+                    match self
+                        .socket
+                        .read_frame_timeout(left.max(Duration::from_micros(1)))
+                    {
                         Ok(f) => f,
-                        Err(e) if matches!(e.kind(), io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut) => {
+                        Err(e)
+                            if matches!(
+                                e.kind(),
+                                io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut
+                            ) =>
+                        {
                             return Ok(false);
                         }
                         Err(e) => return Err(e),
@@ -103,15 +111,32 @@ mod tests {
         let mut frames = Vec::new();
         let mut input = antislip_car::CarInput::<f64>::default();
         input.wheel_speeds_rad_s[..4].copy_from_slice(&[1.0, 2.0, f64::NAN, 4.0]);
-        Sense { seq: 3, axles: 4, input }.encode(&mut frames).expect("valid");
+        Sense {
+            seq: 3,
+            axles: 4,
+            input,
+        }
+        .encode(&mut frames)
+        .expect("valid");
         tx.send(&frames).expect("sent");
         let mut got = Vec::new();
-        assert!(rx.recv(Some(Duration::from_secs(1)), &mut got).expect("read"));
+        assert!(
+            rx.recv(Some(Duration::from_secs(1)), &mut got)
+                .expect("read")
+        );
         assert_eq!(got, frames);
         frames.clear();
-        Command { axles: 4, ..Command::default() }.encode(&mut frames).expect("valid");
+        Command {
+            axles: 4,
+            ..Command::default()
+        }
+        .encode(&mut frames)
+        .expect("valid");
         tx.send(&frames).expect("sent");
-        assert!(rx.recv(Some(Duration::from_secs(1)), &mut got).expect("read"));
+        assert!(
+            rx.recv(Some(Duration::from_secs(1)), &mut got)
+                .expect("read")
+        );
         assert_eq!(got, frames);
     }
 }

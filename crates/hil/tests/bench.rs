@@ -29,7 +29,7 @@ fn car() -> CarConfig<f64> {
 /// safe state.
 type Applied = Vec<Option<[u64; MAX_AXLES]>>;
 
-/// Four wheelsets on a 62 t body, μ(s) = 0.06·(1 − e^(−s/0.5)), explicit
+/// Four wheelsets on a 62 t body, μ(s) = 0.06·s/(s + 0.5), explicit
 /// Euler at the control period, the demand 1.2 m/s² from 0.1 s.
 struct TestPlant {
     h: f64,
@@ -104,7 +104,7 @@ impl BenchPlant for TestPlant {
         let mut force = 0.0;
         for i in 0..4 {
             let slip = (self.v - self.w[i] * R).max(0.0);
-            let mu = 0.06 * (1.0 - (-slip / 0.5).exp());
+            let mu = 0.06 * slip / (slip + 0.5);
             force += mu * normal;
             self.w[i] = (self.w[i] + self.h * (mu * normal * R - self.torques[i]) / J).max(0.0);
         }
