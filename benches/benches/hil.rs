@@ -35,7 +35,7 @@ fn over_udp(s: &Scenario, config: &BenchConfig) -> f64 {
         serve(&mut ecu, &mut server, Some(Duration::from_secs(30))).expect("serves")
     });
     let mut link = Udp::connect(port).expect("a socket");
-    let (result, _) = bench_scenario(s, &mut link, config, NullRecorder).expect("runs");
+    let (result, _) = bench_scenario(s, &mut link, config, &mut NullRecorder).expect("runs");
     controller.join().expect("the controller");
     result.final_time_s
 }
@@ -45,7 +45,7 @@ fn hil(c: &mut Criterion) {
     let config = BenchConfig::default();
     let reference = run(&s, &mut NullRecorder);
     let mut link = Loopback::new(Ecu::new(*s.car()).expect("a valid car"));
-    let (local, _) = bench_scenario(&s, &mut link, &config, NullRecorder).expect("runs");
+    let (local, _) = bench_scenario(&s, &mut link, &config, &mut NullRecorder).expect("runs");
     assert_eq!(local.metrics, reference.metrics, "the bench equals the run");
     println!(
         "{}: {:.1} s simulated, {:?}",
@@ -76,7 +76,7 @@ fn hil(c: &mut Criterion) {
     group.bench_function("bench, loopback (frames, no UDP)", |b| {
         b.iter(|| {
             let mut link = Loopback::new(Ecu::new(*s.car()).expect("a valid car"));
-            bench_scenario(black_box(&s), &mut link, &config, NullRecorder).expect("runs")
+            bench_scenario(black_box(&s), &mut link, &config, &mut NullRecorder).expect("runs")
         })
     });
     group.bench_function("bench, lock-step over UDP (controller thread)", |b| {

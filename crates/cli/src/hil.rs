@@ -3,12 +3,13 @@
 //! frames with a controller in another process (`antislip ecu`, or any
 //! program that speaks docs/hil-frames.md) over UDP on 127.0.0.1.
 
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
 use antislip_hil::{BenchConfig, BenchError, BenchStats, Fault, Mode, bench_scenario};
-use antislip_sim::{NullRecorder, PlantError, StopReason};
+use antislip_sim::{NullRecorder, PlantError, Recorder, RunResult, Scenario, StopReason};
 use anyhow::{Context, Result, anyhow};
 use clap::Args;
 use serde::Serialize;
@@ -17,6 +18,7 @@ use serde_json::Value;
 use crate::cli::ScenarioOptions;
 use crate::commands::load;
 use crate::ecu::DEFAULT_PORT;
+use crate::log::{self, LogWriter, PendingFile, RunMetadata};
 
 /// `antislip hil`.
 #[derive(Debug, Args)]
@@ -63,6 +65,10 @@ pub struct HilArgs {
     /// when not permitted; 0: do not ask).
     #[arg(long, value_name = "P", default_value_t = 10)]
     pub fifo_priority: i32,
+    /// Write the run's MCAP log here (as `antislip run -o`; the bench's
+    /// counts and events in its `hil` metadata record). No log without it.
+    #[arg(short, long, value_name = "LOG.mcap")]
+    pub output: Option<PathBuf>,
     /// Print the result as JSON on stdout.
     #[arg(long)]
     pub json: bool,
@@ -128,15 +134,55 @@ pub fn hil(args: &HilArgs) -> Result<ExitCode> {
         faults: args.faults.clone(),
         connect_timeout: Duration::from_secs(10),
     };
-    let ran = if args.in_process {
-        let ecu = antislip_hil::Ecu::new(*scenario.car())
-            .map_err(|e| crate::safety::usage(format!("{}: {e}", args.scenario.display())))?;
-        let mut link = antislip_hil::Loopback::new(ecu);
-        bench_scenario(&scenario, &mut link, &config, NullRecorder)
-    } else {
-        let mut link = antislip_hil::Udp::connect(args.port)
-            .with_context(|| format!("cannot open a UDP socket to 127.0.0.1:{}", args.port))?;
-        bench_scenario(&scenario, &mut link, &config, NullRecorder)
+    let ran = match &args.output {
+        None => bench_with(args, &scenario, &config, &mut NullRecorder)?,
+        Some(path) => {
+            crate::safety::refuse_clobbering(
+                &[crate::safety::named("the scenario", &args.scenario)],
+                &[crate::safety::named("the log", path)],
+            )?;
+            let _lock = crate::safety::OutputLock::acquire(path)?;
+            let pending = PendingFile::create(path)?;
+            let cannot = || format!("cannot write {}", path.display());
+            let mut writer = LogWriter::new(pending.writer()?).with_context(cannot)?;
+            let meta = RunMetadata {
+                name: scenario.name().to_owned(),
+                file: scenario.file().to_owned(),
+                seed: scenario.seed(),
+                controller: scenario.controller().kind.to_string(),
+                discretisation: scenario.controller().discretisation.to_string(),
+                overrides: args
+                    .scenario_options
+                    .overrides()
+                    .iter()
+                    .map(|(k, v)| format!("{k}={v}"))
+                    .collect(),
+                toml: scenario.toml_text(),
+            };
+            writer
+                .metadata(log::META_ANTISLIP, log::antislip_record())
+                .with_context(cannot)?;
+            writer
+                .metadata(log::META_SCENARIO, meta.scenario_record())
+                .with_context(cannot)?;
+            let ran = bench_with(args, &scenario, &config, &mut writer)?;
+            if let Ok((result, stats)) = &ran {
+                let mut record = BTreeMap::new();
+                record.insert("bench".to_owned(), serde_json::to_string(stats)?);
+                record.insert(
+                    "absent_metrics".to_owned(),
+                    serde_json::to_string(&result.absent_metrics)?,
+                );
+                record.insert(
+                    "metrics".to_owned(),
+                    serde_json::to_string(&result.metrics)?,
+                );
+                writer.metadata("hil", record).with_context(cannot)?;
+                let file = writer.finish().with_context(cannot)?;
+                pending.commit(file)?;
+            }
+            ran
+        }
     };
     let (result, stats) = match ran {
         Ok(r) => r,
@@ -168,6 +214,26 @@ pub fn hil(args: &HilArgs) -> Result<ExitCode> {
         crate::emit(&report(&outcome))?;
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The bench run, the controller in this process (`--in-process`) or
+/// over UDP.
+fn bench_with<R: Recorder>(
+    args: &HilArgs,
+    scenario: &Scenario,
+    config: &BenchConfig,
+    recorder: &mut R,
+) -> Result<Result<(RunResult, BenchStats), BenchError>> {
+    Ok(if args.in_process {
+        let ecu = antislip_hil::Ecu::new(*scenario.car())
+            .map_err(|e| crate::safety::usage(format!("{}: {e}", args.scenario.display())))?;
+        let mut link = antislip_hil::Loopback::new(ecu);
+        bench_scenario(scenario, &mut link, config, recorder)
+    } else {
+        let mut link = antislip_hil::Udp::connect(args.port)
+            .with_context(|| format!("cannot open a UDP socket to 127.0.0.1:{}", args.port))?;
+        bench_scenario(scenario, &mut link, config, recorder)
+    })
 }
 
 fn report(o: &HilOutcome) -> String {

@@ -240,3 +240,26 @@ fn a_scenario_that_needs_the_plants_truth_is_refused() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("estimator.measurement.side"), "{err}");
 }
+
+#[test]
+fn the_bench_writes_its_mcap_log_with_the_counts() {
+    let dir = tempfile::tempdir().expect("a temporary directory");
+    let log = dir.path().join("bench.mcap");
+    let log_arg = log.display().to_string();
+    let out = hil(
+        METRO,
+        0,
+        &["--in-process", "--fault", "silent@6", "-o", &log_arg],
+    );
+    assert_eq!(out["bench"]["watchdog_trips"], 1);
+    let bytes = std::fs::read(&log).expect("the log is written");
+    assert!(bytes.starts_with(b"\x89MCAP0\r\n"), "an MCAP file");
+    let inspect = Command::new(bin())
+        .args(["inspect", &log_arg])
+        .output()
+        .expect("runs");
+    assert!(inspect.status.success());
+    let text = String::from_utf8_lossy(&inspect.stdout);
+    assert!(text.contains("hil"), "the hil metadata record: {text}");
+    assert!(text.contains("plant"), "the plant's channels: {text}");
+}

@@ -45,7 +45,7 @@ pub fn bench_scenario<R: Recorder>(
     scenario: &Scenario,
     link: &mut impl Transport,
     config: &BenchConfig,
-    recorder: R,
+    recorder: &mut R,
 ) -> Result<(RunResult, BenchStats), BenchError> {
     let plant = CarPlant::outside(scenario).map_err(BenchError::Plant)?;
     let mut sim = SimPlant {
@@ -64,10 +64,10 @@ pub fn bench_scenario<R: Recorder>(
 }
 
 /// The simulator's plant as the bench drives it.
-struct SimPlant<'s, R: Recorder> {
+struct SimPlant<'s, 'r, R: Recorder> {
     plant: CarPlant<'s>,
     scenario: &'s Scenario,
-    recorder: R,
+    recorder: &'r mut R,
     /// Each axle's estimate as last reported (a reply carries it only when
     /// it changed or on an estimation period).
     estimates: [Option<AxleEstimate>; MAX_AXLES],
@@ -75,7 +75,7 @@ struct SimPlant<'s, R: Recorder> {
     error: Option<PlantError>,
 }
 
-impl<R: Recorder> SimPlant<'_, R> {
+impl<R: Recorder> SimPlant<'_, '_, R> {
     fn fail(&mut self, e: PlantError) {
         if self.error.is_none() {
             self.error = Some(e);
@@ -83,7 +83,7 @@ impl<R: Recorder> SimPlant<'_, R> {
     }
 }
 
-impl<R: Recorder> BenchPlant for SimPlant<'_, R> {
+impl<R: Recorder> BenchPlant for SimPlant<'_, '_, R> {
     fn axles(&self) -> usize {
         self.plant.axles()
     }
@@ -149,10 +149,7 @@ impl<R: Recorder> BenchPlant for SimPlant<'_, R> {
                 OutsideReply::commands(demands, demands)
             }
         };
-        if let Err(e) = self
-            .plant
-            .actuate(Reply::Outside(&reply), &mut self.recorder)
-        {
+        if let Err(e) = self.plant.actuate(Reply::Outside(&reply), self.recorder) {
             self.fail(e);
         }
     }
