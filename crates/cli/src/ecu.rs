@@ -25,7 +25,7 @@ pub struct EcuArgs {
     /// The UDP port on 127.0.0.1 to listen on.
     #[arg(long, value_name = "PORT", default_value_t = DEFAULT_PORT)]
     pub port: u16,
-    /// Exit when nothing has arrived for this long [s] (0: wait for ever).
+    /// Exit when nothing has arrived for this long, in seconds (0: wait for ever).
     #[arg(long, value_name = "S", default_value_t = 60.0)]
     pub idle_timeout_s: f64,
     /// Print what was served as JSON on stdout.

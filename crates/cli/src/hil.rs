@@ -38,11 +38,11 @@ pub struct HilArgs {
     /// for h = 1 ms); a reply later than --window-us is missing.
     #[arg(long)]
     pub wall_clock: bool,
-    /// Wall-clock mode: the reply's window after the period's start [µs].
+    /// Wall-clock mode: the reply's window after the period's start, in µs.
     #[arg(long, value_name = "US", default_value_t = 800)]
     pub window_us: u64,
     /// Lock-step mode: how long to wait for one reply before it counts as
-    /// missing [s].
+    /// missing, in seconds.
     #[arg(long, value_name = "S", default_value_t = 5.0)]
     pub timeout_s: f64,
     /// d: apply the reply to period k at period k + d (a bus and
