@@ -56,6 +56,14 @@ pub enum Command {
     /// List the scenarios, sweeps and programmes here, each with its description.
     #[command(after_help = EXIT_CODES)]
     List(ListArgs),
+    /// Run the scenario's car on a hardware-in-the-loop bench: its brake
+    /// control is a controller in another process (`antislip ecu`), over UDP.
+    #[command(after_help = EXIT_CODES)]
+    Hil(crate::hil::HilArgs),
+    /// Run the scenario's car unit as a bench's controller (the other side
+    /// of `antislip hil`), over UDP on 127.0.0.1.
+    #[command(after_help = EXIT_CODES)]
+    Ecu(crate::ecu::EcuArgs),
 }
 
 /// The exit status of `antislip suite`, as its help prints it.

@@ -7,6 +7,8 @@
 pub mod cli;
 pub mod commands;
 pub mod distribution;
+pub mod ecu;
+pub mod hil;
 pub mod inspect;
 pub mod list;
 pub mod log;
@@ -42,6 +44,8 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Summarise(args) => sweep::summarise(&args),
         Command::Suite(args) => suite::suite(&args),
         Command::List(args) => list::list(&args),
+        Command::Ecu(args) => ecu::ecu(&args),
+        Command::Hil(args) => hil::hil(&args),
     }
 }
 
