@@ -9,6 +9,7 @@ use crate::error::{
     ConfigError, non_negative, non_negative_or_infinite, positive, positive_or_infinite,
     unit_interval,
 };
+use crate::families::{ObserverConfig, PerturbationEsConfig, SlidingModeEsConfig};
 
 /// `x` as `T` (exact for the constants of this crate; NaN only if `T`
 /// cannot hold `x`, which `f32` and `f64` always can for these values).
@@ -84,13 +85,31 @@ pub enum ControllerKind {
     #[cfg_attr(feature = "serde", serde(rename = "stsmc", alias = "super-twisting"))]
     SuperTwisting,
     /// Rule-based wheel-slide protection: slip and wheel-deceleration
-    /// thresholds driving release / hold / re-apply (what trains run today).
+    /// thresholds driving release / hold / re-apply (what trains run today);
+    /// [`RulePhases::Full`] gives the industry phase cycle.
     RuleBased,
+    /// Perturbation extremum seeking on the slip reference
+    /// ([`crate::PerturbationEsConfig`]), tracked by the super-twisting law.
+    PerturbationEs,
+    /// Sliding-mode extremum seeking, Drakunov et al. 1995
+    /// ([`crate::SlidingModeEsConfig`]), tracked by the super-twisting law.
+    SlidingModeEs,
+    /// Disturbance-observer re-adhesion, Ohishi / Kadowaki type
+    /// ([`crate::ObserverConfig`]).
+    DisturbanceObserver,
 }
 
 impl ControllerKind {
     /// Every kind, in the order of the comparison tables.
-    pub const ALL: [Self; 4] = [Self::None, Self::Smc, Self::SuperTwisting, Self::RuleBased];
+    pub const ALL: [Self; 7] = [
+        Self::None,
+        Self::Smc,
+        Self::SuperTwisting,
+        Self::RuleBased,
+        Self::PerturbationEs,
+        Self::SlidingModeEs,
+        Self::DisturbanceObserver,
+    ];
 
     /// The name used in configuration files and on the command line.
     pub const fn name(self) -> &'static str {
@@ -99,6 +118,9 @@ impl ControllerKind {
             Self::Smc => "smc",
             Self::SuperTwisting => "stsmc",
             Self::RuleBased => "rule-based",
+            Self::PerturbationEs => "perturbation-es",
+            Self::SlidingModeEs => "sliding-mode-es",
+            Self::DisturbanceObserver => "disturbance-observer",
         }
     }
 }
@@ -111,16 +133,20 @@ impl fmt::Display for ControllerKind {
 
 impl FromStr for ControllerKind {
     type Err = ConfigError;
-    /// Parses `none`, `smc`, `stsmc` (or `super-twisting`), `rule-based`.
+    /// Parses `none`, `smc`, `stsmc` (or `super-twisting`), `rule-based`,
+    /// `perturbation-es`, `sliding-mode-es`, `disturbance-observer`.
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         match s {
             "none" => Ok(Self::None),
             "smc" => Ok(Self::Smc),
             "stsmc" | "super-twisting" => Ok(Self::SuperTwisting),
             "rule-based" => Ok(Self::RuleBased),
+            "perturbation-es" => Ok(Self::PerturbationEs),
+            "sliding-mode-es" => Ok(Self::SlidingModeEs),
+            "disturbance-observer" => Ok(Self::DisturbanceObserver),
             _ => Err(ConfigError::UnknownName {
                 parameter: "kind",
-                expected: "none, smc, stsmc, rule-based",
+                expected: "none, smc, stsmc, rule-based, perturbation-es, sliding-mode-es, disturbance-observer",
             }),
         }
     }
@@ -329,6 +355,66 @@ pub struct RuleBasedConfig<T> {
     /// h); 0 uses the raw difference. Default 0.01 s.
     #[cfg_attr(feature = "serde", serde(rename = "deceleration_filter_time_s"))]
     pub deceleration_filter_time: T,
+    /// Which phase logic runs: [`RulePhases::Simple`] (the default, the
+    /// three-state release / hold / re-apply law above, unchanged) or
+    /// [`RulePhases::Full`] (the industry phase cycle; opt-in).
+    pub phases: RulePhases,
+    /// +A [m/s²] > `recovery_acceleration_m_s2` (full phases only): a wheel
+    /// spinning up faster than this is re-applied at the fast rate
+    /// (phase 5). Default 2.0 m/s² (a choice: half the −a threshold; no
+    /// published value was found).
+    #[cfg_attr(feature = "serde", serde(rename = "reapply_acceleration_m_s2"))]
+    pub reapply_acceleration: T,
+    /// Time \[s\] > 0 for the fast re-apply ramp of phase 5 to go from 0 to
+    /// T_max (full phases only). Default 0.25 s (a choice: as fast as the
+    /// release).
+    #[cfg_attr(feature = "serde", serde(rename = "fast_reapply_time_s"))]
+    pub fast_reapply_time: T,
+    /// \[s\] > 0: each pulse of the pulsed re-apply (phase 7) raises the
+    /// torque at the normal re-apply rate for this long (full phases only).
+    /// Default 0.02 s (a choice: a few valve cycles of 5–20 ms).
+    #[cfg_attr(feature = "serde", serde(rename = "pulse_apply_time_s"))]
+    pub pulse_apply_time: T,
+    /// \[s\] > 0: ... then holds it this long (full phases only). Default
+    /// 0.08 s (a choice: the mean re-apply rate in phase 7 is a fifth of
+    /// the normal one).
+    #[cfg_attr(feature = "serde", serde(rename = "pulse_hold_time_s"))]
+    pub pulse_hold_time: T,
+    /// The venting timer \[s\] (full phases only): continuous venting in
+    /// phase 3 longer than this goes to hold (phase 4) whatever the wheel
+    /// does; `inf` disables it. Default 1.5 s (a choice, well inside the
+    /// supervisor's 7 s fail-safe, which still applies).
+    #[cfg_attr(feature = "serde", serde(rename = "max_release_time_s"))]
+    pub max_release_time: T,
+}
+
+/// The phase logic of the threshold law.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum RulePhases {
+    /// Three states ([`crate::RuleState`]): release past the slip or −a
+    /// threshold, hold once the wheel recovers, re-apply once the slip is
+    /// back below the re-apply threshold. What the rule-based law has
+    /// always done (the shipped numbers).
+    #[default]
+    Simple,
+    /// The industry (Bosch-ABS-style) cycle of [`crate::RulePhase`],
+    /// with a = `release_deceleration_m_s2` (−a), +a =
+    /// `recovery_acceleration_m_s2`, +A = `reapply_acceleration_m_s2`, λ1 =
+    /// the release slip (speed difference or ratio):
+    ///
+    /// | phase | valve | leaves when | to |
+    /// |---|---|---|---|
+    /// | 1 apply | fill (normal rate) | decel > a; slip > λ1 | 2; 3 |
+    /// | 2 hold at −a | hold | slip > λ1; decel ≤ a | 3; 7 |
+    /// | 3 release | vent | decel ≤ a; venting timer | 4; 4 |
+    /// | 4/6 hold at +a | hold | accel > A; accel ≤ +a; decel > a | 5; 7; 3 |
+    /// | 5 re-apply at +A | fill (fast rate) | accel ≤ A | 4/6 |
+    /// | 7 pulsed re-apply | fill / hold pulses | decel > a or slip > λ1; T ≥ demand | 3; 1 |
+    ///
+    /// Below the cut-out speed: phase 1.
+    Full,
 }
 
 impl<T: Float> Default for RuleBasedConfig<T> {
@@ -343,6 +429,12 @@ impl<T: Float> Default for RuleBasedConfig<T> {
             release_time: lit(0.25),
             reapply_time: lit(1.0),
             deceleration_filter_time: lit(0.01),
+            phases: RulePhases::Simple,
+            reapply_acceleration: lit(2.0),
+            fast_reapply_time: lit(0.25),
+            pulse_apply_time: lit(0.02),
+            pulse_hold_time: lit(0.08),
+            max_release_time: lit(1.5),
         }
     }
 }
@@ -384,7 +476,21 @@ impl<T: Float> RuleBasedConfig<T> {
         non_negative(
             "rule_based.deceleration_filter_time_s",
             self.deceleration_filter_time,
-        )
+        )?;
+        positive(
+            "rule_based.reapply_acceleration_m_s2",
+            self.reapply_acceleration,
+        )?;
+        if self.reapply_acceleration <= self.recovery_acceleration {
+            return Err(ConfigError::Relation {
+                requirement: "rule_based.recovery_acceleration_m_s2 < rule_based.reapply_acceleration_m_s2",
+                reason: "+a must lie below +A",
+            });
+        }
+        positive("rule_based.fast_reapply_time_s", self.fast_reapply_time)?;
+        positive("rule_based.pulse_apply_time_s", self.pulse_apply_time)?;
+        positive("rule_based.pulse_hold_time_s", self.pulse_hold_time)?;
+        positive_or_infinite("rule_based.max_release_time_s", self.max_release_time)
     }
 }
 
@@ -497,6 +603,12 @@ pub struct ControllerConfig<T> {
     pub stsmc: SuperTwistingGains<T>,
     /// Rule-based baseline thresholds and rates.
     pub rule_based: RuleBasedConfig<T>,
+    /// Perturbation extremum seeking.
+    pub perturbation_es: PerturbationEsConfig<T>,
+    /// Sliding-mode extremum seeking.
+    pub sliding_mode_es: SlidingModeEsConfig<T>,
+    /// Disturbance-observer re-adhesion.
+    pub observer: ObserverConfig<T>,
     /// Low-speed behaviour of every law: slip-ratio limit of the reference
     /// and cut-out speed. Default on ([`LowSpeed::default`]);
     /// [`LowSpeed::off`] is the paper-faithful setting.
@@ -550,6 +662,9 @@ impl<T: Float> Default for ControllerConfig<T> {
             smc: SmcGains::default(),
             stsmc: SuperTwistingGains::default(),
             rule_based: RuleBasedConfig::default(),
+            perturbation_es: PerturbationEsConfig::default(),
+            sliding_mode_es: SlidingModeEsConfig::default(),
+            observer: ObserverConfig::default(),
             low_speed: LowSpeed::default(),
             feedforward: Feedforward::default(),
             torque_max: lit(17_000.0),
@@ -583,6 +698,15 @@ impl<T: Float> ControllerConfig<T> {
         non_negative("stsmc.k1_sqrt_m_per_s", self.stsmc.k1)?;
         non_negative("stsmc.k2_m_s3", self.stsmc.k2)?;
         self.rule_based.validate()?;
+        self.perturbation_es.validate(self.period)?;
+        self.sliding_mode_es.validate()?;
+        let p = &self.plant;
+        // The margin's relation to the plant is checked only when the law
+        // runs: it depends on the axle, which other laws do not constrain.
+        self.observer.validate(
+            p.inertia / (p.mass * p.radius * p.radius),
+            self.kind == ControllerKind::DisturbanceObserver,
+        )?;
         self.low_speed.validate()?;
         positive("torque_max_n_m", self.torque_max)?;
         positive_or_infinite("failsafe_release_time_s", self.failsafe_release_time)?;

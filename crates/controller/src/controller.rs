@@ -4,12 +4,15 @@
 
 use num_traits::Float;
 
-use crate::config::lit;
+use crate::config::{RulePhases, lit};
+use crate::families::{
+    GRAVITY, Observer, PerturbationDerived, PerturbationEs, Readhesion, SlidingModeEs,
+};
 use crate::law::{smc_explicit, smc_implicit, super_twisting_explicit, super_twisting_implicit};
 use crate::minmax::MinMax;
 use crate::{
     ActiveLimit, ConfigError, ControllerConfig, ControllerInput, ControllerKind, ControllerOutput,
-    Diagnostics, Discretisation, FallbackCause, RuleState,
+    Diagnostics, Discretisation, FallbackCause, RulePhase, RuleState,
 };
 
 /// A brake controller: called once per control period h with the latest
@@ -45,6 +48,21 @@ struct Derived<T> {
     release_step: T,
     /// Wheel-deceleration low-pass coefficient h/(τ + h) [–].
     decel_alpha: T,
+    /// Full threshold phases: fast re-apply ramp per period [N·m].
+    fast_apply_step: T,
+    /// Full threshold phases: periods of a pulse's fill and hold (≥ 1).
+    pulse_apply_periods: u32,
+    pulse_hold_periods: u32,
+    /// Full threshold phases: the venting timer in periods.
+    max_release_periods: u32,
+    /// Observer: J_n/τ [kg·m²/s], 1 − e^(−h/τ) [–], apply ramp per period [N·m].
+    observer_gain: T,
+    observer_alpha: T,
+    observer_step: T,
+    /// 1/(m·g) [1/N]: from F̂_a to the seekers' J.
+    inv_weight: T,
+    /// Perturbation seeker's constants.
+    perturbation: PerturbationDerived<T>,
 }
 
 /// Whole periods in `time` (rounded), `u32::MAX` for ∞ or beyond.
@@ -80,10 +98,50 @@ struct State<T> {
     fallback_periods: u32,
     /// The fail-safe latch.
     failsafe: bool,
+    /// The other families' state.
+    families: Families<T>,
+    /// Whether the last period tracked the slip reference (no torque
+    /// limit, no low-speed limit, above the cut-out): the seekers adapt
+    /// only then.
+    tracked: bool,
+}
+
+/// The state of the laws of [`crate::families`] and of the full threshold
+/// phases, committed together with the rest of a law's proposal.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Families<T> {
+    rule_phase: RulePhase,
+    /// Periods into the current pulse (fill, then hold).
+    pulse_count: u32,
+    /// Consecutive periods of venting.
+    release_count: u32,
+    /// The venting timer expired: no venting until the slip recovers.
+    vent_locked: bool,
+    observer: Observer<T>,
+    observer_force: T,
+    readhesion: Readhesion<T>,
+    perturbation: PerturbationEs<T>,
+    sliding: SlidingModeEs<T>,
+}
+
+impl<T: Float> Families<T> {
+    fn new(config: &ControllerConfig<T>) -> Self {
+        Self {
+            rule_phase: RulePhase::Apply,
+            pulse_count: 0,
+            release_count: 0,
+            vent_locked: false,
+            observer: Observer::new(),
+            observer_force: T::zero(),
+            readhesion: Readhesion::new(),
+            perturbation: PerturbationEs::new(&config.perturbation_es),
+            sliding: SlidingModeEs::new(&config.sliding_mode_es),
+        }
+    }
 }
 
 impl<T: Float> State<T> {
-    fn new() -> Self {
+    fn new(config: &ControllerConfig<T>) -> Self {
         Self {
             switching_term: T::zero(),
             rule_state: RuleState::Apply,
@@ -96,6 +154,8 @@ impl<T: Float> State<T> {
             release_periods: 0,
             fallback_periods: 0,
             failsafe: false,
+            families: Families::new(config),
+            tracked: false,
         }
     }
 }
@@ -109,6 +169,9 @@ struct LimitedReference<T> {
     limited: bool,
     /// s = v_s − v_s,ref [m/s] (34).
     sliding_variable: T,
+    /// dv_s,ref/dt [m/s²] as the law's reference source gave it (before
+    /// the limit: the limited reference's rate is not fed forward).
+    rate: T,
 }
 
 /// What a law proposes for this period, before the supervisor's limits.
@@ -122,6 +185,8 @@ struct Proposal<T> {
     switching_term: T,
     /// Rule-based state for the next period.
     rule_state: RuleState,
+    /// The other families' state for the next period.
+    families: Families<T>,
 }
 
 /// The brake controller of model §6: the configured law (enum dispatch, no
@@ -190,6 +255,20 @@ impl<T: Float> Controller<T> {
             apply_step: config.torque_max * h / rb.reapply_time,
             release_step: config.torque_max * h / rb.release_time,
             decel_alpha: h / (rb.deceleration_filter_time + h),
+            fast_apply_step: config.torque_max * h / rb.fast_reapply_time,
+            pulse_apply_periods: periods(rb.pulse_apply_time, h).max(1),
+            pulse_hold_periods: periods(rb.pulse_hold_time, h).max(1),
+            max_release_periods: periods(rb.max_release_time, h),
+            observer_gain: p.inertia / config.observer.time_constant,
+            observer_alpha: lit(1.0
+                - libm::exp(
+                    -(h / config.observer.time_constant)
+                        .to_f64()
+                        .unwrap_or(f64::NAN),
+                )),
+            observer_step: config.torque_max * h / config.observer.reapply_time,
+            inv_weight: T::one() / (p.mass * lit::<T>(GRAVITY)),
+            perturbation: PerturbationDerived::new(&config.perturbation_es, h),
         };
         for (parameter, value) in [
             ("plant", derived.inv_mass),
@@ -198,13 +277,27 @@ impl<T: Float> Controller<T> {
             ("rule_based", derived.apply_step),
             ("rule_based", derived.release_step),
             ("rule_based.deceleration_filter_time_s", derived.decel_alpha),
+            ("rule_based.fast_reapply_time_s", derived.fast_apply_step),
+            ("observer.time_constant_s", derived.observer_gain),
+            ("observer.time_constant_s", derived.observer_alpha),
+            ("observer.reapply_time_s", derived.observer_step),
+            ("plant", derived.inv_weight),
+            ("perturbation_es", derived.perturbation.dither_rate),
+            (
+                "perturbation_es.high_pass_hz",
+                derived.perturbation.high_alpha,
+            ),
+            (
+                "perturbation_es.low_pass_hz",
+                derived.perturbation.low_alpha,
+            ),
         ] {
             crate::error::finite(parameter, value)?;
         }
         Ok(Self {
             config,
             derived,
-            state: State::new(),
+            state: State::new(&config),
         })
     }
 
@@ -220,7 +313,7 @@ impl<T: Float> Controller<T> {
 
     /// Forgets all state, as after [`Controller::new`].
     pub fn reset(&mut self) {
-        self.state = State::new();
+        self.state = State::new(&self.config);
     }
 
     /// The feedforward disturbance estimate Φ̂ [m/s²].
@@ -241,14 +334,20 @@ impl<T: Float> Controller<T> {
 
     /// The reference after the low-speed slip-ratio limit
     /// v_s,ref ≤ η_max·v ([`crate::LowSpeed`]), and s = v_s − v_s,ref (34).
-    fn limited_reference(&self, input: &ControllerInput<T>) -> LimitedReference<T> {
+    fn limited_reference(
+        &self,
+        input: &ControllerInput<T>,
+        reference: T,
+        rate: T,
+    ) -> LimitedReference<T> {
         let bound = self.config.low_speed.max_slip_ratio * input.vehicle_speed.max_num(T::zero());
-        let limited = input.reference > bound;
-        let value = if limited { bound } else { input.reference };
+        let limited = reference > bound;
+        let value = if limited { bound } else { reference };
         LimitedReference {
             value,
             limited,
             sliding_variable: input.slip_velocity - value,
+            rate,
         }
     }
 
@@ -358,22 +457,155 @@ impl<T: Float> Controller<T> {
         (next, torque)
     }
 
+    /// The full threshold phases' next phase and torque
+    /// ([`RulePhases::Full`]; the transition table is there), with the
+    /// pulse and venting counters in `f`.
+    fn rule_full(
+        &self,
+        input: &ControllerInput<T>,
+        deceleration: T,
+        cut_out: bool,
+        demand: T,
+        f: &mut Families<T>,
+    ) -> T {
+        let rb = &self.config.rule_based;
+        let zero = T::zero();
+        let v = input.vehicle_speed.max_num(zero);
+        let vs = input.slip_velocity;
+        let release_at = rb.release_slip_velocity.min_num(rb.release_slip_ratio * v);
+        let slipping = vs > release_at;
+        let a = rb.release_deceleration;
+        let acceleration = -deceleration;
+        let hard = deceleration > a;
+        let last = self.state.last_torque;
+        if !slipping {
+            f.vent_locked = false;
+        }
+        let locked = f.vent_locked;
+        let next = if cut_out {
+            RulePhase::Apply
+        } else {
+            match f.rule_phase {
+                RulePhase::Apply if slipping => RulePhase::Release,
+                RulePhase::Apply if hard => RulePhase::HoldDeceleration,
+                RulePhase::Apply => RulePhase::Apply,
+                RulePhase::HoldDeceleration if slipping => RulePhase::Release,
+                RulePhase::HoldDeceleration if !hard => RulePhase::Pulse,
+                RulePhase::HoldDeceleration => RulePhase::HoldDeceleration,
+                RulePhase::Release if f.release_count >= self.derived.max_release_periods => {
+                    f.vent_locked = true;
+                    RulePhase::HoldAcceleration
+                }
+                RulePhase::Release
+                    if !hard && (acceleration > rb.recovery_acceleration || !slipping) =>
+                {
+                    RulePhase::HoldAcceleration
+                }
+                RulePhase::Release => RulePhase::Release,
+                RulePhase::HoldAcceleration
+                    if !locked && (hard || (slipping && deceleration > zero)) =>
+                {
+                    RulePhase::Release
+                }
+                RulePhase::HoldAcceleration if acceleration > rb.reapply_acceleration => {
+                    RulePhase::FastReapply
+                }
+                RulePhase::HoldAcceleration
+                    if acceleration <= rb.recovery_acceleration && (!slipping || locked) =>
+                {
+                    RulePhase::Pulse
+                }
+                RulePhase::HoldAcceleration => RulePhase::HoldAcceleration,
+                RulePhase::FastReapply if hard && !locked => RulePhase::Release,
+                RulePhase::FastReapply if acceleration <= rb.reapply_acceleration => {
+                    RulePhase::HoldAcceleration
+                }
+                RulePhase::FastReapply => RulePhase::FastReapply,
+                RulePhase::Pulse if (hard || slipping) && !locked => RulePhase::Release,
+                RulePhase::Pulse if last >= demand => RulePhase::Apply,
+                RulePhase::Pulse => RulePhase::Pulse,
+            }
+        };
+        if next == RulePhase::Release {
+            f.release_count = f.release_count.saturating_add(1);
+        } else {
+            f.release_count = 0;
+        }
+        let pulse = self.derived.pulse_apply_periods + self.derived.pulse_hold_periods;
+        let torque = match next {
+            RulePhase::Apply => last + self.derived.apply_step,
+            RulePhase::HoldDeceleration | RulePhase::HoldAcceleration => last,
+            RulePhase::Release => (last - self.derived.release_step).max_num(zero),
+            RulePhase::FastReapply => last + self.derived.fast_apply_step,
+            RulePhase::Pulse => {
+                let count = if f.rule_phase == RulePhase::Pulse {
+                    f.pulse_count
+                } else {
+                    0
+                };
+                f.pulse_count = if count + 1 >= pulse { 0 } else { count + 1 };
+                if count < self.derived.pulse_apply_periods {
+                    last + self.derived.apply_step
+                } else {
+                    last
+                }
+            }
+        };
+        if next != RulePhase::Pulse {
+            f.pulse_count = 0;
+        }
+        f.rule_phase = next;
+        torque
+    }
+
+    /// The extremum seekers' next state and the slip reference [m/s] and
+    /// rate [m/s²] they ask to track this period; the input's reference for
+    /// the other laws.
+    fn seek(&self, input: &ControllerInput<T>, cut_out: bool) -> (Families<T>, T, T) {
+        let c = &self.config;
+        let mut f = self.state.families;
+        let objective = input.adhesion_force * self.derived.inv_weight;
+        let adapt = self.state.tracked && !cut_out;
+        match c.kind {
+            ControllerKind::PerturbationEs => {
+                let (next, reference, rate) = f.perturbation.step(
+                    &c.perturbation_es,
+                    &self.derived.perturbation,
+                    objective,
+                    adapt,
+                    c.period,
+                );
+                f.perturbation = next;
+                (f, reference, rate)
+            }
+            ControllerKind::SlidingModeEs => {
+                f.sliding = f
+                    .sliding
+                    .step(&c.sliding_mode_es, objective, adapt, c.period);
+                (f, f.sliding.reference, T::zero())
+            }
+            _ => (f, input.reference, input.reference_rate),
+        }
+    }
+
     /// The configured law's proposal.
     fn propose(
         &self,
         input: &ControllerInput<T>,
         reference: &LimitedReference<T>,
+        families: Families<T>,
         phi: T,
         demand: T,
-        deceleration: T,
         cut_out: bool,
     ) -> Proposal<T> {
+        // The filtered wheel deceleration of this period ([`Self::track_wheel`]).
+        let deceleration = self.state.wheel_deceleration;
         let c = &self.config;
         let h = c.period;
         let s = reference.sliding_variable;
         let implicit = c.discretisation == Discretisation::Implicit;
         let reference_rate = if c.feedforward.reference_rate && !reference.limited {
-            input.reference_rate
+            reference.rate
         } else {
             T::zero()
         };
@@ -383,10 +615,18 @@ impl<T: Float> Controller<T> {
             torque: demand,
             switching_term: self.state.switching_term,
             rule_state: self.state.rule_state,
+            families,
         };
         match c.kind {
             ControllerKind::None => keep,
-            ControllerKind::Smc | ControllerKind::SuperTwisting if cut_out => keep,
+            ControllerKind::Smc
+            | ControllerKind::SuperTwisting
+            | ControllerKind::PerturbationEs
+            | ControllerKind::SlidingModeEs
+                if cut_out =>
+            {
+                keep
+            }
             ControllerKind::Smc => {
                 let u = if implicit {
                     smc_implicit(s, h, &c.smc)
@@ -399,7 +639,9 @@ impl<T: Float> Controller<T> {
                     ..keep
                 }
             }
-            ControllerKind::SuperTwisting => {
+            ControllerKind::SuperTwisting
+            | ControllerKind::PerturbationEs
+            | ControllerKind::SlidingModeEs => {
                 let w = self.state.switching_term;
                 let step = if implicit {
                     super_twisting_implicit(s, w, h, &c.stsmc)
@@ -413,11 +655,57 @@ impl<T: Float> Controller<T> {
                     ..keep
                 }
             }
+            ControllerKind::RuleBased if c.rule_based.phases == RulePhases::Full => {
+                let mut f = families;
+                let torque = self.rule_full(input, deceleration, cut_out, demand, &mut f);
+                Proposal {
+                    torque,
+                    rule_state: f.rule_phase.action(),
+                    families: f,
+                    ..keep
+                }
+            }
             ControllerKind::RuleBased => {
                 let (rule_state, torque) = self.rule_based(input, deceleration, cut_out);
                 Proposal {
                     torque,
                     rule_state,
+                    ..keep
+                }
+            }
+            ControllerKind::DisturbanceObserver => {
+                let mut f = families;
+                let d = &self.derived;
+                let radius = c.plant.radius;
+                let (observer, force) = f.observer.step(
+                    self.state.last_torque,
+                    input.wheel_speed,
+                    d.observer_gain,
+                    d.observer_alpha,
+                    radius,
+                );
+                f.observer = observer;
+                f.observer_force = force;
+                if cut_out {
+                    f.readhesion = Readhesion::new();
+                    return Proposal {
+                        families: f,
+                        ..keep
+                    };
+                }
+                let (readhesion, torque) = f.readhesion.step(
+                    &c.observer,
+                    force,
+                    input.slip_velocity,
+                    c.low_speed.max_slip_ratio * input.vehicle_speed.max_num(T::zero()),
+                    radius,
+                    self.state.last_torque,
+                    d.observer_step,
+                );
+                f.readhesion = readhesion;
+                Proposal {
+                    torque,
+                    families: f,
                     ..keep
                 }
             }
@@ -440,16 +728,19 @@ impl<T: Float> Controller<T> {
 
         let fault = Self::first_fault(input);
         let deceleration = self.track_wheel(input.wheel_speed);
-        let reference = self.limited_reference(input);
+        let cut_out = self.is_cut_out(input);
+        let (families, law_reference, law_reference_rate) = self.seek(input, cut_out);
+        let reference = self.limited_reference(input, law_reference, law_reference_rate);
         let s = reference.sliding_variable;
         let phi = self.disturbance_estimate(input);
-        let cut_out = self.is_cut_out(input);
 
         // The fail-safe re-arms when the brake demand is removed.
         if self.state.failsafe && demand <= zero {
             self.state.failsafe = false;
             self.state.switching_term = zero;
             self.state.rule_state = RuleState::Apply;
+            self.state.families.rule_phase = RulePhase::Apply;
+            self.state.families.vent_locked = false;
         }
 
         let mut d = Diagnostics {
@@ -470,6 +761,10 @@ impl<T: Float> Controller<T> {
             release_time: zero,
             wheel_deceleration: deceleration,
             rule_state: None,
+            rule_phase: None,
+            observer_force: zero,
+            observer_limiting: false,
+            seeking_centre: zero,
         };
 
         let mut fault = fault;
@@ -477,7 +772,7 @@ impl<T: Float> Controller<T> {
             demand
         } else {
             let proposal = if fault.is_none() {
-                let p = self.propose(input, &reference, phi, demand, deceleration, cut_out);
+                let p = self.propose(input, &reference, families, phi, demand, cut_out);
                 if p.torque.is_finite() && p.switching_term.is_finite() {
                     Some(p)
                 } else {
@@ -509,6 +804,9 @@ impl<T: Float> Controller<T> {
                         _ => w,
                     };
                     self.state.rule_state = p.rule_state;
+                    self.state.families = p.families;
+                    self.state.tracked =
+                        limit == ActiveLimit::None && !reference.limited && !cut_out;
                     d.desired_rate = p.rate;
                     d.controller_torque = p.torque;
                     d.limit = limit;
@@ -568,8 +866,21 @@ impl<T: Float> Controller<T> {
         d.commanded_torque = torque;
         d.switching_term = self.state.switching_term;
         d.release_time = lit::<T>(f64::from(self.state.release_periods)) * self.config.period;
-        if self.config.kind == ControllerKind::RuleBased {
-            d.rule_state = Some(self.state.rule_state);
+        let f = &self.state.families;
+        match self.config.kind {
+            ControllerKind::RuleBased => {
+                d.rule_state = Some(self.state.rule_state);
+                if self.config.rule_based.phases == RulePhases::Full {
+                    d.rule_phase = Some(f.rule_phase);
+                }
+            }
+            ControllerKind::DisturbanceObserver => {
+                d.observer_force = f.observer_force;
+                d.observer_limiting = f.readhesion.limiting;
+            }
+            ControllerKind::PerturbationEs => d.seeking_centre = f.perturbation.centre,
+            ControllerKind::SlidingModeEs => d.seeking_centre = f.sliding.reference,
+            _ => {}
         }
         ControllerOutput {
             torque,

@@ -241,7 +241,7 @@ pub fn check_gains<T: Float>(
     let h = config.period;
     let explicit = config.discretisation == Discretisation::Explicit;
     match config.kind {
-        ControllerKind::None | ControllerKind::RuleBased => {}
+        ControllerKind::None | ControllerKind::RuleBased | ControllerKind::DisturbanceObserver => {}
         ControllerKind::Smc => {
             let g = &config.smc;
             if explicit {
@@ -260,7 +260,11 @@ pub fn check_gains<T: Float>(
                 }
             }
         }
-        ControllerKind::SuperTwisting => {
+        // The extremum seekers track their reference with the
+        // super-twisting law: its gains are checked the same way.
+        ControllerKind::SuperTwisting
+        | ControllerKind::PerturbationEs
+        | ControllerKind::SlidingModeEs => {
             let g = &config.stsmc;
             let delta = disturbance_rate_bound;
             if !(delta.is_finite() && delta >= T::zero()) {

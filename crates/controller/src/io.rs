@@ -120,6 +120,68 @@ impl fmt::Display for RuleState {
     }
 }
 
+/// The phase of the threshold law with [`crate::RulePhases::Full`]: the
+/// industry (Bosch-ABS-style) cycle, numbered as the Bosch automotive
+/// handbook numbers it (secondary copy; see [`crate::RulePhases::Full`] for
+/// the transition table). The valve action of each phase is its
+/// [`RuleState`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum RulePhase {
+    /// Phase 1: the torque rises with the demand at the normal rate.
+    #[default]
+    Apply,
+    /// Phase 2: the wheel decelerates faster than a (−a crossed): hold.
+    HoldDeceleration,
+    /// Phase 3: slip past λ1 (or the speed difference): vent until the wheel
+    /// deceleration is back within a, or the venting timer runs out.
+    Release,
+    /// Phases 4 and 6: the wheel spins back up: hold.
+    HoldAcceleration,
+    /// Phase 5: the wheel spins up faster than +A: re-apply at the fast rate.
+    FastReapply,
+    /// Phase 7: pulsed re-apply (fill, hold, fill, …) until −a is crossed
+    /// again or the demand is reached.
+    Pulse,
+}
+
+impl RulePhase {
+    /// The valve action of the phase.
+    pub const fn action(self) -> RuleState {
+        match self {
+            Self::Apply | Self::FastReapply | Self::Pulse => RuleState::Apply,
+            Self::HoldDeceleration | Self::HoldAcceleration => RuleState::Hold,
+            Self::Release => RuleState::Release,
+        }
+    }
+
+    /// The phase's number in the cycle (4 for phases 4 and 6).
+    pub const fn number(self) -> u8 {
+        match self {
+            Self::Apply => 1,
+            Self::HoldDeceleration => 2,
+            Self::Release => 3,
+            Self::HoldAcceleration => 4,
+            Self::FastReapply => 5,
+            Self::Pulse => 7,
+        }
+    }
+}
+
+impl fmt::Display for RulePhase {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Self::Apply => "apply",
+            Self::HoldDeceleration => "hold-deceleration",
+            Self::Release => "release",
+            Self::HoldAcceleration => "hold-acceleration",
+            Self::FastReapply => "fast-reapply",
+            Self::Pulse => "pulse",
+        })
+    }
+}
+
 /// Everything worth logging from one control period. One code path feeds
 /// the simulator's log, the Python arrays and the tests.
 ///
@@ -179,8 +241,21 @@ pub struct Diagnostics<T> {
     /// time constant); positive when the wheel slows down.
     pub wheel_deceleration: T,
     /// The rule-based baseline's state after this period; `None` for the
-    /// other laws.
+    /// other laws. With [`crate::RulePhases::Full`], the valve action of
+    /// [`Self::rule_phase`] (a pulse's hold periods are `Hold`).
     pub rule_state: Option<RuleState>,
+    /// The threshold law's phase after this period, with
+    /// [`crate::RulePhases::Full`]; `None` otherwise.
+    pub rule_phase: Option<RulePhase>,
+    /// F̂_a \[N\] of the disturbance observer after this period
+    /// ([`crate::ControllerKind::DisturbanceObserver`]); 0 for the other laws.
+    pub observer_force: T,
+    /// True while the disturbance-observer law limits the torque past the
+    /// peak; false for the other laws.
+    pub observer_limiting: bool,
+    /// θ̂ [m/s]: the extremum seekers' slip estimate after this period (the
+    /// dither's centre, or the sliding-mode reference); 0 for the other laws.
+    pub seeking_centre: T,
 }
 
 /// The result of one control period.

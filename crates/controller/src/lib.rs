@@ -5,6 +5,7 @@
 mod config;
 mod controller;
 mod error;
+mod families;
 mod gains;
 mod io;
 pub mod law;
@@ -13,15 +14,17 @@ mod reference;
 
 pub use config::{
     ControllerConfig, ControllerKind, Discretisation, Feedforward, LowSpeed, PlantModel,
-    RuleBasedConfig, SmcGains, SuperTwistingGains,
+    RuleBasedConfig, RulePhases, SmcGains, SuperTwistingGains,
 };
 pub use controller::{BrakeController, Controller};
 pub use error::ConfigError;
+pub use families::{ObserverConfig, PerturbationEsConfig, SlidingModeEsConfig};
 pub use gains::{
     GainWarning, GainWarnings, SuperTwistingTuning, check_gains, condition_48_bound,
     explicit_smc_chattering, explicit_super_twisting_chattering, tune_super_twisting,
 };
 pub use io::{
-    ActiveLimit, ControllerInput, ControllerOutput, Diagnostics, FallbackCause, RuleState,
+    ActiveLimit, ControllerInput, ControllerOutput, Diagnostics, FallbackCause, RulePhase,
+    RuleState,
 };
 pub use reference::{ReferenceShaper, ReferenceShaperConfig};

@@ -4,6 +4,7 @@
 
 mod closed_loop;
 mod common;
+mod families;
 mod low_speed;
 mod properties;
 mod rule_based;
