@@ -72,30 +72,46 @@ def number(x, fmt):
     return "–" if x is None else format(x, fmt)
 
 
+def table(binary, seed=None):
+    """The comparison as Markdown, its runs two at a time (the machine's
+    cores)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    jobs = [(label, actuation, scenario, sets)
+            for label, sets in LAWS for actuation, scenario in SCENARIOS.items()]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        results = list(pool.map(lambda j: run(binary, j[2], j[3], seed), jobs))
+    lines = [
+        "| law | actuation | extension | utilisation | lock above cut-out [s] "
+        "| torque variation [kN·m/s] | valve switchings | vented air [NL] |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for (label, actuation, _, _), m in zip(jobs, results):
+        ext = find(m, "stopping_distance_extension")
+        tv = find(m, "torque_total_variation_per_s")
+        lines.append(
+            f"| {label} | {actuation} "
+            f"| {number(None if ext is None else 100 * ext, '.1f')} % "
+            f"| {number(find(m, 'adhesion_utilisation'), '.3f')} "
+            f"| {number(find(m, 'wheel_lock_time_above_cut_out_s'), '.2f')} "
+            f"| {number(None if tv is None else tv / 1000, '.0f')} "
+            f"| {number(find(m, 'valve_switchings'), 'd')} "
+            f"| {number(find(m, 'vented_air_normal_litres'), '.0f')} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def sections(binary):
+    """For scripts/generated.py: the one table, as section `strategies`."""
+    return {"strategies": table(binary)}
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--bin", default=str(ROOT / "target" / "release" / "antislip"))
     parser.add_argument("--seed", type=int, default=None, help="override the scenarios' seed")
     args = parser.parse_args()
-
-    print("| law | actuation | extension | utilisation | lock above cut-out [s] "
-          "| torque variation [kN·m/s] | valve switchings | vented air [NL] |")
-    print("|---|---|---|---|---|---|---|---|")
-    for label, sets in LAWS:
-        for actuation, scenario in SCENARIOS.items():
-            m = run(args.bin, scenario, sets, args.seed)
-            ext = find(m, "stopping_distance_extension")
-            tv = find(m, "torque_total_variation_per_s")
-            print(
-                f"| {label} | {actuation} "
-                f"| {number(None if ext is None else 100 * ext, '.1f')} % "
-                f"| {number(find(m, 'adhesion_utilisation'), '.3f')} "
-                f"| {number(find(m, 'wheel_lock_time_above_cut_out_s'), '.2f')} "
-                f"| {number(None if tv is None else tv / 1000, '.0f')} "
-                f"| {number(find(m, 'valve_switchings'), 'd')} "
-                f"| {number(find(m, 'vented_air_normal_litres'), '.0f')} |",
-                flush=True,
-            )
+    sys.stdout.write(table(args.bin, args.seed))
 
 
 if __name__ == "__main__":

@@ -185,8 +185,6 @@ struct Proposal<T> {
     switching_term: T,
     /// Rule-based state for the next period.
     rule_state: RuleState,
-    /// The other families' state for the next period.
-    families: Families<T>,
 }
 
 /// The brake controller of model §6: the configured law (enum dispatch, no
@@ -561,9 +559,16 @@ impl<T: Float> Controller<T> {
     /// The extremum seekers' next state and the slip reference [m/s] and
     /// rate [m/s²] they ask to track this period; the input's reference for
     /// the other laws.
-    fn seek(&self, input: &ControllerInput<T>, cut_out: bool) -> (Families<T>, T, T) {
+    fn seek(
+        &self,
+        input: &ControllerInput<T>,
+        cut_out: bool,
+        families: Option<&mut Families<T>>,
+    ) -> (T, T) {
         let c = &self.config;
-        let mut f = self.state.families;
+        let Some(f) = families else {
+            return (input.reference, input.reference_rate);
+        };
         let objective = input.adhesion_force * self.derived.inv_weight;
         let adapt = self.state.tracked && !cut_out;
         match c.kind {
@@ -576,15 +581,27 @@ impl<T: Float> Controller<T> {
                     c.period,
                 );
                 f.perturbation = next;
-                (f, reference, rate)
+                (reference, rate)
             }
             ControllerKind::SlidingModeEs => {
                 f.sliding = f
                     .sliding
                     .step(&c.sliding_mode_es, objective, adapt, c.period);
-                (f, f.sliding.reference, T::zero())
+                (f.sliding.reference, T::zero())
             }
-            _ => (f, input.reference, input.reference_rate),
+            _ => (input.reference, input.reference_rate),
+        }
+    }
+
+    /// Whether the configured law keeps state in [`Families`] (the others
+    /// neither read nor copy it: the paper's law pays nothing for them).
+    fn uses_families(&self) -> bool {
+        match self.config.kind {
+            ControllerKind::PerturbationEs
+            | ControllerKind::SlidingModeEs
+            | ControllerKind::DisturbanceObserver => true,
+            ControllerKind::RuleBased => self.config.rule_based.phases == RulePhases::Full,
+            _ => false,
         }
     }
 
@@ -593,7 +610,7 @@ impl<T: Float> Controller<T> {
         &self,
         input: &ControllerInput<T>,
         reference: &LimitedReference<T>,
-        families: Families<T>,
+        families: Option<&mut Families<T>>,
         phi: T,
         demand: T,
         cut_out: bool,
@@ -615,7 +632,6 @@ impl<T: Float> Controller<T> {
             torque: demand,
             switching_term: self.state.switching_term,
             rule_state: self.state.rule_state,
-            families,
         };
         match c.kind {
             ControllerKind::None => keep,
@@ -656,12 +672,13 @@ impl<T: Float> Controller<T> {
                 }
             }
             ControllerKind::RuleBased if c.rule_based.phases == RulePhases::Full => {
-                let mut f = families;
-                let torque = self.rule_full(input, deceleration, cut_out, demand, &mut f);
+                let Some(f) = families else {
+                    return keep;
+                };
+                let torque = self.rule_full(input, deceleration, cut_out, demand, f);
                 Proposal {
                     torque,
                     rule_state: f.rule_phase.action(),
-                    families: f,
                     ..keep
                 }
             }
@@ -674,7 +691,9 @@ impl<T: Float> Controller<T> {
                 }
             }
             ControllerKind::DisturbanceObserver => {
-                let mut f = families;
+                let Some(f) = families else {
+                    return keep;
+                };
                 let d = &self.derived;
                 let radius = c.plant.radius;
                 let (observer, force) = f.observer.step(
@@ -688,10 +707,7 @@ impl<T: Float> Controller<T> {
                 f.observer_force = force;
                 if cut_out {
                     f.readhesion = Readhesion::new();
-                    return Proposal {
-                        families: f,
-                        ..keep
-                    };
+                    return keep;
                 }
                 let (readhesion, torque) = f.readhesion.step(
                     &c.observer,
@@ -703,11 +719,7 @@ impl<T: Float> Controller<T> {
                     d.observer_step,
                 );
                 f.readhesion = readhesion;
-                Proposal {
-                    torque,
-                    families: f,
-                    ..keep
-                }
+                Proposal { torque, ..keep }
             }
         }
     }
@@ -729,7 +741,16 @@ impl<T: Float> Controller<T> {
         let fault = Self::first_fault(input);
         let deceleration = self.track_wheel(input.wheel_speed);
         let cut_out = self.is_cut_out(input);
-        let (families, law_reference, law_reference_rate) = self.seek(input, cut_out);
+        // The other families' state, copied only for a law that keeps it,
+        // committed with the rest of the law's proposal.
+        // (Not `then_some`: its argument, the copy, would be made every
+        // period.)
+        let mut families = if self.uses_families() {
+            Some(self.state.families)
+        } else {
+            None
+        };
+        let (law_reference, law_reference_rate) = self.seek(input, cut_out, families.as_mut());
         let reference = self.limited_reference(input, law_reference, law_reference_rate);
         let s = reference.sliding_variable;
         let phi = self.disturbance_estimate(input);
@@ -772,7 +793,7 @@ impl<T: Float> Controller<T> {
             demand
         } else {
             let proposal = if fault.is_none() {
-                let p = self.propose(input, &reference, families, phi, demand, cut_out);
+                let p = self.propose(input, &reference, families.as_mut(), phi, demand, cut_out);
                 if p.torque.is_finite() && p.switching_term.is_finite() {
                     Some(p)
                 } else {
@@ -804,7 +825,9 @@ impl<T: Float> Controller<T> {
                         _ => w,
                     };
                     self.state.rule_state = p.rule_state;
-                    self.state.families = p.families;
+                    if let Some(f) = families {
+                        self.state.families = f;
+                    }
                     self.state.tracked =
                         limit == ActiveLimit::None && !reference.limited && !cut_out;
                     d.desired_rate = p.rate;
