@@ -12,7 +12,7 @@ use crate::law::{smc_explicit, smc_implicit, super_twisting_explicit, super_twis
 use crate::minmax::MinMax;
 use crate::{
     ActiveLimit, ConfigError, ControllerConfig, ControllerInput, ControllerKind, ControllerOutput,
-    Diagnostics, Discretisation, FallbackCause, RulePhase, RuleState,
+    Diagnostics, Discretisation, FallbackCause, LawDiagnostics, RulePhase, RuleState,
 };
 
 /// A brake controller: called once per control period h with the latest
@@ -98,50 +98,126 @@ struct State<T> {
     fallback_periods: u32,
     /// The fail-safe latch.
     failsafe: bool,
-    /// The other families' state.
-    families: Families<T>,
-    /// Whether the last period tracked the slip reference (no torque
-    /// limit, no low-speed limit, above the cut-out): the seekers adapt
-    /// only then.
-    tracked: bool,
 }
 
-/// The state of the laws of [`crate::families`] and of the full threshold
-/// phases, committed together with the rest of a law's proposal.
+/// The state a law keeps beyond [`State`], one variant per family, each
+/// holding only its own state. The paper's laws (pass-through, SMC, STSMC)
+/// and the simple threshold law keep all theirs in [`State`] (u_sw, the
+/// rule state), exactly as before the families existed: their variant,
+/// [`LawState::Paper`], carries nothing, and their period neither reads nor
+/// copies another family's state.
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct Families<T> {
-    rule_phase: RulePhase,
+enum LawState<T> {
+    /// Pass-through, SMC, STSMC, the simple threshold law.
+    Paper,
+    /// The threshold law with [`RulePhases::Full`].
+    RuleFull(RuleFull),
+    /// [`ControllerKind::DisturbanceObserver`].
+    Observer(ObserverLaw<T>),
+    /// [`ControllerKind::PerturbationEs`].
+    PerturbationEs(Seeker<PerturbationEs<T>>),
+    /// [`ControllerKind::SlidingModeEs`].
+    SlidingModeEs(Seeker<SlidingModeEs<T>>),
+}
+
+/// The full threshold phases' state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct RuleFull {
+    phase: RulePhase,
     /// Periods into the current pulse (fill, then hold).
     pulse_count: u32,
     /// Consecutive periods of venting.
     release_count: u32,
     /// The venting timer expired: no venting until the slip recovers.
     vent_locked: bool,
-    observer: Observer<T>,
-    observer_force: T,
-    readhesion: Readhesion<T>,
-    perturbation: PerturbationEs<T>,
-    sliding: SlidingModeEs<T>,
 }
 
-impl<T: Float> Families<T> {
-    fn new(config: &ControllerConfig<T>) -> Self {
+/// The disturbance-observer law's state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct ObserverLaw<T> {
+    observer: Observer<T>,
+    /// F̂_a \[N\] after the last period.
+    force: T,
+    readhesion: Readhesion<T>,
+}
+
+/// An extremum seeker's state (its u_sw is [`State::switching_term`]: it
+/// tracks its reference with the STSMC).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Seeker<S> {
+    seeker: S,
+    /// Whether the last period tracked the slip reference (no torque
+    /// limit, no low-speed limit, above the cut-out): the seeker adapts
+    /// only then.
+    tracked: bool,
+}
+
+impl<S> Seeker<S> {
+    fn new(seeker: S) -> Self {
         Self {
-            rule_phase: RulePhase::Apply,
-            pulse_count: 0,
-            release_count: 0,
-            vent_locked: false,
-            observer: Observer::new(),
-            observer_force: T::zero(),
-            readhesion: Readhesion::new(),
-            perturbation: PerturbationEs::new(&config.perturbation_es),
-            sliding: SlidingModeEs::new(&config.sliding_mode_es),
+            seeker,
+            tracked: false,
+        }
+    }
+}
+
+impl<T: Float> LawState<T> {
+    fn new(config: &ControllerConfig<T>) -> Self {
+        match config.kind {
+            ControllerKind::RuleBased if config.rule_based.phases == RulePhases::Full => {
+                Self::RuleFull(RuleFull {
+                    phase: RulePhase::Apply,
+                    pulse_count: 0,
+                    release_count: 0,
+                    vent_locked: false,
+                })
+            }
+            ControllerKind::DisturbanceObserver => Self::Observer(ObserverLaw {
+                observer: Observer::new(),
+                force: T::zero(),
+                readhesion: Readhesion::new(),
+            }),
+            ControllerKind::PerturbationEs => {
+                Self::PerturbationEs(Seeker::new(PerturbationEs::new(&config.perturbation_es)))
+            }
+            ControllerKind::SlidingModeEs => {
+                Self::SlidingModeEs(Seeker::new(SlidingModeEs::new(&config.sliding_mode_es)))
+            }
+            _ => Self::Paper,
+        }
+    }
+
+    /// Records whether this period tracked the reference (the seekers'
+    /// adaptation condition for the next period).
+    fn set_tracked(&mut self, tracked: bool) {
+        match self {
+            Self::PerturbationEs(s) => s.tracked = tracked,
+            Self::SlidingModeEs(s) => s.tracked = tracked,
+            _ => {}
+        }
+    }
+
+    /// What the family reports beyond [`Diagnostics`].
+    fn diagnostics(&self) -> LawDiagnostics<T> {
+        match self {
+            Self::Paper => LawDiagnostics::Paper,
+            Self::RuleFull(r) => LawDiagnostics::RuleFull { phase: r.phase },
+            Self::Observer(o) => LawDiagnostics::DisturbanceObserver {
+                force: o.force,
+                limiting: o.readhesion.limiting,
+            },
+            Self::PerturbationEs(s) => LawDiagnostics::PerturbationEs {
+                centre: s.seeker.centre,
+            },
+            Self::SlidingModeEs(s) => LawDiagnostics::SlidingModeEs {
+                reference: s.seeker.reference,
+            },
         }
     }
 }
 
 impl<T: Float> State<T> {
-    fn new(config: &ControllerConfig<T>) -> Self {
+    fn new() -> Self {
         Self {
             switching_term: T::zero(),
             rule_state: RuleState::Apply,
@@ -154,8 +230,6 @@ impl<T: Float> State<T> {
             release_periods: 0,
             fallback_periods: 0,
             failsafe: false,
-            families: Families::new(config),
-            tracked: false,
         }
     }
 }
@@ -231,6 +305,8 @@ pub struct Controller<T> {
     config: ControllerConfig<T>,
     derived: Derived<T>,
     state: State<T>,
+    /// The state only the configured family keeps.
+    law: LawState<T>,
 }
 
 impl<T: Float> Controller<T> {
@@ -295,7 +371,8 @@ impl<T: Float> Controller<T> {
         Ok(Self {
             config,
             derived,
-            state: State::new(&config),
+            state: State::new(),
+            law: LawState::new(&config),
         })
     }
 
@@ -309,9 +386,18 @@ impl<T: Float> Controller<T> {
         self.config.kind
     }
 
+    /// What the configured strategy family reports beyond [`Diagnostics`],
+    /// after the last [`Controller::update`] (as after [`Controller::new`]
+    /// before the first). [`LawDiagnostics::Paper`] for the paper's laws
+    /// and the simple threshold law.
+    pub fn law_diagnostics(&self) -> LawDiagnostics<T> {
+        self.law.diagnostics()
+    }
+
     /// Forgets all state, as after [`Controller::new`].
     pub fn reset(&mut self) {
-        self.state = State::new(&self.config);
+        self.state = State::new();
+        self.law = LawState::new(&self.config);
     }
 
     /// The feedforward disturbance estimate Φ̂ [m/s²].
@@ -464,7 +550,7 @@ impl<T: Float> Controller<T> {
         deceleration: T,
         cut_out: bool,
         demand: T,
-        f: &mut Families<T>,
+        f: &mut RuleFull,
     ) -> T {
         let rb = &self.config.rule_based;
         let zero = T::zero();
@@ -483,7 +569,7 @@ impl<T: Float> Controller<T> {
         let next = if cut_out {
             RulePhase::Apply
         } else {
-            match f.rule_phase {
+            match f.phase {
                 RulePhase::Apply if slipping => RulePhase::Release,
                 RulePhase::Apply if hard => RulePhase::HoldDeceleration,
                 RulePhase::Apply => RulePhase::Apply,
@@ -536,7 +622,7 @@ impl<T: Float> Controller<T> {
             RulePhase::Release => (last - self.derived.release_step).max_num(zero),
             RulePhase::FastReapply => last + self.derived.fast_apply_step,
             RulePhase::Pulse => {
-                let count = if f.rule_phase == RulePhase::Pulse {
+                let count = if f.phase == RulePhase::Pulse {
                     f.pulse_count
                 } else {
                     0
@@ -552,56 +638,44 @@ impl<T: Float> Controller<T> {
         if next != RulePhase::Pulse {
             f.pulse_count = 0;
         }
-        f.rule_phase = next;
+        f.phase = next;
         torque
     }
 
-    /// The extremum seekers' next state and the slip reference [m/s] and
-    /// rate [m/s²] they ask to track this period; the input's reference for
-    /// the other laws.
+    /// The extremum seekers' next state (in `law`) and the slip reference
+    /// [m/s] and rate [m/s²] they ask to track this period; the input's
+    /// reference for the other laws.
     fn seek(
         &self,
         input: &ControllerInput<T>,
         cut_out: bool,
-        families: Option<&mut Families<T>>,
+        law: Option<&mut LawState<T>>,
     ) -> (T, T) {
         let c = &self.config;
-        let Some(f) = families else {
-            return (input.reference, input.reference_rate);
-        };
-        let objective = input.adhesion_force * self.derived.inv_weight;
-        let adapt = self.state.tracked && !cut_out;
-        match c.kind {
-            ControllerKind::PerturbationEs => {
-                let (next, reference, rate) = f.perturbation.step(
+        match law {
+            Some(LawState::PerturbationEs(s)) => {
+                let objective = input.adhesion_force * self.derived.inv_weight;
+                let (next, reference, rate) = s.seeker.step(
                     &c.perturbation_es,
                     &self.derived.perturbation,
                     objective,
-                    adapt,
+                    s.tracked && !cut_out,
                     c.period,
                 );
-                f.perturbation = next;
+                s.seeker = next;
                 (reference, rate)
             }
-            ControllerKind::SlidingModeEs => {
-                f.sliding = f
-                    .sliding
-                    .step(&c.sliding_mode_es, objective, adapt, c.period);
-                (f.sliding.reference, T::zero())
+            Some(LawState::SlidingModeEs(s)) => {
+                let objective = input.adhesion_force * self.derived.inv_weight;
+                s.seeker = s.seeker.step(
+                    &c.sliding_mode_es,
+                    objective,
+                    s.tracked && !cut_out,
+                    c.period,
+                );
+                (s.seeker.reference, T::zero())
             }
             _ => (input.reference, input.reference_rate),
-        }
-    }
-
-    /// Whether the configured law keeps state in [`Families`] (the others
-    /// neither read nor copy it: the paper's law pays nothing for them).
-    fn uses_families(&self) -> bool {
-        match self.config.kind {
-            ControllerKind::PerturbationEs
-            | ControllerKind::SlidingModeEs
-            | ControllerKind::DisturbanceObserver => true,
-            ControllerKind::RuleBased => self.config.rule_based.phases == RulePhases::Full,
-            _ => false,
         }
     }
 
@@ -610,7 +684,7 @@ impl<T: Float> Controller<T> {
         &self,
         input: &ControllerInput<T>,
         reference: &LimitedReference<T>,
-        families: Option<&mut Families<T>>,
+        law: Option<&mut LawState<T>>,
         phi: T,
         demand: T,
         cut_out: bool,
@@ -672,13 +746,13 @@ impl<T: Float> Controller<T> {
                 }
             }
             ControllerKind::RuleBased if c.rule_based.phases == RulePhases::Full => {
-                let Some(f) = families else {
+                let Some(LawState::RuleFull(f)) = law else {
                     return keep;
                 };
                 let torque = self.rule_full(input, deceleration, cut_out, demand, f);
                 Proposal {
                     torque,
-                    rule_state: f.rule_phase.action(),
+                    rule_state: f.phase.action(),
                     ..keep
                 }
             }
@@ -691,7 +765,7 @@ impl<T: Float> Controller<T> {
                 }
             }
             ControllerKind::DisturbanceObserver => {
-                let Some(f) = families else {
+                let Some(LawState::Observer(f)) = law else {
                     return keep;
                 };
                 let d = &self.derived;
@@ -704,7 +778,7 @@ impl<T: Float> Controller<T> {
                     radius,
                 );
                 f.observer = observer;
-                f.observer_force = force;
+                f.force = force;
                 if cut_out {
                     f.readhesion = Readhesion::new();
                     return keep;
@@ -741,16 +815,14 @@ impl<T: Float> Controller<T> {
         let fault = Self::first_fault(input);
         let deceleration = self.track_wheel(input.wheel_speed);
         let cut_out = self.is_cut_out(input);
-        // The other families' state, copied only for a law that keeps it,
-        // committed with the rest of the law's proposal.
-        // (Not `then_some`: its argument, the copy, would be made every
-        // period.)
-        let mut families = if self.uses_families() {
-            Some(self.state.families)
-        } else {
-            None
+        // The family's own state, copied only for a law that has one (the
+        // paper's laws have none: `LawState::Paper`), committed with the
+        // rest of the law's proposal.
+        let mut law = match self.law {
+            LawState::Paper => None,
+            law => Some(law),
         };
-        let (law_reference, law_reference_rate) = self.seek(input, cut_out, families.as_mut());
+        let (law_reference, law_reference_rate) = self.seek(input, cut_out, law.as_mut());
         let reference = self.limited_reference(input, law_reference, law_reference_rate);
         let s = reference.sliding_variable;
         let phi = self.disturbance_estimate(input);
@@ -760,8 +832,10 @@ impl<T: Float> Controller<T> {
             self.state.failsafe = false;
             self.state.switching_term = zero;
             self.state.rule_state = RuleState::Apply;
-            self.state.families.rule_phase = RulePhase::Apply;
-            self.state.families.vent_locked = false;
+            if let LawState::RuleFull(r) = &mut self.law {
+                r.phase = RulePhase::Apply;
+                r.vent_locked = false;
+            }
         }
 
         let mut d = Diagnostics {
@@ -782,10 +856,6 @@ impl<T: Float> Controller<T> {
             release_time: zero,
             wheel_deceleration: deceleration,
             rule_state: None,
-            rule_phase: None,
-            observer_force: zero,
-            observer_limiting: false,
-            seeking_centre: zero,
         };
 
         let mut fault = fault;
@@ -793,7 +863,7 @@ impl<T: Float> Controller<T> {
             demand
         } else {
             let proposal = if fault.is_none() {
-                let p = self.propose(input, &reference, families.as_mut(), phi, demand, cut_out);
+                let p = self.propose(input, &reference, law.as_mut(), phi, demand, cut_out);
                 if p.torque.is_finite() && p.switching_term.is_finite() {
                     Some(p)
                 } else {
@@ -825,11 +895,10 @@ impl<T: Float> Controller<T> {
                         _ => w,
                     };
                     self.state.rule_state = p.rule_state;
-                    if let Some(f) = families {
-                        self.state.families = f;
+                    if let Some(mut l) = law {
+                        l.set_tracked(limit == ActiveLimit::None && !reference.limited && !cut_out);
+                        self.law = l;
                     }
-                    self.state.tracked =
-                        limit == ActiveLimit::None && !reference.limited && !cut_out;
                     d.desired_rate = p.rate;
                     d.controller_torque = p.torque;
                     d.limit = limit;
@@ -889,21 +958,8 @@ impl<T: Float> Controller<T> {
         d.commanded_torque = torque;
         d.switching_term = self.state.switching_term;
         d.release_time = lit::<T>(f64::from(self.state.release_periods)) * self.config.period;
-        let f = &self.state.families;
-        match self.config.kind {
-            ControllerKind::RuleBased => {
-                d.rule_state = Some(self.state.rule_state);
-                if self.config.rule_based.phases == RulePhases::Full {
-                    d.rule_phase = Some(f.rule_phase);
-                }
-            }
-            ControllerKind::DisturbanceObserver => {
-                d.observer_force = f.observer_force;
-                d.observer_limiting = f.readhesion.limiting;
-            }
-            ControllerKind::PerturbationEs => d.seeking_centre = f.perturbation.centre,
-            ControllerKind::SlidingModeEs => d.seeking_centre = f.sliding.reference,
-            _ => {}
+        if self.config.kind == ControllerKind::RuleBased {
+            d.rule_state = Some(self.state.rule_state);
         }
         ControllerOutput {
             torque,
@@ -919,5 +975,123 @@ impl<T: Float> BrakeController<T> for Controller<T> {
 
     fn reset(&mut self) {
         Controller::reset(self);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use core::mem::size_of;
+
+    /// Every configuration of the paper's laws and the simple threshold law.
+    fn paper_configs() -> impl Iterator<Item = ControllerConfig<f64>> {
+        [
+            ControllerKind::None,
+            ControllerKind::Smc,
+            ControllerKind::SuperTwisting,
+            ControllerKind::RuleBased,
+        ]
+        .into_iter()
+        .flat_map(|kind| {
+            [Discretisation::Explicit, Discretisation::Implicit]
+                .map(|d| ControllerConfig::with_kind(kind, d))
+        })
+    }
+
+    /// The paper's per-period state and output do not depend on the
+    /// families: `State` (what the paper's laws read and write each period),
+    /// a law's `Proposal` and the `Diagnostics` copied out each period have
+    /// the sizes they had before the families (main 04c13f8, field for
+    /// field: 5 floats, an `Option` of one, 3 `u32`, a rule state and a
+    /// bool: 44 bytes in f32, 72 in f64; the proposal 3 floats and a rule state; the diagnostics 10
+    /// floats and 7 one-byte fields), and the paper's laws carry no family
+    /// state (`LawState::Paper`), before and after running.
+    #[test]
+    fn the_paper_laws_pay_nothing_for_the_families() {
+        assert_eq!(size_of::<State<f32>>(), 44);
+        assert_eq!(size_of::<State<f64>>(), 72);
+        assert_eq!(size_of::<Proposal<f32>>(), 16);
+        assert_eq!(size_of::<Proposal<f64>>(), 32);
+        assert_eq!(size_of::<Diagnostics<f32>>(), 48);
+        assert_eq!(size_of::<Diagnostics<f64>>(), 88);
+        for config in paper_configs() {
+            let mut c = Controller::new(config).expect("valid");
+            assert_eq!(c.law, LawState::Paper, "{:?}", config.kind);
+            for k in 0..50 {
+                let x = f64::from(k);
+                c.update(&ControllerInput {
+                    slip_velocity: 0.1 * x,
+                    reference: 1.2,
+                    adhesion_force: 15_000.0,
+                    demand_torque: 15_000.0,
+                    vehicle_speed: 20.0,
+                    wheel_speed: (20.0 - 0.1 * x) / 0.5,
+                    ..Default::default()
+                });
+                assert_eq!(c.law, LawState::Paper);
+                assert_eq!(c.law_diagnostics(), LawDiagnostics::Paper);
+            }
+        }
+    }
+
+    /// Each family keeps its own variant, and only that one, through
+    /// updates and a reset.
+    #[test]
+    fn each_family_keeps_only_its_own_state() {
+        let mut full =
+            ControllerConfig::<f64>::with_kind(ControllerKind::RuleBased, Discretisation::Implicit);
+        full.rule_based.phases = RulePhases::Full;
+        let cases = [
+            (full, "rule-full"),
+            (
+                ControllerConfig::with_kind(
+                    ControllerKind::DisturbanceObserver,
+                    Discretisation::Implicit,
+                ),
+                "observer",
+            ),
+            (
+                ControllerConfig::with_kind(
+                    ControllerKind::PerturbationEs,
+                    Discretisation::Explicit,
+                ),
+                "perturbation",
+            ),
+            (
+                ControllerConfig::with_kind(
+                    ControllerKind::SlidingModeEs,
+                    Discretisation::Implicit,
+                ),
+                "sliding",
+            ),
+        ];
+        let variant = |l: &LawState<f64>| match l {
+            LawState::Paper => "paper",
+            LawState::RuleFull(_) => "rule-full",
+            LawState::Observer(_) => "observer",
+            LawState::PerturbationEs(_) => "perturbation",
+            LawState::SlidingModeEs(_) => "sliding",
+        };
+        for (config, name) in cases {
+            let mut c = Controller::new(config).expect("valid");
+            let initial = c.law;
+            assert_eq!(variant(&c.law), name);
+            for k in 0..200 {
+                let x = f64::from(k % 40);
+                c.update(&ControllerInput {
+                    slip_velocity: 0.05 * x,
+                    reference: 1.2,
+                    adhesion_force: 15_000.0 + 100.0 * x,
+                    demand_torque: 15_000.0,
+                    vehicle_speed: 20.0,
+                    wheel_speed: (20.0 - 0.05 * x) / 0.5,
+                    ..Default::default()
+                });
+                assert_eq!(variant(&c.law), name);
+            }
+            assert_ne!(c.law, initial, "{name}: its state moved");
+            c.reset();
+            assert_eq!(c.law, initial, "{name}: reset");
+        }
     }
 }

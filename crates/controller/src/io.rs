@@ -242,20 +242,82 @@ pub struct Diagnostics<T> {
     pub wheel_deceleration: T,
     /// The rule-based baseline's state after this period; `None` for the
     /// other laws. With [`crate::RulePhases::Full`], the valve action of
-    /// [`Self::rule_phase`] (a pulse's hold periods are `Hold`).
+    /// the phase ([`LawDiagnostics::RuleFull`]; a pulse's hold periods are
+    /// `Hold`).
     pub rule_state: Option<RuleState>,
-    /// The threshold law's phase after this period, with
-    /// [`crate::RulePhases::Full`]; `None` otherwise.
-    pub rule_phase: Option<RulePhase>,
-    /// F̂_a \[N\] of the disturbance observer after this period
-    /// ([`crate::ControllerKind::DisturbanceObserver`]); 0 for the other laws.
-    pub observer_force: T,
+}
+
+/// What a strategy family reports beyond [`Diagnostics`], after the last
+/// period ([`crate::Controller::law_diagnostics`]): one variant per family,
+/// so that the paper's laws' [`Diagnostics`] (copied out every period) carry
+/// nothing of the families.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum LawDiagnostics<T> {
+    /// The pass-through, SMC, STSMC and the simple threshold law: nothing
+    /// beyond [`Diagnostics`].
+    #[default]
+    Paper,
+    /// The threshold law with [`crate::RulePhases::Full`].
+    RuleFull {
+        /// The phase after this period (its valve action is
+        /// [`Diagnostics::rule_state`]).
+        phase: RulePhase,
+    },
+    /// [`crate::ControllerKind::DisturbanceObserver`].
+    DisturbanceObserver {
+        /// F̂_a \[N\]: the observer's adhesion force after this period.
+        force: T,
+        /// True while the law limits the torque past the peak.
+        limiting: bool,
+    },
+    /// [`crate::ControllerKind::PerturbationEs`].
+    PerturbationEs {
+        /// θ̂ [m/s]: the dither's centre after this period.
+        centre: T,
+    },
+    /// [`crate::ControllerKind::SlidingModeEs`].
+    SlidingModeEs {
+        /// v_s,ref [m/s]: the sliding-mode seeker's reference after this
+        /// period.
+        reference: T,
+    },
+}
+
+impl<T: Copy + num_traits::Zero> LawDiagnostics<T> {
+    /// The threshold law's phase with [`crate::RulePhases::Full`]; `None`
+    /// for the other laws.
+    pub fn rule_phase(&self) -> Option<RulePhase> {
+        match self {
+            Self::RuleFull { phase } => Some(*phase),
+            _ => None,
+        }
+    }
+
+    /// F̂_a \[N\] of the disturbance observer; 0 for the other laws.
+    pub fn observer_force(&self) -> T {
+        match self {
+            Self::DisturbanceObserver { force, .. } => *force,
+            _ => T::zero(),
+        }
+    }
+
     /// True while the disturbance-observer law limits the torque past the
     /// peak; false for the other laws.
-    pub observer_limiting: bool,
-    /// θ̂ [m/s]: the extremum seekers' slip estimate after this period (the
-    /// dither's centre, or the sliding-mode reference); 0 for the other laws.
-    pub seeking_centre: T,
+    pub fn observer_limiting(&self) -> bool {
+        matches!(self, Self::DisturbanceObserver { limiting: true, .. })
+    }
+
+    /// θ̂ [m/s]: the extremum seekers' slip estimate (the dither's centre,
+    /// or the sliding-mode reference); 0 for the other laws.
+    pub fn seeking_centre(&self) -> T {
+        match self {
+            Self::PerturbationEs { centre } => *centre,
+            Self::SlidingModeEs { reference } => *reference,
+            _ => T::zero(),
+        }
+    }
 }
 
 /// The result of one control period.

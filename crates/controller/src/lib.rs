@@ -24,7 +24,7 @@ pub use gains::{
     explicit_smc_chattering, explicit_super_twisting_chattering, tune_super_twisting,
 };
 pub use io::{
-    ActiveLimit, ControllerInput, ControllerOutput, Diagnostics, FallbackCause, RulePhase,
-    RuleState,
+    ActiveLimit, ControllerInput, ControllerOutput, Diagnostics, FallbackCause, LawDiagnostics,
+    RulePhase, RuleState,
 };
 pub use reference::{ReferenceShaper, ReferenceShaperConfig};

@@ -7,8 +7,8 @@
 use crate::common;
 
 use antislip_controller::{
-    Controller, ControllerConfig, ControllerInput, ControllerKind, Discretisation, RulePhase,
-    RulePhases, RuleState,
+    Controller, ControllerConfig, ControllerInput, ControllerKind, Discretisation, LawDiagnostics,
+    RulePhase, RulePhases, RuleState,
 };
 use common::{G, Rational, Wheelset};
 use proptest::prelude::*;
@@ -47,7 +47,7 @@ fn closed_loop(config: ControllerConfig<f64>, seconds: f64, demand: f64) -> Clos
         }
         out.slip.push(plant.slip());
         out.mu.push(WET.mu(plant.slip()));
-        out.centre.push(o.diagnostics.seeking_centre);
+        out.centre.push(c.law_diagnostics().seeking_centre());
         out.omega_min = out.omega_min.min(plant.omega);
     }
     out
@@ -184,7 +184,7 @@ fn observe(
             vehicle_speed_bound: None,
             wheel_speed: omega,
         });
-        out.push((fa, o.diagnostics.observer_force));
+        out.push((fa, c.law_diagnostics().observer_force()));
         omega += h * (fa * r - o.torque) / j;
     }
     out
@@ -276,9 +276,9 @@ fn scripted(config: &ControllerConfig<f64>, segments: &[(f64, f64)]) -> Vec<(f64
                 vehicle_speed_bound: None,
                 wheel_speed: (v - slip) / r,
             });
-            let phase = o
-                .diagnostics
-                .rule_phase
+            let phase = c
+                .law_diagnostics()
+                .rule_phase()
                 .expect("full phases report their phase");
             assert_eq!(o.diagnostics.rule_state, Some(phase.action()));
             out.push((t, phase, o.torque));
@@ -426,7 +426,8 @@ fn simple_phases_are_the_default_and_report_no_phase() {
         wheel_speed: 36.0,
         ..Default::default()
     });
-    assert_eq!(o.diagnostics.rule_phase, None);
+    assert_eq!(c.law_diagnostics(), LawDiagnostics::Paper);
+    assert_eq!(c.law_diagnostics().rule_phase(), None);
     assert_eq!(o.diagnostics.rule_state, Some(RuleState::Release));
 }
 
@@ -487,7 +488,7 @@ proptest! {
             if !d.is_nan() {
                 prop_assert!(t <= (d * 1000.0).max(0.0), "{t} above {d}");
             }
-            prop_assert!(out.diagnostics.seeking_centre.is_finite());
+            prop_assert!(c.law_diagnostics().seeking_centre().is_finite());
         }
     }
 }
