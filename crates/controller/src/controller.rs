@@ -302,9 +302,11 @@ struct Proposal<T> {
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Controller<T> {
-    config: ControllerConfig<T>,
-    derived: Derived<T>,
+    // The per-period state first, the families' last: the paper's fields
+    // stay near the start of the controller (short offsets on the MCU).
     state: State<T>,
+    derived: Derived<T>,
+    config: ControllerConfig<T>,
     /// The state only the configured family keeps.
     law: LawState<T>,
 }
@@ -315,6 +317,7 @@ impl<T: Float> Controller<T> {
     /// # Errors
     /// [`ConfigError`] naming the first invalid parameter
     /// ([`ControllerConfig::validate`]).
+    #[inline(never)] // construction: kept out of the callers' periodic code
     pub fn new(config: ControllerConfig<T>) -> Result<Self, ConfigError> {
         config.validate()?;
         let h = config.period;
@@ -544,6 +547,7 @@ impl<T: Float> Controller<T> {
     /// The full threshold phases' next phase and torque
     /// ([`RulePhases::Full`]; the transition table is there), with the
     /// pulse and venting counters in `f`.
+    #[inline(never)] // out of the paper's path
     fn rule_full(
         &self,
         input: &ControllerInput<T>,
@@ -648,7 +652,6 @@ impl<T: Float> Controller<T> {
     fn seek(
         &self,
         input: &ControllerInput<T>,
-        cut_out: bool,
         law: Option<&mut LawState<T>>,
     ) -> (T, T) {
         let c = &self.config;
@@ -659,7 +662,7 @@ impl<T: Float> Controller<T> {
                     &c.perturbation_es,
                     &self.derived.perturbation,
                     objective,
-                    s.tracked && !cut_out,
+                    s.tracked && !self.is_cut_out(input),
                     c.period,
                 );
                 s.seeker = next;
@@ -670,7 +673,7 @@ impl<T: Float> Controller<T> {
                 s.seeker = s.seeker.step(
                     &c.sliding_mode_es,
                     objective,
-                    s.tracked && !cut_out,
+                    s.tracked && !self.is_cut_out(input),
                     c.period,
                 );
                 (s.seeker.reference, T::zero())
@@ -814,7 +817,6 @@ impl<T: Float> Controller<T> {
 
         let fault = Self::first_fault(input);
         let deceleration = self.track_wheel(input.wheel_speed);
-        let cut_out = self.is_cut_out(input);
         // The family's own state, copied only for a law that has one (the
         // paper's laws have none: `LawState::Paper`), committed with the
         // rest of the law's proposal.
@@ -822,10 +824,11 @@ impl<T: Float> Controller<T> {
             LawState::Paper => None,
             law => Some(law),
         };
-        let (law_reference, law_reference_rate) = self.seek(input, cut_out, law.as_mut());
+        let (law_reference, law_reference_rate) = self.seek(input, law.as_mut());
         let reference = self.limited_reference(input, law_reference, law_reference_rate);
         let s = reference.sliding_variable;
         let phi = self.disturbance_estimate(input);
+        let cut_out = self.is_cut_out(input);
 
         // The fail-safe re-arms when the brake demand is removed.
         if self.state.failsafe && demand <= zero {

@@ -19,6 +19,7 @@
 use num_traits::Float;
 
 use crate::config::lit;
+use crate::minmax::MinMax;
 use crate::error::{ConfigError, non_negative, positive};
 
 /// g [m/s²] by which an adhesion force is turned into an adhesion
@@ -398,6 +399,7 @@ impl<T: Float> Observer<T> {
     /// `torque` [N·m] and the wheel speed `omega` [rad/s]; `gain` = J_n/τ
     /// [kg·m²/s], `alpha` = 1 − e^(−h/τ), `radius` r [m]. The first call
     /// starts with F̂_a = T_b/r (no wheel acceleration known yet).
+    #[inline(never)] // out of the paper's path (controller::LawState)
     pub fn step(self, torque: T, omega: T, gain: T, alpha: T, radius: T) -> (Self, T) {
         let u = torque - gain * omega;
         let z = if self.started {
@@ -434,6 +436,7 @@ impl<T: Float> Readhesion<T> {
     /// (a slip beyond it counts as past the peak), `last` the previous
     /// torque [N·m], `step` the apply ramp per period [N·m].
     #[allow(clippy::too_many_arguments)] // one call site; the law's inputs
+    #[inline(never)] // out of the paper's path (controller::LawState)
     pub fn step(
         self,
         config: &ObserverConfig<T>,
@@ -446,7 +449,7 @@ impl<T: Float> Readhesion<T> {
     ) -> (Self, T) {
         let mut next = self;
         if next.limiting {
-            if slip <= next.peak_slip.min(slip_limit) {
+            if slip <= next.peak_slip.min_num(slip_limit) {
                 // Re-adhered: forget the peak, apply again from here.
                 next = Self {
                     limiting: false,
@@ -557,6 +560,7 @@ impl<T: Float> PerturbationEs<T> {
 
     /// The next state, the reference v_s,ref [m/s] and its rate [m/s²] for
     /// this period, given J [μ] and whether to adapt.
+    #[inline(never)] // out of the paper's path (controller::LawState)
     pub fn step(
         self,
         config: &PerturbationEsConfig<T>,
@@ -576,8 +580,8 @@ impl<T: Float> PerturbationEs<T> {
             let demodulated = high * self.phase.sin;
             next.gradient = next.gradient + derived.low_alpha * (demodulated - next.gradient);
             next.centre = (next.centre + period * config.gain * next.gradient)
-                .max(config.min_slip_velocity)
-                .min(config.max_slip_velocity);
+                .max_num(config.min_slip_velocity)
+                .min_num(config.max_slip_velocity);
         }
         next.phase = self.phase.advance(derived.cos_step, derived.sin_step);
         let reference = next.centre + config.dither_amplitude * next.phase.sin;
@@ -613,6 +617,7 @@ impl<T: Float> SlidingModeEs<T> {
 
     /// The next state (its reference is this period's v_s,ref [m/s]) given
     /// J [μ] and whether to adapt.
+    #[inline(never)] // out of the paper's path (controller::LawState)
     pub fn step(
         self,
         config: &SlidingModeEsConfig<T>,
@@ -646,8 +651,8 @@ impl<T: Float> SlidingModeEs<T> {
         // sign(sin(π·e/α)) = sign(e) for e in [−α, α).
         let direction = crate::law::sign(e);
         next.reference = (next.reference + period * config.reference_speed * direction)
-            .max(config.min_slip_velocity)
-            .min(config.max_slip_velocity);
+            .max_num(config.min_slip_velocity)
+            .min_num(config.max_slip_velocity);
         next
     }
 }
