@@ -649,11 +649,7 @@ impl<T: Float> Controller<T> {
     /// The extremum seekers' next state (in `law`) and the slip reference
     /// [m/s] and rate [m/s²] they ask to track this period; the input's
     /// reference for the other laws.
-    fn seek(
-        &self,
-        input: &ControllerInput<T>,
-        law: Option<&mut LawState<T>>,
-    ) -> (T, T) {
+    fn seek(&self, input: &ControllerInput<T>, law: Option<&mut LawState<T>>) -> (T, T) {
         let c = &self.config;
         match law {
             Some(LawState::PerturbationEs(s)) => {
@@ -683,6 +679,9 @@ impl<T: Float> Controller<T> {
     }
 
     /// The configured law's proposal.
+    // One call site; the period's values as `update` computed them, in
+    // registers (bundling them cost the MCU's control update instructions).
+    #[allow(clippy::too_many_arguments)]
     fn propose(
         &self,
         input: &ControllerInput<T>,
@@ -690,10 +689,9 @@ impl<T: Float> Controller<T> {
         law: Option<&mut LawState<T>>,
         phi: T,
         demand: T,
+        deceleration: T,
         cut_out: bool,
     ) -> Proposal<T> {
-        // The filtered wheel deceleration of this period ([`Self::track_wheel`]).
-        let deceleration = self.state.wheel_deceleration;
         let c = &self.config;
         let h = c.period;
         let s = reference.sliding_variable;
@@ -866,7 +864,15 @@ impl<T: Float> Controller<T> {
             demand
         } else {
             let proposal = if fault.is_none() {
-                let p = self.propose(input, &reference, law.as_mut(), phi, demand, cut_out);
+                let p = self.propose(
+                    input,
+                    &reference,
+                    law.as_mut(),
+                    phi,
+                    demand,
+                    deceleration,
+                    cut_out,
+                );
                 if p.torque.is_finite() && p.switching_term.is_finite() {
                     Some(p)
                 } else {

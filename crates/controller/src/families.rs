@@ -19,8 +19,8 @@
 use num_traits::Float;
 
 use crate::config::lit;
-use crate::minmax::MinMax;
 use crate::error::{ConfigError, non_negative, positive};
+use crate::minmax::MinMax;
 
 /// g [m/s²] by which an adhesion force is turned into an adhesion
 /// coefficient J = F̂_a/(m·g) for the extremum seekers (the project's
