@@ -4,12 +4,15 @@
 
 use num_traits::Float;
 
-use crate::config::lit;
+use crate::config::{RulePhases, lit};
+use crate::families::{
+    GRAVITY, Observer, PerturbationDerived, PerturbationEs, Readhesion, SlidingModeEs,
+};
 use crate::law::{smc_explicit, smc_implicit, super_twisting_explicit, super_twisting_implicit};
 use crate::minmax::MinMax;
 use crate::{
     ActiveLimit, ConfigError, ControllerConfig, ControllerInput, ControllerKind, ControllerOutput,
-    Diagnostics, Discretisation, FallbackCause, RuleState,
+    Diagnostics, Discretisation, FallbackCause, LawDiagnostics, RulePhase, RuleState,
 };
 
 /// A brake controller: called once per control period h with the latest
@@ -45,6 +48,21 @@ struct Derived<T> {
     release_step: T,
     /// Wheel-deceleration low-pass coefficient h/(τ + h) [–].
     decel_alpha: T,
+    /// Full threshold phases: fast re-apply ramp per period [N·m].
+    fast_apply_step: T,
+    /// Full threshold phases: periods of a pulse's fill and hold (≥ 1).
+    pulse_apply_periods: u32,
+    pulse_hold_periods: u32,
+    /// Full threshold phases: the venting timer in periods.
+    max_release_periods: u32,
+    /// Observer: J_n/τ [kg·m²/s], 1 − e^(−h/τ) [–], apply ramp per period [N·m].
+    observer_gain: T,
+    observer_alpha: T,
+    observer_step: T,
+    /// 1/(m·g) [1/N]: from F̂_a to the seekers' J.
+    inv_weight: T,
+    /// Perturbation seeker's constants.
+    perturbation: PerturbationDerived<T>,
 }
 
 /// Whole periods in `time` (rounded), `u32::MAX` for ∞ or beyond.
@@ -82,6 +100,122 @@ struct State<T> {
     failsafe: bool,
 }
 
+/// The state a law keeps beyond [`State`], one variant per family, each
+/// holding only its own state. The paper's laws (pass-through, SMC, STSMC)
+/// and the simple threshold law keep all theirs in [`State`] (u_sw, the
+/// rule state), exactly as before the families existed: their variant,
+/// [`LawState::Paper`], carries nothing, and their period neither reads nor
+/// copies another family's state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum LawState<T> {
+    /// Pass-through, SMC, STSMC, the simple threshold law.
+    Paper,
+    /// The threshold law with [`RulePhases::Full`].
+    RuleFull(RuleFull),
+    /// [`ControllerKind::DisturbanceObserver`].
+    Observer(ObserverLaw<T>),
+    /// [`ControllerKind::PerturbationEs`].
+    PerturbationEs(Seeker<PerturbationEs<T>>),
+    /// [`ControllerKind::SlidingModeEs`].
+    SlidingModeEs(Seeker<SlidingModeEs<T>>),
+}
+
+/// The full threshold phases' state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct RuleFull {
+    phase: RulePhase,
+    /// Periods into the current pulse (fill, then hold).
+    pulse_count: u32,
+    /// Consecutive periods of venting.
+    release_count: u32,
+    /// The venting timer expired: no venting until the slip recovers.
+    vent_locked: bool,
+}
+
+/// The disturbance-observer law's state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct ObserverLaw<T> {
+    observer: Observer<T>,
+    /// F̂_a \[N\] after the last period.
+    force: T,
+    readhesion: Readhesion<T>,
+}
+
+/// An extremum seeker's state (its u_sw is [`State::switching_term`]: it
+/// tracks its reference with the STSMC).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Seeker<S> {
+    seeker: S,
+    /// Whether the last period tracked the slip reference (no torque
+    /// limit, no low-speed limit, above the cut-out): the seeker adapts
+    /// only then.
+    tracked: bool,
+}
+
+impl<S> Seeker<S> {
+    fn new(seeker: S) -> Self {
+        Self {
+            seeker,
+            tracked: false,
+        }
+    }
+}
+
+impl<T: Float> LawState<T> {
+    fn new(config: &ControllerConfig<T>) -> Self {
+        match config.kind {
+            ControllerKind::RuleBased if config.rule_based.phases == RulePhases::Full => {
+                Self::RuleFull(RuleFull {
+                    phase: RulePhase::Apply,
+                    pulse_count: 0,
+                    release_count: 0,
+                    vent_locked: false,
+                })
+            }
+            ControllerKind::DisturbanceObserver => Self::Observer(ObserverLaw {
+                observer: Observer::new(),
+                force: T::zero(),
+                readhesion: Readhesion::new(),
+            }),
+            ControllerKind::PerturbationEs => {
+                Self::PerturbationEs(Seeker::new(PerturbationEs::new(&config.perturbation_es)))
+            }
+            ControllerKind::SlidingModeEs => {
+                Self::SlidingModeEs(Seeker::new(SlidingModeEs::new(&config.sliding_mode_es)))
+            }
+            _ => Self::Paper,
+        }
+    }
+
+    /// Records whether this period tracked the reference (the seekers'
+    /// adaptation condition for the next period).
+    fn set_tracked(&mut self, tracked: bool) {
+        match self {
+            Self::PerturbationEs(s) => s.tracked = tracked,
+            Self::SlidingModeEs(s) => s.tracked = tracked,
+            _ => {}
+        }
+    }
+
+    /// What the family reports beyond [`Diagnostics`].
+    fn diagnostics(&self) -> LawDiagnostics<T> {
+        match self {
+            Self::Paper => LawDiagnostics::Paper,
+            Self::RuleFull(r) => LawDiagnostics::RuleFull { phase: r.phase },
+            Self::Observer(o) => LawDiagnostics::DisturbanceObserver {
+                force: o.force,
+                limiting: o.readhesion.limiting,
+            },
+            Self::PerturbationEs(s) => LawDiagnostics::PerturbationEs {
+                centre: s.seeker.centre,
+            },
+            Self::SlidingModeEs(s) => LawDiagnostics::SlidingModeEs {
+                reference: s.seeker.reference,
+            },
+        }
+    }
+}
+
 impl<T: Float> State<T> {
     fn new() -> Self {
         Self {
@@ -109,6 +243,9 @@ struct LimitedReference<T> {
     limited: bool,
     /// s = v_s − v_s,ref [m/s] (34).
     sliding_variable: T,
+    /// dv_s,ref/dt [m/s²] as the law's reference source gave it (before
+    /// the limit: the limited reference's rate is not fed forward).
+    rate: T,
 }
 
 /// What a law proposes for this period, before the supervisor's limits.
@@ -165,9 +302,13 @@ struct Proposal<T> {
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Controller<T> {
-    config: ControllerConfig<T>,
-    derived: Derived<T>,
+    // The per-period state first, the families' last: the paper's fields
+    // stay near the start of the controller (short offsets on the MCU).
     state: State<T>,
+    derived: Derived<T>,
+    config: ControllerConfig<T>,
+    /// The state only the configured family keeps.
+    law: LawState<T>,
 }
 
 impl<T: Float> Controller<T> {
@@ -176,6 +317,7 @@ impl<T: Float> Controller<T> {
     /// # Errors
     /// [`ConfigError`] naming the first invalid parameter
     /// ([`ControllerConfig::validate`]).
+    #[inline(never)] // construction: kept out of the callers' periodic code
     pub fn new(config: ControllerConfig<T>) -> Result<Self, ConfigError> {
         config.validate()?;
         let h = config.period;
@@ -190,6 +332,20 @@ impl<T: Float> Controller<T> {
             apply_step: config.torque_max * h / rb.reapply_time,
             release_step: config.torque_max * h / rb.release_time,
             decel_alpha: h / (rb.deceleration_filter_time + h),
+            fast_apply_step: config.torque_max * h / rb.fast_reapply_time,
+            pulse_apply_periods: periods(rb.pulse_apply_time, h).max(1),
+            pulse_hold_periods: periods(rb.pulse_hold_time, h).max(1),
+            max_release_periods: periods(rb.max_release_time, h),
+            observer_gain: p.inertia / config.observer.time_constant,
+            observer_alpha: lit(1.0
+                - libm::exp(
+                    -(h / config.observer.time_constant)
+                        .to_f64()
+                        .unwrap_or(f64::NAN),
+                )),
+            observer_step: config.torque_max * h / config.observer.reapply_time,
+            inv_weight: T::one() / (p.mass * lit::<T>(GRAVITY)),
+            perturbation: PerturbationDerived::new(&config.perturbation_es, h),
         };
         for (parameter, value) in [
             ("plant", derived.inv_mass),
@@ -198,6 +354,20 @@ impl<T: Float> Controller<T> {
             ("rule_based", derived.apply_step),
             ("rule_based", derived.release_step),
             ("rule_based.deceleration_filter_time_s", derived.decel_alpha),
+            ("rule_based.fast_reapply_time_s", derived.fast_apply_step),
+            ("observer.time_constant_s", derived.observer_gain),
+            ("observer.time_constant_s", derived.observer_alpha),
+            ("observer.reapply_time_s", derived.observer_step),
+            ("plant", derived.inv_weight),
+            ("perturbation_es", derived.perturbation.dither_rate),
+            (
+                "perturbation_es.high_pass_hz",
+                derived.perturbation.high_alpha,
+            ),
+            (
+                "perturbation_es.low_pass_hz",
+                derived.perturbation.low_alpha,
+            ),
         ] {
             crate::error::finite(parameter, value)?;
         }
@@ -205,6 +375,7 @@ impl<T: Float> Controller<T> {
             config,
             derived,
             state: State::new(),
+            law: LawState::new(&config),
         })
     }
 
@@ -218,9 +389,18 @@ impl<T: Float> Controller<T> {
         self.config.kind
     }
 
+    /// What the configured strategy family reports beyond [`Diagnostics`],
+    /// after the last [`Controller::update`] (as after [`Controller::new`]
+    /// before the first). [`LawDiagnostics::Paper`] for the paper's laws
+    /// and the simple threshold law.
+    pub fn law_diagnostics(&self) -> LawDiagnostics<T> {
+        self.law.diagnostics()
+    }
+
     /// Forgets all state, as after [`Controller::new`].
     pub fn reset(&mut self) {
         self.state = State::new();
+        self.law = LawState::new(&self.config);
     }
 
     /// The feedforward disturbance estimate Φ̂ [m/s²].
@@ -241,14 +421,20 @@ impl<T: Float> Controller<T> {
 
     /// The reference after the low-speed slip-ratio limit
     /// v_s,ref ≤ η_max·v ([`crate::LowSpeed`]), and s = v_s − v_s,ref (34).
-    fn limited_reference(&self, input: &ControllerInput<T>) -> LimitedReference<T> {
+    fn limited_reference(
+        &self,
+        input: &ControllerInput<T>,
+        reference: T,
+        rate: T,
+    ) -> LimitedReference<T> {
         let bound = self.config.low_speed.max_slip_ratio * input.vehicle_speed.max_num(T::zero());
-        let limited = input.reference > bound;
-        let value = if limited { bound } else { input.reference };
+        let limited = reference > bound;
+        let value = if limited { bound } else { reference };
         LimitedReference {
             value,
             limited,
             sliding_variable: input.slip_velocity - value,
+            rate,
         }
     }
 
@@ -358,11 +544,149 @@ impl<T: Float> Controller<T> {
         (next, torque)
     }
 
+    /// The full threshold phases' next phase and torque
+    /// ([`RulePhases::Full`]; the transition table is there), with the
+    /// pulse and venting counters in `f`.
+    #[inline(never)] // out of the paper's path
+    fn rule_full(
+        &self,
+        input: &ControllerInput<T>,
+        deceleration: T,
+        cut_out: bool,
+        demand: T,
+        f: &mut RuleFull,
+    ) -> T {
+        let rb = &self.config.rule_based;
+        let zero = T::zero();
+        let v = input.vehicle_speed.max_num(zero);
+        let vs = input.slip_velocity;
+        let release_at = rb.release_slip_velocity.min_num(rb.release_slip_ratio * v);
+        let slipping = vs > release_at;
+        let a = rb.release_deceleration;
+        let acceleration = -deceleration;
+        let hard = deceleration > a;
+        let last = self.state.last_torque;
+        if !slipping {
+            f.vent_locked = false;
+        }
+        let locked = f.vent_locked;
+        let next = if cut_out {
+            RulePhase::Apply
+        } else {
+            match f.phase {
+                RulePhase::Apply if slipping => RulePhase::Release,
+                RulePhase::Apply if hard => RulePhase::HoldDeceleration,
+                RulePhase::Apply => RulePhase::Apply,
+                RulePhase::HoldDeceleration if slipping => RulePhase::Release,
+                RulePhase::HoldDeceleration if !hard => RulePhase::Pulse,
+                RulePhase::HoldDeceleration => RulePhase::HoldDeceleration,
+                RulePhase::Release if f.release_count >= self.derived.max_release_periods => {
+                    f.vent_locked = true;
+                    RulePhase::HoldAcceleration
+                }
+                RulePhase::Release
+                    if !hard && (acceleration > rb.recovery_acceleration || !slipping) =>
+                {
+                    RulePhase::HoldAcceleration
+                }
+                RulePhase::Release => RulePhase::Release,
+                RulePhase::HoldAcceleration
+                    if !locked && (hard || (slipping && deceleration > zero)) =>
+                {
+                    RulePhase::Release
+                }
+                RulePhase::HoldAcceleration if acceleration > rb.reapply_acceleration => {
+                    RulePhase::FastReapply
+                }
+                RulePhase::HoldAcceleration
+                    if acceleration <= rb.recovery_acceleration && (!slipping || locked) =>
+                {
+                    RulePhase::Pulse
+                }
+                RulePhase::HoldAcceleration => RulePhase::HoldAcceleration,
+                RulePhase::FastReapply if hard && !locked => RulePhase::Release,
+                RulePhase::FastReapply if acceleration <= rb.reapply_acceleration => {
+                    RulePhase::HoldAcceleration
+                }
+                RulePhase::FastReapply => RulePhase::FastReapply,
+                RulePhase::Pulse if (hard || slipping) && !locked => RulePhase::Release,
+                RulePhase::Pulse if last >= demand => RulePhase::Apply,
+                RulePhase::Pulse => RulePhase::Pulse,
+            }
+        };
+        if next == RulePhase::Release {
+            f.release_count = f.release_count.saturating_add(1);
+        } else {
+            f.release_count = 0;
+        }
+        let pulse = self.derived.pulse_apply_periods + self.derived.pulse_hold_periods;
+        let torque = match next {
+            RulePhase::Apply => last + self.derived.apply_step,
+            RulePhase::HoldDeceleration | RulePhase::HoldAcceleration => last,
+            RulePhase::Release => (last - self.derived.release_step).max_num(zero),
+            RulePhase::FastReapply => last + self.derived.fast_apply_step,
+            RulePhase::Pulse => {
+                let count = if f.phase == RulePhase::Pulse {
+                    f.pulse_count
+                } else {
+                    0
+                };
+                f.pulse_count = if count + 1 >= pulse { 0 } else { count + 1 };
+                if count < self.derived.pulse_apply_periods {
+                    last + self.derived.apply_step
+                } else {
+                    last
+                }
+            }
+        };
+        if next != RulePhase::Pulse {
+            f.pulse_count = 0;
+        }
+        f.phase = next;
+        torque
+    }
+
+    /// The extremum seekers' next state (in `law`) and the slip reference
+    /// [m/s] and rate [m/s²] they ask to track this period; the input's
+    /// reference for the other laws.
+    fn seek(&self, input: &ControllerInput<T>, law: Option<&mut LawState<T>>) -> (T, T) {
+        let c = &self.config;
+        match law {
+            Some(LawState::PerturbationEs(s)) => {
+                let objective = input.adhesion_force * self.derived.inv_weight;
+                let (next, reference, rate) = s.seeker.step(
+                    &c.perturbation_es,
+                    &self.derived.perturbation,
+                    objective,
+                    s.tracked && !self.is_cut_out(input),
+                    c.period,
+                );
+                s.seeker = next;
+                (reference, rate)
+            }
+            Some(LawState::SlidingModeEs(s)) => {
+                let objective = input.adhesion_force * self.derived.inv_weight;
+                s.seeker = s.seeker.step(
+                    &c.sliding_mode_es,
+                    objective,
+                    s.tracked && !self.is_cut_out(input),
+                    c.period,
+                );
+                (s.seeker.reference, T::zero())
+            }
+            _ => (input.reference, input.reference_rate),
+        }
+    }
+
     /// The configured law's proposal.
+    // One call site; the period's values as `update` computed them, in
+    // registers (bundling them cost the MCU's control update instructions).
+    #[allow(clippy::too_many_arguments)]
     fn propose(
         &self,
         input: &ControllerInput<T>,
         reference: &LimitedReference<T>,
+        law: Option<&mut LawState<T>>,
         phi: T,
         demand: T,
         deceleration: T,
@@ -373,7 +697,7 @@ impl<T: Float> Controller<T> {
         let s = reference.sliding_variable;
         let implicit = c.discretisation == Discretisation::Implicit;
         let reference_rate = if c.feedforward.reference_rate && !reference.limited {
-            input.reference_rate
+            reference.rate
         } else {
             T::zero()
         };
@@ -386,7 +710,14 @@ impl<T: Float> Controller<T> {
         };
         match c.kind {
             ControllerKind::None => keep,
-            ControllerKind::Smc | ControllerKind::SuperTwisting if cut_out => keep,
+            ControllerKind::Smc
+            | ControllerKind::SuperTwisting
+            | ControllerKind::PerturbationEs
+            | ControllerKind::SlidingModeEs
+                if cut_out =>
+            {
+                keep
+            }
             ControllerKind::Smc => {
                 let u = if implicit {
                     smc_implicit(s, h, &c.smc)
@@ -399,7 +730,9 @@ impl<T: Float> Controller<T> {
                     ..keep
                 }
             }
-            ControllerKind::SuperTwisting => {
+            ControllerKind::SuperTwisting
+            | ControllerKind::PerturbationEs
+            | ControllerKind::SlidingModeEs => {
                 let w = self.state.switching_term;
                 let step = if implicit {
                     super_twisting_implicit(s, w, h, &c.stsmc)
@@ -413,6 +746,17 @@ impl<T: Float> Controller<T> {
                     ..keep
                 }
             }
+            ControllerKind::RuleBased if c.rule_based.phases == RulePhases::Full => {
+                let Some(LawState::RuleFull(f)) = law else {
+                    return keep;
+                };
+                let torque = self.rule_full(input, deceleration, cut_out, demand, f);
+                Proposal {
+                    torque,
+                    rule_state: f.phase.action(),
+                    ..keep
+                }
+            }
             ControllerKind::RuleBased => {
                 let (rule_state, torque) = self.rule_based(input, deceleration, cut_out);
                 Proposal {
@@ -420,6 +764,37 @@ impl<T: Float> Controller<T> {
                     rule_state,
                     ..keep
                 }
+            }
+            ControllerKind::DisturbanceObserver => {
+                let Some(LawState::Observer(f)) = law else {
+                    return keep;
+                };
+                let d = &self.derived;
+                let radius = c.plant.radius;
+                let (observer, force) = f.observer.step(
+                    self.state.last_torque,
+                    input.wheel_speed,
+                    d.observer_gain,
+                    d.observer_alpha,
+                    radius,
+                );
+                f.observer = observer;
+                f.force = force;
+                if cut_out {
+                    f.readhesion = Readhesion::new();
+                    return keep;
+                }
+                let (readhesion, torque) = f.readhesion.step(
+                    &c.observer,
+                    force,
+                    input.slip_velocity,
+                    c.low_speed.max_slip_ratio * input.vehicle_speed.max_num(T::zero()),
+                    radius,
+                    self.state.last_torque,
+                    d.observer_step,
+                );
+                f.readhesion = readhesion;
+                Proposal { torque, ..keep }
             }
         }
     }
@@ -440,7 +815,15 @@ impl<T: Float> Controller<T> {
 
         let fault = Self::first_fault(input);
         let deceleration = self.track_wheel(input.wheel_speed);
-        let reference = self.limited_reference(input);
+        // The family's own state, copied only for a law that has one (the
+        // paper's laws have none: `LawState::Paper`), committed with the
+        // rest of the law's proposal.
+        let mut law = match self.law {
+            LawState::Paper => None,
+            law => Some(law),
+        };
+        let (law_reference, law_reference_rate) = self.seek(input, law.as_mut());
+        let reference = self.limited_reference(input, law_reference, law_reference_rate);
         let s = reference.sliding_variable;
         let phi = self.disturbance_estimate(input);
         let cut_out = self.is_cut_out(input);
@@ -450,6 +833,10 @@ impl<T: Float> Controller<T> {
             self.state.failsafe = false;
             self.state.switching_term = zero;
             self.state.rule_state = RuleState::Apply;
+            if let LawState::RuleFull(r) = &mut self.law {
+                r.phase = RulePhase::Apply;
+                r.vent_locked = false;
+            }
         }
 
         let mut d = Diagnostics {
@@ -477,7 +864,15 @@ impl<T: Float> Controller<T> {
             demand
         } else {
             let proposal = if fault.is_none() {
-                let p = self.propose(input, &reference, phi, demand, deceleration, cut_out);
+                let p = self.propose(
+                    input,
+                    &reference,
+                    law.as_mut(),
+                    phi,
+                    demand,
+                    deceleration,
+                    cut_out,
+                );
                 if p.torque.is_finite() && p.switching_term.is_finite() {
                     Some(p)
                 } else {
@@ -509,6 +904,10 @@ impl<T: Float> Controller<T> {
                         _ => w,
                     };
                     self.state.rule_state = p.rule_state;
+                    if let Some(mut l) = law {
+                        l.set_tracked(limit == ActiveLimit::None && !reference.limited && !cut_out);
+                        self.law = l;
+                    }
                     d.desired_rate = p.rate;
                     d.controller_torque = p.torque;
                     d.limit = limit;
@@ -585,5 +984,123 @@ impl<T: Float> BrakeController<T> for Controller<T> {
 
     fn reset(&mut self) {
         Controller::reset(self);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use core::mem::size_of;
+
+    /// Every configuration of the paper's laws and the simple threshold law.
+    fn paper_configs() -> impl Iterator<Item = ControllerConfig<f64>> {
+        [
+            ControllerKind::None,
+            ControllerKind::Smc,
+            ControllerKind::SuperTwisting,
+            ControllerKind::RuleBased,
+        ]
+        .into_iter()
+        .flat_map(|kind| {
+            [Discretisation::Explicit, Discretisation::Implicit]
+                .map(|d| ControllerConfig::with_kind(kind, d))
+        })
+    }
+
+    /// The paper's per-period state and output do not depend on the
+    /// families: `State` (what the paper's laws read and write each period),
+    /// a law's `Proposal` and the `Diagnostics` copied out each period have
+    /// the sizes they had before the families (main 04c13f8, field for
+    /// field: 5 floats, an `Option` of one, 3 `u32`, a rule state and a
+    /// bool: 44 bytes in f32, 72 in f64; the proposal 3 floats and a rule state; the diagnostics 10
+    /// floats and 7 one-byte fields), and the paper's laws carry no family
+    /// state (`LawState::Paper`), before and after running.
+    #[test]
+    fn the_paper_laws_pay_nothing_for_the_families() {
+        assert_eq!(size_of::<State<f32>>(), 44);
+        assert_eq!(size_of::<State<f64>>(), 72);
+        assert_eq!(size_of::<Proposal<f32>>(), 16);
+        assert_eq!(size_of::<Proposal<f64>>(), 32);
+        assert_eq!(size_of::<Diagnostics<f32>>(), 48);
+        assert_eq!(size_of::<Diagnostics<f64>>(), 88);
+        for config in paper_configs() {
+            let mut c = Controller::new(config).expect("valid");
+            assert_eq!(c.law, LawState::Paper, "{:?}", config.kind);
+            for k in 0..50 {
+                let x = f64::from(k);
+                c.update(&ControllerInput {
+                    slip_velocity: 0.1 * x,
+                    reference: 1.2,
+                    adhesion_force: 15_000.0,
+                    demand_torque: 15_000.0,
+                    vehicle_speed: 20.0,
+                    wheel_speed: (20.0 - 0.1 * x) / 0.5,
+                    ..Default::default()
+                });
+                assert_eq!(c.law, LawState::Paper);
+                assert_eq!(c.law_diagnostics(), LawDiagnostics::Paper);
+            }
+        }
+    }
+
+    /// Each family keeps its own variant, and only that one, through
+    /// updates and a reset.
+    #[test]
+    fn each_family_keeps_only_its_own_state() {
+        let mut full =
+            ControllerConfig::<f64>::with_kind(ControllerKind::RuleBased, Discretisation::Implicit);
+        full.rule_based.phases = RulePhases::Full;
+        let cases = [
+            (full, "rule-full"),
+            (
+                ControllerConfig::with_kind(
+                    ControllerKind::DisturbanceObserver,
+                    Discretisation::Implicit,
+                ),
+                "observer",
+            ),
+            (
+                ControllerConfig::with_kind(
+                    ControllerKind::PerturbationEs,
+                    Discretisation::Explicit,
+                ),
+                "perturbation",
+            ),
+            (
+                ControllerConfig::with_kind(
+                    ControllerKind::SlidingModeEs,
+                    Discretisation::Implicit,
+                ),
+                "sliding",
+            ),
+        ];
+        let variant = |l: &LawState<f64>| match l {
+            LawState::Paper => "paper",
+            LawState::RuleFull(_) => "rule-full",
+            LawState::Observer(_) => "observer",
+            LawState::PerturbationEs(_) => "perturbation",
+            LawState::SlidingModeEs(_) => "sliding",
+        };
+        for (config, name) in cases {
+            let mut c = Controller::new(config).expect("valid");
+            let initial = c.law;
+            assert_eq!(variant(&c.law), name);
+            for k in 0..200 {
+                let x = f64::from(k % 40);
+                c.update(&ControllerInput {
+                    slip_velocity: 0.05 * x,
+                    reference: 1.2,
+                    adhesion_force: 15_000.0 + 100.0 * x,
+                    demand_torque: 15_000.0,
+                    vehicle_speed: 20.0,
+                    wheel_speed: (20.0 - 0.05 * x) / 0.5,
+                    ..Default::default()
+                });
+                assert_eq!(variant(&c.law), name);
+            }
+            assert_ne!(c.law, initial, "{name}: its state moved");
+            c.reset();
+            assert_eq!(c.law, initial, "{name}: reset");
+        }
     }
 }

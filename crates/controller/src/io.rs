@@ -120,6 +120,68 @@ impl fmt::Display for RuleState {
     }
 }
 
+/// The phase of the threshold law with [`crate::RulePhases::Full`]: the
+/// industry (Bosch-ABS-style) cycle, numbered as the Bosch automotive
+/// handbook numbers it (secondary copy; see [`crate::RulePhases::Full`] for
+/// the transition table). The valve action of each phase is its
+/// [`RuleState`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum RulePhase {
+    /// Phase 1: the torque rises with the demand at the normal rate.
+    #[default]
+    Apply,
+    /// Phase 2: the wheel decelerates faster than a (−a crossed): hold.
+    HoldDeceleration,
+    /// Phase 3: slip past λ1 (or the speed difference): vent until the wheel
+    /// deceleration is back within a, or the venting timer runs out.
+    Release,
+    /// Phases 4 and 6: the wheel spins back up: hold.
+    HoldAcceleration,
+    /// Phase 5: the wheel spins up faster than +A: re-apply at the fast rate.
+    FastReapply,
+    /// Phase 7: pulsed re-apply (fill, hold, fill, …) until −a is crossed
+    /// again or the demand is reached.
+    Pulse,
+}
+
+impl RulePhase {
+    /// The valve action of the phase.
+    pub const fn action(self) -> RuleState {
+        match self {
+            Self::Apply | Self::FastReapply | Self::Pulse => RuleState::Apply,
+            Self::HoldDeceleration | Self::HoldAcceleration => RuleState::Hold,
+            Self::Release => RuleState::Release,
+        }
+    }
+
+    /// The phase's number in the cycle (4 for phases 4 and 6).
+    pub const fn number(self) -> u8 {
+        match self {
+            Self::Apply => 1,
+            Self::HoldDeceleration => 2,
+            Self::Release => 3,
+            Self::HoldAcceleration => 4,
+            Self::FastReapply => 5,
+            Self::Pulse => 7,
+        }
+    }
+}
+
+impl fmt::Display for RulePhase {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Self::Apply => "apply",
+            Self::HoldDeceleration => "hold-deceleration",
+            Self::Release => "release",
+            Self::HoldAcceleration => "hold-acceleration",
+            Self::FastReapply => "fast-reapply",
+            Self::Pulse => "pulse",
+        })
+    }
+}
+
 /// Everything worth logging from one control period. One code path feeds
 /// the simulator's log, the Python arrays and the tests.
 ///
@@ -179,8 +241,83 @@ pub struct Diagnostics<T> {
     /// time constant); positive when the wheel slows down.
     pub wheel_deceleration: T,
     /// The rule-based baseline's state after this period; `None` for the
-    /// other laws.
+    /// other laws. With [`crate::RulePhases::Full`], the valve action of
+    /// the phase ([`LawDiagnostics::RuleFull`]; a pulse's hold periods are
+    /// `Hold`).
     pub rule_state: Option<RuleState>,
+}
+
+/// What a strategy family reports beyond [`Diagnostics`], after the last
+/// period ([`crate::Controller::law_diagnostics`]): one variant per family,
+/// so that the paper's laws' [`Diagnostics`] (copied out every period) carry
+/// nothing of the families.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum LawDiagnostics<T> {
+    /// The pass-through, SMC, STSMC and the simple threshold law: nothing
+    /// beyond [`Diagnostics`].
+    #[default]
+    Paper,
+    /// The threshold law with [`crate::RulePhases::Full`].
+    RuleFull {
+        /// The phase after this period (its valve action is
+        /// [`Diagnostics::rule_state`]).
+        phase: RulePhase,
+    },
+    /// [`crate::ControllerKind::DisturbanceObserver`].
+    DisturbanceObserver {
+        /// F̂_a \[N\]: the observer's adhesion force after this period.
+        force: T,
+        /// True while the law limits the torque past the peak.
+        limiting: bool,
+    },
+    /// [`crate::ControllerKind::PerturbationEs`].
+    PerturbationEs {
+        /// θ̂ [m/s]: the dither's centre after this period.
+        centre: T,
+    },
+    /// [`crate::ControllerKind::SlidingModeEs`].
+    SlidingModeEs {
+        /// v_s,ref [m/s]: the sliding-mode seeker's reference after this
+        /// period.
+        reference: T,
+    },
+}
+
+impl<T: Copy + num_traits::Zero> LawDiagnostics<T> {
+    /// The threshold law's phase with [`crate::RulePhases::Full`]; `None`
+    /// for the other laws.
+    pub fn rule_phase(&self) -> Option<RulePhase> {
+        match self {
+            Self::RuleFull { phase } => Some(*phase),
+            _ => None,
+        }
+    }
+
+    /// F̂_a \[N\] of the disturbance observer; 0 for the other laws.
+    pub fn observer_force(&self) -> T {
+        match self {
+            Self::DisturbanceObserver { force, .. } => *force,
+            _ => T::zero(),
+        }
+    }
+
+    /// True while the disturbance-observer law limits the torque past the
+    /// peak; false for the other laws.
+    pub fn observer_limiting(&self) -> bool {
+        matches!(self, Self::DisturbanceObserver { limiting: true, .. })
+    }
+
+    /// θ̂ [m/s]: the extremum seekers' slip estimate (the dither's centre,
+    /// or the sliding-mode reference); 0 for the other laws.
+    pub fn seeking_centre(&self) -> T {
+        match self {
+            Self::PerturbationEs { centre } => *centre,
+            Self::SlidingModeEs { reference } => *reference,
+            _ => T::zero(),
+        }
+    }
 }
 
 /// The result of one control period.
