@@ -53,6 +53,9 @@ pub enum Command {
     /// judged on the worst seed (exit 1 when a criterion fails).
     #[command(after_help = SUITE_EXIT)]
     Suite(SuiteArgs),
+    /// Export a scenario as an FMI 2.0 co-simulation FMU: the controller or the car.
+    #[command(after_help = EXIT_CODES)]
+    Fmu(crate::fmu::FmuArgs),
 }
 
 /// The exit status of `antislip suite`, as its help prints it.

@@ -7,6 +7,7 @@
 pub mod cli;
 pub mod commands;
 pub mod distribution;
+pub mod fmu;
 pub mod inspect;
 pub mod log;
 pub mod logfile;
@@ -40,6 +41,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Sweep(args) => sweep::sweep(&args),
         Command::Summarise(args) => sweep::summarise(&args),
         Command::Suite(args) => suite::suite(&args),
+        Command::Fmu(args) => fmu::fmu(&args),
     }
 }
 
