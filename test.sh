@@ -92,4 +92,15 @@ for extra in scripts/test-python.sh scripts/test-firmware.sh scripts/test-report
     fi
 done
 
+step "FMI 2.0 co-simulation FMUs through FMPy (tests/fmu)"
+# The FMUs' shared library beside $ANTISLIP_BIN (`antislip fmu` takes it from
+# there); FMPy from crates/py/requirements-test.txt, in the venv of
+# scripts/test-python.sh. FMPy validates both modelDescriptions, a Python
+# master reproduces `antislip run` bit for bit, and the controller alone
+# replays a recorded trace through simulate_fmu.
+cargo build -p antislip-fmi --locked
+[ -x .venv/bin/python ] || python3 -m venv .venv
+.venv/bin/python -m pip install --quiet --disable-pip-version-check -r crates/py/requirements-test.txt
+.venv/bin/python -m pytest -q tests/fmu
+
 step "all tests passed"

@@ -202,3 +202,19 @@ def test_controller_alone_through_simulate_fmu(fmus, tmp_path):
             assert result[name][i] == expected[name], (k, name, result[name][i], expected[name])
             compared += 1
     assert n_periods > 300 and compared > 300 * len(names)
+
+
+def test_an_oracle_scenario_is_refused_naming_the_key(tmp_path):
+    """paper-straight measures adhesion on the plant's truth: no FMU split."""
+    out = tmp_path / "x.fmu"
+    done = subprocess.run(
+        [str(BIN), "fmu", str(ROOT / "scenarios" / "paper-straight.toml"), "--part", "car", "-o", str(out)],
+        capture_output=True, text=True, cwd=ROOT,
+    )
+    assert done.returncode == 2, done.stderr
+    assert "estimator.measurement.side" in done.stderr and "outside controller" in done.stderr
+    assert not out.exists()
+    # With the wheel-side measurement it exports.
+    antislip("fmu", str(ROOT / "scenarios" / "paper-straight.toml"), "--part", "car", "-o", str(out),
+             "--set", 'estimator.measurement.side="wheel"')
+    assert validate_fmu(str(out)) == []
