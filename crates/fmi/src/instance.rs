@@ -53,7 +53,7 @@ enum Run {
         plant: Option<Box<CarPlant<'static>>>,
         /// The plant step at which the last control period was actuated.
         actuated_at: Option<u64>,
-        result: Option<RunResult>,
+        result: Option<Box<RunResult>>,
     },
 }
 
@@ -225,14 +225,10 @@ impl Instance {
         }
         let scenario = build(&self.text, &self.config.overrides, &extra)?;
         self.run = Some(match self.part {
-            Part::Controller => {
-                let car = CarUnit::new(*scenario.car())
-                    .map_err(|e| format!("the scenario's brake control: {e}"))?;
-                Run::Controller {
-                    scenario: Box::new(scenario),
-                    car: Box::new(car),
-                }
-            }
+            Part::Controller => Run::Controller {
+                car: new_car(*scenario.car())?,
+                scenario: Box::new(scenario),
+            },
             Part::Car => {
                 // The plant borrows its scenario for the instance's life:
                 // leaked (a few kB per instantiation, until the process
@@ -447,7 +443,7 @@ impl Instance {
         let ended = plant.stopped().is_some();
         if ended {
             if let Some(plant) = slot.take() {
-                *result = Some(plant.finish());
+                *result = Some(Box::new(plant.finish()));
             }
             self.publish_car(false);
             return self.write_result();
@@ -555,14 +551,28 @@ impl Instance {
     /// fmi2Terminate: a car whose run did not end yet ends it here (its
     /// result at the last control period actuated).
     pub(crate) fn terminate(&mut self) -> Fallible {
-        if let Some(Run::Car { plant, result, .. }) = &mut self.run {
-            if let Some(p) = plant.take() {
-                *result = Some(p.finish());
-                return self.write_result();
-            }
+        if let Some(Run::Car { plant, result, .. }) = &mut self.run
+            && let Some(p) = plant.take()
+        {
+            *result = Some(Box::new(p.finish()));
+            return self.write_result();
         }
         Ok(())
     }
+}
+
+/// The car unit of `config`, built on a thread of its own with a stack
+/// that holds it (≈ 0.3 MB per axle slot, more than an importer's thread
+/// may have) and handed back boxed.
+fn new_car(config: antislip_car::CarConfig<f64>) -> Fallible<Box<CarUnit<f64>>> {
+    std::thread::Builder::new()
+        .name("antislip-fmu-init".into())
+        .stack_size(64 << 20)
+        .spawn(move || CarUnit::new(config).map(Box::new))
+        .map_err(|e| format!("cannot start a thread to build the car unit: {e}"))?
+        .join()
+        .map_err(|_| "building the car unit failed (a panic, caught)".to_owned())?
+        .map_err(|e| format!("the scenario's brake control: {e}"))
 }
 
 /// The scenario `text` with `overrides` then `extra`.

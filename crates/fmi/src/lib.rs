@@ -209,6 +209,7 @@ impl Table {
         });
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn per_axle(
         &mut self,
         n: usize,
@@ -805,3 +806,6 @@ pub fn default_step(period_s: f64, dt_s: f64) -> f64 {
         dt_s
     }
 }
+
+#[cfg(test)]
+mod tests;
