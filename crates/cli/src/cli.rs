@@ -64,6 +64,9 @@ pub enum Command {
     /// of `antislip hil`), over UDP on 127.0.0.1.
     #[command(after_help = EXIT_CODES)]
     Ecu(crate::ecu::EcuArgs),
+    /// Export a scenario as an FMI 2.0 co-simulation FMU: the controller or the car.
+    #[command(after_help = EXIT_CODES)]
+    Fmu(crate::fmu::FmuArgs),
 }
 
 /// The exit status of `antislip suite`, as its help prints it.

@@ -9,6 +9,7 @@ pub mod commands;
 pub mod distribution;
 pub mod ecu;
 pub mod hil;
+pub mod fmu;
 pub mod inspect;
 pub mod list;
 pub mod log;
@@ -46,6 +47,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::List(args) => list::list(&args),
         Command::Ecu(args) => ecu::ecu(&args),
         Command::Hil(args) => hil::hil(&args),
+        Command::Fmu(args) => fmu::fmu(&args),
     }
 }
 
