@@ -6,6 +6,9 @@ use antislip_reference_speed::{
 use antislip_wsp::{AntiSlipUnit, NoOracle, Oracle, Scalar, UnitInput, UnitOutput};
 use num_traits::Float;
 
+use crate::config::lit;
+
+use crate::calibration::{Calibration, CalibrationInput};
 use crate::{CarConfig, CarConfigError, CarHealth, CarInput, CarOutput, MAX_AXLES};
 
 /// Runs the axles' units of one period. Two implementations exist: one
@@ -109,6 +112,8 @@ pub struct CarUnit<T: Scalar, const N: usize = MAX_AXLES> {
     /// Until when \[s\] each axle is released to recover from a slide its
     /// frozen tacho hid.
     released_until: [Option<T>; N],
+    /// The wheel-diameter ratios k_i.
+    calibration: Calibration<T, N>,
 }
 
 impl<T: Scalar, const N: usize> CarUnit<T, N> {
@@ -139,6 +144,7 @@ impl<T: Scalar, const N: usize> CarUnit<T, N> {
             speed,
             frozen_seen: 0,
             released_until: [None; N],
+            calibration: Calibration::new(),
         })
     }
 
@@ -166,6 +172,7 @@ impl<T: Scalar, const N: usize> CarUnit<T, N> {
         }
         self.frozen_seen = 0;
         self.released_until = [None; N];
+        self.calibration = Calibration::new();
     }
 
     /// Runs one control period with what the car's brake control has.
@@ -208,6 +215,19 @@ impl<T: Scalar, const N: usize> CarUnit<T, N> {
         debug_assert!(oracles.len() >= n, "one oracle per axle");
         let cfg = &self.config;
         let t = input.time_s;
+        // The tachos as the car reads them: k_i·ω̃_i (the calibration's
+        // ratios of the last period; ω̃_i itself when it is off).
+        let calibrating = cfg.diameter_calibration.enabled;
+        let mut wheel_speeds = input.wheel_speeds_rad_s;
+        if calibrating {
+            for (w, k) in wheel_speeds
+                .iter_mut()
+                .zip(self.calibration.ratios())
+                .take(n)
+            {
+                *w = *w * *k;
+            }
+        }
 
         // The vehicle speed the units are given.
         let (speed, bound, reference_speed, failed, frozen) = match &mut self.speed {
@@ -219,8 +239,7 @@ impl<T: Scalar, const N: usize> CarUnit<T, N> {
                     ..ReferenceSpeedInput::default()
                 };
                 for i in 0..n {
-                    speed_input.axle_speeds_m_s[i] =
-                        cfg.axles[i].radius_m * input.wheel_speeds_rad_s[i];
+                    speed_input.axle_speeds_m_s[i] = cfg.axles[i].radius_m * wheel_speeds[i];
                 }
                 let out = estimator.update(&speed_input);
                 let mask = |flag: AxleFlags| {
@@ -260,7 +279,7 @@ impl<T: Scalar, const N: usize> CarUnit<T, N> {
             let demand = cfg.demand_torque(i, input.demand, speed, input.curve_resistance_n);
             *slot = demand;
             axle.input = UnitInput {
-                wheel_speed_rad_s: input.wheel_speeds_rad_s[i],
+                wheel_speed_rad_s: wheel_speeds[i],
                 vehicle_speed_m_s: speed,
                 vehicle_speed_bound_m_s: bound,
                 demand_torque_n_m: demand,
@@ -313,10 +332,38 @@ impl<T: Scalar, const N: usize> CarUnit<T, N> {
         }
         self.frozen_seen |= frozen;
 
+        // The diameter calibration learns from this period's readings.
+        let learnt = if calibrating {
+            let cfg = &self.config;
+            let radii: [T; N] = core::array::from_fn(|i| cfg.axles[i].radius_m);
+            let force = (0..n).fold(T::zero(), |f, i| f + demands[i] / radii[i]);
+            let wsp_active = (0..n).any(|i| {
+                let demand = demands[i];
+                self.axles[i].output.torque_n_m
+                    < demand - Float::max(lit(1.0), lit::<T>(0.01) * demand)
+            });
+            self.calibration.update(
+                &cfg.diameter_calibration,
+                &CalibrationInput {
+                    n,
+                    period: cfg.period_s(),
+                    wheel_speeds: &input.wheel_speeds_rad_s,
+                    radii: &radii,
+                    failed,
+                    ground_speed: input.ground_speed_m_s,
+                    demanded_deceleration: force / cfg.mass_kg,
+                    wsp_active,
+                },
+            )
+        } else {
+            0
+        };
+
         let mut health = CarHealth {
             tacho_faults: failed,
             frozen_tachos: frozen,
             released,
+            calibrating: learnt,
             speed: reference_speed.map_or(0, |o| o.health.bits()),
             ..CarHealth::default()
         };
@@ -333,6 +380,7 @@ impl<T: Scalar, const N: usize> CarUnit<T, N> {
             speed_bound_m_s: bound,
             reference_speed,
             follows,
+            radius_ratios: *self.calibration.ratios(),
             unit_inputs: core::array::from_fn(|i| self.axles[i].input),
             units: core::array::from_fn(|i| self.axles[i].output),
             health,

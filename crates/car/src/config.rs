@@ -4,7 +4,7 @@ use antislip_reference_speed::ReferenceSpeedConfig;
 use antislip_wsp::{Scalar, UnitConfig};
 use num_traits::Float;
 
-use crate::{CarConfigError, MAX_AXLES};
+use crate::{CarConfigError, DiameterCalibrationConfig, MAX_AXLES};
 
 /// Running resistance f(v) = μ0 + μ1·v + μ2·v² \[N\] (model §2, the paper's
 /// (7)), Davis form, for v > 0; 0 at and below standstill, so it never
@@ -150,6 +150,9 @@ pub struct CarConfig<T, const N: usize = MAX_AXLES> {
     /// on to spin its wheel up (default 0.4: Polach's ratio A, the floor of
     /// this project's low-adhesion rails; a choice).
     pub recovery_floor_ratio: T,
+    /// The per-axle wheel-diameter calibration (off by default: the
+    /// nominal radii r̂_i as given).
+    pub diameter_calibration: DiameterCalibrationConfig<T>,
 }
 
 impl<T: Scalar, const N: usize> CarConfig<T, N> {
@@ -177,6 +180,7 @@ impl<T: Scalar, const N: usize> CarConfig<T, N> {
             units: [unit; N],
             reference_speed: None,
             recovery_floor_ratio: lit(0.4),
+            diameter_calibration: DiameterCalibrationConfig::default(),
         }
     }
 
@@ -206,6 +210,7 @@ impl<T: Scalar, const N: usize> CarConfig<T, N> {
         positive("mass_kg", self.mass_kg)?;
         positive("gravity_m_s2", self.gravity_m_s2)?;
         self.resistance.validate()?;
+        self.diameter_calibration.validate()?;
         let ratio = self.recovery_floor_ratio;
         if !(ratio > T::zero() && ratio <= T::one()) {
             return Err(CarConfigError::out_of_range(

@@ -74,6 +74,9 @@ pub struct CarHealth {
     pub failsafe: u8,
     /// Bit i: axle i's anti-slip control is cut out (low speed).
     pub cut_out: u8,
+    /// Bit i: axle i's wheel-diameter ratio learnt this period (clear:
+    /// frozen, or the calibration is off).
+    pub calibrating: u8,
     /// The reference-speed estimator's health bits
     /// (`antislip_reference_speed::Health`), 0 without one.
     pub speed: u16,
@@ -102,6 +105,10 @@ pub struct CarOutput<T, const N: usize = MAX_AXLES> {
     /// The axle whose command each axle follows (its tacho failed), or
     /// `None`.
     pub follows: [Option<u8>; N],
+    /// k_i = r_i/r̂_i \[–\]: each axle's wheel-radius ratio as the
+    /// diameter calibration has learnt it (1 when it is off); the car
+    /// reads axle i's tacho as k_i·ω̃_i.
+    pub radius_ratios: [T; N],
     /// What each unit was given.
     pub unit_inputs: [UnitInput<T>; N],
     /// What each unit gave (its torque before the tacho-fault fallback).

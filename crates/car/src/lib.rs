@@ -2,11 +2,13 @@
 #![forbid(unsafe_code)]
 #![doc = include_str!("../README.md")]
 
+mod calibration;
 mod car;
 mod config;
 mod error;
 mod io;
 
+pub use calibration::DiameterCalibrationConfig;
 pub use car::{CarUnit, Sequential, UnitRunner, axles_flagged};
 pub use config::{AxleNominal, BrakeDemand, CarConfig, RunningResistance};
 pub use error::CarConfigError;

@@ -18,6 +18,7 @@ impl From<ConfigError> for Error {
             ConfigError::Estimator(inner) => ("estimator.", Error::from(inner)),
             ConfigError::Controller(inner) => ("controller.", Error::from(inner)),
             ConfigError::Reference(inner) => ("reference.", Error::from(inner)),
+            ConfigError::FrontEnd(inner) => ("front_end.", Error::from(inner)),
             ConfigError::Relation {
                 parameter,
                 value,

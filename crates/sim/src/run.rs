@@ -958,9 +958,11 @@ pub(crate) fn car_config(raw: &RawScenario, v: &Vehicle, given: NominalGiven) ->
                 time_constant: raw.reference.time_constant_s,
             },
             controller: raw.controller,
+            front_end: raw.front_end,
         },
     );
     car.reference_speed = raw.speed_estimator;
+    car.diameter_calibration = raw.diameter_calibration;
     for i in 0..n {
         let inertia = nominal.axle_inertia_kg_m2.unwrap_or(v.inertia(i));
         car.axles[i] = AxleNominal {

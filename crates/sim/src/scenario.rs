@@ -114,6 +114,15 @@ pub struct RawScenario {
     /// The brake controller.
     #[serde(default)]
     pub controller: ControllerConfig<f64>,
+    /// The measurement front end of every axle's unit (model §13): the
+    /// observer of ω the unit reads instead of the raw tacho; off unless
+    /// `enabled = true`.
+    #[serde(default)]
+    pub front_end: antislip_wsp::FrontEndConfig<f64>,
+    /// The car unit's per-axle wheel-diameter calibration (model §13); off
+    /// unless `enabled = true`.
+    #[serde(default)]
+    pub diameter_calibration: antislip_car::DiameterCalibrationConfig<f64>,
     /// The vehicle (model §9): several axles on one body. Without it the
     /// vehicle is the paper's single wheelset of `[wheelset]`.
     #[serde(default)]
@@ -1108,6 +1117,13 @@ fn car_path(e: &antislip_car::CarConfigError) -> &'static str {
             "speed_estimator.period_s"
         }
         E::ReferenceSpeed(_) => "speed_estimator",
+        E::OutOfRange { parameter, .. } if parameter.starts_with("diameter_calibration.") => {
+            parameter
+        }
+        E::Unit {
+            error: antislip_wsp::ConfigError::FrontEnd(_),
+            ..
+        } => "front_end.time_constant_s",
         E::Unit { .. } | E::PeriodMismatch { .. } => "controller",
         _ => "vehicle",
     }

@@ -5,7 +5,8 @@
 use antislip_controller::{ControllerConfig, ReferenceShaper, ReferenceShaperConfig};
 use antislip_estimator::{EstimatorConfig, Real};
 
-use crate::{ConfigError, Scalar};
+use crate::front_end::FrontEndGains;
+use crate::{ConfigError, FrontEndConfig, Scalar};
 
 /// Relative tolerance of the period relations: a ratio of two periods is
 /// taken as whole when it is within this fraction of a whole number (f32
@@ -38,7 +39,7 @@ const PERIOD_TOLERANCE: f64 = 1e-6;
 /// every 16 ms (N = 16, the paper's sampling period), the paper's Table 3
 /// axle (m = 8000 kg, J = 240 kg·m², r = 0.5 m, g = 9.81 m/s²), the
 /// estimator's default RLS and the paper's DE, the implicit super-twisting
-/// law with the paper's gains.
+/// law with the paper's gains, the measurement front end off.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(
@@ -60,6 +61,10 @@ pub struct UnitConfig<T> {
     /// The controller and the supervisor every law shares (model §6); its
     /// `period_s` is the unit's control period h.
     pub controller: ControllerConfig<T>,
+    /// The measurement front end (model §13): the observer of ω whose
+    /// estimate ω̂ the unit reads instead of the raw tacho. Off by default;
+    /// its model is `controller.plant` (r̂, J) and its period h.
+    pub front_end: FrontEndConfig<T>,
 }
 
 impl<T: Scalar> Default for UnitConfig<T> {
@@ -68,6 +73,7 @@ impl<T: Scalar> Default for UnitConfig<T> {
             estimator: EstimatorConfig::default(),
             reference: ReferenceShaperConfig::default(),
             controller: ControllerConfig::default(),
+            front_end: FrontEndConfig::default(),
         }
     }
 }
@@ -152,10 +158,24 @@ impl<T: Scalar> UnitConfig<T> {
                 other_value: m.mass.to_f64(),
             });
         }
+        // Checked even when off, so a bad value is never latent.
+        let (alpha, beta) = self
+            .front_end
+            .gains(self.controller.period)
+            .map_err(ConfigError::FrontEnd)?;
+        let plant = &self.controller.plant;
+        let front_end = self.front_end.enabled.then(|| FrontEndGains {
+            alpha,
+            beta_over_h: beta / self.controller.period,
+            period: self.controller.period,
+            r_over_j: plant.radius / plant.inertia,
+            inv_j: T::one() / plant.inertia,
+        });
         Ok(Derived {
             estimation_every: n as u32,
             weight,
             radius: self.controller.plant.radius,
+            front_end,
         })
     }
 }
@@ -169,4 +189,6 @@ pub(crate) struct Derived<T> {
     pub(crate) weight: T,
     /// r̂ \[m\] of the measured slip v − r̂·ω.
     pub(crate) radius: T,
+    /// The front end's gains, when it is enabled.
+    pub(crate) front_end: Option<FrontEndGains<T>>,
 }

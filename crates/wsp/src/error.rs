@@ -18,6 +18,9 @@ pub enum ConfigError {
     /// The `reference` table (the reference shaper) is invalid (its own
     /// error, keys relative to it).
     Reference(antislip_controller::ConfigError),
+    /// The `front_end` table (the measurement front end) is invalid (keys
+    /// relative to it).
+    FrontEnd(antislip_controller::ConfigError),
     /// Each table is valid but a relation between two of them fails.
     Relation {
         /// Key path of the parameter to change.
@@ -68,6 +71,9 @@ impl fmt::Display for ConfigError {
             Self::Reference(e) => {
                 prefixed!(f, "reference.", e, antislip_controller::ConfigError)
             }
+            Self::FrontEnd(e) => {
+                prefixed!(f, "front_end.", e, antislip_controller::ConfigError)
+            }
             Self::Relation {
                 parameter,
                 value,
@@ -87,7 +93,7 @@ impl core::error::Error for ConfigError {
     fn source(&self) -> Option<&(dyn core::error::Error + 'static)> {
         match self {
             Self::Estimator(e) => Some(e),
-            Self::Controller(e) | Self::Reference(e) => Some(e),
+            Self::Controller(e) | Self::Reference(e) | Self::FrontEnd(e) => Some(e),
             Self::Relation { .. } => None,
         }
     }

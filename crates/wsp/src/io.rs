@@ -130,8 +130,11 @@ pub struct UnitOutput<T> {
     /// ([`Diagnostics::demand_torque`]: the input clamped to [0, T_max], a
     /// NaN demand replaced by the last usable one).
     pub torque_n_m: T,
-    /// v_s = v − r̂·ω̃ [m/s]: the measured slip velocity the controller was
-    /// given.
+    /// ω [rad/s]: the wheel speed the unit read this period: the tacho's
+    /// ω̃ or, with the measurement front end enabled, its estimate ω̂.
+    pub wheel_speed_rad_s: T,
+    /// v_s = v − r̂·ω [m/s]: the measured slip velocity the controller was
+    /// given (ω as in `wheel_speed_rad_s`).
     pub slip_velocity_m_s: T,
     /// [m/s]: what the reference shaper was driven towards this period: the
     /// estimated optimum ([`UnitOutput::optimum_m_s`]), or the oracle's true

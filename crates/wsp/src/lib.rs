@@ -4,12 +4,14 @@
 
 mod config;
 mod error;
+mod front_end;
 mod io;
 mod oracle;
 mod unit;
 
 pub use config::UnitConfig;
 pub use error::ConfigError;
+pub use front_end::FrontEndConfig;
 pub use io::{EstimationStep, UnitHealth, UnitInput, UnitOutput};
 pub use oracle::{NoOracle, Oracle};
 pub use unit::AntiSlipUnit;

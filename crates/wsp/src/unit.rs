@@ -7,6 +7,7 @@ use antislip_estimator::{
 };
 
 use crate::config::Derived;
+use crate::front_end::FrontEnd;
 use crate::{
     ConfigError, EstimationStep, NoOracle, Oracle, Scalar, UnitConfig, UnitHealth, UnitInput,
     UnitOutput,
@@ -18,7 +19,11 @@ use crate::{
 ///
 /// Each call of [`update`](Self::update) is one control period. In order:
 ///
-/// 1. the measured slip v_s = v − r̂·ω̃ (r̂ = `controller.plant.radius_m`);
+/// 1. the wheel speed ω: the tacho's ω̃, or, with the measurement front end
+///    enabled (`front_end`), its observer's estimate ω̂ (model §13; see
+///    [`FrontEndConfig`](crate::FrontEndConfig)), which every later step
+///    reads in place of ω̃; then the measured slip v_s = v − r̂·ω
+///    (r̂ = `controller.plant.radius_m`);
 /// 2. on an estimation period (the first call, then every N-th, N =
 ///    `estimator.period_s` / `controller.period_s`): the adhesion measurement
 ///    turns the inputs into a sample (v̂_s, μ̂) — wheel or body side, fed
@@ -31,7 +36,7 @@ use crate::{
 ///    optimum;
 /// 4. the controller (law and supervisor) gets v_s, the shaped reference and
 ///    its rate, F̂_a = μ(v_s; β̂)·m·g (or the oracle's true μ times m·g), the
-///    resistance, the demand, v and ω̃, and returns the torque command.
+///    resistance, the demand, v and ω, and returns the torque command.
 ///
 /// `update` is infallible and never allocates; its torque is finite, inside
 /// [0, T_max] and never above the demand, whatever the input (NaN and
@@ -80,6 +85,10 @@ struct State<T: Scalar> {
     phase: u32,
     /// The torque commanded last period [N·m].
     last_command: T,
+    /// The adhesion force fed forward last period \[N\].
+    last_force: T,
+    /// The measurement front end's observer (used when enabled).
+    front_end: FrontEnd<T>,
 }
 
 impl<T: Scalar> State<T> {
@@ -101,6 +110,8 @@ impl<T: Scalar> State<T> {
             estimate,
             phase: 0,
             last_command: T::ZERO,
+            last_force: T::ZERO,
+            front_end: FrontEnd::default(),
         })
     }
 
@@ -117,7 +128,12 @@ impl<T: Scalar> State<T> {
 
     /// Step 2 of an estimation period: measurement, then the estimator if
     /// there is a sample.
-    fn estimate(&mut self, input: &UnitInput<T>, oracle: &mut impl Oracle<T>) -> EstimationStep<T> {
+    fn estimate(
+        &mut self,
+        input: &UnitInput<T>,
+        wheel_speed: T,
+        oracle: &mut impl Oracle<T>,
+    ) -> EstimationStep<T> {
         let sample = if self.asks_for_ideal_sample() {
             oracle
                 .ideal_sample()
@@ -125,7 +141,7 @@ impl<T: Scalar> State<T> {
         } else {
             self.measurement.update(&MeasurementInput {
                 vehicle_speed: input.vehicle_speed_m_s,
-                wheel_speed: input.wheel_speed_rad_s,
+                wheel_speed,
                 brake_torque: input.applied_torque_n_m.unwrap_or(self.last_command),
                 resistance_force: input.resistance_force_n,
             })
@@ -218,11 +234,19 @@ impl<T: Scalar> AntiSlipUnit<T> {
         let derived = self.derived;
         let st = &mut self.state;
         let vehicle_speed = input.vehicle_speed_m_s;
-        let wheel_speed = input.wheel_speed_rad_s;
+        let wheel_speed = match &derived.front_end {
+            Some(gains) => st.front_end.update(
+                gains,
+                input.wheel_speed_rad_s,
+                st.last_force,
+                input.applied_torque_n_m.unwrap_or(st.last_command),
+            ),
+            None => input.wheel_speed_rad_s,
+        };
         let slip = vehicle_speed - derived.radius * wheel_speed;
 
         let estimation = if st.estimates_next() {
-            st.estimate(input, oracle)
+            st.estimate(input, wheel_speed, oracle)
         } else {
             EstimationStep::Skipped
         };
@@ -252,9 +276,11 @@ impl<T: Scalar> AntiSlipUnit<T> {
             wheel_speed,
         });
         st.last_command = out.torque;
+        st.last_force = adhesion_force;
         let d = out.diagnostics;
         UnitOutput {
             torque_n_m: out.torque,
+            wheel_speed_rad_s: wheel_speed,
             slip_velocity_m_s: slip,
             target_m_s: target,
             reference_m_s: reference,

@@ -10,12 +10,14 @@ use antislip_reference_speed::{EstimatorKind, ReferenceSpeedConfig};
 use antislip_wsp::UnitConfig;
 use proptest::prelude::*;
 
+mod calibration;
+
 const MASS: f64 = 32_000.0;
 const G: f64 = 9.81;
 
 /// A four-axle car: two bogies of two axles, unequal shares (front 0.3 +
 /// 0.3, rear 0.2 + 0.2), the paper's axle, no reference-speed estimator.
-fn four_axles() -> CarConfig<f64, 4> {
+pub(crate) fn four_axles() -> CarConfig<f64, 4> {
     let mut c = CarConfig::<f64, 4>::uniform(
         4,
         MASS,
