@@ -191,7 +191,8 @@ impl<T: Float, const N: usize> Calibration<T, N> {
             return 0;
         }
         // Not finite (NaN included) fails the comparison: frozen.
-        if !(input.demanded_deceleration <= cfg.max_deceleration_m_s2) {
+        let light = input.demanded_deceleration <= cfg.max_deceleration_m_s2;
+        if !light {
             return 0;
         }
         // The healthy axles' corrected speeds.
@@ -211,13 +212,15 @@ impl<T: Float, const N: usize> Calibration<T, N> {
             _ if count >= 3 => median(&mut speeds[..count]),
             _ => return 0,
         };
-        if !(reference >= cfg.min_speed_m_s) {
+        let fast_enough = reference >= cfg.min_speed_m_s;
+        if !fast_enough {
             return 0;
         }
         for i in 0..n {
             if healthy & (1 << i) != 0 {
                 let u = self.ratios[i] * input.radii[i] * input.wheel_speeds[i];
-                if !(Float::abs(u / reference - T::one()) <= cfg.slide_tolerance) {
+                let rolling = Float::abs(u / reference - T::one()) <= cfg.slide_tolerance;
+                if !rolling {
                     return 0;
                 }
             }

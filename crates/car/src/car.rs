@@ -225,7 +225,7 @@ impl<T: Scalar, const N: usize> CarUnit<T, N> {
                 .zip(self.calibration.ratios())
                 .take(n)
             {
-                *w = *w * *k;
+                *w *= *k;
             }
         }
 
@@ -238,8 +238,9 @@ impl<T: Scalar, const N: usize> CarUnit<T, N> {
                     gradient: input.gradient,
                     ..ReferenceSpeedInput::default()
                 };
-                for i in 0..n {
-                    speed_input.axle_speeds_m_s[i] = cfg.axles[i].radius_m * wheel_speeds[i];
+                let slots = speed_input.axle_speeds_m_s.iter_mut();
+                for (slot, (a, w)) in slots.zip(cfg.axles.iter().zip(&wheel_speeds)).take(n) {
+                    *slot = a.radius_m * *w;
                 }
                 let out = estimator.update(&speed_input);
                 let mask = |flag: AxleFlags| {

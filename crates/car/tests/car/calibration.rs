@@ -9,6 +9,8 @@ use proptest::prelude::*;
 use crate::four_axles;
 
 const H: f64 = 1e-3;
+/// e^−5, the error left after five distance constants.
+const E5: f64 = 0.006_737_946_999_085_467;
 
 fn calibrating(bound: f64) -> CarConfig<f64, 4> {
     let mut c = four_axles();
@@ -50,10 +52,10 @@ fn a_coasting_car_learns_each_axles_ratio_within_the_stated_distance() {
         out = Some(car.update(&coasting(v, r, k as f64 * H, BrakeDemand::Released)));
     }
     let out = out.unwrap();
-    for i in 0..4 {
-        let truth = r[i] / 0.46;
+    for (i, r) in r.iter().enumerate() {
+        let truth = r / 0.46;
         let left = (out.radius_ratios[i] - truth).abs();
-        let allowed = (1.0 - truth).abs() * (-5.0f64).exp() + 1e-4;
+        let allowed = (1.0 - truth).abs() * E5 + 1e-4;
         assert!(
             left <= allowed,
             "axle {i}: k = {}, truth {truth}",
@@ -158,6 +160,6 @@ proptest! {
             k_last = car.update(&coasting(v, r, k as f64 * H, BrakeDemand::Released)).radius_ratios;
         }
         let left = (k_last[axle] - ratio).abs();
-        prop_assert!(left <= (ratio - 1.0).abs() * (-5.0f64).exp() + 1e-4, "k = {}, truth {ratio}", k_last[axle]);
+        prop_assert!(left <= (ratio - 1.0).abs() * E5 + 1e-4, "k = {}, truth {ratio}", k_last[axle]);
     }
 }
