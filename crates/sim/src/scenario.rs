@@ -1121,9 +1121,19 @@ fn car_path(e: &antislip_car::CarConfigError) -> &'static str {
             parameter
         }
         E::Unit {
-            error: antislip_wsp::ConfigError::FrontEnd(_),
+            error: antislip_wsp::ConfigError::FrontEnd(e),
             ..
-        } => "front_end.time_constant_s",
+        } => match e {
+            antislip_controller::ConfigError::OutOfRange {
+                parameter: "innovation_gate_rad_s",
+                ..
+            } => "front_end.innovation_gate_rad_s",
+            antislip_controller::ConfigError::OutOfRange {
+                parameter: "fast_time_constant_s",
+                ..
+            } => "front_end.fast_time_constant_s",
+            _ => "front_end.time_constant_s",
+        },
         E::Unit { .. } | E::PeriodMismatch { .. } => "controller",
         _ => "vehicle",
     }

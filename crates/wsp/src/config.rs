@@ -163,10 +163,17 @@ impl<T: Scalar> UnitConfig<T> {
             .front_end
             .gains(self.controller.period)
             .map_err(ConfigError::FrontEnd)?;
+        let (alpha_fast, beta_fast) = self
+            .front_end
+            .fast_gains(self.controller.period)
+            .map_err(ConfigError::FrontEnd)?;
         let plant = &self.controller.plant;
         let front_end = self.front_end.enabled.then(|| FrontEndGains {
             alpha,
             beta_over_h: beta / self.controller.period,
+            gate: self.front_end.innovation_gate_rad_s,
+            alpha_fast,
+            beta_over_h_fast: beta_fast / self.controller.period,
             period: self.controller.period,
             r_over_j: plant.radius / plant.inertia,
             inv_j: T::one() / plant.inertia,

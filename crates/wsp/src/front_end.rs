@@ -72,13 +72,26 @@ pub struct FrontEndConfig<T> {
     /// within 3× its noiseless value (measured: docs/model.md §13). The
     /// model input keeps the lag off the law's own torque changes.
     pub time_constant_s: T,
+    /// ε_g \[rad/s\] > 0: the innovation gate. A period whose innovation
+    /// |ε| exceeds it (a slide or a change of adhesion the model missed,
+    /// not noise) corrects with the fast gains of `fast_time_constant_s`.
+    /// Default 0.25 rad/s: five standard deviations of the programme's
+    /// 0.05 rad/s tacho noise (noise alone passes it once in 1.7 million
+    /// periods); set it from the tacho's noise.
+    pub innovation_gate_rad_s: T,
+    /// τ_f \[s\] in (0, `time_constant_s`]: the time constant of the gains
+    /// used beyond the gate (default 0.02 s: α = 0.095 at h = 1 ms).
+    pub fast_time_constant_s: T,
 }
 
 impl<T: Scalar> Default for FrontEndConfig<T> {
     fn default() -> Self {
+        let lit = |x: f64| T::from(x).unwrap_or_else(T::nan);
         Self {
             enabled: false,
             time_constant_s: T::one(),
+            innovation_gate_rad_s: lit(0.25),
+            fast_time_constant_s: lit(0.02),
         }
     }
 }
@@ -99,10 +112,41 @@ impl<T: Scalar> FrontEndConfig<T> {
                 range: "finite and > 0 [s]",
             });
         }
-        let theta = libm::exp(-period.to_f64() / tau);
-        let lit = |x: f64| T::from(x).unwrap_or_else(T::nan);
-        Ok((lit(1.0 - theta * theta), lit((1.0 - theta) * (1.0 - theta))))
+        Ok(pair(period.to_f64(), tau))
     }
+
+    /// The fast gains (α_f, β_f) beyond the gate, as [`gains`](Self::gains)
+    /// with τ_f.
+    ///
+    /// # Errors
+    /// `innovation_gate_rad_s` not finite and > 0, or
+    /// `fast_time_constant_s` not in (0, `time_constant_s`].
+    pub fn fast_gains(&self, period: T) -> Result<(T, T), antislip_controller::ConfigError> {
+        let gate = self.innovation_gate_rad_s.to_f64();
+        if !(gate.is_finite() && gate > 0.0) {
+            return Err(antislip_controller::ConfigError::OutOfRange {
+                parameter: "innovation_gate_rad_s",
+                value: gate,
+                range: "finite and > 0 [rad/s]",
+            });
+        }
+        let fast = self.fast_time_constant_s.to_f64();
+        if !(fast > 0.0 && fast <= self.time_constant_s.to_f64()) {
+            return Err(antislip_controller::ConfigError::OutOfRange {
+                parameter: "fast_time_constant_s",
+                value: fast,
+                range: "in (0, front_end.time_constant_s] [s]",
+            });
+        }
+        Ok(pair(period.to_f64(), fast))
+    }
+}
+
+/// (α, β) = (1 − θ², (1 − θ)²), θ = exp(−h/τ).
+fn pair<T: Scalar>(h: f64, tau: f64) -> (T, T) {
+    let theta = libm::exp(-h / tau);
+    let lit = |x: f64| T::from(x).unwrap_or_else(T::nan);
+    (lit(1.0 - theta * theta), lit((1.0 - theta) * (1.0 - theta)))
 }
 
 /// The observer's state: ω̂ \[rad/s\], d̂ [rad/s²], and whether it has a
@@ -120,6 +164,12 @@ pub(crate) struct FrontEndGains<T> {
     pub(crate) alpha: T,
     /// β/h [1/s].
     pub(crate) beta_over_h: T,
+    /// ε_g \[rad/s\].
+    pub(crate) gate: T,
+    /// α_f.
+    pub(crate) alpha_fast: T,
+    /// β_f/h [1/s].
+    pub(crate) beta_over_h_fast: T,
     pub(crate) period: T,
     /// r̂/J [1/(kg·m)]: a = (r̂/J)·F̂_a − T/J.
     pub(crate) r_over_j: T,
@@ -156,8 +206,13 @@ impl<T: Scalar> FrontEnd<T> {
         };
         let predicted = self.speed + g.period * (model + self.unmodelled);
         let innovation = reading - predicted;
-        let speed = predicted + g.alpha * innovation;
-        let unmodelled = self.unmodelled + g.beta_over_h * innovation;
+        let (alpha, beta_over_h) = if num_traits::Float::abs(innovation) > g.gate {
+            (g.alpha_fast, g.beta_over_h_fast)
+        } else {
+            (g.alpha, g.beta_over_h)
+        };
+        let speed = predicted + alpha * innovation;
+        let unmodelled = self.unmodelled + beta_over_h * innovation;
         if num_traits::Float::is_finite(speed) && num_traits::Float::is_finite(unmodelled) {
             self.speed = speed;
             self.unmodelled = unmodelled;
@@ -179,15 +234,25 @@ impl<T: Scalar> FrontEnd<T> {
 mod tests {
     use super::*;
 
-    fn gains(tau: f64) -> FrontEndGains<f64> {
-        let cfg = FrontEndConfig {
+    fn config(tau: f64) -> FrontEndConfig<f64> {
+        FrontEndConfig {
             enabled: true,
             time_constant_s: tau,
-        };
+            fast_time_constant_s: tau.min(0.02),
+            ..FrontEndConfig::default()
+        }
+    }
+
+    fn gains(tau: f64) -> FrontEndGains<f64> {
+        let cfg = config(tau);
         let (alpha, beta) = cfg.gains(1e-3).unwrap();
+        let (alpha_fast, beta_fast) = cfg.fast_gains(1e-3).unwrap();
         FrontEndGains {
             alpha,
             beta_over_h: beta / 1e-3,
+            gate: cfg.innovation_gate_rad_s,
+            alpha_fast,
+            beta_over_h_fast: beta_fast / 1e-3,
             period: 1e-3,
             r_over_j: 0.5 / 240.0,
             inv_j: 1.0 / 240.0,
@@ -212,12 +277,7 @@ mod tests {
 
     #[test]
     fn gains_are_the_critically_damped_pair() {
-        let (a, b) = FrontEndConfig {
-            enabled: true,
-            time_constant_s: 0.02,
-        }
-        .gains(1e-3)
-        .unwrap();
+        let (a, b) = config(0.02).gains(1e-3).unwrap();
         let theta = libm::exp(-0.05);
         assert!((a - (1.0 - theta * theta)).abs() < 1e-15);
         assert!((b - (1.0 - theta) * (1.0 - theta)).abs() < 1e-15);
@@ -227,10 +287,20 @@ mod tests {
         assert!(((1.0 - a) - theta * theta).abs() < 1e-12);
         for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
             let cfg = FrontEndConfig {
-                enabled: true,
                 time_constant_s: bad,
+                ..config(1.0)
             };
             assert!(cfg.gains(1e-3).is_err(), "{bad}");
+            let cfg = FrontEndConfig {
+                innovation_gate_rad_s: bad,
+                ..config(1.0)
+            };
+            assert!(cfg.fast_gains(1e-3).is_err(), "{bad}");
+            let cfg = FrontEndConfig {
+                fast_time_constant_s: bad,
+                ..config(1.0)
+            };
+            assert!(cfg.fast_gains(1e-3).is_err(), "{bad}");
         }
     }
 
@@ -289,6 +359,25 @@ mod tests {
                 "τ = {tau}: measured {ratio}, closed form {expected}"
             );
         }
+    }
+
+    #[test]
+    fn a_step_beyond_the_gate_is_caught_with_the_fast_gains() {
+        // A slide the model missed: from t = 0 the wheel decelerates at
+        // 30 rad/s² more than the model says. With τ_o = 1 s alone the
+        // error would reach ≈ Δd·τ_o/e = 11 rad/s; the gate (0.25 rad/s)
+        // switches to τ_f = 20 ms: the error stays below the gate plus the
+        // fast filter's lag, Δd·τ_f/e + ε_g ≈ 0.47 rad/s.
+        let g = gains(1.0);
+        let mut fe = FrontEnd::default();
+        fe.update(&g, 40.0, 0.0, 0.0);
+        let mut worst: f64 = 0.0;
+        for k in 1..1000 {
+            let omega = 40.0 - 30.0 * 1e-3 * f64::from(k);
+            let est = fe.update(&g, omega, 0.0, 0.0);
+            worst = worst.max((est - omega).abs());
+        }
+        assert!(worst < 30.0 * 0.02 / core::f64::consts::E + 0.25, "{worst}");
     }
 
     #[test]

@@ -7,6 +7,7 @@ mod car_truth;
 mod closed_loop;
 mod common;
 mod plant;
+mod robust_front_end;
 mod scenario_errors;
 mod sensors;
 mod speed_bound;
