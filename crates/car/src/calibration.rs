@@ -58,10 +58,14 @@ pub struct DiameterCalibrationConfig<T> {
     /// b \[–\] in (0, 0.2]: the largest |k_i − 1| learnt (default 0.05:
     /// ±5 % of the radius, beyond a re-profiled wheel's range).
     pub bound: T,
-    /// λ \[m\] > 0: the distance constant of the learning (default 20 m:
-    /// 99.6 % of an error learnt in 111 m, the coasting before the
-    /// programme's brake application; a real car, coasting for
-    /// kilometres, can afford a longer one).
+    /// λ \[m\] > 0: the distance constant of the learning (default 5 m,
+    /// 0.23 s at 80 km/h). Measured, not derived: while k_i moves, the
+    /// corrected axle shows the reference-speed filter an acceleration
+    /// that is not there, and the Kalman filter learns part of it as
+    /// accelerometer bias; on the programme's car with a −3 % radius error
+    /// (5 s of coasting before the brake) λ = 60 m left a bias that locked
+    /// every axle above the cut-out for 0.47 s, 20 m for 0.09 s, 5 m for
+    /// none (docs/model.md §13).
     pub distance_constant_m: T,
     /// \[m/s\] > 0: no learning below this reference speed (default 3 m/s:
     /// a tacho's quantisation and noise grow relative to a slow reading).
@@ -81,7 +85,7 @@ impl<T: Float> Default for DiameterCalibrationConfig<T> {
         Self {
             enabled: false,
             bound: lit(0.05),
-            distance_constant_m: lit(20.0),
+            distance_constant_m: lit(5.0),
             min_speed_m_s: lit(3.0),
             max_deceleration_m_s2: lit(0.3),
             slide_tolerance: lit(0.07),

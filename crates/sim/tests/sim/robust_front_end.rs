@@ -22,8 +22,18 @@ fn the_front_end_keeps_the_noisy_torque_variation_within_3x_the_noiseless() {
     let filtered = run(&scenario(CAR, &[NOISE, FRONT_END]), &mut NullRecorder).metrics;
     let tv = |m: &antislip_sim::Metrics| m.torque_total_variation_per_s;
     // Without it the noise multiplies the variation by over 100.
-    assert!(tv(&noisy) > 100.0 * tv(&clean), "{} vs {}", tv(&noisy), tv(&clean));
-    assert!(tv(&filtered) <= 3.0 * tv(&clean), "{} vs {}", tv(&filtered), tv(&clean));
+    assert!(
+        tv(&noisy) > 100.0 * tv(&clean),
+        "{} vs {}",
+        tv(&noisy),
+        tv(&clean)
+    );
+    assert!(
+        tv(&filtered) <= 3.0 * tv(&clean),
+        "{} vs {}",
+        tv(&filtered),
+        tv(&clean)
+    );
     assert!(
         filtered.tracking_rms_error_to_optimum_m_s <= 1.5 * clean.tracking_rms_error_to_optimum_m_s,
         "{} vs {}",
@@ -39,7 +49,8 @@ fn a_calibrated_car_tolerates_a_3_percent_radius_error() {
     let reference = run(&scenario(CAR, &base), &mut NullRecorder).metrics;
     let ext = |m: &antislip_sim::Metrics| m.stopping_distance_extension.expect("stops");
     for error in ["-0.03", "0.03"] {
-        let fault = format!("[{{ kind = \"wheel-radius\", axle = 1, start_s = 0.0, error = {error} }}]");
+        let fault =
+            format!("[{{ kind = \"wheel-radius\", axle = 1, start_s = 0.0, error = {error} }}]");
         let mut set = base.to_vec();
         set.push(("faults", fault.as_str()));
         let m = run(&scenario(CAR, &set), &mut NullRecorder).metrics;
