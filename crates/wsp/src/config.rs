@@ -2,7 +2,9 @@
 //! controller, validated together once. State lives in
 //! [`crate::AntiSlipUnit`].
 
-use antislip_controller::{ControllerConfig, ReferenceShaper, ReferenceShaperConfig};
+use antislip_controller::{
+    ControllerConfig, ControllerKind, ReferenceShaper, ReferenceShaperConfig,
+};
 use antislip_estimator::{EstimatorConfig, Real};
 
 use crate::front_end::FrontEndGains;
@@ -168,7 +170,15 @@ impl<T: Scalar> UnitConfig<T> {
             .fast_gains(self.controller.period)
             .map_err(ConfigError::FrontEnd)?;
         let plant = &self.controller.plant;
-        let front_end = self.front_end.enabled.then(|| FrontEndGains {
+        // The sliding laws only: the rule-based baseline's thresholds on
+        // the wheel's deceleration are set for the raw tacho (measured on
+        // the pneumatic low-adhesion car with noise: with ω̂ it vented
+        // 405 NL instead of 7 and locked 0.81 s instead of 0.14 s).
+        let sliding = matches!(
+            self.controller.kind,
+            ControllerKind::Smc | ControllerKind::SuperTwisting
+        );
+        let front_end = (self.front_end.enabled && sliding).then(|| FrontEndGains {
             alpha,
             beta_over_h: beta / self.controller.period,
             gate: self.front_end.innovation_gate_rad_s,

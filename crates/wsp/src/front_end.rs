@@ -62,7 +62,9 @@ use crate::Scalar;
 pub struct FrontEndConfig<T> {
     /// Whether the unit reads the observer's ω̂ (`true`) or the raw tacho ω̃
     /// (`false`, the default) for its slip, its controller and its
-    /// adhesion measurement.
+    /// adhesion measurement. Only with a sliding law (`controller.kind`
+    /// `smc` or `stsmc`): the rule-based baseline and `none` always read
+    /// ω̃ (the baseline's deceleration thresholds are set for it).
     pub enabled: bool,
     /// τ_o \[s\] > 0: the observer's time constant; both poles of its error
     /// dynamics are at θ = exp(−h/τ_o). Default 1 s (α = 0.0020,
