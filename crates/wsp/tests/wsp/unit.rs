@@ -223,7 +223,22 @@ fn config_errors_name_the_key_and_the_range() {
         e.to_string()
     };
     type Change = fn(&mut UnitConfig<f64>);
-    let cases: [(Change, &[&str]); 8] = [
+    let cases: [(Change, &[&str]); 11] = [
+        (
+            |c| c.front_end.time_constant_s = -1.0,
+            &["`front_end.time_constant_s` = -1", "> 0 [s]"],
+        ),
+        (
+            |c| c.front_end.innovation_gate_rad_s = -0.5,
+            &["`front_end.innovation_gate_rad_s` = -0.5", "> 0 [rad/s]"],
+        ),
+        (
+            |c| c.front_end.fast_time_constant_s = 2.0,
+            &[
+                "`front_end.fast_time_constant_s` = 2",
+                "(0, front_end.time_constant_s]",
+            ],
+        ),
         (
             |c| c.estimator.rls.forgetting = 2.0,
             &["`estimator.rls.forgetting` = 2", "(0, 1]"],
