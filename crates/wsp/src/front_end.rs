@@ -61,8 +61,8 @@ use crate::Scalar;
 )]
 pub struct FrontEndConfig<T> {
     /// Whether the unit reads the observer's ω̂ (`true`) or the raw tacho ω̃
-    /// (`false`, the default) for its slip, its controller and its
-    /// adhesion measurement. Only with a sliding law (`controller.kind`
+    /// (`false`, the default) for its slip and its controller (the
+    /// adhesion measurement always reads ω̃). Only with a sliding law (`controller.kind`
     /// `smc` or `stsmc`): the rule-based baseline and `none` always read
     /// ω̃ (the baseline's deceleration thresholds are set for it).
     pub enabled: bool,

@@ -130,8 +130,9 @@ pub struct UnitOutput<T> {
     /// ([`Diagnostics::demand_torque`]: the input clamped to [0, T_max], a
     /// NaN demand replaced by the last usable one).
     pub torque_n_m: T,
-    /// ω [rad/s]: the wheel speed the unit read this period: the tacho's
-    /// ω̃ or, with the measurement front end enabled, its estimate ω̂.
+    /// ω [rad/s]: the wheel speed the slip and the controller read this
+    /// period: the tacho's ω̃ or, with the measurement front end enabled,
+    /// its estimate ω̂.
     pub wheel_speed_rad_s: T,
     /// v_s = v − r̂·ω [m/s]: the measured slip velocity the controller was
     /// given (ω as in `wheel_speed_rad_s`).

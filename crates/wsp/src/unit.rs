@@ -21,9 +21,9 @@ use crate::{
 ///
 /// 1. the wheel speed ω: the tacho's ω̃, or, with the measurement front end
 ///    enabled (`front_end`), its observer's estimate ω̂ (model §13; see
-///    [`FrontEndConfig`](crate::FrontEndConfig)), which every later step
-///    reads in place of ω̃; then the measured slip v_s = v − r̂·ω
-///    (r̂ = `controller.plant.radius_m`);
+///    [`FrontEndConfig`](crate::FrontEndConfig)), which the slip and the
+///    controller read in place of ω̃ (the adhesion measurement keeps ω̃);
+///    then the measured slip v_s = v − r̂·ω (r̂ = `controller.plant.radius_m`);
 /// 2. on an estimation period (the first call, then every N-th, N =
 ///    `estimator.period_s` / `controller.period_s`): the adhesion measurement
 ///    turns the inputs into a sample (v̂_s, μ̂) — wheel or body side, fed
@@ -126,8 +126,8 @@ impl<T: Scalar> State<T> {
         self.estimates_next() && self.measurement.config().side == MeasurementSide::Ideal
     }
 
-    /// Step 2 of an estimation period: measurement, then the estimator if
-    /// there is a sample.
+    /// Step 2 of an estimation period: measurement (of the raw tacho
+    /// `wheel_speed`), then the estimator if there is a sample.
     fn estimate(
         &mut self,
         input: &UnitInput<T>,
@@ -246,7 +246,7 @@ impl<T: Scalar> AntiSlipUnit<T> {
         let slip = vehicle_speed - derived.radius * wheel_speed;
 
         let estimation = if st.estimates_next() {
-            st.estimate(input, wheel_speed, oracle)
+            st.estimate(input, input.wheel_speed_rad_s, oracle)
         } else {
             EstimationStep::Skipped
         };
