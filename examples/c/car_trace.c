@@ -13,8 +13,9 @@
  *   demand_kind applied_mask has_accel has_ground has_gradient has_vspeed (decimal)
  *
  * Each output line: the car's torque commands, demand torques and unit
- * torques (axle_count each), v, v-bar, Var v, b (hex bits); follows[axle_count],
- * the health masks, axles_used, ground_speed_used, has_reference_speed
+ * torques (axle_count each), v, v-bar, Var v, b, the radius ratios
+ * (axle_count) (hex bits); follows[axle_count], the health masks (the
+ * calibrating mask last), axles_used, ground_speed_used, has_reference_speed
  * (decimal); then per axle its unit's torque, slip, target, reference,
  * adhesion force, optimum, peak mu, sliding variable (hex bits) and
  * estimation, active_limit, fallback, failsafe, cut_out (decimal).
@@ -137,11 +138,13 @@ int main(int argc, char **argv) {
         put_bits(out.speed_bound_m_s);
         put_bits(out.speed_variance_m2_s2);
         put_bits(out.bias_m_s2);
+        for (uint32_t i = 0; i < n; i++) put_bits(out.radius_ratios[i]);
         for (uint32_t i = 0; i < n; i++) printf(" %u", (unsigned)out.follows[i]);
-        printf(" %u %u %u %u %u %u %u %u %u %u", (unsigned)out.health.speed,
+        printf(" %u %u %u %u %u %u %u %u %u %u %u", (unsigned)out.health.speed,
                (unsigned)out.health.tacho_faults, (unsigned)out.health.frozen_tachos,
                (unsigned)out.health.released, (unsigned)out.health.fallback,
                (unsigned)out.health.failsafe, (unsigned)out.health.cut_out,
+               (unsigned)out.health.calibrating,
                (unsigned)out.axles_used, (unsigned)out.ground_speed_used,
                (unsigned)out.has_reference_speed);
         for (uint32_t i = 0; i < n; i++) {

@@ -245,6 +245,8 @@ typedef struct AntislipCarHealth {
     uint8_t failsafe;
     // Axles whose anti-slip control is cut out (low speed).
     uint8_t cut_out;
+    // Axles whose wheel-diameter calibration is learning this period.
+    uint8_t calibrating;
 } AntislipCarHealth;
 
 // What one control period of the car gives (the Rust `CarOutput`'s
@@ -270,6 +272,10 @@ typedef struct AntislipCarOutput_f64 {
     // b̂ [m/s²]: the accelerometer bias estimate; NaN without an
     // estimator.
     double bias_m_s2;
+    // k_i [–]: each axle's wheel-diameter calibration ratio (true radius
+    // over nominal as learnt; 1 without the calibration, and beyond
+    // `axle_count`).
+    double radius_ratios[ANTISLIP_MAX_AXLES];
     // The car's health.
     struct AntislipCarHealth health;
     // The axle whose command each axle follows (its tacho failed), or
@@ -475,6 +481,10 @@ typedef struct AntislipCarOutput_f32 {
     // b̂ [m/s²]: the accelerometer bias estimate; NaN without an
     // estimator.
     float bias_m_s2;
+    // k_i [–]: each axle's wheel-diameter calibration ratio (true radius
+    // over nominal as learnt; 1 without the calibration, and beyond
+    // `axle_count`).
+    float radius_ratios[ANTISLIP_MAX_AXLES];
     // The car's health.
     struct AntislipCarHealth health;
     // The axle whose command each axle follows (its tacho failed), or

@@ -530,6 +530,8 @@ pub struct AntislipCarHealth {
     pub failsafe: u8,
     /// Axles whose anti-slip control is cut out (low speed).
     pub cut_out: u8,
+    /// Axles whose wheel-diameter calibration is learning this period.
+    pub calibrating: u8,
 }
 
 impl From<CarHealth> for AntislipCarHealth {
@@ -542,6 +544,7 @@ impl From<CarHealth> for AntislipCarHealth {
             fallback: h.fallback,
             failsafe: h.failsafe,
             cut_out: h.cut_out,
+            calibrating: h.calibrating,
         }
     }
 }
@@ -571,6 +574,10 @@ pub struct AntislipCarOutput<T> {
     /// b̂ \[m/s²\]: the accelerometer bias estimate; NaN without an
     /// estimator.
     pub bias_m_s2: T,
+    /// k_i \[–\]: each axle's wheel-diameter calibration ratio (true radius
+    /// over nominal as learnt; 1 without the calibration, and beyond
+    /// `axle_count`).
+    pub radius_ratios: [T; ANTISLIP_MAX_AXLES],
     /// The car's health.
     pub health: AntislipCarHealth,
     /// The axle whose command each axle follows (its tacho failed), or
@@ -597,6 +604,7 @@ impl<T: Scalar> AntislipCarOutput<T> {
             speed_bound_m_s: out.speed_bound_m_s.unwrap_or_else(nan),
             speed_variance_m2_s2: speed.map_or_else(nan, |s| s.variance_m2_s2),
             bias_m_s2: speed.map_or_else(nan, |s| s.bias_m_s2),
+            radius_ratios: out.radius_ratios,
             health: out.health.into(),
             follows: out.follows.map(|f| f.unwrap_or(ANTISLIP_FOLLOWS_NONE)),
             axles_used: speed.map_or(0, |s| s.axles_used),

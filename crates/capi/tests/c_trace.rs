@@ -226,12 +226,15 @@ fn expected_line(out: &CarOutput<f64>, n: usize) -> String {
     bits(speed.map_or(f64::NAN, |s| s.variance_m2_s2));
     bits(speed.map_or(f64::NAN, |s| s.bias_m_s2));
     for i in 0..n {
+        bits(out.radius_ratios[i]);
+    }
+    for i in 0..n {
         write!(s, " {}", out.follows[i].unwrap_or(255)).expect("writes");
     }
     let h = &out.health;
     write!(
         s,
-        " {} {} {} {} {} {} {} {} {} {}",
+        " {} {} {} {} {} {} {} {} {} {} {}",
         h.speed,
         h.tacho_faults,
         h.frozen_tachos,
@@ -239,6 +242,7 @@ fn expected_line(out: &CarOutput<f64>, n: usize) -> String {
         h.fallback,
         h.failsafe,
         h.cut_out,
+        h.calibrating,
         speed.map_or(0, |s| s.axles_used),
         speed.map_or(0, |s| u8::from(s.ground_speed_used)),
         u8::from(speed.is_some()),

@@ -92,7 +92,7 @@ pub const DEMAND_CYCLE_S: f64 = 0.048;
 
 /// Controller → plant: the command sync frame, first of a reply: bytes
 /// 0–3 the echoed sequence counter (u32), 4 the axle count, 5 flags (bit 0:
-/// a speed bound follows), 6 the fallback mask (bit i: axle i's controller
+/// a speed bound follows; bit 1: a [`CALIBRATING`] frame follows), 6 the fallback mask (bit i: axle i's controller
 /// fell back this period), 7 the estimate mask (bit i: axle i's estimate
 /// frames follow, with [`ESTIMATE_SYNC`]).
 pub const COMMAND_SYNC: u16 = 0x080;
@@ -106,6 +106,11 @@ pub const SPEED_ESTIMATE: u16 = 0x082;
 /// Controller → plant: v̄ \[m/s\], the estimator's upper bound of v (when
 /// flagged).
 pub const SPEED_BOUND: u16 = 0x083;
+/// Controller → plant, when flagged (some axle's wheel-diameter calibration
+/// is learning this period): DLC 1, byte 0 the mask `CarHealth::calibrating`
+/// (bit i = axle i). Left out while no axle learns (a car without the
+/// calibration never sends it).
+pub const CALIBRATING: u16 = 0x085;
 /// Controller → plant: T_cmd,i \[N·m\], at `TORQUE_COMMAND_BASE + i`.
 pub const TORQUE_COMMAND_BASE: u16 = 0x090;
 /// Controller → plant: T_demand,i \[N·m\], what the demand asked of axle i,
@@ -502,7 +507,8 @@ impl Command {
     /// [`FrameError::Axles`] for an axle count outside 1..=MAX_AXLES.
     pub fn encode(&self, out: &mut Vec<Frame>) -> Result<(), FrameError> {
         let n = check_axles(self.axles)?;
-        let flags = flagged(self.speed_bound_m_s, 1);
+        let calibrating = self.health.calibrating;
+        let flags = flagged(self.speed_bound_m_s, 1) | if calibrating != 0 { 2 } else { 0 };
         let mask = |f: &dyn Fn(&AxleEstimate) -> bool| {
             (0..n)
                 .filter(|&i| self.estimates[i].as_ref().is_some_and(f))
@@ -531,6 +537,15 @@ impl Command {
         out.push(Frame::f64(SPEED_ESTIMATE, self.speed_m_s));
         if let Some(b) = self.speed_bound_m_s {
             out.push(Frame::f64(SPEED_BOUND, b));
+        }
+        if calibrating != 0 {
+            let mut data = [0; 8];
+            data[0] = calibrating;
+            out.push(Frame {
+                id: CALIBRATING,
+                dlc: 1,
+                data,
+            });
         }
         for (base, values) in [
             (TORQUE_COMMAND_BASE, &self.torque_commands_n_m),
@@ -575,14 +590,17 @@ impl Command {
     /// The first [`FrameError`] found.
     pub fn decode(frames: &[Frame]) -> Result<Self, FrameError> {
         let (seq, n, d) = decode_sync(frames, COMMAND_SYNC)?;
-        let bound = d[5] & 1 != 0;
+        let (bound, calibrating) = (d[5] & 1 != 0, d[5] & 2 != 0);
         let (fallback, estimates) = (d[6], d[7]);
-        if d[5] & !1 != 0 || u16::from(fallback) >> n != 0 || u16::from(estimates) >> n != 0 {
+        if d[5] & !3 != 0 || u16::from(fallback) >> n != 0 || u16::from(estimates) >> n != 0 {
             return Err(FrameError::Unexpected { id: COMMAND_SYNC });
         }
         let mut allowed = vec![STATUS, SPEED_ESTIMATE];
         if bound {
             allowed.push(SPEED_BOUND);
+        }
+        if calibrating {
+            allowed.push(CALIBRATING);
         }
         for base in [TORQUE_COMMAND_BASE, DEMAND_TORQUE_BASE, REFERENCE_SLIP_BASE] {
             allowed.extend((0..n).map(|i| axle_id(base, i)));
@@ -642,6 +660,18 @@ impl Command {
                 failsafe: s[4],
                 cut_out: s[5],
                 speed: u16::from_le_bytes([s[6], s[7]]),
+                calibrating: if calibrating {
+                    let f = frames[1..]
+                        .iter()
+                        .find(|f| f.id == CALIBRATING)
+                        .ok_or(FrameError::Missing { id: CALIBRATING })?;
+                    if f.dlc != 1 || f.data[0] == 0 || u16::from(f.data[0]) >> n != 0 {
+                        return Err(FrameError::Unexpected { id: CALIBRATING });
+                    }
+                    f.data[0]
+                } else {
+                    0
+                },
             },
             speed_m_s: c.value(SPEED_ESTIMATE)?,
             speed_bound_m_s: if bound {

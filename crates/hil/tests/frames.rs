@@ -76,6 +76,8 @@ fn command() -> impl Strategy<Value = Command> {
                         failsafe: m[4],
                         cut_out: m[5],
                         speed,
+                        // Only the car's axles can learn their diameter.
+                        calibrating: (m[0] ^ m[5]) & ((1u16 << n) - 1) as u8,
                     },
                     speed_m_s: v,
                     speed_bound_m_s: bound,
@@ -210,7 +212,8 @@ proptest! {
         let estimates = c.estimates[..n].iter().flatten();
         let estimate_frames: usize = estimates.clone().map(|e| 6 + usize::from(e.rejected_samples.is_some())).sum();
         let estimate_sync = usize::from(estimates.count() > 0);
-        prop_assert_eq!(frames.len(), 3 + 3 * n + usize::from(c.speed_bound_m_s.is_some()) + estimate_sync + estimate_frames);
+        let calibrating = usize::from(c.health.calibrating != 0);
+        prop_assert_eq!(frames.len(), 3 + 3 * n + usize::from(c.speed_bound_m_s.is_some()) + calibrating + estimate_sync + estimate_frames);
         let back = Command::decode(&wire(&frames)).expect("decodes");
         prop_assert!(same_command(&back, &c), "{:?} != {:?}", back, c);
     }

@@ -9,6 +9,7 @@ mod closed_loop;
 mod common;
 mod plant;
 mod resolved;
+mod robust_front_end;
 mod scenario_errors;
 mod sensors;
 mod speed_bound;
