@@ -184,7 +184,9 @@ impl<T: Scalar> FrontEnd<T> {
     /// \[rad/s\], the last period's adhesion force `force` \[N\] and
     /// applied torque `torque` \[N·m\]. A reading that is not finite is
     /// returned unchanged and restarts the observer.
-    #[inline]
+    // Out of line: the paper's path (front end off) keeps the firmware's
+    // closed-form period under its instruction goal.
+    #[inline(never)]
     pub(crate) fn update(&mut self, g: &FrontEndGains<T>, reading: T, force: T, torque: T) -> T {
         if !num_traits::Float::is_finite(reading) {
             self.started = false;

@@ -231,7 +231,7 @@ impl<T: Scalar> AntiSlipUnit<T> {
         input: &UnitInput<T>,
         oracle: &mut impl Oracle<T>,
     ) -> UnitOutput<T> {
-        let derived = self.derived;
+        let derived = &self.derived;
         let st = &mut self.state;
         let vehicle_speed = input.vehicle_speed_m_s;
         let wheel_speed = match &derived.front_end {
