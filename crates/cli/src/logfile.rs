@@ -71,7 +71,7 @@ impl Table {
         self.t.is_empty()
     }
 
-    /// Keeps the rows with `from <= t <= to` [s].
+    /// Keeps the rows with `from <= t <= to` \[s\].
     pub fn keep_window(&mut self, from: f64, to: f64) {
         let keep: Vec<bool> = self.t.iter().map(|&t| (from..=to).contains(&t)).collect();
         let filter = |values: &mut Vec<f64>| {
