@@ -43,6 +43,9 @@ step "cargo test (workspace: unit and integration tests, then doctests)"
 # leaves out the examples, which plain `cargo test` builds only to see that
 # they compile (clippy --all-targets above has checked that); `--doc` then
 # runs the doctests against the libraries the first command built.
+# The C ABI's host staticlib first: its c_trace test compiles
+# examples/c/car_trace.c against it (cargo test builds only the rlib).
+cargo build -p antislip-capi --locked
 cargo test --workspace --exclude antislip-py --exclude antislip-nostd-check --locked --tests
 cargo test --workspace --exclude antislip-py --exclude antislip-nostd-check --locked --doc
 step "cargo doc (-D warnings: every intra-doc link resolves, no unit bracket read as a link)"
@@ -52,8 +55,7 @@ step "C example: examples/c/car_trace.c built with the system C compiler against
 # -Werror -pedantic C99 against the committed header (whose staleness the
 # capi header test above checks); the capi c_trace test then runs this
 # binary over a recorded trace and compares its outputs with the Rust car
-# unit's, bit for bit.
-cargo build -p antislip-capi --locked
+# unit's, bit for bit (the staticlib was built before cargo test).
 cc -std=c99 -O1 -Wall -Wextra -pedantic -Werror -Icrates/capi/include \
     examples/c/car_trace.c target/debug/libantislip_capi.a -lpthread -ldl -lm \
     -o target/debug/car_trace
