@@ -81,16 +81,22 @@ if ! diff "$out/host.txt" "$out/host-std.txt"; then
 fi
 cat "$out/host.txt"
 
+# Runs the firmware built at $ELF under qemu into $1; fails unless it ran to
+# its end ("done"). $2 names it in the failure.
+run_qemu() {
+    local rc=0
+    timeout 300 qemu-system-arm -machine mps2-an386 -cpu cortex-m4 -nographic \
+        -icount shift=0 -semihosting-config enable=on,target=native \
+        -kernel "$ELF" >"$1" 2>&1 || rc=$?
+    if [ "$rc" != 0 ] || ! grep -qx done "$1"; then
+        cat "$1"
+        echo "FAIL: the $2 did not run to the end under qemu (exit status $rc)" >&2
+        exit 1
+    fi
+}
+
 step "qemu-system-arm -machine mps2-an386 -cpu cortex-m4 -icount shift=0"
-rc=0
-timeout 300 qemu-system-arm -machine mps2-an386 -cpu cortex-m4 -nographic \
-    -icount shift=0 -semihosting-config enable=on,target=native \
-    -kernel "$ELF" >"$out/qemu.txt" 2>&1 || rc=$?
-if [ "$rc" != 0 ] || ! grep -qx done "$out/qemu.txt"; then
-    cat "$out/qemu.txt"
-    echo "FAIL: the firmware did not run to the end under qemu (exit status $rc)" >&2
-    exit 1
-fi
+run_qemu "$out/qemu.txt" firmware
 grep '^checksum' "$out/qemu.txt" >"$out/qemu-checksums.txt" || true
 
 # The car row runs in a firmware of its own (--features car): in the same
@@ -99,15 +105,7 @@ grep '^checksum' "$out/qemu.txt" >"$out/qemu-checksums.txt" || true
 # default firmware is put back for the flash and RAM report.
 step "the car row: the firmware with --features car, under qemu"
 cargo build --release --locked -p antislip-firmware --features car
-rc=0
-timeout 300 qemu-system-arm -machine mps2-an386 -cpu cortex-m4 -nographic \
-    -icount shift=0 -semihosting-config enable=on,target=native \
-    -kernel "$ELF" >"$out/qemu-car.txt" 2>&1 || rc=$?
-if [ "$rc" != 0 ] || ! grep -qx done "$out/qemu-car.txt"; then
-    cat "$out/qemu-car.txt"
-    echo "FAIL: the car firmware did not run to the end under qemu (exit status $rc)" >&2
-    exit 1
-fi
+run_qemu "$out/qemu-car.txt" "car firmware"
 grep '^checksum' "$out/qemu-car.txt" >>"$out/qemu-checksums.txt" || true
 cargo build --release --locked -p antislip-firmware
 cat "$out/qemu-checksums.txt"
