@@ -828,14 +828,19 @@ impl<T: Float> Controller<T> {
         let phi = self.disturbance_estimate(input);
         let cut_out = self.is_cut_out(input);
 
-        // The fail-safe re-arms when the brake demand is removed.
+        // The fail-safe re-arms when the brake demand is removed: the full
+        // threshold phases restart from phase 1 in this period already, so
+        // the reset goes into the period's copy (committed below) as well as
+        // the stored state (kept if the period falls back).
         if self.state.failsafe && demand <= zero {
             self.state.failsafe = false;
             self.state.switching_term = zero;
             self.state.rule_state = RuleState::Apply;
-            if let LawState::RuleFull(r) = &mut self.law {
-                r.phase = RulePhase::Apply;
-                r.vent_locked = false;
+            for state in [Some(&mut self.law), law.as_mut()].into_iter().flatten() {
+                if let LawState::RuleFull(r) = state {
+                    r.phase = RulePhase::Apply;
+                    r.vent_locked = false;
+                }
             }
         }
 

@@ -413,6 +413,56 @@ fn the_venting_timer_locks_the_dump_valve_until_the_slip_recovers() {
     assert!(after.last().expect("some").2 > after[0].2);
 }
 
+/// When the fail-safe re-arms (the demand removed), the full phases start
+/// again from phase 1 in that very period: a law that tripped the fail-safe
+/// while venting does not carry its venting phase into the next brake
+/// application. (It did: the reset was written to the stored state after
+/// the period's copy was taken, and the copy overwrote it.)
+#[test]
+fn the_full_phases_restart_from_apply_when_the_failsafe_re_arms() {
+    use RulePhase::*;
+    let mut config = full();
+    config.failsafe_release_time = 0.5;
+    config.rule_based.max_release_time = f64::INFINITY;
+    let mut c = Controller::new(config).expect("valid");
+    let (r, v) = (config.plant.radius, 20.0);
+    let input = |slip: f64, demand: f64| ControllerInput {
+        slip_velocity: slip,
+        demand_torque: demand,
+        vehicle_speed: v,
+        wheel_speed: (v - slip) / r,
+        ..Default::default()
+    };
+    let phase = |c: &Controller<f64>| c.law_diagnostics().rule_phase().expect("full phases");
+    // a stuck slip of 3 m/s > λ1 = 1.5 m/s: vent, and the fail-safe trips
+    // after 0.5 s of released brake
+    let mut tripped = false;
+    for _ in 0..1000 {
+        let o = c.update(&input(3.0, SCRIPT_DEMAND));
+        if o.diagnostics.failsafe {
+            tripped = true;
+            break;
+        }
+        assert_eq!(phase(&c), Release);
+    }
+    assert!(tripped, "the fail-safe trips");
+    assert_eq!(phase(&c), Release, "latched: the law does not run");
+    // the demand removed, the slip gone: the fail-safe re-arms and the law
+    // is back in phase 1 (from phase 3, no slip would have gone on to 4)
+    let o = c.update(&input(0.0, 0.0));
+    assert!(!o.diagnostics.failsafe);
+    assert_eq!(phase(&c), Apply, "phase 1 from the re-arming period");
+    // the next application rises at the normal rate T_max·h/1 s = 17 N·m
+    // per period, not in the pulses of phase 7 (20 ms filling, 80 ms holding)
+    let mut last = o.torque;
+    for k in 0..100 {
+        let o = c.update(&input(0.0, SCRIPT_DEMAND));
+        assert_eq!(phase(&c), Apply, "period {k}");
+        assert!((o.torque - last - 17.0).abs() < 1e-9, "period {k}: {} after {last}", o.torque);
+        last = o.torque;
+    }
+}
+
 #[test]
 fn simple_phases_are_the_default_and_report_no_phase() {
     let config =
