@@ -16,13 +16,14 @@ and section:
 Two kinds of generator:
 
 - fast ones (`paper-results.py`, `vehicle-results.py`: single runs of the
-  shipped scenarios; `strategy-comparison.py`: every law on the programme's
-  low-adhesion case, ideal and through valves, 14 runs) are re-run by --check and --write with the binary of
+  shipped scenarios) are re-run by --check and --write with the binary of
   --bin, $ANTISLIP_BIN or target/release/antislip (./test.sh passes the
   debug CLI that cargo test built: its numbers are bit-identical to a
   release build's);
-- slow ones (`monte-carlo-results.py`: the 4200-run sweep;
-  `suite-comparison.py`: the type-test programme for every strategy) are
+- slow ones (`monte-carlo-results.py`: the issue-15 4200-run sweep;
+  `suite-comparison.py`: every law of the controller crate on the type-test
+  programme, ideal and through valves, and over the 14 000-run
+  Monte-Carlo sweep `sweeps/monte-carlo-laws.toml`) are
   rendered from their committed result file (docs/data/*.json, which
   records the command, the software version and commit and a digest of the
   inputs). --check compares the regions with what the script renders from
