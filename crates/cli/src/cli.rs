@@ -459,8 +459,10 @@ pub struct SuiteArgs {
     /// The log of --rerun [default: TEST-INDEX.mcap].
     #[arg(short, long, value_name = "LOG.mcap", requires = "rerun")]
     pub output: Option<PathBuf>,
-    /// Run the programme for every strategy (STSMC implicit and explicit,
-    /// SMC implicit and explicit, rule-based WSP, no WSP), each with ideal
+    /// Run the programme for every strategy: every law of the controller
+    /// crate (STSMC and SMC, implicit and explicit; the rule-based WSP with
+    /// its simple and its full phases; perturbation and sliding-mode
+    /// extremum seeking; the disturbance observer; no WSP), each with ideal
     /// actuation and with pneumatic valves, and print a Markdown table.
     #[arg(long)]
     pub compare: bool,

@@ -74,23 +74,16 @@ pub struct Strategy {
     pub set: Vec<(String, String)>,
 }
 
-/// The strategies of `--compare`, in the table's order.
+/// The strategies of `--compare`, in the table's order: every law of the
+/// controller crate ([`LAWS`]) × {ideal, pneumatic} actuation.
 pub fn strategies() -> Vec<Strategy> {
-    let laws: [(&str, &str, Option<&str>); 6] = [
-        ("STSMC, implicit (paper)", "stsmc", Some("implicit")),
-        ("STSMC, explicit (paper)", "stsmc", Some("explicit")),
-        ("SMC, implicit", "smc", Some("implicit")),
-        ("SMC, explicit", "smc", Some("explicit")),
-        ("rule-based WSP", "rule-based", None),
-        ("no WSP", "none", None),
-    ];
     let mut out = Vec::new();
-    for (law, kind, discretisation) in laws {
+    for &(law, changes) in LAWS {
         for actuation in ["ideal", "pneumatic"] {
-            let mut set = vec![("controller.kind".to_owned(), format!("\"{kind}\""))];
-            if let Some(d) = discretisation {
-                set.push(("controller.discretisation".to_owned(), format!("\"{d}\"")));
-            }
+            let mut set: Vec<(String, String)> = changes
+                .iter()
+                .map(|&(k, v)| (k.to_owned(), format!("\"{v}\"")))
+                .collect();
             set.push(("actuation.kind".to_owned(), format!("\"{actuation}\"")));
             out.push(Strategy {
                 law,
@@ -101,6 +94,58 @@ pub fn strategies() -> Vec<Strategy> {
     }
     out
 }
+
+/// The laws of `--compare`: the table's label and the `--set` changes
+/// (keys of the scenario's `[controller]` table, string values) that
+/// select it. Every `controller.kind` of the controller crate is here (a
+/// test of the CLI enumerates the kinds), the paper's two laws in both
+/// discretisations, the threshold law with its simple and its full
+/// (industry) phases.
+pub const LAWS: &[(&str, &[(&str, &str)])] = &[
+    (
+        "STSMC, implicit (paper)",
+        &[
+            ("controller.kind", "stsmc"),
+            ("controller.discretisation", "implicit"),
+        ],
+    ),
+    (
+        "STSMC, explicit (paper)",
+        &[
+            ("controller.kind", "stsmc"),
+            ("controller.discretisation", "explicit"),
+        ],
+    ),
+    (
+        "SMC, implicit",
+        &[
+            ("controller.kind", "smc"),
+            ("controller.discretisation", "implicit"),
+        ],
+    ),
+    (
+        "SMC, explicit",
+        &[
+            ("controller.kind", "smc"),
+            ("controller.discretisation", "explicit"),
+        ],
+    ),
+    ("rule-based WSP", &[("controller.kind", "rule-based")]),
+    (
+        "rule-based WSP, full phases",
+        &[
+            ("controller.kind", "rule-based"),
+            ("controller.rule_based.phases", "full"),
+        ],
+    ),
+    ("perturbation ES", &[("controller.kind", "perturbation-es")]),
+    ("sliding-mode ES", &[("controller.kind", "sliding-mode-es")]),
+    (
+        "disturbance observer",
+        &[("controller.kind", "disturbance-observer")],
+    ),
+    ("no WSP", &[("controller.kind", "none")]),
+];
 
 fn usage(message: impl std::fmt::Display) -> ExitCode {
     let _ = writeln!(

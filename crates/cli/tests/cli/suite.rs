@@ -501,8 +501,48 @@ fn the_report_is_written_whole_with_every_figure_and_seed() {
     assert_eq!(entries(dir.path()), ["bad.toml", "p.toml", "report.html"]);
 }
 
+/// The `controller.*` settings that select every law of the controller
+/// crate: each kind, the paper's two sliding laws in both discretisations,
+/// the threshold law with its simple and its full phases. The matches are
+/// exhaustive: a new kind, discretisation or phase set does not compile
+/// until it is placed here, and then the test fails until `--compare` runs it.
+fn every_law() -> Vec<Vec<String>> {
+    use antislip_controller::{ControllerKind, Discretisation, RulePhases};
+    let set = |k: &str, v: &str| format!("{k}=\"{v}\"");
+    let mut out = Vec::new();
+    for kind in ControllerKind::ALL {
+        let k = set("controller.kind", kind.name());
+        match kind {
+            ControllerKind::Smc | ControllerKind::SuperTwisting => {
+                for d in [Discretisation::Explicit, Discretisation::Implicit] {
+                    let d = match d {
+                        Discretisation::Explicit => "explicit",
+                        Discretisation::Implicit => "implicit",
+                    };
+                    out.push(vec![k.clone(), set("controller.discretisation", d)]);
+                }
+            }
+            ControllerKind::RuleBased => {
+                for p in [RulePhases::Simple, RulePhases::Full] {
+                    match p {
+                        RulePhases::Simple => out.push(vec![k.clone()]),
+                        RulePhases::Full => {
+                            out.push(vec![k.clone(), set("controller.rule_based.phases", "full")])
+                        }
+                    }
+                }
+            }
+            ControllerKind::None
+            | ControllerKind::PerturbationEs
+            | ControllerKind::SlidingModeEs
+            | ControllerKind::DisturbanceObserver => out.push(vec![k]),
+        }
+    }
+    out
+}
+
 #[test]
-fn compare_runs_every_strategy_with_both_actuations() {
+fn compare_runs_every_law_of_the_controller_crate_with_both_actuations() {
     let dir = tempfile::tempdir().expect("a directory");
     let p = write(dir.path(), "p.toml", &programme("100.0"));
     let md = dir.path().join("table.md");
@@ -515,6 +555,7 @@ fn compare_runs_every_strategy_with_both_actuations() {
             "1",
             "--test",
             "dry",
+            "--json",
             "--markdown",
         ])
         .arg(&md)
@@ -527,28 +568,55 @@ fn compare_runs_every_strategy_with_both_actuations() {
         String::from_utf8_lossy(&out.stderr)
     );
     let text = fs::read_to_string(&md).expect("the table");
-    assert_eq!(text, String::from_utf8_lossy(&out.stdout));
     let rows: Vec<&str> = text.lines().filter(|l| l.starts_with("| ")).collect();
-    assert_eq!(rows.len(), 1 + 12, "{text}");
     assert!(
         rows[0].contains("dry: extension / utilisation"),
         "{}",
         rows[0]
     );
-    for law in [
-        "STSMC, implicit (paper)",
-        "STSMC, explicit (paper)",
-        "SMC, implicit",
-        "SMC, explicit",
-        "rule-based WSP",
-        "no WSP",
-    ] {
+    let json: Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    let strategies = json.as_array().expect("one entry per strategy");
+    let laws = every_law();
+    // 10 laws (4 sliding, 2 threshold, 2 extremum seeking, the observer,
+    // none) × 2 actuations, one table row each
+    assert_eq!(laws.len(), 10);
+    assert_eq!(strategies.len(), 2 * laws.len());
+    assert_eq!(rows.len(), 1 + 2 * laws.len(), "{text}");
+    for law in &laws {
         for actuation in ["ideal", "pneumatic"] {
+            let mut want = law.clone();
+            want.push(format!("actuation.kind=\"{actuation}\""));
+            let found: Vec<&Value> = strategies
+                .iter()
+                .filter(|s| {
+                    let set: Vec<&str> = s["strategy"]["set"]
+                        .as_array()
+                        .expect("set")
+                        .iter()
+                        .map(|x| x.as_str().expect("text"))
+                        .collect();
+                    set == want
+                })
+                .collect();
+            assert_eq!(found.len(), 1, "{want:?}");
+            let s = found[0];
+            // its runs were made with those settings, and its row is in the table
+            assert_eq!(s["set"], s["strategy"]["set"], "{want:?}");
+            assert_eq!(s["runs"], 1, "{want:?}");
+            let label = s["strategy"]["law"].as_str().expect("label");
             assert!(
                 rows.iter()
-                    .any(|r| r.starts_with(&format!("| {law} | {actuation} |"))),
-                "{law} {actuation}"
+                    .any(|r| r.starts_with(&format!("| {label} | {actuation} |"))),
+                "{label} {actuation}"
             );
         }
     }
+    // the labels are distinct
+    let mut labels: Vec<&str> = strategies
+        .iter()
+        .map(|s| s["strategy"]["law"].as_str().expect("label"))
+        .collect();
+    labels.sort_unstable();
+    labels.dedup();
+    assert_eq!(labels.len(), laws.len());
 }

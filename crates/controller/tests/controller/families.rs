@@ -458,7 +458,11 @@ fn the_full_phases_restart_from_apply_when_the_failsafe_re_arms() {
     for k in 0..100 {
         let o = c.update(&input(0.0, SCRIPT_DEMAND));
         assert_eq!(phase(&c), Apply, "period {k}");
-        assert!((o.torque - last - 17.0).abs() < 1e-9, "period {k}: {} after {last}", o.torque);
+        assert!(
+            (o.torque - last - 17.0).abs() < 1e-9,
+            "period {k}: {} after {last}",
+            o.torque
+        );
         last = o.torque;
     }
 }
