@@ -107,7 +107,7 @@ def runs_of(compare_json):
                 "runs": [{
                     "seed": r["seed"],
                     "status": r["status"],
-                    **{m: r["values"].get(m) for m in METRICS},
+                    **{m: r["metrics"].get(m) for m in METRICS},
                 } for r in t["rows"]],
             })
         out.append({"law": s["strategy"]["law"], "actuation": s["strategy"]["actuation"],

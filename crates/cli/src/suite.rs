@@ -612,6 +612,12 @@ fn row_json(row: &Row, criteria: &[CriterionVerdict], args: &SuiteArgs, test: &s
         let v = c.criterion.value(row);
         measured.insert(c.criterion.name.clone(), number_json(v.value));
     }
+    // Every metric column of the row (null: no value), for the comparisons
+    // that read more than the criteria (valve switchings, torque variation).
+    let mut metrics = serde_json::Map::new();
+    for (k, v) in &row.metrics {
+        metrics.insert(k.clone(), v.as_ref().map_or(Value::Null, cell_json));
+    }
     json!({
         "index": row.index,
         "replication": row.replication,
@@ -619,6 +625,7 @@ fn row_json(row: &Row, criteria: &[CriterionVerdict], args: &SuiteArgs, test: &s
         "status": row.status(),
         "values": Value::Object(values),
         "criteria": Value::Object(measured),
+        "metrics": Value::Object(metrics),
         "rerun": rerun_command(args, test, row.index),
     })
 }

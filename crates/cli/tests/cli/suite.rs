@@ -603,6 +603,25 @@ fn compare_runs_every_law_of_the_controller_crate_with_both_actuations() {
             // its runs were made with those settings, and its row is in the table
             assert_eq!(s["set"], s["strategy"]["set"], "{want:?}");
             assert_eq!(s["runs"], 1, "{want:?}");
+            // each row carries every metric: the criteria's values, and the
+            // valve columns the comparison tables read (0 without valves)
+            let r = &s["tests"][0]["rows"][0];
+            assert_eq!(
+                r["metrics"]["max_slip_m_s"], r["criteria"]["slip"],
+                "{want:?}"
+            );
+            assert_eq!(
+                r["metrics"]["adhesion_utilisation"], r["criteria"]["utilisation"],
+                "{want:?}"
+            );
+            let switchings = r["metrics"]["valve_switchings"].as_u64().expect("a count");
+            if actuation == "ideal" {
+                assert_eq!(switchings, 0, "{want:?}");
+            }
+            assert!(
+                r["metrics"]["torque_total_variation_per_s"].is_number(),
+                "{want:?}"
+            );
             let label = s["strategy"]["law"].as_str().expect("label");
             assert!(
                 rows.iter()
