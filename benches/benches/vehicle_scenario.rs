@@ -10,15 +10,56 @@
 //! other (inside a one-thread rayon pool); the results are the same bits.
 //!
 //! `cargo bench -p antislip-benches --bench vehicle_scenario`.
+//!
+//! `… --bench vehicle_scenario -- --calls K CASE` runs only CASE K times,
+//! without criterion, for a processor-time measurement that other processes
+//! on the same cores do not inflate (`/usr/bin/time -f %U`, or `perf
+//! record`): CASE is `car` (the units at once), `car-one-thread` (the units
+//! one after the other) or `a` (scenario A).
 
 use std::hint::black_box;
 
 use antislip_sim::{NullRecorder, Scenario, run};
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_group};
 
 fn scenario(file: &str) -> Scenario {
     let path = format!("{}/../scenarios/{file}", env!("CARGO_MANIFEST_DIR"));
     Scenario::from_file(&path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// `--calls K CASE`: runs CASE K times and returns true (see the module's
+/// documentation); false without `--calls`.
+fn calls_only() -> bool {
+    let argv: Vec<String> = std::env::args().collect();
+    let Some(p) = argv.iter().position(|a| a == "--calls") else {
+        return false;
+    };
+    let usage = "--calls K CASE (CASE: car, car-one-thread or a)";
+    let calls: u32 = argv
+        .get(p + 1)
+        .and_then(|k| k.parse().ok())
+        .unwrap_or_else(|| panic!("{usage}"));
+    let case = argv.get(p + 2).map_or("", String::as_str);
+    let file = match case {
+        "car" | "car-one-thread" => "metro-4-low-adhesion-kalman.toml",
+        "a" => "paper-straight.toml",
+        _ => panic!("{usage}: not {case:?}"),
+    };
+    let s = scenario(file);
+    // Inside a rayon pool (of one thread) the units run one after the
+    // other, as in the criterion case; outside, as `antislip run` runs them.
+    let one_thread = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("a thread pool");
+    for _ in 0..calls {
+        if case == "car-one-thread" {
+            black_box(one_thread.install(|| run(black_box(&s), &mut NullRecorder)));
+        } else {
+            black_box(run(black_box(&s), &mut NullRecorder));
+        }
+    }
+    true
 }
 
 fn vehicle_scenario(c: &mut Criterion) {
@@ -65,4 +106,11 @@ fn vehicle_scenario(c: &mut Criterion) {
 }
 
 criterion_group!(benches, vehicle_scenario);
-criterion_main!(benches);
+
+fn main() {
+    if calls_only() {
+        return;
+    }
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}
