@@ -34,16 +34,21 @@ fn calls_only() -> bool {
     let Some(p) = argv.iter().position(|a| a == "--calls") else {
         return false;
     };
-    let usage = "--calls K CASE (CASE: car, car-one-thread or a)";
-    let calls: u32 = argv
-        .get(p + 1)
-        .and_then(|k| k.parse().ok())
-        .unwrap_or_else(|| panic!("{usage}"));
+    let usage = |why: &str| -> ! {
+        eprintln!(
+            "vehicle_scenario: {why}; usage: --calls K CASE (CASE: car, car-one-thread or a)"
+        );
+        std::process::exit(2)
+    };
+    let calls: u32 = match argv.get(p + 1).map(|k| k.parse()) {
+        Some(Ok(k)) => k,
+        _ => usage("K must be a count of runs"),
+    };
     let case = argv.get(p + 2).map_or("", String::as_str);
     let file = match case {
         "car" | "car-one-thread" => "metro-4-low-adhesion-kalman.toml",
         "a" => "paper-straight.toml",
-        _ => panic!("{usage}: not {case:?}"),
+        _ => usage(&format!("no case {case:?}")),
     };
     let s = scenario(file);
     // Inside a rayon pool (of one thread) the units run one after the
