@@ -1,7 +1,7 @@
 //! Issue 14's performance goal, end to end in the library, without
 //! logging: the 4-axle metro car stopping from 80 km/h on low adhesion with
 //! the paper's DE on every axle and the Kalman reference speed
-//! (`scenarios/metro-4-low-adhesion-kalman.toml`, 43.2 s simulated, goal
+//! (`scenarios/metro-4-low-adhesion-kalman.toml`, 44.6 s simulated, goal
 //! < 2 s) side by side with the paper's single-wheelset scenario A
 //! (`scenarios/paper-straight.toml`, 6 s simulated), in one run. The car's
 //! stop twice: as `antislip run` runs it (on the estimation periods its
