@@ -1,7 +1,7 @@
 //! Issue 14's performance goal, end to end in the library, without
 //! logging: the 4-axle metro car stopping from 80 km/h on low adhesion with
 //! the paper's DE on every axle and the Kalman reference speed
-//! (`scenarios/metro-4-low-adhesion-kalman.toml`, 43.2 s simulated, goal
+//! (`scenarios/metro-4-low-adhesion-kalman.toml`, 44.6 s simulated, goal
 //! < 2 s) side by side with the paper's single-wheelset scenario A
 //! (`scenarios/paper-straight.toml`, 6 s simulated), in one run. The car's
 //! stop twice: as `antislip run` runs it (on the estimation periods its
@@ -10,15 +10,61 @@
 //! other (inside a one-thread rayon pool); the results are the same bits.
 //!
 //! `cargo bench -p antislip-benches --bench vehicle_scenario`.
+//!
+//! `… --bench vehicle_scenario -- --calls K CASE` runs only CASE K times,
+//! without criterion, for a processor-time measurement that other processes
+//! on the same cores do not inflate (`/usr/bin/time -f %U`, or `perf
+//! record`): CASE is `car` (the units at once), `car-one-thread` (the units
+//! one after the other) or `a` (scenario A).
 
 use std::hint::black_box;
 
 use antislip_sim::{NullRecorder, Scenario, run};
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, criterion_group};
 
 fn scenario(file: &str) -> Scenario {
     let path = format!("{}/../scenarios/{file}", env!("CARGO_MANIFEST_DIR"));
     Scenario::from_file(&path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// `--calls K CASE`: runs CASE K times and returns true (see the module's
+/// documentation); false without `--calls`.
+fn calls_only() -> bool {
+    let argv: Vec<String> = std::env::args().collect();
+    let Some(p) = argv.iter().position(|a| a == "--calls") else {
+        return false;
+    };
+    let usage = |why: &str| -> ! {
+        eprintln!(
+            "vehicle_scenario: {why}; usage: --calls K CASE (CASE: car, car-one-thread or a)"
+        );
+        std::process::exit(2)
+    };
+    let calls: u32 = match argv.get(p + 1).map(|k| k.parse()) {
+        Some(Ok(k)) => k,
+        _ => usage("K must be a count of runs"),
+    };
+    let case = argv.get(p + 2).map_or("", String::as_str);
+    let file = match case {
+        "car" | "car-one-thread" => "metro-4-low-adhesion-kalman.toml",
+        "a" => "paper-straight.toml",
+        _ => usage(&format!("no case {case:?}")),
+    };
+    let s = scenario(file);
+    // Inside a rayon pool (of one thread) the units run one after the
+    // other, as in the criterion case; outside, as `antislip run` runs them.
+    let one_thread = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("a thread pool");
+    for _ in 0..calls {
+        if case == "car-one-thread" {
+            black_box(one_thread.install(|| run(black_box(&s), &mut NullRecorder)));
+        } else {
+            black_box(run(black_box(&s), &mut NullRecorder));
+        }
+    }
+    true
 }
 
 fn vehicle_scenario(c: &mut Criterion) {
@@ -65,4 +111,11 @@ fn vehicle_scenario(c: &mut Criterion) {
 }
 
 criterion_group!(benches, vehicle_scenario);
-criterion_main!(benches);
+
+fn main() {
+    if calls_only() {
+        return;
+    }
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}
