@@ -7,6 +7,7 @@
 pub mod cli;
 pub mod commands;
 pub mod distribution;
+pub mod envelope;
 pub mod ecu;
 pub mod fmu;
 pub mod hil;
