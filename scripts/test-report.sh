@@ -118,7 +118,30 @@ cat "$WORK/table.txt"
 runs_done=$(date +%s.%N)
 
 expected=$(grep -c '<figure class="plot"' "$REPORT" || true)
-[ "$expected" = 6 ] || fail "the report has $expected figures, expected 6 (2 per test)"
+traces=$(grep -c 'data-figure="traces"' "$REPORT" || true)
+criteria=$(grep -c 'data-figure="criterion"' "$REPORT" || true)
+[ "$traces" = 3 ] || fail "the report has $traces trace figures, expected 3 (one per test)"
+[ "$criteria" = 3 ] || fail "the report has $criteria criterion charts, expected 3 (one per criterion)"
+[ "$expected" = 6 ] || fail "the report has $expected figures, expected 6"
+
+# The header names what is under test, from the resolved scenarios.
+header() { grep -q -- "$1" "$REPORT" || fail "the report's header lacks $2 ($1)"; }
+header '<table class="under-test">' "the table of what is under test"
+header '<td data-field="law">stsmc, implicit discretisation</td>' "the law and its discretisation"
+header '<td data-field="estimator">RLS (bank variant), optimum searcher de</td>' "the estimator and searcher"
+header '<td data-field="actuation">ideal (no valves)</td>' "the ideal actuation"
+header '<td data-field="actuation">pneumatic: WSP valves per axle</td>' "the valves per axle of low-pneumatic"
+header '<td data-field="speed-estimator">kalman</td>' "the speed estimator"
+header '<td data-field="car">metro-4: 4 axle(s), 62 t</td>' "the car"
+header '<th>seeds</th><td><code>2 per test' "the seeds per test"
+header '<th>software</th><td><code>antislip [0-9.]* (git ' "the software version"
+# Valves fitted: the low-pneumatic figure has valve-state and vented-air panels.
+header 'WSP valve state of each axle' "the valve-state panel"
+header 'air vented by each axle' "the vented-air panel"
+# Axes of test names, the worst case named by test and seed.
+header 'worst: [a-z-]*, seed [0-9]*' "the worst case named by test and seed"
+! grep -q '>row<' "$REPORT" || fail "a chart's axis is still called row"
+echo "ok: the header names the law, estimator, actuation, speed estimator, car, seeds and version"
 
 # Loads $1 in the browser; sets DOM (the page after its scripts ran) and LOG
 # (the browser's log on stderr).
@@ -134,6 +157,11 @@ counts() {
     grep -o '<p id="render-check"[^>]*>' "$DOM" \
         | sed -E 's/.*data-figures="([0-9]+)".*data-rendered="([0-9]+)".*/\1 \2/'
 }
+# Saturated lines, clipped dots and the densest line's share of its panel.
+saturation() {
+    grep -o '<p id="render-check"[^>]*>' "$DOM" \
+        | sed -E 's/.*data-saturated="([0-9]+)".*data-clipped="([0-9]+)".*data-coverage="([0-9.]+)".*/\1 \2 \3/'
+}
 console() { grep -E 'CONSOLE|Uncaught' "$LOG" || true; }
 
 load "$REPORT"
@@ -145,6 +173,13 @@ read -r figures rendered < <(counts) || fail "the page's figure check did not ru
     fail "only $rendered of $expected figures rendered"
 }
 echo "ok: $rendered of $expected figures rendered, no console message"
+read -r saturated clipped coverage < <(saturation) || fail "the page's saturation check did not run"
+[ "$saturated" = 0 ] || {
+    grep -o '<figure class="plot"[^>]*>' "$DOM"
+    fail "$saturated line(s) cover more than half of their panel: a saturated block"
+}
+[ "$clipped" = 0 ] || fail "$clipped dot(s) lie outside their chart's plot area"
+echo "ok: no figure is a saturated block (the densest line covers $coverage of its panel), no dot clipped"
 
 # The check must catch a broken report.
 sed '0,/<svg /s/<svg /<svg style="display:none" /' "$REPORT" >"$WORK/hidden.html"
@@ -158,7 +193,27 @@ read -r figures rendered < <(counts)
 sed '0,/<script>/s//<script>throw new Error("planted");<\/script><script>/' "$REPORT" >"$WORK/error.html"
 load "$WORK/error.html"
 console | grep -q 'planted' || fail "a script error was not seen in the browser's log"
-echo "ok: a hidden figure, figures without lines and a script error are caught"
+# A saturated figure: a line zigzagging from the bottom to the top of the
+# first figure's first panel, as a chattering torque drawn sample by sample.
+python3 - "$REPORT" "$WORK/saturated.html" <<'PY'
+import re, sys
+text = open(sys.argv[1], encoding="utf-8").read()
+m = re.search(r'data-panels="(-?\d+) (-?\d+) (-?\d+) (-?\d+)', text)
+x0, y0, x1, y1 = map(int, m.groups())
+points = " ".join(f"{x},{y0 if i % 2 else y1}" for i, x in enumerate(range(x0, x1, 2)))
+line = f'<polyline fill="none" stroke="#1F77B4" points="{points}"/>'
+i = text.index("</svg>", m.end())
+open(sys.argv[2], "w", encoding="utf-8").write(text[:i] + line + text[i:])
+PY
+load "$WORK/saturated.html"
+read -r saturated clipped coverage < <(saturation)
+[ "$saturated" -ge 1 ] || fail "a saturated figure (a line chattering over its whole panel) was not caught"
+# A dot outside its chart.
+sed '0,/<circle cx="[0-9]*" cy="[0-9]*"/s//<circle cx="-40" cy="-40"/' "$REPORT" >"$WORK/clipped.html"
+load "$WORK/clipped.html"
+read -r saturated clipped coverage < <(saturation)
+[ "$clipped" -ge 1 ] || fail "a dot outside its chart was not caught"
+echo "ok: a hidden figure, figures without lines, a script error, a saturated figure and a clipped dot are caught"
 
 finished=$(date +%s.%N)
 awk -v a="$started" -v b="$runs_done" -v c="$finished" \

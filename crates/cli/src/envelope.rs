@@ -186,7 +186,6 @@ impl Envelope {
         let last = self.buckets().last()?.t_last;
         Some((first, last))
     }
-
 }
 
 #[cfg(test)]
@@ -239,7 +238,10 @@ mod tests {
             assert_eq!(inside.len() as u64, b.n);
             let mean = inside.iter().sum::<f64>() / inside.len() as f64;
             assert!((b.mean() - mean).abs() < 1e-12);
-            assert_eq!(b.max, inside.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+            assert_eq!(
+                b.max,
+                inside.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+            );
             assert_eq!(b.min, inside.iter().copied().fold(f64::INFINITY, f64::min));
         }
         // The buckets tile the samples in time order.

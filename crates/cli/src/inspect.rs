@@ -1,4 +1,5 @@
-//! `antislip inspect`: what a log holds.
+//! `antislip inspect`: what a log holds. The log is streamed (two passes,
+//! no copy of it in memory): the memory does not grow with its length.
 
 use std::fmt::Write as _;
 use std::process::ExitCode;
@@ -37,13 +38,7 @@ pub fn inspect(args: &InspectArgs) -> Result<ExitCode> {
     let log = LogFile::open(&args.log)?;
     let channels = log.channels()?;
     let metadata = log.metadata()?;
-    let (mut profile, mut library) = (String::new(), String::new());
-    if let Some(Ok(mcap::records::Record::Header(h))) =
-        mcap::read::LinearReader::new(&log.bytes)?.next()
-    {
-        profile = h.profile;
-        library = h.library;
-    }
+    let (profile, library) = log.header()?;
     let messages: u64 = channels.iter().map(|c| c.message_count).sum();
     let start = channels.iter().filter_map(|c| c.start_ns).min();
     let end = channels.iter().filter_map(|c| c.end_ns).max();
@@ -52,7 +47,7 @@ pub fn inspect(args: &InspectArgs) -> Result<ExitCode> {
     if args.json {
         let value = json!({
             "file": args.log.display().to_string(),
-            "bytes": log.bytes.len(),
+            "bytes": log.size,
             "profile": profile,
             "library": library,
             "message_count": messages,
@@ -72,12 +67,7 @@ pub fn inspect(args: &InspectArgs) -> Result<ExitCode> {
     }
 
     let mut out = String::new();
-    let _ = writeln!(
-        out,
-        "file      {} ({} bytes)",
-        args.log.display(),
-        log.bytes.len()
-    );
+    let _ = writeln!(out, "file      {} ({} bytes)", args.log.display(), log.size);
     let _ = writeln!(
         out,
         "library   {library}{}",

@@ -7,8 +7,8 @@
 pub mod cli;
 pub mod commands;
 pub mod distribution;
-pub mod envelope;
 pub mod ecu;
+pub mod envelope;
 pub mod fmu;
 pub mod hil;
 pub mod inspect;

@@ -15,7 +15,7 @@ use plotters::prelude::*;
 
 use crate::cli::{PlotArgs, PlotFormat};
 use crate::log::{AxleStream, META_SCENARIO, Topic};
-use crate::logfile::{LogFile, Table};
+use crate::logfile::{Decimation, LogFile, Table};
 
 /// The font family every text uses.
 pub(crate) const FONT: &str = "sans-serif";
@@ -109,17 +109,120 @@ pub struct RunData {
     lead: AxleData,
     /// The other axles, in order (`/axle2/…`, …).
     rest: Vec<AxleData>,
+    /// The lead axle's v_s − v_s,ref (`error_m_s`) where both were logged.
+    tracking: Table,
     vehicle: Table,
     track: Table,
 }
 
+/// Buckets over a log's time span when it is read for drawing: at least
+/// one per pixel column of the widest figure (`plot` draws at most 2000
+/// buckets per panel).
+const BUCKETS: usize = 2000;
+
+/// Half a second after the start and after each of the first surface
+/// changes: the zoomed panels of Fig. 7, read at full resolution.
+const ZOOM_S: f64 = 0.5;
+
+/// The columns the figures read, per stream.
+fn needed_columns() -> std::collections::BTreeMap<String, Vec<String>> {
+    let list = |names: &[&str]| names.iter().map(|&n| n.to_owned()).collect::<Vec<_>>();
+    [
+        (
+            "plant",
+            list(&[
+                "slip_m_s",
+                "true_optimal_slip_m_s",
+                "applied_torque_n_m",
+                "speed_m_s",
+            ]),
+        ),
+        ("controller", list(&["reference_m_s", "demand_torque_n_m"])),
+        (
+            "estimator",
+            list(&[
+                "c1",
+                "c2",
+                "a",
+                "b",
+                "optimal_slip_m_s",
+                "true_optimal_slip_m_s",
+            ]),
+        ),
+        (
+            "vehicle",
+            list(&["speed_m_s", "speed_estimate_m_s", "speed_error_m_s"]),
+        ),
+        ("track", list(&["segment"])),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_owned(), v))
+    .collect()
+}
+
+/// The lead axle's tracking error v_s − v_s,ref, derived while reading.
+const TRACKING: &str = "/axle1/tracking";
+
 impl RunData {
-    /// Loads a log written by `antislip run`.
+    /// Loads logs written by `antislip run`, streamed and decimated as they
+    /// are read (two passes each: the time span and surface changes, then
+    /// the samples): the memory does not grow with the logs' length. Only
+    /// the samples with `from <= t <= to` \[s\] are kept; the zoomed windows
+    /// of Fig. 7 (from the first log's surface changes) at full resolution.
+    ///
+    /// # Errors
+    /// When a file is not such a log.
+    pub fn load_all(paths: &[PathBuf], from: f64, to: f64) -> Result<Vec<Self>> {
+        let logs = paths
+            .iter()
+            .map(|p| LogFile::open(p))
+            .collect::<Result<Vec<_>>>()?;
+        let spans = logs
+            .iter()
+            .map(|l| l.time_span("/track", "segment"))
+            .collect::<Result<Vec<_>>>()?;
+        let mut keep_all = Vec::new();
+        if let Some((t0, _, changes)) = spans.first() {
+            let first = t0.max(from);
+            keep_all.push((first - 0.05 * ZOOM_S, first + 1.1 * ZOOM_S));
+            for &c in changes.iter().filter(|&&c| c >= first).take(3) {
+                keep_all.push((c - 0.1 * ZOOM_S, c + 1.1 * ZOOM_S));
+            }
+        }
+        logs.iter()
+            .zip(&spans)
+            .map(|(log, &(t0, t1, _))| {
+                let plan = Decimation {
+                    t0: t0.max(from),
+                    t1: t1.min(to),
+                    buckets: BUCKETS,
+                    keep_all: keep_all.clone(),
+                    columns: needed_columns(),
+                    differences: vec![(
+                        TRACKING.to_owned(),
+                        "/axle1/plant".to_owned(),
+                        "slip_m_s".to_owned(),
+                        "/axle1/controller".to_owned(),
+                        "reference_m_s".to_owned(),
+                    )],
+                };
+                Self::load_with(log, &plan)
+            })
+            .collect()
+    }
+
+    /// Loads a log written by `antislip run` (all of it, decimated).
     ///
     /// # Errors
     /// When the file is not such a log.
     pub fn load(path: &Path) -> Result<Self> {
-        let log = LogFile::open(path)?;
+        Self::load_all(&[path.to_path_buf()], f64::NEG_INFINITY, f64::INFINITY)?
+            .pop()
+            .ok_or_else(|| anyhow!("{}: no log", path.display()))
+    }
+
+    fn load_with(log: &LogFile, plan: &Decimation) -> Result<Self> {
+        let path = log.path.as_path();
         let metadata = log.metadata()?;
         let scenario_meta = metadata.get(META_SCENARIO);
         let get = |key: &str| {
@@ -147,7 +250,7 @@ impl RunData {
         let scenario = scenario_meta
             .and_then(|m| m.get("toml"))
             .and_then(|toml| Scenario::from_toml(toml, &path.display().to_string()).ok());
-        let mut tables = log.tables()?;
+        let mut tables = log.decimated_tables(plan)?;
         if tables.contains_key("/plant") && !tables.contains_key("/axle1/plant") {
             bail!(
                 "{}: a log of an older antislip (topics /plant, /controller, …, not \
@@ -164,6 +267,7 @@ impl RunData {
             })
             .max()
             .unwrap_or(1);
+        let tracking = tables.remove(TRACKING).unwrap_or_default();
         let mut take = |topic: Topic| {
             tables.remove(&topic.name()).ok_or_else(|| {
                 anyhow!(
@@ -188,21 +292,10 @@ impl RunData {
             scenario,
             lead,
             rest,
+            tracking,
             vehicle: take(Topic::Vehicle)?,
             track: take(Topic::Track)?,
         })
-    }
-
-    /// Keeps the samples with `from <= t <= to` [s] in every stream.
-    fn keep_window(&mut self, from: f64, to: f64) {
-        let axles = std::iter::once(&mut self.lead).chain(&mut self.rest);
-        for axle in axles {
-            for table in [&mut axle.plant, &mut axle.controller, &mut axle.estimator] {
-                table.keep_window(from, to);
-            }
-        }
-        self.vehicle.keep_window(from, to);
-        self.track.keep_window(from, to);
     }
 
     /// Every axle, the leading one first.
@@ -798,24 +891,6 @@ fn fig8<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunData]) -> 
     )
 }
 
-/// `a − b` where both have a sample at the same time.
-fn difference(ta: &[f64], a: &[f64], tb: &[f64], b: &[f64]) -> Vec<(f64, f64)> {
-    let mut out = Vec::with_capacity(ta.len().min(tb.len()));
-    let mut j = 0;
-    for (i, &t) in ta.iter().enumerate() {
-        while j < tb.len() && tb[j] < t - 1e-10 {
-            j += 1;
-        }
-        if j < tb.len() && (tb[j] - t).abs() <= 1e-10 {
-            let d = a[i] - b[j];
-            if d.is_finite() {
-                out.push((t, d));
-            }
-        }
-    }
-    out
-}
-
 fn fig9<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunData]) -> Result<()> {
     let mut to_reference = Vec::new();
     let mut to_optimum = Vec::new();
@@ -828,12 +903,7 @@ fn fig9<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, runs: &[RunData]) -> 
         };
         to_reference.push(Series::new(
             label.clone(),
-            difference(
-                &run.lead.plant.t,
-                slip,
-                &run.lead.controller.t,
-                run.lead.controller.column("reference_m_s")?,
-            ),
+            xy(&run.tracking.t, run.tracking.column("error_m_s")?),
             colour(r),
         ));
         let optimum = run.lead.plant.column("true_optimal_slip_m_s")?;
@@ -1099,14 +1169,6 @@ pub fn render(
 /// # Errors
 /// When a log cannot be read or a figure written.
 pub fn plot(args: &PlotArgs) -> Result<ExitCode> {
-    let mut runs = args
-        .logs
-        .iter()
-        .map(|p| RunData::load(p))
-        .collect::<Result<Vec<_>>>()?;
-    if runs.iter().all(|r| r.lead.plant.is_empty()) {
-        bail!("the logs hold no samples");
-    }
     if args.from.is_some() || args.to.is_some() {
         let (from, to) = (args.from.unwrap_or(0.0), args.to.unwrap_or(f64::INFINITY));
         if from >= to {
@@ -1114,19 +1176,29 @@ pub fn plot(args: &PlotArgs) -> Result<ExitCode> {
                 "--from {from} is not before --to {to}: the window is empty"
             )));
         }
-        let end = runs
-            .iter()
-            .filter_map(|r| r.lead.plant.t.last().copied())
-            .fold(0.0_f64, f64::max);
-        for run in &mut runs {
-            run.keep_window(from, to);
+    }
+    let (from, to) = (
+        args.from.unwrap_or(f64::NEG_INFINITY),
+        args.to.unwrap_or(f64::INFINITY),
+    );
+    let runs = RunData::load_all(&args.logs, from, to)?;
+    if runs.iter().all(|r| r.lead.plant.is_empty()) {
+        if args.from.is_some() || args.to.is_some() {
+            let whole = RunData::load_all(&args.logs, f64::NEG_INFINITY, f64::INFINITY)?;
+            let end = whole
+                .iter()
+                .filter_map(|r| r.lead.plant.t.last().copied())
+                .fold(0.0_f64, f64::max);
+            if whole.iter().any(|r| !r.lead.plant.is_empty()) {
+                return Err(crate::safety::usage(format!(
+                    "no sample between {} s and {} s: the logs run from 0 to {} s",
+                    args.from.unwrap_or(0.0),
+                    args.to.unwrap_or(f64::INFINITY),
+                    crate::table::number(end)
+                )));
+            }
         }
-        if runs.iter().all(|r| r.lead.plant.is_empty()) {
-            return Err(crate::safety::usage(format!(
-                "no sample between {from} s and {to} s: the logs run from 0 to {} s",
-                crate::table::number(end)
-            )));
-        }
+        bail!("the logs hold no samples");
     }
     std::fs::create_dir_all(&args.output_dir)
         .with_context(|| format!("cannot create {}", args.output_dir.display()))?;
@@ -1163,11 +1235,5 @@ mod tests {
         let points = [(0.0, 0.5), (1.0, 2.0), (2.0, 0.5), (3.0, 0.6), (4.0, -1.0)];
         let runs = inside_runs(&points, 0.0, 1.0);
         assert_eq!(runs, vec![vec![(0.0, 0.5)], vec![(2.0, 0.5), (3.0, 0.6)]]);
-    }
-
-    #[test]
-    fn differences_pair_equal_times() {
-        let d = difference(&[0.0, 1.0, 2.0], &[1.0, 2.0, 3.0], &[1.0, 2.0], &[0.5, 0.5]);
-        assert_eq!(d, vec![(1.0, 1.5), (2.0, 2.5)]);
     }
 }

@@ -5,6 +5,7 @@
 mod cli;
 mod common;
 mod layout;
+mod report;
 mod safety;
 mod suite;
 mod sweep;
