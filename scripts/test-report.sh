@@ -116,6 +116,8 @@ cat "$WORK/table.txt"
 [ "$status" = 0 ] || [ "$status" = 1 ] || fail "antislip suite exited $status"
 [ -s "$REPORT" ] || fail "no report written"
 runs_done=$(date +%s.%N)
+# REPORT_KEEP=FILE keeps a copy of the report (to look at it).
+[ -z "${REPORT_KEEP:-}" ] || cp "$REPORT" "$REPORT_KEEP"
 
 expected=$(grep -c '<figure class="plot"' "$REPORT" || true)
 traces=$(grep -c 'data-figure="traces"' "$REPORT" || true)
@@ -140,7 +142,7 @@ header 'WSP valve state of each axle' "the valve-state panel"
 header 'air vented by each axle' "the vented-air panel"
 # Axes of test names, the worst case named by test and seed.
 header 'worst: [a-z-]*, seed [0-9]*' "the worst case named by test and seed"
-! grep -q '>row<' "$REPORT" || fail "a chart's axis is still called row"
+! grep -q '>row</text>' "$REPORT" || fail "a chart's axis is still called row"
 echo "ok: the header names the law, estimator, actuation, speed estimator, car, seeds and version"
 
 # Loads $1 in the browser; sets DOM (the page after its scripts ran) and LOG

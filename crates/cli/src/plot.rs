@@ -359,11 +359,6 @@ impl Series {
         }
     }
 
-    /// Whether it is drawn as one solid line (not dashed).
-    pub(crate) fn is_solid(&self) -> bool {
-        self.dash.is_none()
-    }
-
     pub(crate) fn dashed(mut self, dash: (u32, u32)) -> Self {
         self.dash = Some(dash);
         self
