@@ -1,13 +1,21 @@
 //! The HTML report of `antislip suite --html`: one self-contained file
 //! (figures as inline SVG drawn by plotters, no external resource) that a
-//! reviewer opens offline. Per test: the criteria table, the per-axle slip,
-//! brake-cylinder pressure (torque with ideal actuation) and speed of the
-//! test's worst row, re-run with its plant stream kept, and every
-//! criterion's values over the seeds; every row with the command that
-//! re-runs it; the software version and the programme's text. A small
-//! inline script counts, once the page has loaded, the marks each figure
-//! drew with a non-zero size and writes the count into the page (the
-//! headless-browser test of `scripts/test-report.sh` reads it back).
+//! reviewer opens offline. Its header names what is under test, from each
+//! test's resolved scenario (law and discretisation, estimator and
+//! searcher, actuation, speed estimator, car), the seeds and the software
+//! (crate version and `git describe` of the build, "unknown" without one).
+//! The summary has one chart per criterion over every test (a row per
+//! test, a dot per seed, the limit drawn, the worst case ringed and named
+//! by test and seed). Per test: the criteria table and the worst row
+//! re-run through a decimating recorder ([`Envelope`]: memory independent
+//! of the run's length), drawn per axle as a min–max band per pixel column
+//! with its mean line — slip (locks above the cut-out shaded), brake
+//! pressure or torque, valve states and vented air when valves are fitted,
+//! and the speeds; every row with the command that re-runs it; the
+//! programme's text. While it works it prints a line per re-run and figure
+//! on stderr. A small inline script measures, once the page has loaded,
+//! what each figure drew and writes it into the page (the headless-browser
+//! test of `scripts/test-report.sh` reads it back).
 
 use std::fmt::Write as _;
 use std::io::Write as _;
