@@ -14,6 +14,12 @@
 # one-seed programme of the same scenario at each length, its report
 # re-running the worst (only) row. About 2-3 minutes on 2 busy cores
 # (most of it the 10x run and the suite's two runs of it).
+# Measured (dev profile, 2 busy cores), peak RSS 1x / 10x [MB]:
+#   before streaming and decimation: inspect 14.1 / 59.5 (4.22x),
+#     plot 30.3 / 154.9 (5.12x), suite --html 18.3 / 45.8 (2.50x);
+#   after: inspect 9.4 / 9.2 (0.98x), plot 18.6 / 19.8 (1.06x),
+#     suite --html 15.3 / 15.2 (0.99x).
+# Not in test.sh: it takes minutes (the 10x runs), not the 60 s allowed there.
 # Uses ANTISLIP_BIN when set, else builds the dev profile. Needs GNU time
 # (/usr/bin/time).
 set -euo pipefail
