@@ -181,6 +181,19 @@ impl RunData {
             .iter()
             .map(|l| l.time_span("/track", "segment"))
             .collect::<Result<Vec<_>>>()?;
+        // A window outside every log is refused (nothing to draw).
+        let end = spans.iter().map(|s| s.1).fold(0.0_f64, f64::max);
+        if (from.is_finite() || to.is_finite())
+            && !spans.iter().any(|&(t0, t1, _)| t1 >= from && t0 <= to)
+            && spans.iter().any(|s| s.0 <= s.1)
+        {
+            return Err(crate::safety::usage(format!(
+                "no sample between {} s and {} s: the logs run from 0 to {} s",
+                if from.is_finite() { from } else { 0.0 },
+                to,
+                crate::table::number(end)
+            )));
+        }
         let mut keep_all = Vec::new();
         if let Some((t0, _, changes)) = spans.first() {
             let first = t0.max(from);
@@ -1178,21 +1191,6 @@ pub fn plot(args: &PlotArgs) -> Result<ExitCode> {
     );
     let runs = RunData::load_all(&args.logs, from, to)?;
     if runs.iter().all(|r| r.lead.plant.is_empty()) {
-        if args.from.is_some() || args.to.is_some() {
-            let whole = RunData::load_all(&args.logs, f64::NEG_INFINITY, f64::INFINITY)?;
-            let end = whole
-                .iter()
-                .filter_map(|r| r.lead.plant.t.last().copied())
-                .fold(0.0_f64, f64::max);
-            if whole.iter().any(|r| !r.lead.plant.is_empty()) {
-                return Err(crate::safety::usage(format!(
-                    "no sample between {} s and {} s: the logs run from 0 to {} s",
-                    args.from.unwrap_or(0.0),
-                    args.to.unwrap_or(f64::INFINITY),
-                    crate::table::number(end)
-                )));
-            }
-        }
         bail!("the logs hold no samples");
     }
     std::fs::create_dir_all(&args.output_dir)

@@ -801,7 +801,8 @@ fn under_test(s: &antislip_sim::Scenario) -> [String; 5] {
             }
         ),
     };
-    let speed = get(&["speed_estimator", "kind"]);
+    let speed = doc_text(&doc, &["speed_estimator", "kind"])
+        .unwrap_or_else(|| "none: the units get the measured vehicle speed".to_owned());
     let axles = doc
         .get("vehicle")
         .and_then(|v| v.get("axles"))

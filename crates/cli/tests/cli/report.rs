@@ -96,10 +96,11 @@ fn the_report_names_what_it_tests_and_says_what_it_does() {
         "<td data-field=\"law\">{}, implicit discretisation</td>",
         kind("controller")
     )));
-    assert!(html.contains(&format!(
-        "<td data-field=\"speed-estimator\">{}</td>",
-        kind("speed_estimator")
-    )));
+    // Paper scenario A has no reference-speed estimator.
+    assert!(!resolved.contains("[speed_estimator]"));
+    assert!(html.contains(
+        "<td data-field=\"speed-estimator\">none: the units get the measured vehicle speed</td>"
+    ));
     assert!(html.contains("<td data-field=\"actuation\">ideal (no valves)</td>"));
     assert!(html.contains("<td data-field=\"estimator\">RLS ("));
     assert!(html.contains("<td data-field=\"car\">"));
@@ -179,7 +180,8 @@ fn the_compare_footer_command_reproduces_the_table() {
 fn inspect_and_plot_read_a_log_longer_than_the_buckets() {
     let dir = tempfile::tempdir().expect("a directory");
     let log = dir.path().join("run.mcap");
-    // 3 s at 1 ms: 3000 rows per topic, more than plot's 2000 buckets.
+    // 3 s at 1 ms: 3001 rows per topic (t = 0 to 3 s), more than plot's
+    // 2000 buckets.
     let out = antislip()
         .args(["run"])
         .arg(paper_straight())
@@ -205,7 +207,7 @@ fn inspect_and_plot_read_a_log_longer_than_the_buckets() {
         .iter()
         .find(|c| c["topic"] == "/axle1/plant")
         .expect("/axle1/plant");
-    assert_eq!(plant["message_count"].as_u64(), Some(3000));
+    assert_eq!(plant["message_count"].as_u64(), Some(3001));
     assert!(j["metadata"]["scenario"]["toml"].is_string());
     let figures = dir.path().join("fig");
     let out = antislip()
