@@ -8,6 +8,7 @@ pub mod cli;
 pub mod commands;
 pub mod distribution;
 pub mod ecu;
+pub mod envelope;
 pub mod fmu;
 pub mod hil;
 pub mod inspect;
