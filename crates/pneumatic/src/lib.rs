@@ -13,7 +13,8 @@ pub use cylinder::{
 };
 pub use error::ConfigError;
 pub use modulator::{
-    ModulatorCounters, ModulatorFault, ModulatorInput, ModulatorOutput, PressureSource, ValveCause,
+    HoldPreferringConfig, ModulatorCounters, ModulatorFault, ModulatorInput, ModulatorKind,
+    ModulatorOutput, PressureSource, ValveCause,
     ValveModulator, ValveModulatorConfig, shared_valve_command,
 };
 pub use scalar::Scalar;

@@ -43,6 +43,134 @@ impl fmt::Display for PressureSource {
     }
 }
 
+/// How the modulator turns the command into valve states (model §11.4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum ModulatorKind {
+    /// The band rule: the valve follows the command within ±b, venting as
+    /// soon as the applied torque is above T_cmd + b. The default.
+    #[default]
+    Band,
+    /// The hold-preferring modulator (model §11.4): the command read as a
+    /// direction after a low-pass filter to the valve's bandwidth; a
+    /// release in model-timed vent steps that double while the law keeps
+    /// asking for less, each followed by a hold; a re-application fast to a
+    /// fraction of the way back to the torque the release started at, then
+    /// a slow creep whose rate doubles while no release is needed.
+    HoldPreferring,
+}
+
+impl ModulatorKind {
+    /// The name used in configuration files.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Band => "band",
+            Self::HoldPreferring => "hold-preferring",
+        }
+    }
+}
+
+impl fmt::Display for ModulatorKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// The parameters of [`ModulatorKind::HoldPreferring`] (model §11.4); only
+/// that kind reads them. SI units; TOML keys are the field names. Every
+/// default is **a choice** (none is taken from a source): they were set
+/// from the default cylinder's time constants and the air and switching
+/// budget of model §11.4, then checked on the type-test programme.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(
+    feature = "serde",
+    serde(
+        deny_unknown_fields,
+        default,
+        bound(deserialize = "T: Scalar + serde::Deserialize<'de>")
+    )
+)]
+pub struct HoldPreferringConfig<T> {
+    /// τ_f \[s\]: time constant of the first-order low-pass filter of the
+    /// command, ≥ 0 (0: no filter). Default 0.02 s, a choice: twice the
+    /// default minimum dwell, so the filter passes what the valve can
+    /// follow and averages a sliding-mode law's switching into its
+    /// equivalent control.
+    pub command_filter_time_constant_s: T,
+    /// Δ_v [N·m]: the first vent step of a release, > 0; each further step
+    /// of the same release doubles (Δ_v, 2Δ_v, 4Δ_v, …). The vent ends when
+    /// one more period would take the torque below its step's target (the
+    /// cylinder model's e^(−h/τ_v)), but lasts at least the minimum dwell.
+    /// Default 300 N·m, a choice: below the 570 N·m one minimum dwell
+    /// (10 ms) of venting removes at 120 kPa, so the first step is the
+    /// valve's smallest vent.
+    pub release_step_n_m: T,
+    /// t_h \[s\]: the hold after each vent step before the next may start,
+    /// ≥ 0. Default 0.06 s, a choice: the time an axle's slip needs to turn
+    /// back after a step of a few hundred N·m (J = 240 kg·m², r = 0.43 m:
+    /// 300 N·m change the slip's rate by 0.54 m/s²).
+    pub release_hold_s: T,
+    /// f [–]: after a release from T_s down to T_e the re-application goes
+    /// fast (plain apply) up to T_e + f·(T_s − T_e), then creeps; in [0, 1].
+    /// Default 0.5, a choice.
+    pub reapply_fraction: T,
+    /// r_c [N·m/s]: the creep's initial rate above that level, > 0.
+    /// Default 50 N·m/s, a choice: the air of model §11.4's budget.
+    pub reapply_rate_n_m_per_s: T,
+    /// τ_d \[s\]: the creep's rate doubles every τ_d without a release
+    /// (> 0, or `inf` for a constant rate), so a rail that got better is
+    /// found again: the ceiling after τ seconds is
+    /// T_e + f·(T_s − T_e) + r_c·τ_d/ln 2·(2^(τ/τ_d) − 1). Default 2 s, a
+    /// choice.
+    pub reapply_doubling_time_s: T,
+}
+
+impl<T: Scalar> Default for HoldPreferringConfig<T> {
+    fn default() -> Self {
+        Self {
+            command_filter_time_constant_s: lit(0.02),
+            release_step_n_m: lit(300.0),
+            release_hold_s: lit(0.06),
+            reapply_fraction: lit(0.5),
+            reapply_rate_n_m_per_s: lit(50.0),
+            reapply_doubling_time_s: lit(2.0),
+        }
+    }
+}
+
+impl<T: Scalar> HoldPreferringConfig<T> {
+    /// Checks every parameter.
+    ///
+    /// # Errors
+    /// The first [`ConfigError`] found, naming the field path
+    /// (`hold_preferring.release_step_n_m`, …).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        non_negative(
+            "hold_preferring.command_filter_time_constant_s",
+            self.command_filter_time_constant_s,
+        )?;
+        positive("hold_preferring.release_step_n_m", self.release_step_n_m)?;
+        non_negative("hold_preferring.release_hold_s", self.release_hold_s)?;
+        crate::error::within(
+            "hold_preferring.reapply_fraction",
+            self.reapply_fraction,
+            T::zero(),
+            T::one(),
+            "in [0, 1]",
+        )?;
+        positive(
+            "hold_preferring.reapply_rate_n_m_per_s",
+            self.reapply_rate_n_m_per_s,
+        )?;
+        positive_or_infinite(
+            "hold_preferring.reapply_doubling_time_s",
+            self.reapply_doubling_time_s,
+        )
+    }
+}
+
 /// Everything a [`ValveModulator`] needs, validated once by
 /// [`ValveModulator::new`]. SI units; TOML keys are the field names.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -84,6 +212,11 @@ pub struct ValveModulatorConfig<T> {
     pub failsafe_time_s: T,
     /// Where the applied torque comes from. Default: the transducer.
     pub pressure_source: PressureSource,
+    /// The band rule (default) or the hold-preferring modulator.
+    pub kind: ModulatorKind,
+    /// The hold-preferring modulator's parameters (read only with
+    /// [`ModulatorKind::HoldPreferring`]).
+    pub hold_preferring: HoldPreferringConfig<T>,
     /// The cylinder behind the valve: its p_0 and K_b turn pressures into
     /// torques, and the [`PressureSource::Model`] runs it. For a bogie
     /// valve, K_b is one axle's and V the volume of every cylinder behind
@@ -99,6 +232,8 @@ impl<T: Scalar> Default for ValveModulatorConfig<T> {
             minimum_dwell_s: lit(0.01),
             failsafe_time_s: lit(7.0),
             pressure_source: PressureSource::default(),
+            kind: ModulatorKind::default(),
+            hold_preferring: HoldPreferringConfig::default(),
             cylinder: BrakeCylinderConfig::default(),
         }
     }
@@ -112,6 +247,8 @@ struct Derived {
     /// The valve may vent for at most this many consecutive periods; `None`:
     /// no watchdog.
     failsafe_periods: Option<u32>,
+    /// The hold-preferring modulator's hold after a vent step, in periods.
+    release_hold_periods: u32,
 }
 
 /// A period that falls short of a whole number of periods by less than
@@ -150,6 +287,7 @@ impl<T: Scalar> ValveModulatorConfig<T> {
         non_negative("minimum_dwell_s", self.minimum_dwell_s)?;
         positive_or_infinite("failsafe_time_s", self.failsafe_time_s)?;
         self.cylinder.validate()?;
+        self.hold_preferring.validate()?;
         let tolerance = lit::<T>(PERIOD_TOLERANCE);
         let h = self.period_s;
         let dwell = (self.minimum_dwell_s / h - tolerance).ceil();
@@ -180,9 +318,13 @@ impl<T: Scalar> ValveModulatorConfig<T> {
                 reason: "a vent held for its minimum dwell must not outlast the fail-safe time",
             });
         }
+        let hold = (self.hold_preferring.release_hold_s / h - tolerance).ceil();
+        crate::error::finite("hold_preferring.release_hold_s", hold)?;
+        let release_hold_periods = hold.to_u32().unwrap_or(u32::MAX);
         Ok(Derived {
             dwell_periods,
             failsafe_periods,
+            release_hold_periods,
         })
     }
 }
@@ -333,6 +475,46 @@ struct State<T> {
     model: BrakeCylinder<T>,
     /// Running totals.
     counters: ModulatorCounters<T>,
+    /// The hold-preferring modulator's own state.
+    hold: HoldState<T>,
+}
+
+/// What the hold-preferring modulator remembers between periods.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct HoldState<T> {
+    /// T_f [N·m]: the filtered command; `None` until the first usable one.
+    filtered: Option<T>,
+    /// Vent steps of the release in progress (0: none).
+    steps: u32,
+    /// T_s [N·m]: the applied torque when the release in progress began.
+    release_start: T,
+    /// The torque the vent step in progress aims at [N·m].
+    step_target: T,
+    /// Periods of hold left before the next vent step may start.
+    hold_left: u32,
+    /// The release reached zero torque: vent continuously while the
+    /// command asks for (almost) nothing (the watchdog's case).
+    full: bool,
+    /// T_e + f·(T_s − T_e) [N·m] of the last release, the creep's base;
+    /// `None` before the first release of a brake application.
+    ceiling_base: Option<T>,
+    /// Periods since that release ended.
+    since_release: u32,
+}
+
+impl<T: Scalar> HoldState<T> {
+    fn new() -> Self {
+        Self {
+            filtered: None,
+            steps: 0,
+            release_start: T::zero(),
+            step_target: T::zero(),
+            hold_left: 0,
+            full: false,
+            ceiling_base: None,
+            since_release: 0,
+        }
+    }
 }
 
 /// The valve modulator of model §11: called once per period h with the
@@ -440,6 +622,7 @@ impl<T: Scalar> ValveModulator<T> {
                 fault_periods: 0,
                 vented_air_nl: T::zero(),
             },
+            hold: HoldState::new(),
         }
     }
 
@@ -493,6 +676,135 @@ impl<T: Scalar> ValveModulator<T> {
         } else {
             (ValveState::Hold, ValveCause::Band)
         }
+    }
+
+    /// The hold-preferring rule (model §11.4) for usable inputs: the valve
+    /// state wanted for the coming period, the dwell included (a state that
+    /// has not lasted its dwell is kept and nothing else changes).
+    fn hold_preferring_rule(
+        &mut self,
+        command: T,
+        applied: T,
+        pressure: T,
+        demand: T,
+        current: ValveState,
+    ) -> (ValveState, ValveCause) {
+        let cyl = self.config.cylinder;
+        let hp = self.config.hold_preferring;
+        let h = self.config.period_s;
+        let b = self.config.band_n_m;
+        let zero = T::zero();
+        let demand_torque = cyl.torque(demand);
+        let released = demand <= cyl.return_spring_pressure_pa;
+
+        // The filter: T_f ← T_f + (1 − e^(−h/τ_f))·(T_cmd − T_f), the
+        // command clamped to [0, T_demand].
+        let clamped = command.max(zero).min(demand_torque);
+        let filtered = match self.state.hold.filtered {
+            Some(f) if !released => {
+                let tau = hp.command_filter_time_constant_s;
+                let alpha = if tau > zero {
+                    T::one() - (-h / tau).exp_libm()
+                } else {
+                    T::one()
+                };
+                f + alpha * (clamped - f)
+            }
+            _ => clamped,
+        };
+        let dwell = self.derived.dwell_periods;
+        let hold_periods = self.derived.release_hold_periods;
+        let st = &mut self.state;
+        let in_dwell = st.periods_in_state < dwell;
+        let hs = &mut st.hold;
+        hs.filtered = Some(filtered);
+        hs.hold_left = hs.hold_left.saturating_sub(1);
+        if hs.ceiling_base.is_some() {
+            hs.since_release = hs.since_release.saturating_add(1);
+        }
+        // A released demand ends the brake application: forget the release.
+        if released {
+            *hs = HoldState {
+                filtered: Some(filtered),
+                ..HoldState::new()
+            };
+        }
+        if in_dwell {
+            return (current, ValveCause::Dwell);
+        }
+        if released {
+            return (ValveState::Apply, ValveCause::PassThrough);
+        }
+        // The ceiling has reached the demand: the last release is history.
+        if ceiling(&hp, hs, h) >= demand_torque {
+            hs.ceiling_base = None;
+            hs.since_release = 0;
+        }
+
+        let less = filtered < applied - b && command <= applied + b;
+        let more = filtered > applied + b && command >= applied - b;
+
+        // Full release: vent while the law asks for (almost) nothing.
+        if hs.full {
+            if filtered <= b && command <= applied + b {
+                return (ValveState::Vent, ValveCause::FullRelease);
+            }
+            hs.full = false;
+        }
+        // A vent step in progress: stop when one more period of venting
+        // would take the torque below the step's target, or when the law
+        // no longer asks for less than the applied torque.
+        if current == ValveState::Vent && hs.steps > 0 {
+            let next = cyl.torque(pressure * (-h / cyl.vent_time_constant_s).exp_libm());
+            if command <= applied + b && next >= hs.step_target {
+                return (ValveState::Vent, ValveCause::Band);
+            }
+            hs.hold_left = hold_periods;
+            return (ValveState::Hold, ValveCause::Band);
+        }
+        // A release ends once its hold is over and the law no longer asks
+        // for less: the re-application starts from its base.
+        if hs.steps > 0 && hs.hold_left == 0 && !less {
+            let end = applied;
+            let base = end + hp.reapply_fraction * (hs.release_start - end).max(zero);
+            hs.ceiling_base = Some(base);
+            hs.since_release = 0;
+            hs.steps = 0;
+        }
+        if less {
+            if hs.hold_left > 0 {
+                return (ValveState::Hold, ValveCause::Band);
+            }
+            if hs.steps == 0 {
+                hs.release_start = applied;
+            }
+            let factor = T::from(2u32.saturating_pow(hs.steps.min(30))).unwrap_or_else(T::one);
+            let target = applied - hp.release_step_n_m * factor;
+            hs.steps = hs.steps.saturating_add(1);
+            if target <= b {
+                hs.full = true;
+                return (ValveState::Vent, ValveCause::FullRelease);
+            }
+            hs.step_target = target;
+            return (ValveState::Vent, ValveCause::Band);
+        }
+        if hs.steps == 0 && hs.ceiling_base.is_none() && command >= demand_torque - b {
+            return (ValveState::Apply, ValveCause::PassThrough);
+        }
+        if more {
+            let target = filtered.min(ceiling(&hp, hs, h));
+            if current == ValveState::Apply {
+                // Model-timed: keep filling while one more period stays at
+                // or below the target.
+                let next = cyl.torque(cyl.pressure_after(pressure, ValveState::Apply, demand, h));
+                if next <= target {
+                    return (ValveState::Apply, ValveCause::Band);
+                }
+            } else if applied < target - b {
+                return (ValveState::Apply, ValveCause::Band);
+            }
+        }
+        (ValveState::Hold, ValveCause::Band)
     }
 
     /// Runs one period. See the type's documentation for the steps.
@@ -551,6 +863,8 @@ impl<T: Scalar> ValveModulator<T> {
             (ValveState::Apply, ValveCause::Fault)
         } else if st.lockout {
             (ValveState::Apply, ValveCause::Lockout)
+        } else if self.config.kind == ModulatorKind::HoldPreferring {
+            self.hold_preferring_rule(command, applied, pressure, demand, current)
         } else {
             let (wanted, why) = self.band_rule(command, applied, demand);
             let st = &self.state;
@@ -614,6 +928,26 @@ impl<T: Scalar> ValveModulator<T> {
             counters: st.counters,
         }
     }
+}
+
+/// The hold-preferring re-application's ceiling [N·m]: `+inf` before the
+/// first release of a brake application, else
+/// T_base + r_c·τ_d/ln 2·(2^(τ/τ_d) − 1) (r_c·τ with τ_d = inf), τ the time
+/// since the release ended (model §11.4).
+fn ceiling<T: Scalar>(hp: &HoldPreferringConfig<T>, hs: &HoldState<T>, period: T) -> T {
+    let Some(base) = hs.ceiling_base else {
+        return T::infinity();
+    };
+    let tau = T::from(hs.since_release).unwrap_or_else(T::infinity) * period;
+    let r = hp.reapply_rate_n_m_per_s;
+    let td = hp.reapply_doubling_time_s;
+    let creep = if td.is_finite() {
+        let ln2 = lit::<T>(core::f64::consts::LN_2);
+        r * td / ln2 * ((tau / td * ln2).exp_libm() - T::one())
+    } else {
+        r * tau
+    };
+    base + creep
 }
 
 /// The command for one valve shared by several axles (a bogie valve): the

@@ -10,8 +10,9 @@
 //! exactly at every plant step) → brake torque.
 
 use antislip_pneumatic::{
-    BrakeCylinder, BrakeCylinderConfig, CylinderInput, ModulatorInput, ModulatorOutput,
-    PressureSource, ValveModulator, ValveModulatorConfig, ValveState, shared_valve_command,
+    BrakeCylinder, BrakeCylinderConfig, CylinderInput, HoldPreferringConfig, ModulatorInput,
+    ModulatorKind, ModulatorOutput, PressureSource, ValveModulator, ValveModulatorConfig,
+    ValveState, shared_valve_command,
 };
 use serde::{Deserialize, Serialize};
 
@@ -60,6 +61,15 @@ pub enum ValvesPer {
 /// minimum_dwell_s = 0.01         # every valve state lasts at least this [s]
 /// failsafe_time_s = 7.0          # the watchdog: no vent longer than this [s]
 /// pressure_source = "transducer" # or "model"
+/// modulator = "band"             # or "hold-preferring" (model §11.4)
+///
+/// [actuation.hold_preferring]    # read only with modulator = "hold-preferring"
+/// command_filter_time_constant_s = 0.02  # τ_f [s]
+/// release_step_n_m = 300.0       # Δ_v, the first vent step [N·m]
+/// release_hold_s = 0.06          # t_h, hold after each vent step [s]
+/// reapply_fraction = 0.5         # f, fast re-application [–]
+/// reapply_rate_n_m_per_s = 50.0  # r_c, the creep's initial rate [N·m/s]
+/// reapply_doubling_time_s = 2.0  # τ_d, the creep's rate doubles [s]
 ///
 /// [actuation.cylinder]           # one axle's brake cylinder
 /// fill_time_constant_s = 0.3333  # τ_a [s]
@@ -101,6 +111,16 @@ pub struct ActuationSettings {
     /// all its axles: their volumes add up in the modulator's count).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cylinder: Option<BrakeCylinderConfig<f64>>,
+    /// The valve modulator: `"band"` (the default, left out of the
+    /// resolved settings so a scenario without the key reads as before) or
+    /// `"hold-preferring"` (model §11.4).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub modulator: Option<ModulatorKind>,
+    /// The hold-preferring modulator's parameters (only with
+    /// `modulator = "hold-preferring"`; every key left out takes its
+    /// default, [`HoldPreferringConfig::default`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hold_preferring: Option<HoldPreferringConfig<f64>>,
 }
 
 impl ActuationSettings {
@@ -128,6 +148,9 @@ impl ActuationSettings {
         self.failsafe_time_s.get_or_insert(d.failsafe_time_s);
         self.pressure_source.get_or_insert(d.pressure_source);
         self.cylinder.get_or_insert(d.cylinder);
+        if self.modulator == Some(ModulatorKind::HoldPreferring) {
+            self.hold_preferring.get_or_insert(d.hold_preferring);
+        }
     }
 
     /// The keys given that only pneumatic actuation reads.
@@ -139,6 +162,8 @@ impl ActuationSettings {
             ("failsafe_time_s", self.failsafe_time_s.is_some()),
             ("pressure_source", self.pressure_source.is_some()),
             ("cylinder", self.cylinder.is_some()),
+            ("modulator", self.modulator.is_some()),
+            ("hold_preferring", self.hold_preferring.is_some()),
         ]
         .into_iter()
         .filter_map(|(key, given)| given.then_some(key))
@@ -171,7 +196,16 @@ impl ActuationSettings {
             ));
         }
         let d = ValveModulatorConfig::<f64>::default();
+        let kind = self.modulator.unwrap_or_default();
+        if kind != ModulatorKind::HoldPreferring && self.hold_preferring.is_some() {
+            return Err((
+                "actuation.hold_preferring".into(),
+                "only the hold-preferring modulator reads it: set actuation.modulator = \"hold-preferring\" or remove the table".into(),
+            ));
+        }
         let config = ValveModulatorConfig {
+            kind,
+            hold_preferring: self.hold_preferring.unwrap_or(d.hold_preferring),
             period_s,
             band_n_m: self.band_n_m.unwrap_or(d.band_n_m),
             minimum_dwell_s: self.minimum_dwell_s.unwrap_or(d.minimum_dwell_s),

@@ -122,6 +122,13 @@ pub struct Metrics {
     /// and locked out), summed over the valve units. 0 with ideal
     /// actuation.
     pub watchdog_trips: u64,
+    /// The largest valve switching rate of any axle [1/s]: its valve
+    /// unit's state changes over the time the brake is demanded (from the
+    /// demand's `start_s` to the end of the run). Bounded by
+    /// 1/`actuation.minimum_dwell_s` (every state lasts at least the dwell;
+    /// model §11). Left out of the summary with ideal actuation (no valves).
+    #[serde(skip_serializing_if = "crate::metrics::is_zero")]
+    pub valve_switchings_per_axle_per_s: f64,
     /// Per axle, leading first. For a car the metrics above pool the axles:
     /// RMS errors over every axle's samples, the largest slip of any axle,
     /// the torque variation summed, utilisation as Σ∫μ_i dt / Σ∫μ*_i dt,
@@ -162,6 +169,16 @@ pub struct AxleMetrics {
     /// Watchdog trips of the valve unit that serves this axle. 0 with
     /// ideal actuation.
     pub watchdog_trips: u64,
+    /// This axle's valve switchings per second of braking [1/s] (see
+    /// [`Metrics::valve_switchings_per_axle_per_s`]); left out of the
+    /// summary with ideal actuation.
+    #[serde(skip_serializing_if = "crate::metrics::is_zero")]
+    pub valve_switchings_per_s: f64,
+}
+
+/// Whether a rate is exactly zero (a metric only pneumatic runs have).
+pub(crate) fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 /// The wheel's condition in one control period: locked or not, the

@@ -1262,7 +1262,16 @@ impl<'a> CarPlant<'a> {
             axle.valve_switchings = v.switchings;
             axle.vented_air_normal_litres = v.vented_air_nl;
             axle.watchdog_trips = v.watchdog_trips;
+            let braking_s = t - self.scenario.settings.demand.start_s();
+            if braking_s > 0.0 {
+                axle.valve_switchings_per_s = v.switchings as f64 / braking_s;
+            }
         }
+        metrics.valve_switchings_per_axle_per_s = metrics
+            .axles
+            .iter()
+            .map(|a| a.valve_switchings_per_s)
+            .fold(0.0, f64::max);
         let car = self.brakes.car_totals();
         metrics.valve_switchings = car.switchings;
         metrics.vented_air_normal_litres = car.vented_air_nl;

@@ -3,6 +3,7 @@
 //! file.
 
 mod cylinder;
+mod hold_preferring;
 mod modulator;
 mod properties;
 // Needs `--features serde` (on in the workspace's test run, by feature

@@ -219,7 +219,7 @@ impl Scalar {
 /// The car's scalar metrics, in the order of [`Metrics`]'s fields. Left
 /// out: the per-segment lists `convergence` and `fit_error` (their length
 /// follows the track) and `axles` (flattened by [`axle_scalars`]).
-fn car_scalars(m: &Metrics) -> [(&'static str, Scalar); 31] {
+fn car_scalars(m: &Metrics) -> [(&'static str, Scalar); 32] {
     use Scalar::{F, N, O};
     [
         ("duration_s", F(m.duration_s)),
@@ -292,11 +292,15 @@ fn car_scalars(m: &Metrics) -> [(&'static str, Scalar); 31] {
         ("valve_switchings", N(m.valve_switchings)),
         ("vented_air_normal_litres", F(m.vented_air_normal_litres)),
         ("watchdog_trips", N(m.watchdog_trips)),
+        (
+            "valve_switchings_per_axle_per_s",
+            F(m.valve_switchings_per_axle_per_s),
+        ),
     ]
 }
 
 /// One axle's scalar metrics, in the order of [`AxleMetrics`]'s fields.
-fn axle_scalars(a: &AxleMetrics) -> [(&'static str, Scalar); 12] {
+fn axle_scalars(a: &AxleMetrics) -> [(&'static str, Scalar); 13] {
     use Scalar::{F, N};
     [
         ("adhesion_utilisation", F(a.adhesion_utilisation)),
@@ -323,6 +327,7 @@ fn axle_scalars(a: &AxleMetrics) -> [(&'static str, Scalar); 12] {
         ("valve_switchings", N(a.valve_switchings)),
         ("vented_air_normal_litres", F(a.vented_air_normal_litres)),
         ("watchdog_trips", N(a.watchdog_trips)),
+        ("valve_switchings_per_s", F(a.valve_switchings_per_s)),
     ]
 }
 
@@ -379,7 +384,13 @@ mod tests {
             stopping_time_s: Some(1.0),
             ideal_stopping_distance_m: Some(1.0),
             stopping_distance_extension: Some(1.0),
-            axles: vec![AxleMetrics::default()],
+            // the switching rates are left out of the summary at 0 (ideal
+            // actuation): set them so they are serialised
+            valve_switchings_per_axle_per_s: 1.0,
+            axles: vec![AxleMetrics {
+                valve_switchings_per_s: 1.0,
+                ..AxleMetrics::default()
+            }],
             ..Metrics::default()
         };
         let table = toml::Table::try_from(&m).expect("metrics serialise");
@@ -390,7 +401,7 @@ mod tests {
             }
             assert!(columns.contains(key), "metric `{key}` has no column");
         }
-        let axle = toml::Table::try_from(AxleMetrics::default()).expect("axle metrics");
+        let axle = toml::Table::try_from(&m.axles[0]).expect("axle metrics");
         for key in axle.keys() {
             assert!(
                 columns.contains(&format!("axle1.{key}")),
