@@ -14,8 +14,8 @@ pub use cylinder::{
 pub use error::ConfigError;
 pub use modulator::{
     HoldPreferringConfig, ModulatorCounters, ModulatorFault, ModulatorInput, ModulatorKind,
-    ModulatorOutput, PressureSource, ValveCause,
-    ValveModulator, ValveModulatorConfig, shared_valve_command,
+    ModulatorOutput, PressureSource, ValveCause, ValveModulator, ValveModulatorConfig,
+    shared_valve_command,
 };
 pub use scalar::Scalar;
 pub use valve::ValveState;

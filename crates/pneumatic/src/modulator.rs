@@ -94,10 +94,12 @@ impl fmt::Display for ModulatorKind {
 )]
 pub struct HoldPreferringConfig<T> {
     /// τ_f \[s\]: time constant of the first-order low-pass filter of the
-    /// command, ≥ 0 (0: no filter). Default 0.02 s, a choice: twice the
-    /// default minimum dwell, so the filter passes what the valve can
-    /// follow and averages a sliding-mode law's switching into its
-    /// equivalent control.
+    /// command, ≥ 0 (0: no filter). Default 0.3 s, a choice, measured: the
+    /// filter averages a sliding-mode law's switching into its equivalent
+    /// control; on the programme's low-adhesion stop (noise, front end)
+    /// behind the paper's implicit STSMC, τ_f = 0.02 / 0.1 / 0.3 / 0.6 / 1 s
+    /// vented 274 / 99 / 42 / 35 / 33 NL and stopped in 524 / 526 / 528 /
+    /// 575 / 573 m: 0.3 s is the longest that keeps the stop.
     pub command_filter_time_constant_s: T,
     /// Δ_v [N·m]: the first vent step of a release, > 0; each further step
     /// of the same release doubles (Δ_v, 2Δ_v, 4Δ_v, …). The vent ends when
@@ -130,7 +132,7 @@ pub struct HoldPreferringConfig<T> {
 impl<T: Scalar> Default for HoldPreferringConfig<T> {
     fn default() -> Self {
         Self {
-            command_filter_time_constant_s: lit(0.02),
+            command_filter_time_constant_s: lit(0.3),
             release_step_n_m: lit(300.0),
             release_hold_s: lit(0.06),
             reapply_fraction: lit(0.5),
@@ -801,7 +803,14 @@ impl<T: Scalar> ValveModulator<T> {
                     return (ValveState::Apply, ValveCause::Band);
                 }
             } else if applied < target - b {
-                return (ValveState::Apply, ValveCause::Band);
+                // A fill lasts at least the dwell: start one only if a
+                // dwell of filling does not overshoot the target.
+                let dwell_s = h * T::from(dwell).unwrap_or_else(T::one);
+                let after =
+                    cyl.torque(cyl.pressure_after(pressure, ValveState::Apply, demand, dwell_s));
+                if after <= target {
+                    return (ValveState::Apply, ValveCause::Band);
+                }
             }
         }
         (ValveState::Hold, ValveCause::Band)

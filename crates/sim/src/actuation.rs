@@ -64,7 +64,7 @@ pub enum ValvesPer {
 /// modulator = "band"             # or "hold-preferring" (model §11.4)
 ///
 /// [actuation.hold_preferring]    # read only with modulator = "hold-preferring"
-/// command_filter_time_constant_s = 0.02  # τ_f [s]
+/// command_filter_time_constant_s = 0.3   # τ_f [s]
 /// release_step_n_m = 300.0       # Δ_v, the first vent step [N·m]
 /// release_hold_s = 0.06          # t_h, hold after each vent step [s]
 /// reapply_fraction = 0.5         # f, fast re-application [–]

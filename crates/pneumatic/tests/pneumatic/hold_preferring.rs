@@ -73,8 +73,8 @@ impl Noise {
 #[test]
 fn a_noisy_command_is_held_without_venting() {
     // T_cmd = 4000 N·m ± 500 N·m of white noise (uniform, σ = 289 N·m),
-    // full demand. The filter (τ_f = 20 ms, h = 1 ms) leaves
-    // σ·√(α/(2 − α)) ≈ 289·0.156 ≈ 45 N·m of it: far inside the 200 N·m
+    // full demand. The filter (τ_f = 0.3 s, h = 1 ms, α = 1 − e^(−h/τ_f))
+    // leaves σ·√(α/(2 − α)) ≈ 289·0.041 ≈ 12 N·m of it: far inside the 200 N·m
     // band, so once the fill has reached the level the valve holds and
     // never vents. The band modulator vents on the same command.
     let mut noise = Noise(0x2545_f491_4f6c_dd1d);
@@ -88,9 +88,13 @@ fn a_noisy_command_is_held_without_venting() {
     }
     assert_eq!(hold.plant_air, 0.0, "the hold-preferring modulator vented");
     assert!(band.plant_air > 1.0, "band vented {} NL", band.plant_air);
-    // it fills to the filtered command and stops within the band of it
+    // it fills towards the filtered command and stops below it, no lower
+    // than the band and one dwell's fill (≤ 400 N·m here) under it
     let torque = hold.plant.torque_n_m();
-    assert!((torque - 4000.0).abs() < 200.0, "{torque}");
+    assert!(
+        (4000.0 - 200.0 - 400.0..=4000.0 + 100.0).contains(&torque),
+        "{torque}"
+    );
     assert_eq!(last.valve, ValveState::Hold);
     // few switchings: one fill, then holds (and corrective fills only)
     assert!(
@@ -138,14 +142,21 @@ fn a_release_is_made_of_model_timed_doubling_steps() {
         let p = cyl.pressure_for_torque(to);
         let one_more = cyl.torque(p * (-c.period_s / cyl.vent_time_constant_s).exp());
         if n > dwell {
-            assert!(to >= target - 1e-6 && one_more < target, "step {k}: {from} → {to}, {n}");
+            assert!(
+                to >= target - 1e-6 && one_more < target,
+                "step {k}: {from} → {to}, {n}"
+            );
         } else {
             assert_eq!(n, dwell, "step {k}");
             assert!(to <= target + 1e-6 || n == dwell, "step {k}");
         }
     }
     // it does not release below the command by more than a step's overshoot
-    assert!(l.plant.torque_n_m() >= 2000.0 - 800.0, "{}", l.plant.torque_n_m());
+    assert!(
+        l.plant.torque_n_m() >= 2000.0 - 800.0,
+        "{}",
+        l.plant.torque_n_m()
+    );
 }
 
 #[test]
@@ -235,8 +246,11 @@ fn a_stuck_release_command_still_trips_the_watchdog() {
             }
         }
         let t = tripped_at.expect("the watchdog trips");
-        // 7 s of continuous venting after at most 1 s of steps
-        assert!((7.0..8.0).contains(&t), "{source}: tripped at {t} s");
+        // 7 s of continuous venting after the filter has followed the
+        // command down (τ_f = 0.3 s: T_f falls from 17 kN·m below the
+        // applied torque in about τ_f·ln(17/0.2) ≈ 1.3 s) and the doubling
+        // steps have emptied the cylinder (< 1 s)
+        assert!((7.0..9.5).contains(&t), "{source}: tripped at {t} s");
         let out = l.period(0.0, FULL);
         assert!(out.lockout);
         assert_eq!(out.valve, ValveState::Apply);
