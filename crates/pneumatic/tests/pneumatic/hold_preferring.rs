@@ -140,7 +140,7 @@ fn a_release_is_made_of_model_timed_doubling_steps() {
         let target = from - 300.0 * f64::from(1u32 << k);
         // the torque after one more period of venting from `to`
         let p = cyl.pressure_for_torque(to);
-        let one_more = cyl.torque(p * (-c.period_s / cyl.vent_time_constant_s).exp());
+        let one_more = cyl.torque(p * (-c.period_s / cyl.vent_time_constant_s).exp_libm());
         if n > dwell {
             assert!(
                 to >= target - 1e-6 && one_more < target,
@@ -188,11 +188,11 @@ fn the_reapplication_stays_under_its_ceiling_and_reaches_the_demand() {
     let t_e = l.plant.torque_n_m();
     assert!(t_e < t_s - 500.0, "{t_s} → {t_e}");
     let base = t_e + hp.reapply_fraction * (t_s - t_e);
-    let dwell_fill = cyl.max_torque() * (1.0 - (-0.01 / cyl.fill_time_constant_s).exp());
+    let dwell_fill = cyl.max_torque() * (1.0 - (-0.01 / cyl.fill_time_constant_s).exp_libm());
     let ln2 = core::f64::consts::LN_2;
     let ceiling = |tau: f64| {
         base + hp.reapply_rate_n_m_per_s * hp.reapply_doubling_time_s / ln2
-            * ((tau / hp.reapply_doubling_time_s * ln2).exp() - 1.0)
+            * ((tau / hp.reapply_doubling_time_s * ln2).exp_libm() - 1.0)
     };
     let demand = cyl.max_torque();
     let tau_full = hp.reapply_doubling_time_s
