@@ -5,7 +5,10 @@
 //! run. Side by side in one run: `antislip run`'s loop, the bench with the
 //! car unit behind the frame map in the same process (Loopback: the
 //! frames' cost alone), and the bench over UDP with the controller
-//! (`antislip_hil::serve`, what `antislip ecu` runs) on another thread.
+//! (`antislip_hil::serve`, what `antislip ecu` runs) on another thread,
+//! twice: both sockets blocking in the kernel (`Udp::with_spin(0)`: each
+//! reply waits for a thread wake-up, as before the poll) and polling
+//! first (the default, `antislip_hil::transport::DEFAULT_SPIN`).
 //!
 //! `cargo bench -p antislip-benches --bench hil`.
 
@@ -13,6 +16,7 @@ use std::hint::black_box;
 use std::thread;
 use std::time::{Duration, Instant};
 
+use antislip_hil::transport::DEFAULT_SPIN;
 use antislip_hil::{BenchConfig, Ecu, Loopback, Udp, bench_scenario, serve};
 use antislip_sim::{NullRecorder, Override, Scenario, run};
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -26,15 +30,17 @@ fn scenario() -> Scenario {
     Scenario::from_file_with_overrides(&path, &[side]).unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn over_udp(s: &Scenario, config: &BenchConfig) -> f64 {
-    let mut server = Udp::listen(0).expect("a free port");
+/// One lock-step run over UDP, both sockets polling for `spin` before
+/// they block.
+fn over_udp(s: &Scenario, config: &BenchConfig, spin: Duration) -> f64 {
+    let mut server = Udp::listen(0).expect("a free port").with_spin(spin);
     let port = server.local_port().expect("bound");
     let car = *s.car();
     let controller = thread::spawn(move || {
         let mut ecu = Ecu::new(car).expect("a valid car");
         serve(&mut ecu, &mut server, Some(Duration::from_secs(30))).expect("serves")
     });
-    let mut link = Udp::connect(port).expect("a socket");
+    let mut link = Udp::connect(port).expect("a socket").with_spin(spin);
     let (result, _) = bench_scenario(s, &mut link, config, &mut NullRecorder).expect("runs");
     controller.join().expect("the controller");
     result.final_time_s
@@ -61,10 +67,14 @@ fn hil(c: &mut Criterion) {
         black_box(run(&s, &mut NullRecorder));
         let local = t.elapsed().as_secs_f64();
         let t = Instant::now();
-        black_box(over_udp(&s, &config));
+        black_box(over_udp(&s, &config, Duration::ZERO));
+        let blocking = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        black_box(over_udp(&s, &config, DEFAULT_SPIN));
         let udp = t.elapsed().as_secs_f64();
         println!(
-            "round {round}: in-process {local:.3} s, lock-step UDP {udp:.3} s, difference {:+.3} s",
+            "round {round}: in-process {local:.3} s, lock-step UDP blocking {blocking:.3} s ({:+.3} s), polling {udp:.3} s ({:+.3} s)",
+            blocking - local,
             udp - local
         );
     }
@@ -79,8 +89,11 @@ fn hil(c: &mut Criterion) {
             bench_scenario(black_box(&s), &mut link, &config, &mut NullRecorder).expect("runs")
         })
     });
-    group.bench_function("bench, lock-step over UDP (controller thread)", |b| {
-        b.iter(|| over_udp(black_box(&s), &config))
+    group.bench_function("bench, lock-step over UDP, blocking (controller thread)", |b| {
+        b.iter(|| over_udp(black_box(&s), &config, Duration::ZERO))
+    });
+    group.bench_function("bench, lock-step over UDP, polling (controller thread)", |b| {
+        b.iter(|| over_udp(black_box(&s), &config, DEFAULT_SPIN))
     });
     group.finish();
 }

@@ -330,8 +330,14 @@ typedef struct AntislipAxleOutput_f64 {
     double controller_torque_n_m;
     // [N·m]: the demand the controller used (clamped to [0, T_max]).
     double controller_demand_torque_n_m;
-    // Samples the RLS has rejected so far.
+    // Samples rejected within the estimator's health window (0 when
+    // healthy).
     uint32_t rejected_samples;
+    // Samples the RLS has rejected since the unit was built, as its
+    // update this period counts them (what `antislip run`'s
+    // `rejected_samples` metric sums); 0 unless `estimation` is
+    // `ANTISLIP_ESTIMATION_UPDATED`.
+    uint32_t rls_rejected_samples;
     // `ANTISLIP_ESTIMATION_SKIPPED`, `…_NO_SAMPLE` or `…_UPDATED`.
     uint8_t estimation;
     // The active limit: 0 none, 1 the demand, 2 T_max, 3 zero.
@@ -539,8 +545,14 @@ typedef struct AntislipAxleOutput_f32 {
     float controller_torque_n_m;
     // [N·m]: the demand the controller used (clamped to [0, T_max]).
     float controller_demand_torque_n_m;
-    // Samples the RLS has rejected so far.
+    // Samples rejected within the estimator's health window (0 when
+    // healthy).
     uint32_t rejected_samples;
+    // Samples the RLS has rejected since the unit was built, as its
+    // update this period counts them (what `antislip run`'s
+    // `rejected_samples` metric sums); 0 unless `estimation` is
+    // `ANTISLIP_ESTIMATION_UPDATED`.
+    uint32_t rls_rejected_samples;
     // `ANTISLIP_ESTIMATION_SKIPPED`, `…_NO_SAMPLE` or `…_UPDATED`.
     uint8_t estimation;
     // The active limit: 0 none, 1 the demand, 2 T_max, 3 zero.

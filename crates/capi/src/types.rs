@@ -713,8 +713,14 @@ pub struct AntislipAxleOutput<T> {
     pub controller_torque_n_m: T,
     /// \[N·m\]: the demand the controller used (clamped to [0, T_max]).
     pub controller_demand_torque_n_m: T,
-    /// Samples the RLS has rejected so far.
+    /// Samples rejected within the estimator's health window (0 when
+    /// healthy).
     pub rejected_samples: u32,
+    /// Samples the RLS has rejected since the unit was built, as its
+    /// update this period counts them (what `antislip run`'s
+    /// `rejected_samples` metric sums); 0 unless `estimation` is
+    /// `ANTISLIP_ESTIMATION_UPDATED`.
+    pub rls_rejected_samples: u32,
     /// `ANTISLIP_ESTIMATION_SKIPPED`, `…_NO_SAMPLE` or `…_UPDATED`.
     pub estimation: u8,
     /// The active limit: 0 none, 1 the demand, 2 T_max, 3 zero.
@@ -733,10 +739,14 @@ pub struct AntislipAxleOutput<T> {
 impl<T: Scalar> AntislipAxleOutput<T> {
     /// The C output of a Rust output.
     pub fn from_rust(out: &UnitOutput<T>) -> Self {
-        let (estimation, sample) = match &out.estimation {
-            EstimationStep::Skipped => (ANTISLIP_ESTIMATION_SKIPPED, None),
-            EstimationStep::NoSample => (ANTISLIP_ESTIMATION_NO_SAMPLE, None),
-            EstimationStep::Updated { sample, .. } => (ANTISLIP_ESTIMATION_UPDATED, Some(*sample)),
+        let (estimation, sample, rls_rejected_samples) = match &out.estimation {
+            EstimationStep::Skipped => (ANTISLIP_ESTIMATION_SKIPPED, None, 0),
+            EstimationStep::NoSample => (ANTISLIP_ESTIMATION_NO_SAMPLE, None, 0),
+            EstimationStep::Updated { sample, output } => (
+                ANTISLIP_ESTIMATION_UPDATED,
+                Some(*sample),
+                output.rls.rejected,
+            ),
         };
         let d = &out.controller;
         let e = &out.health.estimator;
@@ -758,6 +768,7 @@ impl<T: Scalar> AntislipAxleOutput<T> {
             controller_torque_n_m: d.controller_torque,
             controller_demand_torque_n_m: d.demand_torque,
             rejected_samples: e.rejected_samples,
+            rls_rejected_samples,
             estimation,
             active_limit: match d.limit {
                 ActiveLimit::None => 0,

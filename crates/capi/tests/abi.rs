@@ -288,6 +288,10 @@ fn assert_axle_eq(c: &AntislipAxleOutputF64, r: &UnitOutput<f64>) {
     assert_eq!(c.failsafe != 0, r.health.failsafe);
     assert_eq!(c.cut_out != 0, r.health.cut_out);
     assert_eq!(c.rejected_samples, r.health.estimator.rejected_samples);
+    assert_eq!(
+        c.rls_rejected_samples,
+        r.estimation.output().map_or(0, |o| o.rls.rejected)
+    );
 }
 
 /// Runs `inputs` through a C handle of `config` and a Rust car of `rust`,

@@ -263,3 +263,92 @@ fn the_bench_writes_its_mcap_log_with_the_counts() {
     assert!(text.contains("hil"), "the hil metadata record: {text}");
     assert!(text.contains("plant"), "the plant's channels: {text}");
 }
+
+/// `examples/c/hil_ecu.c`, the C ABI's car unit speaking the frame map
+/// over POSIX sockets: the test script's build (`ANTISLIP_HIL_ECU_BIN`), or
+/// compiled here with the system C compiler (`$CC`, else `cc`) against the
+/// host staticlib `cargo build -p antislip-capi` leaves in the target
+/// directory.
+fn c_controller(dir: &std::path::Path) -> PathBuf {
+    if let Some(bin) = std::env::var_os("ANTISLIP_HIL_ECU_BIN") {
+        return PathBuf::from(bin);
+    }
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let exe = std::env::current_exe().expect("the test's path");
+    let profile_dir = exe
+        .parent()
+        .and_then(std::path::Path::parent)
+        .expect("target/<profile>/deps");
+    let lib = profile_dir.join("libantislip_capi.a");
+    assert!(
+        lib.exists(),
+        "{} is missing: `cargo build -p antislip-capi` first (test.sh does)",
+        lib.display()
+    );
+    let bin = dir.join("hil_ecu");
+    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".to_owned());
+    let status = Command::new(&cc)
+        .args([
+            "-std=c99",
+            "-O1",
+            "-Wall",
+            "-Wextra",
+            "-pedantic",
+            "-Werror",
+            "-I",
+        ])
+        .arg(root.join("crates/capi/include"))
+        .arg(root.join("examples/c/hil_ecu.c"))
+        .arg(&lib)
+        .args(["-lpthread", "-ldl", "-lm", "-o"])
+        .arg(&bin)
+        .status()
+        .unwrap_or_else(|e| panic!("{cc} does not run: {e}"));
+    assert!(status.success(), "{cc} failed to compile examples/c/hil_ecu.c");
+    bin
+}
+
+#[test]
+fn lock_step_against_the_c_controller_equals_antislip_run() {
+    let dir = tempfile::tempdir().expect("a temporary directory");
+    let program = c_controller(dir.path());
+    for (file, port) in [(METRO, 47_207), (PNEUMATIC, 47_208)] {
+        // The C program reads a scenario file: the shipped one with what
+        // SETS sets written in (the wheel side, 7 s).
+        let text = std::fs::read_to_string(scenario(file)).expect("the scenario reads");
+        assert!(text.contains("side = \"ideal\"") && text.contains("duration_s = 90.0"));
+        let text = text
+            .replace("side = \"ideal\"", "side = \"wheel\"")
+            .replace("duration_s = 90.0", "duration_s = 7.0");
+        let path = dir.path().join(file);
+        std::fs::write(&path, text).expect("writes");
+        let path = path.display().to_string();
+        let controller = Command::new(&program)
+            .args([path.as_str(), &port.to_string(), "120"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("the C controller starts");
+        let mut controller = Ecu(controller);
+        let bench = json_with(
+            &["hil", &path, "--port", &port.to_string(), "--json"],
+            &[],
+        );
+        let status = controller.0.wait().expect("the C controller ends");
+        assert!(status.success(), "hil_ecu ended by the bench's end frame");
+        // The reference: `antislip run` of the shipped file with SETS.
+        let run = json(&["run", &scenario(file), "--no-log", "--json"]);
+        assert_eq!(bench["metrics"], run["metrics"], "{file}");
+        assert_eq!(bench["stop_reason"], run["stop_reason"]);
+        assert_eq!(bench["final_time_s"], run["final_time_s"]);
+        assert_eq!(bench["absent_metrics"], Value::Array(vec![]));
+        let b = &bench["bench"];
+        assert_eq!(b["periods"], 7001, "{file}");
+        assert_eq!(b["fresh_replies"], 7001);
+        assert_eq!(b["invalid_replies"], 0);
+        assert_eq!(b["stale_replies"], 0);
+        assert_eq!(b["watchdog_trips"], 0);
+        // The brake did something worth comparing.
+        assert!(run["metrics"]["distance_m"].as_f64().expect("a number") > 100.0);
+    }
+}

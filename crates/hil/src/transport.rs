@@ -6,15 +6,16 @@
 
 use std::io;
 use std::net::{SocketAddr, UdpSocket};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use crate::frame::Frame;
 
 /// The bytes one frame takes in a datagram (Linux `struct can_frame`:
 /// can_id u32 little-endian, len u8, 3 bytes padding, 8 data bytes).
 pub const WIRE_FRAME_BYTES: usize = 16;
-/// The largest datagram: 64 frames.
-pub const MAX_DATAGRAM_BYTES: usize = 64 * WIRE_FRAME_BYTES;
+/// The largest datagram: 128 frames (an eight-axle car's reply with every
+/// estimate is 86; a larger datagram would be cut short by the receive).
+pub const MAX_DATAGRAM_BYTES: usize = 128 * WIRE_FRAME_BYTES;
 
 /// A link that carries one period's frames at a time.
 pub trait Transport {
@@ -84,12 +85,25 @@ fn invalid(message: String) -> io::Error {
     io::Error::new(io::ErrorKind::InvalidData, message)
 }
 
+/// How long [`Udp::recv`] polls the socket without blocking (yielding the
+/// processor between tries) before it blocks in the kernel: 2 ms, longer
+/// than a period's work on either side, so that in lock-step a reply is
+/// taken the moment it lands instead of after a thread wake-up (≈ 50 µs
+/// per period on a loaded machine: 2–3 s over a 45 s stop).
+pub const DEFAULT_SPIN: Duration = Duration::from_millis(2);
+
 /// UDP on the loopback interface, one datagram per period.
 #[derive(Debug)]
 pub struct Udp {
     socket: UdpSocket,
     peer: Option<SocketAddr>,
     buffer: Vec<u8>,
+    /// The non-blocking poll's budget per receive.
+    spin: Duration,
+    /// The socket's mode as last set: non-blocking, and the read timeout
+    /// (each change is a system call: made only when it changes).
+    nonblocking: bool,
+    read_timeout: Option<Option<Duration>>,
 }
 
 impl Udp {
@@ -100,11 +114,27 @@ impl Udp {
     /// The operating system's (e.g. the port is taken).
     pub fn listen(port: u16) -> io::Result<Self> {
         let socket = UdpSocket::bind(("127.0.0.1", port))?;
-        Ok(Self {
+        Ok(Self::new(socket, None))
+    }
+
+    fn new(socket: UdpSocket, peer: Option<SocketAddr>) -> Self {
+        Self {
             socket,
-            peer: None,
+            peer,
             buffer: Vec::with_capacity(MAX_DATAGRAM_BYTES),
-        })
+            spin: DEFAULT_SPIN,
+            nonblocking: false,
+            read_timeout: None,
+        }
+    }
+
+    /// Sets how long a receive polls without blocking before it blocks
+    /// (default [`DEFAULT_SPIN`]; zero: block at once, waking up on the
+    /// datagram's arrival as a plain blocking socket does).
+    #[must_use]
+    pub fn with_spin(mut self, spin: Duration) -> Self {
+        self.spin = spin;
+        self
     }
 
     /// The plant's side: a free local port, sending to 127.0.0.1:`port`.
@@ -115,11 +145,7 @@ impl Udp {
         let socket = UdpSocket::bind(("127.0.0.1", 0))?;
         let peer: SocketAddr = ([127, 0, 0, 1], port).into();
         socket.connect(peer)?;
-        Ok(Self {
-            socket,
-            peer: Some(peer),
-            buffer: Vec::with_capacity(MAX_DATAGRAM_BYTES),
-        })
+        Ok(Self::new(socket, Some(peer)))
     }
 
     /// The local port.
@@ -146,15 +172,61 @@ impl Transport for Udp {
     }
 
     fn recv(&mut self, timeout: Option<Duration>, out: &mut Vec<Frame>) -> io::Result<bool> {
-        // A zero timeout means "block" to std: wait at least 1 µs instead.
-        let timeout = timeout.map(|t| t.max(Duration::from_micros(1)));
-        self.socket.set_read_timeout(timeout)?;
         self.buffer.resize(MAX_DATAGRAM_BYTES, 0);
+        let started = Instant::now();
+        // Poll first: a datagram that lands within the spin budget is
+        // taken without the scheduler's wake-up latency.
+        let spin = timeout.map_or(self.spin, |t| t.min(self.spin));
+        if !spin.is_zero() {
+            self.set_nonblocking(true)?;
+            loop {
+                match self.take(out)? {
+                    Some(got) => return Ok(got),
+                    None if started.elapsed() >= spin => break,
+                    None => std::thread::yield_now(),
+                }
+            }
+        }
+        // Then block for what is left of the timeout.
+        let left = match timeout {
+            None => None,
+            Some(t) => match t.checked_sub(started.elapsed()) {
+                Some(left) if !left.is_zero() => Some(left),
+                // The poll tried at least once.
+                _ if !spin.is_zero() => return Ok(false),
+                _ => Some(Duration::ZERO),
+            },
+        };
+        self.set_nonblocking(false)?;
+        // A zero timeout means "block" to std: wait at least 1 µs instead.
+        let left = left.map(|t| t.max(Duration::from_micros(1)));
+        if self.read_timeout != Some(left) {
+            self.socket.set_read_timeout(left)?;
+            self.read_timeout = Some(left);
+        }
+        Ok(self.take(out)?.unwrap_or(false))
+    }
+}
+
+impl Udp {
+    fn set_nonblocking(&mut self, on: bool) -> io::Result<()> {
+        if self.nonblocking != on {
+            self.socket.set_nonblocking(on)?;
+            self.nonblocking = on;
+        }
+        Ok(())
+    }
+
+    /// One receive in the socket's current mode: `Some(true)` a datagram
+    /// (unpacked into `out`), `Some(false)` nothing to wait for (an
+    /// earlier datagram to a closed port), `None` nothing yet (would block
+    /// or timed out).
+    fn take(&mut self, out: &mut Vec<Frame>) -> io::Result<Option<bool>> {
         match self.socket.recv_from(&mut self.buffer) {
             Ok((len, from)) => {
                 self.peer = Some(from);
                 unpack(&self.buffer[..len], out)?;
-                Ok(true)
+                Ok(Some(true))
             }
             Err(e)
                 if matches!(
@@ -162,10 +234,10 @@ impl Transport for Udp {
                     io::ErrorKind::WouldBlock | io::ErrorKind::TimedOut
                 ) =>
             {
-                Ok(false)
+                Ok(None)
             }
             // Linux reports an earlier datagram to a closed port this way.
-            Err(e) if e.kind() == io::ErrorKind::ConnectionRefused => Ok(false),
+            Err(e) if e.kind() == io::ErrorKind::ConnectionRefused => Ok(Some(false)),
             Err(e) => Err(e),
         }
     }
