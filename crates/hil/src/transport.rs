@@ -85,12 +85,23 @@ fn invalid(message: String) -> io::Error {
     io::Error::new(io::ErrorKind::InvalidData, message)
 }
 
-/// How long [`Udp::recv`] polls the socket without blocking (yielding the
-/// processor between tries) before it blocks in the kernel: 2 ms, longer
-/// than a period's work on either side, so that in lock-step a reply is
-/// taken the moment it lands instead of after a thread wake-up (≈ 50 µs
-/// per period on a loaded machine: 2–3 s over a 45 s stop).
-pub const DEFAULT_SPIN: Duration = Duration::from_millis(2);
+/// The most [`Udp::recv`] polls the socket without blocking before it
+/// blocks in the kernel: 200 µs, about a period's work on either side of
+/// a lock-step bench, so that a reply is taken the moment it lands instead
+/// of after a thread wake-up (≈ 50 µs per period on a loaded machine: 2–3 s
+/// over a 45 s stop). The budget adapts: it halves after each poll that
+/// came up empty (down to none: a plain blocking receive, what an
+/// oversubscribed machine needs, where the poll only burns the processor
+/// the peer is waiting for) and doubles after each that caught its
+/// datagram; at none it probes again every [`PROBE_EVERY`] receives.
+pub const DEFAULT_SPIN: Duration = Duration::from_micros(200);
+
+/// How many blocking receives pass, once the adaptive poll budget has
+/// fallen to none, before it tries a poll again.
+pub const PROBE_EVERY: u32 = 256;
+
+/// The smallest poll budget worth its clock reads; below it, none.
+const MIN_SPIN: Duration = Duration::from_micros(2);
 
 /// UDP on the loopback interface, one datagram per period.
 #[derive(Debug)]
@@ -98,8 +109,12 @@ pub struct Udp {
     socket: UdpSocket,
     peer: Option<SocketAddr>,
     buffer: Vec<u8>,
-    /// The non-blocking poll's budget per receive.
+    /// The non-blocking poll's largest budget per receive.
     spin: Duration,
+    /// Its current (adaptive) budget.
+    budget: Duration,
+    /// Blocking receives since the budget fell to none.
+    unpolled: u32,
     /// The socket's mode as last set: non-blocking, and the read timeout
     /// (each change is a system call: made only when it changes).
     nonblocking: bool,
@@ -123,17 +138,21 @@ impl Udp {
             peer,
             buffer: Vec::with_capacity(MAX_DATAGRAM_BYTES),
             spin: DEFAULT_SPIN,
+            budget: DEFAULT_SPIN,
+            unpolled: 0,
             nonblocking: false,
             read_timeout: None,
         }
     }
 
-    /// Sets how long a receive polls without blocking before it blocks
-    /// (default [`DEFAULT_SPIN`]; zero: block at once, waking up on the
-    /// datagram's arrival as a plain blocking socket does).
+    /// Sets the most a receive polls without blocking before it blocks
+    /// (default [`DEFAULT_SPIN`], adaptive below it; zero: block at once,
+    /// waking up on the datagram's arrival as a plain blocking socket
+    /// does).
     #[must_use]
     pub fn with_spin(mut self, spin: Duration) -> Self {
         self.spin = spin;
+        self.budget = spin;
         self
     }
 
@@ -174,17 +193,31 @@ impl Transport for Udp {
     fn recv(&mut self, timeout: Option<Duration>, out: &mut Vec<Frame>) -> io::Result<bool> {
         self.buffer.resize(MAX_DATAGRAM_BYTES, 0);
         let started = Instant::now();
-        // Poll first: a datagram that lands within the spin budget is
-        // taken without the scheduler's wake-up latency.
-        let spin = timeout.map_or(self.spin, |t| t.min(self.spin));
+        // Poll first: a datagram that lands within the budget is taken
+        // without the scheduler's wake-up latency.
+        if self.budget.is_zero() && !self.spin.is_zero() {
+            self.unpolled += 1;
+            if self.unpolled >= PROBE_EVERY {
+                self.unpolled = 0;
+                self.budget = (self.spin / 8).max(MIN_SPIN);
+            }
+        }
+        let spin = timeout.map_or(self.budget, |t| t.min(self.budget));
         if !spin.is_zero() {
             self.set_nonblocking(true)?;
             loop {
-                match self.take(out)? {
-                    Some(got) => return Ok(got),
-                    None if started.elapsed() >= spin => break,
-                    None => std::thread::yield_now(),
+                if let Some(got) = self.take(out)? {
+                    self.budget = (self.budget * 2).min(self.spin);
+                    return Ok(got);
                 }
+                if started.elapsed() >= spin {
+                    break;
+                }
+                std::hint::spin_loop();
+            }
+            self.budget /= 2;
+            if self.budget < MIN_SPIN {
+                self.budget = Duration::ZERO;
             }
         }
         // Then block for what is left of the timeout.
