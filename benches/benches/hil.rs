@@ -89,12 +89,14 @@ fn hil(c: &mut Criterion) {
             bench_scenario(black_box(&s), &mut link, &config, &mut NullRecorder).expect("runs")
         })
     });
-    group.bench_function("bench, lock-step over UDP, blocking (controller thread)", |b| {
-        b.iter(|| over_udp(black_box(&s), &config, Duration::ZERO))
-    });
-    group.bench_function("bench, lock-step over UDP, polling (controller thread)", |b| {
-        b.iter(|| over_udp(black_box(&s), &config, DEFAULT_SPIN))
-    });
+    group.bench_function(
+        "bench, lock-step over UDP, blocking (controller thread)",
+        |b| b.iter(|| over_udp(black_box(&s), &config, Duration::ZERO)),
+    );
+    group.bench_function(
+        "bench, lock-step over UDP, polling (controller thread)",
+        |b| b.iter(|| over_udp(black_box(&s), &config, DEFAULT_SPIN)),
+    );
     group.finish();
 }
 

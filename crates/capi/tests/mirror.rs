@@ -157,7 +157,11 @@ fn the_unit_health_mirror_has_every_field_under_its_name() {
     for (k, set) in each.iter().enumerate() {
         let mut out = UnitOutput::<f64>::default();
         set(&mut out.health);
-        assert_ne!(out.health, UnitHealth::default(), "setter {k} sets something");
+        assert_ne!(
+            out.health,
+            UnitHealth::default(),
+            "setter {k} sets something"
+        );
         let c = AntislipAxleOutput::from_rust(&out);
         assert_eq!(c_unit_fields(&c), unit_fields(&out.health), "setter {k}");
     }

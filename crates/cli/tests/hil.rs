@@ -304,7 +304,10 @@ fn c_controller(dir: &std::path::Path) -> PathBuf {
         .arg(&bin)
         .status()
         .unwrap_or_else(|e| panic!("{cc} does not run: {e}"));
-    assert!(status.success(), "{cc} failed to compile examples/c/hil_ecu.c");
+    assert!(
+        status.success(),
+        "{cc} failed to compile examples/c/hil_ecu.c"
+    );
     bin
 }
 
@@ -330,10 +333,7 @@ fn lock_step_against_the_c_controller_equals_antislip_run() {
             .spawn()
             .expect("the C controller starts");
         let mut controller = Ecu(controller);
-        let bench = json_with(
-            &["hil", &path, "--port", &port.to_string(), "--json"],
-            &[],
-        );
+        let bench = json_with(&["hil", &path, "--port", &port.to_string(), "--json"], &[]);
         let status = controller.0.wait().expect("the C controller ends");
         assert!(status.success(), "hil_ecu ended by the bench's end frame");
         // The reference: `antislip run` of the shipped file with SETS.

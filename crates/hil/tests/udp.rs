@@ -74,7 +74,10 @@ fn the_largest_reply_crosses_whole() {
     assert_eq!(got, frames, "every frame, in order, byte for byte");
     let back = Command::decode(&got).expect("decodes");
     assert_eq!(back.seq, c.seq);
-    assert_eq!(back.estimates[7].map(|e| e.rejected_samples), Some(Some(49)));
+    assert_eq!(
+        back.estimates[7].map(|e| e.rejected_samples),
+        Some(Some(49))
+    );
     assert!(back.estimates[7].is_some_and(|e| e.parameters[3].is_nan()));
 }
 
@@ -90,7 +93,10 @@ fn a_receive_honours_its_timeout_polling_or_not() {
                 "nothing was sent"
             );
             let waited = t.elapsed();
-            assert!(waited >= timeout, "spin {spin:?}: waited {waited:?} < {timeout:?}");
+            assert!(
+                waited >= timeout,
+                "spin {spin:?}: waited {waited:?} < {timeout:?}"
+            );
             // Generous: a loaded machine may wake the thread late.
             assert!(
                 waited < timeout + Duration::from_millis(500),
@@ -113,9 +119,7 @@ fn a_polling_receive_takes_what_arrives_while_it_polls_and_after() {
         let sender = thread::spawn(move || {
             let mut plant = Udp::connect(port).expect("a socket");
             thread::sleep(after);
-            plant
-                .send(&[Frame::f64(0x101, 1.5)])
-                .expect("sends");
+            plant.send(&[Frame::f64(0x101, 1.5)]).expect("sends");
         });
         let mut got = Vec::new();
         assert!(
