@@ -85,10 +85,11 @@ fn car_with(k: usize, v: u16) -> CarHealth {
 fn the_car_health_mirror_has_every_field_under_its_name() {
     let n = car_fields(&CarHealth::default()).len();
     assert_eq!(n, c_car_fields(&AntislipCarHealth::default()).len());
+    // A u16 and a u8 per mask, rounded up to the u16's alignment: no
+    // field the list above lacks.
     assert_eq!(
         core::mem::size_of::<AntislipCarHealth>(),
-        2 + (n - 1),
-        "a u16 and a u8 per mask, no padding"
+        (2 + (n - 1)).next_multiple_of(2)
     );
     for k in 0..n {
         // 0x1A5 for the u16 (a value no u8 could carry), 0xA5 for a mask.
