@@ -20,6 +20,7 @@ Sweeps (the CLI's sweep files, the same rows), on every core or a Dask cluster::
     sweep = antislip.Sweep.from_file("sweeps/monte-carlo-lock.toml")
     df = sweep.run()                                   # pandas DataFrame, one row per run
     df = sweep.run(executor=client.get_executor())     # dask.distributed
+    df = antislip.read_table("runs.parquet")           # the CLI's table; warns if partial
 
 Components, for a loop of your own::
 
@@ -67,6 +68,7 @@ from antislip._native import (
     tune_stsmc,
 )
 from antislip._sweep import Column, Sweep, Variant, grid, run_summary, sweep
+from antislip._table import PartialTableWarning, read_table, table_metadata
 from antislip.errors import (
     AntislipError,
     ConfigError,
@@ -91,6 +93,7 @@ __all__ = [
     "Measurement",
     "OnlineEstimator",
     "ParameterError",
+    "PartialTableWarning",
     "Peak",
     "Plant",
     "PlantState",
@@ -113,7 +116,9 @@ __all__ = [
     "presets",
     "read_mcap",
     "read_mcap_metadata",
+    "read_table",
     "run_summary",
     "sweep",
+    "table_metadata",
     "tune_stsmc",
 ]
