@@ -68,7 +68,9 @@ def table_metadata(path: Union[str, "os.PathLike[str]"]) -> Dict[str, str]:
     "false"`` (and ``antislip.runs``) when it has one."""
     target = pathlib.Path(path)
     if _kind(target) == "parquet":
-        raw = _arrow_parquet().read_schema(target).metadata or {}
+        # The file's key-value metadata, where the CLI writes them (pyarrow
+        # writes a table's schema metadata there too).
+        raw = _arrow_parquet().read_metadata(target).metadata or {}
         return {
             k.decode("utf-8", "replace"): v.decode("utf-8", "replace")
             for k, v in raw.items()
