@@ -432,10 +432,11 @@ pub fn compare_report(outcomes: &[Outcome]) -> String {
     line("stop_reason", &|o| o.stop_reason.to_string());
     line("final_time_s", &|o| table::number(o.final_time_s));
     line("seed", &|o| o.seed.to_string());
-    // The union of the metric paths, in first-seen order.
+    // The union of the metric paths, in first-seen order; the axles
+    // numbered from 1 (`axle1.…`), as the log's topics are.
     let flat: Vec<Vec<(String, Value)>> = outcomes
         .iter()
-        .map(|o| table::flatten(&o.metrics))
+        .map(|o| table::flatten_metrics(&o.metrics))
         .collect();
     let mut keys: Vec<String> = Vec::new();
     for f in &flat {

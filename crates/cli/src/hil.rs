@@ -27,8 +27,9 @@ pub struct HilArgs {
     /// simulates; its brake control runs elsewhere.
     #[arg(value_name = "SCENARIO.toml")]
     pub scenario: PathBuf,
-    /// The controller's UDP port on 127.0.0.1.
-    #[arg(long, value_name = "PORT", default_value_t = DEFAULT_PORT)]
+    /// The controller's UDP port on 127.0.0.1 (refused with --in-process,
+    /// which has no UDP).
+    #[arg(long, value_name = "PORT", default_value_t = DEFAULT_PORT, conflicts_with = "in_process")]
     pub port: u16,
     /// Lock-step (the default): the plant waits for the reply to each
     /// period; deterministic.
@@ -38,12 +39,19 @@ pub struct HilArgs {
     /// for h = 1 ms); a reply later than --window-us is missing.
     #[arg(long)]
     pub wall_clock: bool,
-    /// Wall-clock mode: the reply's window after the period's start, in µs.
-    #[arg(long, value_name = "US", default_value_t = 800)]
+    /// Wall-clock mode: the reply's window after the period's start, in µs
+    /// (refused without --wall-clock).
+    #[arg(
+        long,
+        value_name = "US",
+        default_value_t = 800,
+        requires = "wall_clock"
+    )]
     pub window_us: u64,
-    /// Lock-step mode: how long to wait for one reply before it counts as
-    /// missing, in seconds.
-    #[arg(long, value_name = "S", default_value_t = 5.0)]
+    /// Lock-step mode over UDP: how long to wait for one reply before it
+    /// counts as missing, in seconds (refused with --wall-clock or
+    /// --in-process, which never wait).
+    #[arg(long, value_name = "S", default_value_t = 5.0, conflicts_with_all = ["wall_clock", "in_process"])]
     pub timeout_s: f64,
     /// d: apply the reply to period k at period k + d (a bus and
     /// actuation delay).
@@ -62,8 +70,8 @@ pub struct HilArgs {
     #[arg(long)]
     pub in_process: bool,
     /// Ask for SCHED_FIFO at this priority in wall-clock mode (a warning
-    /// when not permitted; 0: do not ask).
-    #[arg(long, value_name = "P", default_value_t = 10)]
+    /// when not permitted; 0: do not ask; refused without --wall-clock).
+    #[arg(long, value_name = "P", default_value_t = 10, requires = "wall_clock")]
     pub fifo_priority: i32,
     /// Write the run's MCAP log here (as `antislip run -o`; the bench's
     /// counts and events in its `hil` metadata record). No log without it.

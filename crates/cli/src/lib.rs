@@ -39,8 +39,16 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Compare(args) => commands::compare(&args),
         Command::Check(args) => commands::check(&args),
         Command::Curve(args) => commands::curve(&args),
-        Command::Plot(args) => plot::plot(&args),
-        Command::Inspect(args) => inspect::inspect(&args),
+        // A signal quits at once, removing the hidden `.part` files of the
+        // outputs written through `log::PendingFile` (exit 128 + signal).
+        Command::Plot(args) => {
+            safety::handle_signals(None);
+            plot::plot(&args)
+        }
+        Command::Inspect(args) => {
+            safety::handle_signals(None);
+            inspect::inspect(&args)
+        }
         Command::Sweep(args) => sweep::sweep(&args),
         Command::Summarise(args) => sweep::summarise(&args),
         Command::Suite(args) => suite::suite(&args),

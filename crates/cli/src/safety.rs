@@ -91,11 +91,26 @@ pub fn readable(message: &str) -> String {
         if i % 2 == 1 {
             out.push_str(&cut(part, 80));
         } else {
-            out.push_str(part);
+            // Unquoted, a path or value can still be huge (a 100000-
+            // character file name): cut each such word alone.
+            for (j, word) in part.split(' ').enumerate() {
+                if j > 0 {
+                    out.push(' ');
+                }
+                if word.chars().count() > LONG_WORD {
+                    out.push_str(&cut(word, 80));
+                } else {
+                    out.push_str(word);
+                }
+            }
         }
     }
     cut(&out, 4000)
 }
+
+/// An unquoted word of a message longer than this many characters is cut
+/// by [`readable`] (a quoted value: beyond 80).
+const LONG_WORD: usize = 200;
 
 // --------------------------------------------------------------- progress
 
@@ -395,6 +410,14 @@ impl OutputLock {
     /// A usage error (exit 2) when another process holds it, naming its
     /// process id; an I/O error when the lock file cannot be made.
     pub fn acquire(target: &Path) -> Result<Self> {
+        Self::acquire_with(target, &mut |_, _| {})
+    }
+
+    /// [`OutputLock::acquire`], calling `between(attempt, lock_path)` after
+    /// each attempt opened the lock file and before it locks it: where a
+    /// previous holder may remove the file (the race the retry is for; the
+    /// tests make it happen).
+    fn acquire_with(target: &Path, between: &mut dyn FnMut(u32, &Path)) -> Result<Self> {
         let path = lock_path(target);
         let dir = path.parent().unwrap_or_else(|| Path::new("."));
         if !dir.is_dir() {
@@ -412,7 +435,7 @@ impl OutputLock {
                 target.display()
             )));
         }
-        for _ in 0..8 {
+        for attempt in 0..8 {
             let file = fs::OpenOptions::new()
                 .read(true)
                 .write(true)
@@ -427,6 +450,7 @@ impl OutputLock {
                         crate::safety::io_cause(&e)
                     )
                 })?;
+            between(attempt, &path);
             match file.try_lock() {
                 Ok(()) => {}
                 Err(fs::TryLockError::WouldBlock) => {
@@ -574,6 +598,56 @@ mod tests {
         drop(again);
     }
 
+    /// The race the retry is for: the previous holder removes the lock
+    /// file after we opened it and before we lock it (and a third writer
+    /// makes a new one and locks it). A lock on the removed file would
+    /// lock nothing: the third writer would hold the live one too. The
+    /// retry opens the live file and is refused by its holder; once that
+    /// one is gone it takes a lock on the file that is there.
+    #[test]
+    fn a_lock_file_replaced_while_locking_is_opened_again() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("r.parquet");
+        let lock = lock_path(&target);
+        let mut third: Option<OutputLock> = None;
+        let mut attempts = Vec::new();
+        let e = OutputLock::acquire_with(&target, &mut |attempt, path| {
+            attempts.push(attempt);
+            if attempt == 0 {
+                fs::remove_file(path).unwrap();
+                third = Some(OutputLock::acquire(&target).unwrap());
+            }
+        })
+        .unwrap_err();
+        assert_eq!(attempts, [0, 1], "opened again after the replacement");
+        assert_eq!(code_of(&e), USAGE, "{e}");
+        assert!(
+            e.to_string()
+                .contains(&format!("process {}", std::process::id())),
+            "refused by the third writer, which holds the live file: {e}"
+        );
+        // The same race when nobody takes the lock meanwhile: the lock
+        // taken is on the file at the lock's path.
+        drop(third);
+        let mut attempts = 0;
+        let ours = OutputLock::acquire_with(&target, &mut |attempt, path| {
+            attempts += 1;
+            if attempt == 0 {
+                fs::remove_file(path).unwrap();
+                fs::write(path, "someone else's").unwrap();
+            }
+        })
+        .unwrap();
+        assert_eq!(attempts, 2);
+        let held = ours.file.as_ref().unwrap().metadata().unwrap();
+        let there = fs::metadata(&lock).unwrap();
+        assert_eq!(file_id(&held), file_id(&there));
+        assert_eq!(
+            fs::read_to_string(&lock).unwrap(),
+            std::process::id().to_string()
+        );
+    }
+
     #[test]
     fn quoted_values_are_cut_in_messages() {
         let long = "y".repeat(100_000);
@@ -587,6 +661,22 @@ mod tests {
         assert!(m.contains("… (100000 characters)`, expected `a`"), "{m}");
         assert!(m.len() < 200, "{}", m.len());
         assert_eq!(readable("plain `k`"), "plain `k`");
+        // Unquoted: a word beyond 200 characters is cut, shorter ones kept.
+        let path = format!("{}.toml", "b".repeat(100_000));
+        let m = readable(&format!(
+            "f.toml:1:1: `base`: cannot read {path}: No such file"
+        ));
+        assert!(
+            m.starts_with(&format!(
+                "f.toml:1:1: `base`: cannot read {}",
+                "b".repeat(80)
+            )),
+            "{m}"
+        );
+        assert!(m.contains("(100006 characters) No such file"), "{m}");
+        assert!(m.len() < 200, "{}", m.len());
+        let word = "w".repeat(200);
+        assert_eq!(readable(&format!("a {word} b")), format!("a {word} b"));
     }
 
     #[test]

@@ -4,7 +4,7 @@
 //! rows done, and per-group summaries.
 
 use std::collections::HashSet;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
@@ -27,6 +27,16 @@ use crate::table;
 /// How often a running sweep rewrites its table (atomically), so a sweep
 /// that is killed keeps its rows for `--resume`.
 pub const CHECKPOINT: Duration = Duration::from_secs(30);
+
+/// [`CHECKPOINT`], or `ANTISLIP_CHECKPOINT_INTERVAL_S` seconds when that
+/// is set to a number > 0 (the tests' short interval).
+fn checkpoint_interval() -> Duration {
+    std::env::var("ANTISLIP_CHECKPOINT_INTERVAL_S")
+        .ok()
+        .and_then(|v| v.parse::<f64>().ok())
+        .filter(|s| s.is_finite() && *s > 0.0)
+        .map_or(CHECKPOINT, Duration::from_secs_f64)
+}
 
 /// Exit code of a sweep stopped by Ctrl-C (128 + SIGINT, as shells report;
 /// SIGTERM gives 143, SIGHUP 129: [`safety::signal_exit`]).
@@ -80,7 +90,13 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
     }
     let mut inputs = vec![safety::named("the sweep file", &args.sweep)];
     safety::refuse_clobbering(&inputs, &outputs)?;
-    let sweep = Sweep::from_file(&args.sweep).map_err(safety::usage)?;
+    let sweep = {
+        let mut validating = Validating::new();
+        Sweep::from_file_with_progress(&args.sweep, &mut |done, points| {
+            validating.tick(done, points);
+        })
+        .map_err(safety::usage)?
+    };
     let text = std::fs::read_to_string(&args.sweep)
         .with_context(|| format!("cannot read {}", args.sweep.display()))?;
     let (sweep, text) = with_command_line_changes(sweep, text, args)?;
@@ -205,12 +221,13 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
         });
         let mut checkpoint: Result<()> = Ok(());
         let plain = safety::PlainProgress::new("sweeping");
+        let interval = checkpoint_interval();
         for row in rx {
             table.push(&row);
             new_rows += 1;
             bar.inc(1);
             plain.tick(|| format!("{new_rows} of {todo_len} runs"));
-            if checkpoint.is_ok() && last_checkpoint.elapsed() >= CHECKPOINT {
+            if checkpoint.is_ok() && last_checkpoint.elapsed() >= interval {
                 let mut snapshot = table.clone();
                 snapshot.sort_by_index();
                 checkpoint = snapshot.save_parquet(output, &metadata_of(false));
@@ -319,6 +336,55 @@ pub fn sweep(args: &SweepArgs) -> Result<ExitCode> {
         return Ok(ExitCode::FAILURE);
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The progress of a grid's validation (≈ 0.15 ms per point in a release
+/// build: over two minutes for a million points) on stderr: a bar on a
+/// terminal, else a plain line at the runs' interval (`validating: 5120 of
+/// 100000 grid points after 10 s`). Nothing for a grid validated within
+/// one reporting step.
+struct Validating {
+    bar: Option<ProgressBar>,
+    plain: safety::PlainProgress,
+}
+
+impl Validating {
+    fn new() -> Self {
+        Self {
+            bar: None,
+            plain: safety::PlainProgress::new("validating"),
+        }
+    }
+
+    fn tick(&mut self, done: u64, points: u64) {
+        if done >= points {
+            if let Some(bar) = self.bar.take() {
+                bar.finish_and_clear();
+            }
+            return;
+        }
+        let bar = self.bar.get_or_insert_with(|| {
+            let bar = ProgressBar::with_draw_target(Some(points), ProgressDrawTarget::stderr());
+            if let Ok(style) = ProgressStyle::with_template(
+                "{prefix:>10} [{bar:40}] {pos}/{len} grid points, ETA {eta} ({elapsed})",
+            ) {
+                bar.set_style(style.progress_chars("=> "));
+            }
+            bar.set_prefix("validating");
+            bar
+        });
+        bar.set_position(done);
+        self.plain
+            .tick(|| format!("{done} of {points} grid points"));
+    }
+}
+
+impl Drop for Validating {
+    fn drop(&mut self) {
+        if let Some(bar) = self.bar.take() {
+            bar.finish_and_clear();
+        }
+    }
 }
 
 fn progress_bar(len: u64) -> ProgressBar {
@@ -492,6 +558,9 @@ fn only(
     args: &SweepArgs,
     metadata: &[(&str, String)],
 ) -> Result<ExitCode> {
+    // Held to the end, as a whole sweep holds its outputs' (the log's is
+    // taken where it is written): a second writer of these is refused.
+    let _locks = safety::lock_all(args.output.iter().chain(&args.csv).map(PathBuf::as_path))?;
     let row = match &args.log {
         None => sweep.run(index).map_err(anyhow::Error::new)?,
         Some(log) => run_with_log(sweep, index, log)?,
@@ -624,8 +693,12 @@ fn with_command_line_changes(
         changes.push(format!("--replications {n}"));
     }
     let dir = args.sweep.parent().unwrap_or_else(|| Path::new("."));
-    let changed = Sweep::from_document(document.clone(), &file, dir)
-        .map_err(|e| safety::usage(format!("{e} (with {})", changes.join(" "))))?;
+    let mut validating = Validating::new();
+    let changed = Sweep::from_document_with_progress(document.clone(), &file, dir, &mut |d, n| {
+        validating.tick(d, n);
+    })
+    .map_err(|e| safety::usage(format!("{e} (with {})", changes.join(" "))))?;
+    drop(validating);
     let text = format!(
         "# {file} with {}\n{}",
         changes.join(" "),
@@ -674,6 +747,20 @@ const DISTRIBUTION_SIZE: (u32, u32) = (1200, 420);
 /// # Errors
 /// A table that cannot be read, or a group or metric it does not have.
 pub fn summarise(args: &SummariseArgs) -> Result<ExitCode> {
+    // The figure, the one output: not the table, locked against a second
+    // writer (which also removes its stale hidden files), and its hidden
+    // file removed by a signal.
+    let _lock = match &args.summary_options.plot {
+        Some(plot) => {
+            safety::refuse_clobbering(
+                &[safety::named("the table", &args.table)],
+                &[safety::named("--plot", plot)],
+            )?;
+            safety::handle_signals(None);
+            Some(safety::OutputLock::acquire(plot)?)
+        }
+        None => None,
+    };
     let (table, metadata) = Table::load_parquet(&args.table)?;
     if let Some(w) = results::partial_warning(&args.table, &metadata, table.rows.len()) {
         eprintln!("warning: {w}");

@@ -71,6 +71,30 @@ pub fn flatten(value: &Value) -> Vec<(String, Value)> {
     out
 }
 
+/// Flattens a run's metrics (the JSON object of `Metrics`) as
+/// [`flatten`] does, except the `axles` array: each axle's entries are
+/// named `axle{i}.KEY` with the axles numbered from 1, as the log's topics
+/// (`/axle1/…`) and the sweep table's columns are.
+pub fn flatten_metrics(metrics: &Value) -> Vec<(String, Value)> {
+    let mut car = metrics.clone();
+    let axles = car
+        .as_object_mut()
+        .and_then(|m| m.remove("axles"))
+        .and_then(|a| a.as_array().cloned())
+        .unwrap_or_default();
+    let mut out = flatten(&car);
+    for (i, axle) in axles.iter().enumerate() {
+        out.extend(flatten(axle).into_iter().map(|(k, v)| (axle_key(i, &k), v)));
+    }
+    out
+}
+
+/// The user-facing name of per-axle value `key` of axle `index` (0-based
+/// in the code): `axle{index + 1}.{key}`.
+pub fn axle_key(index: usize, key: &str) -> String {
+    format!("axle{}.{key}", index + 1)
+}
+
 /// Renders rows of cells as aligned columns; the first row is the header,
 /// underlined. Columns whose cells are all numbers are right-aligned.
 pub fn render(rows: &[Vec<String>]) -> String {

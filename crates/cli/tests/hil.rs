@@ -83,10 +83,15 @@ fn json(args: &[&str]) -> Value {
 fn hil(file: &str, port: u16, extra: &[&str]) -> Value {
     let path = scenario(file);
     let port = port.to_string();
-    json_with(
-        &["hil", path.as_str(), "--port", port.as_str(), "--json"],
-        extra,
-    )
+    // --port is refused with --in-process (no UDP there).
+    if extra.contains(&"--in-process") {
+        json_with(&["hil", path.as_str(), "--json"], extra)
+    } else {
+        json_with(
+            &["hil", path.as_str(), "--port", port.as_str(), "--json"],
+            extra,
+        )
+    }
 }
 
 fn over_udp(file: &str, port: u16, extra: &[&str]) -> Value {

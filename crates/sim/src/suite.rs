@@ -98,7 +98,7 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use crate::document::{self, Override};
+use crate::document::Override;
 use crate::sweep::{self, Ctx, Leaf, Row, Seg, Sweep, SweepError, flatten, inline, key};
 
 /// Runs per test and grid point when the programme does not say.
@@ -454,12 +454,7 @@ impl Programme {
     ) -> Result<Self, SweepError> {
         let path = path.as_ref();
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| SweepError {
-            file: file.clone(),
-            location: None,
-            key: String::new(),
-            message: format!("cannot read the programme file: {e}"),
-        })?;
+        let text = sweep::read_text(path, &file, "programme file")?;
         let dir = path.parent().unwrap_or_else(|| Path::new("."));
         Self::from_toml(&text, &file, dir, options)
     }
@@ -475,12 +470,8 @@ impl Programme {
         base_dir: &Path,
         options: &ProgrammeOptions,
     ) -> Result<Self, SweepError> {
-        let doc = toml::from_str::<toml::Table>(text).map_err(|e| SweepError {
-            file: file.to_owned(),
-            location: e.span().map(|s| document::line_column(text, s.start)),
-            key: String::new(),
-            message: e.message().trim().replace('\n', " "),
-        })?;
+        let doc =
+            toml::from_str::<toml::Table>(text).map_err(|e| sweep::syntax_error(text, file, &e))?;
         parse(&doc, file, Some(text), base_dir, options)
     }
 
@@ -586,6 +577,7 @@ fn ctx<'a>(file: &'a str, text: Option<&'a str>) -> Ctx<'a> {
         file,
         text,
         relocate: None,
+        parsed: std::cell::OnceCell::new(),
     }
 }
 
@@ -1167,6 +1159,7 @@ fn parse(
             file,
             text,
             relocate: Some(&relocate),
+            parsed: std::cell::OnceCell::new(),
         };
         let sweep = sweep::parse(&sweep_doc, &test_ctx, base_dir)?;
 

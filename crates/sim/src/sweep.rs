@@ -420,14 +420,28 @@ impl Sweep {
     pub fn from_file(path: impl AsRef<Path>) -> Result<Self, SweepError> {
         let path = path.as_ref();
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| SweepError {
-            file: file.clone(),
-            location: None,
-            key: String::new(),
-            message: format!("cannot read the sweep file: {e}"),
-        })?;
+        let text = read_text(path, &file, "sweep file")?;
         let dir = path.parent().unwrap_or_else(|| Path::new("."));
         Self::from_toml(&text, &file, dir)
+    }
+
+    /// [`Sweep::from_file`], calling `progress(done, points)` while the
+    /// grid's scenarios are validated (at most every
+    /// [`VALIDATION_PROGRESS_STEP`] points, and once at the end): validating
+    /// takes ≈ 0.15 ms per grid point in a release build, over two minutes
+    /// for a million.
+    ///
+    /// # Errors
+    /// As [`Sweep::from_file`].
+    pub fn from_file_with_progress(
+        path: impl AsRef<Path>,
+        progress: &mut dyn FnMut(u64, u64),
+    ) -> Result<Self, SweepError> {
+        let path = path.as_ref();
+        let file = path.display().to_string();
+        let text = read_text(path, &file, "sweep file")?;
+        let dir = path.parent().unwrap_or_else(|| Path::new("."));
+        Self::from_toml_with_progress(&text, &file, dir, progress)
     }
 
     /// Parses and validates sweep text; `file` names it in errors, `base_dir`
@@ -436,18 +450,28 @@ impl Sweep {
     /// # Errors
     /// [`SweepError`] naming the file, the place, the key and what to change.
     pub fn from_toml(text: &str, file: &str, base_dir: &Path) -> Result<Self, SweepError> {
+        Self::from_toml_with_progress(text, file, base_dir, &mut |_, _| {})
+    }
+
+    /// [`Sweep::from_toml`] with the validation's progress, as
+    /// [`Sweep::from_file_with_progress`] reports it.
+    ///
+    /// # Errors
+    /// As [`Sweep::from_toml`].
+    pub fn from_toml_with_progress(
+        text: &str,
+        file: &str,
+        base_dir: &Path,
+        progress: &mut dyn FnMut(u64, u64),
+    ) -> Result<Self, SweepError> {
         let ctx = Ctx {
             file,
             text: Some(text),
             relocate: None,
+            parsed: std::cell::OnceCell::new(),
         };
-        let doc = toml::from_str::<toml::Table>(text).map_err(|e| SweepError {
-            file: file.to_owned(),
-            location: e.span().map(|s| document::line_column(text, s.start)),
-            key: String::new(),
-            message: e.message().trim().replace('\n', " "),
-        })?;
-        parse(&doc, &ctx, base_dir)
+        let doc = toml::from_str::<toml::Table>(text).map_err(|e| syntax_error(text, file, &e))?;
+        parse_reporting(&doc, &ctx, base_dir, progress)
     }
 
     /// Validates a document shaped as a sweep file (a Python dict); `file`
@@ -460,14 +484,30 @@ impl Sweep {
         file: &str,
         base_dir: &Path,
     ) -> Result<Self, SweepError> {
-        parse(
+        Self::from_document_with_progress(document, file, base_dir, &mut |_, _| {})
+    }
+
+    /// [`Sweep::from_document`] with the validation's progress, as
+    /// [`Sweep::from_file_with_progress`] reports it.
+    ///
+    /// # Errors
+    /// As [`Sweep::from_document`].
+    pub fn from_document_with_progress(
+        document: toml::Table,
+        file: &str,
+        base_dir: &Path,
+        progress: &mut dyn FnMut(u64, u64),
+    ) -> Result<Self, SweepError> {
+        parse_reporting(
             &document,
             &Ctx {
                 file,
                 text: None,
                 relocate: None,
+                parsed: std::cell::OnceCell::new(),
             },
             base_dir,
+            progress,
         )
     }
 
@@ -705,9 +745,13 @@ pub(crate) struct Ctx<'a> {
     /// it (a test programme builds each test's sweep document from its own
     /// file: `crate::suite`); `None`: the document is the text.
     pub(crate) relocate: Option<Relocate<'a>>,
+    /// `text` parsed once, with its spans, for [`Ctx::locate`] (every axis
+    /// value's label locates itself: parsing the text for each made a long
+    /// axis quadratic, 13 s for 10001 values).
+    pub(crate) parsed: std::cell::OnceCell<Option<toml::de::DeValue<'a>>>,
 }
 
-impl Ctx<'_> {
+impl<'a> Ctx<'a> {
     /// The path in the text that holds `path` of the document.
     pub(crate) fn place(&self, path: &[Seg]) -> Vec<Seg> {
         match self.relocate {
@@ -719,10 +763,16 @@ impl Ctx<'_> {
     pub(crate) fn locate(&self, path: &[Seg]) -> Option<(usize, usize)> {
         use toml::de::{DeTable, DeValue};
         let path = self.place(path);
-        let text = self.text?;
-        let doc = DeTable::parse(text).ok()?;
-        let root = DeValue::Table(doc.into_inner());
-        let mut current = &root;
+        let text: &'a str = self.text?;
+        let root = self
+            .parsed
+            .get_or_init(|| {
+                DeTable::parse(text)
+                    .ok()
+                    .map(|doc| DeValue::Table(doc.into_inner()))
+            })
+            .as_ref()?;
+        let mut current = root;
         let mut span = None;
         for seg in &path {
             match (seg, current) {
@@ -797,6 +847,86 @@ pub(crate) fn parse(
     doc: &toml::Table,
     ctx: &Ctx<'_>,
     base_dir: &Path,
+) -> Result<Sweep, SweepError> {
+    parse_reporting(doc, ctx, base_dir, &mut |_, _| {})
+}
+
+/// A TOML syntax error of `text` as a [`SweepError`] at its line and
+/// column. An integer beyond 64 bits (which the TOML reader reports as
+/// "invalid type: integer … as i128") says so, naming the key of its line.
+pub(crate) fn syntax_error(text: &str, file: &str, e: &toml::de::Error) -> SweepError {
+    let location = e.span().map(|s| document::line_column(text, s.start));
+    let message = e.message().trim().replace('\n', " ");
+    let too_big = message
+        .strip_prefix("invalid type: integer `")
+        .and_then(|rest| rest.split_once("` as i128"))
+        .map(|(n, _)| n.to_owned());
+    let Some(n) = too_big else {
+        return SweepError {
+            file: file.to_owned(),
+            location,
+            key: String::new(),
+            message,
+        };
+    };
+    // The key of the line it is on (`seed = 99999999999999999999`).
+    let key = location
+        .and_then(|(line, _)| text.lines().nth(line - 1))
+        .and_then(|l| l.split_once('='))
+        .map(|(k, _)| k.trim().to_owned())
+        .unwrap_or_default();
+    SweepError {
+        file: file.to_owned(),
+        location,
+        key,
+        message: format!(
+            "{n} is out of range: TOML integers are 64-bit ({} to {})",
+            i64::MIN,
+            i64::MAX
+        ),
+    }
+}
+
+/// The text of the `what` (a sweep file, a programme file) at `path`; a
+/// file that is not UTF-8 is an error at the line and column of its first
+/// invalid byte.
+pub(crate) fn read_text(path: &Path, file: &str, what: &str) -> Result<String, SweepError> {
+    let error = |location, message| SweepError {
+        file: file.to_owned(),
+        location,
+        key: String::new(),
+        message,
+    };
+    let bytes =
+        std::fs::read(path).map_err(|e| error(None, format!("cannot read the {what}: {e}")))?;
+    String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        let before = &e.as_bytes()[..at];
+        let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
+        let line_start = before.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+        // Characters, not bytes, before it on its line (valid UTF-8).
+        let column = String::from_utf8_lossy(&before[line_start..]).chars().count() + 1;
+        error(
+            Some((line, column)),
+            format!(
+                "not a text file: invalid UTF-8 at byte {at} (byte 0x{:02x}): a {what} is a UTF-8 TOML file",
+                e.as_bytes()[at]
+            ),
+        )
+    })
+}
+
+/// The grid points validated between two calls of a validation's progress
+/// callback ([`Sweep::from_file_with_progress`]).
+pub const VALIDATION_PROGRESS_STEP: u64 = 1024;
+
+/// [`parse`], calling `progress(done, points)` as the grid's points are
+/// validated.
+pub(crate) fn parse_reporting(
+    doc: &toml::Table,
+    ctx: &Ctx<'_>,
+    base_dir: &Path,
+    progress: &mut dyn FnMut(u64, u64),
 ) -> Result<Sweep, SweepError> {
     for k in doc.keys() {
         if !TOP_LEVEL.contains(&k.as_str()) {
@@ -941,7 +1071,11 @@ pub(crate) fn parse(
             )
         })?;
         sweep.axles = sweep.axles.max(scenario.vehicle().axles());
+        if (point + 1) % VALIDATION_PROGRESS_STEP == 0 {
+            progress(point + 1, grid_len);
+        }
     }
+    progress(grid_len, grid_len);
     check_random_keys(&sweep, ctx, &mut origins)?;
     sweep.columns = columns(&sweep);
     Ok(sweep)

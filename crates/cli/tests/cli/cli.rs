@@ -1486,3 +1486,136 @@ fn plot_draws_a_time_window_and_refuses_an_empty_one() {
     }
     assert!(!dir.path().join("x").exists() || entries(&dir.path().join("x")).is_empty());
 }
+
+/// Issue 25: one axle numbering for users, 1-based as the log's topics
+/// (`/axle1/…`) are. Enumerates every user-facing place an axle's number
+/// appears for a four-axle car — `compare`'s rows, `run`'s per-axle
+/// columns, the log's topics, the sweep table's columns and the JSON (whose
+/// per-axle values are an array: no number in a name) — and asserts that
+/// each names axles 1 to 4 and none is 0-based.
+#[test]
+fn every_user_facing_axle_name_is_numbered_from_one() {
+    let file = manifest_dir().join("../../scenarios/metro-4-low-adhesion-kalman.toml");
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let set = [
+        "--set",
+        "simulation.duration_s=0.6",
+        "--set",
+        "demand.start_s=0.5",
+    ];
+    let numbers = |names: &[String], prefix: &str| -> Vec<usize> {
+        let mut n: Vec<usize> = names
+            .iter()
+            .filter_map(|name| name.strip_prefix(prefix))
+            .filter_map(|rest| {
+                let digits: String = rest.chars().take_while(char::is_ascii_digit).collect();
+                digits.parse().ok()
+            })
+            .collect();
+        n.sort_unstable();
+        n.dedup();
+        n
+    };
+    // compare: the metric rows.
+    let out = antislip()
+        .current_dir(d)
+        .arg("compare")
+        .arg(&file)
+        .args(["--no-log"])
+        .args(set)
+        .assert()
+        .success();
+    let text = String::from_utf8(out.get_output().stdout.clone()).unwrap();
+    let rows: Vec<String> = text
+        .lines()
+        .filter_map(|l| l.split_whitespace().next())
+        .map(str::to_owned)
+        .collect();
+    assert!(!text.contains("axles["), "0-based array paths: {text}");
+    assert_eq!(numbers(&rows, "axle"), [1, 2, 3, 4], "{text}");
+    // The same per-axle names as the sweep table's columns.
+    assert!(rows.contains(&"axle1.max_slip_m_s".to_owned()), "{text}");
+    // run: the per-axle table's columns, and the log's topics.
+    let out = antislip()
+        .current_dir(d)
+        .arg("run")
+        .arg(&file)
+        .args(["-o", "car.mcap"])
+        .args(set)
+        .assert()
+        .success();
+    let text = String::from_utf8(out.get_output().stdout.clone()).unwrap();
+    let header = text
+        .lines()
+        .find(|l| l.starts_with("per-axle metric"))
+        .unwrap_or_else(|| panic!("{text}"));
+    let words: Vec<&str> = header.split_whitespace().collect();
+    let cols: Vec<usize> = words
+        .windows(2)
+        .filter(|w| w[0] == "axle")
+        .map(|w| w[1].parse().unwrap())
+        .collect();
+    assert_eq!(cols, [1, 2, 3, 4], "{header}");
+    let out = antislip()
+        .current_dir(d)
+        .args(["inspect", "car.mcap", "--json"])
+        .assert()
+        .success();
+    let json: Value = serde_json::from_slice(&out.get_output().stdout).unwrap();
+    let topics: Vec<String> = json["channels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["topic"].as_str().unwrap().to_owned())
+        .collect();
+    assert_eq!(numbers(&topics, "/axle"), [1, 2, 3, 4], "{topics:?}");
+    assert_eq!(json["axles"], 4);
+    // sweep: the Parquet table's columns.
+    fs::copy(&file, d.join("car.toml")).unwrap();
+    write(
+        d,
+        "sw.toml",
+        "base = \"car.toml\"\n[set]\n\"simulation.duration_s\" = 0.6\n\"demand.start_s\" = 0.5\n[axes]\nseed = [1]\n",
+    );
+    antislip()
+        .current_dir(d)
+        .args(["sweep", "sw.toml", "-o", "t.parquet"])
+        .assert()
+        .success();
+    let (table, _) = antislip_cli::results::Table::load_parquet(&d.join("t.parquet")).unwrap();
+    let columns: Vec<String> = table.columns.iter().map(|c| c.name.clone()).collect();
+    assert_eq!(numbers(&columns, "axle"), [1, 2, 3, 4], "{columns:?}");
+    // JSON: per-axle values are arrays of four, and no field name anywhere
+    // carries an axle number.
+    let out = antislip()
+        .current_dir(d)
+        .arg("run")
+        .arg(&file)
+        .args(["--no-log", "--json"])
+        .args(set)
+        .assert()
+        .success();
+    let json: Value = serde_json::from_slice(&out.get_output().stdout).unwrap();
+    assert_eq!(json["metrics"]["axles"].as_array().unwrap().len(), 4);
+    fn keys(v: &Value, out: &mut Vec<String>) {
+        match v {
+            Value::Object(m) => {
+                for (k, v) in m {
+                    out.push(k.clone());
+                    keys(v, out);
+                }
+            }
+            Value::Array(a) => a.iter().for_each(|v| keys(v, out)),
+            _ => {}
+        }
+    }
+    let mut names = Vec::new();
+    keys(&json, &mut names);
+    assert!(
+        names
+            .iter()
+            .all(|k| !(k.starts_with("axle") && k[4..].starts_with(|c: char| c.is_ascii_digit()))),
+        "a JSON name with an axle number: {names:?}"
+    );
+}

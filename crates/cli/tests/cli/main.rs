@@ -5,6 +5,7 @@
 mod cli;
 mod common;
 mod layout;
+mod options;
 mod safety;
 mod suite;
 mod sweep;

@@ -652,7 +652,7 @@ fn every_broken_sweep_and_programme_file_is_refused_clearly() {
         .filter(|p| p.extension().is_some_and(|e| e == "toml"))
         .collect();
     files.sort();
-    assert!(files.len() >= 50, "the corpus has {} files", files.len());
+    assert!(files.len() >= 126, "the corpus has {} files", files.len());
     let expected: std::collections::HashMap<&str, &[&str]> = EXPECTED.iter().copied().collect();
     let out = tempfile::tempdir().unwrap();
     let mut seen = 0;
@@ -1039,6 +1039,446 @@ const EXPECTED: &[(&str, &[&str])] = &[
     (
         "sweep-zero-replications",
         &["sweep-zero-replications.toml:2:1: ", "`replications`"],
+    ), // Session 10's additions (issue 26's categories, every section).
+    (
+        "programme-criterion-min-above-max",
+        &[
+            "programme-criterion-min-above-max.toml:4:1: ",
+            "`criteria.slip.min`",
+        ],
+    ),
+    (
+        "programme-criterion-without-bound",
+        &[
+            "programme-criterion-without-bound.toml:2:11: ",
+            "`criteria.slip`",
+        ],
+    ),
+    (
+        "programme-criterion-without-metric",
+        &[
+            "programme-criterion-without-metric.toml:2:11: ",
+            "`criteria.slip`",
+        ],
+    ),
+    (
+        "programme-empty-axis",
+        &[
+            "programme-empty-axis.toml:5:1: ",
+            "`tests[0].axes.\"controller.kind\"`",
+        ],
+    ),
+    (
+        "programme-enormous-seed",
+        &["programme-enormous-seed.toml:2:8: ", "`seed`"],
+    ),
+    (
+        "programme-float-seeds",
+        &["programme-float-seeds.toml:2:1: ", "`seeds`"],
+    ),
+    (
+        "programme-huge-axis",
+        &["programme-huge-axis.toml:2:1: ", "`seeds`"],
+    ),
+    (
+        "programme-i64-max-seeds",
+        &["programme-i64-max-seeds.toml:2:1: ", "`seeds`"],
+    ),
+    (
+        "programme-inf-test-axis",
+        &[
+            "programme-inf-test-axis.toml:5:28: ",
+            "`tests[0].axes.\"simulation.duration_s\"[0]`",
+        ],
+    ),
+    (
+        "programme-misspelt-case-key",
+        &[
+            "programme-misspelt-case-key.toml:5:30: ",
+            "`tests[0].cases.law[0].set.\"controller.kindd\"`",
+        ],
+    ),
+    (
+        "programme-misspelt-test-set-key",
+        &[
+            "programme-misspelt-test-set-key.toml:5:1: ",
+            "`tests[0].set.\"controller.kindd\"`",
+        ],
+    ),
+    (
+        "programme-misspelt-top-axis-key",
+        &[
+            "programme-misspelt-top-axis-key.toml:3:23: ",
+            "`axes.\"controller.kindd\"[0]`",
+        ],
+    ),
+    (
+        "programme-misspelt-top-level-key",
+        &["programme-misspelt-top-level-key.toml:2:1: ", "`seeeds`"],
+    ),
+    (
+        "programme-nan-set",
+        &[
+            "programme-nan-set.toml:3:1: ",
+            "`set.\"simulation.duration_s\"`",
+        ],
+    ),
+    (
+        "programme-neg-inf-min",
+        &["programme-neg-inf-min.toml:4:1: ", "`criteria.slip.min`"],
+    ),
+    (
+        "programme-negative-test-seed",
+        &["programme-negative-test-seed.toml:4:1: ", "`tests[0].seed`"],
+    ),
+    (
+        "programme-non-utf8-key",
+        &[
+            "programme-non-utf8-key.toml:5:14: ",
+            "not a text file: invalid UTF-8 at byte 101 (byte 0xe9): a",
+        ],
+    ),
+    (
+        "programme-scenario-is-a-directory",
+        &["programme-scenario-is-a-directory.toml:1:1: ", "`scenario`"],
+    ),
+    (
+        "programme-scenario-is-a-sweep",
+        &["programme-scenario-is-a-sweep.toml:1:1: ", "`scenario`"],
+    ),
+    (
+        "programme-test-scenario-is-this-file",
+        &[
+            "programme-test-scenario-is-this-file.toml:4:1: ",
+            "`tests[0].scenario`",
+        ],
+    ),
+    (
+        "programme-test-scenario-missing",
+        &[
+            "programme-test-scenario-missing.toml:4:1: ",
+            "`tests[0].scenario`",
+        ],
+    ),
+    (
+        "programme-unitless-set-key",
+        &[
+            "programme-unitless-set-key.toml:3:1: ",
+            "`set.\"simulation.duration\"`",
+        ],
+    ),
+    (
+        "programme-unitless-test-axis-key",
+        &[
+            "programme-unitless-test-axis-key.toml:5:20: ",
+            "`tests[0].axes.\"initial.speed\"[0]`",
+        ],
+    ),
+    (
+        "programme-unknown-criterion-field",
+        &[
+            "programme-unknown-criterion-field.toml:6:1: ",
+            "`criteria.slip.maxx`",
+        ],
+    ),
+    (
+        "programme-unknown-test-random-field",
+        &[
+            "programme-unknown-test-random-field.toml:8:1: ",
+            "`tests[0].random.\"sensors.speed_noise_m_s\".mean`",
+        ],
+    ),
+    (
+        "programme-very-long-metric",
+        &[
+            "programme-very-long-metric.toml:3:1: ",
+            "`criteria.slip.metric`",
+        ],
+    ),
+    (
+        "programme-very-long-set-value",
+        &[
+            "programme-very-long-set-value.toml:3:1: ",
+            "`set.\"controller.kind\"`",
+        ],
+    ),
+    (
+        "programme-very-long-test-name",
+        &[
+            "programme-very-long-test-name.toml:9:1: ",
+            "`tests[1].name`",
+        ],
+    ),
+    (
+        "programme-wrong-type-criteria",
+        &["programme-wrong-type-criteria.toml:2:1: ", "`criteria`"],
+    ),
+    (
+        "programme-wrong-type-criterion-max",
+        &[
+            "programme-wrong-type-criterion-max.toml:4:1: ",
+            "`criteria.slip.max`",
+        ],
+    ),
+    (
+        "programme-wrong-type-scenario",
+        &["programme-wrong-type-scenario.toml:1:1: ", "`scenario`"],
+    ),
+    (
+        "programme-wrong-type-skip",
+        &[
+            "programme-wrong-type-skip.toml:6:1: ",
+            "`criteria.slip.skip`",
+        ],
+    ),
+    (
+        "programme-wrong-type-test-name",
+        &[
+            "programme-wrong-type-test-name.toml:3:1: ",
+            "`tests[0].name`",
+        ],
+    ),
+    (
+        "programme-wrong-type-test-seeds",
+        &[
+            "programme-wrong-type-test-seeds.toml:4:1: ",
+            "`tests[0].seeds`",
+        ],
+    ),
+    (
+        "sweep-axes-not-a-table",
+        &["sweep-axes-not-a-table.toml:2:1: ", "`axes`"],
+    ),
+    (
+        "sweep-base-empty-string",
+        &["sweep-base-empty-string.toml:1:1: ", "`base`"],
+    ),
+    (
+        "sweep-base-is-a-directory",
+        &["sweep-base-is-a-directory.toml:1:1: ", "`base`"],
+    ),
+    (
+        "sweep-base-is-a-programme",
+        &["sweep-base-is-a-programme.toml:1:1: ", "`base`"],
+    ),
+    (
+        "sweep-base-is-binary",
+        &["sweep-base-is-binary.toml:1:1: ", "`base`"],
+    ),
+    (
+        "sweep-bom-and-garbage",
+        &[
+            "sweep-bom-and-garbage.toml:1:2: ",
+            "not a text file: invalid UTF-8 at byte 3 (byte 0xfe): a",
+        ],
+    ),
+    (
+        "sweep-case-set-not-a-table",
+        &["sweep-case-set-not-a-table.toml:3:8: ", "`cases.law[0]`"],
+    ),
+    (
+        "sweep-case-without-name",
+        &["sweep-case-without-name.toml:3:8: ", "`cases.law[0]`"],
+    ),
+    (
+        "sweep-cases-not-a-table",
+        &["sweep-cases-not-a-table.toml:2:1: ", "`cases`"],
+    ),
+    (
+        "sweep-empty-case-list",
+        &["sweep-empty-case-list.toml:3:1: ", "`cases.law`"],
+    ),
+    (
+        "sweep-enormous-axis-seed",
+        &["sweep-enormous-axis-seed.toml:3:12: ", "`seed`"],
+    ),
+    (
+        "sweep-enormous-replications-i64-max",
+        &[
+            "sweep-enormous-replications-i64-max.toml:2:1: ",
+            "`replications`",
+        ],
+    ),
+    (
+        "sweep-enormous-seed",
+        &["sweep-enormous-seed.toml:2:8: ", "`seed`"],
+    ),
+    (
+        "sweep-huge-grid-product",
+        &["sweep-huge-grid-product.toml:2:2: ", "`axes`"],
+    ),
+    (
+        "sweep-inverted-uniform",
+        &[
+            "sweep-inverted-uniform.toml:2:9: ",
+            "`random.\"sensors.speed_noise_m_s\"`",
+        ],
+    ),
+    (
+        "sweep-misspelt-stream",
+        &["sweep-misspelt-stream.toml:2:12: ", "`streams[0]`"],
+    ),
+    (
+        "sweep-misspelt-top-level-key",
+        &["sweep-misspelt-top-level-key.toml:2:1: ", "`replicatons`"],
+    ),
+    (
+        "sweep-nan-set",
+        &[
+            "sweep-nan-set.toml:3:1: ",
+            "`set.\"simulation.duration_s\"`",
+        ],
+    ),
+    (
+        "sweep-nan-std",
+        &[
+            "sweep-nan-std.toml:2:9: ",
+            "`random.\"sensors.speed_noise_m_s\"`",
+        ],
+    ),
+    (
+        "sweep-neg-inf-axis",
+        &[
+            "sweep-neg-inf-axis.toml:3:33: ",
+            "`axes.\"simulation.duration_s\"[1]`",
+        ],
+    ),
+    (
+        "sweep-negative-axis-seed",
+        &["sweep-negative-axis-seed.toml:3:9: ", "`axes.seed[0]`"],
+    ),
+    (
+        "sweep-negative-std",
+        &[
+            "sweep-negative-std.toml:2:9: ",
+            "`random.\"sensors.speed_noise_m_s\"`",
+        ],
+    ),
+    (
+        "sweep-non-utf8-comment",
+        &[
+            "sweep-non-utf8-comment.toml:4:3: ",
+            "not a text file: invalid UTF-8 at byte 89 (byte 0xc3): a",
+        ],
+    ),
+    (
+        "sweep-non-utf8-value",
+        &[
+            "sweep-non-utf8-value.toml:3:25: ",
+            "not a text file: invalid UTF-8 at byte 82 (byte 0xff): a",
+        ],
+    ),
+    (
+        "sweep-random-not-a-table",
+        &["sweep-random-not-a-table.toml:2:1: ", "`random`"],
+    ),
+    (
+        "sweep-replications-times-grid",
+        &["sweep-replications-times-grid.toml:2:1: ", "`replications`"],
+    ),
+    (
+        "sweep-string-for-bool",
+        &[
+            "sweep-string-for-bool.toml:3:20: ",
+            "`axes.\"sensors.ideal\"[0]`",
+        ],
+    ),
+    (
+        "sweep-unitless-axis-key",
+        &[
+            "sweep-unitless-axis-key.toml:3:20: ",
+            "`axes.\"initial.speed\"[0]`",
+        ],
+    ),
+    (
+        "sweep-unitless-case-key",
+        &[
+            "sweep-unitless-case-key.toml:3:30: ",
+            "`cases.law[0].set.\"simulation.duration\"`",
+        ],
+    ),
+    (
+        "sweep-unitless-random-key",
+        &[
+            "sweep-unitless-random-key.toml:2:9: ",
+            "`random.\"sensors.speed_noise\"`",
+        ],
+    ),
+    (
+        "sweep-unknown-axis-section-key",
+        &[
+            "sweep-unknown-axis-section-key.toml:3:19: ",
+            "`axes.\"vehicle.mass\"[0]`",
+        ],
+    ),
+    (
+        "sweep-unknown-nested-set-key",
+        &[
+            "sweep-unknown-nested-set-key.toml:3:1: ",
+            "`set.controller.kindd`",
+        ],
+    ),
+    (
+        "sweep-unknown-random-field",
+        &[
+            "sweep-unknown-random-field.toml:6:1: ",
+            "`random.\"sensors.speed_noise_m_s\".hgih`",
+        ],
+    ),
+    (
+        "sweep-very-long-base",
+        &["sweep-very-long-base.toml:1:1: ", "`base`"],
+    ),
+    (
+        "sweep-very-long-case-name",
+        &[
+            "sweep-very-long-case-name.toml:3:20062: ",
+            "`cases.law[1].name`",
+        ],
+    ),
+    (
+        "sweep-very-long-key",
+        &[
+            "sweep-very-long-key.toml:3:1: ",
+            "`set.kkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkkk… (20004 characters)`",
+        ],
+    ),
+    (
+        "sweep-wrong-type-base",
+        &["sweep-wrong-type-base.toml:1:1: ", "`base`"],
+    ),
+    (
+        "sweep-wrong-type-choice-values",
+        &[
+            "sweep-wrong-type-choice-values.toml:2:9: ",
+            "`random.\"controller.kind\"`",
+        ],
+    ),
+    (
+        "sweep-wrong-type-description",
+        &["sweep-wrong-type-description.toml:2:1: ", "`description`"],
+    ),
+    (
+        "sweep-wrong-type-distribution-low",
+        &[
+            "sweep-wrong-type-distribution-low.toml:4:1: ",
+            "`random.\"sensors.speed_noise_m_s\".low`",
+        ],
+    ),
+    (
+        "sweep-wrong-type-name",
+        &["sweep-wrong-type-name.toml:2:1: ", "`name`"],
+    ),
+    (
+        "sweep-wrong-type-seed-float",
+        &["sweep-wrong-type-seed-float.toml:2:1: ", "`seed`"],
+    ),
+    (
+        "sweep-wrong-type-set-value",
+        &[
+            "sweep-wrong-type-set-value.toml:3:1: ",
+            "`set.\"simulation.duration_s\"`",
+        ],
     ),
 ];
 
@@ -1066,4 +1506,275 @@ fn a_sweep_prints_a_plain_progress_line_when_stderr_is_not_a_terminal() {
     for l in &lines {
         assert!(l.contains(" of 10 runs after "), "{l}");
     }
+}
+
+/// A sweep of `points` grid points of scenario A (`scen.toml` in its
+/// directory), each run 0.05 s: `points / 10` values of one gain × 10
+/// seeds.
+fn grid_text(points: u64) -> String {
+    let gains: Vec<String> = (0..points / 10)
+        .map(|i| format!("{}.0", 1000 + i))
+        .collect();
+    format!(
+        "base = \"scen.toml\"\n[set]\n\"simulation.duration_s\" = 0.05\n[axes]\nseed = [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]\n\"controller.stsmc.k1_sqrt_m_per_s\" = [{}]\n",
+        gains.join(", ")
+    )
+}
+
+/// Issue 26 item 3: validating a big grid (≈ 0.1 ms a point, a minute for
+/// a million) shows its progress, in the runs' plain style when stderr is
+/// not a terminal.
+#[test]
+fn a_big_grids_validation_shows_its_progress() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    scenario_copy(d);
+    write(d, "grid.toml", &grid_text(4000));
+    let out = antislip()
+        .current_dir(d)
+        .args(["sweep", "grid.toml", "--only", "0", "--json"])
+        .env("ANTISLIP_PROGRESS_INTERVAL_S", "0.000001")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{out:?}");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let lines: Vec<&str> = stderr
+        .lines()
+        .filter(|l| l.starts_with("validating: "))
+        .collect();
+    // One every 1024 points (antislip_sim::sweep::VALIDATION_PROGRESS_STEP).
+    assert_eq!(
+        lines.len(),
+        3,
+        "a line at 1024, 2048, 3072 of 4000 points: {stderr}"
+    );
+    for (l, done) in lines.iter().zip([1024, 2048, 3072]) {
+        assert!(
+            l.starts_with(&format!("validating: {done} of 4000 grid points after ")),
+            "{l}"
+        );
+    }
+    // A small grid says nothing.
+    write(d, "small.toml", &grid_text(1000));
+    let out = antislip()
+        .current_dir(d)
+        .args(["sweep", "small.toml", "--only", "0", "--json"])
+        .env("ANTISLIP_PROGRESS_INTERVAL_S", "0.000001")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    assert!(
+        !String::from_utf8_lossy(&out.stderr).contains("validating"),
+        "{out:?}"
+    );
+}
+
+/// `sweep --only N` writes `-o` (when absent), `--csv` and `--log`: none
+/// may be an input, and each is locked against a second writer.
+#[test]
+fn sweep_only_refuses_clobbering_and_a_second_writer() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    scenario_copy(d);
+    write(d, "sw.toml", &sweep_text(2, 0.05));
+    for (flag, target) in [
+        ("-o", "sw.toml"),
+        ("--csv", "sw.toml"),
+        ("--log", "sw.toml"),
+        ("-o", "scen.toml"),
+        ("--csv", "scen.toml"),
+        ("--log", "scen.toml"),
+    ] {
+        assert_refused(
+            d,
+            &["sweep", "sw.toml", "--only", "1", flag, target],
+            "destroy an input",
+        );
+    }
+    for (flag, target) in [
+        ("-o", "one.parquet"),
+        ("--csv", "one.csv"),
+        ("--log", "one.mcap"),
+    ] {
+        let lock = antislip_cli::safety::OutputLock::acquire(&d.join(target)).unwrap();
+        antislip()
+            .current_dir(d)
+            .args(["sweep", "sw.toml", "--only", "1", flag, target])
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains(format!(
+                "process {}",
+                std::process::id()
+            )))
+            .stderr(predicate::str::contains(
+                "being written by another antislip",
+            ));
+        assert!(!d.join(target).exists(), "{flag} {target} was written");
+        drop(lock);
+        antislip()
+            .current_dir(d)
+            .args(["sweep", "sw.toml", "--only", "1", flag, target])
+            .assert()
+            .success();
+        assert!(d.join(target).exists(), "{flag} {target}");
+        assert!(
+            !d.join(format!(".{target}.lock")).exists(),
+            "the lock goes with its writer"
+        );
+    }
+}
+
+/// A sweep stops at its first failed checkpoint (a full disk): the runs
+/// still to come could not be kept either. 2000 runs would take minutes
+/// here; stopping at the first checkpoint (0.2 s in) takes seconds.
+#[test]
+fn a_sweep_stops_at_its_first_failed_checkpoint() {
+    let Some(disk) = TinyDisk::mount() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    scenario_copy(d);
+    write(d, "sw.toml", &sweep_text(1000, 0.2));
+    // Fill the disk: a checkpoint cannot be written.
+    let filler = disk.path().join("filler");
+    {
+        use std::io::Write as _;
+        let mut f = fs::File::create(&filler).unwrap();
+        let block = vec![0_u8; 4096];
+        while f.write_all(&block).and_then(|()| f.flush()).is_ok() {}
+    }
+    let output = disk.path().join("r.parquet");
+    let started = Instant::now();
+    let out = antislip()
+        .current_dir(d)
+        .args(["sweep", "sw.toml", "--jobs", "2", "-o"])
+        .arg(&output)
+        .env("ANTISLIP_CHECKPOINT_INTERVAL_S", "0.2")
+        .timeout(Duration::from_secs(600))
+        .output()
+        .unwrap();
+    let took = started.elapsed();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_ne!(out.status.code(), Some(0), "{stderr}");
+    assert!(stderr.contains("no space left on the device"), "{stderr}");
+    fs::remove_file(&filler).unwrap();
+    assert!(
+        entries(disk.path()).is_empty(),
+        "left {:?}",
+        entries(disk.path())
+    );
+    // The same sweep on a disk with room, for scale: its first 2 s.
+    let (child, _) = signalled(
+        d,
+        &["sweep", "sw.toml", "--jobs", "2", "-o", "ok.parquet"],
+        Duration::from_secs(2),
+        "-INT",
+    );
+    let _ = child.wait_with_output().unwrap();
+    let (done, _) = Table::load_parquet(&d.join("ok.parquet")).unwrap();
+    let per_run = 2.0 / done.rows.len().max(1) as f64;
+    assert!(
+        took.as_secs_f64() < 0.25 * 2000.0 * per_run,
+        "{took:?}: the whole sweep would take ≈ {} s: it did not stop at the first failed checkpoint",
+        2000.0 * per_run
+    );
+}
+
+/// `summarise --plot FILE`, an output too: never the table, locked against
+/// a second writer, and the stale hidden files a killed writer left beside
+/// it are removed (issue 26 item 9: every output a command writes, not
+/// only the sweep's).
+#[test]
+fn summarise_plot_is_guarded_and_cleans_stale_part_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    scenario_copy(d);
+    write(d, "sw.toml", &sweep_text(1, 0.05));
+    antislip()
+        .current_dir(d)
+        .args(["sweep", "sw.toml", "-o", "t.parquet"])
+        .assert()
+        .success();
+    assert_refused(
+        d,
+        &["summarise", "t.parquet", "--plot", "t.parquet"],
+        "destroy an input",
+    );
+    let lock = antislip_cli::safety::OutputLock::acquire(&d.join("d.png")).unwrap();
+    antislip()
+        .current_dir(d)
+        .args(["summarise", "t.parquet", "--plot", "d.png"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains(format!(
+            "process {}",
+            std::process::id()
+        )));
+    assert!(!d.join("d.png").exists());
+    drop(lock);
+    let stale = d.join(".d.png.4242.part");
+    fs::write(&stale, "left by a killed writer").unwrap();
+    let other = d.join(".e.png.4242.part");
+    fs::write(&other, "another output's").unwrap();
+    antislip()
+        .current_dir(d)
+        .args(["summarise", "t.parquet", "--plot", "d.png"])
+        .assert()
+        .success();
+    assert!(d.join("d.png").exists());
+    assert!(!stale.exists(), "the stale hidden file of d.png is removed");
+    assert!(other.exists(), "another output's hidden file is left alone");
+    assert!(!d.join(".d.png.lock").exists());
+}
+
+/// `plot` handles SIGTERM as every command does (exit 143, after removing
+/// its hidden files); before, it died by the signal with nothing cleaned.
+/// The signal is sent once the first figure is written, while the next is
+/// drawn.
+#[test]
+fn a_signal_during_plot_exits_with_its_code_and_leaves_no_hidden_file() {
+    use std::io::BufRead as _;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let car =
+        crate::common::manifest_dir().join("../../scenarios/metro-4-low-adhesion-kalman.toml");
+    antislip()
+        .current_dir(d)
+        .arg("run")
+        .arg(&car)
+        .args(["--set", "simulation.duration_s=12", "-o", "car.mcap"])
+        .assert()
+        .success();
+    let bin = assert_cmd::cargo::cargo_bin("antislip");
+    let mut child = std::process::Command::new(bin)
+        .current_dir(d)
+        .args(["plot", "car.mcap", "car.mcap", "car.mcap", "-o", "figs"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    // Kept open to the end: a closed pipe would stop plot by itself.
+    let mut stdout = std::io::BufReader::new(child.stdout.take().unwrap());
+    stdout.read_line(&mut first).unwrap();
+    assert!(first.trim_end().ends_with(".png"), "{first}");
+    let killed = std::process::Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let out = child.wait_with_output().unwrap();
+    drop(stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(143),
+        "plot must handle SIGTERM: {:?}",
+        out.status
+    );
+    let hidden: Vec<String> = entries(&d.join("figs"))
+        .into_iter()
+        .filter(|n| n.starts_with('.'))
+        .collect();
+    assert!(hidden.is_empty(), "hidden files left: {hidden:?}");
 }
