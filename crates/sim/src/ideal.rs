@@ -2,9 +2,8 @@
 //! of a run's stopping-distance extension.
 
 use crate::cleaning::RailCleaning;
-use crate::run::{brake_demand, dry_rail};
 use crate::scenario::Scenario;
-use crate::track::{SurfaceCursor, TrackCursor};
+use crate::track::{SurfaceCursor, TrackCursor, dry_rail};
 use crate::vehicle::{AxleContact, Grade, MAX_AXLES, Vehicle};
 
 /// The ideal brake of model §7.1 for the car: the same car with the same
@@ -123,7 +122,7 @@ impl IdealBrake {
             let r = v.radius(i);
             let torque = scenario.car.demand_torque(
                 i,
-                brake_demand(scenario, time),
+                scenario.brake_demand(time),
                 self.speed,
                 state.curve_resistance,
             );

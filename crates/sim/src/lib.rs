@@ -24,7 +24,7 @@ pub use document::{KeyPath, KeySegment, Override};
 pub use faults::{DropoutMode, Fault, Faults};
 pub use ideal::ideal_stopping_distance;
 pub use metrics::{AxleMetrics, Convergence, FitError, Metrics, SPEED_ERROR_BAND_M_S};
-pub use plant::{Forces, Plant, PlantInput, PlantState, RunningResistance, WheelsetParams};
+pub use plant::{Forces, Plant, PlantInput, PlantState};
 pub use record::{
     AxleLog, ControllerSample, EstimatorSample, MemoryRecorder, NullRecorder, OracleAnswers,
     PlantSample, Recorder, SensorSample, SpeedSample, TrackSample, UnitPeriod, VehicleSample,
@@ -48,5 +48,6 @@ pub use track::{
 };
 pub use vehicle::{
     AxleContact, AxleForces, AxleParams, Bogie, Grade, MAX_AXLES, Vehicle, VehicleError,
-    VehicleForces, VehicleInput, VehicleParams, VehiclePreset, VehicleState,
+    VehicleForces, VehicleInput, VehicleParams, VehiclePreset, VehicleState, RunningResistance,
+    WheelsetParams,
 };

@@ -1,53 +1,14 @@
-//! The wheelset braking model of model §2 (sign-corrected) and its RK4 step.
+//! The paper's single wheelset (model §2, sign-corrected) as its own small
+//! API: the one-axle car of [`Vehicle`], stepped by the car's RK4 (one
+//! stepper over one system).
 
 use antislip_adhesion::Peak;
 
 use crate::track::Surface;
-use crate::vehicle::held_mu;
-
-/// Mechanical parameters of the single-wheelset model (model §1, paper Table 3).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct WheelsetParams {
-    /// m \[kg\]: mass carried by the wheelset, also its normal load (8000).
-    pub mass_kg: f64,
-    /// J [kg·m²]: wheelset rotational inertia (240).
-    pub inertia_kg_m2: f64,
-    /// r \[m\]: wheel radius (0.5).
-    pub radius_m: f64,
-    /// g [m/s²]: gravity (9.81).
-    pub gravity_m_s2: f64,
-    /// l_t \[m\]: train length, for the curve resistance (136).
-    pub train_length_m: f64,
-}
-
-impl Default for WheelsetParams {
-    fn default() -> Self {
-        Self {
-            mass_kg: 8000.0,
-            inertia_kg_m2: 240.0,
-            radius_m: 0.5,
-            gravity_m_s2: 9.81,
-            train_length_m: 136.0,
-        }
-    }
-}
-
-impl WheelsetParams {
-    /// Normal load m·g \[N\].
-    pub fn normal_load(&self) -> f64 {
-        self.mass_kg * self.gravity_m_s2
-    }
-}
-
-/// Running resistance f = μ0 + μ1·v + μ2·v² \[N\] (7), Davis form, for v > 0:
-/// the car crate's type, which the plant (the truth) and the car's brake
-/// control (its nominal model) share.
-///
-/// Defaults: the OSRD commuter train (390 t: A = 3003 N, B = 129.2 N/(m/s),
-/// C = 8.59 N/(m/s)², docs/references.md) scaled by mass to one 8000 kg
-/// wheelset's share (× 8000/390000).
-pub type RunningResistance = antislip_car::RunningResistance<f64>;
+use crate::vehicle::{
+    AxleContact, Grade, MAX_AXLES, RunningResistance, Vehicle, VehicleInput, VehicleState,
+    WheelsetParams,
+};
 
 /// The plant state: position x \[m\], vehicle speed v [m/s], wheel speed ω [rad/s].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -66,11 +27,22 @@ impl PlantState {
         self.speed - radius * self.wheel_speed
     }
 
-    fn axpy(&self, k: f64, d: &PlantState) -> PlantState {
-        PlantState {
-            position: self.position + k * d.position,
-            speed: self.speed + k * d.speed,
-            wheel_speed: self.wheel_speed + k * d.wheel_speed,
+    /// The one-axle car's state.
+    fn car(&self) -> VehicleState {
+        let mut wheel_speeds = [0.0; MAX_AXLES];
+        wheel_speeds[0] = self.wheel_speed;
+        VehicleState {
+            position: self.position,
+            speed: self.speed,
+            wheel_speeds,
+        }
+    }
+
+    fn from_car(s: &VehicleState) -> Self {
+        Self {
+            position: s.position,
+            speed: s.speed,
+            wheel_speed: s.wheel_speeds[0],
         }
     }
 }
@@ -84,6 +56,22 @@ pub struct PlantInput<'a> {
     pub curve_resistance: f64,
     /// The rail surface under the wheel.
     pub surface: &'a Surface,
+}
+
+impl PlantInput<'_> {
+    /// The one-axle car's input: level track, no load transfer (the single
+    /// wheelset has none), the surface without cleaning.
+    fn car(&self) -> VehicleInput {
+        let mut brake_torques = [0.0; MAX_AXLES];
+        brake_torques[0] = self.brake_torque;
+        VehicleInput {
+            brake_torques,
+            axles: [AxleContact::plain(*self.surface); MAX_AXLES],
+            curve_resistance: self.curve_resistance,
+            grade: Grade::LEVEL,
+            deceleration: 0.0,
+        }
+    }
 }
 
 /// Forces of one evaluation, for logging and the momentum balance.
@@ -104,12 +92,15 @@ pub struct Forces {
 /// ẋ = v; m·v̇ = −F_a − f − W (5); J·ω̇ = F_a·r − T_b (6, sign corrected);
 /// F_a = μ(v_s)·m·g (8).
 ///
-/// Wheel lock: ω never goes negative; at ω = 0 with T_b ≥ F_a·r the wheel
-/// stays locked (ω̇ = 0). A stopped wheel (ω = 0) below the curve's peak
-/// slip (v < v_s*) holds: the rail gives T_b/r, at least μ(v)·m·g and at most
-/// μ*·m·g (the standstill rule of [`Vehicle::derivative`](crate::Vehicle),
-/// so the case n = 1 of the car is this plant bit for bit). Standstill: at
-/// v ≤ 0 nothing moves the vehicle (level track).
+/// It is the one-axle car ([`Vehicle::single_wheelset`]) on level track:
+/// every rule is the car's ([`Vehicle::derivative`]), wheel lock and the
+/// standstill rule included, and every step is the car's RK4
+/// ([`Vehicle::step`]), so a scenario's `[wheelset]` (which always ran as
+/// the one-axle car) and this API give the same bits. It had its own copy
+/// of the model and of RK4 until it became the car; the copy differed only
+/// at rest (v = 0), where it reported F_a = μ·m·g instead of the static
+/// friction the standstill rule gives (0 on level track) and kept a wheel
+/// turning at rest from moving the wheelset.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plant {
     /// Mechanical parameters.
@@ -119,73 +110,33 @@ pub struct Plant {
 }
 
 impl Plant {
+    /// The one-axle car this plant is.
+    pub fn vehicle(&self) -> Vehicle {
+        Vehicle::single_wheelset(&self.wheelset, self.resistance)
+    }
+
     /// The forces at `state` under `input`.
     pub fn forces(&self, state: &PlantState, input: &PlantInput<'_>) -> Forces {
-        let w = &self.wheelset;
-        let moving = state.speed > 0.0;
-        let speed = state.speed.max(0.0);
-        let mut mu = input.surface.mu(state.slip_velocity(w.radius_m), speed);
-        if state.wheel_speed <= 0.0 {
-            // The standstill rule of `Vehicle::derivative`: a stopped wheel
-            // below the peak slip holds up to the peak.
-            mu = held_mu(
-                mu,
-                input.surface.peak(speed),
-                speed,
-                input.brake_torque / (w.radius_m * w.normal_load()),
-            );
-        }
+        let f = self.vehicle().forces(&state.car(), &input.car());
         Forces {
-            mu,
-            adhesion: mu * w.normal_load(),
-            running_resistance: self.resistance.force(state.speed),
-            curve_resistance: if moving { input.curve_resistance } else { 0.0 },
+            mu: f.axles[0].mu,
+            adhesion: f.axles[0].adhesion,
+            running_resistance: f.running_resistance,
+            curve_resistance: f.curve_resistance,
         }
     }
 
     /// The state derivative at `state` under `input`, written into `dx`.
     pub fn derivative(&self, state: &PlantState, input: &PlantInput<'_>, dx: &mut PlantState) {
-        let w = &self.wheelset;
-        let f = self.forces(state, input);
-        dx.position = state.speed.max(0.0);
-        dx.speed = if state.speed > 0.0 {
-            -(f.adhesion + f.running_resistance + f.curve_resistance) / w.mass_kg
-        } else {
-            0.0
-        };
-        let spin = f.adhesion * w.radius_m - input.brake_torque;
-        dx.wheel_speed = if state.wheel_speed <= 0.0 && spin <= 0.0 {
-            0.0 // locked: static brake torque holds the wheel
-        } else {
-            spin / w.inertia_kg_m2
-        };
+        let mut d = VehicleState::default();
+        self.vehicle().derivative(&state.car(), &input.car(), &mut d);
+        *dx = PlantState::from_car(&d);
     }
 
-    /// One classic RK4 step of `dt` \[s\], stages on the stack, then the
+    /// One classic RK4 step of `dt` \[s\] ([`Vehicle::step`]), then the
     /// constraints (ω ≥ 0, v ≥ 0).
     pub fn step(&self, state: &PlantState, input: &PlantInput<'_>, dt: f64) -> PlantState {
-        let mut k1 = PlantState::default();
-        let mut k2 = PlantState::default();
-        let mut k3 = PlantState::default();
-        let mut k4 = PlantState::default();
-        self.derivative(state, input, &mut k1);
-        self.derivative(&state.axpy(0.5 * dt, &k1), input, &mut k2);
-        self.derivative(&state.axpy(0.5 * dt, &k2), input, &mut k3);
-        self.derivative(&state.axpy(dt, &k3), input, &mut k4);
-        let mut next = PlantState {
-            position: state.position
-                + dt / 6.0 * (k1.position + 2.0 * k2.position + 2.0 * k3.position + k4.position),
-            speed: state.speed + dt / 6.0 * (k1.speed + 2.0 * k2.speed + 2.0 * k3.speed + k4.speed),
-            wheel_speed: state.wheel_speed
-                + dt / 6.0
-                    * (k1.wheel_speed
-                        + 2.0 * k2.wheel_speed
-                        + 2.0 * k3.wheel_speed
-                        + k4.wheel_speed),
-        };
-        next.wheel_speed = next.wheel_speed.max(0.0);
-        next.speed = next.speed.max(0.0);
-        next
+        PlantState::from_car(&self.vehicle().step(&state.car(), &input.car(), dt))
     }
 
     /// The true optimum of `surface` at `state`'s speed.

@@ -6,12 +6,11 @@
 
 use std::sync::OnceLock;
 
-use antislip_adhesion::{AdhesionCurve, DoubleExponential, Peak, Preset};
+use antislip_adhesion::{AdhesionCurve, DoubleExponential, Peak};
 use antislip_car::{
-    AxleNominal, BrakeDemand, CarConfig, CarHealth, CarInput, CarOutput, CarUnit, Sequential,
-    UnitRunner, axles_flagged,
+    CarHealth, CarInput, CarOutput, CarUnit, Sequential, UnitRunner, axles_flagged,
 };
-use antislip_controller::{ActiveLimit, ReferenceShaperConfig};
+use antislip_controller::ActiveLimit;
 use antislip_estimator::{MeasurementSide, UpdateStatus};
 use antislip_reference_speed::{AxleFlags, Health};
 use antislip_wsp::{EstimationStep, UnitConfig, UnitOutput};
@@ -27,13 +26,10 @@ use crate::record::{
     ControllerSample, EstimatorSample, PlantSample, Recorder, SensorSample, SpeedSample,
     TrackSample, UnitPeriod, VehicleSample,
 };
-use crate::scenario::{
-    AdhesionFeedforward, Demand, NominalGiven, RawScenario, ReferenceSource, Scenario,
-    whole_multiple,
-};
+use crate::scenario::{AdhesionFeedforward, ReferenceSource, Scenario, whole_multiple};
 use crate::sensors::{Measured, Sensors};
-use crate::track::{Surface, SurfaceCursor, SurfaceModel, TrackCursor};
-use crate::vehicle::{AxleContact, Bogie, Grade, MAX_AXLES, Vehicle, VehicleInput, VehicleState};
+use crate::track::{Surface, SurfaceCursor, TrackCursor, dry_rail};
+use crate::vehicle::{AxleContact, Grade, MAX_AXLES, Vehicle, VehicleInput, VehicleState};
 
 /// Why a run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -388,15 +384,6 @@ impl std::fmt::Display for PlantError {
 }
 
 impl std::error::Error for PlantError {}
-
-/// The dry rail, the curve the cleaning effect may not lift μ above.
-pub(crate) fn dry_rail() -> Surface {
-    Surface {
-        previous: None,
-        current: SurfaceModel::DoubleExponential(Preset::Dry.curve()),
-        weight: 1.0,
-    }
-}
 
 /// The environment variable that sets how many threads run one car's
 /// units at once, the calling thread included: 1 runs them one after the
@@ -760,7 +747,7 @@ impl<'a> CarPlant<'a> {
             ground_speed_m_s: measured.ground_speed,
             gradient: None,
             vehicle_speed_m_s: Some(measured.speed),
-            demand: brake_demand(self.scenario, t),
+            demand: self.scenario.brake_demand(t),
             curve_resistance_n: track.curve_resistance,
             applied_torques_n_m: [None; MAX_AXLES],
         };
@@ -1461,20 +1448,6 @@ fn absent(m: &mut Metrics, u: Unreported) -> Vec<String> {
     names.into_iter().map(String::from).collect()
 }
 
-/// What the demand of `scenario` asks for at time `t` [s]: nothing before
-/// it starts.
-pub(crate) fn brake_demand(scenario: &Scenario, t: f64) -> BrakeDemand<f64> {
-    if t < scenario.settings.demand.start_s() {
-        return BrakeDemand::Released;
-    }
-    match scenario.demand {
-        Demand::Maximum => BrakeDemand::Maximum,
-        Demand::Torque(t) => BrakeDemand::AxleTorque(t),
-        Demand::Force(force) => BrakeDemand::Force(force),
-        Demand::Deceleration(a) => BrakeDemand::Deceleration(a),
-    }
-}
-
 /// The controller's part of a unit's output, as logged.
 fn controller_sample(out: &UnitOutput<f64>) -> ControllerSample {
     let d = &out.controller;
@@ -1505,86 +1478,6 @@ fn controller_sample(out: &UnitOutput<f64>) -> ControllerSample {
 /// [`Scenario::car`]'s unit `i`).
 pub fn unit_config(scenario: &Scenario, i: usize) -> UnitConfig<f64> {
     scenario.car.units[i]
-}
-
-/// The car's brake control for the settings `raw`, the vehicle `v` and the
-/// nominal keys the document sets (`given`): the scenario's estimator,
-/// reference-shaper and controller settings for every axle, the reference
-/// shaper at the control period, and the nominal model of each axle (its
-/// static share of the car's mass, its inertia, the nominal radius r̂, g)
-/// wherever the scenario does not set the nominal model itself; the car's
-/// nominal mass, g and running resistance, each axle's bogie and load
-/// share, and the reference-speed estimator. `[nominal]` sets the car's
-/// mass, r̂, the axles' inertia and g where it differs from the vehicle.
-pub(crate) fn car_config(raw: &RawScenario, v: &Vehicle, given: NominalGiven) -> CarConfig<f64> {
-    let n = v.axles();
-    let nominal = raw.nominal;
-    let mass = nominal.mass_kg.unwrap_or(v.mass());
-    let gravity = nominal.gravity_m_s2.unwrap_or(v.params.gravity_m_s2);
-    let radius = nominal.wheel_radius_m.unwrap_or(v.params.wheel_radius_m);
-    // The running resistance as given, or (left out) the OSRD share of the
-    // nominal mass, as the plant's is of the vehicle's.
-    let resistance = match (given.resistance, nominal.mass_kg, &raw.vehicle) {
-        (false, Some(mass), Some(_)) => antislip_car::RunningResistance::osrd_commuter_share(mass),
-        _ => v.resistance,
-    };
-    let mut car = CarConfig::<f64>::uniform(
-        n,
-        mass,
-        gravity,
-        resistance,
-        AxleNominal::default(),
-        UnitConfig {
-            estimator: raw.estimator,
-            reference: ReferenceShaperConfig {
-                period: raw.controller.period,
-                rate_limit: raw.reference.rate_limit_m_s2,
-                time_constant: raw.reference.time_constant_s,
-            },
-            controller: raw.controller,
-            front_end: raw.front_end,
-        },
-    );
-    car.reference_speed = raw.speed_estimator;
-    car.diameter_calibration = raw.diameter_calibration;
-    for i in 0..n {
-        let inertia = nominal.axle_inertia_kg_m2.unwrap_or(v.inertia(i));
-        car.axles[i] = AxleNominal {
-            bogie: match v.params.axles[i].bogie {
-                Bogie::Front => 0,
-                Bogie::Rear => 1,
-            },
-            load_share: v.share(i),
-            inertia_kg_m2: inertia,
-            radius_m: radius,
-        };
-        let unit = &mut car.units[i];
-        let axle_mass = mass * v.share(i);
-        let controller = &mut unit.controller;
-        if !given.controller_mass {
-            controller.plant.mass = axle_mass;
-        }
-        if !given.controller_inertia {
-            controller.plant.inertia = inertia;
-        }
-        if !given.controller_radius {
-            controller.plant.radius = radius;
-        }
-        let m = &mut unit.estimator.measurement;
-        if !given.measurement_mass {
-            m.mass = axle_mass;
-        }
-        if !given.measurement_inertia {
-            m.inertia = inertia;
-        }
-        if !given.measurement_radius {
-            m.radius = radius;
-        }
-        if !given.measurement_gravity {
-            m.gravity = gravity;
-        }
-    }
-    car
 }
 
 fn close_convergence(convergence: &mut [Convergence], in_band_since: Option<f64>) {

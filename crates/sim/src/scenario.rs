@@ -9,20 +9,21 @@ use antislip_adhesion::{
     DoubleExponential, DoubleExponentialParams, MeasuredRail, Polach, PolachParams, Preset,
     SlidingFloor,
 };
-use antislip_controller::{ControllerConfig, GainWarning};
+use antislip_car::{AxleNominal, BrakeDemand, CarConfig};
+use antislip_controller::{ControllerConfig, GainWarning, ReferenceShaperConfig};
 use antislip_estimator::EstimatorConfig;
+use antislip_wsp::UnitConfig;
 use serde::{Deserialize, Serialize};
 
 use crate::actuation::{Actuation, ActuationSettings};
 use crate::cleaning::CleaningConfig;
 use crate::document::{self, KeyPath, Override};
 use crate::faults::{Fault, Faults};
-use crate::plant::{RunningResistance, WheelsetParams};
 use crate::sensors::{ActuatorConfig, SensorConfig};
 use crate::track::{
     CurveSegment, GradientSegment, Start, SurfaceModel, SurfaceSegment, Track, Transition,
 };
-use crate::vehicle::{Vehicle, VehicleParams};
+use crate::vehicle::{Bogie, RunningResistance, Vehicle, VehicleParams, WheelsetParams};
 use antislip_reference_speed::ReferenceSpeedConfig;
 
 /// A scenario file that cannot be used, with where and what to change.
@@ -633,7 +634,7 @@ impl Scenario {
             .actuation
             .validate(settings.controller.period, &settings.actuator, &vehicle)
             .map_err(|(p, m)| place.at(&p, m))?;
-        let car = crate::run::car_config(&settings, &vehicle, nominal);
+        let car = car_config(&settings, &vehicle, nominal);
         // Built once to validate it (boxed: ≈ 0.3 MB).
         let unit = antislip_car::CarUnit::new(car).map(Box::new);
         unit.map_err(|e| place.at(car_path(&e), e.to_string()))?;
@@ -864,6 +865,101 @@ pub(crate) struct NominalGiven {
     /// `[resistance]` is given (else it is the OSRD share of the mass: the
     /// vehicle's for the plant, the nominal one for the brake control).
     pub resistance: bool,
+}
+
+impl Scenario {
+    /// What the demand asks for at time `t` [s]: nothing before it starts.
+    pub(crate) fn brake_demand(&self, t: f64) -> BrakeDemand<f64> {
+        if t < self.settings.demand.start_s() {
+            return BrakeDemand::Released;
+        }
+        match self.demand {
+            Demand::Maximum => BrakeDemand::Maximum,
+            Demand::Torque(t) => BrakeDemand::AxleTorque(t),
+            Demand::Force(force) => BrakeDemand::Force(force),
+            Demand::Deceleration(a) => BrakeDemand::Deceleration(a),
+        }
+    }
+}
+
+/// The car's brake control for the settings `raw`, the vehicle `v` and the
+/// nominal keys the document sets (`given`): the scenario's estimator,
+/// reference-shaper and controller settings for every axle, the reference
+/// shaper at the control period, and the nominal model of each axle (its
+/// static share of the car's mass, its inertia, the nominal radius r̂, g)
+/// wherever the scenario does not set the nominal model itself; the car's
+/// nominal mass, g and running resistance, each axle's bogie and load
+/// share, and the reference-speed estimator. `[nominal]` sets the car's
+/// mass, r̂, the axles' inertia and g where it differs from the vehicle.
+pub(crate) fn car_config(raw: &RawScenario, v: &Vehicle, given: NominalGiven) -> CarConfig<f64> {
+    let n = v.axles();
+    let nominal = raw.nominal;
+    let mass = nominal.mass_kg.unwrap_or(v.mass());
+    let gravity = nominal.gravity_m_s2.unwrap_or(v.params.gravity_m_s2);
+    let radius = nominal.wheel_radius_m.unwrap_or(v.params.wheel_radius_m);
+    // The running resistance as given, or (left out) the OSRD share of the
+    // nominal mass, as the plant's is of the vehicle's.
+    let resistance = match (given.resistance, nominal.mass_kg, &raw.vehicle) {
+        (false, Some(mass), Some(_)) => antislip_car::RunningResistance::osrd_commuter_share(mass),
+        _ => v.resistance,
+    };
+    let mut car = CarConfig::<f64>::uniform(
+        n,
+        mass,
+        gravity,
+        resistance,
+        AxleNominal::default(),
+        UnitConfig {
+            estimator: raw.estimator,
+            reference: ReferenceShaperConfig {
+                period: raw.controller.period,
+                rate_limit: raw.reference.rate_limit_m_s2,
+                time_constant: raw.reference.time_constant_s,
+            },
+            controller: raw.controller,
+            front_end: raw.front_end,
+        },
+    );
+    car.reference_speed = raw.speed_estimator;
+    car.diameter_calibration = raw.diameter_calibration;
+    for i in 0..n {
+        let inertia = nominal.axle_inertia_kg_m2.unwrap_or(v.inertia(i));
+        car.axles[i] = AxleNominal {
+            bogie: match v.params.axles[i].bogie {
+                Bogie::Front => 0,
+                Bogie::Rear => 1,
+            },
+            load_share: v.share(i),
+            inertia_kg_m2: inertia,
+            radius_m: radius,
+        };
+        let unit = &mut car.units[i];
+        let axle_mass = mass * v.share(i);
+        let controller = &mut unit.controller;
+        if !given.controller_mass {
+            controller.plant.mass = axle_mass;
+        }
+        if !given.controller_inertia {
+            controller.plant.inertia = inertia;
+        }
+        if !given.controller_radius {
+            controller.plant.radius = radius;
+        }
+        let m = &mut unit.estimator.measurement;
+        if !given.measurement_mass {
+            m.mass = axle_mass;
+        }
+        if !given.measurement_inertia {
+            m.inertia = inertia;
+        }
+        if !given.measurement_radius {
+            m.radius = radius;
+        }
+        if !given.measurement_gravity {
+            m.gravity = gravity;
+        }
+    }
+    car
 }
 
 /// Resolves the defaults that depend on other settings. The nominal models

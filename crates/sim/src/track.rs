@@ -2,7 +2,7 @@
 //! a position (model §7), and the curve resistance of model §2.2.
 
 use antislip_adhesion::{
-    AdhesionCurve, DoubleExponential, Peak, Polach, Real, SlidingFloor, numeric_peak,
+    AdhesionCurve, DoubleExponential, Peak, Polach, Preset, Real, SlidingFloor, numeric_peak,
 };
 
 /// A rail-surface adhesion model, as the true rail of the plant.
@@ -357,6 +357,15 @@ impl Track {
             curve_radius,
             curve_resistance: resistance,
         }
+    }
+}
+
+/// The dry rail, the curve the cleaning effect may not lift μ above.
+pub(crate) fn dry_rail() -> Surface {
+    Surface {
+        previous: None,
+        current: SurfaceModel::DoubleExponential(Preset::Dry.curve()),
+        weight: 1.0,
     }
 }
 

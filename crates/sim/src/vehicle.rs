@@ -5,11 +5,54 @@
 use antislip_adhesion::{AdhesionCurve, Peak, numeric_peak};
 use serde::{Deserialize, Serialize};
 
-use crate::plant::RunningResistance;
 use crate::track::Surface;
 
 /// The most axles a vehicle has (a const so per-axle state lives in arrays).
 pub use antislip_car::MAX_AXLES;
+
+/// Mechanical parameters of the single-wheelset model (model §1, paper Table 3).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WheelsetParams {
+    /// m \[kg\]: mass carried by the wheelset, also its normal load (8000).
+    pub mass_kg: f64,
+    /// J [kg·m²]: wheelset rotational inertia (240).
+    pub inertia_kg_m2: f64,
+    /// r \[m\]: wheel radius (0.5).
+    pub radius_m: f64,
+    /// g [m/s²]: gravity (9.81).
+    pub gravity_m_s2: f64,
+    /// l_t \[m\]: train length, for the curve resistance (136).
+    pub train_length_m: f64,
+}
+
+impl Default for WheelsetParams {
+    fn default() -> Self {
+        Self {
+            mass_kg: 8000.0,
+            inertia_kg_m2: 240.0,
+            radius_m: 0.5,
+            gravity_m_s2: 9.81,
+            train_length_m: 136.0,
+        }
+    }
+}
+
+impl WheelsetParams {
+    /// Normal load m·g \[N\].
+    pub fn normal_load(&self) -> f64 {
+        self.mass_kg * self.gravity_m_s2
+    }
+}
+
+/// Running resistance f = μ0 + μ1·v + μ2·v² \[N\] (7), Davis form, for v > 0:
+/// the car crate's type, which the plant (the truth) and the car's brake
+/// control (its nominal model) share.
+///
+/// Defaults: the OSRD commuter train (390 t: A = 3003 N, B = 129.2 N/(m/s),
+/// C = 8.59 N/(m/s)², docs/references.md) scaled by mass to one 8000 kg
+/// wheelset's share (× 8000/390000).
+pub type RunningResistance = antislip_car::RunningResistance<f64>;
 
 /// Which bogie an axle belongs to, for the load transfer under braking.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -308,7 +351,7 @@ impl Vehicle {
     /// The paper's single wheelset (model §2) as a one-axle vehicle: the
     /// wheelset's mass, inertia and radius, no load transfer.
     pub fn single_wheelset(
-        wheelset: &crate::plant::WheelsetParams,
+        wheelset: &WheelsetParams,
         resistance: RunningResistance,
     ) -> Self {
         let params = VehicleParams {
@@ -712,7 +755,7 @@ pub struct VehicleForces {
 /// v_s* of `peak`, at vehicle speed `speed` [m/s]) the rail gives what the
 /// brake holds, `torque_ratio` = T_b/(r·N) [–], at least the curve's `mu` at
 /// v_s = v and at most the peak μ*; at or above v_s* the curve's `mu`.
-pub(crate) fn held_mu(mu: f64, peak: Peak<f64>, speed: f64, torque_ratio: f64) -> f64 {
+fn held_mu(mu: f64, peak: Peak<f64>, speed: f64, torque_ratio: f64) -> f64 {
     if speed < peak.slip_velocity {
         mu.max(torque_ratio.min(peak.mu))
     } else {
@@ -723,7 +766,6 @@ pub(crate) fn held_mu(mu: f64, peak: Peak<f64>, speed: f64, torque_ratio: f64) -
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plant::{Plant, PlantInput, PlantState, WheelsetParams};
     use crate::track::SurfaceModel;
     use antislip_adhesion::Preset;
 
@@ -744,47 +786,6 @@ mod tests {
             curve_resistance: 0.0,
             grade: Grade::LEVEL,
             deceleration: 0.0,
-        }
-    }
-
-    #[test]
-    fn one_axle_is_the_single_wheelset_bit_for_bit() {
-        let w = WheelsetParams::default();
-        let r = RunningResistance::default();
-        let plant = Plant {
-            wheelset: w,
-            resistance: r,
-        };
-        let vehicle = Vehicle::single_wheelset(&w, r);
-        let mut a = PlantState {
-            position: 0.0,
-            speed: 20.0,
-            wheel_speed: 39.0,
-        };
-        let mut b = VehicleState {
-            position: 0.0,
-            speed: 20.0,
-            ..VehicleState::default()
-        };
-        b.wheel_speeds[0] = 39.0;
-        let s = surface(Preset::Wet);
-        for k in 0..20_000 {
-            let torque = if k < 10_000 { 4000.0 } else { 2500.0 };
-            a = plant.step(
-                &a,
-                &PlantInput {
-                    brake_torque: torque,
-                    curve_resistance: 58.86,
-                    surface: &s,
-                },
-                1e-4,
-            );
-            let mut i = input(&vehicle, torque, Preset::Wet);
-            i.curve_resistance = 58.86;
-            b = vehicle.step(&b, &i, 1e-4);
-            assert_eq!(a.position, b.position, "step {k}");
-            assert_eq!(a.speed, b.speed, "step {k}");
-            assert_eq!(a.wheel_speed, b.wheel_speeds[0], "step {k}");
         }
     }
 
@@ -1048,5 +1049,83 @@ mod tests {
         assert!(wet.mu(s.speed) > 0.03);
         let s = v.step(&s, &i, 1e-4);
         assert!(s.wheel_speeds[0] > 0.0, "turns again");
+    }
+
+    /// The dry-rail metro car without running resistance, every wheel
+    /// stopped (ω = 0) at `speed` [m/s], each axle braked with
+    /// T_b,i = `ratio`·r_i·N_i at deceleration `deceleration` [m/s²].
+    fn held_dry(speed: f64, ratio: f64, deceleration: f64) -> (Vehicle, VehicleState, VehicleInput) {
+        let (v, mut s, mut i) = downhill(Preset::Dry, 0.0, speed);
+        i.grade = Grade::LEVEL;
+        i.deceleration = deceleration;
+        for k in 0..4 {
+            i.brake_torques[k] = ratio * v.radius(k) * v.normal_load(k, Grade::LEVEL, deceleration);
+        }
+        s.wheel_speeds = [0.0; MAX_AXLES];
+        (v, s, i)
+    }
+
+    #[test]
+    fn a_held_wheel_never_turns_inside_a_step_however_its_forces_round() {
+        // A stopped wheel below the peak slip whose brake holds more than
+        // the curve gives at v_s = v (μ(v) ≤ T/(r·N) ≤ μ*) is held: ω̇ = 0
+        // exactly. Before, the lock test F·r − T_b ≤ 0 read the rounded
+        // F = (T/(r·N))·N and came out +1 ulp on some states: the next RK4
+        // stage saw ω > 0 and read μ(v_s ≈ v) instead of the held friction
+        // (metro-4-dry-low-dry: 32 of its 392 locked samples). 4000 states
+        // over the whole held band, four axles each.
+        let dry = Preset::Dry.curve::<f64>();
+        let peak = dry.peak();
+        let mut rng = <rand_pcg::Pcg64Mcg as rand::SeedableRng>::seed_from_u64(21);
+        let (mut chatter, mut held) = (0, 0);
+        for _ in 0..4000 {
+            let speed = rand::RngExt::random_range(&mut rng, 0.01..peak.slip_velocity);
+            let ratio = rand::RngExt::random_range(&mut rng, dry.mu(speed)..peak.mu);
+            let decel = rand::RngExt::random_range(&mut rng, 0.0..3.0);
+            let (v, s, i) = held_dry(speed, ratio, decel);
+            let mut dx = VehicleState::default();
+            v.derivative(&s, &i, &mut dx);
+            let f = v.forces(&s, &i);
+            for k in 0..4 {
+                held += 1;
+                if dx.wheel_speeds[k] != 0.0 {
+                    chatter += 1;
+                }
+                // The rail gives what the brake holds.
+                let expected = i.brake_torques[k] / v.radius(k);
+                assert!(
+                    (f.axles[k].adhesion - expected).abs() <= 1e-12 * expected,
+                    "{} vs {expected}",
+                    f.axles[k].adhesion
+                );
+            }
+        }
+        assert_eq!(chatter, 0, "{chatter} of {held} held wheels turned");
+    }
+
+    #[test]
+    fn a_held_car_decelerates_at_its_brakes_closed_form_every_step() {
+        // Dry rail, no resistance, level: every axle held at T_b,i/r_i, so
+        // M·v̇ = −Σ T_b,i/r_i, the same at every speed (N_i moves with the
+        // load transfer, the held friction does not): each RK4 step takes
+        // exactly a·dt off v, to rounding, until μ(v) rises above T/(r·N)
+        // at 0.69 m/s. Before the held state was discrete, steps whose
+        // later stages saw a turning wheel took off less.
+        let dt = 1e-4;
+        let (v, mut s, mut i) = held_dry(0.65, 0.25, 0.0);
+        let a: f64 = (0..4).map(|k| i.brake_torques[k] / v.radius(k)).sum::<f64>() / v.mass();
+        let (mut short, mut steps) = (0, 0);
+        while s.speed > 0.05 {
+            let next = v.step(&s, &i, dt);
+            assert!(next.wheel_speeds[..4].iter().all(|&w| w == 0.0), "locked");
+            if ((s.speed - next.speed) - a * dt).abs() > 1e-9 * a * dt {
+                short += 1;
+            }
+            steps += 1;
+            i.deceleration = (s.speed - next.speed) / dt;
+            s = next;
+        }
+        assert!(steps > 2000, "{steps}");
+        assert_eq!(short, 0, "{short} of {steps} steps off the closed form {a} m/s²");
     }
 }
