@@ -47,7 +47,7 @@ pub use track::{
     Track, TrackState, Transition, curve_resistance,
 };
 pub use vehicle::{
-    AxleContact, AxleForces, AxleParams, Bogie, Grade, MAX_AXLES, Vehicle, VehicleError,
-    VehicleForces, VehicleInput, VehicleParams, VehiclePreset, VehicleState, RunningResistance,
+    AxleContact, AxleForces, AxleParams, Bogie, Grade, MAX_AXLES, RunningResistance, Vehicle,
+    VehicleError, VehicleForces, VehicleInput, VehicleParams, VehiclePreset, VehicleState,
     WheelsetParams,
 };

@@ -129,7 +129,8 @@ impl Plant {
     /// The state derivative at `state` under `input`, written into `dx`.
     pub fn derivative(&self, state: &PlantState, input: &PlantInput<'_>, dx: &mut PlantState) {
         let mut d = VehicleState::default();
-        self.vehicle().derivative(&state.car(), &input.car(), &mut d);
+        self.vehicle()
+            .derivative(&state.car(), &input.car(), &mut d);
         *dx = PlantState::from_car(&d);
     }
 

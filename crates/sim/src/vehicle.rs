@@ -350,10 +350,7 @@ impl Vehicle {
 
     /// The paper's single wheelset (model §2) as a one-axle vehicle: the
     /// wheelset's mass, inertia and radius, no load transfer.
-    pub fn single_wheelset(
-        wheelset: &WheelsetParams,
-        resistance: RunningResistance,
-    ) -> Self {
+    pub fn single_wheelset(wheelset: &WheelsetParams, resistance: RunningResistance) -> Self {
         let params = VehicleParams {
             preset: None,
             mass_kg: wheelset.mass_kg,
@@ -453,9 +450,10 @@ impl Vehicle {
             let mut mu = contact.mu(slip, speed);
             let normal = self.normal_load(i, input.grade, input.deceleration);
             let stopped_wheel = state.wheel_speeds[i] <= 0.0 && normal > 0.0;
+            let mut held = false;
             if stopped_wheel {
                 let peak = contact.peak(speed);
-                mu = held_mu(
+                (mu, held) = held_mu(
                     mu,
                     peak,
                     speed,
@@ -466,6 +464,7 @@ impl Vehicle {
                 mu,
                 normal_load: normal,
                 adhesion: mu * normal,
+                held,
             };
             if standstill {
                 if stopped_wheel {
@@ -511,8 +510,10 @@ impl Vehicle {
     ///   curve the wheel sees ([`AxleContact::peak`]): a fully sliding
     ///   contact keeps the curve's largest friction as it slows (no drop to
     ///   0 at v = 0). Continuous in v (at v = v_s* the curve gives μ*) and in
-    ///   T_b; the lock condition is unchanged (F_a,i·r_i ≤ T_b,i whenever the
-    ///   rule raises F_a,i), so it cannot chatter;
+    ///   T_b. Such a wheel is held, ω̇_i = 0, whenever T_b,i/(r_i·N_i) ≥ μ(v)
+    ///   ([`AxleForces::held`]): the rule then gives F_a,i·r_i ≤ T_b,i, and
+    ///   deciding it on that ratio rather than on the rounded F_a,i·r_i −
+    ///   T_b,i keeps every RK4 stage at ω_i = 0, so it cannot chatter;
     /// - at v = 0 the car stays at rest, v̇ = 0 exactly, while the held
     ///   axles can give what the gradient (and any rolling axle) needs: Σ
     ///   min(T_b,i/r_i, μ*_i·N_i) ≥ −M·g·sin θ; they give exactly that, shared
@@ -542,7 +543,8 @@ impl Vehicle {
         };
         for i in 0..self.axles {
             let spin = f.axles[i].adhesion * self.radius[i] - input.brake_torques[i];
-            dx.wheel_speeds[i] = if state.wheel_speeds[i] <= 0.0 && spin <= 0.0 {
+            dx.wheel_speeds[i] = if f.axles[i].held || (state.wheel_speeds[i] <= 0.0 && spin <= 0.0)
+            {
                 0.0 // locked: static brake torque holds the wheel
             } else {
                 spin / self.inertia[i]
@@ -732,6 +734,11 @@ pub struct AxleForces {
     pub normal_load: f64,
     /// F_a,i = μ_i·N_i \[N\].
     pub adhesion: f64,
+    /// The stopped wheel (ω_i = 0) is held by the standstill rule of
+    /// [`Vehicle::derivative`]: its brake holds at least what the curve
+    /// gives at v_s = v, so ω̇_i = 0 exactly (decided on T_b,i/(r_i·N_i) ≥
+    /// μ(v), never on the rounded F_a,i·r_i − T_b,i).
+    pub held: bool,
 }
 
 /// The forces of one evaluation, for logging and the momentum balance.
@@ -755,11 +762,18 @@ pub struct VehicleForces {
 /// v_s* of `peak`, at vehicle speed `speed` [m/s]) the rail gives what the
 /// brake holds, `torque_ratio` = T_b/(r·N) [–], at least the curve's `mu` at
 /// v_s = v and at most the peak μ*; at or above v_s* the curve's `mu`.
-fn held_mu(mu: f64, peak: Peak<f64>, speed: f64, torque_ratio: f64) -> f64 {
+/// With it: whether the wheel is held (below v_s* and `torque_ratio` ≥
+/// `mu`: the brake holds all the rail gives, so F·r ≤ T_b), a discrete
+/// decision the RK4 stages cannot toggle. Tested as F·r − T_b ≤ 0 on the
+/// rounded F = (T_b/(r·N))·N it came out +1 ulp on 32 of the 392 locked
+/// samples of metro-4-dry-low-dry: the next stage saw ω > 0 and read
+/// μ(v_s ≈ v) instead, and the car decelerated 1.5 % less over its last
+/// 92 ms.
+fn held_mu(mu: f64, peak: Peak<f64>, speed: f64, torque_ratio: f64) -> (f64, bool) {
     if speed < peak.slip_velocity {
-        mu.max(torque_ratio.min(peak.mu))
+        (mu.max(torque_ratio.min(peak.mu)), torque_ratio >= mu)
     } else {
-        mu
+        (mu, false)
     }
 }
 
@@ -1054,7 +1068,11 @@ mod tests {
     /// The dry-rail metro car without running resistance, every wheel
     /// stopped (ω = 0) at `speed` [m/s], each axle braked with
     /// T_b,i = `ratio`·r_i·N_i at deceleration `deceleration` [m/s²].
-    fn held_dry(speed: f64, ratio: f64, deceleration: f64) -> (Vehicle, VehicleState, VehicleInput) {
+    fn held_dry(
+        speed: f64,
+        ratio: f64,
+        deceleration: f64,
+    ) -> (Vehicle, VehicleState, VehicleInput) {
         let (v, mut s, mut i) = downhill(Preset::Dry, 0.0, speed);
         i.grade = Grade::LEVEL;
         i.deceleration = deceleration;
@@ -1108,12 +1126,16 @@ mod tests {
         // Dry rail, no resistance, level: every axle held at T_b,i/r_i, so
         // M·v̇ = −Σ T_b,i/r_i, the same at every speed (N_i moves with the
         // load transfer, the held friction does not): each RK4 step takes
-        // exactly a·dt off v, to rounding, until μ(v) rises above T/(r·N)
-        // at 0.69 m/s. Before the held state was discrete, steps whose
-        // later stages saw a turning wheel took off less.
+        // exactly a·dt off v, to rounding. From 0.6 m/s, where μ(v) = 0.237
+        // is below every axle's T/(r·N) (0.248 on the loaded front axles,
+        // 0.273 on the rear ones, under μ* = 0.286). Before the held state
+        // was discrete, wheels left ω = 0 inside a step.
         let dt = 1e-4;
-        let (v, mut s, mut i) = held_dry(0.65, 0.25, 0.0);
-        let a: f64 = (0..4).map(|k| i.brake_torques[k] / v.radius(k)).sum::<f64>() / v.mass();
+        let (v, mut s, mut i) = held_dry(0.6, 0.26, 0.0);
+        let a: f64 = (0..4)
+            .map(|k| i.brake_torques[k] / v.radius(k))
+            .sum::<f64>()
+            / v.mass();
         let (mut short, mut steps) = (0, 0);
         while s.speed > 0.05 {
             let next = v.step(&s, &i, dt);
@@ -1125,7 +1147,10 @@ mod tests {
             i.deceleration = (s.speed - next.speed) / dt;
             s = next;
         }
-        assert!(steps > 2000, "{steps}");
-        assert_eq!(short, 0, "{short} of {steps} steps off the closed form {a} m/s²");
+        assert!(steps > 2000, "{steps} steps");
+        assert_eq!(
+            short, 0,
+            "{short} of {steps} steps off the closed form {a} m/s²"
+        );
     }
 }
