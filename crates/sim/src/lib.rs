@@ -24,7 +24,7 @@ pub use document::{KeyPath, KeySegment, Override};
 pub use faults::{DropoutMode, Fault, Faults};
 pub use ideal::ideal_stopping_distance;
 pub use metrics::{AxleMetrics, Convergence, FitError, Metrics, SPEED_ERROR_BAND_M_S};
-pub use plant::{Forces, Plant, PlantInput, PlantState, RunningResistance, WheelsetParams};
+pub use plant::{Forces, Plant, PlantInput, PlantState};
 pub use record::{
     AxleLog, ControllerSample, EstimatorSample, MemoryRecorder, NullRecorder, OracleAnswers,
     PlantSample, Recorder, SensorSample, SpeedSample, TrackSample, UnitPeriod, VehicleSample,
@@ -47,6 +47,7 @@ pub use track::{
     Track, TrackState, Transition, curve_resistance,
 };
 pub use vehicle::{
-    AxleContact, AxleForces, AxleParams, Bogie, Grade, MAX_AXLES, Vehicle, VehicleError,
-    VehicleForces, VehicleInput, VehicleParams, VehiclePreset, VehicleState,
+    AxleContact, AxleForces, AxleParams, Bogie, Grade, MAX_AXLES, RunningResistance, Vehicle,
+    VehicleError, VehicleForces, VehicleInput, VehicleParams, VehiclePreset, VehicleState,
+    WheelsetParams,
 };
