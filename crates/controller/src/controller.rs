@@ -556,6 +556,14 @@ impl<T: Float> Controller<T> {
         demand: T,
         f: &mut RuleFull,
     ) -> T {
+        // The period's copy `f` was taken before `update` re-arms the
+        // fail-safe, and the re-arm resets the stored phases (to phase 1,
+        // vent lock off): start from the stored state, so the restart holds
+        // in this period too (the copy is what is committed). It equals the
+        // copy in every other period. Here, out of the paper's laws' path.
+        if let LawState::RuleFull(stored) = self.law {
+            *f = stored;
+        }
         let rb = &self.config.rule_based;
         let zero = T::zero();
         let v = input.vehicle_speed.max_num(zero);
@@ -828,19 +836,14 @@ impl<T: Float> Controller<T> {
         let phi = self.disturbance_estimate(input);
         let cut_out = self.is_cut_out(input);
 
-        // The fail-safe re-arms when the brake demand is removed: the full
-        // threshold phases restart from phase 1 in this period already, so
-        // the reset goes into the period's copy (committed below) as well as
-        // the stored state (kept if the period falls back).
+        // The fail-safe re-arms when the brake demand is removed.
         if self.state.failsafe && demand <= zero {
             self.state.failsafe = false;
             self.state.switching_term = zero;
             self.state.rule_state = RuleState::Apply;
-            for state in [Some(&mut self.law), law.as_mut()].into_iter().flatten() {
-                if let LawState::RuleFull(r) = state {
-                    r.phase = RulePhase::Apply;
-                    r.vent_locked = false;
-                }
+            if let LawState::RuleFull(r) = &mut self.law {
+                r.phase = RulePhase::Apply;
+                r.vent_locked = false;
             }
         }
 
