@@ -3,15 +3,12 @@
 //! each group's values, as PNG or SVG (by the file's extension), written
 //! atomically.
 
-use std::io::Write as _;
 use std::path::Path;
 
-use anyhow::{Context, Result, bail};
-use image::ImageEncoder as _;
+use anyhow::{Result, bail};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use crate::log::PendingFile;
 use crate::plot::{Axes, Series, colour, drawing_error, panel_with_legend_at, register_font};
 use crate::summary::Group;
 
@@ -122,23 +119,14 @@ pub fn write(groups: &[Group], path: &Path, size: (u32, u32)) -> Result<()> {
                 draw(&root, groups)?;
                 root.present().map_err(drawing_error)?;
             }
-            let mut png = Vec::new();
-            image::codecs::png::PngEncoder::new(&mut png)
-                .write_image(&rgb, size.0, size.1, image::ColorType::Rgb8)
-                .context("cannot encode the PNG")?;
-            png
+            crate::plot::png(&rgb, size)?
         }
         _ => bail!(
             "cannot plot to {}: give a file ending in .png or .svg",
             path.display()
         ),
     };
-    let file = PendingFile::create(path)?;
-    let mut writer = file.writer()?;
-    writer
-        .write_all(&bytes)
-        .with_context(|| format!("cannot write {}", path.display()))?;
-    file.commit(writer)
+    crate::plot::write_figure(path, &bytes)
 }
 
 #[cfg(test)]

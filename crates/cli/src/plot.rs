@@ -1157,19 +1157,56 @@ pub fn render(
     format: PlotFormat,
     size: (u32, u32),
 ) -> Result<()> {
-    match format {
+    let bytes = match format {
         PlotFormat::Png => {
-            let root = BitMapBackend::new(path, size).into_drawing_area();
-            draw(figure, &root, runs)?;
-            root.present().map_err(drawing_error)?;
+            let mut rgb = vec![0_u8; 3 * size.0 as usize * size.1 as usize];
+            {
+                let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
+                draw(figure, &root, runs)?;
+                root.present().map_err(drawing_error)?;
+            }
+            png(&rgb, size)?
         }
         PlotFormat::Svg => {
-            let root = SVGBackend::new(path, size).into_drawing_area();
-            draw(figure, &root, runs)?;
-            root.present().map_err(drawing_error)?;
+            let mut text = String::new();
+            {
+                let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
+                draw(figure, &root, runs)?;
+                root.present().map_err(drawing_error)?;
+            }
+            text.into_bytes()
         }
-    }
-    Ok(())
+    };
+    write_figure(path, &bytes)
+}
+
+/// Encodes an RGB8 buffer of `size` (width, height) \[px\] as PNG.
+///
+/// # Errors
+/// When the encoder fails.
+pub(crate) fn png(rgb: &[u8], size: (u32, u32)) -> Result<Vec<u8>> {
+    use image::ImageEncoder as _;
+    let mut png = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut png)
+        .write_image(rgb, size.0, size.1, image::ColorType::Rgb8)
+        .context("cannot encode the PNG")?;
+    Ok(png)
+}
+
+/// Writes a drawn figure's bytes to `path` through a pending file (a hidden
+/// file renamed onto `path` when complete): a figure is whole or absent,
+/// also when the process is stopped by a signal or the disk fills.
+///
+/// # Errors
+/// When the file cannot be created, written or renamed.
+pub(crate) fn write_figure(path: &Path, bytes: &[u8]) -> Result<()> {
+    use std::io::Write as _;
+    let file = crate::log::PendingFile::create(path)?;
+    let mut writer = file.writer()?;
+    writer
+        .write_all(bytes)
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    file.commit(writer)
 }
 
 /// `antislip plot`.
