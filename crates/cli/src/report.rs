@@ -950,20 +950,7 @@ const CHECK: &str = "
 ";
 
 fn generating_command(args: &SuiteArgs) -> String {
-    let mut words = vec![
-        "antislip".to_owned(),
-        "suite".to_owned(),
-        shell_word(&args.programme.display().to_string()),
-    ];
-    if let Some(n) = args.seeds {
-        words.push(format!("--seeds {n}"));
-    }
-    for (k, v) in &args.set {
-        words.push(format!("--set {}", shell_word(&format!("{k}={v}"))));
-    }
-    for t in &args.tests {
-        words.push(format!("--test {}", shell_word(t)));
-    }
+    let mut words = crate::suite::suite_command_words(args);
     if let Some(h) = &args.html {
         words.push(format!("--html {}", shell_word(&h.display().to_string())));
     }

@@ -861,9 +861,10 @@ fn compare_cells(strategy: &Strategy, outcome: &SuiteOutcome<'_>) -> Vec<String>
     cells
 }
 
-/// The command that reproduces a `--compare` table: the programme and
-/// every option that changes the table (`--seeds`, `--set`, `--test`).
-pub fn compare_command(args: &SuiteArgs) -> String {
+/// The words of an `antislip suite` command that runs the same rows: the
+/// programme and every option that changes them (`--seeds`, `--set`,
+/// `--test`), each quoted for a shell.
+pub fn suite_command_words(args: &SuiteArgs) -> Vec<String> {
     let mut words = vec![
         "antislip".to_owned(),
         "suite".to_owned(),
@@ -878,6 +879,12 @@ pub fn compare_command(args: &SuiteArgs) -> String {
     for t in &args.tests {
         words.push(format!("--test {}", shell_word(t)));
     }
+    words
+}
+
+/// The command that reproduces a `--compare` table.
+pub fn compare_command(args: &SuiteArgs) -> String {
+    let mut words = suite_command_words(args);
     words.push("--compare".to_owned());
     words.join(" ")
 }
