@@ -1097,7 +1097,7 @@ pub fn html(outcome: &SuiteOutcome<'_>, args: &SuiteArgs) -> Result<String> {
         if let Some((svg, panels, dots, worst)) = criterion_figure(name, outcome)? {
             let _ = writeln!(
                 h,
-                "<figure class=\"plot\" data-figure=\"criterion\" data-marks=\"{dots}\" data-panels=\"{}\">\n{svg}\n<figcaption>{}: every test's value per seed (dots), the limit (red dashed) and the worst case, {} (ringed). Extension in per cent.</figcaption>\n</figure>",
+                "<figure class=\"plot\" data-figure=\"criterion\" data-marks=\"{dots}\" data-panels=\"{}\">\n{svg}\n<figcaption>{}: every test's value per seed (dots), the limit (red dashed) and the worst case, {} (ringed); the unit is in the axis title.</figcaption>\n</figure>",
                 panels_attr(&panels),
                 esc(name),
                 esc(&worst)
