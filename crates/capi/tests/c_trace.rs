@@ -27,9 +27,10 @@ use antislip_sim::{
 const SCENARIO: &str = "metro-4-tacho-dropout-kalman.toml";
 const DURATION_S: f64 = 20.0;
 
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+#[path = "support/compile_c.rs"]
+mod compile_c;
+
+use compile_c::repository_root as root;
 
 /// The scenario's text with the wheel-side measurement and 20 s.
 fn scenario_text() -> String {
@@ -285,42 +286,12 @@ fn expected_line(out: &CarOutput<f64>, n: usize) -> String {
 }
 
 /// The C program: the test script's, or compiled here against the
-/// staticlib cargo built next to this test.
+/// staticlib cargo built next to this test (`compile_c`).
 fn c_program(dir: &Path) -> PathBuf {
     if let Some(bin) = std::env::var_os("ANTISLIP_CAR_TRACE_BIN") {
         return PathBuf::from(bin);
     }
-    let exe = std::env::current_exe().expect("the test's path");
-    let profile_dir = exe
-        .parent()
-        .and_then(Path::parent)
-        .expect("target/<profile>/deps");
-    let lib = profile_dir.join("libantislip_capi.a");
-    assert!(lib.exists(), "{} is missing", lib.display());
-    let bin = dir.join("car_trace");
-    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".to_owned());
-    let status = Command::new(&cc)
-        .args([
-            "-std=c99",
-            "-O1",
-            "-Wall",
-            "-Wextra",
-            "-pedantic",
-            "-Werror",
-            "-I",
-        ])
-        .arg(root().join("crates/capi/include"))
-        .arg(root().join("examples/c/car_trace.c"))
-        .arg(&lib)
-        .args(["-lpthread", "-ldl", "-lm", "-o"])
-        .arg(&bin)
-        .status()
-        .unwrap_or_else(|e| panic!("{cc} does not run: {e}"));
-    assert!(
-        status.success(),
-        "{cc} failed to compile examples/c/car_trace.c"
-    );
-    bin
+    compile_c::compile_example("car_trace", dir)
 }
 
 #[test]

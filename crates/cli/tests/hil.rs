@@ -11,6 +11,9 @@ use std::process::{Child, Command, Stdio};
 
 use serde_json::Value;
 
+#[path = "../../capi/tests/support/compile_c.rs"]
+mod compile_c;
+
 fn bin() -> PathBuf {
     assert_cmd::cargo::cargo_bin("antislip")
 }
@@ -271,49 +274,12 @@ fn the_bench_writes_its_mcap_log_with_the_counts() {
 
 /// `examples/c/hil_ecu.c`, the C ABI's car unit speaking the frame map
 /// over POSIX sockets: the test script's build (`ANTISLIP_HIL_ECU_BIN`), or
-/// compiled here with the system C compiler (`$CC`, else `cc`) against the
-/// host staticlib `cargo build -p antislip-capi` leaves in the target
-/// directory.
+/// compiled here against the host staticlib (`compile_c`).
 fn c_controller(dir: &std::path::Path) -> PathBuf {
     if let Some(bin) = std::env::var_os("ANTISLIP_HIL_ECU_BIN") {
         return PathBuf::from(bin);
     }
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let exe = std::env::current_exe().expect("the test's path");
-    let profile_dir = exe
-        .parent()
-        .and_then(std::path::Path::parent)
-        .expect("target/<profile>/deps");
-    let lib = profile_dir.join("libantislip_capi.a");
-    assert!(
-        lib.exists(),
-        "{} is missing: `cargo build -p antislip-capi` first (test.sh does)",
-        lib.display()
-    );
-    let bin = dir.join("hil_ecu");
-    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".to_owned());
-    let status = Command::new(&cc)
-        .args([
-            "-std=c99",
-            "-O1",
-            "-Wall",
-            "-Wextra",
-            "-pedantic",
-            "-Werror",
-            "-I",
-        ])
-        .arg(root.join("crates/capi/include"))
-        .arg(root.join("examples/c/hil_ecu.c"))
-        .arg(&lib)
-        .args(["-lpthread", "-ldl", "-lm", "-o"])
-        .arg(&bin)
-        .status()
-        .unwrap_or_else(|e| panic!("{cc} does not run: {e}"));
-    assert!(
-        status.success(),
-        "{cc} failed to compile examples/c/hil_ecu.c"
-    );
-    bin
+    compile_c::compile_example("hil_ecu", dir)
 }
 
 #[test]

@@ -1,0 +1,73 @@
+//! Compiles one of the C examples (`examples/c/*.c`) with the system C
+//! compiler (`$CC`, else `cc`) against the C ABI's host staticlib that
+//! `cargo build -p antislip-capi` leaves beside the running test's
+//! profile directory. Shared by the C ABI's tests and the CLI's HiL tests
+//! (`#[path]`), so the flags and the library's lookup are written once.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// The repository's root.
+pub fn repository_root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// Compiles `examples/c/{name}.c` into `dir/{name}` and returns its path.
+///
+/// Panics (a test helper) when the staticlib is missing, when it is older
+/// than the committed header (a library from before the last ABI change
+/// would link against structs of another layout: the program would run and
+/// read garbage), or when the compiler fails.
+pub fn compile_example(name: &str, dir: &Path) -> PathBuf {
+    let root = repository_root();
+    let exe = std::env::current_exe().expect("the test's path");
+    let profile_dir = exe
+        .parent()
+        .and_then(Path::parent)
+        .expect("target/<profile>/deps");
+    let lib = profile_dir.join("libantislip_capi.a");
+    let header = root.join("crates/capi/include/antislip.h");
+    let modified = |p: &Path| {
+        std::fs::metadata(p)
+            .and_then(|m| m.modified())
+            .unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+    };
+    assert!(
+        lib.exists(),
+        "{} is missing: `cargo build -p antislip-capi` first (test.sh does)",
+        lib.display()
+    );
+    assert!(
+        modified(&lib) >= modified(&header),
+        "{} is older than {}: `cargo build -p antislip-capi` first (test.sh does; \
+         if cargo finds nothing to build, `touch crates/capi/src/lib.rs`)",
+        lib.display(),
+        header.display()
+    );
+    let bin = dir.join(name);
+    let source = root.join(format!("examples/c/{name}.c"));
+    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".to_owned());
+    let status = Command::new(&cc)
+        .args([
+            "-std=c99",
+            "-O1",
+            "-Wall",
+            "-Wextra",
+            "-pedantic",
+            "-Werror",
+            "-I",
+        ])
+        .arg(root.join("crates/capi/include"))
+        .arg(&source)
+        .arg(&lib)
+        .args(["-lpthread", "-ldl", "-lm", "-o"])
+        .arg(&bin)
+        .status()
+        .unwrap_or_else(|e| panic!("{cc} does not run: {e}"));
+    assert!(
+        status.success(),
+        "{cc} failed to compile {}",
+        source.display()
+    );
+    bin
+}
