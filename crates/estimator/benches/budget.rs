@@ -53,11 +53,7 @@ fn drifting<T: Float>() -> Vec<DoubleExponential<T>> {
 }
 
 fn rls<T: Float>(variant: RlsVariant) -> Rls<T> {
-    Rls::new(RlsConfig {
-        variant,
-        ..RlsConfig::default()
-    })
-    .expect("valid")
+    Rls::new(RlsConfig::of_variant(variant)).expect("valid")
 }
 
 /// The bare cost of the paper DE's μ evaluations: 15 000 of them.
@@ -196,10 +192,7 @@ fn jobs() -> Vec<Job> {
                 ));
             }
             let config = EstimatorConfig {
-                rls: RlsConfig {
-                    variant: RlsVariant::Full,
-                    ..RlsConfig::default()
-                },
+                rls: RlsConfig::of_variant(RlsVariant::Full),
                 searcher: SearcherConfig::of_kind(SearcherKind::ClosedForm),
                 ..EstimatorConfig::<$t>::default()
             };

@@ -1,5 +1,6 @@
 //! A bank of linear RLS filters over a grid of curve shapes (a, b): the
-//! estimator behind [`RlsVariant::Bank`](crate::RlsVariant::Bank).
+//! fitter [`BankRls`], configured by [`BankRlsConfig`], behind
+//! [`RlsVariant::Bank`](crate::RlsVariant::Bank).
 //!
 //! For fixed rates (a, b) the double exponential is linear in (c1, c2), and
 //! the exponentially weighted least-squares problem (14) has an exact
@@ -35,10 +36,12 @@
 use antislip_adhesion::{AdhesionCurve, DoubleExponential, Real};
 
 use crate::error::{ConfigError, check};
+use crate::fit::{
+    CommonConfig, Rejection, RejectionCounts, RlsDiagnostics, Tally, UpdateStatus,
+    initial_covariance,
+};
 use crate::float::{Float, c};
-
 use crate::projection::Projection;
-use crate::rls::RlsConfig;
 use crate::sample::Sample;
 
 /// Most rates of the grid.
@@ -231,6 +234,296 @@ impl<T: Real> BankConfig<T> {
     }
 }
 
+/// Configuration of the bank fitter (`variant = "bank"`, the default, in a
+/// TOML `[estimator.rls]` table): the shared settings, the change detector
+/// and the grid.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BankRlsConfig<T> {
+    /// The settings every fitter takes (forgetting, β_0, gates, trace bound
+    /// and floor of the reported covariance, projection).
+    pub common: CommonConfig<T>,
+    /// Change detection threshold \[–\], ≥ 0 (0 disables): after
+    /// `change_samples` consecutive accepted samples with |ξ| above it, the
+    /// bank forgets its past (a change of surface): it clears its statistics
+    /// and replays those samples. Default 0.02, ten times the noise the
+    /// crate is tested with and a fifth of the prior error after Table 1's
+    /// dry → wet. The recursive fitters have none: resetting P there (tried)
+    /// makes the far-from-converged extended and linear RLS reset again and
+    /// again instead of converging.
+    pub change_threshold: T,
+    /// Consecutive large prior errors that signal a change, in [1, 8];
+    /// default 3.
+    pub change_samples: u32,
+    /// The shape grid and the choice on it (the `bank` sub-table).
+    pub bank: BankConfig<T>,
+}
+
+impl<T: Real> Default for BankRlsConfig<T> {
+    fn default() -> Self {
+        Self {
+            common: CommonConfig::default(),
+            change_threshold: c(0.02),
+            change_samples: 3,
+            bank: BankConfig::default(),
+        }
+    }
+}
+
+impl<T: Real> BankRlsConfig<T> {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`ConfigError`] naming the first invalid field.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        self.common.validate()?;
+        check::range(
+            "rls.change_threshold",
+            self.change_threshold.to_f64(),
+            "≥ 0 (0 disables)",
+            |x| x >= 0.0,
+        )?;
+        check::count(
+            "rls.change_samples",
+            self.change_samples as usize,
+            1,
+            RECENT,
+            "in [1, 8]",
+        )?;
+        self.bank.validate(&self.common.projection)?;
+        self.common.validate_initial()?;
+        Ok(())
+    }
+}
+
+/// The bank fitter: a linear RLS for every (a, b) of a grid, the least-cost
+/// candidate refined between grid points, with change detection; see the
+/// module documentation. Its state is a few kB (every candidate's
+/// statistics), which only this fitter carries.
+///
+/// ```
+/// use antislip_adhesion::{AdhesionCurve, Preset};
+/// use antislip_estimator::{BankRls, BankRlsConfig, Sample};
+///
+/// let truth = Preset::Wet.curve::<f64>();
+/// let mut rls = BankRls::new(BankRlsConfig::default())?; // from dry
+/// for k in 0..400 {
+///     let v = 0.05 + 2.4 * (f64::from(k % 40) / 40.0); // sweep past the peak
+///     assert!(rls.update(Sample::new(v, truth.mu(v))).status.is_accepted());
+/// }
+/// let peak = rls.curve().peak();
+/// assert!((peak.slip_velocity - truth.peak().slip_velocity).abs() < 0.05 * 1.21);
+/// # Ok::<(), antislip_estimator::ConfigError>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct BankRls<T: Float> {
+    config: BankRlsConfig<T>,
+    /// The grid and settings, derived once from the configuration.
+    bank: Bank<T>,
+    /// The estimate β, always a physical curve (projected, validated).
+    curve: DoubleExponential<T>,
+    /// The reported (c1, c2) covariance: P_0 before the first estimate,
+    /// then the chosen candidate's (S + R)⁻¹, bounded and floored.
+    covariance: [[T; 2]; 2],
+    tally: Tally<T>,
+    /// The statistics, choice and change detector.
+    state: BankState<T>,
+}
+
+impl<T: Float> BankRls<T> {
+    /// Validates `config` and starts from β_0, no statistics, and a
+    /// reported covariance P_0 = I over (c1, c2) (scaled down to the trace
+    /// bound if 2 exceeds it).
+    ///
+    /// # Errors
+    /// [`ConfigError`] from [`BankRlsConfig::validate`].
+    pub fn new(config: BankRlsConfig<T>) -> Result<Self, ConfigError> {
+        config.validate()?;
+        let curve = config.common.initial.curve()?;
+        let bank = Bank::new(&config);
+        let state = bank.initial_state();
+        let mut rls = Self {
+            config,
+            bank,
+            curve,
+            covariance: [[T::ZERO; 2]; 2],
+            tally: Tally::new(T::ZERO),
+            state,
+        };
+        rls.reset_covariance();
+        Ok(rls)
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &BankRlsConfig<T> {
+        &self.config
+    }
+
+    /// Restarts from β_0 with no statistics, clearing the counters and the
+    /// change detector.
+    pub fn reset(&mut self) {
+        // Validated in `new`.
+        if let Ok(curve) = self.config.common.initial.curve() {
+            self.curve = curve;
+        }
+        self.reset_covariance();
+        self.state.reset_all();
+        self.tally.accepted = 0;
+        self.tally.rejections = RejectionCounts::default();
+    }
+
+    /// Forgets the statistics and the choice, keeping β, and reports P_0
+    /// again: restarts the adaptation from the current estimate, e.g. after
+    /// an external surface-change detection.
+    pub fn reset_covariance(&mut self) {
+        self.state.reset();
+        // The reported covariance before any estimate: the recursive
+        // fitters' default P_0 = diag(1/σ) with σ = 1, over (c1, c2).
+        let ([p11, p22], trace) =
+            initial_covariance::<T, 2>(&[T::ONE; 4], self.config.common.trace_bound);
+        self.covariance = [[p11, T::ZERO], [T::ZERO, p22]];
+        self.tally.last_trace = trace;
+    }
+
+    /// Restarts from `beta` (projected onto the physical set; ignored if not
+    /// finite) as [`reset_covariance`](Self::reset_covariance) does, keeping
+    /// the counters.
+    pub fn restart_from(&mut self, beta: [T; 4]) {
+        if beta.iter().all(|x| x.is_finite()) {
+            let mut beta = beta;
+            self.config.common.projection.apply(&mut beta);
+            if let Ok(curve) = DoubleExponential::from_array(beta) {
+                self.curve = curve;
+            }
+        }
+        self.reset_covariance();
+    }
+
+    /// The estimate β = [c1 \[–\], c2 \[–\], a \[s/m\], b \[s/m\]]; always physical.
+    pub fn parameters(&self) -> [T; 4] {
+        self.curve.to_array()
+    }
+
+    /// The estimated curve.
+    pub fn curve(&self) -> DoubleExponential<T> {
+        self.curve
+    }
+
+    /// The reported covariance as a 4 × 4 array over [c1, c2, a, b]: the
+    /// (c1, c2) covariance of the best candidate per unit noise variance,
+    /// (S + R)⁻¹ (bounded and floored, see [`CommonConfig::trace_bound`] and
+    /// [`CommonConfig::covariance_floor`]); zero a, b rows and columns.
+    pub fn covariance(&self) -> [[T; 4]; 4] {
+        let mut out = [[T::ZERO; 4]; 4];
+        for (row, p) in out.iter_mut().zip(&self.covariance) {
+            row[..2].copy_from_slice(p);
+        }
+        out
+    }
+
+    /// tr P of the reported covariance \[–\].
+    pub fn covariance_trace(&self) -> T {
+        self.tally.last_trace
+    }
+
+    /// Samples accepted since construction or [`reset`](Self::reset).
+    pub fn accepted(&self) -> u32 {
+        self.tally.accepted
+    }
+
+    /// Changes of surface detected since construction or reset.
+    pub fn changes_detected(&self) -> u32 {
+        self.state.changes()
+    }
+
+    /// Samples rejected since construction or reset, per reason.
+    pub fn rejections(&self) -> RejectionCounts {
+        self.tally.rejections
+    }
+
+    /// Diagnostics for a period without a sample (β and P unchanged).
+    pub fn idle_diagnostics(&self) -> RlsDiagnostics<T> {
+        self.tally.idle()
+    }
+
+    /// One update of every candidate with `sample` and a new choice;
+    /// infallible (a bad sample is rejected and reported, see
+    /// [`Rejection`]).
+    pub fn update(&mut self, sample: Sample<T>) -> RlsDiagnostics<T> {
+        let prior_error = match self.config.common.admit(&self.curve, sample) {
+            Ok((prior_error, _)) => prior_error,
+            Err((reason, prior_error)) => return self.tally.reject(reason, prior_error),
+        };
+        let (change, estimate) = match self.bank.update(&mut self.state, sample, prior_error) {
+            BankUpdate::Ignored => {
+                self.tally.accept();
+                return RlsDiagnostics {
+                    status: UpdateStatus::Accepted,
+                    prior_error,
+                    ..self.tally.idle()
+                };
+            }
+            BankUpdate::Learnt { change, estimate } => (change, estimate),
+        };
+        // The bank's β is projected, so physical; a failure would be a
+        // numerical one.
+        let Some((estimate, curve)) = estimate.and_then(|e| {
+            DoubleExponential::from_array(e.beta)
+                .ok()
+                .map(|curve| (e, curve))
+        }) else {
+            return self.tally.reject(Rejection::Numerical, prior_error);
+        };
+        let mut p = estimate.covariance;
+        let mut trace = p[0][0] + p[1][1];
+        if !trace.is_finite() {
+            return self.tally.reject(Rejection::Numerical, prior_error);
+        }
+        // (S + ρI)⁻¹ has trace up to 2/ρ; report it within the trace bound,
+        // with the covariance floor q added to its diagonal after the
+        // scaling: its condition number can exceed 1/ε of f32 (the
+        // direction c1 = c2 may be seen only through the ridge, c1 − c2
+        // through the pseudo-sample), and the floor keeps the reported P
+        // positive definite in T.
+        let floor = self.config.common.covariance_floor;
+        let bound = self.config.common.trace_bound - (floor + floor);
+        let clipped = trace > bound;
+        if clipped {
+            let scale = bound / trace;
+            p = p.map(|row| row.map(|x| x * scale));
+            trace = bound;
+        }
+        p[0][0] += floor;
+        p[1][1] += floor;
+        trace = trace + floor + floor;
+        let step = self
+            .curve
+            .to_array()
+            .iter()
+            .zip(&estimate.beta)
+            .fold(T::ZERO, |acc, (&x, &y)| acc + (y - x) * (y - x))
+            .sqrt();
+        self.curve = curve;
+        self.covariance = p;
+        self.tally.last_trace = trace;
+        self.tally.accept();
+        RlsDiagnostics {
+            status: UpdateStatus::Accepted,
+            prior_error,
+            gain_norm: if prior_error != T::ZERO {
+                step / prior_error.abs()
+            } else {
+                T::ZERO
+            },
+            covariance_trace: trace,
+            covariance_clipped: clipped,
+            projected: false,
+            change_detected: change,
+            accepted: self.tally.accepted,
+            rejected: self.tally.rejections.total(),
+        }
+    }
+}
+
 /// Slip velocities \[m/s\] at or below which a sample is at zero slip: the
 /// bank accepts it but learns nothing from it (every curve has μ(0) = 0,
 /// which the origin pseudo-sample already holds).
@@ -238,7 +531,7 @@ const ZERO_SLIP: f64 = 1e-9;
 
 /// Samples kept for the change detector's replay (the most
 /// `change_samples` may be).
-pub(crate) const RECENT: usize = 8;
+const RECENT: usize = 8;
 
 /// `x`, or `lo` if `x` is below it (NaN stays NaN): a compare and a select,
 /// which vectorises, where `Real::max` is a call of libm's `fmax`.
@@ -278,17 +571,17 @@ type PerCandidate<T> = [T; CANDIDATES];
 
 /// The bank's estimate at one period.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct BankEstimate<T> {
+struct BankEstimate<T> {
     /// Refined β = [c1, c2, a, b], projected.
-    pub beta: [T; 4],
+    beta: [T; 4],
     /// (S + R)⁻¹ of the chosen grid candidate: its (c1, c2) covariance per
     /// unit noise variance.
-    pub covariance: [[T; 2]; 2],
+    covariance: [[T; 2]; 2],
 }
 
 /// What one sample did to the bank.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) enum BankUpdate<T> {
+enum BankUpdate<T> {
     /// A sample at zero slip: accepted, not learnt from.
     Ignored,
     /// Learnt from; `change`: the change detector fired (the past was
@@ -324,7 +617,7 @@ struct ChangeDetector<T> {
 /// of μ̂ (Σ μ̂² − 2cᵀt + cᵀSc), which in `f32` would lose the 1e-7 relative
 /// differences that the choice depends on.
 #[derive(Debug, Clone, PartialEq)]
-pub(crate) struct BankState<T> {
+struct BankState<T> {
     /// Σ λ^(n−i) μ̂² (the hysteresis' rounding floor).
     yy: T,
     /// N_eff = Σ λ^(n−i), the weight of the samples.
@@ -366,14 +659,14 @@ pub(crate) struct BankState<T> {
 
 impl<T: Float> BankState<T> {
     /// Forgets every sample and the choice (not the change detector).
-    pub(crate) fn reset(&mut self) {
+    fn reset(&mut self) {
         self.forget();
         self.selected = None;
         self.seen = 0;
     }
 
     /// [`reset`](Self::reset), and the change detector's streak and count.
-    pub(crate) fn reset_all(&mut self) {
+    fn reset_all(&mut self) {
         self.reset();
         self.detector.streak = 0;
         self.detector.changes = 0;
@@ -397,7 +690,7 @@ impl<T: Float> BankState<T> {
 
     /// Changes of surface detected since construction or
     /// [`reset_all`](Self::reset_all).
-    pub(crate) fn changes(&self) -> u32 {
+    fn changes(&self) -> u32 {
         self.detector.changes
     }
 }
@@ -405,7 +698,7 @@ impl<T: Float> BankState<T> {
 /// The bank's configuration, validated, and the values derived from it
 /// once (the grid, the change detector's settings, the projection), in `T`.
 #[derive(Debug, Clone, PartialEq)]
-pub(crate) struct Bank<T> {
+struct Bank<T> {
     rates: [T; BANK_RATES],
     /// Index of candidate (i, j): `row_start[i] + j`, for j < `ratios_at(i)`.
     row_start: [usize; BANK_RATES + 1],
@@ -441,8 +734,8 @@ pub(crate) struct Bank<T> {
 impl<T: Float> Bank<T> {
     /// The grid and settings of `config.bank`, with the forgetting factor,
     /// the change detector and the projection of `config` (validated).
-    pub(crate) fn new(config: &RlsConfig<T>) -> Self {
-        let (bank, lambda) = (&config.bank, config.forgetting);
+    fn new(config: &BankRlsConfig<T>) -> Self {
+        let (bank, lambda) = (&config.bank, config.common.forgetting);
         let n_rates = bank.rates().min(BANK_RATES);
         let lo = bank.rate_range[0].to_f64();
         let q = bank.rate_step.to_f64();
@@ -459,7 +752,7 @@ impl<T: Float> Bank<T> {
         for i in 0..BANK_RATES {
             row_start[i] = next;
             for j in 0..ratios_at(i) {
-                rise[next] = config.projection.rise_ratio * rates[i] / rates[i + m_lo + j];
+                rise[next] = config.common.projection.rise_ratio * rates[i] / rates[i + m_lo + j];
                 next += 1;
             }
         }
@@ -484,12 +777,12 @@ impl<T: Float> Bank<T> {
             switch_ratio: bank.switch_ratio,
             change_threshold: config.change_threshold,
             change_samples: config.change_samples,
-            projection: config.projection,
+            projection: config.common.projection,
         }
     }
 
     /// The state before any sample.
-    pub(crate) fn initial_state(&self) -> BankState<T> {
+    fn initial_state(&self) -> BankState<T> {
         let zero = [T::ZERO; CANDIDATES];
         BankState {
             yy: T::ZERO,
@@ -543,12 +836,7 @@ impl<T: Float> Bank<T> {
     /// One accepted sample with its prior error ξ against the current
     /// estimate: the change detector, then every candidate's update, then a
     /// new choice.
-    pub(crate) fn update(
-        &self,
-        state: &mut BankState<T>,
-        sample: Sample<T>,
-        prior_error: T,
-    ) -> BankUpdate<T> {
+    fn update(&self, state: &mut BankState<T>, sample: Sample<T>, prior_error: T) -> BankUpdate<T> {
         // At zero slip every curve gives μ = 0, which the bank's origin
         // pseudo-sample already holds: the sample says nothing about the
         // shape, and in the statistics it only let the first fit of a run

@@ -4,9 +4,10 @@
 use antislip_adhesion::Real;
 
 use crate::error::{ConfigError, check};
+use crate::fit::{RlsDiagnostics, UpdateStatus};
 use crate::float::{Float, c};
 use crate::measurement::{Measurement, MeasurementConfig, MeasurementInput};
-use crate::rls::{Rls, RlsConfig, RlsDiagnostics, UpdateStatus};
+use crate::rls::{Rls, RlsConfig};
 use crate::sample::Sample;
 use crate::search::{OptimumSearch, SearchResult, Searcher, SearcherConfig};
 
@@ -32,7 +33,7 @@ pub struct EstimatorConfig<T> {
     pub period: T,
     /// The adhesion measurement, used by [`OnlineEstimator::update_measured`].
     pub measurement: MeasurementConfig<T>,
-    /// The RLS.
+    /// The RLS: which fitter and its settings.
     pub rls: RlsConfig<T>,
     /// The optimum searcher; default the paper's DE.
     pub searcher: SearcherConfig<T>,
@@ -317,7 +318,8 @@ impl<T: Float> OnlineEstimator<T> {
         }
         Health {
             insufficient_excitation: accepted < 4 || hi - lo < self.config.min_slip_spread,
-            covariance_at_bound: rls.covariance_trace >= c::<T>(0.99) * self.config.rls.trace_bound,
+            covariance_at_bound: rls.covariance_trace
+                >= c::<T>(0.99) * self.config.rls.common().trace_bound,
             rejected_samples: rejected,
         }
     }

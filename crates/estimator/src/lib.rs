@@ -5,23 +5,26 @@
 mod bank;
 mod error;
 mod estimator;
+mod fit;
 mod float;
 mod measurement;
 mod projection;
+mod recursive;
 mod rls;
 mod sample;
 pub mod search;
 
-pub use bank::{BANK_RATES, BANK_RATIOS, BankConfig};
+pub use bank::{BANK_RATES, BANK_RATIOS, BankConfig, BankRls, BankRlsConfig};
 pub use error::ConfigError;
 pub use estimator::{EstimatorConfig, EstimatorOutput, Health, MAX_WINDOW, OnlineEstimator};
+pub use fit::{
+    CommonConfig, InitialEstimate, Rejection, RejectionCounts, RlsDiagnostics, UpdateStatus,
+};
 pub use float::Float;
 pub use measurement::{Measurement, MeasurementConfig, MeasurementInput, MeasurementSide};
 pub use projection::Projection;
-pub use rls::{
-    InitialEstimate, Rejection, RejectionCounts, Rls, RlsConfig, RlsDiagnostics, RlsVariant,
-    UpdateStatus,
-};
+pub use recursive::{RecursiveRls, RecursiveRlsConfig};
+pub use rls::{Rls, RlsConfig, RlsVariant};
 pub use sample::Sample;
 pub use search::{
     BracketConfig, Brent, ClosedForm, ClosedFormConfig, DeConfig, DifferentialEvolution,

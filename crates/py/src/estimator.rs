@@ -50,14 +50,17 @@ fn ser(e: crate::convert::SerError) -> Error {
     Error::Internal(format!("cannot convert diagnostics: {e}"))
 }
 
-/// Recursive least squares of β = [c1, c2, a, b] (model §5.1), the
-/// extended (Gauss–Newton) form with projection, trace bound and sample
-/// gating. Keyword arguments: the fields of the ``[estimator.rls]`` table
-/// (``forgetting`` λ in (0, 1], ``regularisation`` σ > 0, ``initial`` a
-/// preset name or [c1, c2, a, b], ``variant`` ``"full"`` or ``"linear"``,
-/// ``trace_bound``, ``covariance_floor``, ``one_sided_error``,
-/// ``slip_range`` [m/s], ``mu_range`` [–], ``max_prior_error`` [–],
-/// ``projection``).
+/// Recursive least squares of β = [c1, c2, a, b] (model §5.1): the bank
+/// (default), or the extended (Gauss–Newton) or linear form, with
+/// projection, trace bound and sample gating. Keyword arguments: the fields
+/// of the ``[estimator.rls]`` table (``variant`` ``"bank"``, ``"full"`` or
+/// ``"linear"``; for every variant ``forgetting`` λ in (0, 1], ``initial``
+/// a preset name or [c1, c2, a, b], ``trace_bound``, ``covariance_floor``,
+/// ``slip_range_m_s`` [m/s], ``mu_range`` [–], ``max_prior_error`` [–],
+/// ``projection``; for ``"full"`` and ``"linear"`` ``regularisation``
+/// σ > 0 and ``one_sided_error``; for ``"bank"`` ``change_threshold``,
+/// ``change_samples`` and ``bank``). A key of another variant is an
+/// error.
 #[pyclass(module = "antislip", name = "Rls")]
 pub(crate) struct PyRls(Rls<f64>);
 
@@ -152,7 +155,7 @@ impl PyRls {
     /// The configuration, every field filled with its value or default.
     #[getter]
     fn config<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
-        to_py_dict(py, self.0.config())
+        to_py_dict(py, &self.0.config())
     }
 
     /// Back to β_0 and P_0 = I/σ, counts cleared.
@@ -243,7 +246,7 @@ impl PyMeasurement {
     /// The configuration.
     #[getter]
     fn config<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
-        to_py_dict(py, self.0.config())
+        to_py_dict(py, &self.0.config())
     }
 
     /// Clears the filter history.
@@ -451,7 +454,7 @@ impl PyOnlineEstimator {
     /// The configuration, defaults filled in.
     #[getter]
     fn config<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
-        to_py_dict(py, self.0.config())
+        to_py_dict(py, &self.0.config())
     }
 
     /// Back to the initial state.

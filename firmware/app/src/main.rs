@@ -235,11 +235,13 @@ fn sizes<T: Fp>() {
     use antislip_fw_loop::parts::*;
     use core::mem::size_of;
     hprintln!(
-        "state {} unit {} (of which online-estimator {}: rls {}, searcher {}; controller {}) bytes",
+        "state {} unit {} (of which online-estimator {}: rls {} (the larger of recursive {}, bank {}), searcher {}; controller {}) bytes",
         T::NAME,
         size_of::<AntiSlipUnit<T>>(),
         size_of::<OnlineEstimator<T>>(),
         size_of::<Rls<T>>(),
+        size_of::<RecursiveRls<T>>(),
+        size_of::<BankRls<T>>(),
         size_of::<Searcher<T>>(),
         size_of::<Controller<T>>()
     );

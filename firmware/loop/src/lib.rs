@@ -26,7 +26,7 @@ pub mod inputs;
 /// The parts the loop runs, re-exported for the firmware's size report.
 pub mod parts {
     pub use antislip_controller::Controller;
-    pub use antislip_estimator::{OnlineEstimator, Rls, Searcher};
+    pub use antislip_estimator::{BankRls, OnlineEstimator, RecursiveRls, Rls, Searcher};
     pub use antislip_wsp::AntiSlipUnit;
 }
 
@@ -383,10 +383,7 @@ impl Pipeline {
             Pipeline::BankDePaper | Pipeline::BankDeWarm | Pipeline::BankClosedForm => {
                 RlsConfig::default()
             }
-            _ => RlsConfig {
-                variant: RlsVariant::Full,
-                ..RlsConfig::default()
-            },
+            _ => RlsConfig::of_variant(RlsVariant::Full),
         };
         config.estimator.searcher = match self {
             Pipeline::BankDePaper | Pipeline::PaperDePaper => {

@@ -5,7 +5,7 @@
 
 use crate::common;
 
-use antislip_estimator::{AdhesionCurve, Float, Preset, Rls, RlsConfig};
+use antislip_estimator::{AdhesionCurve, BankRlsConfig, Float, Preset, Rls, RlsConfig};
 use common::{name, sample};
 
 /// A triangle wave in [−1, 1] with a period of 20 samples.
@@ -36,9 +36,9 @@ fn hold<T: Float>(rls: &mut Rls<T>, preset: Preset, centre: f64, n: u32, tail: u
 }
 
 fn bank<T: Float>(switch_ratio: f64) -> Rls<T> {
-    let mut config = RlsConfig::<T>::default();
+    let mut config = BankRlsConfig::<T>::default();
     config.bank.switch_ratio = T::from_f64(switch_ratio);
-    Rls::new(config).expect("the default config is valid")
+    Rls::new(RlsConfig::Bank(config)).expect("the default config is valid")
 }
 
 /// Dry-moving → ice-moving (optimum 1.21 → 2.42 m/s), sampled across the

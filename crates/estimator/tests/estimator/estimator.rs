@@ -6,8 +6,8 @@
 use crate::common;
 
 use antislip_estimator::{
-    AdhesionCurve, EstimatorConfig, Float, MeasurementInput, OnlineEstimator, Preset, RlsConfig,
-    RlsVariant, Sample, SearcherConfig, SearcherKind,
+    AdhesionCurve, CommonConfig, EstimatorConfig, Float, MeasurementInput, OnlineEstimator, Preset,
+    RecursiveRlsConfig, RlsConfig, RlsVariant, Sample, SearcherConfig, SearcherKind,
 };
 use common::{name, rel, sample, triangle};
 
@@ -127,10 +127,7 @@ fn every_searcher_gives_the_same_optimum() {
 #[test]
 fn extended_rls_is_slow_on_the_same_step() {
     let mut estimator = OnlineEstimator::<f64>::new(EstimatorConfig {
-        rls: RlsConfig {
-            variant: RlsVariant::Full,
-            ..RlsConfig::default()
-        },
+        rls: RlsConfig::of_variant(RlsVariant::Full),
         searcher: SearcherConfig::of_kind(SearcherKind::ClosedForm),
         ..EstimatorConfig::default()
     })
@@ -177,11 +174,13 @@ fn health_flags() {
     assert_eq!(out.health.rejected_samples, 0);
     // The extended RLS at a held slip: the covariance reaches its bound.
     let mut full = OnlineEstimator::new(EstimatorConfig {
-        rls: RlsConfig {
-            variant: RlsVariant::Full,
-            trace_bound: 100.0,
-            ..RlsConfig::default()
-        },
+        rls: RlsConfig::Full(RecursiveRlsConfig {
+            common: CommonConfig {
+                trace_bound: 100.0,
+                ..CommonConfig::default()
+            },
+            ..RecursiveRlsConfig::default()
+        }),
         ..EstimatorConfig::default()
     })
     .unwrap();

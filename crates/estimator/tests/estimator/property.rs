@@ -74,21 +74,22 @@ fn hostile_stream<T: Float>(
     log_trace_bound: f64,
     one_sided: bool,
 ) -> Result<(), TestCaseError> {
-    let config = RlsConfig {
-        variant,
-        forgetting: T::from_f64(forgetting),
-        trace_bound: T::from_f64(libm::pow(10.0, log_trace_bound)),
-        one_sided_error: one_sided,
-        initial: InitialEstimate::Preset(start),
-        max_prior_error: if seed.is_multiple_of(3) {
-            T::INFINITY
-        } else {
-            T::from_f64(0.5)
-        },
-        ..RlsConfig::default()
+    let mut config = RlsConfig::of_variant(variant);
+    // The bank has no one-sided option (it never had a use for it).
+    if let RlsConfig::Full(r) | RlsConfig::Linear(r) = &mut config {
+        r.one_sided_error = one_sided;
+    }
+    let common = config.common_mut();
+    common.forgetting = T::from_f64(forgetting);
+    common.trace_bound = T::from_f64(libm::pow(10.0, log_trace_bound));
+    common.initial = InitialEstimate::Preset(start);
+    common.max_prior_error = if seed.is_multiple_of(3) {
+        T::INFINITY
+    } else {
+        T::from_f64(0.5)
     };
-    let projection = config.projection;
-    let bound = config.trace_bound.to_f64() * (1.0 + 4.0 * T::EPSILON.to_f64());
+    let projection = config.common().projection;
+    let bound = config.common().trace_bound.to_f64() * (1.0 + 4.0 * T::EPSILON.to_f64());
     let mut rls = Rls::new(config).expect("valid config");
     let truth = truth.curve::<f64>();
     let mut g = Gauss::new(seed);

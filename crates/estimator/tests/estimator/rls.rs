@@ -6,8 +6,8 @@
 use crate::common;
 
 use antislip_estimator::{
-    AdhesionCurve, DoubleExponential, Float, InitialEstimate, Preset, Rejection, Rls, RlsConfig,
-    RlsVariant, Sample, UpdateStatus,
+    AdhesionCurve, BankRlsConfig, CommonConfig, DoubleExponential, Float, InitialEstimate, Preset,
+    RecursiveRlsConfig, Rejection, Rls, RlsConfig, RlsVariant, Sample, UpdateStatus,
 };
 use common::{Gauss, name, positive_definite, rel, sample, triangle};
 
@@ -32,13 +32,15 @@ fn full_rls_recovers_every_preset_from_the_rising_part() {
     for preset in Preset::ALL {
         let truth = preset.curve::<f64>();
         let v_star = truth.peak().slip_velocity;
-        let config = RlsConfig {
-            variant: RlsVariant::Full,
-            forgetting: 0.95,
-            trace_bound: 1e6,
-            initial: InitialEstimate::Preset(start_for(preset)),
-            ..RlsConfig::default()
-        };
+        let config = RlsConfig::Full(RecursiveRlsConfig {
+            common: CommonConfig {
+                forgetting: 0.95,
+                trace_bound: 1e6,
+                initial: InitialEstimate::Preset(start_for(preset)),
+                ..CommonConfig::default()
+            },
+            ..RecursiveRlsConfig::default()
+        });
         let mut rls = Rls::new(config).unwrap();
         for k in 0..5000 {
             let v = triangle(k, 32, 0.05, v_star);
@@ -65,15 +67,17 @@ fn full_rls_recovers_every_preset_from_the_rising_part() {
 fn linear_rls_recovers_table_1_to_1e9() {
     for preset in [Preset::Dry, Preset::Wet, Preset::Ice] {
         let truth = preset.curve::<f64>();
-        let config = RlsConfig {
-            variant: RlsVariant::Linear,
-            initial: InitialEstimate::Preset(if preset == Preset::Dry {
-                Preset::Ice
-            } else {
-                Preset::Dry
-            }),
-            ..RlsConfig::default()
-        };
+        let config = RlsConfig::Linear(RecursiveRlsConfig {
+            common: CommonConfig {
+                initial: InitialEstimate::Preset(if preset == Preset::Dry {
+                    Preset::Ice
+                } else {
+                    Preset::Dry
+                }),
+                ..CommonConfig::default()
+            },
+            ..RecursiveRlsConfig::default()
+        });
         let mut rls = Rls::new(config).unwrap();
         for k in 0..500 {
             let v = triangle(k, 32, 0.05, 1.21);
@@ -136,11 +140,9 @@ fn noisy_optimum_within_5_percent<T: Float>() {
     for (n, preset) in Preset::ALL.into_iter().enumerate() {
         let truth = preset.curve::<f64>();
         let v_star = truth.peak().slip_velocity;
-        let mut rls = Rls::<T>::new(RlsConfig {
-            forgetting: T::from_f64(0.995),
-            ..RlsConfig::default()
-        })
-        .expect("valid config");
+        let mut config = RlsConfig::default();
+        config.common_mut().forgetting = T::from_f64(0.995);
+        let mut rls = Rls::<T>::new(config).expect("valid config");
         let mut noise = Gauss::new(100 + n as u64);
         let mut worst: f64 = 0.0;
         for k in 0..625 {
@@ -175,11 +177,8 @@ fn noisy_optimum_within_5_percent_f32() {
 #[test]
 fn bad_samples_are_rejected_counted_and_harmless() {
     for variant in [RlsVariant::Full, RlsVariant::Linear, RlsVariant::Bank] {
-        let mut rls = Rls::<f64>::new(RlsConfig {
-            variant,
-            ..RlsConfig::default()
-        })
-        .unwrap();
+        let mut rls = Rls::<f64>::new(RlsConfig::of_variant(variant)).unwrap();
+        assert_eq!(rls.variant(), variant);
         let truth = Preset::Wet.curve::<f64>();
         for k in 0..50 {
             let v = triangle(k, 16, 0.1, 2.0);
@@ -223,11 +222,10 @@ fn bad_samples_are_rejected_counted_and_harmless() {
 fn one_sided_error_cannot_follow_a_drop() {
     let wet = Preset::Wet.curve::<f64>();
     for (one_sided, moved) in [(true, false), (false, true)] {
-        let mut rls = Rls::new(RlsConfig {
-            variant: RlsVariant::Full,
+        let mut rls = Rls::new(RlsConfig::Full(RecursiveRlsConfig {
             one_sided_error: one_sided,
-            ..RlsConfig::default()
-        })
+            ..RecursiveRlsConfig::default()
+        }))
         .unwrap();
         for k in 0..200 {
             let v = triangle(k, 32, 0.05, 2.5);
@@ -243,11 +241,13 @@ fn one_sided_error_cannot_follow_a_drop() {
 #[test]
 fn covariance_stops_at_the_trace_bound_without_excitation() {
     let dry = Preset::Dry.curve::<f64>();
-    let mut rls = Rls::new(RlsConfig {
-        variant: RlsVariant::Full,
-        trace_bound: 50.0,
-        ..RlsConfig::default()
-    })
+    let mut rls = Rls::new(RlsConfig::Full(RecursiveRlsConfig {
+        common: CommonConfig {
+            trace_bound: 50.0,
+            ..CommonConfig::default()
+        },
+        ..RecursiveRlsConfig::default()
+    }))
     .unwrap();
     let mut clipped = 0;
     for _ in 0..2000 {
@@ -291,42 +291,52 @@ fn projection_makes_any_finite_beta_physical() {
 fn invalid_configs_name_the_parameter() {
     let bad = [
         (
-            RlsConfig {
-                forgetting: 1.5,
-                ..RlsConfig::default()
+            {
+                let mut c = RlsConfig::default();
+                c.common_mut().forgetting = 1.5;
+                c
             },
             "rls.forgetting",
         ),
         (
-            RlsConfig {
-                trace_bound: -1.0,
-                ..RlsConfig::default()
+            {
+                let mut c = RlsConfig::of_variant(RlsVariant::Full);
+                c.common_mut().trace_bound = -1.0;
+                c
             },
             "rls.trace_bound",
         ),
         (
-            RlsConfig {
-                initial: InitialEstimate::Parameters([1.0, 1.0, 1.2, 0.54]),
-                ..RlsConfig::default()
+            {
+                let mut c = RlsConfig::default();
+                c.common_mut().initial = InitialEstimate::Parameters([1.0, 1.0, 1.2, 0.54]);
+                c
             },
             "initial",
         ),
         (
-            RlsConfig {
+            RlsConfig::Linear(RecursiveRlsConfig {
                 regularisation: [1.0, 0.0, 1.0, 1.0],
-                ..RlsConfig::default()
-            },
+                ..RecursiveRlsConfig::default()
+            }),
             "rls.regularisation[1]",
         ),
         (
-            RlsConfig {
+            RlsConfig::Bank(BankRlsConfig {
                 bank: antislip_estimator::BankConfig {
                     ridge: 0.0,
                     ..Default::default()
                 },
-                ..RlsConfig::default()
-            },
+                ..BankRlsConfig::default()
+            }),
             "rls.bank.ridge",
+        ),
+        (
+            RlsConfig::Bank(BankRlsConfig {
+                change_samples: 9,
+                ..BankRlsConfig::default()
+            }),
+            "rls.change_samples",
         ),
     ];
     for (config, name) in bad {
@@ -403,12 +413,12 @@ fn a_sample_at_zero_slip_leaves_the_initial_estimate() {
 /// The largest grid the bank holds (40 rates, ratio steps 1 to 8: 276
 /// candidates) runs in both precisions, and its estimate stays physical.
 fn largest_grid_runs<T: Float>() {
-    let mut config = RlsConfig::<T>::default();
-    config.projection.rate_ratio = T::from_f64(1.1);
+    let mut config = BankRlsConfig::<T>::default();
+    config.common.projection.rate_ratio = T::from_f64(1.1);
     config.bank.ratio_steps = [1, 8];
     assert_eq!(config.bank.rates(), antislip_estimator::BANK_RATES);
-    let projection = config.projection;
-    let mut rls = Rls::new(config).expect("the largest grid is valid");
+    let projection = config.common.projection;
+    let mut rls = Rls::new(RlsConfig::Bank(config)).expect("the largest grid is valid");
     let truth = Preset::WetMoving.curve::<f64>();
     for k in 0..300 {
         let v = triangle(k, 32, 0.05, 3.2);

@@ -240,7 +240,7 @@ fn config_errors_name_the_key_and_the_range() {
             ],
         ),
         (
-            |c| c.estimator.rls.forgetting = 2.0,
+            |c| c.estimator.rls.common_mut().forgetting = 2.0,
             &["`estimator.rls.forgetting` = 2", "(0, 1]"],
         ),
         (
