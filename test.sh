@@ -43,23 +43,15 @@ step "cargo test (workspace: unit and integration tests, then doctests)"
 # leaves out the examples, which plain `cargo test` builds only to see that
 # they compile (clippy --all-targets above has checked that); `--doc` then
 # runs the doctests against the libraries the first command built.
-# The C ABI's host staticlib first: its c_trace test compiles
-# examples/c/car_trace.c against it (cargo test builds only the rlib).
-cargo build -p antislip-capi --locked
+# The C examples (examples/c/*.c) are compiled inside the tests that run
+# them (crates/capi/tests/c_trace.rs, crates/cli/tests/hil.rs) with the
+# system C compiler, C99 -Wall -Wextra -pedantic -Werror, against the
+# committed header and the C ABI's staticlib this same build leaves in
+# target/debug/deps (cargo builds every crate type of a library).
 cargo test --workspace --exclude antislip-py --exclude antislip-nostd-check --locked --tests
 cargo test --workspace --exclude antislip-py --exclude antislip-nostd-check --locked --doc
 step "cargo doc (-D warnings: every intra-doc link resolves, no unit bracket read as a link)"
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --exclude antislip-nostd-check --locked
-
-step "C example: examples/c/car_trace.c built with the system C compiler against the C ABI's host staticlib"
-# -Werror -pedantic C99 against the committed header (whose staleness the
-# capi header test above checks); the capi c_trace test then runs this
-# binary over a recorded trace and compares its outputs with the Rust car
-# unit's, bit for bit (the staticlib was built before cargo test).
-cc -std=c99 -O1 -Wall -Wextra -pedantic -Werror -Icrates/capi/include \
-    examples/c/car_trace.c target/debug/libantislip_capi.a -lpthread -ldl -lm \
-    -o target/debug/car_trace
-ANTISLIP_CAR_TRACE_BIN="$PWD/target/debug/car_trace" cargo test -p antislip-capi --locked --test c_trace
 
 # The CLI binary cargo test built for the CLI's integration tests: the
 # Python comparisons and the report check below run it. (`cargo build -p
@@ -102,12 +94,31 @@ if [ "$quick" = 1 ]; then
     exit 0
 fi
 
-for extra in scripts/test-python.sh scripts/test-firmware.sh scripts/test-report.sh; do
-    if [ -f "$extra" ]; then
-        step "$extra"
-        bash "$extra"
-    fi
-done
+# The firmware step (release builds, then the emulator on one core) runs
+# beside the Python step (the wheel's build, then pytest): its output is
+# kept in a file and printed after the Python step, under its own title.
+step "scripts/test-firmware.sh, in the background (its output follows the Python step's)"
+firmware_log=$(mktemp)
+bash scripts/test-firmware.sh >"$firmware_log" 2>&1 &
+firmware_pid=$!
+trap 'kill "$firmware_pid" 2>/dev/null || true' EXIT
+
+step "scripts/test-python.sh"
+bash scripts/test-python.sh
+
+step "scripts/test-firmware.sh (run in the background since the Python step began)"
+firmware_status=0
+wait "$firmware_pid" || firmware_status=$?
+trap - EXIT
+cat "$firmware_log"
+rm -f "$firmware_log"
+if [ "$firmware_status" != 0 ]; then
+    loud "scripts/test-firmware.sh FAILED (exit status $firmware_status; its output above)"
+    exit "$firmware_status"
+fi
+
+step "scripts/test-report.sh"
+bash scripts/test-report.sh
 
 step "FMI 2.0 co-simulation FMUs through FMPy (tests/fmu)"
 # The FMUs' shared library beside $ANTISLIP_BIN (`antislip fmu` takes it from

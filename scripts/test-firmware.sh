@@ -233,7 +233,7 @@ goal "the closed-form period (f32: paper RLS + closed form + 16 controller updat
 # Issue 8.
 goal "the paper-faithful period (f32: paper RLS + paper DE + 16 controller updates)" "paper RLS + paper DE" 2688000
 echo
-echo "firmware: host and qemu agree bit for bit in f32 and f64, and the f64 default unit reproduces the simulator's outputs"
+echo "firmware: host and qemu agree bit for bit in f32 and f64, and the f64 default unit reproduces the simulator's outputs ($SECONDS s)"
 if [ "$goals" != 0 ]; then
     echo "FAIL: an instruction goal of issue 8 or 13 is missed (above; the counts are in firmware/counts.json)" >&2
     exit 1

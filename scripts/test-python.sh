@@ -69,11 +69,12 @@ fi
 step "pytest crates/py/tests (test_readme.py runs the examples of crates/py/README.md)"
 export ANTISLIP_WHEEL=$wheel
 export MPLBACKEND=Agg
-run_pytest crates/py/tests
+# Two workers; a file's tests (and its module-scoped fixtures) stay on one.
+run_pytest crates/py/tests -n 2 --dist loadfile
 
 if [ -d "$cli_tests" ]; then
     step "pytest $cli_tests"
-    run_pytest "$cli_tests" -p no:cacheprovider
+    run_pytest "$cli_tests" -p no:cacheprovider -n 2 --dist loadfile
 fi
 
 step "example notebooks (nbclient): crates/py/examples/*.ipynb"

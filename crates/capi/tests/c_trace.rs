@@ -13,7 +13,8 @@
 //! first test checks that the trace is complete so).
 //!
 //! The C program is compiled here with the system C compiler (`$CC`, else
-//! `cc`), unless `ANTISLIP_CAR_TRACE_BIN` names one the test script built.
+//! `cc`; C99, `-Wall -Wextra -pedantic -Werror`) against the committed
+//! header and the staticlib cargo built for this test.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -285,12 +286,9 @@ fn expected_line(out: &CarOutput<f64>, n: usize) -> String {
     s
 }
 
-/// The C program: the test script's, or compiled here against the
-/// staticlib cargo built next to this test (`compile_c`).
+/// The C program, compiled here against the staticlib cargo built for
+/// this test (`compile_c`).
 fn c_program(dir: &Path) -> PathBuf {
-    if let Some(bin) = std::env::var_os("ANTISLIP_CAR_TRACE_BIN") {
-        return PathBuf::from(bin);
-    }
     compile_c::compile_example("car_trace", dir)
 }
 

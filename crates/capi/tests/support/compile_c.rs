@@ -1,8 +1,11 @@
 //! Compiles one of the C examples (`examples/c/*.c`) with the system C
-//! compiler (`$CC`, else `cc`) against the C ABI's host staticlib that
-//! `cargo build -p antislip-capi` leaves beside the running test's
-//! profile directory. Shared by the C ABI's tests and the CLI's HiL tests
-//! (`#[path]`), so the flags and the library's lookup are written once.
+//! compiler (`$CC`, else `cc`) against the C ABI's host staticlib. Cargo
+//! builds every crate type of a library it builds, so the `cargo test` that
+//! built the running test (`--workspace`, or `-p antislip-capi`) left the
+//! staticlib in the profile's `deps/` directory; `cargo build -p
+//! antislip-capi` leaves one in the profile directory itself. Shared by the
+//! C ABI's tests and the CLI's HiL tests (`#[path]`), so the flags and the
+//! library's lookup are written once.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -21,11 +24,16 @@ pub fn repository_root() -> PathBuf {
 pub fn compile_example(name: &str, dir: &Path) -> PathBuf {
     let root = repository_root();
     let exe = std::env::current_exe().expect("the test's path");
-    let profile_dir = exe
-        .parent()
-        .and_then(Path::parent)
-        .expect("target/<profile>/deps");
-    let lib = profile_dir.join("libantislip_capi.a");
+    let deps_dir = exe.parent().expect("target/<profile>/deps");
+    let profile_dir = deps_dir.parent().expect("target/<profile>");
+    // The newer of the two: a `cargo build -p antislip-capi` after the tests
+    // were built leaves the fresher library in the profile directory.
+    let lib = [deps_dir, profile_dir]
+        .iter()
+        .map(|d| d.join("libantislip_capi.a"))
+        .filter(|p| p.exists())
+        .max_by_key(|p| std::fs::metadata(p).and_then(|m| m.modified()).ok())
+        .unwrap_or_else(|| profile_dir.join("libantislip_capi.a"));
     let header = root.join("crates/capi/include/antislip.h");
     let modified = |p: &Path| {
         std::fs::metadata(p)
@@ -34,13 +42,14 @@ pub fn compile_example(name: &str, dir: &Path) -> PathBuf {
     };
     assert!(
         lib.exists(),
-        "{} is missing: `cargo build -p antislip-capi` first (test.sh does)",
+        "{} is missing: run the tests with `cargo test --workspace` or `-p antislip-capi`, \
+         or `cargo build -p antislip-capi` first",
         lib.display()
     );
     assert!(
         modified(&lib) >= modified(&header),
-        "{} is older than {}: `cargo build -p antislip-capi` first (test.sh does; \
-         if cargo finds nothing to build, `touch crates/capi/src/lib.rs`)",
+        "{} is older than {}: `cargo build -p antislip-capi` first (if cargo finds \
+         nothing to build, `touch crates/capi/src/lib.rs`)",
         lib.display(),
         header.display()
     );

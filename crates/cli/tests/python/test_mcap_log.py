@@ -18,6 +18,7 @@ Needs: pytest, mcap (which brings zstandard and lz4), jsonschema, fastjsonschema
 
 from __future__ import annotations
 
+import concurrent.futures
 import functools
 import json
 import os
@@ -130,11 +131,14 @@ def run_args(scenario: Path) -> tuple[str, ...]:
 @pytest.fixture(scope="module")
 def logs(tmp_path_factory) -> dict[str, tuple[Path, dict, Path]]:
     out = tmp_path_factory.mktemp("logs")
-    logs = {}
-    for scenario in scenario_files():
+
+    def one(scenario: Path) -> tuple[str, tuple[Path, dict, Path]]:
         log = out / f"{scenario.stem}.mcap"
-        logs[scenario.stem] = (log, write_log(scenario, log, *run_args(scenario)), scenario)
-    return logs
+        return scenario.stem, (log, write_log(scenario, log, *run_args(scenario)), scenario)
+
+    # The runs are processes of their own: as many at once as there are cores.
+    with concurrent.futures.ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        return dict(pool.map(one, scenario_files()))
 
 
 def test_topics_schemas_and_encodings(logs):
