@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use antislip_adhesion::{AdhesionCurve, DoubleExponential, Preset};
-use antislip_sim::{Override, RunResult, Scenario, StopReason};
+use antislip_sim::{Override, RunColumn, RunResult, Scenario, StopReason};
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
@@ -429,9 +429,11 @@ pub fn compare_report(outcomes: &[Outcome]) -> String {
         row.extend(outcomes.iter().map(f));
         rows.push(row);
     };
-    line("stop_reason", &|o| o.stop_reason.to_string());
-    line("final_time_s", &|o| table::number(o.final_time_s));
-    line("seed", &|o| o.seed.to_string());
+    line(RunColumn::StopReason.name(), &|o| o.stop_reason.to_string());
+    line(RunColumn::FinalTime.name(), &|o| {
+        table::number(o.final_time_s)
+    });
+    line(RunColumn::Seed.name(), &|o| o.seed.to_string());
     // The union of the metric paths, in first-seen order; the axles
     // numbered from 1 (`axle1.…`), as the log's topics are.
     let flat: Vec<Vec<(String, Value)>> = outcomes

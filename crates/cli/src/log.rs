@@ -12,8 +12,8 @@ use std::io::{BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
 
 use antislip_sim::{
-    ControllerSample, EstimatorSample, MAX_AXLES, PlantSample, Recorder, SensorSample, SpeedSample,
-    TrackSample, VehicleSample,
+    AxleStream, ControllerSample, EstimatorSample, MAX_AXLES, PlantSample, Recorder, SensorSample,
+    SpeedSample, Stream, TrackSample, VehicleSample,
 };
 use anyhow::{Context, Result, anyhow, bail};
 use serde::Serialize;
@@ -38,44 +38,6 @@ pub const META_ANTISLIP: &str = "antislip";
 pub const META_SCENARIO: &str = "scenario";
 /// Name of the metadata record with the run's outcome and metrics.
 pub const META_SUMMARY: &str = "summary";
-
-/// One of an axle's four streams, recorded for every axle as
-/// `/axle{i}/{name}` (i = 1..n).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum AxleStream {
-    /// [`PlantSample`], every control period.
-    Plant,
-    /// [`SensorSample`], every control period.
-    Sensors,
-    /// [`EstimatorSample`], every estimation period.
-    Estimator,
-    /// [`ControllerSample`], every control period.
-    Controller,
-}
-
-impl AxleStream {
-    /// Every axle stream, in channel order.
-    pub const ALL: [Self; 4] = [
-        Self::Plant,
-        Self::Sensors,
-        Self::Estimator,
-        Self::Controller,
-    ];
-
-    /// The last part of the topic (`plant` in `/axle1/plant`).
-    pub const fn name(self) -> &'static str {
-        match self {
-            Self::Plant => "plant",
-            Self::Sensors => "sensors",
-            Self::Estimator => "estimator",
-            Self::Controller => "controller",
-        }
-    }
-
-    const fn index(self) -> usize {
-        self as usize
-    }
-}
 
 /// A channel of the log: one of the vehicle's streams, or one stream of
 /// one axle.
@@ -112,32 +74,49 @@ impl Topic {
         topics
     }
 
+    /// The recorded stream it carries (its name is the topic's last part).
+    pub const fn stream(self) -> Stream {
+        match self {
+            Self::Vehicle => Stream::Vehicle,
+            Self::Track => Stream::Track,
+            Self::Speed => Stream::Speed,
+            Self::Axle { stream, .. } => Stream::Axle(stream),
+        }
+    }
+
+    /// The topic of one of the car's streams; `None` for a per-axle one.
+    pub const fn of_car(stream: Stream) -> Option<Self> {
+        match stream {
+            Stream::Vehicle => Some(Self::Vehicle),
+            Stream::Track => Some(Self::Track),
+            Stream::Speed => Some(Self::Speed),
+            Stream::Axle(_) => None,
+        }
+    }
+
     /// The topic's name: `/vehicle`, `/track`, `/speed`, `/axle1/plant`, …
+    /// (`/` and the stream's name; an axle's streams under `/axle{i}`).
     pub fn name(self) -> String {
         match self {
-            Self::Vehicle => "/vehicle".into(),
-            Self::Track => "/track".into(),
-            Self::Speed => "/speed".into(),
             Self::Axle { axle, stream } => format!("/axle{}/{}", axle + 1, stream.name()),
+            car => format!("/{}", car.stream().name()),
         }
     }
 
     /// The topic a name denotes (the inverse of [`Topic::name`]); `None`
     /// for a name this tool does not write.
     pub fn parse(name: &str) -> Option<Self> {
-        match name {
-            "/vehicle" => return Some(Self::Vehicle),
-            "/track" => return Some(Self::Track),
-            "/speed" => return Some(Self::Speed),
-            _ => {}
+        let rest = name.strip_prefix('/')?;
+        if let Some(car) = Stream::from_name(rest).and_then(Self::of_car) {
+            return Some(car);
         }
-        let (number, stream) = name.strip_prefix("/axle")?.split_once('/')?;
+        let (number, stream) = rest.strip_prefix("axle")?.split_once('/')?;
         // Canonical numbers only: 1, 2, …, not 01 or +1.
         if number.starts_with('0') || !number.bytes().all(|b| b.is_ascii_digit()) {
             return None;
         }
         let axle = number.parse::<usize>().ok()?.checked_sub(1)?;
-        let stream = AxleStream::ALL.into_iter().find(|s| s.name() == stream)?;
+        let stream = Stream::from_name(stream)?.axle()?;
         Some(Self::Axle { axle, stream })
     }
 
@@ -241,7 +220,7 @@ pub struct LogWriter<W: Write + Seek> {
     track: Option<Channel>,
     speed: Option<Channel>,
     /// Per axle, its channels in [`AxleStream::ALL`] order.
-    axles: Vec<[Channel; 4]>,
+    axles: Vec<[Channel; AxleStream::ALL.len()]>,
     buffer: Vec<u8>,
     last_time_ns: u64,
     error: Option<anyhow::Error>,
@@ -301,7 +280,7 @@ impl<W: Write + Seek> LogWriter<W> {
         self.vehicle = Some(self.add_channel(Topic::Vehicle)?);
         self.track = Some(self.add_channel(Topic::Track)?);
         for axle in 0..axles {
-            let mut channels = [Channel { id: 0, sequence: 0 }; 4];
+            let mut channels = [Channel { id: 0, sequence: 0 }; AxleStream::ALL.len()];
             for stream in AxleStream::ALL {
                 channels[stream.index()] = self.add_channel(Topic::Axle { axle, stream })?;
             }
@@ -778,6 +757,40 @@ mod tests {
             }
             // The same run, the same bytes.
             assert!(fake_run(axles, speed) == bytes);
+        }
+    }
+
+    #[test]
+    fn a_run_logs_every_stream_of_the_simulators_list_and_no_other() {
+        // A four-axle scenario with a reference-speed estimator, shortened.
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../scenarios/metro-4-low-adhesion-kalman.toml"
+        );
+        let short = ["simulation.duration_s=0.1", "demand.start_s=0"]
+            .map(|o| antislip_sim::Override::from_cli(o).unwrap());
+        let scenario = antislip_sim::Scenario::from_file(path)
+            .unwrap()
+            .with_overrides(&short)
+            .unwrap();
+        let mut log = LogWriter::new(Cursor::new(Vec::new())).unwrap();
+        antislip_sim::run(&scenario, &mut log);
+        let topics = read_back(&log.finish().unwrap().into_inner());
+        // The topics the owner's list asks for: `/{name}` for the car's
+        // streams, `/axle{i}/{name}` for the per-axle ones, axles 1..=4.
+        let mut expected: Vec<String> = Vec::new();
+        for stream in Stream::ALL {
+            if stream.axle().is_some() {
+                expected.extend((1..=4).map(|i| format!("/axle{i}/{}", stream.name())));
+            } else {
+                expected.push(format!("/{}", stream.name()));
+            }
+        }
+        expected.sort();
+        let logged: Vec<String> = topics.keys().cloned().collect();
+        assert_eq!(logged, expected);
+        for (name, (_, sequences, _)) in &topics {
+            assert!(!sequences.is_empty(), "{name} has no message");
         }
     }
 

@@ -8,13 +8,13 @@ use std::process::ExitCode;
 use std::sync::Once;
 
 use antislip_adhesion::{AdhesionCurve, DoubleExponential};
-use antislip_sim::{SPEED_ERROR_BAND_M_S, Scenario};
+use antislip_sim::{AxleStream, SPEED_ERROR_BAND_M_S, Scenario, Stream};
 use anyhow::{Context, Result, anyhow, bail};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::cli::{PlotArgs, PlotFormat};
-use crate::log::{AxleStream, META_SCENARIO, Topic};
+use crate::log::{META_SCENARIO, Topic};
 use crate::logfile::{Decimation, LogFile, Table};
 
 /// The font family every text uses.
@@ -129,7 +129,7 @@ fn needed_columns() -> std::collections::BTreeMap<String, Vec<String>> {
     let list = |names: &[&str]| names.iter().map(|&n| n.to_owned()).collect::<Vec<_>>();
     [
         (
-            "plant",
+            AxleStream::Plant.name(),
             list(&[
                 "slip_m_s",
                 "true_optimal_slip_m_s",
@@ -137,9 +137,12 @@ fn needed_columns() -> std::collections::BTreeMap<String, Vec<String>> {
                 "speed_m_s",
             ]),
         ),
-        ("controller", list(&["reference_m_s", "demand_torque_n_m"])),
         (
-            "estimator",
+            AxleStream::Controller.name(),
+            list(&["reference_m_s", "demand_torque_n_m"]),
+        ),
+        (
+            AxleStream::Estimator.name(),
             list(&[
                 "c1",
                 "c2",
@@ -150,10 +153,10 @@ fn needed_columns() -> std::collections::BTreeMap<String, Vec<String>> {
             ]),
         ),
         (
-            "vehicle",
+            Stream::Vehicle.name(),
             list(&["speed_m_s", "speed_estimate_m_s", "speed_error_m_s"]),
         ),
-        ("track", list(&["segment"])),
+        (Stream::Track.name(), list(&["segment"])),
     ]
     .into_iter()
     .map(|(k, v)| (k.to_owned(), v))
@@ -179,7 +182,7 @@ impl RunData {
             .collect::<Result<Vec<_>>>()?;
         let spans = logs
             .iter()
-            .map(|l| l.time_span("/track", "segment"))
+            .map(|l| l.time_span(&Topic::Track.name(), "segment"))
             .collect::<Result<Vec<_>>>()?;
         // A window outside every log is refused (nothing to draw).
         let end = spans.iter().map(|s| s.1).fold(0.0_f64, f64::max);

@@ -7,7 +7,7 @@ use std::io::Write;
 use std::path::Path;
 use std::sync::Arc;
 
-use antislip_sim::{Cell, Column, ColumnRole, ColumnType, Row};
+use antislip_sim::{Cell, Column, ColumnRole, ColumnType, Row, RunColumn};
 use anyhow::{Context, Result, bail};
 use arrow_array::builder::{BooleanBuilder, Float64Builder, Int64Builder, StringBuilder};
 use arrow_array::{
@@ -103,7 +103,7 @@ impl Table {
 
     /// The `index` of every row.
     pub fn indices(&self) -> Vec<u64> {
-        let Some(i) = self.column("index") else {
+        let Some(i) = self.column(RunColumn::Index.name()) else {
             return Vec::new();
         };
         self.rows
@@ -117,7 +117,7 @@ impl Table {
 
     /// Sorts the rows by `index`.
     pub fn sort_by_index(&mut self) {
-        if let Some(i) = self.column("index") {
+        if let Some(i) = self.column(RunColumn::Index.name()) {
             self.rows.sort_by_key(|r| match &r[i] {
                 Some(Cell::Int(n)) => *n,
                 _ => i64::MAX,
@@ -355,15 +355,7 @@ fn data_type(kind: ColumnType) -> DataType {
 
 /// A column's role from its name alone (a table read back from a file).
 fn role_of(name: &str) -> ColumnRole {
-    const RUN: [&str; 6] = [
-        "index",
-        "replication",
-        "seed",
-        "status",
-        "stop_reason",
-        "final_time_s",
-    ];
-    if RUN.contains(&name) {
+    if RunColumn::from_name(name).is_some() {
         ColumnRole::Run
     } else if antislip_sim::sweep::is_metric_name(name) {
         ColumnRole::Metric

@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
-use antislip_sim::{Cell, ColumnRole};
+use antislip_sim::{Cell, ColumnRole, RunColumn};
 use anyhow::{Result, bail};
 use serde::Serialize;
 
@@ -125,9 +125,9 @@ pub fn summarise(table: &Table, by: &[String], metrics: &[String]) -> Result<Vec
             Ok(j)
         })
         .collect::<Result<Vec<_>>>()?;
-    let status = table.column("status");
+    let status = table.column(RunColumn::Status.name());
     let lock = table.column(LOCK_METRIC);
-    let index = table.column("index");
+    let index = table.column(RunColumn::Index.name());
     // Groups in the order of their key values (numbers by value).
     let mut groups: BTreeMap<Vec<SortKey>, Vec<usize>> = BTreeMap::new();
     for (r, row) in table.rows.iter().enumerate() {

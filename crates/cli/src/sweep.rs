@@ -10,7 +10,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use antislip_sim::{Cell, Override, Row, Sweep};
+use antislip_sim::{Cell, Override, Row, RunColumn, Sweep};
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
@@ -461,7 +461,10 @@ fn resume_from(sweep: &Sweep, path: &Path, metadata: &[(&str, String)]) -> Resul
     }
     let mut table = Table::new(sweep.columns().to_vec());
     for row in &old.rows {
-        let index = match table.column("index").and_then(|i| row[i].as_ref()) {
+        let index = match table
+            .column(RunColumn::Index.name())
+            .and_then(|i| row[i].as_ref())
+        {
             Some(Cell::Int(i)) => u64::try_from(*i).ok(),
             _ => None,
         };
@@ -572,7 +575,7 @@ fn only(
         if output.exists() {
             let (old, _) = Table::load_parquet(output)?;
             let i = old
-                .column("index")
+                .column(RunColumn::Index.name())
                 .context("the table has no index column")?;
             let Some(old_row) = old
                 .rows

@@ -3,9 +3,9 @@
 use std::path::PathBuf;
 
 use antislip_sim::{
-    ControllerSample, EstimatorSample, KeyPath, Override, Plant, PlantInput, PlantSample,
-    PlantState, Recorder, RunningResistance, Scenario, ScenarioError, SensorSample, SpeedSample,
-    Surface, SurfaceModel, TrackSample, VehicleSample, WheelsetParams, run,
+    AxleStream, ControllerSample, EstimatorSample, KeyPath, Override, Plant, PlantInput,
+    PlantSample, PlantState, Recorder, RunningResistance, Scenario, ScenarioError, SensorSample,
+    SpeedSample, Stream, Surface, SurfaceModel, TrackSample, VehicleSample, WheelsetParams, run,
 };
 use pyo3::exceptions::PyKeyError;
 use pyo3::prelude::*;
@@ -16,38 +16,47 @@ use crate::columns::{Columns, StackError, stack_into_py};
 use crate::convert::{SerError, from_py, to_py, to_py_dict, to_toml, to_toml_table};
 use crate::error::{Error, Reduce, Result, guard};
 
-/// The recorded streams: the car's (`vehicle`, `track`, `speed`) and the
-/// per-axle ones (`plant`, `sensors`, `estimator`, `controller`, see
-/// [`AXLE_STREAMS`]). `RunResult.streams` and `read_mcap` give them in this
-/// order.
-pub(crate) const STREAMS: [&str; 7] = [
-    "vehicle",
-    "track",
-    "speed",
-    "plant",
-    "sensors",
-    "estimator",
-    "controller",
-];
+/// The recorded streams, the simulator's list ([`Stream::ALL`]): the car's
+/// (`vehicle`, `track`, `speed`) and the per-axle ones (`plant`, `sensors`,
+/// `estimator`, `controller`, see [`AXLE_STREAMS`]). `RunResult.streams`
+/// and `read_mcap` give them in this order.
+pub(crate) const STREAMS: [&str; Stream::COUNT] = {
+    let mut names = [""; Stream::COUNT];
+    let mut i = 0;
+    while i < Stream::COUNT {
+        names[i] = Stream::ALL[i].name();
+        i += 1;
+    }
+    names
+};
 
-/// The streams recorded once per axle: their value columns have shape
-/// (samples, axles). In the MCAP log they are `/axle{i}/{name}`, i = 1..n.
-pub(crate) const AXLE_STREAMS: [&str; 4] = ["plant", "sensors", "estimator", "controller"];
+/// The streams recorded once per axle ([`AxleStream::ALL`]): their value
+/// columns have shape (samples, axles). In the MCAP log they are
+/// `/axle{i}/{name}`, i = 1..n.
+pub(crate) const AXLE_STREAMS: [&str; AxleStream::ALL.len()] = {
+    let mut names = [""; AxleStream::ALL.len()];
+    let mut i = 0;
+    while i < names.len() {
+        names[i] = AxleStream::ALL[i].name();
+        i += 1;
+    }
+    names
+};
 
-/// Index of the first per-axle stream in [`STREAMS`].
-const FIRST_AXLE_STREAM: usize = 3;
+/// Which streams to keep, by [`Stream::index`].
+type Keep = [bool; Stream::COUNT];
 
 /// A recorder that fills columns for the streams asked for: one set of
 /// columns per car stream, one per axle and per-axle stream.
 struct ColumnRecorder {
-    keep: [bool; 7],
-    car: [Columns; FIRST_AXLE_STREAM],
-    axles: [Vec<Columns>; 4],
+    keep: Keep,
+    car: [Columns; Stream::CAR.len()],
+    axles: [Vec<Columns>; AxleStream::ALL.len()],
     error: Option<SerError>,
 }
 
 impl ColumnRecorder {
-    fn new(keep: [bool; 7]) -> Self {
+    fn new(keep: Keep) -> Self {
         Self {
             keep,
             car: Default::default(),
@@ -64,16 +73,16 @@ impl ColumnRecorder {
         }
     }
 
-    fn car<T: serde::Serialize>(&mut self, stream: usize, t: f64, sample: &T) {
-        if self.keep[stream] {
-            let result = self.car[stream].push(t, sample);
+    fn car<T: serde::Serialize>(&mut self, stream: Stream, t: f64, sample: &T) {
+        if self.keep[stream.index()] {
+            let result = self.car[stream.index()].push(t, sample);
             self.keep(result);
         }
     }
 
-    fn axle<T: serde::Serialize>(&mut self, stream: usize, t: f64, axle: usize, sample: &T) {
-        if self.keep[stream] {
-            let columns = &mut self.axles[stream - FIRST_AXLE_STREAM];
+    fn axle<T: serde::Serialize>(&mut self, stream: AxleStream, t: f64, axle: usize, sample: &T) {
+        if self.keep[Stream::Axle(stream).index()] {
+            let columns = &mut self.axles[stream.index()];
             if columns.len() <= axle {
                 columns.resize_with(axle + 1, Columns::new);
             }
@@ -89,16 +98,15 @@ impl ColumnRecorder {
             return Err(Error::Internal(format!("cannot record a stream: {e}")));
         }
         let streams = PyDict::new(py);
-        let [vehicle, track, speed] = self.car;
-        for (i, columns) in [vehicle, track, speed].into_iter().enumerate() {
-            let present = i != 2 || !columns.is_empty();
-            if self.keep[i] && present {
-                streams.set_item(STREAMS[i], columns.into_py(py)?)?;
+        for (stream, columns) in Stream::CAR.into_iter().zip(self.car) {
+            let present = stream != Stream::Speed || !columns.is_empty();
+            if self.keep[stream.index()] && present {
+                streams.set_item(stream.name(), columns.into_py(py)?)?;
             }
         }
-        for (i, axles) in self.axles.into_iter().enumerate() {
-            let name = STREAMS[FIRST_AXLE_STREAM + i];
-            if self.keep[FIRST_AXLE_STREAM + i] {
+        for (stream, axles) in AxleStream::ALL.into_iter().zip(self.axles) {
+            let name = stream.name();
+            if self.keep[Stream::Axle(stream).index()] {
                 let stacked = stack_into_py(py, axles).map_err(|e| match e {
                     StackError::Python(e) => Error::Python(e),
                     e @ StackError::Times { .. } => {
@@ -114,32 +122,32 @@ impl ColumnRecorder {
 
 impl Recorder for ColumnRecorder {
     fn start(&mut self, axles: usize) {
-        for (i, columns) in self.axles.iter_mut().enumerate() {
-            if self.keep[FIRST_AXLE_STREAM + i] {
+        for (stream, columns) in AxleStream::ALL.into_iter().zip(&mut self.axles) {
+            if self.keep[Stream::Axle(stream).index()] {
                 columns.resize_with(axles, Columns::new);
             }
         }
     }
     fn vehicle(&mut self, t: f64, sample: &VehicleSample) {
-        self.car(0, t, sample);
+        self.car(Stream::Vehicle, t, sample);
     }
     fn track(&mut self, t: f64, sample: &TrackSample) {
-        self.car(1, t, sample);
+        self.car(Stream::Track, t, sample);
     }
     fn speed(&mut self, t: f64, sample: &SpeedSample) {
-        self.car(2, t, sample);
+        self.car(Stream::Speed, t, sample);
     }
     fn plant(&mut self, t: f64, axle: usize, sample: &PlantSample) {
-        self.axle(3, t, axle, sample);
+        self.axle(AxleStream::Plant, t, axle, sample);
     }
     fn sensors(&mut self, t: f64, axle: usize, sample: &SensorSample) {
-        self.axle(4, t, axle, sample);
+        self.axle(AxleStream::Sensors, t, axle, sample);
     }
     fn estimator(&mut self, t: f64, axle: usize, sample: &EstimatorSample) {
-        self.axle(5, t, axle, sample);
+        self.axle(AxleStream::Estimator, t, axle, sample);
     }
     fn controller(&mut self, t: f64, axle: usize, sample: &ControllerSample) {
-        self.axle(6, t, axle, sample);
+        self.axle(AxleStream::Controller, t, axle, sample);
     }
 }
 
@@ -162,24 +170,29 @@ pub(crate) fn _stream_dtypes(py: Python<'_>) -> Result<Bound<'_, PyDict>> {
         Ok(d)
     }
     let d = PyDict::new(py);
-    d.set_item("vehicle", fields::<VehicleSample>(py)?)?;
-    d.set_item("track", fields::<TrackSample>(py)?)?;
-    d.set_item("speed", fields::<SpeedSample>(py)?)?;
-    d.set_item("plant", fields::<PlantSample>(py)?)?;
-    d.set_item("sensors", fields::<SensorSample>(py)?)?;
-    d.set_item("estimator", fields::<EstimatorSample>(py)?)?;
-    d.set_item("controller", fields::<ControllerSample>(py)?)?;
+    for stream in Stream::ALL {
+        let dtypes = match stream {
+            Stream::Vehicle => fields::<VehicleSample>(py)?,
+            Stream::Track => fields::<TrackSample>(py)?,
+            Stream::Speed => fields::<SpeedSample>(py)?,
+            Stream::Axle(AxleStream::Plant) => fields::<PlantSample>(py)?,
+            Stream::Axle(AxleStream::Sensors) => fields::<SensorSample>(py)?,
+            Stream::Axle(AxleStream::Estimator) => fields::<EstimatorSample>(py)?,
+            Stream::Axle(AxleStream::Controller) => fields::<ControllerSample>(py)?,
+        };
+        d.set_item(stream.name(), dtypes)?;
+    }
     Ok(d)
 }
 
 /// Which streams `streams` asks for: `None` (the default) or `True` (all),
 /// `False` (none) or an iterable of names.
-fn selection(streams: Option<&Bound<'_, PyAny>>) -> Result<[bool; 7]> {
+fn selection(streams: Option<&Bound<'_, PyAny>>) -> Result<Keep> {
     let Some(streams) = streams else {
-        return Ok([true; 7]);
+        return Ok([true; Stream::COUNT]);
     };
     if let Ok(b) = streams.cast::<PyBool>() {
-        return Ok([b.is_true(); 7]);
+        return Ok([b.is_true(); Stream::COUNT]);
     }
     if streams.is_instance_of::<PyString>() {
         return Err(Error::Parameter {
@@ -189,12 +202,11 @@ fn selection(streams: Option<&Bound<'_, PyAny>>) -> Result<[bool; 7]> {
             range: Some(STREAMS.join(", ")),
         });
     }
-    let mut keep = [false; 7];
+    let mut keep = [false; Stream::COUNT];
     for name in streams.try_iter()? {
         let name: String = name?.extract()?;
-        let i = STREAMS
-            .iter()
-            .position(|s| *s == name)
+        let i = Stream::from_name(&name)
+            .map(Stream::index)
             .ok_or_else(|| Error::Parameter {
                 message: format!("unknown stream `{name}`: use any of {}", STREAMS.join(", ")),
                 parameter: Some("streams".into()),

@@ -26,8 +26,9 @@ pub use ideal::ideal_stopping_distance;
 pub use metrics::{AxleMetrics, Convergence, FitError, Metrics, SPEED_ERROR_BAND_M_S};
 pub use plant::{Forces, Plant, PlantInput, PlantState};
 pub use record::{
-    AxleLog, ControllerSample, EstimatorSample, MemoryRecorder, NullRecorder, OracleAnswers,
-    PlantSample, Recorder, SensorSample, SpeedSample, TrackSample, UnitPeriod, VehicleSample,
+    AxleLog, AxleStream, ControllerSample, EstimatorSample, MemoryRecorder, NullRecorder,
+    OracleAnswers, PlantSample, Recorder, SensorSample, SpeedSample, Stream, TrackSample,
+    UnitPeriod, VehicleSample,
 };
 pub use run::{
     AxleReport, CarPlant, EstimateReport, OutsideReply, PlantError, Reply, RunResult, StopReason,
@@ -39,8 +40,8 @@ pub use scenario::{
 };
 pub use sensors::{Actuator, ActuatorConfig, Measured, SensorConfig, Sensors};
 pub use sweep::{
-    Axis, Cell, Column, ColumnRole, ColumnType, Distribution, Level, RandomVariable, Row, Stream,
-    StreamFilter, Sweep, SweepError, Variant, stop_reason_name,
+    Axis, Cell, Column, ColumnRole, ColumnType, Distribution, Level, RandomVariable, Row,
+    RunColumn, StreamFilter, Sweep, SweepError, Variant, stop_reason_name,
 };
 pub use track::{
     CURVE_RESISTANCE_COEFFICIENT, CurveSegment, Start, Surface, SurfaceModel, SurfaceSegment,

@@ -226,6 +226,123 @@ pub struct UnitPeriod {
     pub output: UnitOutput<f64>,
 }
 
+/// A stream recorded once per axle, its samples carrying the axle's index:
+/// `/axle{i}/{name}` in an MCAP log (i = 1..n), columns of shape
+/// (samples, axles) in Python. The per-axle part of [`Stream::ALL`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum AxleStream {
+    /// `plant`: [`PlantSample`], every control period ([`Recorder::plant`]).
+    Plant,
+    /// `sensors`: [`SensorSample`], every control period
+    /// ([`Recorder::sensors`]).
+    Sensors,
+    /// `estimator`: [`EstimatorSample`], every estimation period
+    /// ([`Recorder::estimator`]).
+    Estimator,
+    /// `controller`: [`ControllerSample`], every control period
+    /// ([`Recorder::controller`]).
+    Controller,
+}
+
+impl AxleStream {
+    /// Every per-axle stream, in the order of [`Stream::ALL`].
+    pub const ALL: [Self; 4] = [
+        Self::Plant,
+        Self::Sensors,
+        Self::Estimator,
+        Self::Controller,
+    ];
+
+    /// Its name (`plant` in `/axle1/plant`), as [`Stream::name`] gives it.
+    pub const fn name(self) -> &'static str {
+        Stream::Axle(self).name()
+    }
+
+    /// Its position in [`AxleStream::ALL`].
+    pub const fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// A recorded stream: one of the car's, or one recorded per axle. The one
+/// list of them (names as in MCAP logs, sweeps' `streams` and Python's
+/// `antislip.STREAMS`); each is fed by the [`Recorder`] method of its name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Stream {
+    /// `vehicle`: [`VehicleSample`], every control period.
+    Vehicle,
+    /// `track`: [`TrackSample`], every control period.
+    Track,
+    /// `speed`: [`SpeedSample`], every control period of a scenario with a
+    /// reference-speed estimator (model §10); none otherwise.
+    Speed,
+    /// One of the per-axle streams.
+    Axle(AxleStream),
+}
+
+impl Stream {
+    /// The car's streams (recorded once per run), in the order of
+    /// [`Stream::ALL`].
+    pub const CAR: [Self; 3] = [Self::Vehicle, Self::Track, Self::Speed];
+
+    /// How many streams there are.
+    pub const COUNT: usize = Self::CAR.len() + AxleStream::ALL.len();
+
+    /// Every stream, in this order: [`Stream::CAR`], then
+    /// [`AxleStream::ALL`].
+    pub const ALL: [Self; Self::COUNT] = {
+        let mut all = [Self::Vehicle; Self::COUNT];
+        let mut i = 0;
+        while i < Self::CAR.len() {
+            all[i] = Self::CAR[i];
+            i += 1;
+        }
+        let mut j = 0;
+        while j < AxleStream::ALL.len() {
+            all[Self::CAR.len() + j] = Self::Axle(AxleStream::ALL[j]);
+            j += 1;
+        }
+        all
+    };
+
+    /// Its name: `vehicle`, `track`, `speed`, `plant`, `sensors`,
+    /// `estimator`, `controller`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Vehicle => "vehicle",
+            Self::Track => "track",
+            Self::Speed => "speed",
+            Self::Axle(AxleStream::Plant) => "plant",
+            Self::Axle(AxleStream::Sensors) => "sensors",
+            Self::Axle(AxleStream::Estimator) => "estimator",
+            Self::Axle(AxleStream::Controller) => "controller",
+        }
+    }
+
+    /// The stream called `name` (the inverse of [`Stream::name`]).
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|s| s.name() == name)
+    }
+
+    /// Its position in [`Stream::ALL`].
+    pub const fn index(self) -> usize {
+        match self {
+            Self::Vehicle => 0,
+            Self::Track => 1,
+            Self::Speed => 2,
+            Self::Axle(a) => Self::CAR.len() + a.index(),
+        }
+    }
+
+    /// The per-axle stream it is, if it is one.
+    pub const fn axle(self) -> Option<AxleStream> {
+        match self {
+            Self::Axle(a) => Some(a),
+            _ => None,
+        }
+    }
+}
+
 /// Receives every sample of a run. Every method defaults to doing nothing.
 /// `t` is the simulated time \[s\]; `axle` counts from 0 (the leading axle).
 pub trait Recorder {
@@ -334,5 +451,94 @@ impl Recorder for MemoryRecorder {
     }
     fn track(&mut self, t: f64, s: &TrackSample) {
         self.track.push((t, *s));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Which stream each [`Recorder`] method feeds, as a recorder sees it.
+    #[derive(Default)]
+    struct Seen(Vec<Stream>);
+
+    impl Recorder for Seen {
+        fn vehicle(&mut self, _: f64, _: &VehicleSample) {
+            self.0.push(Stream::Vehicle);
+        }
+        fn track(&mut self, _: f64, _: &TrackSample) {
+            self.0.push(Stream::Track);
+        }
+        fn speed(&mut self, _: f64, _: &SpeedSample) {
+            self.0.push(Stream::Speed);
+        }
+        fn plant(&mut self, _: f64, _: usize, _: &PlantSample) {
+            self.0.push(Stream::Axle(AxleStream::Plant));
+        }
+        fn sensors(&mut self, _: f64, _: usize, _: &SensorSample) {
+            self.0.push(Stream::Axle(AxleStream::Sensors));
+        }
+        fn estimator(&mut self, _: f64, _: usize, _: &EstimatorSample) {
+            self.0.push(Stream::Axle(AxleStream::Estimator));
+        }
+        fn controller(&mut self, _: f64, _: usize, _: &ControllerSample) {
+            self.0.push(Stream::Axle(AxleStream::Controller));
+        }
+    }
+
+    #[test]
+    fn the_stream_list_is_indexed_named_and_split_consistently() {
+        assert_eq!(Stream::ALL.len(), 7);
+        for (i, s) in Stream::ALL.into_iter().enumerate() {
+            assert_eq!(s.index(), i, "{s:?}");
+            assert_eq!(Stream::from_name(s.name()), Some(s));
+        }
+        let names: Vec<&str> = Stream::ALL.iter().map(|s| s.name()).collect();
+        assert_eq!(
+            names,
+            [
+                "vehicle",
+                "track",
+                "speed",
+                "plant",
+                "sensors",
+                "estimator",
+                "controller"
+            ]
+        );
+        // The car's streams first, then the per-axle ones, each once.
+        let car: Vec<Stream> = Stream::ALL
+            .into_iter()
+            .filter(|s| s.axle().is_none())
+            .collect();
+        assert_eq!(car, Stream::CAR);
+        let axle: Vec<AxleStream> = Stream::ALL.into_iter().filter_map(Stream::axle).collect();
+        assert_eq!(axle, AxleStream::ALL);
+        for a in AxleStream::ALL {
+            assert_eq!(a.name(), Stream::Axle(a).name());
+            assert_eq!(AxleStream::ALL[a.index()], a);
+        }
+        assert_eq!(Stream::from_name("Plant"), None);
+        assert_eq!(Stream::from_name("unit"), None);
+    }
+
+    #[test]
+    fn a_scenario_with_a_speed_estimator_feeds_every_stream_of_the_list() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../scenarios/metro-4-low-adhesion-kalman.toml"
+        );
+        let short = ["simulation.duration_s=0.1", "demand.start_s=0"]
+            .map(|o| crate::Override::from_cli(o).unwrap());
+        let scenario = crate::Scenario::from_file(path)
+            .unwrap()
+            .with_overrides(&short)
+            .unwrap();
+        let mut seen = Seen::default();
+        crate::run(&scenario, &mut seen);
+        let mut fed = seen.0;
+        fed.sort();
+        fed.dedup();
+        assert_eq!(fed, Stream::ALL);
     }
 }

@@ -861,7 +861,9 @@ fn criterion(raw: &RawCriterion, sweep: &Sweep, c: &Ctx<'_>) -> Result<Criterion
     let columns: Vec<&str> = sweep
         .columns()
         .iter()
-        .filter(|col| col.role == sweep::ColumnRole::Metric || col.name == "final_time_s")
+        .filter(|col| {
+            col.role == sweep::ColumnRole::Metric || col.name == sweep::RunColumn::FinalTime.name()
+        })
         .map(|col| col.name.as_str())
         .collect();
     if !columns.contains(&metric.as_str()) {

@@ -132,9 +132,10 @@ use std::fmt;
 use std::path::Path;
 
 pub use draw::Distribution;
-pub use row::{Cell, Column, ColumnRole, ColumnType, Row, stop_reason_name};
+pub use row::{Cell, Column, ColumnRole, ColumnType, Row, RunColumn, stop_reason_name};
 
 use crate::document::{self, KeyPath, Override};
+pub use crate::record::{AxleStream, Stream};
 use crate::record::{
     ControllerSample, EstimatorSample, NullRecorder, PlantSample, Recorder, SensorSample,
     SpeedSample, TrackSample, VehicleSample,
@@ -176,76 +177,26 @@ impl fmt::Display for SweepError {
 
 impl std::error::Error for SweepError {}
 
-/// A stream a sweep can keep for each run (names as in logs and Python).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Stream {
-    /// `vehicle`: [`VehicleSample`].
-    Vehicle,
-    /// `track`: [`TrackSample`].
-    Track,
-    /// `speed`: [`SpeedSample`] (scenarios with a reference-speed estimator).
-    Speed,
-    /// `plant`: [`PlantSample`] per axle.
-    Plant,
-    /// `sensors`: [`SensorSample`] per axle.
-    Sensors,
-    /// `estimator`: [`EstimatorSample`] per axle.
-    Estimator,
-    /// `controller`: [`ControllerSample`] per axle.
-    Controller,
-}
-
-impl Stream {
-    /// Every stream, in this order.
-    pub const ALL: [Self; 7] = [
-        Self::Vehicle,
-        Self::Track,
-        Self::Speed,
-        Self::Plant,
-        Self::Sensors,
-        Self::Estimator,
-        Self::Controller,
-    ];
-
-    /// Its name.
-    pub const fn name(self) -> &'static str {
-        match self {
-            Self::Vehicle => "vehicle",
-            Self::Track => "track",
-            Self::Speed => "speed",
-            Self::Plant => "plant",
-            Self::Sensors => "sensors",
-            Self::Estimator => "estimator",
-            Self::Controller => "controller",
-        }
-    }
-
-    /// The stream called `name`.
-    pub fn from_name(name: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|s| s.name() == name)
-    }
-}
-
 /// A recorder that passes on only the chosen streams to `inner` (and
 /// `start` always).
 #[derive(Debug)]
 pub struct StreamFilter<'a, R: Recorder> {
     inner: &'a mut R,
-    keep: [bool; 7],
+    keep: [bool; Stream::COUNT],
 }
 
 impl<'a, R: Recorder> StreamFilter<'a, R> {
     /// Keeps `streams`, drops the rest.
     pub fn new(inner: &'a mut R, streams: &[Stream]) -> Self {
-        let mut keep = [false; 7];
+        let mut keep = [false; Stream::COUNT];
         for s in streams {
-            keep[*s as usize] = true;
+            keep[s.index()] = true;
         }
         Self { inner, keep }
     }
 
     fn keeps(&self, s: Stream) -> bool {
-        self.keep[s as usize]
+        self.keep[s.index()]
     }
 }
 
@@ -264,22 +215,22 @@ impl<R: Recorder> Recorder for StreamFilter<'_, R> {
         }
     }
     fn plant(&mut self, t: f64, axle: usize, s: &PlantSample) {
-        if self.keeps(Stream::Plant) {
+        if self.keeps(Stream::Axle(AxleStream::Plant)) {
             self.inner.plant(t, axle, s);
         }
     }
     fn sensors(&mut self, t: f64, axle: usize, s: &SensorSample) {
-        if self.keeps(Stream::Sensors) {
+        if self.keeps(Stream::Axle(AxleStream::Sensors)) {
             self.inner.sensors(t, axle, s);
         }
     }
     fn estimator(&mut self, t: f64, axle: usize, s: &EstimatorSample) {
-        if self.keeps(Stream::Estimator) {
+        if self.keeps(Stream::Axle(AxleStream::Estimator)) {
             self.inner.estimator(t, axle, s);
         }
     }
     fn controller(&mut self, t: f64, axle: usize, s: &ControllerSample) {
-        if self.keeps(Stream::Controller) {
+        if self.keeps(Stream::Axle(AxleStream::Controller)) {
             self.inner.controller(t, axle, s);
         }
     }
@@ -1651,14 +1602,6 @@ fn check_columns(
     ctx: &Ctx<'_>,
     derive_seeds: bool,
 ) -> Result<(), SweepError> {
-    let reserved = [
-        "index",
-        "replication",
-        "seed",
-        "status",
-        "stop_reason",
-        "final_time_s",
-    ];
     // (column, key set) of every dimension and variable.
     let mut owners: Vec<(String, KeyPath)> = Vec::new();
     let mut names: BTreeMap<String, ()> = BTreeMap::new();
@@ -1668,7 +1611,7 @@ fn check_columns(
         if names.insert(axis.name.clone(), ()).is_some() {
             return Err(ctx.err(&path, "two columns have this name"));
         }
-        if axis.named && (reserved.contains(&axis.name.as_str()) || is_metric(&axis.name)) {
+        if axis.named && (RunColumn::from_name(&axis.name).is_some() || is_metric(&axis.name)) {
             return Err(ctx.err(&path, "this name is taken by a column of every sweep"));
         }
         let mut keys: Vec<KeyPath> = Vec::new();
@@ -1753,16 +1696,10 @@ pub fn is_metric_name(name: &str) -> bool {
 }
 
 fn columns(sweep: &Sweep) -> Vec<Column> {
-    let run = |name: &str, kind: ColumnType, nullable: bool| Column {
-        name: name.to_owned(),
-        kind,
-        role: ColumnRole::Run,
-        nullable,
-    };
-    let mut columns = vec![
-        run("index", ColumnType::Int, false),
-        run("replication", ColumnType::Int, false),
-    ];
+    let (before, after): (Vec<RunColumn>, Vec<RunColumn>) = RunColumn::ALL
+        .into_iter()
+        .partition(|c| c.before_parameters());
+    let mut columns: Vec<Column> = before.into_iter().map(RunColumn::column).collect();
     for axis in &sweep.axes {
         columns.push(Column {
             name: axis.name.clone(),
@@ -1779,10 +1716,7 @@ fn columns(sweep: &Sweep) -> Vec<Column> {
             nullable: false,
         });
     }
-    columns.push(run("seed", ColumnType::Int, false));
-    columns.push(run("status", ColumnType::Text, false));
-    columns.push(run("stop_reason", ColumnType::Text, true));
-    columns.push(run("final_time_s", ColumnType::Float, true));
+    columns.extend(after.into_iter().map(RunColumn::column));
     columns.extend(row::metric_columns(sweep.axles));
     columns
 }

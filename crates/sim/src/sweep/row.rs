@@ -91,13 +91,85 @@ impl ColumnType {
 /// What a column holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum ColumnRole {
-    /// `index`, `replication`, `seed`, `status`, `stop_reason`,
-    /// `final_time_s`: every sweep has them.
+    /// A [`RunColumn`] (`index`, `replication`, `seed`, `status`,
+    /// `stop_reason`, `final_time_s`): every sweep has them.
     Run,
     /// A value the sweep sets (an axis, a named axis or a random variable).
     Parameter,
     /// A scalar metric of the run (null in a failed row).
     Metric,
+}
+
+/// A run column: one every sweep's table has, whatever it varies (the one
+/// list of them: the sweep's columns, the names a sweep may not take, a
+/// table read back from a file, the CLI's and Python's tables).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum RunColumn {
+    /// `index`: the variant's index in the sweep (0-based).
+    Index,
+    /// `replication`: the variant's replication (0-based).
+    Replication,
+    /// `seed`: the scenario seed of the run.
+    Seed,
+    /// `status`: `"ok"` or why the variant failed.
+    Status,
+    /// `stop_reason`: why the run ended (null in a failed row).
+    StopReason,
+    /// `final_time_s`: simulated time at the end \[s\] (null in a failed
+    /// row).
+    FinalTime,
+}
+
+impl RunColumn {
+    /// Every run column, in table order; the parameter columns go between
+    /// `replication` and `seed` (see [`RunColumn::before_parameters`]).
+    pub const ALL: [Self; 6] = [
+        Self::Index,
+        Self::Replication,
+        Self::Seed,
+        Self::Status,
+        Self::StopReason,
+        Self::FinalTime,
+    ];
+
+    /// Its name.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Index => "index",
+            Self::Replication => "replication",
+            Self::Seed => "seed",
+            Self::Status => "status",
+            Self::StopReason => "stop_reason",
+            Self::FinalTime => "final_time_s",
+        }
+    }
+
+    /// The run column called `name`.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|c| c.name() == name)
+    }
+
+    /// Whether a table puts it before the parameter columns (`index`,
+    /// `replication`); the others come after them.
+    pub const fn before_parameters(self) -> bool {
+        matches!(self, Self::Index | Self::Replication)
+    }
+
+    /// Its column in a sweep's table.
+    pub fn column(self) -> Column {
+        let (kind, nullable) = match self {
+            Self::Index | Self::Replication | Self::Seed => (ColumnType::Int, false),
+            Self::Status => (ColumnType::Text, false),
+            Self::StopReason => (ColumnType::Text, true),
+            Self::FinalTime => (ColumnType::Float, true),
+        };
+        Column {
+            name: self.name().to_owned(),
+            kind,
+            role: ColumnRole::Run,
+            nullable,
+        }
+    }
 }
 
 /// One column of a sweep's table.
@@ -152,16 +224,9 @@ impl Row {
     /// The row's cell in the column named `name` (`None`: null, or no such
     /// column).
     pub fn cell(&self, name: &str) -> Option<Cell> {
-        match name {
-            "index" => Some(Cell::Int(to_i64(self.index))),
-            "replication" => Some(Cell::Int(to_i64(self.replication))),
-            "seed" => Some(Cell::Int(to_i64(self.seed))),
-            "status" => Some(Cell::Text(self.status().to_owned())),
-            "stop_reason" => self
-                .stop_reason
-                .map(|s| Cell::Text(stop_reason_name(s).into())),
-            "final_time_s" => self.final_time_s.map(Cell::Float),
-            _ => self
+        match RunColumn::from_name(name) {
+            Some(column) => self.run_cell(column),
+            None => self
                 .values
                 .iter()
                 .find(|(k, _)| k == name)
@@ -172,6 +237,20 @@ impl Row {
                         .find(|(k, _)| k == name)
                         .and_then(|(_, v)| v.clone())
                 }),
+        }
+    }
+
+    /// The row's cell in a run column (`None`: null).
+    pub fn run_cell(&self, column: RunColumn) -> Option<Cell> {
+        match column {
+            RunColumn::Index => Some(Cell::Int(to_i64(self.index))),
+            RunColumn::Replication => Some(Cell::Int(to_i64(self.replication))),
+            RunColumn::Seed => Some(Cell::Int(to_i64(self.seed))),
+            RunColumn::Status => Some(Cell::Text(self.status().to_owned())),
+            RunColumn::StopReason => self
+                .stop_reason
+                .map(|s| Cell::Text(stop_reason_name(s).into())),
+            RunColumn::FinalTime => self.final_time_s.map(Cell::Float),
         }
     }
 

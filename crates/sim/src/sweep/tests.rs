@@ -304,6 +304,65 @@ fn rows_have_every_column_typed() {
 }
 
 #[test]
+fn a_tables_run_columns_are_the_run_column_list_around_the_parameters() {
+    let s = sweep(&format!(
+        "{SHORT}replications = 2\n[axes]\n\"controller.kind\" = [\"stsmc\", \"smc\"]\n"
+    ))
+    .unwrap();
+    let names: Vec<&str> = s.columns().iter().map(|c| c.name.as_str()).collect();
+    // Independently written: what every sweep's Parquet table starts with.
+    assert_eq!(
+        names[..7],
+        [
+            "index",
+            "replication",
+            "controller.kind",
+            "seed",
+            "status",
+            "stop_reason",
+            "final_time_s"
+        ]
+    );
+    let run: Vec<&Column> = s
+        .columns()
+        .iter()
+        .filter(|c| c.role == ColumnRole::Run)
+        .collect();
+    assert_eq!(run.len(), RunColumn::ALL.len());
+    for (c, r) in run.into_iter().zip(RunColumn::ALL) {
+        assert_eq!(*c, r.column());
+        assert_eq!(RunColumn::from_name(&c.name), Some(r));
+    }
+    // Every column not in the list is a parameter or a metric.
+    for c in s.columns() {
+        assert_eq!(
+            RunColumn::from_name(&c.name).is_some(),
+            c.role == ColumnRole::Run,
+            "{}",
+            c.name
+        );
+    }
+    let row = s.run(3).unwrap();
+    assert_eq!(row.run_cell(RunColumn::Index), Some(Cell::Int(3)));
+    assert_eq!(row.run_cell(RunColumn::Replication), Some(Cell::Int(1)));
+    assert_eq!(row.cell("status"), row.run_cell(RunColumn::Status));
+    assert_eq!(row.cell("status"), Some(Cell::Text("ok".into())));
+    // A named axis may not take a run column's name.
+    for r in RunColumn::ALL {
+        let err = sweep(&format!(
+            "{SHORT}[cases]\n{} = [{{ name = \"a\", set = {{ \"seed\" = 1 }} }}]\n",
+            r.name()
+        ))
+        .unwrap_err();
+        assert!(
+            err.message.contains("taken by a column"),
+            "{}: {err}",
+            r.name()
+        );
+    }
+}
+
+#[test]
 fn a_run_is_the_same_bit_for_bit_whichever_thread_runs_it() {
     let s = sweep(
         "base = \"scenarios/paper-straight.toml\"\nreplications = 4\n[set]\nsimulation.duration_s = 0.05\n[set.sensors]\nspeed_noise_m_s = 0.01\n",
@@ -343,7 +402,10 @@ fn a_run_is_the_same_bit_for_bit_whichever_thread_runs_it() {
 #[test]
 fn streams_are_filtered() {
     let s = sweep(&format!("{SHORT}streams = [\"plant\", \"vehicle\"]\n")).unwrap();
-    assert_eq!(s.streams(), [Stream::Vehicle, Stream::Plant]);
+    assert_eq!(
+        s.streams(),
+        [Stream::Vehicle, Stream::Axle(AxleStream::Plant)]
+    );
     let mut memory = crate::MemoryRecorder::default();
     let row = s
         .variant(0)
