@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use antislip_hil::Fault;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
 pub use crate::safety::EXIT_CODES;
@@ -59,14 +60,14 @@ pub enum Command {
     /// Run the scenario's car on a hardware-in-the-loop bench: its brake
     /// control is a controller in another process (`antislip ecu`), over UDP.
     #[command(after_help = EXIT_CODES)]
-    Hil(crate::hil::HilArgs),
+    Hil(HilArgs),
     /// Run the scenario's car unit as a bench's controller (the other side
     /// of `antislip hil`), over UDP on 127.0.0.1.
     #[command(after_help = EXIT_CODES)]
-    Ecu(crate::ecu::EcuArgs),
+    Ecu(EcuArgs),
     /// Export a scenario as an FMI 2.0 co-simulation FMU: the controller or the car.
     #[command(after_help = EXIT_CODES)]
-    Fmu(crate::fmu::FmuArgs),
+    Fmu(FmuArgs),
 }
 
 /// The exit status of `antislip suite`, as its help prints it.
@@ -483,6 +484,135 @@ fn parse_rerun(s: &str) -> Result<(String, u64), String> {
         return Err(format!("`{s}` has no test name before the colon"));
     }
     Ok((test.to_owned(), index))
+}
+
+/// A `--fault` of `antislip hil` (see [`antislip_hil::Fault`]'s syntax).
+fn parse_fault(s: &str) -> Result<Fault, String> {
+    s.parse()
+}
+
+/// The bench's default UDP port on 127.0.0.1.
+pub const DEFAULT_PORT: u16 = 47100;
+
+/// `antislip ecu`.
+#[derive(Debug, Args)]
+pub struct EcuArgs {
+    /// The scenario whose car unit (its `[controller]`, `[estimator]`,
+    /// `[speed_estimator]` … as `antislip run` builds it) runs here.
+    #[arg(value_name = "SCENARIO.toml")]
+    pub scenario: PathBuf,
+    /// The UDP port on 127.0.0.1 to listen on.
+    #[arg(long, value_name = "PORT", default_value_t = DEFAULT_PORT)]
+    pub port: u16,
+    /// Exit when nothing has arrived for this long, in seconds (0: wait for ever).
+    #[arg(long, value_name = "S", default_value_t = 60.0)]
+    pub idle_timeout_s: f64,
+    /// Print what was served as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub scenario_options: ScenarioOptions,
+}
+
+/// `antislip hil`.
+#[derive(Debug, Args)]
+pub struct HilArgs {
+    /// The scenario whose car (vehicle, rail, sensors, actuation) the bench
+    /// simulates; its brake control runs elsewhere.
+    #[arg(value_name = "SCENARIO.toml")]
+    pub scenario: PathBuf,
+    /// The controller's UDP port on 127.0.0.1 (refused with --in-process,
+    /// which has no UDP).
+    #[arg(long, value_name = "PORT", default_value_t = DEFAULT_PORT, conflicts_with = "in_process")]
+    pub port: u16,
+    /// Lock-step (the default): the plant waits for the reply to each
+    /// period; deterministic.
+    #[arg(long, conflicts_with = "wall_clock")]
+    pub lock_step: bool,
+    /// Wall-clock: each period starts at its absolute deadline k·h (1 kHz
+    /// for h = 1 ms); a reply later than --window-us is missing.
+    #[arg(long)]
+    pub wall_clock: bool,
+    /// Wall-clock mode: the reply's window after the period's start, in µs
+    /// (refused without --wall-clock).
+    #[arg(
+        long,
+        value_name = "US",
+        default_value_t = 800,
+        requires = "wall_clock"
+    )]
+    pub window_us: u64,
+    /// Lock-step mode over UDP: how long to wait for one reply before it
+    /// counts as missing, in seconds (refused with --wall-clock or
+    /// --in-process, which never wait).
+    #[arg(long, value_name = "S", default_value_t = 5.0, conflicts_with_all = ["wall_clock", "in_process"])]
+    pub timeout_s: f64,
+    /// d: apply the reply to period k at period k + d (a bus and
+    /// actuation delay).
+    #[arg(long, value_name = "D", default_value_t = 0)]
+    pub delay_periods: u64,
+    /// Periods the last fresh command is held before the watchdog trips
+    /// to the safe state (the demand without WSP).
+    #[arg(long, value_name = "N", default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
+    pub hold_periods: u64,
+    /// Inject a link fault: KIND@START_S[+PERIODS], KIND one of
+    /// lost-sense, lost-reply, late-reply, frozen-seq, silent (repeatable).
+    #[arg(long = "fault", value_name = "FAULT", value_parser = parse_fault)]
+    pub faults: Vec<Fault>,
+    /// Run the controller in this process (the scenario's car unit behind
+    /// the same frames, no UDP): the in-process comparison run.
+    #[arg(long)]
+    pub in_process: bool,
+    /// Ask for SCHED_FIFO at this priority in wall-clock mode (a warning
+    /// when not permitted; 0: do not ask; refused without --wall-clock).
+    #[arg(long, value_name = "P", default_value_t = 10, requires = "wall_clock")]
+    pub fifo_priority: i32,
+    /// Write the run's MCAP log here (as `antislip run -o`; the bench's
+    /// counts and events in its `hil` metadata record). No log without it.
+    #[arg(short, long, value_name = "LOG.mcap")]
+    pub output: Option<PathBuf>,
+    /// Print the result as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub scenario_options: ScenarioOptions,
+}
+
+/// Which FMU to write.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum FmuPart {
+    /// The car's brake control: tacho speeds, accelerometer, ground speed,
+    /// demand, measured torques in; torque commands, the speed estimate
+    /// and its bound, health and diagnostics out.
+    Controller,
+    /// The simulated car (vehicle, rail, sensors with faults, actuation):
+    /// the commands in; what the sensors read and the truth out, the
+    /// metrics at the end (`results_path`).
+    Car,
+}
+
+/// `antislip fmu`'s arguments.
+#[derive(Debug, Args)]
+pub struct FmuArgs {
+    /// The scenario file (TOML), bundled as `resources/scenario.toml`.
+    #[arg(value_name = "SCENARIO.toml")]
+    pub scenario: PathBuf,
+    /// Which part of the loop the FMU is.
+    #[arg(long, value_enum)]
+    pub part: FmuPart,
+    /// The FMU to write.
+    #[arg(short, long, value_name = "OUT.fmu")]
+    pub output: PathBuf,
+    /// The FMU's shared library [default: $ANTISLIP_FMI_LIBRARY, else
+    /// `libantislip_fmi.so` beside this executable, which
+    /// `cargo build -p antislip-fmi` writes].
+    #[arg(long, value_name = "FILE")]
+    pub library: Option<PathBuf>,
+    /// The scenario's changes (`--seed`, `--set`), bundled with it.
+    #[command(flatten)]
+    pub scenario_options: ScenarioOptions,
 }
 
 #[cfg(test)]

@@ -2,39 +2,13 @@
 //! hardware-in-the-loop bench (`antislip hil`), in its own process, over
 //! UDP on 127.0.0.1 (frame map: docs/hil-frames.md).
 
-use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
 use anyhow::{Context, Result};
-use clap::Args;
 
-use crate::cli::ScenarioOptions;
+use crate::cli::EcuArgs;
 use crate::commands::load;
-
-/// The bench's default UDP port on 127.0.0.1.
-pub const DEFAULT_PORT: u16 = 47100;
-
-/// `antislip ecu`.
-#[derive(Debug, Args)]
-pub struct EcuArgs {
-    /// The scenario whose car unit (its `[controller]`, `[estimator]`,
-    /// `[speed_estimator]` … as `antislip run` builds it) runs here.
-    #[arg(value_name = "SCENARIO.toml")]
-    pub scenario: PathBuf,
-    /// The UDP port on 127.0.0.1 to listen on.
-    #[arg(long, value_name = "PORT", default_value_t = DEFAULT_PORT)]
-    pub port: u16,
-    /// Exit when nothing has arrived for this long, in seconds (0: wait for ever).
-    #[arg(long, value_name = "S", default_value_t = 60.0)]
-    pub idle_timeout_s: f64,
-    /// Print what was served as JSON on stdout.
-    #[arg(long)]
-    pub json: bool,
-    #[command(flatten)]
-    #[allow(missing_docs)]
-    pub scenario_options: ScenarioOptions,
-}
 
 /// Runs `antislip ecu`: serves one bench run, until its end frame.
 ///

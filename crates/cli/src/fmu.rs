@@ -9,45 +9,9 @@ use std::process::ExitCode;
 use antislip_fmi::{CONFIG_FILE, FmuConfig, Part, SCENARIO_FILE};
 use antislip_sim::CarPlant;
 use anyhow::{Context, Result, bail};
-use clap::{Args, ValueEnum};
 
-use crate::cli::ScenarioOptions;
+use crate::cli::{FmuArgs, FmuPart};
 use crate::{commands, safety};
-
-/// Which FMU to write.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum FmuPart {
-    /// The car's brake control: tacho speeds, accelerometer, ground speed,
-    /// demand, measured torques in; torque commands, the speed estimate
-    /// and its bound, health and diagnostics out.
-    Controller,
-    /// The simulated car (vehicle, rail, sensors with faults, actuation):
-    /// the commands in; what the sensors read and the truth out, the
-    /// metrics at the end (`results_path`).
-    Car,
-}
-
-/// `antislip fmu`'s arguments.
-#[derive(Debug, Args)]
-pub struct FmuArgs {
-    /// The scenario file (TOML), bundled as `resources/scenario.toml`.
-    #[arg(value_name = "SCENARIO.toml")]
-    pub scenario: PathBuf,
-    /// Which part of the loop the FMU is.
-    #[arg(long, value_enum)]
-    pub part: FmuPart,
-    /// The FMU to write.
-    #[arg(short, long, value_name = "OUT.fmu")]
-    pub output: PathBuf,
-    /// The FMU's shared library [default: $ANTISLIP_FMI_LIBRARY, else
-    /// `libantislip_fmi.so` beside this executable, which
-    /// `cargo build -p antislip-fmi` writes].
-    #[arg(long, value_name = "FILE")]
-    pub library: Option<PathBuf>,
-    /// The scenario's changes (`--seed`, `--set`), bundled with it.
-    #[command(flatten)]
-    pub scenario_options: ScenarioOptions,
-}
 
 /// The shared library the FMU carries.
 fn library(args: &FmuArgs) -> Result<PathBuf> {

@@ -4,90 +4,18 @@
 //! program that speaks docs/hil-frames.md) over UDP on 127.0.0.1.
 
 use std::collections::BTreeMap;
-use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-use antislip_hil::{BenchConfig, BenchError, BenchStats, Fault, Mode, bench_scenario};
+use antislip_hil::{BenchConfig, BenchError, BenchStats, Mode, bench_scenario};
 use antislip_sim::{NullRecorder, PlantError, Recorder, RunResult, Scenario, StopReason};
 use anyhow::{Context, Result, anyhow};
-use clap::Args;
 use serde::Serialize;
 use serde_json::Value;
 
-use crate::cli::ScenarioOptions;
+use crate::cli::HilArgs;
 use crate::commands::load;
-use crate::ecu::DEFAULT_PORT;
 use crate::log::{self, LogWriter, PendingFile, RunMetadata};
-
-/// `antislip hil`.
-#[derive(Debug, Args)]
-pub struct HilArgs {
-    /// The scenario whose car (vehicle, rail, sensors, actuation) the bench
-    /// simulates; its brake control runs elsewhere.
-    #[arg(value_name = "SCENARIO.toml")]
-    pub scenario: PathBuf,
-    /// The controller's UDP port on 127.0.0.1 (refused with --in-process,
-    /// which has no UDP).
-    #[arg(long, value_name = "PORT", default_value_t = DEFAULT_PORT, conflicts_with = "in_process")]
-    pub port: u16,
-    /// Lock-step (the default): the plant waits for the reply to each
-    /// period; deterministic.
-    #[arg(long, conflicts_with = "wall_clock")]
-    pub lock_step: bool,
-    /// Wall-clock: each period starts at its absolute deadline k·h (1 kHz
-    /// for h = 1 ms); a reply later than --window-us is missing.
-    #[arg(long)]
-    pub wall_clock: bool,
-    /// Wall-clock mode: the reply's window after the period's start, in µs
-    /// (refused without --wall-clock).
-    #[arg(
-        long,
-        value_name = "US",
-        default_value_t = 800,
-        requires = "wall_clock"
-    )]
-    pub window_us: u64,
-    /// Lock-step mode over UDP: how long to wait for one reply before it
-    /// counts as missing, in seconds (refused with --wall-clock or
-    /// --in-process, which never wait).
-    #[arg(long, value_name = "S", default_value_t = 5.0, conflicts_with_all = ["wall_clock", "in_process"])]
-    pub timeout_s: f64,
-    /// d: apply the reply to period k at period k + d (a bus and
-    /// actuation delay).
-    #[arg(long, value_name = "D", default_value_t = 0)]
-    pub delay_periods: u64,
-    /// Periods the last fresh command is held before the watchdog trips
-    /// to the safe state (the demand without WSP).
-    #[arg(long, value_name = "N", default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..))]
-    pub hold_periods: u64,
-    /// Inject a link fault: KIND@START_S[+PERIODS], KIND one of
-    /// lost-sense, lost-reply, late-reply, frozen-seq, silent (repeatable).
-    #[arg(long = "fault", value_name = "FAULT", value_parser = parse_fault)]
-    pub faults: Vec<Fault>,
-    /// Run the controller in this process (the scenario's car unit behind
-    /// the same frames, no UDP): the in-process comparison run.
-    #[arg(long)]
-    pub in_process: bool,
-    /// Ask for SCHED_FIFO at this priority in wall-clock mode (a warning
-    /// when not permitted; 0: do not ask; refused without --wall-clock).
-    #[arg(long, value_name = "P", default_value_t = 10, requires = "wall_clock")]
-    pub fifo_priority: i32,
-    /// Write the run's MCAP log here (as `antislip run -o`; the bench's
-    /// counts and events in its `hil` metadata record). No log without it.
-    #[arg(short, long, value_name = "LOG.mcap")]
-    pub output: Option<PathBuf>,
-    /// Print the result as JSON on stdout.
-    #[arg(long)]
-    pub json: bool,
-    #[command(flatten)]
-    #[allow(missing_docs)]
-    pub scenario_options: ScenarioOptions,
-}
-
-fn parse_fault(s: &str) -> Result<Fault, String> {
-    s.parse()
-}
 
 /// What a bench run produced, as `--json` prints it.
 #[derive(Debug, Serialize)]

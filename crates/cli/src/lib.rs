@@ -15,6 +15,7 @@ pub mod inspect;
 pub mod list;
 pub mod log;
 pub mod logfile;
+pub mod outcome;
 pub mod plot;
 pub mod report;
 pub mod results;

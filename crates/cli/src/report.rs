@@ -32,10 +32,11 @@ use rayon::prelude::*;
 use crate::cli::SuiteArgs;
 use crate::envelope::Envelope;
 use crate::log::PendingFile;
-use crate::plot;
-use crate::suite::{
-    SuiteOutcome, TestOutcome, limit_text, rerun_command, shell_word, short, value_text,
+use crate::outcome::{
+    SuiteOutcome, TestOutcome, limit_text, rerun_command, shell_word, short, suite_command_words,
+    value_text,
 };
+use crate::plot;
 
 /// Width of every figure [px].
 const WIDTH: u32 = 960;
@@ -950,7 +951,7 @@ const CHECK: &str = "
 ";
 
 fn generating_command(args: &SuiteArgs) -> String {
-    let mut words = crate::suite::suite_command_words(args);
+    let mut words = suite_command_words(args);
     if let Some(h) = &args.html {
         words.push(format!("--html {}", shell_word(&h.display().to_string())));
     }

@@ -10,9 +10,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use antislip_sim::suite::{
-    Criterion, CriterionVerdict, Programme, ProgrammeOptions, Test, TestVerdict,
-};
+use antislip_sim::suite::{CriterionVerdict, Programme, ProgrammeOptions, Test};
 use antislip_sim::{Cell, Override, Row};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -21,6 +19,10 @@ use serde_json::{Value, json};
 
 use crate::cli::SuiteArgs;
 use crate::log::PendingFile;
+use crate::outcome::{
+    SuiteOutcome, TestOutcome, limit_text, rerun_command, shell_word, short, suite_command_words,
+    value_text,
+};
 use crate::safety;
 use crate::table;
 
@@ -30,38 +32,6 @@ pub const FAILED: u8 = 1;
 pub const USAGE: u8 = 2;
 /// Exit status: the runs finished but a result could not be written.
 pub const NOT_WRITTEN: u8 = 3;
-
-/// One test's rows and verdict.
-pub struct TestOutcome<'a> {
-    /// The test.
-    pub test: &'a Test,
-    /// Its rows, by index.
-    pub rows: Vec<Row>,
-    /// Its verdict.
-    pub verdict: TestVerdict,
-}
-
-/// A programme's outcome.
-pub struct SuiteOutcome<'a> {
-    /// The programme.
-    pub programme: &'a Programme,
-    /// The tests run, in the programme's order.
-    pub tests: Vec<TestOutcome<'a>>,
-    /// Wall time of the runs \[s\].
-    pub wall_s: f64,
-    /// Threads used.
-    pub jobs: usize,
-    /// The runs of the tests selected (all of them ran unless a signal
-    /// stopped the programme).
-    pub runs: u64,
-}
-
-impl SuiteOutcome<'_> {
-    /// Whether every criterion of every test passed.
-    pub fn passed(&self) -> bool {
-        self.tests.iter().all(|t| t.verdict.passed)
-    }
-}
 
 /// A strategy of `--compare`: a label and the changes that select it.
 #[derive(Debug, Clone)]
@@ -374,46 +344,6 @@ pub fn run_programme<'a>(
     })
 }
 
-/// A value as the table prints it: the extension in per cent, others as
-/// numbers in the metric's unit.
-pub fn value_text(metric: &str, value: Option<f64>) -> String {
-    match value {
-        None => "no value".to_owned(),
-        Some(x) if metric.ends_with("stopping_distance_extension") => {
-            format!("{:+.2} %", 100.0 * x)
-        }
-        Some(x) => short(x),
-    }
-}
-
-/// A number with four significant digits (integers plainly).
-pub fn short(x: f64) -> String {
-    if x == 0.0 || (x.fract() == 0.0 && x.abs() < 1e9) {
-        return format!("{x:.0}");
-    }
-    let digits = (3 - x.abs().log10().floor() as i32).clamp(0, 8) as usize;
-    format!("{x:.digits$}")
-}
-
-/// The limit as the table prints it, `≤ 25 %`, `≥ 0.85`, with `*` for a
-/// placeholder: the figure as the file gives it.
-pub fn limit_text(c: &Criterion) -> String {
-    let op = match c.bound {
-        antislip_sim::suite::Bound::AtMost(_) => "≤",
-        antislip_sim::suite::Bound::AtLeast(_) => "≥",
-    };
-    let x = c.bound.limit();
-    let v = if c.metric.ends_with("stopping_distance_extension") {
-        format!("{} %", 100.0 * x)
-    } else {
-        format!("{x}")
-    };
-    format!(
-        "{op} {v}{}",
-        if c.basis.is_placeholder() { " *" } else { "" }
-    )
-}
-
 /// The seeds (replications) of a criterion's rows that fail it, and all
 /// its seeds: a seed fails when any of its rows (grid points) fails.
 pub fn seed_counts(v: &CriterionVerdict) -> (usize, usize) {
@@ -540,42 +470,6 @@ fn cell_json(cell: &Cell) -> Value {
 fn number_json(x: Option<f64>) -> Value {
     x.and_then(serde_json::Number::from_f64)
         .map_or(Value::Null, Value::Number)
-}
-
-/// A word for the shell: quoted when it holds anything but plain characters.
-pub fn shell_word(s: &str) -> String {
-    let plain = !s.is_empty()
-        && s.chars()
-            .all(|c| c.is_ascii_alphanumeric() || "-_./:=,+@%".contains(c));
-    if plain {
-        s.to_owned()
-    } else {
-        format!("'{}'", s.replace('\'', "'\\''"))
-    }
-}
-
-/// The command that re-runs row `index` of `test` and writes its log.
-pub fn rerun_command(args: &SuiteArgs, test: &str, index: u64) -> String {
-    let mut words = vec![
-        "antislip".to_owned(),
-        "suite".to_owned(),
-        shell_word(&args.programme.display().to_string()),
-    ];
-    if let Some(n) = args.seeds {
-        words.push(format!("--seeds {n}"));
-    }
-    for (k, v) in &args.set {
-        words.push(format!("--set {}", shell_word(&format!("{k}={v}"))));
-    }
-    words.push(format!(
-        "--rerun {}",
-        shell_word(&format!("{test}:{index}"))
-    ));
-    words.push(format!(
-        "-o {}",
-        shell_word(&format!("{test}-{index}.mcap"))
-    ));
-    words.join(" ")
 }
 
 fn verdict_json(v: &CriterionVerdict) -> Value {
@@ -859,27 +753,6 @@ fn compare_cells(strategy: &Strategy, outcome: &SuiteOutcome<'_>) -> Vec<String>
     cells.push(max_of("vented_air_normal_litres"));
     cells.push(max_of("wheel_lock_time_above_cut_out_s"));
     cells
-}
-
-/// The words of an `antislip suite` command that runs the same rows: the
-/// programme and every option that changes them (`--seeds`, `--set`,
-/// `--test`), each quoted for a shell.
-pub fn suite_command_words(args: &SuiteArgs) -> Vec<String> {
-    let mut words = vec![
-        "antislip".to_owned(),
-        "suite".to_owned(),
-        shell_word(&args.programme.display().to_string()),
-    ];
-    if let Some(n) = args.seeds {
-        words.push(format!("--seeds {n}"));
-    }
-    for (k, v) in &args.set {
-        words.push(format!("--set {}", shell_word(&format!("{k}={v}"))));
-    }
-    for t in &args.tests {
-        words.push(format!("--test {}", shell_word(t)));
-    }
-    words
 }
 
 /// The command that reproduces a `--compare` table.
