@@ -10,13 +10,7 @@ use crate::error::{
     unit_interval,
 };
 use crate::families::{ObserverConfig, PerturbationEsConfig, SlidingModeEsConfig};
-
-/// `x` as `T` (exact for the constants of this crate; NaN only if `T`
-/// cannot hold `x`, which `f32` and `f64` always can for these values).
-#[inline]
-pub(crate) fn lit<T: Float>(x: f64) -> T {
-    T::from(x).unwrap_or_else(T::nan)
-}
+use crate::num::lit;
 
 /// Nominal wheelset model the controller inverts (model §1, §6): the mass
 /// and inertia in Φ̂ and the gain J/r from a desired ṡ to a torque.

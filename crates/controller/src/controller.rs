@@ -4,12 +4,13 @@
 
 use num_traits::Float;
 
-use crate::config::{RulePhases, lit};
+use crate::config::RulePhases;
 use crate::families::{
     GRAVITY, Observer, PerturbationDerived, PerturbationEs, Readhesion, SlidingModeEs,
 };
 use crate::law::{smc_explicit, smc_implicit, super_twisting_explicit, super_twisting_implicit};
 use crate::minmax::MinMax;
+use crate::num::lit;
 use crate::{
     ActiveLimit, ConfigError, ControllerConfig, ControllerInput, ControllerKind, ControllerOutput,
     Diagnostics, Discretisation, FallbackCause, LawDiagnostics, RulePhase, RuleState,

@@ -18,9 +18,9 @@
 
 use num_traits::Float;
 
-use crate::config::lit;
 use crate::error::{ConfigError, non_negative, positive};
 use crate::minmax::MinMax;
+use crate::num::lit;
 
 /// g [m/s²] by which an adhesion force is turned into an adhesion
 /// coefficient J = F̂_a/(m·g) for the extremum seekers (the project's

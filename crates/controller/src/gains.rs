@@ -6,8 +6,8 @@ use core::fmt;
 
 use num_traits::Float;
 
-use crate::config::lit;
 use crate::error::{ConfigError, positive, wide};
+use crate::num::lit;
 use crate::{ControllerConfig, ControllerKind, Discretisation, SmcGains, SuperTwistingGains};
 
 /// The lower bound on k2 of condition (48),

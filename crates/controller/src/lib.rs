@@ -10,6 +10,7 @@ mod gains;
 mod io;
 pub mod law;
 mod minmax;
+mod num;
 mod reference;
 
 pub use config::{

@@ -9,8 +9,8 @@
 use num_traits::Float;
 
 use crate::ConfigError;
-use crate::config::lit;
 use crate::minmax::MinMax;
+use crate::num::lit;
 
 /// Settings of the [`ReferenceShaper`].
 #[derive(Debug, Clone, Copy, PartialEq)]
