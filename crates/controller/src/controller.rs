@@ -2,6 +2,7 @@
 //! supervisor every law shares (demand, saturation, anti-windup, fallback,
 //! fail-safe).
 
+use antislip_reference_speed::periods;
 use num_traits::Float;
 
 use crate::config::RulePhases;
@@ -64,15 +65,6 @@ struct Derived<T> {
     inv_weight: T,
     /// Perturbation seeker's constants.
     perturbation: PerturbationDerived<T>,
-}
-
-/// Whole periods in `time` (rounded), `u32::MAX` for ∞ or beyond.
-fn periods<T: Float>(time: T, period: T) -> u32 {
-    let n = (time / period).round();
-    if !n.is_finite() {
-        return u32::MAX;
-    }
-    n.to_u32().unwrap_or(u32::MAX)
 }
 
 /// Everything that changes from period to period.

@@ -3,7 +3,7 @@
 
 use num_traits::Float;
 
-use crate::config::{GRAVITY_M_S2, MAX_AXLES, lit};
+use crate::config::{GRAVITY_M_S2, MAX_AXLES, lit, periods};
 use crate::error::{ConfigError, finite};
 use crate::io::{AxleFlags, Health, ReferenceSpeedInput, ReferenceSpeedOutput};
 use crate::sqrt_cov::SqrtCov;
@@ -45,16 +45,6 @@ struct Derived<T> {
 
     /// g [m/s²].
     gravity: T,
-}
-
-/// Whole periods in `time` (rounded, at least 1), `u32::MAX` for ∞ or
-/// beyond.
-fn periods<T: Float>(time: T, period: T) -> u32 {
-    let n = (time / period).round();
-    if !n.is_finite() {
-        return u32::MAX;
-    }
-    n.to_u32().unwrap_or(u32::MAX).max(1)
 }
 
 /// Everything that changes from period to period.
@@ -209,8 +199,8 @@ impl<T: Float> ReferenceSpeed<T> {
         let derived = Derived {
             tacho: TachoLimits {
                 low_m_s: t.low_reading_m_s,
-                low_periods: periods(t.low_reading_time_s, h),
-                frozen_periods: periods(t.frozen_time_s, h),
+                low_periods: periods(t.low_reading_time_s, h).max(1),
+                frozen_periods: periods(t.frozen_time_s, h).max(1),
                 frozen_change_m_s: t.frozen_change_m_s,
                 others_alpha: h / (t.frozen_time_s / lit(4.0) + h),
             },
@@ -222,9 +212,9 @@ impl<T: Float> ReferenceSpeed<T> {
             bias_step_sd: k.bias_walk_m_s2_per_sqrt_s * h.sqrt(),
             axle_variance: k.axle_noise_m_s * k.axle_noise_m_s,
             ground_variance: k.ground_speed_noise_m_s * k.ground_speed_noise_m_s,
-            accel_frozen_periods: periods(k.accelerometer_frozen_time_s, h),
+            accel_frozen_periods: periods(k.accelerometer_frozen_time_s, h).max(1),
             offset_alpha: h / (k.offset_time_s + h),
-            standstill_periods: periods(k.standstill_time_s, h),
+            standstill_periods: periods(k.standstill_time_s, h).max(1),
             creep_periods: k.creep_time_s / h,
             standstill_alpha: h / (k.standstill_time_s / lit(4.0) + h),
             grade_walk_variance_per_m: k.grade_walk_m_s2_per_sqrt_m * k.grade_walk_m_s2_per_sqrt_m,

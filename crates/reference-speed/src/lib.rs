@@ -11,6 +11,7 @@ mod tacho;
 
 pub use config::{
     EstimatorKind, GRAVITY_M_S2, KalmanConfig, MAX_AXLES, ReferenceSpeedConfig, TachoCheckConfig,
+    periods,
 };
 pub use error::ConfigError;
 pub use estimator::ReferenceSpeed;
