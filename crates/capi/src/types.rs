@@ -216,7 +216,7 @@ impl<T: Scalar> Default for AntislipCarConfig<T> {
             struct_size: size_u32::<Self>(),
             axle_count: 4,
             mass_kg: mass,
-            gravity_m_s2: lit(9.81),
+            gravity_m_s2: lit(antislip_reference_speed::GRAVITY_M_S2),
             resistance_constant_n: resistance.constant_n,
             resistance_linear_n_per_m_s: resistance.linear_n_per_m_s,
             resistance_quadratic_n_per_m2_s2: resistance.quadratic_n_per_m2_s2,
@@ -296,6 +296,7 @@ impl<T: Scalar> AntislipCarConfig<T> {
         car.reference_speed = kind.map(|kind| ReferenceSpeedConfig {
             kind,
             period_s: self.control_period_s,
+            gravity_m_s2: self.gravity_m_s2,
             axle_count: n,
             ..ReferenceSpeedConfig::default()
         });

@@ -141,7 +141,8 @@ pub struct CarConfig<T, const N: usize = MAX_AXLES> {
     pub units: [UnitConfig<T>; N],
     /// The reference-speed estimator, run every control period on the
     /// axles' speeds r̂_i·ω̃_i, the accelerometer and the ground-speed
-    /// sensor; `None`: the car is given its speed
+    /// sensor (its `period_s` the car's h, its `gravity_m_s2` the car's g,
+    /// its `axle_count` the car's); `None`: the car is given its speed
     /// ([`crate::CarInput::vehicle_speed_m_s`], a simulation's ideal speed
     /// source).
     pub reference_speed: Option<ReferenceSpeedConfig<T>>,
@@ -257,6 +258,13 @@ impl<T: Scalar, const N: usize> CarConfig<T, N> {
                     what: "reference_speed.period_s",
                     axle: 0,
                 });
+            }
+            if speed.gravity_m_s2 != self.gravity_m_s2 {
+                return Err(CarConfigError::out_of_range(
+                    "reference_speed.gravity_m_s2",
+                    speed.gravity_m_s2,
+                    "equal to the car's gravity_m_s2",
+                ));
             }
             if speed.axle_count != self.axle_count {
                 return Err(CarConfigError::out_of_range(

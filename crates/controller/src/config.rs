@@ -3,6 +3,7 @@
 use core::fmt;
 use core::str::FromStr;
 
+use antislip_reference_speed::GRAVITY_M_S2;
 use num_traits::Float;
 
 use crate::error::{
@@ -35,15 +36,22 @@ pub struct PlantModel<T> {
     /// r \[m\]: wheel radius. Paper Table 3: 0.5 m.
     #[cfg_attr(feature = "serde", serde(rename = "radius_m"))]
     pub radius: T,
+    /// g [m/s²]: gravity, with which the extremum seekers turn the
+    /// observed adhesion force into the objective J = F̂_a/(m·g). Default
+    /// [`antislip_reference_speed::GRAVITY_M_S2`] (model §1: 9.81 m/s²).
+    #[cfg_attr(feature = "serde", serde(rename = "gravity_m_s2"))]
+    pub gravity: T,
 }
 
 impl<T: Float> Default for PlantModel<T> {
-    /// The paper's Table 3: m = 8000 kg, J = 240 kg·m², r = 0.5 m.
+    /// The paper's Table 3: m = 8000 kg, J = 240 kg·m², r = 0.5 m; g =
+    /// 9.81 m/s² ([`antislip_reference_speed::GRAVITY_M_S2`]).
     fn default() -> Self {
         Self {
             mass: lit(8000.0),
             inertia: lit(240.0),
             radius: lit(0.5),
+            gravity: lit(GRAVITY_M_S2),
         }
     }
 }
@@ -61,7 +69,8 @@ impl<T: Float> PlantModel<T> {
     fn validate(&self) -> Result<(), ConfigError> {
         positive("plant.mass_kg", self.mass)?;
         positive("plant.inertia_kg_m2", self.inertia)?;
-        positive("plant.radius_m", self.radius)
+        positive("plant.radius_m", self.radius)?;
+        positive("plant.gravity_m_s2", self.gravity)
     }
 }
 

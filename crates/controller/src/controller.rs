@@ -6,9 +6,7 @@ use antislip_reference_speed::periods;
 use num_traits::Float;
 
 use crate::config::RulePhases;
-use crate::families::{
-    GRAVITY, Observer, PerturbationDerived, PerturbationEs, Readhesion, SlidingModeEs,
-};
+use crate::families::{Observer, PerturbationDerived, PerturbationEs, Readhesion, SlidingModeEs};
 use crate::law::{smc_explicit, smc_implicit, super_twisting_explicit, super_twisting_implicit};
 use crate::minmax::MinMax;
 use crate::num::lit;
@@ -337,7 +335,7 @@ impl<T: Float> Controller<T> {
                         .unwrap_or(f64::NAN),
                 )),
             observer_step: config.torque_max * h / config.observer.reapply_time,
-            inv_weight: T::one() / (p.mass * lit::<T>(GRAVITY)),
+            inv_weight: T::one() / (p.mass * p.gravity),
             perturbation: PerturbationDerived::new(&config.perturbation_es, h),
         };
         for (parameter, value) in [

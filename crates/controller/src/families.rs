@@ -22,11 +22,6 @@ use crate::error::{ConfigError, non_negative, positive};
 use crate::minmax::MinMax;
 use crate::num::lit;
 
-/// g [m/s²] by which an adhesion force is turned into an adhesion
-/// coefficient J = F̂_a/(m·g) for the extremum seekers (the project's
-/// value, as the estimator's `gravity_m_s2` default).
-pub(crate) const GRAVITY: f64 = 9.81;
-
 /// Perturbation extremum seeking ([`crate::ControllerKind::PerturbationEs`]).
 ///
 /// The law (MathWorks' "Extremum Seeking Control" block and its ABS

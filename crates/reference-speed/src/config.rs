@@ -15,8 +15,13 @@ use crate::error::{
 
 /// The largest number of axles an estimator takes (a car has 2–8).
 pub const MAX_AXLES: usize = 8;
+// `axle_count`'s range text ("in 1..=8") spells it out.
+const _: () = assert!(MAX_AXLES == 8);
 
-/// g [m/s²]: gravity, as model §1 fixes it (9.81 m/s²).
+/// g [m/s²]: gravity, as model §1 fixes it (9.81 m/s²): the one default of
+/// the configured g of this crate ([`ReferenceSpeedConfig::gravity_m_s2`])
+/// and of the controller's nominal plant (`antislip-controller`'s
+/// `PlantModel::gravity`).
 pub const GRAVITY_M_S2: f64 = 9.81;
 
 /// Whole periods of `period` \[s\] in `time` \[s\]: time/period, rounded to
@@ -545,6 +550,10 @@ pub struct ReferenceSpeedConfig<T> {
     /// n in 1..=[`MAX_AXLES`]: the axles whose readings count; entries of
     /// the input beyond them are ignored. Default 4 (a metro car, model §9).
     pub axle_count: usize,
+    /// g [m/s²] > 0: gravity, for the accelerometer's share g·sin θ of a
+    /// known gradient (Kalman). Default [`GRAVITY_M_S2`] (9.81 m/s², model
+    /// §1); the car's brake control requires its own g here.
+    pub gravity_m_s2: T,
     /// [m/s] > 0: the largest plausible speed. Readings above it count as
     /// no reading; v̂ and its standard deviation never exceed it. Default
     /// 100 m/s (360 km/h, a choice above any metro or mainline car).
@@ -608,6 +617,7 @@ impl<T: Float> Default for ReferenceSpeedConfig<T> {
             kind: EstimatorKind::default(),
             period_s: lit(1e-3),
             axle_count: 4,
+            gravity_m_s2: lit(GRAVITY_M_S2),
             max_speed_m_s: lit(100.0),
             d_max_m_s2: lit(2.0),
             a_max_m_s2: lit(1.5),
@@ -645,6 +655,7 @@ impl<T: Float> ReferenceSpeedConfig<T> {
                 range: "in 1..=8",
             });
         }
+        positive("gravity_m_s2", self.gravity_m_s2)?;
         positive("max_speed_m_s", self.max_speed_m_s)?;
         positive("d_max_m_s2", self.d_max_m_s2)?;
         positive("a_max_m_s2", self.a_max_m_s2)?;

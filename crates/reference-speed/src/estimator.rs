@@ -3,7 +3,7 @@
 
 use num_traits::Float;
 
-use crate::config::{GRAVITY_M_S2, MAX_AXLES, lit, periods};
+use crate::config::{MAX_AXLES, lit, periods};
 use crate::error::{ConfigError, finite};
 use crate::io::{AxleFlags, Health, ReferenceSpeedInput, ReferenceSpeedOutput};
 use crate::sqrt_cov::SqrtCov;
@@ -218,7 +218,7 @@ impl<T: Float> ReferenceSpeed<T> {
             creep_periods: k.creep_time_s / h,
             standstill_alpha: h / (k.standstill_time_s / lit(4.0) + h),
             grade_walk_variance_per_m: k.grade_walk_m_s2_per_sqrt_m * k.grade_walk_m_s2_per_sqrt_m,
-            gravity: lit(GRAVITY_M_S2),
+            gravity: config.gravity_m_s2,
         };
         finite("d_max_m_s2", derived.fall_step)?;
         finite("a_max_m_s2", derived.rise_step)?;

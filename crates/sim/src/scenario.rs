@@ -155,10 +155,11 @@ pub struct RawScenario {
 
 /// The `[nominal]` table: the brake control's model of the car where it
 /// differs from the simulated one. The car unit (its demand sharing, its
-/// axle speeds r̂·ω̃, its recovery release) and every axle's controller and
-/// measurement model use these; the plant keeps `[vehicle]`'s truth.
-/// `controller.plant.*` and `estimator.measurement.*`, when given, still
-/// set one part of a unit's model alone.
+/// axle speeds r̂·ω̃, its recovery release, its reference-speed
+/// estimator's g) and every axle's controller and measurement model use
+/// these; the plant keeps `[vehicle]`'s truth. `controller.plant.*` and
+/// `estimator.measurement.*`, when given, still set one part of a unit's
+/// model alone.
 ///
 /// ```toml
 /// [nominal]
@@ -858,10 +859,12 @@ pub(crate) struct NominalGiven {
     pub controller_mass: bool,
     pub controller_inertia: bool,
     pub controller_radius: bool,
+    pub controller_gravity: bool,
     pub measurement_mass: bool,
     pub measurement_inertia: bool,
     pub measurement_radius: bool,
     pub measurement_gravity: bool,
+    pub speed_estimator_gravity: bool,
     /// `[resistance]` is given (else it is the OSRD share of the mass: the
     /// vehicle's for the plant, the nominal one for the brake control).
     pub resistance: bool,
@@ -921,6 +924,11 @@ pub(crate) fn car_config(raw: &RawScenario, v: &Vehicle, given: NominalGiven) ->
         },
     );
     car.reference_speed = raw.speed_estimator;
+    if let Some(speed) = &mut car.reference_speed
+        && !given.speed_estimator_gravity
+    {
+        speed.gravity_m_s2 = gravity;
+    }
     car.diameter_calibration = raw.diameter_calibration;
     for i in 0..n {
         let inertia = nominal.axle_inertia_kg_m2.unwrap_or(v.inertia(i));
@@ -944,6 +952,9 @@ pub(crate) fn car_config(raw: &RawScenario, v: &Vehicle, given: NominalGiven) ->
         }
         if !given.controller_radius {
             controller.plant.radius = radius;
+        }
+        if !given.controller_gravity {
+            controller.plant.gravity = gravity;
         }
         let m = &mut unit.estimator.measurement;
         if !given.measurement_mass {
@@ -979,10 +990,12 @@ fn resolve_defaults(raw: &mut RawScenario, document: &toml::Table) -> NominalGiv
         controller_mass: given("controller.plant.mass_kg"),
         controller_inertia: given("controller.plant.inertia_kg_m2"),
         controller_radius: given("controller.plant.radius_m"),
+        controller_gravity: given("controller.plant.gravity_m_s2"),
         measurement_mass: given("estimator.measurement.mass_kg"),
         measurement_inertia: given("estimator.measurement.inertia_kg_m2"),
         measurement_radius: given("estimator.measurement.radius_m"),
         measurement_gravity: given("estimator.measurement.gravity_m_s2"),
+        speed_estimator_gravity: given("speed_estimator.gravity_m_s2"),
         resistance: given("resistance"),
     };
     if let Some(vehicle) = &mut raw.vehicle
@@ -1050,6 +1063,9 @@ fn resolve_nominal_models(raw: &mut RawScenario, given: &dyn Fn(&str) -> bool) {
     }
     if !given("controller.plant.radius_m") {
         plant.radius = w.radius_m;
+    }
+    if !given("controller.plant.gravity_m_s2") {
+        plant.gravity = w.gravity_m_s2;
     }
     let period = raw.estimator.period;
     let m = &mut raw.estimator.measurement;
@@ -1315,6 +1331,10 @@ fn car_path(e: &antislip_car::CarConfigError) -> &'static str {
         E::PeriodMismatch { what, .. } if what.starts_with("reference_speed") => {
             "speed_estimator.period_s"
         }
+        E::OutOfRange {
+            parameter: "reference_speed.gravity_m_s2",
+            ..
+        } => "speed_estimator.gravity_m_s2",
         E::ReferenceSpeed(_) => "speed_estimator",
         E::OutOfRange { parameter, .. } if parameter.starts_with("diameter_calibration.") => {
             parameter

@@ -91,6 +91,7 @@ impl<T: Scalar> UnitConfig<T> {
         plant.mass = mass;
         plant.inertia = inertia;
         plant.radius = radius;
+        plant.gravity = gravity;
         let m = &mut self.estimator.measurement;
         m.mass = mass;
         m.inertia = inertia;

@@ -674,6 +674,7 @@ pub fn car_config<T: Fp>() -> antislip_car::CarConfig<T, CAR_AXLES> {
     car.axles[3].bogie = 1;
     car.reference_speed = Some(antislip_reference_speed::ReferenceSpeedConfig {
         period_s: unit.controller.period,
+        gravity_m_s2: car.gravity_m_s2,
         axle_count: CAR_AXLES,
         ..antislip_reference_speed::ReferenceSpeedConfig::default()
     });

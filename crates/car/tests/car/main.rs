@@ -108,6 +108,14 @@ fn invalid_configurations_name_their_key() {
         }))
         .contains("reference_speed.period_s")
     );
+    // g is the car's: a reference-speed estimator with another g is refused.
+    assert!(
+        refuse(&|c| c.reference_speed = Some(ReferenceSpeedConfig {
+            gravity_m_s2: 9.80665,
+            ..speed
+        }))
+        .contains("reference_speed.gravity_m_s2")
+    );
     let e = CarUnit::new(CarConfig::<f64, 4> {
         axle_count: 9,
         ..ok

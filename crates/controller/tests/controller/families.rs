@@ -578,3 +578,25 @@ fn f32_runs_the_new_laws() {
         }
     }
 }
+
+#[test]
+fn the_seeker_reads_the_configured_gravity() {
+    // J = F̂_a/(m·g) enters the perturbation seeker linearly, so g and the
+    // gain doubled is the same law bit for bit (halving by a power of two
+    // is exact), and g doubled alone is another one.
+    let mut config =
+        ControllerConfig::with_kind(ControllerKind::PerturbationEs, Discretisation::Implicit);
+    config.perturbation_es.initial_slip_velocity = 0.3;
+    let base = closed_loop(config, 2.0, f64::INFINITY);
+    config.plant.gravity *= 2.0;
+    let alone = closed_loop(config, 2.0, f64::INFINITY);
+    config.perturbation_es.gain *= 2.0;
+    let both = closed_loop(config, 2.0, f64::INFINITY);
+    assert_eq!(base.centre, both.centre);
+    assert_eq!(base.slip, both.slip);
+    assert_ne!(base.centre, alone.centre);
+    // and a g that is not a weight is refused, by its key
+    config.plant.gravity = 0.0;
+    let e = Controller::new(config).expect_err("g = 0");
+    assert!(e.to_string().contains("plant.gravity_m_s2"), "{e}");
+}

@@ -121,3 +121,59 @@ fn the_gradient_term_is_g_sin_theta_for_any_gradient() {
         );
     }
 }
+
+/// Rolls 20 s on the level at −0.3 m/s², then every axle slides while the
+/// car, decelerating at 0.8 m/s², runs onto a 3 % down-gradient for 10 s;
+/// the accelerometer reads v̇ + g_world·sin θ (no noise, no bias; a
+/// ±1 mm/s² alternating dither)
+/// and the filter, configured with `g_config`, is told θ. Returns the worst
+/// speed error during the slide.
+fn onto_a_gradient(g_world: f64, g_config: f64) -> f64 {
+    let config = ReferenceSpeedConfig {
+        gravity_m_s2: g_config,
+        ..ReferenceSpeedConfig::with_kind(EstimatorKind::Kalman, 4)
+    };
+    let mut kalman = ReferenceSpeed::new(config).expect("valid");
+    let (roll, slide) = ((20.0 / H).round() as usize, (10.0 / H).round() as usize);
+    let (mut v, mut worst, mut slide_start) = (32.0_f64, 0.0_f64, 0.0);
+    for k in 0..roll + slide {
+        let sliding = k >= roll;
+        if k == roll {
+            slide_start = v;
+        }
+        let (a, grade) = if sliding { (-0.8, -0.03) } else { (-0.3, 0.0) };
+        let sin = grade / (1.0_f64 + grade * grade).sqrt();
+        // ±1 mm/s² of alternating dither: a constant reading is a frozen sensor.
+        let dither = if k % 2 == 0 { 1e-3 } else { -1e-3 };
+        let am = a + g_world * sin + dither;
+        v += H * a;
+        let axle = if sliding {
+            (slide_start - 4.0 * (k - roll + 1) as f64 * H).max(0.0)
+        } else {
+            v
+        };
+        let out = kalman.update(&input(&[axle; 4], Some(am), None, Some(grade)));
+        if sliding {
+            worst = worst.max((out.speed_m_s - v).abs());
+        }
+    }
+    worst
+}
+
+#[test]
+fn the_filter_removes_the_configured_g() {
+    // Its own g (Mars' 3.71 m/s², or the default's): dead reckoning holds.
+    let own = onto_a_gradient(3.71, 3.71);
+    assert!(own < 0.01, "worst error {own}");
+    let default = onto_a_gradient(G, G);
+    assert!(default < 0.01, "worst error {default}");
+    // The default g (9.81) on a 3.71 m/s² world: (9.81 − 3.71)·sin θ
+    // unexplained for the 10 s slide (the bias, learnt on the level, cannot
+    // have absorbed it): 1.83 m/s, within 5 %.
+    let expected = 10.0 * (G - 3.71) * 0.03 / (1.0_f64 + 0.03 * 0.03).sqrt();
+    let wrong = onto_a_gradient(3.71, G);
+    assert!(
+        (wrong - expected).abs() < 0.05 * expected,
+        "worst error {wrong}, expected {expected}"
+    );
+}

@@ -123,3 +123,23 @@ fn the_model_mismatch_scenario_runs_and_its_car_keeps_its_model() {
     );
     assert!(m.metrics.final_speed_m_s.is_finite() && m.metrics.distance_m > 0.0);
 }
+
+#[test]
+fn the_nominal_gravity_reaches_every_part_of_the_brake_control() {
+    // g stated once, in `[nominal]`: the car, its reference-speed estimator,
+    // every axle's controller (its seekers' m·g) and measurement model.
+    let s = scenario(
+        "metro-4-low-adhesion-kalman",
+        &[("nominal.gravity_m_s2", "9.80665")],
+    );
+    let car = s.car();
+    assert_eq!(car.gravity_m_s2, 9.80665);
+    assert_eq!(
+        car.reference_speed.expect("a Kalman car").gravity_m_s2,
+        9.80665
+    );
+    for unit in &car.units[..car.axle_count] {
+        assert_eq!(unit.controller.plant.gravity, 9.80665);
+        assert_eq!(unit.estimator.measurement.gravity, 9.80665);
+    }
+}

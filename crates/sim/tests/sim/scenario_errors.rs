@@ -277,3 +277,34 @@ fn the_nominal_models_follow_the_wheelset_unless_set() {
     assert_eq!(s.controller().plant.mass, 7000.0);
     assert_eq!(s.estimator().measurement.mass, 9000.0);
 }
+
+#[test]
+fn the_nominal_gravity_follows_the_wheelset_unless_set() {
+    // The controller's g (its seekers' J = F̂_a/(m·g)) is the wheelset's, as
+    // the measurement's is, unless `controller.plant.gravity_m_s2` is set.
+    let s = Scenario::from_toml(
+        &format!("{GOOD}[wheelset]\ngravity_m_s2 = 9.80665\n"),
+        "t.toml",
+    )
+    .unwrap();
+    assert_eq!(s.controller().plant.gravity, 9.80665);
+    assert_eq!(s.estimator().measurement.gravity, 9.80665);
+    let s = Scenario::from_toml(
+        &format!(
+            "{GOOD}[controller.plant]\ngravity_m_s2 = 9.8\n[wheelset]\ngravity_m_s2 = 9.80665\n"
+        ),
+        "t.toml",
+    )
+    .unwrap();
+    assert_eq!(s.controller().plant.gravity, 9.8);
+    assert_eq!(s.estimator().measurement.gravity, 9.80665);
+    let e = Scenario::from_toml(
+        &format!("{GOOD}[controller.plant]\ngravity_m_s2 = -1.0\n"),
+        "t.toml",
+    )
+    .unwrap_err();
+    assert!(
+        e.to_string().contains("controller.plant.gravity_m_s2"),
+        "{e}"
+    );
+}
