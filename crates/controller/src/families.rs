@@ -18,14 +18,9 @@
 
 use num_traits::Float;
 
-use crate::config::lit;
 use crate::error::{ConfigError, non_negative, positive};
 use crate::minmax::MinMax;
-
-/// g [m/s²] by which an adhesion force is turned into an adhesion
-/// coefficient J = F̂_a/(m·g) for the extremum seekers (the project's
-/// value, as the estimator's `gravity_m_s2` default).
-pub(crate) const GRAVITY: f64 = 9.81;
+use crate::num::lit;
 
 /// Perturbation extremum seeking ([`crate::ControllerKind::PerturbationEs`]).
 ///

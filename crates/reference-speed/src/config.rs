@@ -15,9 +15,41 @@ use crate::error::{
 
 /// The largest number of axles an estimator takes (a car has 2–8).
 pub const MAX_AXLES: usize = 8;
+// `axle_count`'s range text ("in 1..=8") spells it out.
+const _: () = assert!(MAX_AXLES == 8);
 
-/// g [m/s²]: gravity, as model §1 fixes it (9.81 m/s²).
+/// g [m/s²]: gravity, as model §1 fixes it (9.81 m/s²): the one default of
+/// the configured g of this crate ([`ReferenceSpeedConfig::gravity_m_s2`])
+/// and of the controller's nominal plant (`antislip-controller`'s
+/// `PlantModel::gravity`).
 pub const GRAVITY_M_S2: f64 = 9.81;
+
+/// Whole periods of `period` \[s\] in `time` \[s\]: time/period, rounded to
+/// the nearest whole number (half away from zero) in `T`; `u32::MAX` for an
+/// infinite or NaN time, or one beyond `u32::MAX` periods (and for a
+/// negative one below −½ period, which validated configurations never
+/// hold).
+///
+/// The one conversion of a configured time (a timer, a hold, a monitor's
+/// window) into control periods of the core crates: this crate's monitors
+/// and the controller's timers (`antislip-controller`) both use it. A
+/// caller that needs at least one period takes `.max(1)`.
+///
+/// ```
+/// use antislip_reference_speed::periods;
+///
+/// assert_eq!(periods(0.2_f64, 1e-3), 200);
+/// assert_eq!(periods(0.2_f32, 0.016), 13); // 12.5 rounds up
+/// assert_eq!(periods(0.0004_f64, 1e-3), 0);
+/// assert_eq!(periods(f64::INFINITY, 1e-3), u32::MAX);
+/// ```
+pub fn periods<T: Float>(time: T, period: T) -> u32 {
+    let n = (time / period).round();
+    if !n.is_finite() {
+        return u32::MAX;
+    }
+    n.to_u32().unwrap_or(u32::MAX)
+}
 
 /// `x` as `T` (exact for the constants of this crate; NaN only if `T`
 /// cannot hold `x`, which `f32` and `f64` always can for these values).
@@ -518,6 +550,10 @@ pub struct ReferenceSpeedConfig<T> {
     /// n in 1..=[`MAX_AXLES`]: the axles whose readings count; entries of
     /// the input beyond them are ignored. Default 4 (a metro car, model §9).
     pub axle_count: usize,
+    /// g [m/s²] > 0: gravity, for the accelerometer's share g·sin θ of a
+    /// known gradient (Kalman). Default [`GRAVITY_M_S2`] (9.81 m/s², model
+    /// §1); the car's brake control requires its own g here.
+    pub gravity_m_s2: T,
     /// [m/s] > 0: the largest plausible speed. Readings above it count as
     /// no reading; v̂ and its standard deviation never exceed it. Default
     /// 100 m/s (360 km/h, a choice above any metro or mainline car).
@@ -581,6 +617,7 @@ impl<T: Float> Default for ReferenceSpeedConfig<T> {
             kind: EstimatorKind::default(),
             period_s: lit(1e-3),
             axle_count: 4,
+            gravity_m_s2: lit(GRAVITY_M_S2),
             max_speed_m_s: lit(100.0),
             d_max_m_s2: lit(2.0),
             a_max_m_s2: lit(1.5),
@@ -618,6 +655,7 @@ impl<T: Float> ReferenceSpeedConfig<T> {
                 range: "in 1..=8",
             });
         }
+        positive("gravity_m_s2", self.gravity_m_s2)?;
         positive("max_speed_m_s", self.max_speed_m_s)?;
         positive("d_max_m_s2", self.d_max_m_s2)?;
         positive("a_max_m_s2", self.a_max_m_s2)?;
@@ -659,6 +697,30 @@ mod tests {
         assert_eq!(c.kind, EstimatorKind::Kalman);
         assert_eq!((c.period_s, c.axle_count), (1e-3, 4));
         assert_eq!((c.d_max_m_s2, c.a_max_m_s2), (2.0, 1.5));
+    }
+
+    #[test]
+    fn periods_round_to_nearest_in_the_float_type() {
+        // Whole multiples: k·h for every k up to 100 000 at h = 1 ms.
+        for k in 0..=100_000_u32 {
+            let h = 1e-3_f64;
+            assert_eq!(periods(f64::from(k) * h, h), k);
+        }
+        // Half a period rounds away from zero; just below, down.
+        assert_eq!(periods(2.5e-3_f64, 1e-3), 3);
+        assert_eq!(periods(2.49e-3_f64, 1e-3), 2);
+        assert_eq!(periods(0.49e-3_f64, 1e-3), 0);
+        // In T: the f32 quotient of 0.2 and 0.016 is 12.5 (→ 13), while the
+        // exact quotient of the same two f32 values is 12.4999996 (→ 12):
+        // the division must not be widened.
+        let (t, h) = (0.2_f32, 0.016_f32);
+        assert_eq!(periods(t, h), 13);
+        assert_eq!((f64::from(t) / f64::from(h)).round(), 12.0);
+        // Beyond u32 and non-finite: u32::MAX.
+        assert_eq!(periods(f64::INFINITY, 1e-3), u32::MAX);
+        assert_eq!(periods(f64::NAN, 1e-3), u32::MAX);
+        assert_eq!(periods(5e6_f64, 1e-3), u32::MAX);
+        assert_eq!(periods(4.0e6_f64, 1e-3), 4_000_000_000);
     }
 
     #[test]
