@@ -9,6 +9,7 @@ import datetime
 import hashlib
 import json
 import re
+import resource
 import subprocess
 from pathlib import Path
 
@@ -41,8 +42,10 @@ def digest(files):
     return h.hexdigest()
 
 
-def record(cli, command, main_file, seconds):
-    """The provenance block of a result file."""
+def record(cli, command, main_file, seconds, processor_seconds=None):
+    """The provenance block of a result file: `seconds` of wall time and
+    `processor_seconds` of the child processes' processor time (user +
+    system), which says what the run costs when the machine was shared."""
     files = inputs(main_file)
     version = subprocess.run([cli, "--version"], check=True, capture_output=True,
                              text=True).stdout.strip()
@@ -57,6 +60,7 @@ def record(cli, command, main_file, seconds):
         "inputs": files,
         "inputs_sha256": digest(files),
         "wall_time_s": None if seconds is None else round(seconds, 1),
+        "processor_time_s": None if processor_seconds is None else round(processor_seconds, 1),
         "made_utc": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
     }
 
@@ -91,5 +95,14 @@ def sentence(provenance):
     dirty = " with uncommitted changes" if provenance.get("uncommitted_changes") else ""
     return (f"`{provenance['command']}` ({provenance['software']}, commit "
             f"{(provenance['commit'] or 'unknown')[:10]}{dirty}, {provenance['made_utc'][:10]}"
-            + (f"; {provenance['wall_time_s']:.0f} s of wall time)" if provenance.get("wall_time_s")
-               is not None else ")"))
+            + (f"; {provenance['wall_time_s']:.0f} s of wall time" if provenance.get("wall_time_s")
+               is not None else "")
+            + (f", {provenance['processor_time_s']:.0f} s of processor time"
+               if provenance.get("processor_time_s") is not None else "")
+            + ")")
+
+
+def children_processor_seconds():
+    """User + system processor time of this process's finished children, s."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
