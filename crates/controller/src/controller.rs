@@ -2,14 +2,14 @@
 //! supervisor every law shares (demand, saturation, anti-windup, fallback,
 //! fail-safe).
 
+use antislip_reference_speed::periods;
 use num_traits::Float;
 
-use crate::config::{RulePhases, lit};
-use crate::families::{
-    GRAVITY, Observer, PerturbationDerived, PerturbationEs, Readhesion, SlidingModeEs,
-};
+use crate::config::RulePhases;
+use crate::families::{Observer, PerturbationDerived, PerturbationEs, Readhesion, SlidingModeEs};
 use crate::law::{smc_explicit, smc_implicit, super_twisting_explicit, super_twisting_implicit};
 use crate::minmax::MinMax;
+use crate::num::lit;
 use crate::{
     ActiveLimit, ConfigError, ControllerConfig, ControllerInput, ControllerKind, ControllerOutput,
     Diagnostics, Discretisation, FallbackCause, LawDiagnostics, RulePhase, RuleState,
@@ -63,15 +63,6 @@ struct Derived<T> {
     inv_weight: T,
     /// Perturbation seeker's constants.
     perturbation: PerturbationDerived<T>,
-}
-
-/// Whole periods in `time` (rounded), `u32::MAX` for ∞ or beyond.
-fn periods<T: Float>(time: T, period: T) -> u32 {
-    let n = (time / period).round();
-    if !n.is_finite() {
-        return u32::MAX;
-    }
-    n.to_u32().unwrap_or(u32::MAX)
 }
 
 /// Everything that changes from period to period.
@@ -344,7 +335,7 @@ impl<T: Float> Controller<T> {
                         .unwrap_or(f64::NAN),
                 )),
             observer_step: config.torque_max * h / config.observer.reapply_time,
-            inv_weight: T::one() / (p.mass * lit::<T>(GRAVITY)),
+            inv_weight: T::one() / (p.mass * p.gravity),
             perturbation: PerturbationDerived::new(&config.perturbation_es, h),
         };
         for (parameter, value) in [
