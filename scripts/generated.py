@@ -16,8 +16,7 @@ and section:
 Two kinds of generator:
 
 - fast ones (`paper-results.py`, `vehicle-results.py`: single runs of the
-  shipped scenarios; `strategy-comparison.py`: every law on the programme's
-  low-adhesion case, ideal and through valves, one seed, 14 runs) are re-run by --check and --write with the binary of
+  shipped scenarios) are re-run by --check and --write with the binary of
   --bin, $ANTISLIP_BIN or target/release/antislip (./test.sh passes the
   debug CLI that cargo test built: its numbers are bit-identical to a
   release build's);
