@@ -8,6 +8,7 @@ type Edit = fn(&mut ReferenceSpeedConfig<f64>, f64);
 /// Every float parameter, its field path, and a value outside its range.
 const CASES: &[(&str, Edit, f64, &str)] = &[
     ("period_s", |c, v| c.period_s = v, 0.0, "> 0"),
+    ("gravity_m_s2", |c, v| c.gravity_m_s2 = v, 0.0, "> 0"),
     ("max_speed_m_s", |c, v| c.max_speed_m_s = v, -1.0, "> 0"),
     ("d_max_m_s2", |c, v| c.d_max_m_s2 = v, 0.0, "> 0"),
     ("a_max_m_s2", |c, v| c.a_max_m_s2 = v, -2.0, "> 0"),

@@ -110,8 +110,8 @@ fn every_quantity_key_carries_its_unit() {
             "`{key}` has no unit suffix"
         );
     }
-    // 36 float parameters (each tested in tests/config.rs) + kind + axle_count
-    assert_eq!(leaves.len(), 38, "{leaves:?}");
+    // 37 float parameters (each tested in tests/config.rs) + kind + axle_count
+    assert_eq!(leaves.len(), 39, "{leaves:?}");
 }
 
 #[test]
