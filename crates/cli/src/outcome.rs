@@ -92,8 +92,10 @@ pub fn shell_word(s: &str) -> String {
     }
 }
 
-/// The command that re-runs row `index` of `test` and writes its log.
-pub fn rerun_command(args: &SuiteArgs, test: &str, index: u64) -> String {
+/// The words every command of one programme's rows starts with: `antislip
+/// suite`, the programme, `--seeds` and every `--set`, each quoted for a
+/// shell.
+fn programme_words(args: &SuiteArgs) -> Vec<String> {
     let mut words = vec![
         "antislip".to_owned(),
         "suite".to_owned(),
@@ -105,6 +107,12 @@ pub fn rerun_command(args: &SuiteArgs, test: &str, index: u64) -> String {
     for (k, v) in &args.set {
         words.push(format!("--set {}", shell_word(&format!("{k}={v}"))));
     }
+    words
+}
+
+/// The command that re-runs row `index` of `test` and writes its log.
+pub fn rerun_command(args: &SuiteArgs, test: &str, index: u64) -> String {
+    let mut words = programme_words(args);
     words.push(format!(
         "--rerun {}",
         shell_word(&format!("{test}:{index}"))
@@ -120,17 +128,7 @@ pub fn rerun_command(args: &SuiteArgs, test: &str, index: u64) -> String {
 /// programme and every option that changes them (`--seeds`, `--set`,
 /// `--test`), each quoted for a shell.
 pub fn suite_command_words(args: &SuiteArgs) -> Vec<String> {
-    let mut words = vec![
-        "antislip".to_owned(),
-        "suite".to_owned(),
-        shell_word(&args.programme.display().to_string()),
-    ];
-    if let Some(n) = args.seeds {
-        words.push(format!("--seeds {n}"));
-    }
-    for (k, v) in &args.set {
-        words.push(format!("--set {}", shell_word(&format!("{k}={v}"))));
-    }
+    let mut words = programme_words(args);
     for t in &args.tests {
         words.push(format!("--test {}", shell_word(t)));
     }
