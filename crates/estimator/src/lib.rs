@@ -7,6 +7,7 @@ mod error;
 mod estimator;
 mod fit;
 mod float;
+mod lane;
 mod measurement;
 mod projection;
 mod recursive;
