@@ -50,6 +50,23 @@ step "cargo test (workspace: unit and integration tests, then doctests)"
 # target/debug/deps (cargo builds every crate type of a library).
 cargo test --workspace --exclude antislip-py --exclude antislip-nostd-check --locked --tests
 cargo test --workspace --exclude antislip-py --exclude antislip-nostd-check --locked --doc
+
+# The firmware step (its own workspace and target directory: release
+# builds, then the emulator on one core) needs nothing the steps below
+# build, and much of them runs on one core (rustdoc's last crates, the
+# no_std builds one by one, the emulator): it runs in the background from
+# here, beside the documentation, Markdown, no_std and Python steps. Its
+# output is kept in a file and printed after the Python step, under its own
+# title. (`--quick` skips it.)
+firmware_pid=
+if [ "$quick" = 0 ]; then
+    step "scripts/test-firmware.sh, in the background (its output follows the Python step's)"
+    firmware_log=$(mktemp)
+    bash scripts/test-firmware.sh >"$firmware_log" 2>&1 &
+    firmware_pid=$!
+    trap 'kill "$firmware_pid" 2>/dev/null || true' EXIT
+fi
+
 step "cargo doc (-D warnings: every intra-doc link resolves, no unit bracket read as a link)"
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --exclude antislip-nostd-check --locked
 
@@ -94,19 +111,10 @@ if [ "$quick" = 1 ]; then
     exit 0
 fi
 
-# The firmware step (release builds, then the emulator on one core) runs
-# beside the Python step (the wheel's build, then pytest): its output is
-# kept in a file and printed after the Python step, under its own title.
-step "scripts/test-firmware.sh, in the background (its output follows the Python step's)"
-firmware_log=$(mktemp)
-bash scripts/test-firmware.sh >"$firmware_log" 2>&1 &
-firmware_pid=$!
-trap 'kill "$firmware_pid" 2>/dev/null || true' EXIT
-
 step "scripts/test-python.sh"
 bash scripts/test-python.sh
 
-step "scripts/test-firmware.sh (run in the background since the Python step began)"
+step "scripts/test-firmware.sh (run in the background since the cargo doc step began)"
 firmware_status=0
 wait "$firmware_pid" || firmware_status=$?
 trap - EXIT
@@ -121,12 +129,20 @@ step "scripts/test-report.sh"
 bash scripts/test-report.sh
 
 step "FMI 2.0 co-simulation FMUs through FMPy (tests/fmu)"
-# The FMUs' shared library beside $ANTISLIP_BIN (`antislip fmu` takes it from
-# there); FMPy from crates/py/requirements-test.txt, in the venv of
-# scripts/test-python.sh. FMPy validates both modelDescriptions, a Python
-# master reproduces `antislip run` bit for bit, and the controller alone
-# replays a recorded trace through simulate_fmu.
-cargo build -p antislip-fmi --locked
+# The FMUs' shared library is the one the workspace's `cargo test` above
+# built (cargo builds every crate type of a library it builds and leaves the
+# cdylib in target/debug/deps), named through $ANTISLIP_FMI_LIBRARY: a
+# `cargo build -p antislip-fmi` would resolve the features of that package
+# alone and build wsp, car and sim again (about 60 s). FMPy from
+# crates/py/requirements-test.txt, in the venv of scripts/test-python.sh.
+# FMPy validates both modelDescriptions, a Python master reproduces
+# `antislip run` bit for bit, and the controller alone replays a recorded
+# trace through simulate_fmu.
+export ANTISLIP_FMI_LIBRARY="${ANTISLIP_FMI_LIBRARY:-$PWD/target/debug/deps/libantislip_fmi.so}"
+if [ ! -f "$ANTISLIP_FMI_LIBRARY" ] || [ "$ANTISLIP_FMI_LIBRARY" -ot crates/fmi/src/lib.rs ]; then
+    loud "$ANTISLIP_FMI_LIBRARY is missing or older than crates/fmi/src/lib.rs: the cargo test step should have built it"
+    exit 1
+fi
 [ -x .venv/bin/python ] || python3 -m venv .venv
 .venv/bin/python -m pip install --quiet --disable-pip-version-check -r crates/py/requirements-test.txt
 .venv/bin/python -m pytest -q tests/fmu

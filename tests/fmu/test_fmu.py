@@ -5,8 +5,10 @@ same scenario metric for metric (bit for bit), and the controller alone,
 fed a recorded trace through `fmpy.simulate_fmu`'s input table, gives the
 car unit's outputs.
 
-Run by ./test.sh (scripts/test-fmu.sh) against the dev build:
-ANTISLIP_BIN (default target/debug/antislip) with libantislip_fmi.so beside it.
+Run by ./test.sh (its FMI step) against the dev build: ANTISLIP_BIN (default
+target/debug/antislip), with the FMUs' library named by ANTISLIP_FMI_LIBRARY
+(./test.sh: the cdylib its `cargo test` left in target/debug/deps) or, when
+unset, libantislip_fmi.so beside ANTISLIP_BIN (`cargo build -p antislip-fmi`).
 """
 
 import json

@@ -297,6 +297,11 @@ impl<T: Float> SlidingModeEsConfig<T> {
 ///   grown beyond v_s,max + Δv (F̂_a falling while v_s grows, with margins
 ///   against noise) — **limit**: T_b = F̂_a·r·(1 + margin), below the torque
 ///   F̂_a·r·(1 + J/(m r²)) that holds the slip, so the wheel re-adheres;
+///   while the slip is beyond the low-speed limit below (a wheel near a
+///   lock) the limit is F̂_a·r·(1 − lock_release) instead: a locked wheel
+///   does not accelerate, so the observer reads F̂_a·r = T_b there, and a
+///   limit at or above T_b would hold the torque (or raise it by the
+///   margin each period) and with it the lock;
 /// - **re-adhered** — v_s back at or below v_s,max — apply again, from the
 ///   present torque;
 /// - the low-speed rule of every law ([`crate::LowSpeed`]): a slip above
@@ -322,9 +327,22 @@ pub struct ObserverConfig<T> {
     #[cfg_attr(feature = "serde", serde(rename = "time_constant_s"))]
     pub time_constant: T,
     /// [–] ≥ 0, below J/(m r²): the torque limit past the peak is
-    /// F̂_a·r·(1 + margin). Default 0.05 (a choice: below the paper axle's
-    /// J/(m r²) = 0.12, so the limited wheel re-adheres).
+    /// F̂_a·r·(1 + margin). Default 0 (a choice, the limiting case of the
+    /// published form: the wheel re-adheres at the full rate the holding
+    /// torque's excess J/(m r²) allows. Measured on the type-test
+    /// programme's extremely-low-adhesion test, 3 seeds: at 0.05 the
+    /// slower re-adhesion kept slips above the tacho check's 3 m/s long
+    /// enough to flag the axle, and an axle locked up to 53 s above the
+    /// cut-out; at 0, 0.9 s).
     pub margin: T,
+    /// [–] in (0, 1]: past the peak with the slip beyond the low-speed
+    /// limit η_max·v (a wheel near a lock), the torque limit is
+    /// F̂_a·r·(1 − lock_release). A held wheel makes the observer read
+    /// F̂_a·r = T_b, so the torque then falls towards 0 with the observer's
+    /// time constant scaled by 1/lock_release until the wheel turns again.
+    /// Default 0.5 (a choice: the torque of a locked wheel halves in about
+    /// 1.4·τ).
+    pub lock_release: T,
     /// δ [–] in [0, 1): how far F̂_a must fall below F̂_max to count as past
     /// the peak. Default 0.03 (a choice, above the estimate's noise).
     pub drop_fraction: T,
@@ -342,7 +360,8 @@ impl<T: Float> Default for ObserverConfig<T> {
     fn default() -> Self {
         Self {
             time_constant: lit(0.02),
-            margin: lit(0.05),
+            margin: lit(0.0),
+            lock_release: lit(0.5),
             drop_fraction: lit(0.03),
             slip_margin: lit(0.1),
             reapply_time: lit(1.0),
@@ -358,6 +377,13 @@ impl<T: Float> ObserverConfig<T> {
             return Err(ConfigError::Relation {
                 requirement: "observer.margin < plant J/(m·r²)",
                 reason: "a limit of F̂_a·r·(1 + margin) must lie below the torque that holds the slip, or the wheel never re-adheres",
+            });
+        }
+        if !(self.lock_release > T::zero() && self.lock_release <= T::one()) {
+            return Err(ConfigError::OutOfRange {
+                parameter: "observer.lock_release",
+                value: crate::error::wide(self.lock_release),
+                range: "in (0, 1]",
             });
         }
         non_negative("observer.drop_fraction", self.drop_fraction)?;
@@ -453,7 +479,7 @@ impl<T: Float> Readhesion<T> {
                 };
                 return (next, last + step);
             }
-            return (next, force * radius * (T::one() + config.margin));
+            return (next, Self::limit(config, force, slip, slip_limit, radius));
         }
         if force >= next.peak_force {
             next.peak_force = force;
@@ -464,9 +490,27 @@ impl<T: Float> Readhesion<T> {
             || slip > slip_limit;
         if past_peak {
             next.limiting = true;
-            return (next, force * radius * (T::one() + config.margin));
+            return (next, Self::limit(config, force, slip, slip_limit, radius));
         }
         (next, last + step)
+    }
+
+    /// The torque [N·m] past the peak: F̂_a·r·(1 + margin), or, while the
+    /// slip is beyond the low-speed limit `slip_limit` [m/s] (a wheel near
+    /// a lock), F̂_a·r·(1 − lock_release). A locked wheel does not
+    /// accelerate whatever the brake's torque above F_a·r (the brake holds
+    /// it), so there the observer reads F̂_a·r = T_b and a limit at or
+    /// above it would keep the wheel locked; below it the torque falls each
+    /// period until it is below F_a·r and the wheel turns again. A turning
+    /// wheel's F̂_a is its true force, and the lower limit only re-adheres
+    /// it faster.
+    fn limit(config: &ObserverConfig<T>, force: T, slip: T, slip_limit: T, radius: T) -> T {
+        let factor = if slip > slip_limit {
+            T::one() - config.lock_release
+        } else {
+            T::one() + config.margin
+        };
+        force * radius * factor
     }
 }
 
@@ -691,6 +735,52 @@ mod tests {
         // e sweeps the period 2α every 2α/ρ = 0.2 s: the direction flips
         // twice per sweep, 1000 times in 100 s
         assert!((990..=1010).contains(&switches), "{switches}");
+    }
+
+    #[test]
+    fn a_held_wheel_is_released_each_period_until_it_turns() {
+        // A locked wheel: ω = 0 and ω̇ = 0 whatever the torque above F_a·r
+        // (the brake holds it), so the observer reads F̂_a·r = T_b. Past the
+        // peak with the slip beyond the low-speed limit, each period's limit
+        // is F̂_a·r·(1 − ρ) = T_b·(1 − ρ) (ρ = lock_release): T_n =
+        // T_0·(1 − ρ)^n, below the true F_a·r after
+        // ⌈ln(F_a·r/T_0)/ln(1 − ρ)⌉ periods. (Here F̂_a is handed in; the
+        // observer's lag slows this in closed loop: the integration test.)
+        let c = ObserverConfig::<f64> {
+            margin: 0.05,
+            lock_release: 0.05,
+            ..ObserverConfig::default()
+        };
+        let (radius, v, limit) = (0.5, 20.0, 0.2 * 20.0);
+        let (t0, true_torque) = (8000.0, 1000.0);
+        let mut law = Readhesion {
+            limiting: true,
+            peak_force: 12_000.0,
+            peak_slip: 1.2,
+        };
+        let mut torque = t0;
+        let mut n = 0;
+        while torque >= true_torque {
+            let (next, t) = law.step(&c, torque / radius, v, limit, radius, torque, 10.0);
+            assert!(next.limiting, "still sliding: no re-adhesion yet");
+            assert!(
+                (t - torque * (1.0 - c.lock_release)).abs() < 1e-9,
+                "{n}: {t}"
+            );
+            law = next;
+            torque = t;
+            n += 1;
+            assert!(n < 1000, "never released");
+        }
+        let expected = (libm::log(true_torque / t0) / libm::log(1.0 - c.lock_release)).ceil();
+        assert_eq!(f64::from(n), expected);
+        // A turning wheel's limit (slip within the low-speed limit) is
+        // above F̂_a·r: F̂_a·r·(1 + margin).
+        let (_, t) = law.step(&c, 10_000.0, 2.0, limit, radius, torque, 10.0);
+        assert!(
+            (t - 10_000.0 * radius * (1.0 + c.margin)).abs() < 1e-9,
+            "{t}"
+        );
     }
 
     #[test]

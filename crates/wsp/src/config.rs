@@ -171,13 +171,20 @@ impl<T: Scalar> UnitConfig<T> {
             .fast_gains(self.controller.period)
             .map_err(ConfigError::FrontEnd)?;
         let plant = &self.controller.plant;
-        // The sliding laws only: the rule-based baseline's thresholds on
-        // the wheel's deceleration are set for the raw tacho (measured on
-        // the pneumatic low-adhesion car with noise: with ω̂ it vented
-        // 405 NL instead of 7 and locked 0.81 s instead of 0.14 s).
+        // The sliding laws and the disturbance observer: the rule-based
+        // baseline's thresholds on the wheel's deceleration are set for the
+        // raw tacho (measured on the pneumatic low-adhesion car with noise:
+        // with ω̂ it vented 405 NL instead of 7 and locked 0.81 s instead of
+        // 0.14 s); the observer differentiates ω (J_n·s·ω), which on the
+        // raw tacho's noise swamped its peak detector (the type-test
+        // programme's low-adhesion test, one seed: no stop, utilisation
+        // 0.178; with ω̂, +5.2 % and 0.908). The extremum seekers keep the
+        // raw tacho: they were measured so.
         let sliding = matches!(
             self.controller.kind,
-            ControllerKind::Smc | ControllerKind::SuperTwisting
+            ControllerKind::Smc
+                | ControllerKind::SuperTwisting
+                | ControllerKind::DisturbanceObserver
         );
         let front_end = (self.front_end.enabled && sliding).then(|| FrontEndGains {
             alpha,

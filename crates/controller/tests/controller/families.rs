@@ -241,6 +241,70 @@ fn the_observer_law_keeps_the_wheel_near_the_peak_past_it() {
 }
 
 #[test]
+fn the_observer_law_releases_a_wheel_the_brake_holds_locked() {
+    // The wheel locked under the full demand at 20 m/s while the law was
+    // cut out (the speed estimate was below the cut-out for 0.2 s; the
+    // observer ran all along and reads F̂_a·r = T_b: a held wheel does not
+    // accelerate). Once the law acts, the slip (the whole speed) is beyond
+    // the low-speed limit: the torque must fall below F_a·r, the wheel turn
+    // again and come back to the curve's peak.
+    let config = ControllerConfig::with_kind(
+        ControllerKind::DisturbanceObserver,
+        Discretisation::Implicit,
+    );
+    let mut c = Controller::new(config).expect("valid config");
+    let mut plant = Wheelset::new(&config, 20.0, WET);
+    plant.omega = 0.0;
+    let demand = 8000.0;
+    let h = config.period;
+    let dt = h / 10.0;
+    let mut locked_after = 0.0;
+    let mut omega_end = 0.0;
+    let periods = (3.0 / h) as usize;
+    let engage = (0.2 / h) as usize;
+    for k in 0..periods {
+        let mut input = plant.input(0.0, demand);
+        if k < engage {
+            input.vehicle_speed = 0.5; // below the cut-out: the demand applies
+        }
+        let o = c.update(&input);
+        if k < engage {
+            assert_eq!(o.torque, demand, "cut out: the demand applies");
+        }
+        for _ in 0..10 {
+            plant.step(o.torque, dt);
+        }
+        if k >= engage && plant.omega == 0.0 {
+            locked_after += h;
+        }
+        omega_end = plant.omega;
+    }
+    println!(
+        "held wheel: locked {locked_after:.3} s after the law engaged, ω_end {omega_end:.2} rad/s"
+    );
+    // The limit F̂_a·r·(1 − ρ) and the observer's filter (α = 1 − e^(−h/τ)
+    // per period) make F̂_a·r fall by the factor 1 − α·ρ each period while
+    // the wheel is held, from T_b = 8 kN·m to below F_a·r of the locked
+    // wheel (μ(20 m/s) ≈ 0.01 on this curve): ln(8000/(F_a·r))/(α·ρ)
+    // periods, plus one period for the torque to act.
+    let (tau, rho) = (config.observer.time_constant, config.observer.lock_release);
+    let alpha = 1.0 - libm::exp(-h / tau);
+    let held_torque = WET.mu(20.0) * config.plant.mass * common::G * config.plant.radius;
+    let expected = libm::log(demand / held_torque) / (alpha * rho) * h;
+    println!("expected release of the held wheel: {expected:.3} s");
+    assert!(
+        locked_after <= expected * 1.1 + 2.0 * h,
+        "{locked_after} vs {expected}"
+    );
+    assert!(
+        locked_after > 0.0,
+        "the wheel was held locked when the law engaged"
+    );
+    // and it turns for the rest of the 3 s
+    assert!(omega_end > 0.0, "{omega_end}");
+}
+
+#[test]
 fn the_observer_margin_must_let_the_wheel_readhere() {
     let mut config = ControllerConfig::<f64>::with_kind(
         ControllerKind::DisturbanceObserver,

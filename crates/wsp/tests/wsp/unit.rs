@@ -348,3 +348,43 @@ fn every_law_runs_in_the_unit() {
         ));
     }
 }
+
+#[test]
+fn the_front_end_feeds_the_sliding_laws_and_the_observer_and_not_the_others() {
+    // A reading with a ±0.1 rad/s alternating error on a smooth trace: with
+    // the front end on, the laws that read ω̂ get a speed that differs from
+    // the raw reading; the rule-based and extremum-seeking laws keep the
+    // raw tacho (their thresholds and dithers are set for it).
+    let observed = [
+        ControllerKind::Smc,
+        ControllerKind::SuperTwisting,
+        ControllerKind::DisturbanceObserver,
+    ];
+    for kind in [
+        ControllerKind::Smc,
+        ControllerKind::SuperTwisting,
+        ControllerKind::DisturbanceObserver,
+        ControllerKind::RuleBased,
+        ControllerKind::PerturbationEs,
+        ControllerKind::SlidingModeEs,
+    ] {
+        let mut config = closed_form::<f64>();
+        config.controller.kind = kind;
+        config.front_end.enabled = true;
+        let mut unit = AntiSlipUnit::new(config).unwrap();
+        let mut largest_difference: f64 = 0.0;
+        for k in 0..200 {
+            let mut reading = input::<f64>(k);
+            let noise = if k % 2 == 0 { 0.1 } else { -0.1 };
+            reading.wheel_speed_rad_s += noise;
+            let out = unit.update(&reading);
+            largest_difference =
+                largest_difference.max((out.wheel_speed_rad_s - reading.wheel_speed_rad_s).abs());
+        }
+        if observed.contains(&kind) {
+            assert!(largest_difference > 0.05, "{kind:?}: {largest_difference}");
+        } else {
+            assert_eq!(largest_difference, 0.0, "{kind:?}");
+        }
+    }
+}
