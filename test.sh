@@ -19,7 +19,7 @@ step() { printf '\n=== %s   [%d s]\n' "$*" "$SECONDS"; }
 loud() { printf '\n!!!!!!!! %s !!!!!!!!\n\n' "$*"; }
 
 export CARGO_TERM_COLOR="${CARGO_TERM_COLOR:-never}"
-CORE_CRATES=(antislip-adhesion antislip-estimator antislip-controller antislip-pneumatic antislip-reference-speed antislip-wsp antislip-car)
+CORE_CRATES=(antislip-numeric antislip-adhesion antislip-estimator antislip-controller antislip-pneumatic antislip-reference-speed antislip-wsp antislip-car)
 TARGET=thumbv7em-none-eabihf
 
 step "toolchain"

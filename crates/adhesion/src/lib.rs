@@ -5,15 +5,16 @@
 mod curve;
 mod double_exponential;
 mod error;
-mod exp_f32;
 mod golden;
 mod lanes;
 mod polach;
 mod presets;
 mod rails;
-mod real;
 mod sliding_floor;
 
+/// The scalar type, owned by `antislip-numeric` (re-exported here: the core
+/// crates name it `antislip_adhesion::Real`).
+pub use antislip_numeric::Real;
 pub use curve::{AdhesionCurve, Peak, numeric_peak};
 pub use double_exponential::{DoubleExponential, DoubleExponentialParams};
 pub use error::ParameterError;
@@ -22,5 +23,4 @@ pub use lanes::LaneExp;
 pub use polach::{DEFAULT_STIFFNESS, MIN_SPEED, Polach, PolachCurve, PolachParams};
 pub use presets::Preset;
 pub use rails::MeasuredRail;
-pub use real::Real;
 pub use sliding_floor::{POLACH_SLIDING_RATIO, SlidingFloor};

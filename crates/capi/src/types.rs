@@ -9,6 +9,7 @@
 //! the unit exactly as a Rust caller does.
 
 use antislip_car::{BrakeDemand, CarConfig, CarHealth, CarInput, CarOutput, MAX_AXLES};
+use antislip_numeric::{GRAVITY_M_S2, lit};
 use antislip_reference_speed::{EstimatorKind, ReferenceSpeedConfig};
 use antislip_wsp::{
     ActiveLimit, EstimationStep, MeasurementSide, Scalar, UnitConfig, UnitInput, UnitOutput,
@@ -63,10 +64,6 @@ pub const ANTISLIP_ESTIMATOR_INSUFFICIENT_EXCITATION: u8 = 1;
 pub const ANTISLIP_ESTIMATOR_COVARIANCE_AT_BOUND: u8 = 2;
 
 const N: usize = ANTISLIP_MAX_AXLES;
-
-fn lit<T: Scalar>(x: f64) -> T {
-    <T as num_traits::NumCast>::from(x).unwrap_or_else(<T as num_traits::Float>::nan)
-}
 
 fn nan<T: Scalar>() -> T {
     <T as num_traits::Float>::nan()
@@ -216,7 +213,7 @@ impl<T: Scalar> Default for AntislipCarConfig<T> {
             struct_size: size_u32::<Self>(),
             axle_count: 4,
             mass_kg: mass,
-            gravity_m_s2: lit(antislip_reference_speed::GRAVITY_M_S2),
+            gravity_m_s2: lit(GRAVITY_M_S2),
             resistance_constant_n: resistance.constant_n,
             resistance_linear_n_per_m_s: resistance.linear_n_per_m_s,
             resistance_quadratic_n_per_m2_s2: resistance.quadratic_n_per_m2_s2,

@@ -80,10 +80,7 @@ impl<T: num_traits::Float> RunningResistance<T> {
     }
 }
 
-/// A literal in the float type (exact for the values used here).
-pub(crate) fn lit<T: num_traits::Float>(x: f64) -> T {
-    T::from(x).unwrap_or_else(T::nan)
-}
+pub(crate) use antislip_numeric::lit;
 
 /// One axle as the car's brake control knows it (its nominal model).
 #[derive(Debug, Clone, Copy, PartialEq)]

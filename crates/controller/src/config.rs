@@ -3,7 +3,7 @@
 use core::fmt;
 use core::str::FromStr;
 
-use antislip_reference_speed::GRAVITY_M_S2;
+use antislip_numeric::GRAVITY_M_S2;
 use num_traits::Float;
 
 use crate::error::{
@@ -38,14 +38,14 @@ pub struct PlantModel<T> {
     pub radius: T,
     /// g [m/s²]: gravity, with which the extremum seekers turn the
     /// observed adhesion force into the objective J = F̂_a/(m·g). Default
-    /// [`antislip_reference_speed::GRAVITY_M_S2`] (model §1: 9.81 m/s²).
+    /// [`antislip_numeric::GRAVITY_M_S2`] (model §1: 9.81 m/s²).
     #[cfg_attr(feature = "serde", serde(rename = "gravity_m_s2"))]
     pub gravity: T,
 }
 
 impl<T: Float> Default for PlantModel<T> {
     /// The paper's Table 3: m = 8000 kg, J = 240 kg·m², r = 0.5 m; g =
-    /// 9.81 m/s² ([`antislip_reference_speed::GRAVITY_M_S2`]).
+    /// 9.81 m/s² ([`antislip_numeric::GRAVITY_M_S2`]).
     fn default() -> Self {
         Self {
             mass: lit(8000.0),

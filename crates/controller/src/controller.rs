@@ -2,7 +2,7 @@
 //! supervisor every law shares (demand, saturation, anti-windup, fallback,
 //! fail-safe).
 
-use antislip_reference_speed::periods;
+use antislip_numeric::periods;
 use num_traits::Float;
 
 use crate::config::RulePhases;

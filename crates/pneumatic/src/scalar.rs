@@ -34,11 +34,7 @@ impl Scalar for f32 {
     }
 }
 
-/// `x` as `T` (exact for the constants of this crate, or the nearest `f32`).
-#[inline]
-pub(crate) fn lit<T: Float>(x: f64) -> T {
-    T::from(x).unwrap_or_else(T::nan)
-}
+pub(crate) use antislip_numeric::lit;
 
 #[cfg(test)]
 mod tests {

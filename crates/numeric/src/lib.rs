@@ -1,0 +1,10 @@
+#![cfg_attr(not(test), no_std)]
+#![forbid(unsafe_code)]
+#![doc = include_str!("../README.md")]
+
+mod exp_f32;
+mod num;
+mod real;
+
+pub use num::{GRAVITY_M_S2, lit, periods};
+pub use real::Real;
