@@ -18,6 +18,7 @@ pub const GRAVITY_M_S2: f64 = 9.81;
 /// assert_eq!(antislip_numeric::lit::<f64>(0.1), 0.1);
 /// ```
 #[inline]
+#[must_use]
 pub fn lit<T: Float>(x: f64) -> T {
     T::from(x).unwrap_or_else(T::nan)
 }
@@ -41,6 +42,7 @@ pub fn lit<T: Float>(x: f64) -> T {
 /// assert_eq!(periods(0.0004_f64, 1e-3), 0);
 /// assert_eq!(periods(f64::INFINITY, 1e-3), u32::MAX);
 /// ```
+#[must_use]
 pub fn periods<T: Float>(time: T, period: T) -> u32 {
     let n = (time / period).round();
     if !n.is_finite() {

@@ -1,127 +1,16 @@
-use core::fmt;
-
+use antislip_numeric::{ParameterError, owner};
 use num_traits::Float;
 
-/// A configuration that cannot drive a brake cylinder or a valve modulator.
+pub(crate) use antislip_numeric::error::{finite, non_negative, positive, positive_or_infinite};
+
+/// A configuration that cannot drive a brake cylinder or a valve modulator:
+/// the core crates' one [`ParameterError`], owned by the pneumatic crate
+/// ("pneumatic parameter `cylinder.volume_m3` …").
 ///
 /// Names the parameter (by its field path, as in a TOML table: `period_s`,
-/// `cylinder.fill_time_constant_s`, …) and its valid range, so a user knows
-/// what to change.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum ConfigError {
-    /// The parameter is NaN (or infinite where infinity has no meaning).
-    NotFinite {
-        /// Field path of the parameter.
-        parameter: &'static str,
-    },
-    /// The parameter lies outside its valid range.
-    OutOfRange {
-        /// Field path of the parameter.
-        parameter: &'static str,
-        /// The value given (widened to `f64`).
-        value: f64,
-        /// The valid range, written out (`"> 0"`, `">= 0"`).
-        range: &'static str,
-    },
-    /// Each parameter is in range but a relation between them fails.
-    Relation {
-        /// The relation that must hold, written out.
-        requirement: &'static str,
-        /// Why it is required.
-        reason: &'static str,
-    },
-}
-
-impl fmt::Display for ConfigError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Self::NotFinite { parameter } => {
-                write!(
-                    f,
-                    "pneumatic parameter `{parameter}` must be a finite number"
-                )
-            }
-            Self::OutOfRange {
-                parameter,
-                value,
-                range,
-            } => write!(
-                f,
-                "pneumatic parameter `{parameter}` = {value} is out of range: it must be {range}"
-            ),
-            Self::Relation {
-                requirement,
-                reason,
-            } => write!(
-                f,
-                "pneumatic parameters must satisfy {requirement} ({reason})"
-            ),
-        }
-    }
-}
-
-impl core::error::Error for ConfigError {}
-
-/// Widens `value` to `f64` for an error message (NaN if it cannot be).
-fn wide<T: Float>(value: T) -> f64 {
-    value.to_f64().unwrap_or(f64::NAN)
-}
-
-/// Checks that `value` is finite.
-pub(crate) fn finite<T: Float>(parameter: &'static str, value: T) -> Result<(), ConfigError> {
-    if value.is_finite() {
-        Ok(())
-    } else {
-        Err(ConfigError::NotFinite { parameter })
-    }
-}
-
-/// Checks that `value` is finite and `> 0`.
-pub(crate) fn positive<T: Float>(parameter: &'static str, value: T) -> Result<(), ConfigError> {
-    finite(parameter, value)?;
-    if value > T::zero() {
-        Ok(())
-    } else {
-        Err(ConfigError::OutOfRange {
-            parameter,
-            value: wide(value),
-            range: "> 0",
-        })
-    }
-}
-
-/// Checks that `value` is finite and `≥ 0`.
-pub(crate) fn non_negative<T: Float>(parameter: &'static str, value: T) -> Result<(), ConfigError> {
-    finite(parameter, value)?;
-    if value >= T::zero() {
-        Ok(())
-    } else {
-        Err(ConfigError::OutOfRange {
-            parameter,
-            value: wide(value),
-            range: ">= 0",
-        })
-    }
-}
-
-/// Checks that `value` is a duration in `(0, ∞]` (∞: "never").
-pub(crate) fn positive_or_infinite<T: Float>(
-    parameter: &'static str,
-    value: T,
-) -> Result<(), ConfigError> {
-    if value.is_nan() {
-        return Err(ConfigError::NotFinite { parameter });
-    }
-    if value > T::zero() {
-        Ok(())
-    } else {
-        Err(ConfigError::OutOfRange {
-            parameter,
-            value: wide(value),
-            range: "> 0 (or inf to disable)",
-        })
-    }
-}
+/// `cylinder.fill_time_constant_s`, …) and its valid range, or the relation
+/// between parameters that fails, so a user knows what to change.
+pub type ConfigError = ParameterError<{ owner::PNEUMATIC }>;
 
 /// Checks that `value` is finite and in `[low, high]` (`range` spells it).
 pub(crate) fn within<T: Float>(
@@ -131,40 +20,49 @@ pub(crate) fn within<T: Float>(
     high: T,
     range: &'static str,
 ) -> Result<(), ConfigError> {
-    finite(parameter, value)?;
-    if value >= low && value <= high {
-        Ok(())
-    } else {
-        Err(ConfigError::OutOfRange {
-            parameter,
-            value: wide(value),
-            range,
-        })
-    }
+    antislip_numeric::error::finite_and(parameter, value, |v| v >= low && v <= high, range)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    /// `r`, as this crate's error (the checks are generic over the owner).
+    fn c(r: Result<(), ConfigError>) -> Result<(), ConfigError> {
+        r
+    }
+
     #[test]
     fn messages_name_the_parameter_and_range() {
-        let e = positive("period_s", -1.0_f64).unwrap_err();
+        let e = c(positive("period_s", -1.0_f64)).unwrap_err();
         let text = format!("{e}");
+        // The text of the crate's messages before they had one type.
+        assert_eq!(
+            text,
+            "pneumatic parameter `period_s` = -1 is out of range: it must be > 0"
+        );
+        assert_eq!(
+            ConfigError::Relation {
+                requirement: "a < b",
+                reason: "why"
+            }
+            .to_string(),
+            "pneumatic parameters must satisfy a < b (why)"
+        );
         assert!(text.contains("`period_s`"), "{text}");
         assert!(text.contains("-1"), "{text}");
         assert!(text.contains("> 0"), "{text}");
         assert_eq!(
-            finite("band_n_m", f32::NAN),
+            c(finite("band_n_m", f32::NAN)),
             Err(ConfigError::NotFinite {
                 parameter: "band_n_m"
             })
         );
-        assert!(non_negative("x", 0.0_f64).is_ok());
-        assert!(non_negative("x", -0.5_f64).is_err());
-        assert!(positive_or_infinite("t", f64::INFINITY).is_ok());
-        assert!(positive_or_infinite("t", 0.0_f32).is_err());
-        assert!(positive_or_infinite("t", f32::NAN).is_err());
+        assert!(c(non_negative("x", 0.0_f64)).is_ok());
+        assert!(c(non_negative("x", -0.5_f64)).is_err());
+        assert!(c(positive_or_infinite("t", f64::INFINITY)).is_ok());
+        assert!(c(positive_or_infinite("t", 0.0_f32)).is_err());
+        assert!(c(positive_or_infinite("t", f32::NAN)).is_err());
         assert!(within("p", 2.0_f64, 0.0, 1.0, "in [0, 1]").is_err());
         assert!(within("p", 1.0_f64, 0.0, 1.0, "in [0, 1]").is_ok());
         let r = ConfigError::Relation {

@@ -6,6 +6,7 @@
 use std::any::Any;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
+use antislip_numeric::ParameterError;
 use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -159,9 +160,11 @@ fn range(message: String, parameter: Option<&str>, value: Option<f64>, range: &s
     }
 }
 
-impl From<antislip_adhesion::ParameterError> for Error {
-    fn from(e: antislip_adhesion::ParameterError) -> Self {
-        use antislip_adhesion::ParameterError as E;
+/// Every core crate's parameter error (the adhesion curves', the
+/// controller's; the pneumatic and reference-speed crates' too): one type.
+impl<const OWNER: u8> From<ParameterError<OWNER>> for Error {
+    fn from(e: ParameterError<OWNER>) -> Self {
+        use ParameterError as E;
         let message = e.to_string();
         match e {
             E::OutOfRange {
@@ -171,6 +174,13 @@ impl From<antislip_adhesion::ParameterError> for Error {
             } => range(message, Some(parameter), Some(value), r),
             E::NotFinite { parameter } => range(message, Some(parameter), None, "a finite number"),
             E::Relation { requirement, .. } => range(message, None, None, requirement),
+            E::UnknownName {
+                parameter,
+                expected,
+            } => Error::config(
+                parameter,
+                format!("unknown name: expected one of {expected}"),
+            ),
         }
     }
 }
@@ -204,29 +214,6 @@ impl From<antislip_estimator::ConfigError> for Error {
                 },
                 other => other,
             },
-        }
-    }
-}
-
-impl From<antislip_controller::ConfigError> for Error {
-    fn from(e: antislip_controller::ConfigError) -> Self {
-        use antislip_controller::ConfigError as E;
-        let message = e.to_string();
-        match e {
-            E::OutOfRange {
-                parameter,
-                value,
-                range: r,
-            } => range(message, Some(parameter), Some(value), r),
-            E::NotFinite { parameter } => range(message, Some(parameter), None, "a finite number"),
-            E::Relation { requirement, .. } => range(message, None, None, requirement),
-            E::UnknownName {
-                parameter,
-                expected,
-            } => Error::config(
-                parameter,
-                format!("unknown name: expected one of {expected}"),
-            ),
         }
     }
 }

@@ -240,13 +240,13 @@ fn parameter_path(parameter: &str) -> String {
 /// The scenario path of a pneumatic configuration error: the parameter it
 /// names, or the first one of the relation that failed.
 fn config_path(e: &antislip_pneumatic::ConfigError) -> String {
-    use antislip_pneumatic::ConfigError as E;
-    match e {
-        E::NotFinite { parameter } | E::OutOfRange { parameter, .. } => parameter_path(parameter),
-        E::Relation { requirement, .. } => {
-            parameter_path(requirement.split_whitespace().next().unwrap_or_default())
+    let first_of_relation = || match e {
+        antislip_pneumatic::ConfigError::Relation { requirement, .. } => {
+            requirement.split_whitespace().next().unwrap_or_default()
         }
-    }
+        _ => "",
+    };
+    parameter_path(e.key().unwrap_or_else(first_of_relation))
 }
 
 /// The validated actuation of a scenario.

@@ -12,6 +12,7 @@ use antislip_adhesion::{
 use antislip_car::{AxleNominal, BrakeDemand, CarConfig};
 use antislip_controller::{ControllerConfig, GainWarning, ReferenceShaperConfig};
 use antislip_estimator::EstimatorConfig;
+use antislip_numeric::ParameterError;
 use antislip_wsp::UnitConfig;
 use serde::{Deserialize, Serialize};
 
@@ -1225,15 +1226,11 @@ fn estimator_path(e: &antislip_estimator::ConfigError) -> String {
     }
 }
 
-/// The field path of a controller configuration error (`controller.…`).
-fn controller_path(e: &antislip_controller::ConfigError) -> String {
-    use antislip_controller::ConfigError as E;
-    match e {
-        E::NotFinite { parameter }
-        | E::OutOfRange { parameter, .. }
-        | E::UnknownName { parameter, .. } => format!("controller.{parameter}"),
-        _ => "controller".into(),
-    }
+/// The field path of a core crate's parameter error under `section`
+/// (`controller.smc.gamma1_per_s`), or the section itself for a relation.
+fn section_path<const OWNER: u8>(section: &str, e: &ParameterError<OWNER>) -> String {
+    e.key()
+        .map_or_else(|| section.to_owned(), |key| format!("{section}.{key}"))
 }
 
 /// Checks every value and builds the track, the demand, the vehicle and
@@ -1279,7 +1276,7 @@ fn validate(
     antislip_estimator::OnlineEstimator::new(raw.estimator)
         .map_err(|e| place.at(&estimator_path(&e), e.to_string()))?;
     antislip_controller::Controller::new(raw.controller)
-        .map_err(|e| place.at(&controller_path(&e), e.to_string()))?;
+        .map_err(|e| place.at(&section_path("controller", &e), e.to_string()))?;
     let vehicle = match &raw.vehicle {
         None => Vehicle::single_wheelset(&raw.wheelset, raw.resistance),
         Some(params) => {
@@ -1315,7 +1312,7 @@ fn validate(
         )
         .map_err(fail)?;
         antislip_reference_speed::ReferenceSpeed::new(*speed)
-            .map_err(|e| place.at(&reference_speed_path(&e), e.to_string()))?;
+            .map_err(|e| place.at(&section_path("speed_estimator", &e), e.to_string()))?;
     }
     raw.cleaning
         .validate()
@@ -1355,17 +1352,6 @@ fn car_path(e: &antislip_car::CarConfigError) -> &'static str {
         },
         E::Unit { .. } | E::PeriodMismatch { .. } => "controller",
         _ => "vehicle",
-    }
-}
-
-/// The field path of a reference-speed configuration error.
-fn reference_speed_path(e: &antislip_reference_speed::ConfigError) -> String {
-    use antislip_reference_speed::ConfigError as E;
-    match e {
-        E::NotFinite { parameter }
-        | E::OutOfRange { parameter, .. }
-        | E::UnknownName { parameter, .. } => format!("speed_estimator.{parameter}"),
-        _ => "speed_estimator".into(),
     }
 }
 

@@ -1,5 +1,7 @@
 use core::fmt;
 
+use antislip_numeric::{ParameterError, owner};
+
 /// A configuration the anti-slip unit cannot run with.
 ///
 /// Names the parameter by its key path in a [`UnitConfig`](crate::UnitConfig)
@@ -37,43 +39,41 @@ pub enum ConfigError {
     },
 }
 
-/// Writes a sub-crate's error with the key prefixed by `prefix`.
-macro_rules! prefixed {
-    ($f:expr, $prefix:expr, $e:expr, $Error:path) => {{
-        use $Error as E;
-        match $e {
-            E::NotFinite { parameter } => write!(
-                $f,
-                "anti-slip unit parameter `{}{parameter}` must be a finite number",
-                $prefix
-            ),
-            E::OutOfRange {
-                parameter,
-                value,
-                range,
-            } => write!(
-                $f,
-                "anti-slip unit parameter `{}{parameter}` = {value} is out of range: it must be {range}",
-                $prefix
-            ),
-            other => write!($f, "anti-slip unit: {other}"),
-        }
-    }};
+/// The owner word of the unit's messages.
+const UNIT: &str = "anti-slip unit";
+
+/// The estimator's error as the core crates' parameter error, when it is
+/// one (the estimator's `Relation` has no reason, and its initial estimate
+/// wraps the curve's error: both are written whole).
+fn estimator_parameter(
+    e: &antislip_estimator::ConfigError,
+) -> Option<ParameterError<{ owner::ESTIMATOR }>> {
+    use antislip_estimator::ConfigError as E;
+    match *e {
+        E::NotFinite { parameter } => Some(ParameterError::NotFinite { parameter }),
+        E::OutOfRange {
+            parameter,
+            value,
+            range,
+        } => Some(ParameterError::OutOfRange {
+            parameter,
+            value,
+            range,
+        }),
+        _ => None,
+    }
 }
 
 impl fmt::Display for ConfigError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Self::Estimator(e) => prefixed!(f, "estimator.", e, antislip_estimator::ConfigError),
-            Self::Controller(e) => {
-                prefixed!(f, "controller.", e, antislip_controller::ConfigError)
-            }
-            Self::Reference(e) => {
-                prefixed!(f, "reference.", e, antislip_controller::ConfigError)
-            }
-            Self::FrontEnd(e) => {
-                prefixed!(f, "front_end.", e, antislip_controller::ConfigError)
-            }
+            Self::Estimator(e) => match estimator_parameter(e) {
+                Some(p) => write!(f, "{}", p.under(UNIT, "estimator.")),
+                None => write!(f, "{UNIT}: {e}"),
+            },
+            Self::Controller(e) => write!(f, "{}", e.under(UNIT, "controller.")),
+            Self::Reference(e) => write!(f, "{}", e.under(UNIT, "reference.")),
+            Self::FrontEnd(e) => write!(f, "{}", e.under(UNIT, "front_end.")),
             Self::Relation {
                 parameter,
                 value,
