@@ -6,7 +6,7 @@ use antislip_adhesion::{LaneExp, Real};
 use nalgebra::{ClosedAddAssign, ClosedDivAssign, ClosedMulAssign, ClosedSubAssign, Scalar};
 use num_traits::{One, Zero};
 
-use crate::search::LaneFloat;
+use crate::lane::LaneFloat;
 
 /// A [`Real`] that nalgebra can put in an `SMatrix`, and whose e^x runs on
 /// several lanes at once ([`LaneExp`]): `f32` or `f64`.

@@ -6,6 +6,7 @@ mod bank;
 mod error;
 mod estimator;
 mod float;
+mod lane;
 mod measurement;
 mod projection;
 mod rls;

@@ -4,17 +4,13 @@ mod kit;
 mod lanes;
 mod pcg;
 
-pub(crate) use kit::LaneFloat;
-
 use pcg::Pcg32;
 
 use super::{OptimumSearch, SearchResult, paper_bounds, validate_bounds};
 use crate::error::{ConfigError, check};
 use crate::float::{Float, c};
 
-/// Largest DE population: the population lives in a fixed array of this
-/// size (no allocation).
-pub const MAX_POPULATION: usize = 64;
+pub use crate::lane::MAX_POPULATION;
 
 /// Configuration of the differential evolution. The defaults are the
 /// paper's Table 2 (population 50, D = 1, crossover 0.6, 300 generations,

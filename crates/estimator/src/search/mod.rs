@@ -21,7 +21,6 @@ mod de;
 
 pub use bracket::{BracketConfig, Brent, GoldenSection};
 pub use closed_form::{ClosedForm, ClosedFormConfig};
-pub(crate) use de::LaneFloat;
 pub use de::{DeConfig, DifferentialEvolution, MAX_POPULATION, mutation_factor};
 
 use antislip_adhesion::{DoubleExponential, Real};
