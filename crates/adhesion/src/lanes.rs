@@ -41,34 +41,34 @@ pub trait LaneExp: Real {
 }
 
 /// FreeBSD's (musl's, libm's) constants of `exp` in double precision.
-mod f64_kernel {
+pub(crate) mod f64_kernel {
     /// ln 2, high part (its low 32 bits are zero: k·LN2_HI is exact).
-    pub(super) const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-01;
+    pub(crate) const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-01;
     /// ln 2 − LN2_HI.
-    pub(super) const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    pub(crate) const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
     /// 1 / ln 2: libm's INVLN2, 0x3ff71547_652b82fe, which is `LOG2_E`.
-    pub(super) const INV_LN2: f64 = core::f64::consts::LOG2_E;
+    pub(crate) const INV_LN2: f64 = core::f64::consts::LOG2_E;
     /// The Remez polynomial of r·(e^r + 1)/(e^r − 1) − 2 in r².
-    pub(super) const P1: f64 = 1.666_666_666_666_660_190_37e-01;
-    pub(super) const P2: f64 = -2.777_777_777_701_559_338_42e-03;
-    pub(super) const P3: f64 = 6.613_756_321_437_934_361_17e-05;
-    pub(super) const P4: f64 = -1.653_390_220_546_525_153_90e-06;
-    pub(super) const P5: f64 = 4.138_136_797_057_238_460_39e-08;
+    pub(crate) const P1: f64 = 1.666_666_666_666_660_190_37e-01;
+    pub(crate) const P2: f64 = -2.777_777_777_701_559_338_42e-03;
+    pub(crate) const P3: f64 = 6.613_756_321_437_934_361_17e-05;
+    pub(crate) const P4: f64 = -1.653_390_220_546_525_153_90e-06;
+    pub(crate) const P5: f64 = 4.138_136_797_057_238_460_39e-08;
     /// libm branches on the high word hx of |x| (bits 62..32). For x < 0,
     /// hx ≥ h ⟺ x ≤ −(the float with high word h and low word 0), and
     /// hx > h ⟺ x ≤ −(the float with high word h + 1): its branch points
     /// as floats, so that lanes compare floats.
     /// hx > 0x3e30_0000 (|x| > 2⁻²⁸): not returned as 1 + x.
-    pub(super) const TINY: f64 = -f64::from_bits(0x3e30_0001 << 32);
+    pub(crate) const TINY: f64 = -f64::from_bits(0x3e30_0001 << 32);
     /// hx > 0x3fd6_2e42 (|x| > ½ ln 2): k ≠ 0.
-    pub(super) const HALF_LN2: f64 = -f64::from_bits(0x3fd6_2e43 << 32);
+    pub(crate) const HALF_LN2: f64 = -f64::from_bits(0x3fd6_2e43 << 32);
     /// hx ≥ 0x4086_232b (|x| ≥ 708.39): overflow, underflow, NaN, ±∞.
-    pub(super) const HUGE: f64 = -f64::from_bits(0x4086_232b << 32);
+    pub(crate) const HUGE: f64 = -f64::from_bits(0x4086_232b << 32);
     /// 2⁵²: (u + 2⁵²) − 2⁵² rounds 0 ≤ u < 2⁵¹ to the nearest integer.
-    pub(super) const TWO_52: f64 = 4_503_599_627_370_496.0;
+    pub(crate) const TWO_52: f64 = 4_503_599_627_370_496.0;
     /// 2⁵² + 1023: this − m holds 1023 − m, the biased exponent of 2^−m,
     /// in its low mantissa bits.
-    pub(super) const BIASED: f64 = 4_503_599_627_371_519.0;
+    pub(crate) const BIASED: f64 = 4_503_599_627_371_519.0;
 }
 
 /// True when the lanes' kernel ([`f64_kernel`]) gives libm's `exp` for
@@ -137,17 +137,17 @@ impl LaneExp for f64 {
 /// This crate's `exp_f32` constants (see `exp_f32.rs`, whose kernel this
 /// is, lane for lane).
 mod f32_kernel {
-    pub(super) const LOG2_E: f32 = core::f32::consts::LOG2_E;
-    pub(super) const ROUNDER: f32 = 12_582_912.0;
-    pub(super) const LN2_HI: f32 = f32::from_bits(0x3f31_7200);
-    pub(super) const LN2_LO: f32 = f32::from_bits(0x35bf_be8e);
-    pub(super) const C2: f32 = 0.499_999_94;
-    pub(super) const C3: f32 = 0.166_665_21;
-    pub(super) const C4: f32 = 0.041_668_39;
-    pub(super) const C5: f32 = 0.008_368_71;
-    pub(super) const C6: f32 = 0.001_381_461_3;
-    pub(super) const FAST_LOW: f32 = -86.5;
-    pub(super) const FAST_HIGH: f32 = 88.0;
+    pub(crate) const LOG2_E: f32 = core::f32::consts::LOG2_E;
+    pub(crate) const ROUNDER: f32 = 12_582_912.0;
+    pub(crate) const LN2_HI: f32 = f32::from_bits(0x3f31_7200);
+    pub(crate) const LN2_LO: f32 = f32::from_bits(0x35bf_be8e);
+    pub(crate) const C2: f32 = 0.499_999_94;
+    pub(crate) const C3: f32 = 0.166_665_21;
+    pub(crate) const C4: f32 = 0.041_668_39;
+    pub(crate) const C5: f32 = 0.008_368_71;
+    pub(crate) const C6: f32 = 0.001_381_461_3;
+    pub(crate) const FAST_LOW: f32 = -86.5;
+    pub(crate) const FAST_HIGH: f32 = 88.0;
 }
 
 /// True inside `exp_f32`'s fast range (−86.5, 88); false for NaN.

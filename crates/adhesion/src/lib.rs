@@ -2,6 +2,8 @@
 #![forbid(unsafe_code)]
 #![doc = include_str!("../README.md")]
 
+#[cfg(all(target_arch = "x86_64", feature = "avx512"))]
+mod avx512;
 mod curve;
 mod double_exponential;
 mod error;
@@ -15,6 +17,8 @@ mod sliding_floor;
 /// The scalar type, owned by `antislip-numeric` (re-exported here: the core
 /// crates name it `antislip_adhesion::Real`).
 pub use antislip_numeric::Real;
+#[cfg(all(target_arch = "x86_64", feature = "avx512"))]
+pub use avx512::V4;
 pub use curve::{AdhesionCurve, Peak, numeric_peak};
 pub use double_exponential::{DoubleExponential, DoubleExponentialParams};
 pub use error::ParameterError;

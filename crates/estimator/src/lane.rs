@@ -101,115 +101,14 @@ impl LaneFloat for f64 {}
 
 #[cfg(all(target_arch = "x86_64", feature = "std"))]
 mod avx512 {
-    use core::arch::x86_64::{
-        __m128i, __m512, __m512d, _CMP_EQ_OQ, _CMP_GT_OQ, _CMP_LE_OQ, _CMP_LT_OQ,
-    };
+    use core::arch::x86_64::{__m128i, __m512, __m512d, _CMP_EQ_OQ, _CMP_GT_OQ};
 
     use pulp::bytemuck::cast;
     use pulp::x86::V4;
 
-    use antislip_adhesion::{DoubleExponential, LaneExp, Real};
+    use antislip_adhesion::{DoubleExponential, LaneExp};
 
     use super::{MAX_POPULATION, Row, mu_of};
-
-    /// libm's `exp` constants and branch points, as the adhesion crate's
-    /// lane kernel has them (`antislip_adhesion::lanes`).
-    mod exp64 {
-        pub(super) const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-01;
-        pub(super) const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
-        pub(super) const INV_LN2: f64 = core::f64::consts::LOG2_E;
-        pub(super) const P1: f64 = 1.666_666_666_666_660_190_37e-01;
-        pub(super) const P2: f64 = -2.777_777_777_701_559_338_42e-03;
-        pub(super) const P3: f64 = 6.613_756_321_437_934_361_17e-05;
-        pub(super) const P4: f64 = -1.653_390_220_546_525_153_90e-06;
-        pub(super) const P5: f64 = 4.138_136_797_057_238_460_39e-08;
-        pub(super) const TINY: f64 = -f64::from_bits(0x3e30_0001 << 32);
-        pub(super) const HALF_LN2: f64 = -f64::from_bits(0x3fd6_2e43 << 32);
-        pub(super) const HUGE: f64 = -f64::from_bits(0x4086_232b << 32);
-    }
-
-    /// libm's `exp` of 8 lanes on its common path (−708.39 < x ≤ −2⁻²⁸),
-    /// the adhesion crate's lane kernel with two of its steps in one
-    /// instruction each: ⌊u⌋ by `vrndscalepd` (that kernel's rint and
-    /// correction give the same integer) and the scaling by 2^−m by
-    /// `vscalefpd` (one correctly rounded product by a power of two, as
-    /// that kernel's multiplication by 2^−m built from its bits). Returns
-    /// e^x and the lanes outside the common path (garbage there).
-    #[inline(always)]
-    fn exp8(v4: V4, x: __m512d) -> (__m512d, u8) {
-        use exp64::*;
-        let f = v4.avx512f;
-        let set = |c: f64| f._mm512_set1_pd(c);
-        let u = f._mm512_sub_pd(set(0.5), f._mm512_mul_pd(set(INV_LN2), x));
-        // Round towards −∞, exceptions suppressed.
-        let floor = f._mm512_roundscale_pd::<0x09>(u);
-        let m = f._mm512_maskz_mov_pd(f._mm512_cmp_pd_mask::<_CMP_LE_OQ>(x, set(HALF_LN2)), floor);
-        let hi = f._mm512_add_pd(x, f._mm512_mul_pd(m, set(LN2_HI)));
-        let lo = f._mm512_mul_pd(m, set(LN2_LO));
-        let r = f._mm512_add_pd(hi, lo);
-        let rr = f._mm512_mul_pd(r, r);
-        let p = f._mm512_add_pd(set(P4), f._mm512_mul_pd(rr, set(P5)));
-        let p = f._mm512_add_pd(set(P3), f._mm512_mul_pd(rr, p));
-        let p = f._mm512_add_pd(set(P2), f._mm512_mul_pd(rr, p));
-        let p = f._mm512_add_pd(set(P1), f._mm512_mul_pd(rr, p));
-        let c = f._mm512_sub_pd(r, f._mm512_mul_pd(rr, p));
-        let q = f._mm512_div_pd(f._mm512_mul_pd(r, c), f._mm512_sub_pd(set(2.0), c));
-        let y = f._mm512_add_pd(set(1.0), f._mm512_add_pd(f._mm512_add_pd(q, lo), hi));
-        let e = f._mm512_scalef_pd(y, f._mm512_sub_pd(set(0.0), m));
-        let common = f._mm512_cmp_pd_mask::<_CMP_LE_OQ>(x, set(TINY))
-            & f._mm512_cmp_pd_mask::<_CMP_GT_OQ>(x, set(HUGE));
-        (e, !common)
-    }
-
-    /// μ of 8 `f64` lanes, as `DoubleExponential::mu_lanes` computes it
-    /// (|v|, −a|v| and −b|v|, the two exponentials, c1·e_a − c2·e_b, the odd
-    /// extension), with [`exp8`]; the whole chunk through `mu_lanes` when a
-    /// lane leaves the common path.
-    #[inline(always)]
-    fn mu8(v4: V4, curve: &DoubleExponential<f64>, v: [f64; 8]) -> [f64; 8] {
-        let f = v4.avx512f;
-        let set = |c: f64| f._mm512_set1_pd(c);
-        let x: __m512d = cast(v);
-        let magnitude = f._mm512_abs_pd(x);
-        let (ea, out_a) = exp8(v4, f._mm512_mul_pd(set(-curve.a()), magnitude));
-        let (eb, out_b) = exp8(v4, f._mm512_mul_pd(set(-curve.b()), magnitude));
-        if out_a | out_b != 0 {
-            return curve.mu_lanes(v);
-        }
-        let m = f._mm512_sub_pd(
-            f._mm512_mul_pd(set(curve.c1()), ea),
-            f._mm512_mul_pd(set(curve.c2()), eb),
-        );
-        let negative = f._mm512_cmp_pd_mask::<_CMP_LT_OQ>(x, set(0.0));
-        let mu = v4.avx512dq._mm512_mask_xor_pd(m, negative, m, set(-0.0));
-        cast(mu)
-    }
-
-    /// μ of 4 `f64` lanes with both exponentials of each in one register
-    /// (e^(−a|v|) in lanes 0..4, e^(−b|v|) in lanes 4..8), as
-    /// `DoubleExponential::mu_lanes_packed` computes it, with [`exp8`]; the
-    /// whole chunk through `mu_lanes_packed` when a lane leaves the common
-    /// path.
-    #[inline(always)]
-    fn mu4(v4: V4, curve: &DoubleExponential<f64>, v: [f64; 4]) -> [f64; 4] {
-        let mut x = [0.0; 8];
-        for l in 0..4 {
-            let magnitude = Real::abs(v[l]);
-            x[l] = -curve.a() * magnitude;
-            x[4 + l] = -curve.b() * magnitude;
-        }
-        let (e, outside) = exp8(v4, cast(x));
-        if outside != 0 {
-            return curve.mu_lanes_packed::<8, 4>(v);
-        }
-        let e: [f64; 8] = cast(e);
-        let mut mu = [0.0; 4];
-        for l in 0..4 {
-            let m = curve.c1() * e[l] - curve.c2() * e[4 + l];
-            mu[l] = if v[l] < 0.0 { -m } else { m };
-        }
-        mu
-    }
 
     /// The comparison of one AVX-512 register of `T`, `a > b` ordered (as
     /// Rust's `>`), lane l in bit l.
@@ -264,19 +163,19 @@ mod avx512 {
         #[inline(always)]
         fn mu512<const L: usize>(v4: V4, curve: &DoubleExponential<f64>, v: [f64; L]) -> [f64; L] {
             if L == 16 {
-                let lo = mu8(v4, curve, super::array(0.0, |l| v[l % L]));
-                let hi = mu8(v4, curve, super::array(0.0, |l| v[(8 + l) % L]));
+                let lo = curve.mu8_avx512(v4, super::array(0.0, |l| v[l % L]));
+                let hi = curve.mu8_avx512(v4, super::array(0.0, |l| v[(8 + l) % L]));
                 return super::array(0.0, |l| if l < 8 { lo[l & 7] } else { hi[l & 7] });
             }
             if L <= 4 {
                 // Both exponentials of each trial in one register.
-                let mu = mu4(v4, curve, super::array(0.0, |l| v[l % L]));
+                let mu = curve.mu4_avx512(v4, super::array(0.0, |l| v[l % L]));
                 return super::array(0.0, |l| mu[l & 3]);
             }
             if L != 8 {
                 return mu_of(curve, v);
             }
-            let mu = mu8(v4, curve, super::array(0.0, |l| v[l % L]));
+            let mu = curve.mu8_avx512(v4, super::array(0.0, |l| v[l % L]));
             super::array(0.0, |l| mu[l & 7])
         }
         #[inline(always)]

@@ -7,14 +7,15 @@
 //! arrays, for every target; [`Avx512`] (x86-64 with `std`, chosen at run
 //! time) with AVX-512 instructions through `pulp`'s safe wrappers:
 //! comparisons into mask registers, permutations of the population held in
-//! registers (`f32`), masked moves, a masked maximum, and μ in `f64` with
-//! an exponential of its own (`exp8`). Every implementation gives the same
+//! registers (`f32`), masked moves, a masked maximum, and μ in `f64` by
+//! the curve's own AVX-512 kernels
+//! (`DoubleExponential::<f64>::mu8_avx512` / `mu4_avx512`, in
+//! `antislip-adhesion`, with its e^x). Every implementation gives the same
 //! bits: the comparisons, integer arithmetic and moves round nothing, and
-//! `exp8` performs libm's operations, each correctly rounded, two of them
-//! by single instructions that compute the same value (⌊u⌋ by
-//! `vrndscalepd`, the product by 2^k by `vscalefpd`); the tests compare the
+//! the adhesion crate's kernels perform libm's operations, each correctly
+//! rounded (its tests compare them with `mu`); the tests here compare the
 //! two kits on random and edge inputs (NaN, ±0, ties, subnormals,
-//! arguments past libm's thresholds) and `exp8`'s μ against
+//! arguments past libm's thresholds) and the AVX-512 kit's μ against
 //! [`AdhesionCurve::mu`](antislip_adhesion::AdhesionCurve::mu).
 //!
 //! Arrays in the lane search are built with [`array`] rather than
