@@ -379,13 +379,12 @@ impl<T: Float> ObserverConfig<T> {
                 reason: "a limit of F̂_a·r·(1 + margin) must lie below the torque that holds the slip, or the wheel never re-adheres",
             });
         }
-        if !(self.lock_release > T::zero() && self.lock_release <= T::one()) {
-            return Err(ConfigError::OutOfRange {
-                parameter: "observer.lock_release",
-                value: crate::error::wide(self.lock_release),
-                range: "in (0, 1]",
-            });
-        }
+        antislip_numeric::error::finite_and(
+            "observer.lock_release",
+            self.lock_release,
+            |v| v > T::zero() && v <= T::one(),
+            "in (0, 1]",
+        )?;
         non_negative("observer.drop_fraction", self.drop_fraction)?;
         if self.drop_fraction >= T::one() {
             return Err(ConfigError::OutOfRange {

@@ -305,6 +305,30 @@ fn the_observer_law_releases_a_wheel_the_brake_holds_locked() {
 }
 
 #[test]
+fn the_observer_lock_release_must_lie_in_its_range() {
+    let mut config = ControllerConfig::<f64>::with_kind(
+        ControllerKind::DisturbanceObserver,
+        Discretisation::Implicit,
+    );
+    for bad in [0.0, -0.5, 1.5] {
+        config.observer.lock_release = bad;
+        let e = Controller::new(config).expect_err("must be refused");
+        let text = e.to_string();
+        assert!(
+            text.contains("observer.lock_release") && text.contains("(0, 1]"),
+            "{bad}: {text}"
+        );
+    }
+    config.observer.lock_release = f64::NAN;
+    let e = Controller::new(config).expect_err("NaN must be refused");
+    assert!(e.to_string().contains("observer.lock_release"), "{e}");
+    for good in [1e-3, 0.5, 1.0] {
+        config.observer.lock_release = good;
+        assert!(Controller::new(config).is_ok(), "{good}");
+    }
+}
+
+#[test]
 fn the_observer_margin_must_let_the_wheel_readhere() {
     let mut config = ControllerConfig::<f64>::with_kind(
         ControllerKind::DisturbanceObserver,
