@@ -181,6 +181,49 @@ def test_thread_and_process_pools_give_the_same_rows(small: antislip.Sweep, tabl
     assert [d for d, _ in seen] == [50, 100, 150, 200] and {t for _, t in seen} == {200}
 
 
+class LosingExecutor(concurrent.futures.ThreadPoolExecutor):
+    """A thread pool that loses tasks as a cluster does: the first ``lose``
+    submissions of each batch listed in ``batches`` (by their first index)
+    end in ``error`` instead of running; every submission is counted."""
+
+    def __init__(self, batches: set, lose: int, error: BaseException) -> None:
+        super().__init__(max_workers=2)
+        self.batches, self.lose, self.error = batches, lose, error
+        self.submitted: dict = {}
+
+    def submit(self, fn, /, *args, **kwargs):  # type: ignore[no-untyped-def]
+        first = args[0].native.indices[0]
+        self.submitted[first] = self.submitted.get(first, 0) + 1
+        if first in self.batches and self.submitted[first] <= self.lose:
+            lost: concurrent.futures.Future = concurrent.futures.Future()
+            lost.set_exception(self.error)
+            return lost
+        return super().submit(fn, *args, **kwargs)
+
+
+def test_a_batch_the_executor_loses_is_submitted_again(small: antislip.Sweep, table: "pa.Table") -> None:
+    """Batches whose task ends in the executor's error (here the ValueError
+    that dask.distributed's adapter raised on a killed worker, and a
+    cancelled task) run again, up to ``retries`` times, and the table is
+    the reference's row for row; one lost more often raises that error."""
+    for error in (ValueError("not enough values to unpack (expected 3, got 2)"), concurrent.futures.CancelledError()):
+        with LosingExecutor({0, 100}, 2, error) as pool:
+            assert_tables_identical(small.to_arrow(pool, batch_size=25), table)
+        assert pool.submitted == {i: 3 if i in (0, 100) else 1 for i in range(0, 200, 25)}
+    with LosingExecutor({50}, 3, OSError("connection lost")) as pool, pytest.raises(OSError, match="connection lost"):
+        small.to_arrow(pool, batch_size=25)
+    assert pool.submitted[50] == 3
+    with LosingExecutor({50}, 1, OSError("connection lost")) as pool, pytest.raises(OSError):
+        small.run(pool, batch_size=25, retries=0)
+    # antislip's own errors are not the executor's: raised at once.
+    with LosingExecutor({0}, 1, antislip.InternalError("a run's error")) as pool, pytest.raises(antislip.InternalError):
+        small.to_arrow(pool, batch_size=25)
+    assert pool.submitted[0] == 1
+    for bad in (-1, 1.5, True):
+        with pytest.raises(antislip.ParameterError, match=r"retries must be an integer >= 0"):
+            small.to_arrow(retries=bad)
+
+
 def test_a_pickled_batch_needs_neither_the_sweep_file_nor_its_base(tmp_path: pathlib.Path, table: "pa.Table") -> None:
     """What a cluster worker gets: the variants themselves."""
     shutil.copy(SMALL, tmp_path / "sweep.toml")

@@ -138,6 +138,13 @@ MAX_BATCH = 64
 #: against the executor's per-task cost.
 BATCHES_PER_WORKER = 4
 
+#: Times a batch is submitted again when its task ends in an error that is
+#: not antislip's (the executor's: a lost worker, a cancelled task, a
+#: scheduler's own failure): :meth:`Sweep.run`'s default ``retries``. A run
+#: is a function of the sweep and its index, so a batch run again gives the
+#: same rows, bit for bit.
+RETRIES = 2
+
 
 class _Batch:
     """A native batch with the token Dask names its task by: the same sweep
@@ -337,13 +344,21 @@ class Sweep:
         batch_size: Optional[int] = None,
         indices: Optional[Iterable[int]] = None,
         progress: Optional[Callable[[int, int], None]] = None,
+        retries: int = RETRIES,
     ) -> Any:
         """Runs the sweep (or the runs at ``indices``) and returns its rows
         as a ``pyarrow.Table`` with the CLI's Parquet schema, in index order
         (its metadata holds ``antislip.version`` and, for a sweep read from
         a file or text, ``antislip.sweep``: the text, as the CLI writes it).
-        See :meth:`run` for ``executor``, ``batch_size`` and ``progress``."""
+        See :meth:`run` for ``executor``, ``batch_size``, ``progress`` and
+        ``retries``."""
         pa = _arrow()
+        if not (isinstance(retries, int) and not isinstance(retries, bool) and retries >= 0):
+            from antislip.errors import ParameterError
+
+            raise ParameterError(
+                f"retries must be an integer >= 0, not {retries!r}", parameter="retries", range=">= 0"
+            )
         pool: concurrent.futures.Executor = (
             concurrent.futures.ThreadPoolExecutor(max_workers=os.cpu_count() or 1) if executor is None else executor
         )
@@ -354,19 +369,29 @@ class Sweep:
             for j, b in enumerate(batches):
                 futures[pool.submit(_run, _Batch(b, self._token))] = j
             parts: Dict[int, Tuple[Dict[str, Any], Dict[str, Any]]] = {}
+            failures: Dict[int, int] = {}
+            pending = set(futures)
             done = 0
-            for future in concurrent.futures.as_completed(futures):
-                j = futures[future]
-                values, nulls = future.result()
-                if [int(i) for i in values["index"]] != batches[j].indices:
-                    from antislip.errors import InternalError
+            while pending:
+                finished, pending = concurrent.futures.wait(pending, return_when=concurrent.futures.FIRST_COMPLETED)
+                for future in finished:
+                    j = futures[future]
+                    outcome = self._outcome(future, j, failures, retries)
+                    if outcome is None:  # the executor lost it: submitted again
+                        again = pool.submit(_run, _Batch(batches[j], self._token))
+                        futures[again] = j
+                        pending.add(again)
+                        continue
+                    values, nulls = outcome
+                    if [int(i) for i in values["index"]] != batches[j].indices:
+                        from antislip.errors import InternalError
 
-                    raise InternalError(f"batch {j} came back with rows other than the ones it was sent with")
-                if j not in parts:  # an executor that gives a batch twice: its rows are in already
-                    parts[j] = (values, nulls)
-                    done += len(batches[j])
-                    if progress is not None:
-                        progress(done, total)
+                        raise InternalError(f"batch {j} came back with rows other than the ones it was sent with")
+                    if j not in parts:  # an executor that gives a batch twice: its rows are in already
+                        parts[j] = (values, nulls)
+                        done += len(batches[j])
+                        if progress is not None:
+                            progress(done, total)
         except BaseException:
             for f in futures:
                 f.cancel()
@@ -375,6 +400,30 @@ class Sweep:
             if executor is None:
                 pool.shutdown(wait=True, cancel_futures=True)
         return self._table(pa, [parts[j] for j in range(len(batches))], indices)
+
+    @staticmethod
+    def _outcome(
+        future: concurrent.futures.Future[Any], j: int, failures: Dict[int, int], retries: int
+    ) -> Optional[Tuple[Dict[str, Any], Dict[str, Any]]]:
+        """Batch ``j``'s columns, or ``None`` when its task ended in an error
+        of the executor's and may be submitted again (at most ``retries``
+        times). antislip's own errors, and the executor's last one, are
+        raised."""
+        from antislip.errors import AntislipError
+
+        try:
+            columns: Tuple[Dict[str, Any], Dict[str, Any]] = future.result()
+            return columns
+        except AntislipError:
+            raise
+        except Exception:
+            # Not a run's error (a variant that fails is a row, not an
+            # exception): the executor lost the task, e.g. dask.distributed's
+            # concurrent.futures adapter on a worker killed under it.
+            failures[j] = failures.get(j, 0) + 1
+            if failures[j] > retries:
+                raise
+            return None
 
     def _table(self, pa: Any, parts: List[Tuple[Dict[str, Any], Dict[str, Any]]],
                indices: Optional[Iterable[int]]) -> Any:
@@ -424,6 +473,7 @@ class Sweep:
         indices: Optional[Iterable[int]] = None,
         frame: str = "pandas",
         progress: Optional[Callable[[int, int], None]] = None,
+        retries: int = RETRIES,
     ) -> Any:
         """Runs every variant and returns one row per run, in index order:
         a pandas DataFrame (``frame="polars"``: a polars DataFrame,
@@ -439,6 +489,10 @@ class Sweep:
         ``indices``: only these runs (each row is the same as in the whole
         sweep: its values come from the seed and its index). ``progress``
         is called with (rows done, rows in all) as batches finish.
+        ``retries``: how often a batch whose task the executor lost (an
+        exception that is not antislip's: a worker gone, a task cancelled
+        under it) is submitted again before that exception is raised
+        (default :data:`RETRIES`); a batch run again gives the same rows.
 
         A variant that fails (its draws make an invalid scenario, or the run
         panics) is a row whose ``status`` holds the error; metrics are then
@@ -452,7 +506,7 @@ class Sweep:
                 parameter="frame",
                 range='"pandas", "polars", "arrow"',
             )
-        table = self.to_arrow(executor, batch_size=batch_size, indices=indices, progress=progress)
+        table = self.to_arrow(executor, batch_size=batch_size, indices=indices, progress=progress, retries=retries)
         if frame == "arrow":
             return table
         if frame == "polars":
@@ -467,6 +521,7 @@ class Sweep:
         batch_size: Optional[int] = None,
         indices: Optional[Iterable[int]] = None,
         progress: Optional[Callable[[int, int], None]] = None,
+        retries: int = RETRIES,
     ) -> Any:
         """Runs the sweep (as :meth:`run`) and writes its rows to the
         Parquet file ``path`` with the CLI's schema, atomically (a temporary
@@ -474,7 +529,7 @@ class Sweep:
         Returns the ``pyarrow.Table``."""
         _arrow()
         pq = importlib.import_module("pyarrow.parquet")
-        table = self.to_arrow(executor, batch_size=batch_size, indices=indices, progress=progress)
+        table = self.to_arrow(executor, batch_size=batch_size, indices=indices, progress=progress, retries=retries)
         target = pathlib.Path(path)
         tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
         try:
