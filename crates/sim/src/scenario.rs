@@ -213,9 +213,14 @@ pub enum AdhesionFeedforward {
     TrueCurve,
 }
 
-/// How the estimated optimum becomes the controller's reference.
+/// How the estimated optimum becomes the controller's reference: the
+/// simulation's two oracle switches, and the controller's own
+/// [`ReferenceShaperConfig`] (its rate limit and low-pass, their defaults
+/// and their checks are the controller crate's). The shaper runs at the
+/// control period: its `period` is `controller.period_s`, set when the
+/// car's brake control is built, and not a key of `[reference]`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(from = "ReferenceTable", into = "ReferenceTable")]
 pub struct ReferenceSettings {
     /// Where the reference comes from: `"estimator"` (default) or
     /// `"true-optimum"`.
@@ -223,16 +228,10 @@ pub struct ReferenceSettings {
     /// Where the feedforward's adhesion force comes from:
     /// `"estimated-curve"` (default) or `"true-curve"`.
     pub adhesion_feedforward: AdhesionFeedforward,
-    /// Largest rate of change of the slip reference [m/s²]; 0 = none (the
-    /// reference jumps to each new estimate). The rate passes to the
-    /// controller's feedforward as v̇_s,ref. Default 5 m/s²: a one-period
-    /// outlier of the estimate moves the reference by at most 5·0.016 =
-    /// 0.08 m/s, while a real change of the optimum (about 1 m/s between
-    /// surfaces) is followed within 0.2 s, well inside the paper's 0.5 s.
-    pub rate_limit_m_s2: f64,
-    /// Time constant of the first-order low-pass after the rate limit [s];
-    /// 0 = none.
-    pub time_constant_s: f64,
+    /// The rate limit (`rate_limit_m_s2`, m/s²) and the low-pass
+    /// (`time_constant_s`, s) between the estimate and the controller; its
+    /// `period` is not read (see the type's docs).
+    pub shaper: ReferenceShaperConfig<f64>,
 }
 
 impl Default for ReferenceSettings {
@@ -240,8 +239,52 @@ impl Default for ReferenceSettings {
         Self {
             source: ReferenceSource::Estimator,
             adhesion_feedforward: AdhesionFeedforward::EstimatedCurve,
-            rate_limit_m_s2: 5.0,
-            time_constant_s: 0.05,
+            shaper: ReferenceShaperConfig::default(),
+        }
+    }
+}
+
+/// `[reference]` as written: the shaper's keys beside the oracle switches,
+/// in one table (a `#[serde(flatten)]` would lose the key path and line of
+/// a wrongly typed value, and the list of expected keys of an unknown one).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct ReferenceTable {
+    source: ReferenceSource,
+    adhesion_feedforward: AdhesionFeedforward,
+    /// [`ReferenceShaperConfig::rate_limit`] \[m/s²\].
+    rate_limit_m_s2: f64,
+    /// [`ReferenceShaperConfig::time_constant`] \[s\].
+    time_constant_s: f64,
+}
+
+impl Default for ReferenceTable {
+    fn default() -> Self {
+        ReferenceSettings::default().into()
+    }
+}
+
+impl From<ReferenceTable> for ReferenceSettings {
+    fn from(t: ReferenceTable) -> Self {
+        Self {
+            source: t.source,
+            adhesion_feedforward: t.adhesion_feedforward,
+            shaper: ReferenceShaperConfig {
+                rate_limit: t.rate_limit_m_s2,
+                time_constant: t.time_constant_s,
+                ..ReferenceShaperConfig::default()
+            },
+        }
+    }
+}
+
+impl From<ReferenceSettings> for ReferenceTable {
+    fn from(s: ReferenceSettings) -> Self {
+        Self {
+            source: s.source,
+            adhesion_feedforward: s.adhesion_feedforward,
+            rate_limit_m_s2: s.shaper.rate_limit,
+            time_constant_s: s.shaper.time_constant,
         }
     }
 }
@@ -917,8 +960,7 @@ pub(crate) fn car_config(raw: &RawScenario, v: &Vehicle, given: NominalGiven) ->
             estimator: raw.estimator,
             reference: ReferenceShaperConfig {
                 period: raw.controller.period,
-                rate_limit: raw.reference.rate_limit_m_s2,
-                time_constant: raw.reference.time_constant_s,
+                ..raw.reference.shaper
             },
             controller: raw.controller,
             front_end: raw.front_end,
@@ -1350,6 +1392,14 @@ fn car_path(e: &antislip_car::CarConfigError) -> &'static str {
             } => "front_end.fast_time_constant_s",
             _ => "front_end.time_constant_s",
         },
+        E::Unit {
+            error: antislip_wsp::ConfigError::Reference(e),
+            ..
+        } => match e.key() {
+            Some("rate_limit_m_s2") => "reference.rate_limit_m_s2",
+            Some("time_constant_s") => "reference.time_constant_s",
+            _ => "controller.period_s",
+        },
         E::Unit { .. } | E::PeriodMismatch { .. } => "controller",
         _ => "vehicle",
     }
@@ -1522,8 +1572,6 @@ fn validate_numbers(raw: &RawScenario) -> Result<(), Invalid> {
         "sensors.pulses_per_revolution",
         || "out of range: [0, 100000]".into(),
     )?;
-    non_negative("reference.rate_limit_m_s2", raw.reference.rate_limit_m_s2)?;
-    non_negative("reference.time_constant_s", raw.reference.time_constant_s)?;
     non_negative("actuator.time_constant_s", raw.actuator.time_constant_s)?;
     non_negative(
         "actuator.rate_limit_n_m_per_s",

@@ -308,3 +308,47 @@ fn the_nominal_gravity_follows_the_wheelset_unless_set() {
         "{e}"
     );
 }
+
+/// `[reference]` holds the controller's `ReferenceShaperConfig` beside the
+/// oracle switches: its defaults are the controller's, its range checks
+/// are the controller's, and every error still names the file, the line
+/// and the key (what a `#[serde(flatten)]` would lose).
+#[test]
+fn the_reference_table_is_the_controllers_shaper_and_its_errors_point_at_the_key() {
+    let shaper = antislip_controller::ReferenceShaperConfig::<f64>::default();
+    let resolved = Scenario::from_toml(GOOD, "good.toml").unwrap();
+    let unit = &resolved.car().units[0].reference;
+    assert_eq!(
+        (unit.rate_limit, unit.time_constant, unit.period),
+        (shaper.rate_limit, shaper.time_constant, 0.001),
+        "the controller's defaults, at the control period"
+    );
+    let set = format!("{GOOD}\n[reference]\nrate_limit_m_s2 = 2.5\ntime_constant_s = 0.02\n");
+    let unit = Scenario::from_toml(&set, "good.toml").unwrap().car().units[0].reference;
+    assert_eq!((unit.rate_limit, unit.time_constant), (2.5, 0.02));
+    for (line, range) in [
+        (
+            "rate_limit_m_s2 = -2.0",
+            "reference.rate_limit_m_s2` = -2 is out of range: it must be >= 0",
+        ),
+        (
+            "time_constant_s = -0.5",
+            "reference.time_constant_s` = -0.5 is out of range: it must be >= 0",
+        ),
+    ] {
+        let e = error(&format!("{GOOD}\n[reference]\n{line}\n"));
+        assert!(e.starts_with("bad.toml:13:1: field `reference."), "{e}");
+        assert!(e.contains(range), "{e}");
+    }
+    let e = error(&format!(
+        "{GOOD}\n[reference]\nrate_limit_m_s2 = \"fast\"\n"
+    ));
+    assert!(e.starts_with("bad.toml:13:"), "{e}");
+    assert!(e.contains("reference.rate_limit_m_s2"), "{e}");
+    let e = error(&format!("{GOOD}\n[reference]\nperiod_s = 0.002\n"));
+    assert!(e.starts_with("bad.toml:13:"), "{e}");
+    assert!(
+        e.contains("unknown field `period_s`, expected one of `source`, `adhesion_feedforward`, `rate_limit_m_s2`, `time_constant_s`"),
+        "{e}"
+    );
+}
