@@ -158,6 +158,7 @@ impl<T: Real> BankConfig<T> {
         check::relation(
             hi > lo,
             "rls.bank.rate_range_s_per_m[0] < rls.bank.rate_range_s_per_m[1]",
+            "the bank's rates are spread between the two",
         )?;
         let q = check::range(
             "rls.bank.rate_step",
@@ -207,6 +208,7 @@ impl<T: Real> BankConfig<T> {
         check::relation(
             m_hi >= m_lo,
             "rls.bank.ratio_steps[0] ≤ rls.bank.ratio_steps[1]",
+            "the pairs' rate ratios run from the first to the second",
         )?;
         check::count(
             "rls.bank.ratio_steps",
@@ -218,14 +220,17 @@ impl<T: Real> BankConfig<T> {
         check::relation(
             (m_hi as usize) < self.rates(),
             "rls.bank: ratio_steps[1] < the number of rates",
+            "a pair's second rate must be one of the bank's",
         )?;
         check::relation(
             libm::pow(q, f64::from(m_lo)) >= projection.rate_ratio.to_f64(),
             "rls.bank: rate_step^ratio_steps[0] ≥ rls.projection.rate_ratio",
+            "every pair's b/a must be in the physical set the estimate is projected onto",
         )?;
         check::relation(
             lo >= projection.rate_range[0].to_f64() && hi <= projection.rate_range[1].to_f64(),
             "rls.bank.rate_range_s_per_m inside rls.projection.rate_range_s_per_m",
+            "every rate of the bank must be in the physical set the estimate is projected onto",
         )?;
         Ok(())
     }

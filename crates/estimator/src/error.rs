@@ -1,57 +1,53 @@
 use core::fmt;
 
-use antislip_adhesion::ParameterError;
+use antislip_numeric::owner;
 
-/// A configuration the estimator cannot run with.
+/// The core crates' parameter error with the estimator's owner word: a
+/// parameter named by its path in the `[estimator]` table (`rls.forgetting`,
+/// `searcher.f0`) with its valid range, or a relation between parameters
+/// with its reason.
+pub type ParameterError = antislip_numeric::ParameterError<{ owner::ESTIMATOR }>;
+
+/// A configuration the estimator cannot run with, so a user knows what to
+/// change. Returned once, by the constructors; the per-period updates never
+/// fail.
 ///
-/// Names the parameter (with its path in the `[estimator]` table, e.g.
-/// `rls.forgetting`) and the valid range, so a user knows what to change.
-/// Returned once, by the constructors; the per-period updates never fail.
+/// ```
+/// use antislip_estimator::{ConfigError, EstimatorConfig};
+///
+/// let mut config = EstimatorConfig::<f64>::default();
+/// config.rls.forgetting = 1.5;
+/// let e = config.validate().unwrap_err();
+/// assert_eq!(e.key(), Some("rls.forgetting"));
+/// assert!(matches!(e, ConfigError::Parameter(_)));
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ConfigError {
-    /// The parameter is NaN or infinite.
-    NotFinite {
-        /// Path of the parameter (`rls.forgetting`, `searcher.f0`, …).
-        parameter: &'static str,
-    },
-    /// The parameter lies outside its valid range.
-    OutOfRange {
-        /// Path of the parameter.
-        parameter: &'static str,
-        /// The value given (widened to `f64`).
-        value: f64,
-        /// The valid range, written out (`"in (0, 1]"`, `"> 0"`).
-        range: &'static str,
-    },
-    /// Each parameter is in range but a relation between them fails.
-    Relation {
-        /// The relation that must hold, written out.
-        requirement: &'static str,
-    },
-    /// The initial estimate β₀ is not a physical double-exponential curve.
-    InitialEstimate(ParameterError),
+    /// A parameter out of its range, or a relation between parameters that
+    /// fails.
+    Parameter(ParameterError),
+    /// The initial estimate β₀ (`rls.initial`) is not a physical
+    /// double-exponential curve (the curve's own error, naming c1, c2, a, b).
+    InitialEstimate(antislip_adhesion::ParameterError),
+}
+
+impl ConfigError {
+    /// The key path of the parameter to change, in the `[estimator]` table
+    /// (`rls.forgetting`; `rls.initial` for the initial estimate); `None`
+    /// for a relation.
+    #[must_use]
+    pub const fn key(&self) -> Option<&'static str> {
+        match self {
+            Self::Parameter(e) => e.key(),
+            Self::InitialEstimate(_) => Some("rls.initial"),
+        }
+    }
 }
 
 impl fmt::Display for ConfigError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Self::NotFinite { parameter } => {
-                write!(
-                    f,
-                    "estimator parameter `{parameter}` must be a finite number"
-                )
-            }
-            Self::OutOfRange {
-                parameter,
-                value,
-                range,
-            } => write!(
-                f,
-                "estimator parameter `{parameter}` = {value} is out of range: it must be {range}"
-            ),
-            Self::Relation { requirement } => {
-                write!(f, "estimator parameters must satisfy {requirement}")
-            }
+            Self::Parameter(e) => write!(f, "{e}"),
             Self::InitialEstimate(e) => write!(f, "estimator initial estimate: {e}"),
         }
     }
@@ -61,26 +57,32 @@ impl core::error::Error for ConfigError {
     fn source(&self) -> Option<&(dyn core::error::Error + 'static)> {
         match self {
             Self::InitialEstimate(e) => Some(e),
-            _ => None,
+            Self::Parameter(_) => None,
         }
     }
 }
 
 impl From<ParameterError> for ConfigError {
     fn from(e: ParameterError) -> Self {
+        Self::Parameter(e)
+    }
+}
+
+impl From<antislip_adhesion::ParameterError> for ConfigError {
+    fn from(e: antislip_adhesion::ParameterError) -> Self {
         Self::InitialEstimate(e)
     }
 }
 
 /// Small validation helpers: each returns the error naming `parameter`.
 pub(crate) mod check {
-    use super::ConfigError;
+    use super::{ConfigError, ParameterError};
 
     pub(crate) fn finite(parameter: &'static str, value: f64) -> Result<f64, ConfigError> {
         if value.is_finite() {
             Ok(value)
         } else {
-            Err(ConfigError::NotFinite { parameter })
+            Err(ParameterError::NotFinite { parameter }.into())
         }
     }
 
@@ -95,12 +97,22 @@ pub(crate) mod check {
         if ok(value) {
             Ok(value)
         } else {
-            Err(ConfigError::OutOfRange {
-                parameter,
-                value,
-                range,
-            })
+            Err(out_of_range(parameter, value, range))
         }
+    }
+
+    /// The error of `parameter` = `value` outside `range`.
+    pub(crate) fn out_of_range(
+        parameter: &'static str,
+        value: f64,
+        range: &'static str,
+    ) -> ConfigError {
+        ParameterError::OutOfRange {
+            parameter,
+            value,
+            range,
+        }
+        .into()
     }
 
     pub(crate) fn positive(parameter: &'static str, value: f64) -> Result<f64, ConfigError> {
@@ -117,19 +129,24 @@ pub(crate) mod check {
         if (min..=max).contains(&value) {
             Ok(value)
         } else {
-            Err(ConfigError::OutOfRange {
-                parameter,
-                value: value as f64,
-                range,
-            })
+            Err(out_of_range(parameter, value as f64, range))
         }
     }
 
-    pub(crate) fn relation(holds: bool, requirement: &'static str) -> Result<(), ConfigError> {
+    /// `requirement` must hold, because of `reason`.
+    pub(crate) fn relation(
+        holds: bool,
+        requirement: &'static str,
+        reason: &'static str,
+    ) -> Result<(), ConfigError> {
         if holds {
             Ok(())
         } else {
-            Err(ConfigError::Relation { requirement })
+            Err(ParameterError::Relation {
+                requirement,
+                reason,
+            }
+            .into())
         }
     }
 }

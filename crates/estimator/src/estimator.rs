@@ -72,6 +72,7 @@ impl<T: Real> EstimatorConfig<T> {
         check::relation(
             (self.measurement.period.to_f64() - h).abs() <= 1e-9 * h,
             "measurement.period_s == period_s",
+            "the measurement gives one sample per estimation period",
         )?;
         self.rls.validate()?;
         self.searcher.validate()?;

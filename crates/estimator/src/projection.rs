@@ -67,10 +67,12 @@ impl<T: Real> Projection<T> {
         check::relation(
             c_hi > c_lo * rise,
             "rls.projection: coefficient_range[1] > coefficient_range[0]·rise_ratio",
+            "the projection may lower c1 to c2·b/(rise_ratio·a), which must stay in the range",
         )?;
         check::relation(
             r_hi > r_lo * rate,
             "rls.projection: rate_range_s_per_m[1] > rate_range_s_per_m[0]·rate_ratio",
+            "a is kept at most rate_range_s_per_m[1]/rate_ratio, which must stay in the range",
         )?;
         Ok(())
     }

@@ -295,22 +295,31 @@ impl<T: Real> RlsConfig<T> {
         check::relation(
             self.covariance_floor.to_f64() * 4.0 < self.trace_bound.to_f64(),
             "rls: 4·covariance_floor < trace_bound",
+            "P's trace is held below the bound and each of its 4 eigenvalues above the floor",
         )?;
         let [s_lo, s_hi] = self.slip_range.map(Real::to_f64);
         check::finite("rls.slip_range_m_s[0]", s_lo)?;
         check::finite("rls.slip_range_m_s[1]", s_hi)?;
-        check::relation(s_lo < s_hi, "rls.slip_range_m_s[0] < rls.slip_range_m_s[1]")?;
+        check::relation(
+            s_lo < s_hi,
+            "rls.slip_range_m_s[0] < rls.slip_range_m_s[1]",
+            "the samples accepted lie between the two",
+        )?;
         let [m_lo, m_hi] = self.mu_range.map(Real::to_f64);
         check::finite("rls.mu_range[0]", m_lo)?;
         check::finite("rls.mu_range[1]", m_hi)?;
-        check::relation(m_lo < m_hi, "rls.mu_range[0] < rls.mu_range[1]")?;
+        check::relation(
+            m_lo < m_hi,
+            "rls.mu_range[0] < rls.mu_range[1]",
+            "the samples accepted lie between the two",
+        )?;
         let gate = self.max_prior_error.to_f64();
         if gate.is_nan() || gate <= 0.0 {
-            return Err(ConfigError::OutOfRange {
-                parameter: "rls.max_prior_error",
-                value: gate,
-                range: "> 0 (∞ disables the gate)",
-            });
+            return Err(check::out_of_range(
+                "rls.max_prior_error",
+                gate,
+                "> 0 (∞ disables the gate)",
+            ));
         }
         check::range(
             "rls.change_threshold",
@@ -333,6 +342,7 @@ impl<T: Real> RlsConfig<T> {
         check::relation(
             self.projection.contains(&beta),
             "rls.initial inside rls.projection's physical set",
+            "every update is projected onto that set, so the estimate must start in it",
         )?;
         Ok(())
     }

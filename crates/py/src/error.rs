@@ -190,13 +190,7 @@ impl From<antislip_estimator::ConfigError> for Error {
         use antislip_estimator::ConfigError as E;
         let message = e.to_string();
         match e {
-            E::OutOfRange {
-                parameter,
-                value,
-                range: r,
-            } => range(message, Some(parameter), Some(value), r),
-            E::NotFinite { parameter } => range(message, Some(parameter), None, "a finite number"),
-            E::Relation { requirement } => range(message, None, None, requirement),
+            E::Parameter(e) => Error::from(e),
             E::InitialEstimate(inner) => match Error::from(inner) {
                 Error::Parameter {
                     parameter,

@@ -1258,14 +1258,8 @@ fn clean(message: &str) -> String {
 
 /// The field path of an estimator configuration error (`estimator.…`).
 fn estimator_path(e: &antislip_estimator::ConfigError) -> String {
-    use antislip_estimator::ConfigError as E;
-    match e {
-        E::NotFinite { parameter } | E::OutOfRange { parameter, .. } => {
-            format!("estimator.{parameter}")
-        }
-        E::InitialEstimate(_) => "estimator.rls.initial".into(),
-        _ => "estimator".into(),
-    }
+    e.key()
+        .map_or_else(|| "estimator".to_owned(), |key| format!("estimator.{key}"))
 }
 
 /// The field path of a core crate's parameter error under `section`

@@ -1,7 +1,5 @@
 use core::fmt;
 
-use antislip_numeric::{ParameterError, owner};
-
 /// A configuration the anti-slip unit cannot run with.
 ///
 /// Names the parameter by its key path in a [`UnitConfig`](crate::UnitConfig)
@@ -42,35 +40,13 @@ pub enum ConfigError {
 /// The owner word of the unit's messages.
 const UNIT: &str = "anti-slip unit";
 
-/// The estimator's error as the core crates' parameter error, when it is
-/// one (the estimator's `Relation` has no reason, and its initial estimate
-/// wraps the curve's error: both are written whole).
-fn estimator_parameter(
-    e: &antislip_estimator::ConfigError,
-) -> Option<ParameterError<{ owner::ESTIMATOR }>> {
-    use antislip_estimator::ConfigError as E;
-    match *e {
-        E::NotFinite { parameter } => Some(ParameterError::NotFinite { parameter }),
-        E::OutOfRange {
-            parameter,
-            value,
-            range,
-        } => Some(ParameterError::OutOfRange {
-            parameter,
-            value,
-            range,
-        }),
-        _ => None,
-    }
-}
-
 impl fmt::Display for ConfigError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Self::Estimator(e) => match estimator_parameter(e) {
-                Some(p) => write!(f, "{}", p.under(UNIT, "estimator.")),
-                None => write!(f, "{UNIT}: {e}"),
-            },
+            Self::Estimator(antislip_estimator::ConfigError::Parameter(e)) => {
+                write!(f, "{}", e.under(UNIT, "estimator."))
+            }
+            Self::Estimator(e) => write!(f, "{UNIT}: {e}"),
             Self::Controller(e) => write!(f, "{}", e.under(UNIT, "controller.")),
             Self::Reference(e) => write!(f, "{}", e.under(UNIT, "reference.")),
             Self::FrontEnd(e) => write!(f, "{}", e.under(UNIT, "front_end.")),

@@ -177,7 +177,11 @@ pub(crate) fn validate_bounds<T: Real>(bounds: [T; 2]) -> Result<(), ConfigError
     let [lo, hi] = bounds.map(Real::to_f64);
     check::range("searcher.bounds_m_s[0]", lo, "≥ 0", |x| x >= 0.0)?;
     check::finite("searcher.bounds_m_s[1]", hi)?;
-    check::relation(lo < hi, "searcher.bounds_m_s[0] < searcher.bounds_m_s[1]")
+    check::relation(
+        lo < hi,
+        "searcher.bounds_m_s[0] < searcher.bounds_m_s[1]",
+        "the optimum is searched between the two",
+    )
 }
 
 /// Any searcher, dispatched by `match` (no allocation, no `dyn`).

@@ -260,3 +260,38 @@ fn invalid_estimator_configs_are_refused() {
             .contains("excitation_window")
     );
 }
+
+/// The estimator's refusals are the core crates' one parameter error
+/// (`antislip_numeric::ParameterError` with the estimator's owner word): a
+/// range error names its key, a relation its requirement and its reason,
+/// and the initial estimate the curve's own error under `rls.initial`.
+#[test]
+fn the_estimators_errors_are_the_shared_parameter_error() {
+    use antislip_estimator::{ConfigError, InitialEstimate};
+    let mut c = EstimatorConfig::<f64>::default();
+    c.rls.forgetting = 1.5;
+    let e = c.validate().unwrap_err();
+    assert_eq!(e.key(), Some("rls.forgetting"));
+    assert!(
+        e.to_string()
+            .starts_with("estimator parameter `rls.forgetting` = 1.5 is out of range: it must be"),
+        "{e}"
+    );
+    let mut c = EstimatorConfig::<f64>::default();
+    c.rls.mu_range = [0.5, 0.1];
+    let e = c.validate().unwrap_err();
+    assert_eq!(e.key(), None);
+    assert_eq!(
+        e.to_string(),
+        "estimator parameters must satisfy rls.mu_range[0] < rls.mu_range[1] (the samples accepted lie between the two)"
+    );
+    let mut c = EstimatorConfig::<f64>::default();
+    c.rls.initial = InitialEstimate::Parameters([1.0, f64::NAN, 0.5, 1.0]);
+    let e = c.validate().unwrap_err();
+    assert!(matches!(e, ConfigError::InitialEstimate(_)), "{e:?}");
+    assert_eq!(e.key(), Some("rls.initial"));
+    assert!(
+        e.to_string().starts_with("estimator initial estimate: "),
+        "{e}"
+    );
+}
