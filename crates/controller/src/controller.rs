@@ -1027,7 +1027,7 @@ mod tests {
             assert_eq!(c.law, LawState::Paper, "{:?}", config.kind);
             for k in 0..50 {
                 let x = f64::from(k);
-                c.update(&ControllerInput {
+                let _ = c.update(&ControllerInput {
                     slip_velocity: 0.1 * x,
                     reference: 1.2,
                     adhesion_force: 15_000.0,
@@ -1086,7 +1086,7 @@ mod tests {
             assert_eq!(variant(&c.law), name);
             for k in 0..200 {
                 let x = f64::from(k % 40);
-                c.update(&ControllerInput {
+                let _ = c.update(&ControllerInput {
                     slip_velocity: 0.05 * x,
                     reference: 1.2,
                     adhesion_force: 15_000.0 + 100.0 * x,

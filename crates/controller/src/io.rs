@@ -323,6 +323,7 @@ impl<T: Copy + num_traits::Zero> LawDiagnostics<T> {
 /// The result of one control period.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[must_use]
 pub struct ControllerOutput<T> {
     /// T_cmd [N·m]: the torque to command to the brake. Always finite, in
     /// [0, T_max], and never above max(T_demand, 0).

@@ -109,6 +109,7 @@ impl<T: Float> ReferenceShaper<T> {
     /// One control period towards `target` [m/s]: returns the reference to
     /// track now [m/s] and the rate to feed forward [m/s²] (to where the
     /// reference goes next). A non-finite target is ignored.
+    #[must_use]
     pub fn update(&mut self, target: T) -> (T, T) {
         let period_step = self.step;
         if target.is_finite() {

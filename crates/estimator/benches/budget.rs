@@ -94,7 +94,7 @@ fn jobs() -> Vec<Job> {
                     format!("rls_update/{label}/{}", $name),
                     Box::new(move || {
                         k = (k + 1) % data.len();
-                        black_box(r.update(black_box(data[k])));
+                        let _ = black_box(r.update(black_box(data[k])));
                     }),
                 ));
             }
@@ -191,7 +191,7 @@ fn jobs() -> Vec<Job> {
                     format!("period/bank+{label}/{}", $name),
                     Box::new(move || {
                         k = (k + 1) % data.len();
-                        black_box(estimator.update(black_box(data[k])));
+                        let _ = black_box(estimator.update(black_box(data[k])));
                     }),
                 ));
             }
@@ -210,7 +210,7 @@ fn jobs() -> Vec<Job> {
                 format!("period/full+closed_form/{}", $name),
                 Box::new(move || {
                     k = (k + 1) % data.len();
-                    black_box(estimator.update(black_box(data[k])));
+                    let _ = black_box(estimator.update(black_box(data[k])));
                 }),
             ));
         }};

@@ -117,6 +117,7 @@ impl Health {
 /// What one estimation period produces.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[must_use]
 pub struct EstimatorOutput<T> {
     /// β̂ = [c1 \[–\], c2 \[–\], a \[s/m\], b \[s/m\]] after this period's update.
     pub parameters: [T; 4],

@@ -313,6 +313,7 @@ impl<T: Float> Measurement<T> {
     /// inputs, for an input with a non-finite value (the filter keeps its
     /// state), and always for [`MeasurementSide::Ideal`] (use
     /// [`ideal`](Self::ideal), which has nothing to reconstruct).
+    #[must_use]
     pub fn update(&mut self, input: &MeasurementInput<T>) -> Option<Sample<T>> {
         let u = [
             input.vehicle_speed,

@@ -427,6 +427,7 @@ impl RejectionCounts {
 /// Everything worth logging about one RLS update.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[must_use]
 pub struct RlsDiagnostics<T> {
     /// Accepted, or rejected and why.
     pub status: UpdateStatus,

@@ -279,6 +279,7 @@ pub struct CylinderInput<T> {
 /// The result of one [`BrakeCylinder::update`].
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[must_use]
 pub struct CylinderOutput<T> {
     /// p \[Pa\] at the end of the step, in [0, p_max].
     pub pressure_pa: T,

@@ -428,6 +428,7 @@ pub struct ModulatorCounters<T> {
 /// whatever the input.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[must_use]
 pub struct ModulatorOutput<T> {
     /// The valve state for the coming period.
     pub valve: ValveState,
@@ -916,7 +917,7 @@ impl<T: Scalar> ValveModulator<T> {
         st.valve = valve;
 
         if self.config.pressure_source == PressureSource::Model {
-            st.model.update(&CylinderInput {
+            let _ = st.model.update(&CylinderInput {
                 valve,
                 demand_pressure_pa: demand,
                 duration_s: self.config.period_s,

@@ -218,6 +218,7 @@ flags! {
 /// Every number is finite whatever the input.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[must_use]
 pub struct ReferenceSpeedOutput<T> {
     /// v̂ [m/s]: the reference speed, in [0, `max_speed_m_s`].
     pub speed_m_s: T,

@@ -48,7 +48,7 @@ fn warm<T: Scalar>(config: UnitConfig<T>) -> AntiSlipUnit<T> {
     let mut unit = AntiSlipUnit::new(config).expect("valid config");
     for k in 0..496 {
         let (input, sample) = inputs::<T>(k);
-        unit.update_with(&input, &mut Ideal(sample));
+        let _ = unit.update_with(&input, &mut Ideal(sample));
     }
     unit
 }
@@ -57,7 +57,7 @@ fn bench<T: Scalar>(c: &mut Criterion, precision: &str, searcher: &str, config: 
     let at_estimation = warm(config);
     let mut at_control = at_estimation.clone();
     let (input, sample) = inputs::<T>(496);
-    at_control.update_with(&input, &mut Ideal(sample));
+    let _ = at_control.update_with(&input, &mut Ideal(sample));
     let (control_input, _) = inputs::<T>(497);
     let period: Vec<_> = (496..512).map(inputs::<T>).collect();
     let mut group = c.benchmark_group(format!("unit update {precision}, {searcher}"));
@@ -80,7 +80,7 @@ fn bench<T: Scalar>(c: &mut Criterion, precision: &str, searcher: &str, config: 
             || at_estimation.clone(),
             |unit| {
                 for (input, sample) in &period {
-                    black_box(unit.update_with(black_box(input), &mut Ideal(*sample)));
+                    let _ = black_box(unit.update_with(black_box(input), &mut Ideal(*sample)));
                 }
             },
             BatchSize::SmallInput,

@@ -124,6 +124,7 @@ impl UnitHealth {
 /// tests.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[must_use]
 pub struct UnitOutput<T> {
     /// T_cmd [N·m]: the torque to command to the brake. Always finite, in
     /// [0, T_max], and never above the demand the controller used

@@ -107,7 +107,7 @@ fn a_deceleration_spike_alone_releases() {
     let mut c = Controller::new(config).expect("valid config");
     let mut i = scripted(0.0, 0.2);
     for _ in 0..300 {
-        c.update(&i);
+        let _ = c.update(&i);
     }
     // the wheel decelerates at 8 m/s² beyond the vehicle, slip still small
     let mut released = false;

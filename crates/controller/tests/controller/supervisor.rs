@@ -242,7 +242,7 @@ fn fallback_holds_the_last_good_torque_then_gives_the_demand() {
     assert!(out.torque < 8000.0);
 
     let mut c = controller(ControllerKind::Smc, Discretisation::Implicit);
-    c.update(&good);
+    let _ = c.update(&good);
     let out = c.update(&ControllerInput {
         adhesion_force: f64::INFINITY,
         demand_torque: 100.0,
@@ -258,7 +258,7 @@ fn fallback_holds_the_last_good_torque_then_gives_the_demand() {
 #[test]
 fn demand_faults_are_defined() {
     let mut c = controller(ControllerKind::None, Discretisation::Implicit);
-    c.update(&input(1.2, 1.2, 0.0, 3000.0));
+    let _ = c.update(&input(1.2, 1.2, 0.0, 3000.0));
     // NaN demand: flagged, the last finite demand is used
     let out = c.update(&input(1.2, 1.2, 0.0, f64::NAN));
     assert_eq!(
@@ -292,7 +292,7 @@ fn reset_gives_the_fresh_controllers_outputs() {
     let mut fresh = controller(ControllerKind::SuperTwisting, Discretisation::Explicit);
     let mut used = fresh;
     for k in 0..500 {
-        used.update(&input(1.0 + 1e-3 * k as f64, 1.2, 20_000.0, 9000.0));
+        let _ = used.update(&input(1.0 + 1e-3 * k as f64, 1.2, 20_000.0, 9000.0));
     }
     BrakeController::reset(&mut used);
     for k in 0..500 {

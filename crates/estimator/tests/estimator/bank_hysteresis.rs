@@ -25,7 +25,7 @@ fn hold<T: Float>(rls: &mut Rls<T>, preset: Preset, centre: f64, n: u32, tail: u
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for k in 0..n {
         let v = centre + 0.01 * wobble(k);
-        rls.update(sample::<T>(v, curve.mu(v)));
+        let _ = rls.update(sample::<T>(v, curve.mu(v)));
         if k + tail >= n {
             let optimum = rls.curve().peak().slip_velocity.to_f64();
             lo = lo.min(optimum);
@@ -49,7 +49,7 @@ fn a_real_change_of_the_optimum_still_moves_the_estimate<T: Float>() {
     let dry = Preset::DryMoving.curve::<f64>();
     for k in 0..=40 {
         let v = 0.03 * f64::from(k);
-        rls.update(sample::<T>(v, dry.mu(v)));
+        let _ = rls.update(sample::<T>(v, dry.mu(v)));
     }
     hold(&mut rls, Preset::DryMoving, 1.21, 60, 1);
     let mut last = 0.0;

@@ -120,7 +120,7 @@ fn filter_has_unit_gain_and_exact_ramp_derivative() {
         .unwrap();
         for k in 0..2000 {
             let t = 0.016 * k as f64;
-            m.update(&MeasurementInput {
+            let _ = m.update(&MeasurementInput {
                 vehicle_speed: 3.0 + 2.0 * t,
                 wheel_speed: 7.0,
                 brake_torque: 1000.0,
@@ -148,7 +148,7 @@ fn filter_has_unit_gain_and_exact_ramp_derivative() {
     .unwrap();
     for k in 0..200_000 {
         let t = 1e-4 * k as f64;
-        m.update(&MeasurementInput {
+        let _ = m.update(&MeasurementInput {
             vehicle_speed: 2.0 * t,
             ..MeasurementInput::default()
         });
@@ -166,7 +166,7 @@ fn bad_input_is_skipped_and_ideal_passes_through() {
         resistance_force: 0.0,
     };
     for _ in 0..20 {
-        m.update(&good);
+        let _ = m.update(&good);
     }
     let state = m.filtered();
     let bad = MeasurementInput {

@@ -77,7 +77,7 @@ fn linear_rls_recovers_table_1_to_1e9() {
         let mut rls = Rls::new(config).unwrap();
         for k in 0..500 {
             let v = triangle(k, 32, 0.05, 1.21);
-            rls.update(Sample::new(v, truth.mu(v)));
+            let _ = rls.update(Sample::new(v, truth.mu(v)));
         }
         let beta = rls.parameters();
         assert!((beta[0] - truth.c1()).abs() < 1e-9, "{preset}: {beta:?}");
@@ -99,7 +99,7 @@ fn bank_finds_every_optimum_noise_free<T: Float>() {
         let mut rls = Rls::<T>::new(RlsConfig::default()).expect("default config");
         for k in 0..200 {
             let v = triangle(k, 32, 0.05, 2.0 * v_star);
-            rls.update(sample::<T>(v, truth.mu(v)));
+            let _ = rls.update(sample::<T>(v, truth.mu(v)));
         }
         let found = rls.curve().peak().slip_velocity.to_f64();
         println!(
@@ -145,7 +145,7 @@ fn noisy_optimum_within_5_percent<T: Float>() {
         let mut worst: f64 = 0.0;
         for k in 0..625 {
             let v = triangle(k, 32, 0.05, 2.0 * v_star);
-            rls.update(sample::<T>(v, truth.mu(v) + 0.002 * noise.sample()));
+            let _ = rls.update(sample::<T>(v, truth.mu(v) + 0.002 * noise.sample()));
             if k >= 188 {
                 worst = worst.max(rel(rls.curve().peak().slip_velocity.to_f64(), v_star));
             }
@@ -183,7 +183,7 @@ fn bad_samples_are_rejected_counted_and_harmless() {
         let truth = Preset::Wet.curve::<f64>();
         for k in 0..50 {
             let v = triangle(k, 16, 0.1, 2.0);
-            rls.update(Sample::new(v, truth.mu(v)));
+            let _ = rls.update(Sample::new(v, truth.mu(v)));
         }
         let (beta, p) = (rls.parameters(), rls.covariance());
         let cases = [
@@ -231,7 +231,7 @@ fn one_sided_error_cannot_follow_a_drop() {
         .unwrap();
         for k in 0..200 {
             let v = triangle(k, 32, 0.05, 2.5);
-            rls.update(Sample::new(v, wet.mu(v)));
+            let _ = rls.update(Sample::new(v, wet.mu(v)));
         }
         let peak = rls.curve().peak().mu;
         assert_eq!(peak < 0.2, moved, "one-sided {one_sided}: peak {peak}");
@@ -363,8 +363,8 @@ fn held_slip_keeps_the_estimate_in_both_precisions() {
             v_star
         };
         let mu = truth.mu(v);
-        rls64.update(Sample::new(v, mu));
-        rls32.update(Sample::new(v as f32, mu as f32));
+        let _ = rls64.update(Sample::new(v, mu));
+        let _ = rls32.update(Sample::new(v as f32, mu as f32));
         if k >= 8 {
             let a = rls64.curve().peak().slip_velocity;
             let b = f64::from(rls32.curve().peak().slip_velocity);

@@ -84,7 +84,7 @@ fn a_noisy_command_is_held_without_venting() {
     let mut last = ModulatorOutput::default();
     for &c in &commands {
         last = hold.period(c, FULL);
-        band.period(c, FULL);
+        let _ = band.period(c, FULL);
     }
     assert_eq!(hold.plant_air, 0.0, "the hold-preferring modulator vented");
     assert!(band.plant_air > 1.0, "band vented {} NL", band.plant_air);
@@ -114,7 +114,7 @@ fn a_release_is_made_of_model_timed_doubling_steps() {
     let cyl = c.cylinder;
     let mut l = Loop::new(c);
     for _ in 0..3000 {
-        l.period(12_000.0, FULL);
+        let _ = l.period(12_000.0, FULL);
     }
     let start = l.plant.torque_n_m();
     assert!((start - 12_000.0).abs() < 200.0, "{start}");
@@ -171,19 +171,19 @@ fn the_reapplication_stays_under_its_ceiling_and_reaches_the_demand() {
     let cyl = c.cylinder;
     let mut l = Loop::new(c);
     for _ in 0..3000 {
-        l.period(8000.0, FULL);
+        let _ = l.period(8000.0, FULL);
     }
     let t_s = l.plant.torque_n_m();
     // release: the law asks for 6 kN·m until the torque is below it
     let mut periods = 0;
     while l.plant.torque_n_m() > 6000.0 - 100.0 && periods < 5000 {
-        l.period(6000.0 - 800.0, FULL);
+        let _ = l.period(6000.0 - 800.0, FULL);
         periods += 1;
     }
     // let the hold run out with the command at the torque (no direction)
     for _ in 0..100 {
         let t = l.plant.torque_n_m();
-        l.period(t, FULL);
+        let _ = l.period(t, FULL);
     }
     let t_e = l.plant.torque_n_m();
     assert!(t_e < t_s - 500.0, "{t_s} → {t_e}");
@@ -200,7 +200,7 @@ fn the_reapplication_stays_under_its_ceiling_and_reaches_the_demand() {
             .log2();
     let mut reached = None;
     for k in 0..20_000 {
-        l.period(f64::INFINITY, FULL);
+        let _ = l.period(f64::INFINITY, FULL);
         let tau = f64::from(k + 1) * c.period_s;
         let t = l.plant.torque_n_m();
         assert!(
@@ -233,7 +233,7 @@ fn a_stuck_release_command_still_trips_the_watchdog() {
         };
         let mut l = Loop::new(c);
         for _ in 0..3000 {
-            l.period(f64::INFINITY, FULL);
+            let _ = l.period(f64::INFINITY, FULL);
         }
         let mut tripped_at = None;
         for k in 0..10_000 {

@@ -380,7 +380,7 @@ fn a_known_vent_sequence_vents_the_closed_form() {
     let cyl = c.cylinder;
     let mut l = Loop::new(c, 0.0);
     for _ in 0..3000 {
-        l.period(17_000.0, FULL); // fill (pass-through)
+        let _ = l.period(17_000.0, FULL); // fill (pass-through)
     }
     let p1 = l.plant.pressure_pa();
     assert!(p1 > 0.999 * FULL);
@@ -408,7 +408,7 @@ fn a_bogie_valve_follows_the_axle_that_must_release() {
     let mut l = Loop::new(c, 0.0);
     for _ in 0..3000 {
         let command = shared_valve_command(&[11_000.0, 6_000.0]);
-        l.period(command, FULL);
+        let _ = l.period(command, FULL);
     }
     // both axles get the shared pressure's torque: the sliding axle's 6 kN·m
     assert!((l.plant.torque_n_m() - 6_000.0).abs() <= c.band_n_m);
@@ -449,7 +449,7 @@ fn reset_forgets_everything() {
             .collect()
     };
     for _ in 0..8000 {
-        l.period(0.0, FULL); // vent, trip, lock out
+        let _ = l.period(0.0, FULL); // vent, trip, lock out
     }
     l.modulator.reset();
     for (k, expected) in fresh.iter().enumerate() {
@@ -476,15 +476,15 @@ fn the_model_pressure_is_the_cylinders_after_every_period() {
         } else {
             wandering_command(k, &mut seed)
         };
-        l.period(command, FULL);
+        let _ = l.period(command, FULL);
         max_gap = max_gap.max((l.modulator.model_pressure_pa() - l.plant.pressure_pa()).abs());
     }
     assert!(max_gap == 0.0, "{max_gap} Pa");
     assert!(l.plant.pressure_pa() > 0.0);
     // with the transducer the model is not stepped
     let mut t = Loop::new(config(PressureSource::Transducer), 0.0);
-    t.period(12_000.0, FULL);
-    t.period(12_000.0, FULL);
+    let _ = t.period(12_000.0, FULL);
+    let _ = t.period(12_000.0, FULL);
     assert_eq!(t.modulator.model_pressure_pa(), 0.0);
     assert!(t.plant.pressure_pa() > 0.0);
 }

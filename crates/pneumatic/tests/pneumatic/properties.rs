@@ -221,7 +221,7 @@ proptest! {
         let mut c = BrakeCylinder::with_pressure(cfg, p0).expect("in range");
         let mut total = 0.0;
         for dt in &pieces {
-            c.update(&CylinderInput { valve, demand_pressure_pa: demand, duration_s: *dt });
+            let _ = c.update(&CylinderInput { valve, demand_pressure_pa: demand, duration_s: *dt });
             total += dt;
         }
         let one = cfg.pressure_after(p0, valve, demand, total);

@@ -512,7 +512,7 @@ fn before_any_reading_the_estimate_is_a_flagged_placeholder() {
 fn a_long_fallback_stays_bounded_and_recovers() {
     for kind in EstimatorKind::ALL {
         let mut e = estimator(kind, 4);
-        e.update(&ReferenceSpeedInput::axles(&[30.0; 4]));
+        let _ = e.update(&ReferenceSpeedInput::axles(&[30.0; 4]));
         let mut out = ReferenceSpeedOutput::default();
         for _ in 0..80_000 {
             out = e.update(&ReferenceSpeedInput::default());

@@ -91,7 +91,7 @@ fn the_gradient_term_is_g_sin_theta_for_any_gradient() {
         let mut config = ReferenceSpeedConfig::<f64>::with_kind(EstimatorKind::Kalman, 2);
         config.kalman.accelerometer_range_m_s2 = 20.0;
         let mut e = ReferenceSpeed::new(config).expect("valid");
-        e.update(&ReferenceSpeedInput::axles(&[20.0, 20.0]));
+        let _ = e.update(&ReferenceSpeedInput::axles(&[20.0, 20.0]));
         let mut v = 20.0;
         let mut out = None;
         for k in 0..2000 {

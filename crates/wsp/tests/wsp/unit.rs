@@ -124,7 +124,7 @@ fn the_oracle_is_asked_in_order_and_only_for_the_ideal_side() {
         let mut oracle = Counting::default();
         for k in 0..40 {
             oracle.period = k;
-            unit.update_with(&input(k), &mut oracle);
+            let _ = unit.update_with(&input(k), &mut oracle);
         }
         let mut expected = Vec::new();
         for k in 0..40 {
@@ -205,7 +205,7 @@ fn reset_gives_a_fresh_unit() {
     let mut fresh = AntiSlipUnit::new(config).unwrap();
     let mut used = AntiSlipUnit::new(config).unwrap();
     for k in 0..123 {
-        used.update(&input(k));
+        let _ = used.update(&input(k));
     }
     used.reset();
     assert_eq!(used, fresh);
