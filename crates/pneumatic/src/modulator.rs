@@ -764,9 +764,14 @@ impl<T: Scalar> ValveModulator<T> {
             hs.hold_left = hold_periods;
             return (ValveState::Hold, ValveCause::Band);
         }
-        // A release ends once its hold is over and the law no longer asks
-        // for less: the re-application starts from its base.
-        if hs.steps > 0 && hs.hold_left == 0 && !less {
+        // A release ends once its hold is over and the law asks for more
+        // (the raw command above the applied torque by the band, or the
+        // filtered one): the re-application starts from its base. Not on
+        // the filter's lag alone: a command still at release while T_f
+        // decays towards it keeps the release open (held), so a release
+        // that takes longer than its steps keeps its T_s.
+        let turned = command > applied + b || more;
+        if hs.steps > 0 && hs.hold_left == 0 && !less && turned {
             let end = applied;
             let base = end + hp.reapply_fraction * (hs.release_start - end).max(zero);
             hs.ceiling_base = Some(base);

@@ -368,3 +368,75 @@ fn hold_preferring_parameters_are_validated() {
     }
     assert_eq!(ModulatorKind::HoldPreferring.to_string(), "hold-preferring");
 }
+
+/// Held at `level`, then the law asks for `release` for `seconds` (longer
+/// than the release's steps, so the filtered command is still on its way
+/// down when the steps end), then for the whole demand. Returns T_s (the
+/// torque held before the release), T_e (when the law asks for more) and
+/// the torque 0.5 s later [N·m].
+fn slow_release<T: Scalar>(level: f64, release: f64, seconds: f64) -> (T, T, T) {
+    let c = config::<T>();
+    let mut l = Loop::new(c);
+    let full = T::from(FULL).unwrap();
+    let periods = |s: f64| (s / 1e-3).round() as u32;
+    for _ in 0..periods(3.0) {
+        l.period(T::from(level).unwrap(), full);
+    }
+    let t_s = l.plant.torque_n_m();
+    for _ in 0..periods(seconds) {
+        l.period(T::from(release).unwrap(), full);
+    }
+    let t_e = l.plant.torque_n_m();
+    for _ in 0..periods(0.5) {
+        l.period(T::infinity(), full);
+    }
+    (t_s, t_e, l.plant.torque_n_m())
+}
+
+fn a_slow_release_keeps_its_start<T: Scalar>() {
+    // A release whose command stays low for longer than its vent steps
+    // take (0.8–1 s: the filter, τ_f = 0.3 s, is still above the applied
+    // torque when the steps have ended) is one release: when the law asks
+    // for more again the fast re-application goes to
+    // T_e + f·(T_s − T_e), T_s the torque the release began at (model
+    // §11.4), to within the band and one dwell of filling, plus the creep's
+    // r_c·τ_d/ln 2·(2^(0.5/τ_d) − 1) ≈ 26 N·m over the 0.5 s. (Before the
+    // fix the release ended on the filter's lag, and the vent that followed
+    // started a second release whose T_s was the first one's end: the
+    // re-application stopped short by f times the first release's depth.)
+    let c = config::<f64>();
+    let hp = c.hold_preferring;
+    let cyl = c.cylinder;
+    let dwell_fill = cyl.max_torque() * (1.0 - (-0.01 / cyl.fill_time_constant_s).exp_libm());
+    let creep = hp.reapply_rate_n_m_per_s * hp.reapply_doubling_time_s / core::f64::consts::LN_2
+        * ((0.5 / hp.reapply_doubling_time_s * core::f64::consts::LN_2).exp_libm() - 1.0);
+    for (level, release, seconds) in [
+        (4000.0, 0.0, 0.8),
+        (4000.0, 1000.0, 0.8),
+        (8000.0, 2000.0, 1.0),
+        (6000.0, 3000.0, 1.0),
+    ] {
+        let (t_s, t_e, after) = slow_release::<T>(level, release, seconds);
+        let (t_s, t_e, after) = (
+            t_s.to_f64().unwrap(),
+            t_e.to_f64().unwrap(),
+            after.to_f64().unwrap(),
+        );
+        assert!(t_e < t_s - 1000.0, "{level}: {t_s} → {t_e}");
+        let base = t_e + hp.reapply_fraction * (t_s - t_e);
+        assert!(
+            after >= base - c.band_n_m - dwell_fill && after <= base + creep + c.band_n_m + dwell_fill,
+            "{level}/{release}: T_s {t_s}, T_e {t_e}: {after} after 0.5 s, base {base}"
+        );
+    }
+}
+
+#[test]
+fn a_slow_release_keeps_its_start_f64() {
+    a_slow_release_keeps_its_start::<f64>();
+}
+
+#[test]
+fn a_slow_release_keeps_its_start_f32() {
+    a_slow_release_keeps_its_start::<f32>();
+}
