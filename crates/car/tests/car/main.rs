@@ -181,6 +181,60 @@ fn a_failed_tacho_follows_its_bogie_partner_scaled_by_the_load_shares() {
 }
 
 #[test]
+fn a_failed_tacho_follows_the_torque_its_partner_holds_where_it_is_measured() {
+    // Behind valves the partner's command is the law's wish and its
+    // measured applied torque what its wheel carries: the axle whose tacho
+    // failed takes the smaller, scaled by w_i/w_k; an applied torque that
+    // is not finite is ignored (the command, as without a measurement).
+    let mut c = four_axles();
+    c.axles[2].load_share = 0.25;
+    c.axles[3].load_share = 0.15;
+    c.reference_speed = Some(ReferenceSpeedConfig {
+        kind: EstimatorKind::FastestAxle,
+        axle_count: 4,
+        ..ReferenceSpeedConfig::default()
+    });
+    let mut car = CarUnit::new(c).expect("valid");
+    let (mut below, mut above, mut nan) = (0, 0, 0);
+    for k in 0..3000_u32 {
+        let t = f64::from(k) * 1e-3;
+        let mut input = rolling(&c, 20.0 - 0.5 * t, t, BrakeDemand::Deceleration(0.5));
+        if t >= 0.5 {
+            input.wheel_speeds_rad_s[3] = 0.0;
+        }
+        // the partner's measured torque: 0 to 12 kN·m in a saw tooth
+        // (around its command), NaN every 11th period
+        let applied = if k % 11 == 0 {
+            f64::NAN
+        } else {
+            12_000.0 * f64::from(k % 97) / 96.0
+        };
+        input.applied_torques_n_m[2] = Some(applied);
+        let out = car.update(&input);
+        if out.health.tacho_faults & 0b1000 == 0 {
+            continue;
+        }
+        let command = out.units[2].torque_n_m;
+        let partner = if applied.is_nan() {
+            nan += 1;
+            command
+        } else if applied < command {
+            below += 1;
+            applied
+        } else {
+            above += 1;
+            command
+        };
+        assert_eq!(out.torque_commands_n_m[3], partner * 0.15 / 0.25, "k = {k}");
+        // the healthy axles keep their own units' commands
+        for i in 0..3 {
+            assert_eq!(out.torque_commands_n_m[i], out.units[i].torque_n_m);
+        }
+    }
+    assert!(below > 100 && above > 100 && nan > 10, "{below} {above} {nan}");
+}
+
+#[test]
 fn without_a_speed_the_units_fall_back_and_say_so() {
     let c = four_axles();
     let mut car = CarUnit::new(c).expect("valid");
