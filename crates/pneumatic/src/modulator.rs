@@ -127,14 +127,6 @@ pub struct HoldPreferringConfig<T> {
     /// T_e + f·(T_s − T_e) + r_c·τ_d/ln 2·(2^(τ/τ_d) − 1). Default 2 s, a
     /// choice.
     pub reapply_doubling_time_s: T,
-    /// t_c \[s\]: a raw command below T_b − b for t_c in a row (rounded
-    /// up to whole periods) asks for less even while the filtered command
-    /// still lags above it (≥ 0, or `inf`: the filter alone decides). The
-    /// filter averages a sliding-mode law's switching, but a real slide
-    /// shows as a command that stays at release, and waiting for the filter
-    /// (τ_f·ln(T_f/(T_b − b)), ≈ 80 ms from the demand) lets the slide
-    /// deepen. Default `inf` (off).
-    pub release_confirm_s: T,
 }
 
 impl<T: Scalar> Default for HoldPreferringConfig<T> {
@@ -146,7 +138,6 @@ impl<T: Scalar> Default for HoldPreferringConfig<T> {
             reapply_fraction: lit(0.5),
             reapply_rate_n_m_per_s: lit(50.0),
             reapply_doubling_time_s: lit(2.0),
-            release_confirm_s: T::infinity(),
         }
     }
 }
@@ -178,12 +169,6 @@ impl<T: Scalar> HoldPreferringConfig<T> {
         positive_or_infinite(
             "hold_preferring.reapply_doubling_time_s",
             self.reapply_doubling_time_s,
-        )?;
-        antislip_numeric::error::not_nan_and(
-            "hold_preferring.release_confirm_s",
-            self.release_confirm_s,
-            |v| v >= T::zero(),
-            ">= 0 (or inf to disable)",
         )
     }
 }
@@ -266,8 +251,6 @@ struct Derived {
     failsafe_periods: Option<u32>,
     /// The hold-preferring modulator's hold after a vent step, in periods.
     release_hold_periods: u32,
-    /// Its t_c in periods (≥ 1); `None`: off.
-    release_confirm_periods: Option<u32>,
 }
 
 /// A period that falls short of a whole number of periods by less than
@@ -340,19 +323,10 @@ impl<T: Scalar> ValveModulatorConfig<T> {
         let hold = (self.hold_preferring.release_hold_s / h - tolerance).ceil();
         crate::error::finite("hold_preferring.release_hold_s", hold)?;
         let release_hold_periods = hold.to_u32().unwrap_or(u32::MAX);
-        let confirm = self.hold_preferring.release_confirm_s;
-        let release_confirm_periods = confirm.is_finite().then(|| {
-            (confirm / h - tolerance)
-                .ceil()
-                .to_u32()
-                .unwrap_or(u32::MAX)
-                .max(1)
-        });
         Ok(Derived {
             dwell_periods,
             failsafe_periods,
             release_hold_periods,
-            release_confirm_periods,
         })
     }
 }
@@ -528,9 +502,6 @@ struct HoldState<T> {
     ceiling_base: Option<T>,
     /// Periods since that release ended.
     since_release: u32,
-    /// Consecutive periods (this one included) with the raw command below
-    /// T_b − b.
-    low_periods: u32,
 }
 
 impl<T: Scalar> HoldState<T> {
@@ -544,7 +515,6 @@ impl<T: Scalar> HoldState<T> {
             full: false,
             ceiling_base: None,
             since_release: 0,
-            low_periods: 0,
         }
     }
 }
@@ -751,11 +721,6 @@ impl<T: Scalar> ValveModulator<T> {
         let hs = &mut st.hold;
         hs.filtered = Some(filtered);
         hs.hold_left = hs.hold_left.saturating_sub(1);
-        hs.low_periods = if command < applied - b {
-            hs.low_periods.saturating_add(1)
-        } else {
-            0
-        };
         if hs.ceiling_base.is_some() {
             hs.since_release = hs.since_release.saturating_add(1);
         }
@@ -778,16 +743,12 @@ impl<T: Scalar> ValveModulator<T> {
             hs.since_release = 0;
         }
 
-        let confirmed = self
-            .derived
-            .release_confirm_periods
-            .is_some_and(|n| hs.low_periods >= n);
-        let less = (filtered < applied - b || confirmed) && command <= applied + b;
+        let less = filtered < applied - b && command <= applied + b;
         let more = filtered > applied + b && command >= applied - b;
 
         // Full release: vent while the law asks for (almost) nothing.
         if hs.full {
-            if (filtered <= b || confirmed) && command <= applied + b {
+            if filtered <= b && command <= applied + b {
                 return (ValveState::Vent, ValveCause::FullRelease);
             }
             hs.full = false;

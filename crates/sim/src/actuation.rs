@@ -70,7 +70,6 @@ pub enum ValvesPer {
 /// reapply_fraction = 0.5         # f, fast re-application [–]
 /// reapply_rate_n_m_per_s = 50.0  # r_c, the creep's initial rate [N·m/s]
 /// reapply_doubling_time_s = 2.0  # τ_d, the creep's rate doubles [s]
-/// release_confirm_s = inf        # t_c, a raw command low this long releases [s]
 ///
 /// [actuation.cylinder]           # one axle's brake cylinder
 /// fill_time_constant_s = 0.3333  # τ_a [s]

@@ -351,22 +351,12 @@ fn hold_preferring_parameters_are_validated() {
             release_hold_s: f64::NAN,
             ..Default::default()
         },
-        HoldPreferringConfig {
-            release_confirm_s: -0.01,
-            ..Default::default()
-        },
-        HoldPreferringConfig {
-            release_confirm_s: f64::NAN,
-            ..Default::default()
-        },
     ];
     let names = [
         "hold_preferring.release_step_n_m",
         "hold_preferring.reapply_fraction",
         "hold_preferring.reapply_rate_n_m_per_s",
         "hold_preferring.release_hold_s",
-        "hold_preferring.release_confirm_s",
-        "hold_preferring.release_confirm_s",
     ];
     for (hp, name) in bad.into_iter().zip(names) {
         let c = ValveModulatorConfig {
@@ -449,71 +439,4 @@ fn a_slow_release_keeps_its_start_f64() {
 #[test]
 fn a_slow_release_keeps_its_start_f32() {
     a_slow_release_keeps_its_start::<f32>();
-}
-
-/// Held at 6 kN·m, then the raw command drops to 0: the period after the
-/// drop of the first vent, the torque held [N·m] and the command it held.
-fn first_vent_after_a_drop<T: Scalar>(config: ValveModulatorConfig<T>) -> (u32, T, T) {
-    let mut l = Loop::new(config);
-    let full = T::from(FULL).unwrap();
-    for _ in 0..3000 {
-        l.period(T::from(6000.0).unwrap(), full);
-    }
-    let held = l.plant.torque_n_m();
-    // T_f has settled on the command (6000 N·m to rounding)
-    for k in 1..2000 {
-        let out = l.period(T::zero(), full);
-        if out.valve == ValveState::Vent {
-            return (k, held, T::from(6000.0).unwrap());
-        }
-    }
-    panic!("no vent");
-}
-
-fn release_confirmation<T: Scalar>() {
-    // Without t_c the release waits for the filter: T_f = 6000·e^(−kh/τ_f)
-    // falls below T_b − b after k = ⌈τ_f/h·ln(6000/(T_b − b))⌉ periods
-    // (T_b the torque held, within the band of 6 kN·m). With t_c the raw
-    // command, below T_b − b from the first period, starts it after
-    // exactly t_c/h periods, or the filter's k if that is sooner.
-    let h = 1e-3;
-    for tau in [0.3, 1.0] {
-        let base = ValveModulatorConfig::<T> {
-            hold_preferring: HoldPreferringConfig {
-                command_filter_time_constant_s: T::from(tau).unwrap(),
-                ..Default::default()
-            },
-            ..config::<T>()
-        };
-        let (k, held, tf) = first_vent_after_a_drop(base);
-        let held = held.to_f64().unwrap();
-        let tf = tf.to_f64().unwrap();
-        let closed = (tau / h * (tf / (held - 200.0)).ln()).ceil();
-        assert!(
-            (f64::from(k) - closed).abs() <= 1.0,
-            "τ_f {tau}: first vent after {k} periods, closed form {closed} (T_b {held})"
-        );
-        for confirm in [0.005, 0.02] {
-            let c = ValveModulatorConfig::<T> {
-                hold_preferring: HoldPreferringConfig {
-                    release_confirm_s: T::from(confirm).unwrap(),
-                    ..base.hold_preferring
-                },
-                ..base
-            };
-            let (kc, _, _) = first_vent_after_a_drop(c);
-            let n = (confirm / h).round() as u32;
-            assert_eq!(kc, n.min(k), "τ_f {tau}, t_c {confirm}");
-        }
-    }
-}
-
-#[test]
-fn a_confirmed_release_does_not_wait_for_the_filter_f64() {
-    release_confirmation::<f64>();
-}
-
-#[test]
-fn a_confirmed_release_does_not_wait_for_the_filter_f32() {
-    release_confirmation::<f32>();
 }
