@@ -193,8 +193,8 @@ impl<T: Scalar, const N: usize> CarUnit<T, N> {
     /// units; then the tacho-fault fallback: an axle whose tacho the
     /// estimator found faulty takes the command of the first healthy axle
     /// of its bogie — or that axle's measured applied torque
-    /// ([`CarInput::applied_torques_n_m`]) when it is given and smaller —
-    /// scaled by the load shares w_i/w_k — after a release of
+    /// ([`CarInput::applied_torques_n_m`]) when it is given — scaled by
+    /// the load shares w_i/w_k — after a release of
     /// t_rec = J_i·v̂/(r̂_i²·A·μ̂*·N_i) when its tacho was just found frozen
     /// at a reading that showed its unit less slip than its reference (the
     /// held reading hid a slide: the time the rail's sliding floor A·μ̂*·N_i
@@ -331,16 +331,14 @@ impl<T: Scalar, const N: usize> CarUnit<T, N> {
                     T::zero()
                 }
                 _ => {
-                    // The partner's command, or the torque its wheel holds
-                    // where that is measured and smaller: behind valves the
+                    // The torque the partner's wheel holds where that is
+                    // measured, else its command: behind valves the
                     // command is the law's wish (an on/off sliding-mode
                     // command sits at the demand while the valve holds far
                     // below it), the applied torque what the partner's
                     // rail carries.
                     let partner = match input.applied_torques_n_m[k] {
-                        Some(applied) if Float::is_finite(applied) => {
-                            Float::min(commands[k], applied)
-                        }
+                        Some(applied) if Float::is_finite(applied) => applied,
                         _ => commands[k],
                     };
                     partner * a[i].load_share / a[k].load_share

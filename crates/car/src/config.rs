@@ -86,8 +86,8 @@ pub(crate) use antislip_numeric::lit;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AxleNominal<T> {
     /// The bogie the axle belongs to (0 = the leading one): an axle whose
-    /// tacho fails follows the command of a healthy axle of its bogie (or
-    /// that axle's measured applied torque, when given and smaller).
+    /// tacho fails follows a healthy axle of its bogie: its measured
+    /// applied torque where that is given, else its command.
     pub bogie: u8,
     /// w_i/Σw \[–\]: the axle's share of the static load, in (0, 1]: its
     /// share of the car's demand and running resistance (model §9).

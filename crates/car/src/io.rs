@@ -89,10 +89,9 @@ pub struct CarHealth {
 #[must_use]
 pub struct CarOutput<T, const N: usize = MAX_AXLES> {
     /// T_cmd,i \[N·m\]: each axle's brake torque command, in [0, T_max]:
-    /// its unit's, or, for an axle whose tacho failed, its partner's (the
-    /// smaller of its command and its measured applied torque, when that is
-    /// given) scaled by the load shares (0 while it is released to
-    /// recover).
+    /// its unit's, or, for an axle whose tacho failed, its partner's (its
+    /// measured applied torque where that is given, else its command)
+    /// scaled by the load shares (0 while it is released to recover).
     pub torque_commands_n_m: [T; N],
     /// T_demand,i \[N·m\]: what the demand asked of each axle.
     pub demand_torques_n_m: [T; N],

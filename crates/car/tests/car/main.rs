@@ -184,8 +184,9 @@ fn a_failed_tacho_follows_its_bogie_partner_scaled_by_the_load_shares() {
 fn a_failed_tacho_follows_the_torque_its_partner_holds_where_it_is_measured() {
     // Behind valves the partner's command is the law's wish and its
     // measured applied torque what its wheel carries: the axle whose tacho
-    // failed takes the smaller, scaled by w_i/w_k; an applied torque that
-    // is not finite is ignored (the command, as without a measurement).
+    // failed takes the applied torque, scaled by w_i/w_k; an applied
+    // torque that is not finite is ignored (the command, as without a
+    // measurement).
     let mut c = four_axles();
     c.axles[2].load_share = 0.25;
     c.axles[3].load_share = 0.15;
@@ -218,12 +219,13 @@ fn a_failed_tacho_follows_the_torque_its_partner_holds_where_it_is_measured() {
         let partner = if applied.is_nan() {
             nan += 1;
             command
-        } else if applied < command {
-            below += 1;
-            applied
         } else {
-            above += 1;
-            command
+            if applied < command {
+                below += 1;
+            } else {
+                above += 1;
+            }
+            applied
         };
         assert_eq!(out.torque_commands_n_m[3], partner * 0.15 / 0.25, "k = {k}");
         // the healthy axles keep their own units' commands
@@ -231,6 +233,7 @@ fn a_failed_tacho_follows_the_torque_its_partner_holds_where_it_is_measured() {
             assert_eq!(out.torque_commands_n_m[i], out.units[i].torque_n_m);
         }
     }
+    // both sides of the command, so neither min nor max would pass
     assert!(below > 100 && above > 100 && nan > 10, "{below} {above} {nan}");
 }
 
