@@ -234,7 +234,10 @@ fn a_failed_tacho_follows_the_torque_its_partner_holds_where_it_is_measured() {
         }
     }
     // both sides of the command, so neither min nor max would pass
-    assert!(below > 100 && above > 100 && nan > 10, "{below} {above} {nan}");
+    assert!(
+        below > 100 && above > 100 && nan > 10,
+        "{below} {above} {nan}"
+    );
 }
 
 #[test]

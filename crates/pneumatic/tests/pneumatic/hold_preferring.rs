@@ -377,14 +377,14 @@ fn hold_preferring_parameters_are_validated() {
 fn slow_release<T: Scalar>(level: f64, release: f64, seconds: f64) -> (T, T, T) {
     let c = config::<T>();
     let mut l = Loop::new(c);
-    let full = T::from(FULL).unwrap();
+    let full = T::from(FULL).expect("representable");
     let periods = |s: f64| (s / 1e-3).round() as u32;
     for _ in 0..periods(3.0) {
-        l.period(T::from(level).unwrap(), full);
+        l.period(T::from(level).expect("representable"), full);
     }
     let t_s = l.plant.torque_n_m();
     for _ in 0..periods(seconds) {
-        l.period(T::from(release).unwrap(), full);
+        l.period(T::from(release).expect("representable"), full);
     }
     let t_e = l.plant.torque_n_m();
     for _ in 0..periods(0.5) {
@@ -418,14 +418,15 @@ fn a_slow_release_keeps_its_start<T: Scalar>() {
     ] {
         let (t_s, t_e, after) = slow_release::<T>(level, release, seconds);
         let (t_s, t_e, after) = (
-            t_s.to_f64().unwrap(),
-            t_e.to_f64().unwrap(),
-            after.to_f64().unwrap(),
+            t_s.to_f64().expect("finite"),
+            t_e.to_f64().expect("finite"),
+            after.to_f64().expect("finite"),
         );
         assert!(t_e < t_s - 1000.0, "{level}: {t_s} → {t_e}");
         let base = t_e + hp.reapply_fraction * (t_s - t_e);
         assert!(
-            after >= base - c.band_n_m - dwell_fill && after <= base + creep + c.band_n_m + dwell_fill,
+            after >= base - c.band_n_m - dwell_fill
+                && after <= base + creep + c.band_n_m + dwell_fill,
             "{level}/{release}: T_s {t_s}, T_e {t_e}: {after} after 0.5 s, base {base}"
         );
     }
