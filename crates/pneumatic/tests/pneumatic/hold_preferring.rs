@@ -380,15 +380,15 @@ fn slow_release<T: Scalar>(level: f64, release: f64, seconds: f64) -> (T, T, T) 
     let full = T::from(FULL).expect("representable");
     let periods = |s: f64| (s / 1e-3).round() as u32;
     for _ in 0..periods(3.0) {
-        l.period(T::from(level).expect("representable"), full);
+        let _ = l.period(T::from(level).expect("representable"), full);
     }
     let t_s = l.plant.torque_n_m();
     for _ in 0..periods(seconds) {
-        l.period(T::from(release).expect("representable"), full);
+        let _ = l.period(T::from(release).expect("representable"), full);
     }
     let t_e = l.plant.torque_n_m();
     for _ in 0..periods(0.5) {
-        l.period(T::infinity(), full);
+        let _ = l.period(T::infinity(), full);
     }
     (t_s, t_e, l.plant.torque_n_m())
 }
