@@ -17,7 +17,9 @@ pub use bank::{BANK_RATES, BANK_RATIOS, BankConfig};
 pub use error::ConfigError;
 pub use estimator::{EstimatorConfig, EstimatorOutput, Health, MAX_WINDOW, OnlineEstimator};
 pub use float::Float;
-pub use measurement::{Measurement, MeasurementConfig, MeasurementInput, MeasurementSide};
+pub use measurement::{
+    Measurement, MeasurementConfig, MeasurementInput, MeasurementSide, PeriodMean,
+};
 pub use projection::Projection;
 pub use rls::{
     InitialEstimate, Rejection, RejectionCounts, Rls, RlsConfig, RlsDiagnostics, RlsVariant,

@@ -34,6 +34,36 @@
 //! The first [`Measurement::settling_samples`] samples (the transient
 //! e^(−ω_c t)(1 + ω_c t) falls below 2 % after ω_c t = 6) return `None`, as
 //! do inputs with a non-finite value (which leave the filter untouched).
+//!
+//! # What it is fed: a reading or the period's mean
+//!
+//! [`Measurement::update`] filters whatever one input per period h it is
+//! given. The caller that sees the sensors more often than that (the
+//! anti-slip unit, every control period h_c = h/N) hands it either the
+//! last reading (the paper's sampling, the default) or, with
+//! [`MeasurementConfig::average_over_period`], the mean of the N readings
+//! of the period ending now, accumulated by a [`PeriodMean`]
+//! (integrate-and-dump, model §4):
+//!
+//! ```text
+//! ū_k = (1/N) Σ_{i=0}^{N−1} u(t_k − i·h_c)
+//! ```
+//!
+//! A boxcar of N taps: white reading noise of variance σ² leaves it with
+//! σ²/N (4× less σ at N = 16); its response has zeros at every multiple of
+//! 1/h, the frequencies that sampling at h would alias onto 0 Hz, and
+//! passes 5 Hz with a gain of 0.990 (−0.09 dB at N = 16). For a ramp
+//! u = a + b·t the mean is exactly the value at the window's centre,
+//! ū_k = u(t_k − D) with D = (N − 1)·h_c/2 (7.5 ms at 1 ms and 16 ms): a
+//! pure delay, the same on every channel. The filter's ramp hold is then
+//! exact for the delayed ramp (a constant slip under a constant
+//! deceleration is still reconstructed exactly), and because the same
+//! linear operation acts on every channel the force balances above still
+//! hold for the means, and v̂_s and μ̂ stay paired: the pair is delayed by
+//! 2/ω_c + D instead of 2/ω_c. Between breakpoints of a ramp the means are
+//! no longer the samples of a piecewise-linear signal, so the ramp hold is
+//! then an approximation of the boxcar's (smoothed) output, as it was of
+//! the sensors' before.
 
 use crate::error::{ConfigError, check};
 use crate::float::{Float, c};
@@ -91,6 +121,14 @@ pub struct MeasurementConfig<T> {
     /// Gravitational acceleration g \[m/s²\]; default 9.81.
     #[cfg_attr(feature = "serde", serde(rename = "gravity_m_s2"))]
     pub gravity: T,
+    /// Whether each input of [`Measurement::update`] is the mean of every
+    /// reading of the estimation period (a [`PeriodMean`] over the N control
+    /// periods, model §4: noise σ/√N, delay (N − 1)·h_c/2) instead of the
+    /// period's last reading; default `false` (the paper's sampling). The
+    /// measurement itself filters what it is given: the caller that sees
+    /// every reading applies this (the anti-slip unit does; on the ideal
+    /// side there is nothing to average and it has no effect).
+    pub average_over_period: bool,
 }
 
 impl<T: antislip_adhesion::Real> Default for MeasurementConfig<T> {
@@ -103,6 +141,7 @@ impl<T: antislip_adhesion::Real> Default for MeasurementConfig<T> {
             inertia: c(240.0),
             radius: c(0.5),
             gravity: c(9.81),
+            average_over_period: false,
         }
     }
 }
@@ -142,6 +181,113 @@ pub struct MeasurementInput<T> {
     /// Nominal running plus curve resistance f + W \[N\] (model §2.1, §2.2);
     /// used by the body side only.
     pub resistance_force: T,
+}
+
+/// The mean of the readings of one estimation period (integrate-and-dump,
+/// model §4; see the module documentation): [`add`](Self::add) every
+/// reading (every control period), [`take`](Self::take) the mean once per
+/// estimation period and start the next.
+///
+/// A reading with a non-finite value (NaN or infinite) is left out of the
+/// mean and counted ([`rejected`](Self::rejected)), as
+/// [`Measurement::update`] leaves such an input out of the filter: the mean
+/// is that of the finite readings, and a period with none has no mean.
+/// No allocation; four sums and a count.
+///
+/// ```
+/// use antislip_estimator::{MeasurementInput, PeriodMean};
+///
+/// let mut mean = PeriodMean::<f64>::new();
+/// for k in 0..16 {
+///     let v = 20.0 - 0.001 * f64::from(k); // a ramp: the mean is its midpoint
+///     mean.add(&MeasurementInput { vehicle_speed: v, ..MeasurementInput::default() });
+/// }
+/// let m = mean.take().expect("16 readings");
+/// assert!((m.vehicle_speed - (20.0 - 0.001 * 7.5)).abs() < 1e-12);
+/// assert!(mean.take().is_none()); // the next period has no reading yet
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PeriodMean<T> {
+    /// Per channel [v, ω, T_b, f + W]: the sum of this period's readings.
+    sums: [T; CHANNELS],
+    /// Finite readings summed this period.
+    count: u32,
+    /// Non-finite readings left out since construction or reset.
+    rejected: u32,
+}
+
+impl<T: antislip_adhesion::Real> PeriodMean<T> {
+    /// An empty mean.
+    pub fn new() -> Self {
+        Self {
+            sums: [T::ZERO; CHANNELS],
+            count: 0,
+            rejected: 0,
+        }
+    }
+
+    /// Adds one reading; a reading with a non-finite value is left out and
+    /// counted in [`rejected`](Self::rejected).
+    #[inline]
+    pub fn add(&mut self, input: &MeasurementInput<T>) {
+        let u = channels(input);
+        if !u.iter().all(|x| x.is_finite()) {
+            self.rejected = self.rejected.saturating_add(1);
+            return;
+        }
+        for (s, x) in self.sums.iter_mut().zip(u) {
+            *s = *s + x;
+        }
+        self.count = self.count.saturating_add(1);
+    }
+
+    /// The mean of the finite readings added since the last `take` (each
+    /// channel in its unit: m/s, rad/s, N·m, N), and a fresh start; `None`
+    /// if there was none.
+    pub fn take(&mut self) -> Option<MeasurementInput<T>> {
+        let n = self.count;
+        let sums = self.sums;
+        self.sums = [T::ZERO; CHANNELS];
+        self.count = 0;
+        if n == 0 {
+            return None;
+        }
+        let inv = T::ONE / T::from_f64(f64::from(n));
+        let [v, w, torque, resistance] = sums.map(|s| s * inv);
+        Some(MeasurementInput {
+            vehicle_speed: v,
+            wheel_speed: w,
+            brake_torque: torque,
+            resistance_force: resistance,
+        })
+    }
+
+    /// Finite readings added since the last [`take`](Self::take).
+    pub fn count(&self) -> u32 {
+        self.count
+    }
+
+    /// Readings left out because a value was NaN or infinite, since
+    /// construction or [`reset`](Self::reset).
+    pub fn rejected(&self) -> u32 {
+        self.rejected
+    }
+
+    /// Forgets the sums and the rejection count.
+    pub fn reset(&mut self) {
+        *self = Self::new();
+    }
+}
+
+/// The channels of an input in the filter's order [v, ω, T_b, f + W].
+#[inline(always)]
+fn channels<T: Copy>(input: &MeasurementInput<T>) -> [T; CHANNELS] {
+    [
+        input.vehicle_speed,
+        input.wheel_speed,
+        input.brake_torque,
+        input.resistance_force,
+    ]
 }
 
 /// Exact ramp-invariant discretisation of ẋ₁ = x₂, ẋ₂ = ω²(u − x₁) − 2ω x₂.
@@ -306,20 +452,16 @@ impl<T: Float> Measurement<T> {
         self.state
     }
 
-    /// Feeds one input, taken one period after the previous one, and returns
-    /// the reconstructed sample once the filter has settled.
+    /// Feeds one input, taken one period after the previous one (a reading,
+    /// or the period's [`PeriodMean`]: see the module documentation), and
+    /// returns the reconstructed sample once the filter has settled.
     ///
     /// Returns `None` during the first [`settling_samples`](Self::settling_samples)
     /// inputs, for an input with a non-finite value (the filter keeps its
     /// state), and always for [`MeasurementSide::Ideal`] (use
     /// [`ideal`](Self::ideal), which has nothing to reconstruct).
     pub fn update(&mut self, input: &MeasurementInput<T>) -> Option<Sample<T>> {
-        let u = [
-            input.vehicle_speed,
-            input.wheel_speed,
-            input.brake_torque,
-            input.resistance_force,
-        ];
+        let u = channels(input);
         if !u.iter().all(|x| x.is_finite()) {
             self.rejected = self.rejected.saturating_add(1);
             return None;

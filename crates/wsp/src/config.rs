@@ -5,7 +5,7 @@
 use antislip_controller::{
     ControllerConfig, ControllerKind, ReferenceShaper, ReferenceShaperConfig,
 };
-use antislip_estimator::{EstimatorConfig, Real};
+use antislip_estimator::{EstimatorConfig, MeasurementSide, Real};
 
 use crate::front_end::FrontEndGains;
 use crate::{ConfigError, FrontEndConfig, Scalar};
@@ -198,6 +198,7 @@ impl<T: Scalar> UnitConfig<T> {
         });
         Ok(Derived {
             estimation_every: n as u32,
+            average: m.average_over_period && m.side != MeasurementSide::Ideal,
             weight,
             radius: self.controller.plant.radius,
             front_end,
@@ -210,6 +211,10 @@ impl<T: Scalar> UnitConfig<T> {
 pub(crate) struct Derived<T> {
     /// N: control periods per estimation period.
     pub(crate) estimation_every: u32,
+    /// Whether the measurement is fed the mean of each estimation period's
+    /// readings (`estimator.measurement.average_over_period`, not on the
+    /// ideal side).
+    pub(crate) average: bool,
     /// m·g \[N\] of the feedforward F̂_a = μ·m·g.
     pub(crate) weight: T,
     /// r̂ \[m\] of the measured slip v − r̂·ω.

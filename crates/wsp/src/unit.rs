@@ -3,7 +3,7 @@
 use antislip_adhesion::{AdhesionCurve, DoubleExponential, Peak};
 use antislip_controller::{Controller, ControllerInput, ReferenceShaper};
 use antislip_estimator::{
-    EstimatorOutput, Measurement, MeasurementInput, MeasurementSide, OnlineEstimator,
+    EstimatorOutput, Measurement, MeasurementInput, MeasurementSide, OnlineEstimator, PeriodMean,
 };
 
 use crate::config::Derived;
@@ -27,7 +27,12 @@ use crate::{
 /// 2. on an estimation period (the first call, then every N-th, N =
 ///    `estimator.period_s` / `controller.period_s`): the adhesion measurement
 ///    turns the inputs into a sample (v̂_s, μ̂) — wheel or body side, fed
-///    the applied torque or else the previous period's command; on the
+///    the applied torque or else the previous period's command, and the raw
+///    tacho ω̃: this period's reading, or, with
+///    `estimator.measurement.average_over_period`, the mean of the N
+///    readings since the last estimation period (this one included; the
+///    first period's mean is its one reading), accumulated in every control
+///    period ([`PeriodMean`], model §4); on the
 ///    ideal side the oracle's sample — and, if there is one, the estimator
 ///    runs on it (RLS, then the search of the updated curve). Its output is
 ///    the only thing the unit reads from it: β̂ (the curve) and v̂_s*;
@@ -89,6 +94,9 @@ struct State<T: Scalar> {
     last_force: T,
     /// The measurement front end's observer (used when enabled).
     front_end: FrontEnd<T>,
+    /// The mean of this estimation period's readings (used with
+    /// `estimator.measurement.average_over_period`).
+    mean: PeriodMean<T>,
 }
 
 impl<T: Scalar> State<T> {
@@ -112,6 +120,7 @@ impl<T: Scalar> State<T> {
             last_command: T::ZERO,
             last_force: T::ZERO,
             front_end: FrontEnd::default(),
+            mean: PeriodMean::new(),
         })
     }
 
@@ -126,25 +135,41 @@ impl<T: Scalar> State<T> {
         self.estimates_next() && self.measurement.config().side == MeasurementSide::Ideal
     }
 
+    /// This control period's reading for the adhesion measurement (of the
+    /// raw tacho `wheel_speed`).
+    #[inline(always)]
+    fn reading(&self, input: &UnitInput<T>, wheel_speed: T) -> MeasurementInput<T> {
+        MeasurementInput {
+            vehicle_speed: input.vehicle_speed_m_s,
+            wheel_speed,
+            brake_torque: input.applied_torque_n_m.unwrap_or(self.last_command),
+            resistance_force: input.resistance_force_n,
+        }
+    }
+
     /// Step 2 of an estimation period: measurement (of the raw tacho
-    /// `wheel_speed`), then the estimator if there is a sample.
+    /// `wheel_speed`: this reading, or with `average` the mean of the
+    /// period's readings, this one included), then the estimator if there
+    /// is a sample.
     fn estimate(
         &mut self,
         input: &UnitInput<T>,
         wheel_speed: T,
+        average: bool,
         oracle: &mut impl Oracle<T>,
     ) -> EstimationStep<T> {
         let sample = if self.asks_for_ideal_sample() {
             oracle
                 .ideal_sample()
                 .and_then(|s| self.measurement.ideal(s.slip_velocity, s.mu))
+        } else if average {
+            self.mean.add(&self.reading(input, wheel_speed));
+            // A period without a finite reading has no mean and no sample.
+            self.mean
+                .take()
+                .and_then(|mean| self.measurement.update(&mean))
         } else {
-            self.measurement.update(&MeasurementInput {
-                vehicle_speed: input.vehicle_speed_m_s,
-                wheel_speed,
-                brake_torque: input.applied_torque_n_m.unwrap_or(self.last_command),
-                resistance_force: input.resistance_force_n,
-            })
+            self.measurement.update(&self.reading(input, wheel_speed))
         };
         let Some(sample) = sample else {
             return EstimationStep::NoSample;
@@ -246,8 +271,11 @@ impl<T: Scalar> AntiSlipUnit<T> {
         let slip = vehicle_speed - derived.radius * wheel_speed;
 
         let estimation = if st.estimates_next() {
-            st.estimate(input, input.wheel_speed_rad_s, oracle)
+            st.estimate(input, input.wheel_speed_rad_s, derived.average, oracle)
         } else {
+            if derived.average {
+                st.mean.add(&st.reading(input, input.wheel_speed_rad_s));
+            }
             EstimationStep::Skipped
         };
         st.phase += 1;

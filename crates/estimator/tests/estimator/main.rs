@@ -6,6 +6,7 @@ mod bank_hysteresis;
 mod common;
 mod estimator;
 mod measurement;
+mod period_mean;
 mod property;
 mod rls;
 mod search;
