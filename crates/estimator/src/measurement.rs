@@ -236,7 +236,7 @@ impl<T: antislip_adhesion::Real> PeriodMean<T> {
             return;
         }
         for (s, x) in self.sums.iter_mut().zip(u) {
-            *s = *s + x;
+            *s += x;
         }
         self.count = self.count.saturating_add(1);
     }

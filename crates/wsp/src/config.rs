@@ -5,7 +5,7 @@
 use antislip_controller::{
     ControllerConfig, ControllerKind, ReferenceShaper, ReferenceShaperConfig,
 };
-use antislip_estimator::{EstimatorConfig, MeasurementSide, Real};
+use antislip_estimator::{EstimatorConfig, Real};
 
 use crate::front_end::FrontEndGains;
 use crate::{ConfigError, FrontEndConfig, Scalar};
@@ -26,6 +26,9 @@ const PERIOD_TOLERANCE: f64 = 1e-6;
 /// - the estimation period is `estimator.period_s` (= its
 ///   `measurement.period`), a whole multiple N ≥ 1 of h: the estimator runs
 ///   on the first control period and then every N-th;
+///   with `estimator.measurement.average_over_period` the measurement is
+///   fed the mean of the N readings of each estimation period, which the
+///   unit sums in every control period (model §4), else the last reading;
 /// - the measured slip is v − r̂·ω with r̂ = `controller.plant.radius_m`, the
 ///   radius of the model the controller inverts;
 /// - the weight in the feedforward F̂_a = μ(v_s; β̂)·m·g is
@@ -198,7 +201,6 @@ impl<T: Scalar> UnitConfig<T> {
         });
         Ok(Derived {
             estimation_every: n as u32,
-            average: m.average_over_period && m.side != MeasurementSide::Ideal,
             weight,
             radius: self.controller.plant.radius,
             front_end,
@@ -211,10 +213,6 @@ impl<T: Scalar> UnitConfig<T> {
 pub(crate) struct Derived<T> {
     /// N: control periods per estimation period.
     pub(crate) estimation_every: u32,
-    /// Whether the measurement is fed the mean of each estimation period's
-    /// readings (`estimator.measurement.average_over_period`, not on the
-    /// ideal side).
-    pub(crate) average: bool,
     /// m·g \[N\] of the feedforward F̂_a = μ·m·g.
     pub(crate) weight: T,
     /// r̂ \[m\] of the measured slip v − r̂·ω.

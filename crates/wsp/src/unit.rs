@@ -3,14 +3,15 @@
 use antislip_adhesion::{AdhesionCurve, DoubleExponential, Peak};
 use antislip_controller::{Controller, ControllerInput, ReferenceShaper};
 use antislip_estimator::{
-    EstimatorOutput, Measurement, MeasurementInput, MeasurementSide, OnlineEstimator, PeriodMean,
+    EstimatorOutput, Health, Measurement, MeasurementInput, MeasurementSide, OnlineEstimator,
+    PeriodMean,
 };
 
 use crate::config::Derived;
 use crate::front_end::FrontEnd;
 use crate::{
-    ConfigError, EstimationStep, NoOracle, Oracle, Scalar, UnitConfig, UnitHealth, UnitInput,
-    UnitOutput,
+    ConfigError, EstimationStep, NoOracle, Oracle, Sample, Scalar, UnitConfig, UnitHealth,
+    UnitInput, UnitOutput,
 };
 
 /// One axle's anti-slip control (model §4–§6; the paper's Figure 4):
@@ -70,6 +71,64 @@ pub struct AntiSlipUnit<T: Scalar> {
     state: State<T>,
 }
 
+/// The mean of an estimation period's readings, when
+/// `estimator.measurement.average_over_period` is on (and the side is not
+/// ideal).
+///
+/// Then the unit's own phase counter wraps every period (its
+/// `derived.estimation_every` is 1), so that every update takes the
+/// estimation branch, and this counter counts the N control periods: the
+/// update without the mean runs exactly the code it ran before the mean
+/// existed (the firmware's closed-form instruction goal has no room for a
+/// test per control period, firmware/README.md).
+#[derive(Debug, Clone, PartialEq)]
+struct Averaging<T> {
+    enabled: bool,
+    /// N: control periods per estimation period.
+    every: u32,
+    /// Control periods since the last estimation period (0: this one is).
+    phase: u32,
+    mean: PeriodMean<T>,
+}
+
+/// Where a control period lies in its estimation period.
+enum Due<X> {
+    /// Inside: its reading was added to the mean.
+    No,
+    /// At the end, an estimation period: what the period gives (the mean of
+    /// its readings, or the sample of that mean), `None` if nothing.
+    Yes(Option<X>),
+}
+
+impl<T: Scalar> Averaging<T> {
+    fn new(config: &UnitConfig<T>, every: u32) -> Self {
+        let m = &config.estimator.measurement;
+        Self {
+            enabled: m.average_over_period && m.side != MeasurementSide::Ideal,
+            every,
+            phase: 0,
+            mean: PeriodMean::new(),
+        }
+    }
+
+    /// Adds this control period's reading; on an estimation period (the
+    /// first, then every N-th) returns the mean of the readings since the
+    /// last one, this one included, and starts the next.
+    fn push(&mut self, reading: &MeasurementInput<T>) -> Due<MeasurementInput<T>> {
+        self.mean.add(reading);
+        let due = self.phase == 0;
+        self.phase += 1;
+        if self.phase >= self.every {
+            self.phase = 0;
+        }
+        if due {
+            Due::Yes(self.mean.take())
+        } else {
+            Due::No
+        }
+    }
+}
+
 /// Everything that changes from period to period.
 #[derive(Debug, Clone, PartialEq)]
 struct State<T: Scalar> {
@@ -84,8 +143,11 @@ struct State<T: Scalar> {
     peak: Peak<T>,
     /// The shaper's target from the estimator [m/s].
     optimum: T,
-    /// The estimator's latest output.
-    estimate: EstimatorOutput<T>,
+    /// The health of the estimator's latest output (the output itself is
+    /// `estimator.output()`).
+    health: Health,
+    /// The period mean (model §4).
+    averaging: Averaging<T>,
     /// Control periods since the last estimation period (0: this one is).
     phase: u32,
     /// The torque commanded last period [N·m].
@@ -94,13 +156,11 @@ struct State<T: Scalar> {
     last_force: T,
     /// The measurement front end's observer (used when enabled).
     front_end: FrontEnd<T>,
-    /// The mean of this estimation period's readings (used with
-    /// `estimator.measurement.average_over_period`).
-    mean: PeriodMean<T>,
 }
 
 impl<T: Scalar> State<T> {
-    fn new(config: &UnitConfig<T>) -> Result<Self, ConfigError> {
+    /// `every`: N, control periods per estimation period.
+    fn new(config: &UnitConfig<T>, every: u32) -> Result<Self, ConfigError> {
         let estimator = OnlineEstimator::new(config.estimator)?;
         let estimate = *estimator.output();
         let curve = DoubleExponential::from_array(estimate.parameters)
@@ -115,12 +175,12 @@ impl<T: Scalar> State<T> {
             curve,
             peak,
             optimum: peak.slip_velocity,
-            estimate,
+            health: estimate.health,
+            averaging: Averaging::new(config, every),
             phase: 0,
             last_command: T::ZERO,
             last_force: T::ZERO,
             front_end: FrontEnd::default(),
-            mean: PeriodMean::new(),
         })
     }
 
@@ -148,32 +208,51 @@ impl<T: Scalar> State<T> {
     }
 
     /// Step 2 of an estimation period: measurement (of the raw tacho
-    /// `wheel_speed`: this reading, or with `average` the mean of the
-    /// period's readings, this one included), then the estimator if there
-    /// is a sample.
+    /// `wheel_speed`), then the estimator if there is a sample. With the
+    /// period mean, every control period comes here (see [`Averaging`]) and
+    /// [`measure_averaged`](Self::measure_averaged) measures.
     fn estimate(
         &mut self,
         input: &UnitInput<T>,
         wheel_speed: T,
-        average: bool,
         oracle: &mut impl Oracle<T>,
     ) -> EstimationStep<T> {
         let sample = if self.asks_for_ideal_sample() {
             oracle
                 .ideal_sample()
                 .and_then(|s| self.measurement.ideal(s.slip_velocity, s.mu))
-        } else if average {
-            self.mean.add(&self.reading(input, wheel_speed));
-            // A period without a finite reading has no mean and no sample.
-            self.mean
-                .take()
-                .and_then(|mean| self.measurement.update(&mean))
+        } else if self.averaging.enabled {
+            match self.measure_averaged(input, wheel_speed) {
+                Due::No => return EstimationStep::Skipped,
+                Due::Yes(sample) => sample,
+            }
         } else {
             self.measurement.update(&self.reading(input, wheel_speed))
         };
-        let Some(sample) = sample else {
-            return EstimationStep::NoSample;
-        };
+        match sample {
+            Some(sample) => self.run_estimator(sample),
+            None => EstimationStep::NoSample,
+        }
+    }
+
+    /// The measurement with the period mean, in every control period: adds
+    /// the reading; on an estimation period feeds the measurement the mean
+    /// of the period's readings (this one included) and returns its sample
+    /// (`None` while the filter settles, or if no reading was finite). Out
+    /// of line: the unit's update without the mean must stay as it was for
+    /// the firmware's instruction counts (firmware/README.md).
+    #[cold]
+    #[inline(never)]
+    fn measure_averaged(&mut self, input: &UnitInput<T>, wheel_speed: T) -> Due<Sample<T>> {
+        let reading = self.reading(input, wheel_speed);
+        match self.averaging.push(&reading) {
+            Due::No => Due::No,
+            Due::Yes(mean) => Due::Yes(mean.and_then(|m| self.measurement.update(&m))),
+        }
+    }
+
+    /// The estimator on a sample, and what the unit keeps of its output.
+    fn run_estimator(&mut self, sample: Sample<T>) -> EstimationStep<T> {
         let output = self.estimator.update(sample);
         // β̂ is projected onto the physical set after every update, so this
         // always succeeds; otherwise the previous curve is kept.
@@ -182,7 +261,7 @@ impl<T: Scalar> State<T> {
             self.peak = curve.peak();
         }
         self.optimum = output.optimal_slip;
-        self.estimate = output;
+        self.health = output.health;
         EstimationStep::Updated { sample, output }
     }
 }
@@ -194,8 +273,12 @@ impl<T: Scalar> AntiSlipUnit<T> {
     /// # Errors
     /// [`ConfigError`] naming the first invalid parameter by its key path.
     pub fn new(config: UnitConfig<T>) -> Result<Self, ConfigError> {
-        let derived = config.derive()?;
-        let state = State::new(&config)?;
+        let mut derived = config.derive()?;
+        let state = State::new(&config, derived.estimation_every)?;
+        if state.averaging.enabled {
+            // Every update takes the estimation branch; `averaging` counts.
+            derived.estimation_every = 1;
+        }
         Ok(Self {
             config,
             derived,
@@ -210,7 +293,11 @@ impl<T: Scalar> AntiSlipUnit<T> {
 
     /// N: control periods per estimation period.
     pub fn estimation_every(&self) -> u32 {
-        self.derived.estimation_every
+        if self.state.averaging.enabled {
+            self.state.averaging.every
+        } else {
+            self.derived.estimation_every
+        }
     }
 
     /// Whether the next update is an estimation period (the measurement,
@@ -220,6 +307,7 @@ impl<T: Scalar> AntiSlipUnit<T> {
     /// after [`new`](Self::new) or [`reset`](Self::reset) included.
     pub fn estimates_next(&self) -> bool {
         self.state.estimates_next()
+            && (!self.state.averaging.enabled || self.state.averaging.phase == 0)
     }
 
     /// The estimated adhesion curve β̂ the feedforward reads now.
@@ -230,14 +318,14 @@ impl<T: Scalar> AntiSlipUnit<T> {
     /// The estimator's latest output (before the first sample: the output
     /// of construction, β₀ and its search, `insufficient_excitation`).
     pub fn estimate(&self) -> &EstimatorOutput<T> {
-        &self.state.estimate
+        self.state.estimator.output()
     }
 
     /// Forgets all state (measurement filter, estimate, reference,
     /// controller, period count, last command), as after [`AntiSlipUnit::new`].
     pub fn reset(&mut self) {
         // The configuration was validated in `new`: this cannot fail.
-        if let Ok(state) = State::new(&self.config) {
+        if let Ok(state) = State::new(&self.config, self.estimation_every()) {
             self.state = state;
         }
     }
@@ -271,11 +359,8 @@ impl<T: Scalar> AntiSlipUnit<T> {
         let slip = vehicle_speed - derived.radius * wheel_speed;
 
         let estimation = if st.estimates_next() {
-            st.estimate(input, input.wheel_speed_rad_s, derived.average, oracle)
+            st.estimate(input, input.wheel_speed_rad_s, oracle)
         } else {
-            if derived.average {
-                st.mean.add(&st.reading(input, input.wheel_speed_rad_s));
-            }
             EstimationStep::Skipped
         };
         st.phase += 1;
@@ -320,7 +405,7 @@ impl<T: Scalar> AntiSlipUnit<T> {
             estimation,
             controller: d,
             health: UnitHealth {
-                estimator: st.estimate.health,
+                estimator: st.health,
                 fallback: d.fallback,
                 failsafe: d.failsafe,
                 cut_out: d.cut_out,

@@ -93,7 +93,7 @@ fn white_noise_variance<T: Real>() {
             mean.add(&input::<T>([20.0, w, 0.0, 0.0]));
             last = wide(&input::<T>([0.0, w, 0.0, 0.0]))[1];
         }
-        let m = wide(&mean.take().unwrap())[1] - 40.0;
+        let m = wide(&mean.take().expect("16 readings"))[1] - 40.0;
         s1 += m;
         s2 += m * m;
         let x = last - 40.0;
@@ -109,7 +109,11 @@ fn white_noise_variance<T: Real>() {
         core::any::type_name::<T>(),
         sigma * sigma
     );
-    assert!((var / want - 1.0).abs() < 0.05, "{} {var} vs {want}", core::any::type_name::<T>());
+    assert!(
+        (var / want - 1.0).abs() < 0.05,
+        "{} {var} vs {want}",
+        core::any::type_name::<T>()
+    );
     assert!(
         (point / (sigma * sigma) - 1.0).abs() < 0.05,
         "{} {point}",
@@ -152,8 +156,13 @@ fn non_finite<T: Real>() {
             count += 1;
         }
     }
-    assert_eq!((mean.count(), mean.rejected()), (12, 4), "{}", core::any::type_name::<T>());
-    let got = wide(&mean.take().unwrap());
+    assert_eq!(
+        (mean.count(), mean.rejected()),
+        (12, 4),
+        "{}",
+        core::any::type_name::<T>()
+    );
+    let got = wide(&mean.take().expect("12 finite readings"));
     for c in 0..4 {
         let want = finite[c] / f64::from(count);
         assert!(
@@ -169,7 +178,10 @@ fn non_finite<T: Real>() {
     assert!(mean.take().is_none(), "no finite reading, no mean");
     assert_eq!(mean.rejected(), 20);
     mean.add(&input::<T>([20.0, 40.0, 100.0, 5.0]));
-    assert_eq!(wide(&mean.take().unwrap()), [20.0, 40.0, 100.0, 5.0]);
+    assert_eq!(
+        wide(&mean.take().expect("one reading")),
+        [20.0, 40.0, 100.0, 5.0]
+    );
     mean.reset();
     assert_eq!((mean.count(), mean.rejected()), (0, 0));
 }
@@ -212,7 +224,7 @@ fn balances_hold<T: antislip_estimator::Float>(tolerance: f64) {
                 average_over_period: average,
                 ..MeasurementConfig::default()
             })
-            .unwrap();
+            .expect("a valid config");
             let mut mean = PeriodMean::<T>::new();
             let mut checked = 0;
             for k in 0..200u32 {
@@ -223,7 +235,7 @@ fn balances_hold<T: antislip_estimator::Float>(tolerance: f64) {
                     for j in (0..readings).rev() {
                         mean.add(&reading(1e-3 * f64::from(16 * k - j)));
                     }
-                    mean.take().unwrap()
+                    mean.take().expect("finite readings")
                 } else {
                     reading(now)
                 };

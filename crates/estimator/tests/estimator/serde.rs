@@ -32,6 +32,7 @@ fn full_table() {
         [estimator.measurement]
         side = "body"
         cutoff_frequency_hz = 4.0
+        average_over_period = true
 
         [estimator.rls]
         variant = "full"
@@ -50,6 +51,7 @@ fn full_table() {
     .unwrap();
     assert_eq!(config.measurement.side, MeasurementSide::Body);
     assert_eq!(config.measurement.cutoff_frequency, 4.0);
+    assert!(config.measurement.average_over_period);
     assert_eq!(config.measurement.mass, 8000.0);
     assert_eq!(config.rls.variant, RlsVariant::Full);
     assert_eq!(
@@ -107,6 +109,26 @@ fn unknown_fields_are_errors() {
     ] {
         let e = parse(text).unwrap_err();
         println!("{e}");
+    }
+}
+
+/// `average_over_period` takes a boolean and nothing else; left out, it is
+/// off (the paper's sampling).
+#[test]
+fn average_over_period_is_a_boolean() {
+    assert!(
+        !parse("[estimator.measurement]\n")
+            .unwrap()
+            .measurement
+            .average_over_period
+    );
+    for text in ["1", "\"yes\"", "1.0"] {
+        let e = parse(&format!(
+            "[estimator.measurement]\naverage_over_period = {text}\n"
+        ))
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("bool"), "{text}: {e}");
     }
 }
 

@@ -388,3 +388,155 @@ fn the_front_end_feeds_the_sliding_laws_and_the_observer_and_not_the_others() {
         }
     }
 }
+
+/// Seeded standard normal numbers: SplitMix64 and Box–Muller (libm).
+struct Normal(u64);
+
+impl Normal {
+    fn unit(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^= z >> 31;
+        ((z >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+    fn sample(&mut self) -> f64 {
+        let (a, b) = (self.unit(), self.unit());
+        libm::sqrt(-2.0 * libm::log(a)) * libm::cos(2.0 * core::f64::consts::PI * b)
+    }
+}
+
+/// What the unit hands the measurement with and without
+/// `estimator.measurement.average_over_period`, on a wheelset braking at a
+/// constant adhesion force μ·m·g (μ = 0.15) and a constant slip of 1 m/s
+/// under the deceleration it allows (v̇ = −1.2 m/s², T_b applied and
+/// measured: T_b = μ·m·g·r − J·ω̇), every channel a ramp, with white tacho
+/// noise of σ rad/s on ω̃ in every control period. Returns the samples
+/// (v̂_s, μ̂) of the settled estimation periods.
+fn unit_samples<T: Scalar>(average: bool, sigma: f64, periods: usize) -> Vec<(f64, f64)> {
+    let mut config = closed_form::<T>();
+    config.estimator.measurement.side = MeasurementSide::Wheel;
+    config.estimator.measurement.average_over_period = average;
+    let mut unit = AntiSlipUnit::new(config).expect("a valid unit");
+    let (mu, slip, decel) = (0.15, 1.0, 1.2);
+    let torque = mu * 8000.0 * 9.81 * 0.5 + 240.0 * decel / 0.5;
+    let mut noise = Normal(0x5eed);
+    let mut samples = Vec::new();
+    for k in 0..16 * periods {
+        let t = 1e-3 * k as f64;
+        // Slow enough to stay above the cut-out for the whole run.
+        let v = 80.0 - decel * t;
+        let out = unit.update(&UnitInput {
+            wheel_speed_rad_s: lit((v - slip) / 0.5 + sigma * noise.sample()),
+            vehicle_speed_m_s: lit(v),
+            vehicle_speed_bound_m_s: None,
+            demand_torque_n_m: lit(torque),
+            applied_torque_n_m: Some(lit(torque)),
+            resistance_force_n: lit(8000.0 * decel - mu * 8000.0 * 9.81),
+        });
+        if let (Some(s), true) = (out.estimation.sample(), k >= 16 * 60) {
+            samples.push((common::wide(s.slip_velocity), common::wide(s.mu)));
+        }
+    }
+    samples
+}
+
+/// Without noise the unit's samples are the truth, exactly, with and
+/// without the period mean (every channel a ramp: model §4's delay is the
+/// same on all, and the slip and μ are constant); f32 to 2e-4 (ω ≈ 158
+/// rad/s in f32 carries 1e-5 rad/s of rounding into v − r·ω).
+#[test]
+fn the_period_mean_keeps_the_balance_exact() {
+    for average in [false, true] {
+        let s64 = unit_samples::<f64>(average, 0.0, 200);
+        let s32 = unit_samples::<f32>(average, 0.0, 200);
+        assert_eq!((s64.len(), s32.len()), (140, 140), "average {average}");
+        for (s, tol) in [(s64, 1e-9), (s32, 2e-4)] {
+            for &(vs, mu) in &s {
+                assert!(
+                    (vs - 1.0).abs() < 10.0 * tol && (mu - 0.15).abs() < tol,
+                    "average {average}: ({vs}, {mu})"
+                );
+            }
+        }
+    }
+}
+
+/// The tacho's white noise reaches μ̂ through J·ω̇̂/(r·m·g), a linear filter
+/// of the samples the measurement is fed every 16 ms: a reading of
+/// variance σ², or the mean of 16 with σ²/16 (and, the windows not
+/// overlapping, still white at 16 ms). So the standard deviation of μ̂
+/// drops by √16 = 4 with the mean. Over 4 000 settled periods (the filter
+/// correlates about 3 neighbours, ≈ 1 300 independent ones: 2 % standard
+/// error on each σ) the ratio is 4 within 12 %.
+#[test]
+fn the_period_mean_cuts_the_tacho_noise_in_mu_by_sqrt_n() {
+    let spread = |s: &[(f64, f64)]| {
+        let n = s.len() as f64;
+        let mean = s.iter().map(|p| p.1).sum::<f64>() / n;
+        libm::sqrt(s.iter().map(|p| (p.1 - mean) * (p.1 - mean)).sum::<f64>() / (n - 1.0))
+    };
+    let point = spread(&unit_samples::<f64>(false, 0.02, 4060));
+    let mean = spread(&unit_samples::<f64>(true, 0.02, 4060));
+    let ratio = point / mean;
+    println!("σ(μ̂): reading {point:.3e}, period mean {mean:.3e}, ratio {ratio:.3}");
+    assert!((ratio / 4.0 - 1.0).abs() < 0.12, "{ratio}");
+}
+
+/// With the period mean the schedule is unchanged (the estimator on the
+/// first period and every N-th, `estimates_next` and `estimation_every`
+/// say so), and each estimation period's sample is, bit for bit, that of a
+/// `Measurement` fed by hand the `PeriodMean` of the readings since the
+/// last estimation period, this one included (the first period's alone),
+/// non-finite readings left out; `reset` starts the mean afresh.
+#[test]
+fn the_period_mean_is_of_the_readings_since_the_last_estimation_period() {
+    for (control, estimation, n) in [(1e-3, 16e-3, 16usize), (1e-3, 1e-3, 1), (2e-3, 6e-3, 3)] {
+        let mut config = closed_form::<f64>().with_periods(control, estimation);
+        config.estimator.measurement.side = MeasurementSide::Wheel;
+        config.estimator.measurement.average_over_period = true;
+        config.estimator.measurement.cutoff_frequency = 0.25 / estimation;
+        config.estimator.excitation_window = 64.0 * estimation;
+        let mut unit = AntiSlipUnit::new(config).unwrap();
+        assert_eq!(unit.estimation_every(), n as u32);
+        let mut by_hand = Measurement::new(config.estimator.measurement).unwrap();
+        let mut mean = antislip_estimator::PeriodMean::<f64>::new();
+        let mut noise = Normal(7);
+        let mut samples = 0;
+        for round in 0..2 {
+            for k in 0..40 * n + 5 {
+                let mut inp = input::<f64>(k);
+                inp.wheel_speed_rad_s += 0.05 * noise.sample();
+                inp.applied_torque_n_m = Some(9000.0 + 500.0 * noise.sample());
+                if k % 7 == 3 {
+                    inp.vehicle_speed_m_s = f64::NAN;
+                }
+                let due = k % n == 0;
+                assert_eq!(unit.estimates_next(), due, "n = {n}, k = {k}");
+                let out = unit.update(&inp);
+                assert_eq!(
+                    out.estimation.is_estimation_period(),
+                    due,
+                    "n = {n}, k = {k}"
+                );
+                mean.add(&MeasurementInput {
+                    vehicle_speed: inp.vehicle_speed_m_s,
+                    wheel_speed: inp.wheel_speed_rad_s,
+                    brake_torque: inp.applied_torque_n_m.unwrap(),
+                    resistance_force: inp.resistance_force_n,
+                });
+                if due {
+                    let want = mean.take().and_then(|m| by_hand.update(&m));
+                    assert_eq!(out.estimation.sample(), want, "n = {n}, k = {k}");
+                    samples += usize::from(want.is_some());
+                }
+            }
+            unit.reset();
+            by_hand.reset();
+            mean.reset();
+            assert!(unit.estimates_next(), "round {round}");
+        }
+        assert!(samples > 40, "n = {n}: {samples}");
+    }
+}
