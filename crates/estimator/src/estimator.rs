@@ -259,7 +259,11 @@ impl<T: Float> OnlineEstimator<T> {
     /// One period from raw measurements: the configured [`Measurement`]
     /// turns them into a sample (none while its filter settles, and none for
     /// [`MeasurementSide::Ideal`](crate::MeasurementSide::Ideal); the RLS
-    /// then keeps its estimate and the search runs on it).
+    /// then keeps its estimate and the search runs on it). `input` is what
+    /// the measurement filters: one reading, or, for
+    /// [`MeasurementConfig::average_over_period`](crate::MeasurementConfig::average_over_period),
+    /// the period's [`PeriodMean`](crate::PeriodMean), which the caller that
+    /// sees every reading keeps (this estimator runs once per period).
     pub fn update_measured(&mut self, input: &MeasurementInput<T>) -> EstimatorOutput<T> {
         match self.measurement.update(input) {
             Some(sample) => self.update(sample),
