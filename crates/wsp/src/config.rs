@@ -26,6 +26,9 @@ const PERIOD_TOLERANCE: f64 = 1e-6;
 /// - the estimation period is `estimator.period_s` (= its
 ///   `measurement.period`), a whole multiple N ≥ 1 of h: the estimator runs
 ///   on the first control period and then every N-th;
+///   with `estimator.measurement.average_over_period` the measurement is
+///   fed the mean of the N readings of each estimation period, which the
+///   unit sums in every control period (model §4), else the last reading;
 /// - the measured slip is v − r̂·ω with r̂ = `controller.plant.radius_m`, the
 ///   radius of the model the controller inverts;
 /// - the weight in the feedforward F̂_a = μ(v_s; β̂)·m·g is

@@ -3,14 +3,15 @@
 use antislip_adhesion::{AdhesionCurve, DoubleExponential, Peak};
 use antislip_controller::{Controller, ControllerInput, ReferenceShaper};
 use antislip_estimator::{
-    EstimatorOutput, Measurement, MeasurementInput, MeasurementSide, OnlineEstimator,
+    EstimatorOutput, Health, Measurement, MeasurementInput, MeasurementSide, OnlineEstimator,
+    PeriodMean,
 };
 
 use crate::config::Derived;
 use crate::front_end::FrontEnd;
 use crate::{
-    ConfigError, EstimationStep, NoOracle, Oracle, Scalar, UnitConfig, UnitHealth, UnitInput,
-    UnitOutput,
+    ConfigError, EstimationStep, NoOracle, Oracle, Sample, Scalar, UnitConfig, UnitHealth,
+    UnitInput, UnitOutput,
 };
 
 /// One axle's anti-slip control (model §4–§6; the paper's Figure 4):
@@ -27,7 +28,12 @@ use crate::{
 /// 2. on an estimation period (the first call, then every N-th, N =
 ///    `estimator.period_s` / `controller.period_s`): the adhesion measurement
 ///    turns the inputs into a sample (v̂_s, μ̂) — wheel or body side, fed
-///    the applied torque or else the previous period's command; on the
+///    the applied torque or else the previous period's command, and the raw
+///    tacho ω̃: this period's reading, or, with
+///    `estimator.measurement.average_over_period`, the mean of the N
+///    readings since the last estimation period (this one included; the
+///    first period's mean is its one reading), accumulated in every control
+///    period ([`PeriodMean`], model §4); on the
 ///    ideal side the oracle's sample — and, if there is one, the estimator
 ///    runs on it (RLS, then the search of the updated curve). Its output is
 ///    the only thing the unit reads from it: β̂ (the curve) and v̂_s*;
@@ -65,6 +71,64 @@ pub struct AntiSlipUnit<T: Scalar> {
     state: State<T>,
 }
 
+/// The mean of an estimation period's readings, when
+/// `estimator.measurement.average_over_period` is on (and the side is not
+/// ideal).
+///
+/// Then the unit's own phase counter wraps every period (its
+/// `derived.estimation_every` is 1), so that every update takes the
+/// estimation branch, and this counter counts the N control periods: the
+/// update without the mean runs exactly the code it ran before the mean
+/// existed (the firmware's closed-form instruction goal has no room for a
+/// test per control period, firmware/README.md).
+#[derive(Debug, Clone, PartialEq)]
+struct Averaging<T> {
+    enabled: bool,
+    /// N: control periods per estimation period.
+    every: u32,
+    /// Control periods since the last estimation period (0: this one is).
+    phase: u32,
+    mean: PeriodMean<T>,
+}
+
+/// Where a control period lies in its estimation period.
+enum Due<X> {
+    /// Inside: its reading was added to the mean.
+    No,
+    /// At the end, an estimation period: what the period gives (the mean of
+    /// its readings, or the sample of that mean), `None` if nothing.
+    Yes(Option<X>),
+}
+
+impl<T: Scalar> Averaging<T> {
+    fn new(config: &UnitConfig<T>, every: u32) -> Self {
+        let m = &config.estimator.measurement;
+        Self {
+            enabled: m.average_over_period && m.side != MeasurementSide::Ideal,
+            every,
+            phase: 0,
+            mean: PeriodMean::new(),
+        }
+    }
+
+    /// Adds this control period's reading; on an estimation period (the
+    /// first, then every N-th) returns the mean of the readings since the
+    /// last one, this one included, and starts the next.
+    fn push(&mut self, reading: &MeasurementInput<T>) -> Due<MeasurementInput<T>> {
+        self.mean.add(reading);
+        let due = self.phase == 0;
+        self.phase += 1;
+        if self.phase >= self.every {
+            self.phase = 0;
+        }
+        if due {
+            Due::Yes(self.mean.take())
+        } else {
+            Due::No
+        }
+    }
+}
+
 /// Everything that changes from period to period.
 #[derive(Debug, Clone, PartialEq)]
 struct State<T: Scalar> {
@@ -79,8 +143,11 @@ struct State<T: Scalar> {
     peak: Peak<T>,
     /// The shaper's target from the estimator [m/s].
     optimum: T,
-    /// The estimator's latest output.
-    estimate: EstimatorOutput<T>,
+    /// The health of the estimator's latest output (the output itself is
+    /// `estimator.output()`).
+    health: Health,
+    /// The period mean (model §4).
+    averaging: Averaging<T>,
     /// Control periods since the last estimation period (0: this one is).
     phase: u32,
     /// The torque commanded last period [N·m].
@@ -92,7 +159,8 @@ struct State<T: Scalar> {
 }
 
 impl<T: Scalar> State<T> {
-    fn new(config: &UnitConfig<T>) -> Result<Self, ConfigError> {
+    /// `every`: N, control periods per estimation period.
+    fn new(config: &UnitConfig<T>, every: u32) -> Result<Self, ConfigError> {
         let estimator = OnlineEstimator::new(config.estimator)?;
         let estimate = *estimator.output();
         let curve = DoubleExponential::from_array(estimate.parameters)
@@ -107,7 +175,8 @@ impl<T: Scalar> State<T> {
             curve,
             peak,
             optimum: peak.slip_velocity,
-            estimate,
+            health: estimate.health,
+            averaging: Averaging::new(config, every),
             phase: 0,
             last_command: T::ZERO,
             last_force: T::ZERO,
@@ -126,8 +195,22 @@ impl<T: Scalar> State<T> {
         self.estimates_next() && self.measurement.config().side == MeasurementSide::Ideal
     }
 
+    /// This control period's reading for the adhesion measurement (of the
+    /// raw tacho `wheel_speed`).
+    #[inline(always)]
+    fn reading(&self, input: &UnitInput<T>, wheel_speed: T) -> MeasurementInput<T> {
+        MeasurementInput {
+            vehicle_speed: input.vehicle_speed_m_s,
+            wheel_speed,
+            brake_torque: input.applied_torque_n_m.unwrap_or(self.last_command),
+            resistance_force: input.resistance_force_n,
+        }
+    }
+
     /// Step 2 of an estimation period: measurement (of the raw tacho
-    /// `wheel_speed`), then the estimator if there is a sample.
+    /// `wheel_speed`), then the estimator if there is a sample. With the
+    /// period mean, every control period comes here (see [`Averaging`]) and
+    /// [`measure_averaged`](Self::measure_averaged) measures.
     fn estimate(
         &mut self,
         input: &UnitInput<T>,
@@ -138,17 +221,38 @@ impl<T: Scalar> State<T> {
             oracle
                 .ideal_sample()
                 .and_then(|s| self.measurement.ideal(s.slip_velocity, s.mu))
+        } else if self.averaging.enabled {
+            match self.measure_averaged(input, wheel_speed) {
+                Due::No => return EstimationStep::Skipped,
+                Due::Yes(sample) => sample,
+            }
         } else {
-            self.measurement.update(&MeasurementInput {
-                vehicle_speed: input.vehicle_speed_m_s,
-                wheel_speed,
-                brake_torque: input.applied_torque_n_m.unwrap_or(self.last_command),
-                resistance_force: input.resistance_force_n,
-            })
+            self.measurement.update(&self.reading(input, wheel_speed))
         };
-        let Some(sample) = sample else {
-            return EstimationStep::NoSample;
-        };
+        match sample {
+            Some(sample) => self.run_estimator(sample),
+            None => EstimationStep::NoSample,
+        }
+    }
+
+    /// The measurement with the period mean, in every control period: adds
+    /// the reading; on an estimation period feeds the measurement the mean
+    /// of the period's readings (this one included) and returns its sample
+    /// (`None` while the filter settles, or if no reading was finite). Out
+    /// of line: the unit's update without the mean must stay as it was for
+    /// the firmware's instruction counts (firmware/README.md).
+    #[cold]
+    #[inline(never)]
+    fn measure_averaged(&mut self, input: &UnitInput<T>, wheel_speed: T) -> Due<Sample<T>> {
+        let reading = self.reading(input, wheel_speed);
+        match self.averaging.push(&reading) {
+            Due::No => Due::No,
+            Due::Yes(mean) => Due::Yes(mean.and_then(|m| self.measurement.update(&m))),
+        }
+    }
+
+    /// The estimator on a sample, and what the unit keeps of its output.
+    fn run_estimator(&mut self, sample: Sample<T>) -> EstimationStep<T> {
         let output = self.estimator.update(sample);
         // β̂ is projected onto the physical set after every update, so this
         // always succeeds; otherwise the previous curve is kept.
@@ -157,7 +261,7 @@ impl<T: Scalar> State<T> {
             self.peak = curve.peak();
         }
         self.optimum = output.optimal_slip;
-        self.estimate = output;
+        self.health = output.health;
         EstimationStep::Updated { sample, output }
     }
 }
@@ -169,8 +273,12 @@ impl<T: Scalar> AntiSlipUnit<T> {
     /// # Errors
     /// [`ConfigError`] naming the first invalid parameter by its key path.
     pub fn new(config: UnitConfig<T>) -> Result<Self, ConfigError> {
-        let derived = config.derive()?;
-        let state = State::new(&config)?;
+        let mut derived = config.derive()?;
+        let state = State::new(&config, derived.estimation_every)?;
+        if state.averaging.enabled {
+            // Every update takes the estimation branch; `averaging` counts.
+            derived.estimation_every = 1;
+        }
         Ok(Self {
             config,
             derived,
@@ -185,7 +293,11 @@ impl<T: Scalar> AntiSlipUnit<T> {
 
     /// N: control periods per estimation period.
     pub fn estimation_every(&self) -> u32 {
-        self.derived.estimation_every
+        if self.state.averaging.enabled {
+            self.state.averaging.every
+        } else {
+            self.derived.estimation_every
+        }
     }
 
     /// Whether the next update is an estimation period (the measurement,
@@ -195,6 +307,7 @@ impl<T: Scalar> AntiSlipUnit<T> {
     /// after [`new`](Self::new) or [`reset`](Self::reset) included.
     pub fn estimates_next(&self) -> bool {
         self.state.estimates_next()
+            && (!self.state.averaging.enabled || self.state.averaging.phase == 0)
     }
 
     /// The estimated adhesion curve β̂ the feedforward reads now.
@@ -205,14 +318,14 @@ impl<T: Scalar> AntiSlipUnit<T> {
     /// The estimator's latest output (before the first sample: the output
     /// of construction, β₀ and its search, `insufficient_excitation`).
     pub fn estimate(&self) -> &EstimatorOutput<T> {
-        &self.state.estimate
+        self.state.estimator.output()
     }
 
     /// Forgets all state (measurement filter, estimate, reference,
     /// controller, period count, last command), as after [`AntiSlipUnit::new`].
     pub fn reset(&mut self) {
         // The configuration was validated in `new`: this cannot fail.
-        if let Ok(state) = State::new(&self.config) {
+        if let Ok(state) = State::new(&self.config, self.estimation_every()) {
             self.state = state;
         }
     }
@@ -292,7 +405,7 @@ impl<T: Scalar> AntiSlipUnit<T> {
             estimation,
             controller: d,
             health: UnitHealth {
-                estimator: st.estimate.health,
+                estimator: st.health,
                 fallback: d.fallback,
                 failsafe: d.failsafe,
                 cut_out: d.cut_out,
