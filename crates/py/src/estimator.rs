@@ -183,7 +183,10 @@ struct Beta {
 /// speeds turned into samples (v̂_s [m/s], μ̂ [–]). Keyword arguments: the
 /// fields of ``[estimator.measurement]`` (``side`` ``"wheel"``, ``"body"``
 /// or ``"ideal"``, ``cutoff_frequency_hz``, ``period_s``, ``mass_kg``,
-/// ``inertia_kg_m2``, ``radius_m``, ``gravity_m_s2``).
+/// ``inertia_kg_m2``, ``radius_m``, ``gravity_m_s2``,
+/// ``average_over_period``). This object filters the readings it is given:
+/// with ``average_over_period`` the caller (the unit) hands it each
+/// estimation period's mean.
 #[pyclass(module = "antislip", name = "Measurement")]
 pub(crate) struct PyMeasurement(Measurement<f64>);
 
