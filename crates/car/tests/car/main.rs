@@ -138,13 +138,11 @@ fn rolling(c: &CarConfig<f64, 4>, v: f64, t: f64, demand: BrakeDemand<f64>) -> C
     input
 }
 
-#[test]
-fn a_failed_tacho_follows_its_bogie_partner_scaled_by_the_load_shares() {
-    // The fastest-axle reference speed flags a tacho that drops out to 0
-    // while the others read the car's speed (the low-reading rule); its
-    // axle then takes its bogie partner's command times w_i/w_k.
+/// The four-axle car with the fastest-axle reference speed (whose
+/// low-reading rule flags a tacho that drops to 0) and unequal shares
+/// inside the rear bogie (0.25 and 0.15), to see the follower's scaling.
+fn rear_bogie_shares_unequal() -> CarConfig<f64, 4> {
     let mut c = four_axles();
-    // Unequal shares inside the rear bogie, to see the scaling.
     c.axles[2].load_share = 0.25;
     c.axles[3].load_share = 0.15;
     c.reference_speed = Some(ReferenceSpeedConfig {
@@ -152,6 +150,15 @@ fn a_failed_tacho_follows_its_bogie_partner_scaled_by_the_load_shares() {
         axle_count: 4,
         ..ReferenceSpeedConfig::default()
     });
+    c
+}
+
+#[test]
+fn a_failed_tacho_follows_its_bogie_partner_scaled_by_the_load_shares() {
+    // The fastest-axle reference speed flags a tacho that drops out to 0
+    // while the others read the car's speed (the low-reading rule); its
+    // axle then takes its bogie partner's command times w_i/w_k.
+    let c = rear_bogie_shares_unequal();
     let mut car = CarUnit::new(c).expect("valid");
     let mut flagged = false;
     for k in 0..3000 {
@@ -187,14 +194,7 @@ fn a_failed_tacho_follows_the_torque_its_partner_holds_where_it_is_measured() {
     // failed takes the applied torque, scaled by w_i/w_k; an applied
     // torque that is not finite is ignored (the command, as without a
     // measurement).
-    let mut c = four_axles();
-    c.axles[2].load_share = 0.25;
-    c.axles[3].load_share = 0.15;
-    c.reference_speed = Some(ReferenceSpeedConfig {
-        kind: EstimatorKind::FastestAxle,
-        axle_count: 4,
-        ..ReferenceSpeedConfig::default()
-    });
+    let c = rear_bogie_shares_unequal();
     let mut car = CarUnit::new(c).expect("valid");
     let (mut below, mut above, mut nan) = (0, 0, 0);
     for k in 0..3000_u32 {
