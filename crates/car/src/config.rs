@@ -80,16 +80,14 @@ impl<T: num_traits::Float> RunningResistance<T> {
     }
 }
 
-/// A literal in the float type (exact for the values used here).
-pub(crate) fn lit<T: num_traits::Float>(x: f64) -> T {
-    T::from(x).unwrap_or_else(T::nan)
-}
+pub(crate) use antislip_numeric::lit;
 
 /// One axle as the car's brake control knows it (its nominal model).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AxleNominal<T> {
     /// The bogie the axle belongs to (0 = the leading one): an axle whose
-    /// tacho fails follows the command of a healthy axle of its bogie.
+    /// tacho fails follows a healthy axle of its bogie: its measured
+    /// applied torque where that is given, else its command.
     pub bogie: u8,
     /// w_i/Σw \[–\]: the axle's share of the static load, in (0, 1]: its
     /// share of the car's demand and running resistance (model §9).

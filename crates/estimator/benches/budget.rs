@@ -90,7 +90,7 @@ fn jobs() -> Vec<Job> {
                     format!("rls_update/{label}/{}", $name),
                     Box::new(move || {
                         k = (k + 1) % data.len();
-                        black_box(r.update(black_box(data[k])));
+                        let _ = black_box(r.update(black_box(data[k])));
                     }),
                 ));
             }
@@ -187,7 +187,7 @@ fn jobs() -> Vec<Job> {
                     format!("period/bank+{label}/{}", $name),
                     Box::new(move || {
                         k = (k + 1) % data.len();
-                        black_box(estimator.update(black_box(data[k])));
+                        let _ = black_box(estimator.update(black_box(data[k])));
                     }),
                 ));
             }
@@ -203,7 +203,7 @@ fn jobs() -> Vec<Job> {
                 format!("period/full+closed_form/{}", $name),
                 Box::new(move || {
                     k = (k + 1) % data.len();
-                    black_box(estimator.update(black_box(data[k])));
+                    let _ = black_box(estimator.update(black_box(data[k])));
                 }),
             ));
         }};

@@ -73,6 +73,7 @@ impl<T: Real> EstimatorConfig<T> {
         check::relation(
             (self.measurement.period.to_f64() - h).abs() <= 1e-9 * h,
             "measurement.period_s == period_s",
+            "the measurement gives one sample per estimation period",
         )?;
         self.rls.validate()?;
         self.searcher.validate()?;
@@ -117,6 +118,7 @@ impl Health {
 /// What one estimation period produces.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[must_use]
 pub struct EstimatorOutput<T> {
     /// β̂ = [c1 \[–\], c2 \[–\], a \[s/m\], b \[s/m\]] after this period's update.
     pub parameters: [T; 4],
@@ -260,7 +262,11 @@ impl<T: Float> OnlineEstimator<T> {
     /// One period from raw measurements: the configured [`Measurement`]
     /// turns them into a sample (none while its filter settles, and none for
     /// [`MeasurementSide::Ideal`](crate::MeasurementSide::Ideal); the RLS
-    /// then keeps its estimate and the search runs on it).
+    /// then keeps its estimate and the search runs on it). `input` is what
+    /// the measurement filters: one reading, or, for
+    /// [`MeasurementConfig::average_over_period`](crate::MeasurementConfig::average_over_period),
+    /// the period's [`PeriodMean`](crate::PeriodMean), which the caller that
+    /// sees every reading keeps (this estimator runs once per period).
     pub fn update_measured(&mut self, input: &MeasurementInput<T>) -> EstimatorOutput<T> {
         match self.measurement.update(input) {
             Some(sample) => self.update(sample),

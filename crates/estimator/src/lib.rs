@@ -22,7 +22,9 @@ pub use fit::{
     CommonConfig, InitialEstimate, Rejection, RejectionCounts, RlsDiagnostics, UpdateStatus,
 };
 pub use float::Float;
-pub use measurement::{Measurement, MeasurementConfig, MeasurementInput, MeasurementSide};
+pub use measurement::{
+    Measurement, MeasurementConfig, MeasurementInput, MeasurementSide, PeriodMean,
+};
 pub use projection::Projection;
 pub use recursive::{RecursiveRls, RecursiveRlsConfig};
 pub use rls::{Rls, RlsConfig, RlsVariant};

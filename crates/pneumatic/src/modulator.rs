@@ -428,6 +428,7 @@ pub struct ModulatorCounters<T> {
 /// whatever the input.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[must_use]
 pub struct ModulatorOutput<T> {
     /// The valve state for the coming period.
     pub valve: ValveState,
@@ -764,9 +765,14 @@ impl<T: Scalar> ValveModulator<T> {
             hs.hold_left = hold_periods;
             return (ValveState::Hold, ValveCause::Band);
         }
-        // A release ends once its hold is over and the law no longer asks
-        // for less: the re-application starts from its base.
-        if hs.steps > 0 && hs.hold_left == 0 && !less {
+        // A release ends once its hold is over and the law asks for more
+        // (the raw command above the applied torque by the band, or the
+        // filtered one): the re-application starts from its base. Not on
+        // the filter's lag alone: a command still at release while T_f
+        // decays towards it keeps the release open (held), so a release
+        // that takes longer than its steps keeps its T_s.
+        let turned = command > applied + b || more;
+        if hs.steps > 0 && hs.hold_left == 0 && !less && turned {
             let end = applied;
             let base = end + hp.reapply_fraction * (hs.release_start - end).max(zero);
             hs.ceiling_base = Some(base);
@@ -916,7 +922,7 @@ impl<T: Scalar> ValveModulator<T> {
         st.valve = valve;
 
         if self.config.pressure_source == PressureSource::Model {
-            st.model.update(&CylinderInput {
+            let _ = st.model.update(&CylinderInput {
                 valve,
                 demand_pressure_pa: demand,
                 duration_s: self.config.period_s,

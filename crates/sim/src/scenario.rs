@@ -12,6 +12,7 @@ use antislip_adhesion::{
 use antislip_car::{AxleNominal, BrakeDemand, CarConfig};
 use antislip_controller::{ControllerConfig, GainWarning, ReferenceShaperConfig};
 use antislip_estimator::EstimatorConfig;
+use antislip_numeric::ParameterError;
 use antislip_wsp::UnitConfig;
 use serde::{Deserialize, Serialize};
 
@@ -212,9 +213,14 @@ pub enum AdhesionFeedforward {
     TrueCurve,
 }
 
-/// How the estimated optimum becomes the controller's reference.
+/// How the estimated optimum becomes the controller's reference: the
+/// simulation's two oracle switches, and the controller's own
+/// [`ReferenceShaperConfig`] (its rate limit and low-pass, their defaults
+/// and their checks are the controller crate's). The shaper runs at the
+/// control period: its `period` is `controller.period_s`, set when the
+/// car's brake control is built, and not a key of `[reference]`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(from = "ReferenceTable", into = "ReferenceTable")]
 pub struct ReferenceSettings {
     /// Where the reference comes from: `"estimator"` (default) or
     /// `"true-optimum"`.
@@ -222,16 +228,10 @@ pub struct ReferenceSettings {
     /// Where the feedforward's adhesion force comes from:
     /// `"estimated-curve"` (default) or `"true-curve"`.
     pub adhesion_feedforward: AdhesionFeedforward,
-    /// Largest rate of change of the slip reference [m/s²]; 0 = none (the
-    /// reference jumps to each new estimate). The rate passes to the
-    /// controller's feedforward as v̇_s,ref. Default 5 m/s²: a one-period
-    /// outlier of the estimate moves the reference by at most 5·0.016 =
-    /// 0.08 m/s, while a real change of the optimum (about 1 m/s between
-    /// surfaces) is followed within 0.2 s, well inside the paper's 0.5 s.
-    pub rate_limit_m_s2: f64,
-    /// Time constant of the first-order low-pass after the rate limit [s];
-    /// 0 = none.
-    pub time_constant_s: f64,
+    /// The rate limit (`rate_limit_m_s2`, m/s²) and the low-pass
+    /// (`time_constant_s`, s) between the estimate and the controller; its
+    /// `period` is not read (see the type's docs).
+    pub shaper: ReferenceShaperConfig<f64>,
 }
 
 impl Default for ReferenceSettings {
@@ -239,8 +239,52 @@ impl Default for ReferenceSettings {
         Self {
             source: ReferenceSource::Estimator,
             adhesion_feedforward: AdhesionFeedforward::EstimatedCurve,
-            rate_limit_m_s2: 5.0,
-            time_constant_s: 0.05,
+            shaper: ReferenceShaperConfig::default(),
+        }
+    }
+}
+
+/// `[reference]` as written: the shaper's keys beside the oracle switches,
+/// in one table (a `#[serde(flatten)]` would lose the key path and line of
+/// a wrongly typed value, and the list of expected keys of an unknown one).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct ReferenceTable {
+    source: ReferenceSource,
+    adhesion_feedforward: AdhesionFeedforward,
+    /// [`ReferenceShaperConfig::rate_limit`] \[m/s²\].
+    rate_limit_m_s2: f64,
+    /// [`ReferenceShaperConfig::time_constant`] \[s\].
+    time_constant_s: f64,
+}
+
+impl Default for ReferenceTable {
+    fn default() -> Self {
+        ReferenceSettings::default().into()
+    }
+}
+
+impl From<ReferenceTable> for ReferenceSettings {
+    fn from(t: ReferenceTable) -> Self {
+        Self {
+            source: t.source,
+            adhesion_feedforward: t.adhesion_feedforward,
+            shaper: ReferenceShaperConfig {
+                rate_limit: t.rate_limit_m_s2,
+                time_constant: t.time_constant_s,
+                ..ReferenceShaperConfig::default()
+            },
+        }
+    }
+}
+
+impl From<ReferenceSettings> for ReferenceTable {
+    fn from(s: ReferenceSettings) -> Self {
+        Self {
+            source: s.source,
+            adhesion_feedforward: s.adhesion_feedforward,
+            rate_limit_m_s2: s.shaper.rate_limit,
+            time_constant_s: s.shaper.time_constant,
         }
     }
 }
@@ -916,8 +960,7 @@ pub(crate) fn car_config(raw: &RawScenario, v: &Vehicle, given: NominalGiven) ->
             estimator: raw.estimator,
             reference: ReferenceShaperConfig {
                 period: raw.controller.period,
-                rate_limit: raw.reference.rate_limit_m_s2,
-                time_constant: raw.reference.time_constant_s,
+                ..raw.reference.shaper
             },
             controller: raw.controller,
             front_end: raw.front_end,
@@ -1215,25 +1258,15 @@ fn clean(message: &str) -> String {
 
 /// The field path of an estimator configuration error (`estimator.…`).
 fn estimator_path(e: &antislip_estimator::ConfigError) -> String {
-    use antislip_estimator::ConfigError as E;
-    match e {
-        E::NotFinite { parameter } | E::OutOfRange { parameter, .. } => {
-            format!("estimator.{parameter}")
-        }
-        E::InitialEstimate(_) => "estimator.rls.initial".into(),
-        _ => "estimator".into(),
-    }
+    e.key()
+        .map_or_else(|| "estimator".to_owned(), |key| format!("estimator.{key}"))
 }
 
-/// The field path of a controller configuration error (`controller.…`).
-fn controller_path(e: &antislip_controller::ConfigError) -> String {
-    use antislip_controller::ConfigError as E;
-    match e {
-        E::NotFinite { parameter }
-        | E::OutOfRange { parameter, .. }
-        | E::UnknownName { parameter, .. } => format!("controller.{parameter}"),
-        _ => "controller".into(),
-    }
+/// The field path of a core crate's parameter error under `section`
+/// (`controller.smc.gamma1_per_s`), or the section itself for a relation.
+fn section_path<const OWNER: u8>(section: &str, e: &ParameterError<OWNER>) -> String {
+    e.key()
+        .map_or_else(|| section.to_owned(), |key| format!("{section}.{key}"))
 }
 
 /// Checks every value and builds the track, the demand, the vehicle and
@@ -1279,7 +1312,7 @@ fn validate(
     antislip_estimator::OnlineEstimator::new(raw.estimator)
         .map_err(|e| place.at(&estimator_path(&e), e.to_string()))?;
     antislip_controller::Controller::new(raw.controller)
-        .map_err(|e| place.at(&controller_path(&e), e.to_string()))?;
+        .map_err(|e| place.at(&section_path("controller", &e), e.to_string()))?;
     let vehicle = match &raw.vehicle {
         None => Vehicle::single_wheelset(&raw.wheelset, raw.resistance),
         Some(params) => {
@@ -1315,7 +1348,7 @@ fn validate(
         )
         .map_err(fail)?;
         antislip_reference_speed::ReferenceSpeed::new(*speed)
-            .map_err(|e| place.at(&reference_speed_path(&e), e.to_string()))?;
+            .map_err(|e| place.at(&section_path("speed_estimator", &e), e.to_string()))?;
     }
     raw.cleaning
         .validate()
@@ -1353,19 +1386,16 @@ fn car_path(e: &antislip_car::CarConfigError) -> &'static str {
             } => "front_end.fast_time_constant_s",
             _ => "front_end.time_constant_s",
         },
+        E::Unit {
+            error: antislip_wsp::ConfigError::Reference(e),
+            ..
+        } => match e.key() {
+            Some("rate_limit_m_s2") => "reference.rate_limit_m_s2",
+            Some("time_constant_s") => "reference.time_constant_s",
+            _ => "controller.period_s",
+        },
         E::Unit { .. } | E::PeriodMismatch { .. } => "controller",
         _ => "vehicle",
-    }
-}
-
-/// The field path of a reference-speed configuration error.
-fn reference_speed_path(e: &antislip_reference_speed::ConfigError) -> String {
-    use antislip_reference_speed::ConfigError as E;
-    match e {
-        E::NotFinite { parameter }
-        | E::OutOfRange { parameter, .. }
-        | E::UnknownName { parameter, .. } => format!("speed_estimator.{parameter}"),
-        _ => "speed_estimator".into(),
     }
 }
 
@@ -1536,8 +1566,6 @@ fn validate_numbers(raw: &RawScenario) -> Result<(), Invalid> {
         "sensors.pulses_per_revolution",
         || "out of range: [0, 100000]".into(),
     )?;
-    non_negative("reference.rate_limit_m_s2", raw.reference.rate_limit_m_s2)?;
-    non_negative("reference.time_constant_s", raw.reference.time_constant_s)?;
     non_negative("actuator.time_constant_s", raw.actuator.time_constant_s)?;
     non_negative(
         "actuator.rate_limit_n_m_per_s",

@@ -26,6 +26,9 @@ const PERIOD_TOLERANCE: f64 = 1e-6;
 /// - the estimation period is `estimator.period_s` (= its
 ///   `measurement.period`), a whole multiple N ≥ 1 of h: the estimator runs
 ///   on the first control period and then every N-th;
+///   with `estimator.measurement.average_over_period` the measurement is
+///   fed the mean of the N readings of each estimation period, which the
+///   unit sums in every control period (model §4), else the last reading;
 /// - the measured slip is v − r̂·ω with r̂ = `controller.plant.radius_m`, the
 ///   radius of the model the controller inverts;
 /// - the weight in the feedforward F̂_a = μ(v_s; β̂)·m·g is
@@ -171,13 +174,20 @@ impl<T: Scalar> UnitConfig<T> {
             .fast_gains(self.controller.period)
             .map_err(ConfigError::FrontEnd)?;
         let plant = &self.controller.plant;
-        // The sliding laws only: the rule-based baseline's thresholds on
-        // the wheel's deceleration are set for the raw tacho (measured on
-        // the pneumatic low-adhesion car with noise: with ω̂ it vented
-        // 405 NL instead of 7 and locked 0.81 s instead of 0.14 s).
+        // The sliding laws and the disturbance observer: the rule-based
+        // baseline's thresholds on the wheel's deceleration are set for the
+        // raw tacho (measured on the pneumatic low-adhesion car with noise:
+        // with ω̂ it vented 405 NL instead of 7 and locked 0.81 s instead of
+        // 0.14 s); the observer differentiates ω (J_n·s·ω), which on the
+        // raw tacho's noise swamped its peak detector (the type-test
+        // programme's low-adhesion test, one seed: no stop, utilisation
+        // 0.178; with ω̂, +5.2 % and 0.908). The extremum seekers keep the
+        // raw tacho: they were measured so.
         let sliding = matches!(
             self.controller.kind,
-            ControllerKind::Smc | ControllerKind::SuperTwisting
+            ControllerKind::Smc
+                | ControllerKind::SuperTwisting
+                | ControllerKind::DisturbanceObserver
         );
         let front_end = (self.front_end.enabled && sliding).then(|| FrontEndGains {
             alpha,

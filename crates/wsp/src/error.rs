@@ -37,43 +37,19 @@ pub enum ConfigError {
     },
 }
 
-/// Writes a sub-crate's error with the key prefixed by `prefix`.
-macro_rules! prefixed {
-    ($f:expr, $prefix:expr, $e:expr, $Error:path) => {{
-        use $Error as E;
-        match $e {
-            E::NotFinite { parameter } => write!(
-                $f,
-                "anti-slip unit parameter `{}{parameter}` must be a finite number",
-                $prefix
-            ),
-            E::OutOfRange {
-                parameter,
-                value,
-                range,
-            } => write!(
-                $f,
-                "anti-slip unit parameter `{}{parameter}` = {value} is out of range: it must be {range}",
-                $prefix
-            ),
-            other => write!($f, "anti-slip unit: {other}"),
-        }
-    }};
-}
+/// The owner word of the unit's messages.
+const UNIT: &str = "anti-slip unit";
 
 impl fmt::Display for ConfigError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Self::Estimator(e) => prefixed!(f, "estimator.", e, antislip_estimator::ConfigError),
-            Self::Controller(e) => {
-                prefixed!(f, "controller.", e, antislip_controller::ConfigError)
+            Self::Estimator(antislip_estimator::ConfigError::Parameter(e)) => {
+                write!(f, "{}", e.under(UNIT, "estimator."))
             }
-            Self::Reference(e) => {
-                prefixed!(f, "reference.", e, antislip_controller::ConfigError)
-            }
-            Self::FrontEnd(e) => {
-                prefixed!(f, "front_end.", e, antislip_controller::ConfigError)
-            }
+            Self::Estimator(e) => write!(f, "{UNIT}: {e}"),
+            Self::Controller(e) => write!(f, "{}", e.under(UNIT, "controller.")),
+            Self::Reference(e) => write!(f, "{}", e.under(UNIT, "reference.")),
+            Self::FrontEnd(e) => write!(f, "{}", e.under(UNIT, "front_end.")),
             Self::Relation {
                 parameter,
                 value,

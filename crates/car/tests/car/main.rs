@@ -138,13 +138,11 @@ fn rolling(c: &CarConfig<f64, 4>, v: f64, t: f64, demand: BrakeDemand<f64>) -> C
     input
 }
 
-#[test]
-fn a_failed_tacho_follows_its_bogie_partner_scaled_by_the_load_shares() {
-    // The fastest-axle reference speed flags a tacho that drops out to 0
-    // while the others read the car's speed (the low-reading rule); its
-    // axle then takes its bogie partner's command times w_i/w_k.
+/// The four-axle car with the fastest-axle reference speed (whose
+/// low-reading rule flags a tacho that drops to 0) and unequal shares
+/// inside the rear bogie (0.25 and 0.15), to see the follower's scaling.
+fn rear_bogie_shares_unequal() -> CarConfig<f64, 4> {
     let mut c = four_axles();
-    // Unequal shares inside the rear bogie, to see the scaling.
     c.axles[2].load_share = 0.25;
     c.axles[3].load_share = 0.15;
     c.reference_speed = Some(ReferenceSpeedConfig {
@@ -152,6 +150,15 @@ fn a_failed_tacho_follows_its_bogie_partner_scaled_by_the_load_shares() {
         axle_count: 4,
         ..ReferenceSpeedConfig::default()
     });
+    c
+}
+
+#[test]
+fn a_failed_tacho_follows_its_bogie_partner_scaled_by_the_load_shares() {
+    // The fastest-axle reference speed flags a tacho that drops out to 0
+    // while the others read the car's speed (the low-reading rule); its
+    // axle then takes its bogie partner's command times w_i/w_k.
+    let c = rear_bogie_shares_unequal();
     let mut car = CarUnit::new(c).expect("valid");
     let mut flagged = false;
     for k in 0..3000 {
@@ -178,6 +185,59 @@ fn a_failed_tacho_follows_its_bogie_partner_scaled_by_the_load_shares() {
         }
     }
     assert!(flagged, "the dropout is flagged");
+}
+
+#[test]
+fn a_failed_tacho_follows_the_torque_its_partner_holds_where_it_is_measured() {
+    // Behind valves the partner's command is the law's wish and its
+    // measured applied torque what its wheel carries: the axle whose tacho
+    // failed takes the applied torque, scaled by w_i/w_k; an applied
+    // torque that is not finite is ignored (the command, as without a
+    // measurement).
+    let c = rear_bogie_shares_unequal();
+    let mut car = CarUnit::new(c).expect("valid");
+    let (mut below, mut above, mut nan) = (0, 0, 0);
+    for k in 0..3000_u32 {
+        let t = f64::from(k) * 1e-3;
+        let mut input = rolling(&c, 20.0 - 0.5 * t, t, BrakeDemand::Deceleration(0.5));
+        if t >= 0.5 {
+            input.wheel_speeds_rad_s[3] = 0.0;
+        }
+        // the partner's measured torque: 0 to 12 kN·m in a saw tooth
+        // (around its command), NaN every 11th period
+        let applied = if k % 11 == 0 {
+            f64::NAN
+        } else {
+            12_000.0 * f64::from(k % 97) / 96.0
+        };
+        input.applied_torques_n_m[2] = Some(applied);
+        let out = car.update(&input);
+        if out.health.tacho_faults & 0b1000 == 0 {
+            continue;
+        }
+        let command = out.units[2].torque_n_m;
+        let partner = if applied.is_nan() {
+            nan += 1;
+            command
+        } else {
+            if applied < command {
+                below += 1;
+            } else {
+                above += 1;
+            }
+            applied
+        };
+        assert_eq!(out.torque_commands_n_m[3], partner * 0.15 / 0.25, "k = {k}");
+        // the healthy axles keep their own units' commands
+        for i in 0..3 {
+            assert_eq!(out.torque_commands_n_m[i], out.units[i].torque_n_m);
+        }
+    }
+    // both sides of the command, so neither min nor max would pass
+    assert!(
+        below > 100 && above > 100 && nan > 10,
+        "{below} {above} {nan}"
+    );
 }
 
 #[test]

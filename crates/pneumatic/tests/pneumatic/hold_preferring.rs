@@ -84,7 +84,7 @@ fn a_noisy_command_is_held_without_venting() {
     let mut last = ModulatorOutput::default();
     for &c in &commands {
         last = hold.period(c, FULL);
-        band.period(c, FULL);
+        let _ = band.period(c, FULL);
     }
     assert_eq!(hold.plant_air, 0.0, "the hold-preferring modulator vented");
     assert!(band.plant_air > 1.0, "band vented {} NL", band.plant_air);
@@ -114,7 +114,7 @@ fn a_release_is_made_of_model_timed_doubling_steps() {
     let cyl = c.cylinder;
     let mut l = Loop::new(c);
     for _ in 0..3000 {
-        l.period(12_000.0, FULL);
+        let _ = l.period(12_000.0, FULL);
     }
     let start = l.plant.torque_n_m();
     assert!((start - 12_000.0).abs() < 200.0, "{start}");
@@ -171,19 +171,19 @@ fn the_reapplication_stays_under_its_ceiling_and_reaches_the_demand() {
     let cyl = c.cylinder;
     let mut l = Loop::new(c);
     for _ in 0..3000 {
-        l.period(8000.0, FULL);
+        let _ = l.period(8000.0, FULL);
     }
     let t_s = l.plant.torque_n_m();
     // release: the law asks for 6 kN·m until the torque is below it
     let mut periods = 0;
     while l.plant.torque_n_m() > 6000.0 - 100.0 && periods < 5000 {
-        l.period(6000.0 - 800.0, FULL);
+        let _ = l.period(6000.0 - 800.0, FULL);
         periods += 1;
     }
     // let the hold run out with the command at the torque (no direction)
     for _ in 0..100 {
         let t = l.plant.torque_n_m();
-        l.period(t, FULL);
+        let _ = l.period(t, FULL);
     }
     let t_e = l.plant.torque_n_m();
     assert!(t_e < t_s - 500.0, "{t_s} → {t_e}");
@@ -200,7 +200,7 @@ fn the_reapplication_stays_under_its_ceiling_and_reaches_the_demand() {
             .log2();
     let mut reached = None;
     for k in 0..20_000 {
-        l.period(f64::INFINITY, FULL);
+        let _ = l.period(f64::INFINITY, FULL);
         let tau = f64::from(k + 1) * c.period_s;
         let t = l.plant.torque_n_m();
         assert!(
@@ -233,7 +233,7 @@ fn a_stuck_release_command_still_trips_the_watchdog() {
         };
         let mut l = Loop::new(c);
         for _ in 0..3000 {
-            l.period(f64::INFINITY, FULL);
+            let _ = l.period(f64::INFINITY, FULL);
         }
         let mut tripped_at = None;
         for k in 0..10_000 {
@@ -367,4 +367,77 @@ fn hold_preferring_parameters_are_validated() {
         assert!(e.to_string().contains(name), "{e}");
     }
     assert_eq!(ModulatorKind::HoldPreferring.to_string(), "hold-preferring");
+}
+
+/// Held at `level`, then the law asks for `release` for `seconds` (longer
+/// than the release's steps, so the filtered command is still on its way
+/// down when the steps end), then for the whole demand. Returns T_s (the
+/// torque held before the release), T_e (when the law asks for more) and
+/// the torque 0.5 s later [N·m].
+fn slow_release<T: Scalar>(level: f64, release: f64, seconds: f64) -> (T, T, T) {
+    let c = config::<T>();
+    let mut l = Loop::new(c);
+    let full = T::from(FULL).expect("representable");
+    let periods = |s: f64| (s / 1e-3).round() as u32;
+    for _ in 0..periods(3.0) {
+        let _ = l.period(T::from(level).expect("representable"), full);
+    }
+    let t_s = l.plant.torque_n_m();
+    for _ in 0..periods(seconds) {
+        let _ = l.period(T::from(release).expect("representable"), full);
+    }
+    let t_e = l.plant.torque_n_m();
+    for _ in 0..periods(0.5) {
+        let _ = l.period(T::infinity(), full);
+    }
+    (t_s, t_e, l.plant.torque_n_m())
+}
+
+fn a_slow_release_keeps_its_start<T: Scalar>() {
+    // A release whose command stays low for longer than its vent steps
+    // take (0.8–1 s: the filter, τ_f = 0.3 s, is still above the applied
+    // torque when the steps have ended) is one release: when the law asks
+    // for more again the fast re-application goes to
+    // T_e + f·(T_s − T_e), T_s the torque the release began at (model
+    // §11.4), to within the band and one dwell of filling, plus the creep's
+    // r_c·τ_d/ln 2·(2^(0.5/τ_d) − 1) ≈ 26 N·m over the 0.5 s. (Before the
+    // fix the release ended on the filter's lag, and the vent that followed
+    // started a second release whose T_s was the first one's end: the
+    // re-application stopped short by f times the first release's depth.)
+    let c = config::<f64>();
+    let hp = c.hold_preferring;
+    let cyl = c.cylinder;
+    let dwell_fill = cyl.max_torque() * (1.0 - (-0.01 / cyl.fill_time_constant_s).exp_libm());
+    let creep = hp.reapply_rate_n_m_per_s * hp.reapply_doubling_time_s / core::f64::consts::LN_2
+        * ((0.5 / hp.reapply_doubling_time_s * core::f64::consts::LN_2).exp_libm() - 1.0);
+    for (level, release, seconds) in [
+        (4000.0, 0.0, 0.8),
+        (4000.0, 1000.0, 0.8),
+        (8000.0, 2000.0, 1.0),
+        (6000.0, 3000.0, 1.0),
+    ] {
+        let (t_s, t_e, after) = slow_release::<T>(level, release, seconds);
+        let (t_s, t_e, after) = (
+            t_s.to_f64().expect("finite"),
+            t_e.to_f64().expect("finite"),
+            after.to_f64().expect("finite"),
+        );
+        assert!(t_e < t_s - 1000.0, "{level}: {t_s} → {t_e}");
+        let base = t_e + hp.reapply_fraction * (t_s - t_e);
+        assert!(
+            after >= base - c.band_n_m - dwell_fill
+                && after <= base + creep + c.band_n_m + dwell_fill,
+            "{level}/{release}: T_s {t_s}, T_e {t_e}: {after} after 0.5 s, base {base}"
+        );
+    }
+}
+
+#[test]
+fn a_slow_release_keeps_its_start_f64() {
+    a_slow_release_keeps_its_start::<f64>();
+}
+
+#[test]
+fn a_slow_release_keeps_its_start_f32() {
+    a_slow_release_keeps_its_start::<f32>();
 }
