@@ -169,6 +169,10 @@ pub struct OnlineEstimator<T: Float> {
     window: [Slot<T>; MAX_WINDOW],
     window_len: usize,
     head: usize,
+    /// 0.99·`rls.trace_bound`: tr P at or above it raises
+    /// `covariance_at_bound` (kept here so that the health check does not
+    /// ask the fitter's configuration every period).
+    covariance_bound: T,
     last: EstimatorOutput<T>,
 }
 
@@ -204,6 +208,7 @@ impl<T: Float> OnlineEstimator<T> {
             window: [Slot::Empty; MAX_WINDOW],
             window_len,
             head: 0,
+            covariance_bound: c::<T>(0.99) * config.rls.common().trace_bound,
             last,
         })
     }
@@ -288,7 +293,7 @@ impl<T: Float> OnlineEstimator<T> {
         let search = self.searcher.search(&curve);
         let health = self.health(&rls);
         self.last = EstimatorOutput {
-            parameters: self.rls.parameters(),
+            parameters: curve.to_array(),
             optimal_slip: search.slip_velocity,
             peak_mu: search.mu,
             health,
@@ -324,8 +329,7 @@ impl<T: Float> OnlineEstimator<T> {
         }
         Health {
             insufficient_excitation: accepted < 4 || hi - lo < self.config.min_slip_spread,
-            covariance_at_bound: rls.covariance_trace
-                >= c::<T>(0.99) * self.config.rls.common().trace_bound,
+            covariance_at_bound: rls.covariance_trace >= self.covariance_bound,
             rejected_samples: rejected,
         }
     }

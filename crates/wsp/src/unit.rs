@@ -272,6 +272,9 @@ impl<T: Scalar> AntiSlipUnit<T> {
     ///
     /// # Errors
     /// [`ConfigError`] naming the first invalid parameter by its key path.
+    // Out of line: built once, it would otherwise be inlined into a caller's
+    // update loop, whose control path the firmware counts (firmware/README.md).
+    #[inline(never)]
     pub fn new(config: UnitConfig<T>) -> Result<Self, ConfigError> {
         let mut derived = config.derive()?;
         let state = State::new(&config, derived.estimation_every)?;
