@@ -3,7 +3,7 @@
 use antislip_reference_speed::{
     AxleFlags, ReferenceSpeed, ReferenceSpeedInput, ReferenceSpeedOutput,
 };
-use antislip_wsp::{AntiSlipUnit, NoOracle, Oracle, Scalar, UnitInput, UnitOutput};
+use antislip_wsp::{AntiSlipUnit, NoOracle, Oracle, RuleState, Scalar, UnitInput, UnitOutput};
 use num_traits::Float;
 
 use crate::config::lit;
@@ -60,6 +60,59 @@ pub fn axles_flagged<T>(out: &ReferenceSpeedOutput<T>, flag: AxleFlags, n: usize
         )
 }
 
+/// Whether a unit's output holds its axle: the torque it commanded is
+/// below the demand it used by more than max(1 N·m, 1 % of the demand)
+/// (the law limits the torque: the wheel's slip is the law's choice), or
+/// the rule-based law's valve action is not apply (hold or release). What
+/// the brake control itself decided, never the plant's state.
+pub fn unit_holds<T: Scalar>(out: &UnitOutput<T>) -> bool {
+    let demand = out.controller.demand_torque;
+    let limited = out.torque_n_m < demand - margin(demand);
+    let rule_holds = out
+        .controller
+        .rule_state
+        .is_some_and(|state| state != RuleState::Apply);
+    !out.health.cut_out && (limited || rule_holds)
+}
+
+/// The axles (bit i for axle i, of the first `n`) held by their WSP, the
+/// reference speed's [`ReferenceSpeedInput::held_axles`]: axle i is held
+/// when its unit held it last period ([`unit_holds`]), or when its unit has
+/// held it since its torque was last at the demand (bit i of `holding`)
+/// and the torque measured on it this period (`applied`, where given) is
+/// still below that demand by the same margin: behind valves the unit's
+/// command is the law's wish, back at the demand while the valve still
+/// holds the cylinder below it. Updates `holding`.
+fn held_axles<T: Scalar>(axles: &[Axle<T>], applied: &[Option<T>], holding: &mut u8) -> u8 {
+    let mut held = 0u8;
+    for (i, (a, applied)) in axles.iter().zip(applied).enumerate() {
+        let bit = 1u8 << i;
+        if a.unit.is_none() {
+            *holding &= !bit;
+            continue;
+        }
+        let demand = a.output.controller.demand_torque;
+        let below = applied
+            .filter(|t| Float::is_finite(*t))
+            .is_some_and(|t| t < demand - margin(demand));
+        if unit_holds(&a.output) {
+            *holding |= bit;
+            held |= bit;
+        } else if *holding & bit != 0 && below && !a.output.health.cut_out {
+            held |= bit;
+        } else {
+            *holding &= !bit;
+        }
+    }
+    held
+}
+
+/// max(1 N·m, 1 % of `demand`) [N·m]: how far below the demand a torque
+/// counts as held back.
+fn margin<T: Scalar>(demand: T) -> T {
+    Float::max(lit(1.0), lit::<T>(0.01) * demand)
+}
+
 /// One axle's part of the car: its unit, what it got and gave this period.
 #[derive(Debug, Clone, PartialEq)]
 struct Axle<T: Scalar> {
@@ -114,6 +167,9 @@ pub struct CarUnit<T: Scalar, const N: usize = MAX_AXLES> {
     released_until: [Option<T>; N],
     /// The wheel-diameter ratios k_i.
     calibration: Calibration<T, N>,
+    /// Bit i: axle i's unit has held it since its torque was last at the
+    /// demand (see [`held_axles`]).
+    holding: u8,
 }
 
 impl<T: Scalar, const N: usize> CarUnit<T, N> {
@@ -145,6 +201,7 @@ impl<T: Scalar, const N: usize> CarUnit<T, N> {
             frozen_seen: 0,
             released_until: [None; N],
             calibration: Calibration::new(),
+            holding: 0,
         })
     }
 
@@ -173,6 +230,7 @@ impl<T: Scalar, const N: usize> CarUnit<T, N> {
         self.frozen_seen = 0;
         self.released_until = [None; N];
         self.calibration = Calibration::new();
+        self.holding = 0;
     }
 
     /// Runs one control period with what the car's brake control has.
@@ -238,6 +296,11 @@ impl<T: Scalar, const N: usize> CarUnit<T, N> {
                     acceleration_m_s2: input.acceleration_m_s2,
                     ground_speed_m_s: input.ground_speed_m_s,
                     gradient: input.gradient,
+                    held_axles: held_axles(
+                        &self.axles[..n],
+                        &input.applied_torques_n_m[..n],
+                        &mut self.holding,
+                    ),
                     ..ReferenceSpeedInput::default()
                 };
                 let slots = speed_input.axle_speeds_m_s.iter_mut();

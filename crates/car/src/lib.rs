@@ -9,7 +9,7 @@ mod error;
 mod io;
 
 pub use calibration::DiameterCalibrationConfig;
-pub use car::{CarUnit, Sequential, UnitRunner, axles_flagged};
+pub use car::{CarUnit, Sequential, UnitRunner, axles_flagged, unit_holds};
 pub use config::{AxleNominal, BrakeDemand, CarConfig, RunningResistance};
 pub use error::CarConfigError;
 pub use io::{CarHealth, CarInput, CarOutput};

@@ -123,6 +123,13 @@ struct Checked<T> {
     sin_gradient: Option<T>,
     /// A usable accelerometer reading [m/s²] (Kalman).
     accel: Option<T>,
+    /// Bit i: axle i is held by its WSP (of the first `axle_count`).
+    held: u8,
+}
+
+/// Bit i set for every axle i < n.
+fn axle_mask(n: usize) -> u8 {
+    u8::try_from((1_u16 << n.min(8)) - 1).unwrap_or(u8::MAX)
 }
 
 /// A reference-speed estimator (model §10): called once per period h with
@@ -149,7 +156,11 @@ struct Checked<T> {
 ///    grows with the braking effort, the creep: `kalman.creep_per_acceleration_s`),
 ///    then with the ground speed; an axle once found sliding rejoins only
 ///    within the rejoin gate, which shrinks with v̂, so locked wheels never
-///    pull v̂ to 0 while the car moves; at standstill, shown by every axle
+///    pull v̂ to 0 while the car moves; an axle its WSP holds
+///    ([`ReferenceSpeedInput::held_axles`]) is only a lower bound: left out
+///    unless y_i − `gate_sigma`·σ_y lies above v⁻, then an update towards
+///    that bound with σ_y² alone, and it rejoins like a sliding axle once
+///    released; at standstill, shown by every axle
 ///    near 0 and no deceleration for `kalman.standstill_time_s`, every
 ///    axle is taken as it reads; with neither, dead-reckon on the prediction, or,
 ///    without a usable accelerometer, fall at ρ times the deceleration
@@ -375,6 +386,7 @@ impl<T: Float> ReferenceSpeed<T> {
             ground,
             sin_gradient,
             accel,
+            held: input.held_axles & axle_mask(n),
         }
     }
 
@@ -575,6 +587,10 @@ impl<T: Float> ReferenceSpeed<T> {
         let threshold = cfg.kalman.cusum_threshold_sigma;
         // Bit i: axle i passed.
         let mut accepted = 0_u8;
+        // Bit i: axle i passed as a lower bound only (held, above v⁻).
+        let mut bound_only = 0_u8;
+        // k·σ_y [m/s]: a held axle bounds v from below by y_i − k·σ_y.
+        let bound_margin = cfg.kalman.gate_sigma * cfg.kalman.axle_noise_m_s;
         for i in 0..n {
             let Some(y) = c.readings[i] else {
                 continue;
@@ -601,6 +617,15 @@ impl<T: Float> ReferenceSpeed<T> {
             // A sliding axle that reads (about) 0 is a locked wheel, whatever
             // v̂ has fallen to: it rejoins only on standstill evidence.
             let locked = was_sliding && y <= cfg.kalman.standstill_speed_m_s;
+            // An axle its WSP holds reads v̂ − s* whatever v is (the law
+            // tracks the slip it measures against v̂): only a lower bound
+            // v ≥ y_i. It updates only when it reads above the prediction,
+            // and counts as sliding, so once released it rejoins only
+            // within the rejoin gate (when it rolls again).
+            let held = c.held & (1 << i) != 0;
+            if held {
+                out.axle_flags[i] |= AxleFlags::HELD;
+            }
             if standstill {
                 st.sliding &= !(1 << i);
                 st.cusum[i] = zero;
@@ -611,6 +636,12 @@ impl<T: Float> ReferenceSpeed<T> {
             } else if nu > high_gate {
                 st.sliding &= !(1 << i);
                 out.axle_flags[i] |= AxleFlags::TOO_FAST;
+            } else if held {
+                st.sliding |= 1 << i;
+                if y - bound_margin > predicted {
+                    accepted |= 1 << i;
+                    bound_only |= 1 << i;
+                }
             } else {
                 st.sliding &= !(1 << i);
                 accepted |= 1 << i;
@@ -621,8 +652,22 @@ impl<T: Float> ReferenceSpeed<T> {
         // Sequential scalar updates: the axles that passed, the ground speed.
         for (i, reading) in c.usable.iter().enumerate().take(n) {
             if let (true, Some(y)) = (accepted & (1 << i) != 0, *reading) {
+                // A held axle whose bound m_i = y_i − k·σ_y lies above v̂
+                // updates towards m_i (never beyond it: no bias from its
+                // noise while v̂ ≥ m_i), with the tacho's σ_y alone (the
+                // creep only slows a wheel: no part of the bound's error).
+                let bound = bound_only & (1 << i) != 0;
+                let (y, variance) = if bound {
+                    (y - bound_margin, d.axle_variance)
+                } else {
+                    (y, axle_variance)
+                };
                 let nu = y - st.speed;
-                let (kv, kb) = st.cov.update_speed(axle_variance);
+                if bound && nu <= zero {
+                    // an axle before it already lifted v̂ above the bound
+                    continue;
+                }
+                let (kv, kb) = st.cov.update_speed(variance);
                 st.speed = st.speed + kv * nu;
                 st.bias = st.bias + kb * nu;
                 out.axles_used |= 1 << i;

@@ -32,16 +32,29 @@ pub struct ReferenceSpeedInput<T> {
     /// from the accelerometer (sin θ = tan θ/√(1 + tan²θ): no trigonometry,
     /// the same bits on every platform). `None`: the bias state absorbs it.
     pub gradient: Option<T>,
+    /// Bit i set: axle i is **held** by its wheel-slide protection, as the
+    /// brake control knows it (its unit commanded less torque than the
+    /// demand, or its rule-based phase was not apply, last period). A held
+    /// axle's slip is what the WSP chose relative to v̂, so its reading
+    /// tells nothing of v beyond a lower bound (v ≥ y_i): the Kalman filter
+    /// keeps it out of the update unless it reads above the prediction, and
+    /// takes it back only within the rejoin gate once it is released
+    /// ([`AxleFlags::HELD`]). Ignored by the fastest-axle estimator (whose
+    /// max over the axles already takes every axle as a lower bound) and
+    /// for bits at and beyond `axle_count`. 0 (none held) by default.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub held_axles: u8,
 }
 
 impl<T: Float> Default for ReferenceSpeedInput<T> {
-    /// No reading from any sensor.
+    /// No reading from any sensor, no axle held.
     fn default() -> Self {
         Self {
             axle_speeds_m_s: [T::nan(); MAX_AXLES],
             acceleration_m_s2: None,
             ground_speed_m_s: None,
             gradient: None,
+            held_axles: 0,
         }
     }
 }
@@ -165,6 +178,10 @@ flags! {
         /// The tacho failed the frozen-reading rule
         /// ([`crate::TachoCheckConfig`]): left out.
         TACHO_FROZEN = 1 << 4, "tacho-frozen";
+        /// Held by its WSP ([`ReferenceSpeedInput::held_axles`]; Kalman
+        /// only): a lower bound on v, left out of the update unless it
+        /// reads above the prediction.
+        HELD = 1 << 5, "held";
     }
 }
 
@@ -299,7 +316,7 @@ mod tests {
         assert_eq!(format!("{f}"), "sliding|tacho-low");
         assert_eq!(format!("{}", Health::empty()), "-");
         assert_eq!(Health::from_bits_truncate(0xffff).bits(), 0x03ff);
-        assert_eq!(AxleFlags::from_bits_truncate(0xff).bits(), 0x1f);
+        assert_eq!(AxleFlags::from_bits_truncate(0xff).bits(), 0x3f);
         let mut h = Health::DEAD_RECKONING;
         h.set(Health::TACHO_FAULT, true);
         h.set(Health::DEAD_RECKONING, false);

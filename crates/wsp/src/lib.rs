@@ -20,7 +20,7 @@ pub use unit::AntiSlipUnit;
 pub use antislip_adhesion::{AdhesionCurve, DoubleExponential, Peak};
 pub use antislip_controller::{
     ActiveLimit, ControllerConfig, ControllerKind, Diagnostics, Discretisation,
-    ReferenceShaperConfig,
+    ReferenceShaperConfig, RuleState,
 };
 pub use antislip_estimator::{
     EstimatorConfig, EstimatorOutput, Health, MeasurementConfig, MeasurementSide, Sample,

@@ -370,3 +370,160 @@ fn the_slot_count_bounds_the_axles() {
     let shares: f32 = c.axles().iter().map(|a| a.load_share).sum();
     assert!((shares - 1.0).abs() < 1e-6);
 }
+
+#[test]
+fn a_unit_holds_its_axle_when_it_commands_less_than_the_demand_or_its_rule_holds() {
+    use antislip_car::unit_holds;
+    use antislip_wsp::{RuleState, UnitOutput};
+    let out = |torque: f64, demand: f64, rule: Option<RuleState>, cut_out: bool| {
+        let mut o = UnitOutput::<f64>::default();
+        o.torque_n_m = torque;
+        o.controller.demand_torque = demand;
+        o.controller.commanded_torque = torque;
+        o.controller.rule_state = rule;
+        o.health.cut_out = cut_out;
+        o
+    };
+    // the demand applies: not held (also within the 1 N·m / 1 % margin)
+    assert!(!unit_holds(&out(8000.0, 8000.0, None, false)));
+    assert!(!unit_holds(&out(7930.0, 8000.0, None, false)));
+    assert!(!unit_holds(&out(0.5, 1.2, None, false)));
+    assert!(!unit_holds(&out(0.0, 0.0, None, false)));
+    // limited below the demand by more than max(1 N·m, 1 %): held
+    assert!(unit_holds(&out(7900.0, 8000.0, None, false)));
+    assert!(unit_holds(&out(0.0, 1.5, None, false)));
+    // the rule-based law's hold and release hold, apply at the demand not
+    assert!(unit_holds(&out(
+        8000.0,
+        8000.0,
+        Some(RuleState::Hold),
+        false
+    )));
+    assert!(unit_holds(&out(
+        8000.0,
+        8000.0,
+        Some(RuleState::Release),
+        false
+    )));
+    assert!(!unit_holds(&out(
+        8000.0,
+        8000.0,
+        Some(RuleState::Apply),
+        false
+    )));
+    assert!(unit_holds(&out(
+        4000.0,
+        8000.0,
+        Some(RuleState::Apply),
+        false
+    )));
+    // cut out: the demand applies whatever the law's state
+    assert!(!unit_holds(&out(
+        4000.0,
+        8000.0,
+        Some(RuleState::Hold),
+        true
+    )));
+}
+
+#[test]
+fn the_estimator_is_told_which_axles_the_units_held_last_period() {
+    use antislip_car::unit_holds;
+    use antislip_reference_speed::AxleFlags;
+    // The Kalman reference speed, the car's radii the units' r̂ (0.5 m);
+    // after 1 s of rolling, axles 0 and 3 read 2.5 m/s below the car (they
+    // slide, less than the tacho rule's 3 m/s) under the full demand: their
+    // units limit the torque. Every period the estimator's HELD flags are the
+    // units' holds of the period before (the estimator runs first).
+    let mut c = four_axles();
+    c.reference_speed = Some(ReferenceSpeedConfig::default());
+    for a in &mut c.axles {
+        a.radius_m = 0.5;
+    }
+    let mut car = CarUnit::new(c).expect("valid");
+    let mut before = [false; 4];
+    let (mut held_periods, mut free_periods) = (0, 0);
+    for k in 0..3000 {
+        let t = f64::from(k) * 1e-3;
+        let v = 20.0 - 0.5 * t;
+        let mut input = rolling(&c, v, t, BrakeDemand::Maximum);
+        input.vehicle_speed_m_s = None;
+        input.acceleration_m_s2 = Some(-0.5 + 1e-6 * f64::from(k % 7));
+        if t >= 1.0 {
+            for i in [0, 3] {
+                input.wheel_speeds_rad_s[i] = (v - 2.5) / c.axles[i].radius_m;
+            }
+        }
+        let out = car.update(&input);
+        let speed = out.reference_speed.expect("an estimator");
+        for i in 0..4 {
+            let flagged = speed.axle_flags[i].contains(AxleFlags::HELD);
+            assert_eq!(flagged, before[i], "k = {k}, axle {i}");
+            if flagged {
+                held_periods += 1;
+                assert!(
+                    !speed.axle_used(i),
+                    "k = {k}: a held axle below v̂ is left out"
+                );
+            } else {
+                free_periods += 1;
+            }
+            before[i] = unit_holds(&out.units[i]);
+        }
+    }
+    // the sliding axles are held most of the time, the rolling ones never
+    assert!(held_periods > 2000, "{held_periods}");
+    assert!(free_periods > 6000, "{free_periods}");
+}
+
+#[test]
+fn behind_valves_an_axle_stays_held_until_its_measured_torque_is_back_at_the_demand() {
+    use antislip_car::unit_holds;
+    use antislip_reference_speed::AxleFlags;
+    // As above, axle 0 alone slides 2.5 m/s below the car from 1 to 2 s.
+    // Its measured torque: half its demand until 0.5 s (the cylinder
+    // fills: no WSP has acted, so not held), the demand until 1 s, half the
+    // demand from 1 to 2.5 s (the valve holds the cylinder from the slide
+    // on, and still after the unit is back at the demand), the demand
+    // after.
+    let mut c = four_axles();
+    c.reference_speed = Some(ReferenceSpeedConfig::default());
+    for a in &mut c.axles {
+        a.radius_m = 0.5;
+    }
+    let mut car = CarUnit::new(c).expect("valid");
+    let mut unit_held_before = false;
+    let (mut latched, mut slid) = (0, 0);
+    for k in 0..4000 {
+        let t = f64::from(k) * 1e-3;
+        let v = 20.0 - 0.5 * t;
+        let mut input = rolling(&c, v, t, BrakeDemand::Maximum);
+        input.vehicle_speed_m_s = None;
+        input.acceleration_m_s2 = Some(-0.5 + 1e-6 * f64::from(k % 7));
+        if (1.0..2.0).contains(&t) {
+            input.wheel_speeds_rad_s[0] = (v - 2.5) / c.axles[0].radius_m;
+        }
+        let half = t < 0.5 || (1.0..2.5).contains(&t);
+        input.applied_torques_n_m[0] = Some(if half { 8_500.0 } else { 17_000.0 });
+        let out = car.update(&input);
+        let held =
+            out.reference_speed.expect("an estimator").axle_flags[0].contains(AxleFlags::HELD);
+        if t < 1.0 || t >= 2.5 {
+            assert_eq!(held, unit_held_before, "t = {t}: only the unit's own hold");
+        }
+        if (1.0..2.0).contains(&t) && held {
+            slid += 1;
+        }
+        if (1.1..2.5).contains(&t) {
+            // the measured torque is below the demand after a hold: held
+            assert!(held, "t = {t}");
+            latched += usize::from(!unit_held_before);
+        }
+        unit_held_before = unit_holds(&out.units[0]);
+    }
+    assert!(slid > 500, "{slid}");
+    assert!(
+        latched > 200,
+        "held by the latch alone in {latched} periods"
+    );
+}

@@ -7,6 +7,7 @@ mod config;
 mod creep;
 mod faults;
 mod gradient;
+mod held;
 mod nees;
 mod precision;
 mod properties;

@@ -60,6 +60,7 @@ fn f32_and_f64_agree() {
                 acceleration_m_s2: i32.acceleration_m_s2.map(f64::from),
                 ground_speed_m_s: i32.ground_speed_m_s.map(f64::from),
                 gradient: i32.gradient.map(f64::from),
+                held_axles: i32.held_axles,
             };
             let a = e64.update(&i64);
             let b = e32.update(&i32);

@@ -27,13 +27,17 @@ fn period() -> impl Strategy<Value = ReferenceSpeedInput<f64>> {
         proptest::option::of(wild().prop_map(|a| a - 20.0)),
         proptest::option::of(wild()),
         proptest::option::of(wild().prop_map(|g| g / 100.0 - 0.2)),
+        proptest::num::u8::ANY,
     )
-        .prop_map(|(axles, accel, ground, gradient)| ReferenceSpeedInput {
-            axle_speeds_m_s: axles,
-            acceleration_m_s2: accel,
-            ground_speed_m_s: ground,
-            gradient,
-        })
+        .prop_map(
+            |(axles, accel, ground, gradient, held_axles)| ReferenceSpeedInput {
+                axle_speeds_m_s: axles,
+                acceleration_m_s2: accel,
+                ground_speed_m_s: ground,
+                gradient,
+                held_axles,
+            },
+        )
 }
 
 /// A run: a plausible stretch (so the state is initialised and moving),
@@ -100,6 +104,7 @@ fn to_f32(i: &ReferenceSpeedInput<f64>) -> ReferenceSpeedInput<f32> {
         acceleration_m_s2: i.acceleration_m_s2.map(|v| v as f32),
         ground_speed_m_s: i.ground_speed_m_s.map(|v| v as f32),
         gradient: i.gradient.map(|v| v as f32),
+        held_axles: i.held_axles,
     }
 }
 

@@ -119,10 +119,17 @@ fn inputs_and_outputs_serialise() {
     let input = ReferenceSpeedInput {
         acceleration_m_s2: Some(-1.0),
         gradient: Some(0.03),
+        held_axles: 0b10,
         ..ReferenceSpeedInput::axles(&[10.0, 10.1])
     };
     let text = toml::to_string(&input).expect("serialises");
     let back: ReferenceSpeedInput<f64> = toml::from_str(&text).expect("parses");
+    assert_eq!(back.held_axles, 0b10);
+    // written before the field existed: none held
+    let old = text.replace("held_axles = 2\n", "");
+    assert_ne!(old, text);
+    let back_old: ReferenceSpeedInput<f64> = toml::from_str(&old).expect("parses");
+    assert_eq!(back_old.held_axles, 0);
     assert_eq!(back.acceleration_m_s2, Some(-1.0));
     assert_eq!(back.gradient, Some(0.03));
     assert_eq!(back.ground_speed_m_s, None);

@@ -8,8 +8,9 @@
 //! first cut-out, v̂ + 3σ − v (the cut-out is decided on v̂ + 3σ, so it
 //! must not be below v); below the cut-out, how far v̂ falls under v while
 //! the car still moves (v̂ + 3σ must stay above v there too: no collapse of
-//! v̂ onto locked wheels). The 3 % downhill car must lock no axle above the
-//! cut-out. `cargo test -p antislip-sim --test sim speed_bound
+//! v̂ onto locked wheels). The 3 % downhill car and the programme's
+//! extremely-low-adhesion test through hold-preferring valves must lock no
+//! axle above the cut-out. `cargo test -p antislip-sim --test sim speed_bound
 //! -- --nocapture` prints the table.
 
 use antislip_sim::{ControllerSample, Recorder, SpeedSample, StopReason, VehicleSample, run};
@@ -156,6 +157,32 @@ const RUNS: &[Run] = &[
         "rule-based + Kalman",
         &[("controller.kind", "\"rule-based\"")],
     ),
+    (
+        "metro-4-low-adhesion-kalman",
+        "hold-preferring, extremely low",
+        HOLD_PREFERRING_EXTREMELY_LOW,
+    ),
+];
+
+/// The programme's extremely-low-adhesion test (`suites/en15595-style.toml`:
+/// μ* = 0.03 from 22.2 m/s, tacho noise, front end and diameter
+/// calibration, an accelerometer bias at the edge of its ±0.1 m/s² draw)
+/// through valves with the hold-preferring modulator: every axle is held
+/// at a slip for the whole stop (issue 23: an axle locked 1.96 s above the
+/// cut-out before the car told the estimator which axles its units hold).
+const HOLD_PREFERRING_EXTREMELY_LOW: &[(&str, &str)] = &[
+    ("actuation.kind", "\"pneumatic\""),
+    ("actuation.modulator", "\"hold-preferring\""),
+    (
+        "track.surface[0].double_exponential",
+        "{ c1 = 0.1048, c2 = 0.1048, a_s_per_m = 0.405, b_s_per_m = 0.9 }",
+    ),
+    ("simulation.duration_s", "150.0"),
+    ("initial.speed_m_s", "22.222"),
+    ("sensors.wheel_speed_noise_rad_s", "0.05"),
+    ("sensors.accelerometer_bias_m_s2", "0.1"),
+    ("front_end.enabled", "true"),
+    ("diameter_calibration.enabled", "true"),
 ];
 
 #[test]
@@ -194,7 +221,9 @@ fn the_speed_bound_is_a_bound_on_every_four_axle_stop() {
                 b.low_speed_beyond, b.low_speed_deficit_m_s
             ));
         }
-        if *name == "metro-4-downhill-3pct-kalman" && b.lock_above_cut_out_s > 0.0 {
+        let must_not_lock = *name == "metro-4-downhill-3pct-kalman"
+            || std::ptr::eq(*overrides, HOLD_PREFERRING_EXTREMELY_LOW);
+        if must_not_lock && b.lock_above_cut_out_s > 0.0 {
             fail(format!(
                 "locks {:.3} s above the cut-out",
                 b.lock_above_cut_out_s

@@ -123,6 +123,7 @@ pub fn to_f32(i: &ReferenceSpeedInput<f64>) -> ReferenceSpeedInput<f32> {
         acceleration_m_s2: i.acceleration_m_s2.map(|v| v as f32),
         ground_speed_m_s: i.ground_speed_m_s.map(|v| v as f32),
         gradient: i.gradient.map(|v| v as f32),
+        held_axles: i.held_axles,
     }
 }
 
