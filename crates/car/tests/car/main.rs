@@ -376,8 +376,10 @@ fn a_unit_holds_its_axle_when_it_commands_less_than_the_demand_or_its_rule_holds
     use antislip_car::unit_holds;
     use antislip_wsp::{RuleState, UnitOutput};
     let out = |torque: f64, demand: f64, rule: Option<RuleState>, cut_out: bool| {
-        let mut o = UnitOutput::<f64>::default();
-        o.torque_n_m = torque;
+        let mut o = UnitOutput::<f64> {
+            torque_n_m: torque,
+            ..UnitOutput::default()
+        };
         o.controller.demand_torque = demand;
         o.controller.commanded_torque = torque;
         o.controller.rule_state = rule;
@@ -456,9 +458,9 @@ fn the_estimator_is_told_which_axles_the_units_held_last_period() {
         }
         let out = car.update(&input);
         let speed = out.reference_speed.expect("an estimator");
-        for i in 0..4 {
+        for (i, was_held) in before.iter_mut().enumerate() {
             let flagged = speed.axle_flags[i].contains(AxleFlags::HELD);
-            assert_eq!(flagged, before[i], "k = {k}, axle {i}");
+            assert_eq!(flagged, *was_held, "k = {k}, axle {i}");
             if flagged {
                 held_periods += 1;
                 assert!(
@@ -468,7 +470,7 @@ fn the_estimator_is_told_which_axles_the_units_held_last_period() {
             } else {
                 free_periods += 1;
             }
-            before[i] = unit_holds(&out.units[i]);
+            *was_held = unit_holds(&out.units[i]);
         }
     }
     // the sliding axles are held most of the time, the rolling ones never
@@ -508,7 +510,7 @@ fn behind_valves_an_axle_stays_held_until_its_measured_torque_is_back_at_the_dem
         let out = car.update(&input);
         let held =
             out.reference_speed.expect("an estimator").axle_flags[0].contains(AxleFlags::HELD);
-        if t < 1.0 || t >= 2.5 {
+        if !(1.0..2.5).contains(&t) {
             assert_eq!(held, unit_held_before, "t = {t}: only the unit's own hold");
         }
         if (1.0..2.0).contains(&t) && held {
