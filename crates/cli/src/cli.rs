@@ -403,7 +403,7 @@ pub struct SweepArgs {
     /// Runs per grid point, replacing the file's `replications` (seeds
     /// derived per replication; 1 to 1000000). Raising it and `--resume`
     /// adds runs and keeps the rows done.
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=antislip_sim::sweep::MAX_RUNS))]
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=antislip_sweep::sweep::MAX_RUNS))]
     pub replications: Option<u64>,
 }
 
@@ -424,16 +424,16 @@ pub struct SummariseArgs {
 /// `antislip suite`.
 #[derive(Debug, Clone, Args)]
 pub struct SuiteArgs {
-    /// The programme file (TOML; see `antislip_sim::suite`).
+    /// The programme file (TOML; see `antislip_sweep::suite`).
     #[arg(
         value_name = "PROGRAMME.toml",
         default_value = "suites/en15595-style.toml"
     )]
     pub programme: PathBuf,
     /// Seeds per test (and grid point), replacing the programme's `seeds`
-    /// (1 to 1000000, `antislip_sim::sweep::MAX_RUNS`, the limit of runs of
+    /// (1 to 1000000, `antislip_sweep::sweep::MAX_RUNS`, the limit of runs of
     /// a sweep file and a programme too).
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=antislip_sim::sweep::MAX_RUNS))]
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=antislip_sweep::sweep::MAX_RUNS))]
     pub seeds: Option<u64>,
     /// A change to every test's scenario, applied after the programme's:
     /// a dotted key and a TOML value (repeatable), e.g.

@@ -7,7 +7,8 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 use antislip_adhesion::{AdhesionCurve, DoubleExponential, Preset};
-use antislip_sim::{Override, RunColumn, RunResult, Scenario, StopReason};
+use antislip_sim::{Override, RunResult, Scenario, StopReason};
+use antislip_sweep::RunColumn;
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;

@@ -3,8 +3,8 @@
 //! suite's table, JSON and `--compare` footer (`suite.rs`) and its HTML
 //! report (`report.rs`) both print. Below both: it imports neither.
 
-use antislip_sim::Row;
-use antislip_sim::suite::{Criterion, Programme, Test, TestVerdict};
+use antislip_sweep::Row;
+use antislip_sweep::suite::{Criterion, Programme, Test, TestVerdict};
 
 use crate::cli::SuiteArgs;
 
@@ -65,8 +65,8 @@ pub fn short(x: f64) -> String {
 /// placeholder: the figure as the file gives it.
 pub fn limit_text(c: &Criterion) -> String {
     let op = match c.bound {
-        antislip_sim::suite::Bound::AtMost(_) => "≤",
-        antislip_sim::suite::Bound::AtLeast(_) => "≥",
+        antislip_sweep::suite::Bound::AtMost(_) => "≤",
+        antislip_sweep::suite::Bound::AtLeast(_) => "≥",
     };
     let x = c.bound.limit();
     let v = if c.metric.ends_with("stopping_distance_extension") {

@@ -22,8 +22,9 @@ use std::io::Write as _;
 use std::path::Path;
 
 use antislip_sim::{
-    Actuation, ControllerSample, PlantSample, PneumaticActuation, Recorder, Row, VehicleSample,
+    Actuation, ControllerSample, PlantSample, PneumaticActuation, Recorder, VehicleSample,
 };
+use antislip_sweep::Row;
 use anyhow::Result;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -217,8 +218,8 @@ fn rerun_worst(t: &TestOutcome<'_>) -> Option<Worst> {
                 x.0 == y.0
                     && match (&x.1, &y.1) {
                         (
-                            Some(antislip_sim::Cell::Float(p)),
-                            Some(antislip_sim::Cell::Float(q)),
+                            Some(antislip_sweep::Cell::Float(p)),
+                            Some(antislip_sweep::Cell::Float(q)),
                         ) => p.to_bits() == q.to_bits(),
                         (p, q) => p == q,
                     }
@@ -562,7 +563,7 @@ fn criterion_figure(
     outcome: &SuiteOutcome<'_>,
 ) -> Result<Option<(String, Panels, usize, String)>> {
     // (test name, verdict) of the tests that judge this criterion.
-    let judged: Vec<(&str, &antislip_sim::suite::CriterionVerdict)> = outcome
+    let judged: Vec<(&str, &antislip_sweep::suite::CriterionVerdict)> = outcome
         .tests
         .iter()
         .filter_map(|t| {
@@ -599,8 +600,8 @@ fn criterion_figure(
         {
             // The worst over the tests: the one farthest on the failing side.
             let key = match c.bound {
-                antislip_sim::suite::Bound::AtMost(_) => x,
-                antislip_sim::suite::Bound::AtLeast(_) => -x,
+                antislip_sweep::suite::Bound::AtMost(_) => x,
+                antislip_sweep::suite::Bound::AtLeast(_) => -x,
             };
             if worst.as_ref().is_none_or(|(k0, _, _)| key > *k0) {
                 worst = Some((
@@ -966,7 +967,7 @@ fn result_span(passed: bool) -> &'static str {
     }
 }
 
-fn basis_html(c: &antislip_sim::suite::Criterion) -> String {
+fn basis_html(c: &antislip_sweep::suite::Criterion) -> String {
     if c.basis.is_placeholder() {
         "<span class=\"placeholder\">placeholder: not the standard's figure, to be set from the standard</span>".to_owned()
     } else {

@@ -7,7 +7,7 @@ use std::io::Write;
 use std::path::Path;
 use std::sync::Arc;
 
-use antislip_sim::{Cell, Column, ColumnRole, ColumnType, Row, RunColumn};
+use antislip_sweep::{Cell, Column, ColumnRole, ColumnType, Row, RunColumn};
 use anyhow::{Context, Result, bail};
 use arrow_array::builder::{BooleanBuilder, Float64Builder, Int64Builder, StringBuilder};
 use arrow_array::{
@@ -357,7 +357,7 @@ fn data_type(kind: ColumnType) -> DataType {
 fn role_of(name: &str) -> ColumnRole {
     if RunColumn::from_name(name).is_some() {
         ColumnRole::Run
-    } else if antislip_sim::sweep::is_metric_name(name) {
+    } else if antislip_sweep::sweep::is_metric_name(name) {
         ColumnRole::Metric
     } else {
         ColumnRole::Parameter

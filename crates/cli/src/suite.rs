@@ -1,4 +1,4 @@
-//! `antislip suite`: a WSP type-test programme (`antislip_sim::suite`) run
+//! `antislip suite`: a WSP type-test programme (`antislip_sweep::suite`) run
 //! on every core through the sweep engine, judged on the worst seed of each
 //! test, printed as a table or JSON, written as a self-contained HTML
 //! report; `--rerun` re-runs one row with its MCAP log, `--compare` runs
@@ -10,8 +10,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use antislip_sim::suite::{CriterionVerdict, Programme, ProgrammeOptions, Test};
-use antislip_sim::{Cell, Override, Row};
+use antislip_sim::Override;
+use antislip_sweep::suite::{CriterionVerdict, Programme, ProgrammeOptions, Test};
+use antislip_sweep::{Cell, Row};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;

@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
-use antislip_sim::{Cell, ColumnRole, RunColumn};
+use antislip_sweep::{Cell, ColumnRole, RunColumn};
 use anyhow::{Result, bail};
 use serde::Serialize;
 
@@ -115,7 +115,7 @@ pub fn summarise(table: &Table, by: &[String], metrics: &[String]) -> Result<Vec
             let j = find(m, "metric")?;
             if !matches!(
                 table.columns[j].kind,
-                antislip_sim::ColumnType::Int | antislip_sim::ColumnType::Float
+                antislip_sweep::ColumnType::Int | antislip_sweep::ColumnType::Float
             ) {
                 bail!(
                     "column `{m}` is {}, not a number",
@@ -291,7 +291,7 @@ pub fn render(groups: &[Group], by: &[String]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use antislip_sim::{Column, ColumnType};
+    use antislip_sweep::{Column, ColumnType};
 
     #[test]
     fn quantiles_interpolate_as_numpy_does() {

@@ -10,7 +10,8 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use antislip_sim::{Cell, Override, Row, RunColumn, Sweep};
+use antislip_sim::Override;
+use antislip_sweep::{Cell, Row, RunColumn, Sweep};
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;

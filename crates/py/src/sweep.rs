@@ -1,5 +1,5 @@
 //! Sweeps (model §12): the simulator's one implementation of the sweep file
-//! (`antislip_sim::Sweep`), and batches of its runs that execute in Rust
+//! (`antislip_sweep::Sweep`), and batches of its runs that execute in Rust
 //! without the GIL, on any thread, process or cluster worker.
 //!
 //! A batch is a list of variant indices. In the process that made it, it
@@ -13,7 +13,8 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use antislip_sim::{Cell, Column, ColumnRole, ColumnType, Scenario, Sweep, SweepError, Variant};
+use antislip_sim::Scenario;
+use antislip_sweep::{Cell, Column, ColumnRole, ColumnType, Sweep, SweepError, Variant};
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};

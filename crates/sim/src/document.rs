@@ -246,8 +246,9 @@ pub fn get<'a>(doc: &'a toml::Table, path: &KeyPath) -> Option<&'a toml::Value> 
     value
 }
 
-/// 1-based (line, column) of byte `offset` in `text`.
-pub(crate) fn line_column(text: &str, offset: usize) -> (usize, usize) {
+/// 1-based (line, column) of byte `offset` in `text` (the column counts
+/// characters).
+pub fn line_column(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
     let line = before.matches('\n').count() + 1;
     let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;

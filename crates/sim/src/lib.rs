@@ -13,14 +13,12 @@ mod record;
 mod run;
 mod scenario;
 mod sensors;
-pub mod suite;
-pub mod sweep;
 mod track;
 mod vehicle;
 
 pub use actuation::{Actuation, ActuationKind, ActuationSettings, PneumaticActuation, ValvesPer};
 pub use cleaning::{CleaningConfig, RailCleaning};
-pub use document::{KeyPath, KeySegment, Override};
+pub use document::{KeyPath, KeySegment, Override, line_column};
 pub use faults::{DropoutMode, Fault, Faults};
 pub use ideal::ideal_stopping_distance;
 pub use metrics::{AxleMetrics, Convergence, FitError, Metrics, SPEED_ERROR_BAND_M_S};
@@ -39,10 +37,6 @@ pub use scenario::{
     RawSurface, RawTrack, Scenario, ScenarioError, SimulationSettings,
 };
 pub use sensors::{Actuator, ActuatorConfig, Measured, SensorConfig, Sensors};
-pub use sweep::{
-    Axis, Cell, Column, ColumnRole, ColumnType, Distribution, Level, RandomVariable, Row,
-    RunColumn, StreamFilter, Sweep, SweepError, Variant, stop_reason_name,
-};
 pub use track::{
     CURVE_RESISTANCE_COEFFICIENT, CurveSegment, Start, Surface, SurfaceModel, SurfaceSegment,
     Track, TrackState, Transition, curve_resistance,

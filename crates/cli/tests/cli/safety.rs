@@ -1542,7 +1542,7 @@ fn a_big_grids_validation_shows_its_progress() {
         .lines()
         .filter(|l| l.starts_with("validating: "))
         .collect();
-    // One every 1024 points (antislip_sim::sweep::VALIDATION_PROGRESS_STEP).
+    // One every 1024 points (antislip_sweep::sweep::VALIDATION_PROGRESS_STEP).
     assert_eq!(
         lines.len(),
         3,

@@ -8,8 +8,8 @@
 use std::fs;
 use std::path::Path;
 
-use antislip_sim::suite::{Basis, Bound, Programme, ProgrammeOptions};
-use antislip_sim::{Cell, Row};
+use antislip_sweep::suite::{Basis, Bound, Programme, ProgrammeOptions};
+use antislip_sweep::{Cell, Row};
 use serde_json::Value;
 
 use crate::common::{antislip, entries, paper_straight, write};

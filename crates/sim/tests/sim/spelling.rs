@@ -1,12 +1,12 @@
 //! One spelling of each name a user reads or writes: the controller kinds,
 //! the discretisations and the stop reasons are spelt the same by their
-//! `Display` (CLI tables), their serde form (TOML, JSON, the sweep table)
+//! `Display` (CLI tables), their serde form (TOML, JSON; the sweep table's spelling is tested in antislip-sweep)
 //! and, for what a user writes, `FromStr` (`--set controller.kind=…`).
 
 use std::str::FromStr;
 
 use antislip_controller::{ControllerKind, Discretisation};
-use antislip_sim::{Cell, Scenario, StopReason, Sweep, stop_reason_name};
+use antislip_sim::{Scenario, StopReason};
 
 /// `value` as serde writes it (a TOML string).
 fn serde_name(value: impl serde::Serialize) -> String {
@@ -47,18 +47,5 @@ fn every_stop_reason_has_one_spelling() {
             name,
             "JSON and Python"
         );
-        assert_eq!(stop_reason_name(reason), name, "the sweep table");
     }
-    // And a sweep row's cell, from a real run.
-    let base = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../scenarios/paper-straight.toml"
-    );
-    let text = format!("base = \"{base}\"\n[set]\n\"simulation.duration_s\" = 0.01\n");
-    let sweep = Sweep::from_toml(&text, "s.toml", std::path::Path::new(".")).expect("valid");
-    let row = sweep.run(0).expect("runs");
-    assert_eq!(
-        row.cell("stop_reason"),
-        Some(Cell::Text(StopReason::TimeLimit.name().into()))
-    );
 }

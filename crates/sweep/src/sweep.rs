@@ -95,13 +95,13 @@
 //! order; typed by their values: int, float, bool or text), `seed` (int),
 //! `status` (text: `ok` or the error), `stop_reason` (text:
 //! `standstill`, `time-limit`), `final_time_s` (float), then every scalar
-//! metric of [`crate::Metrics`] in its field order (floats; counts as
+//! metric of [`antislip_sim::Metrics`] in its field order (floats; counts as
 //! ints) and each axle's as `axle1.adhesion_utilisation`, … up to the
 //! largest axle count of the grid. The per-segment lists `convergence`
 //! and `fit_error` are left out.
 //!
 //! ```
-//! use antislip_sim::{Cell, Sweep};
+//! use antislip_sweep::{Cell, Sweep};
 //!
 //! let sweep = Sweep::from_toml(
 //!     r#"
@@ -121,7 +121,7 @@
 //! let row = v.run();
 //! assert!(row.is_ok());
 //! assert_eq!(row.metrics, sweep.run(3)?.metrics);
-//! # Ok::<(), antislip_sim::SweepError>(())
+//! # Ok::<(), antislip_sweep::SweepError>(())
 //! ```
 
 mod draw;
@@ -134,13 +134,13 @@ use std::path::Path;
 pub use draw::Distribution;
 pub use row::{Cell, Column, ColumnRole, ColumnType, Row, RunColumn, stop_reason_name};
 
-use crate::document::{self, KeyPath, Override};
-pub use crate::record::{AxleStream, Stream};
-use crate::record::{
+pub use antislip_sim::{AxleStream, Stream};
+use antislip_sim::{KeyPath, Override, line_column};
+use antislip_sim::{
     ControllerSample, EstimatorSample, NullRecorder, PlantSample, Recorder, SensorSample,
     SpeedSample, TrackSample, VehicleSample,
 };
-use crate::scenario::{Scenario, ScenarioError};
+use antislip_sim::{Scenario, ScenarioError};
 
 /// The most runs a sweep may have (grid points × replications), and a
 /// test programme (all its tests together): one limit for files and the
@@ -341,7 +341,7 @@ impl Variant {
             }
         };
         let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-            crate::run::run(scenario, recorder)
+            antislip_sim::run(scenario, recorder)
         }));
         match result {
             Ok(result) => {
@@ -580,7 +580,7 @@ impl Sweep {
         if self.derive_seeds {
             seed = draw::replication_seed(self.seed, replication);
             overrides.push(Override {
-                key: KeyPath::from_seed(),
+                key: seed_key(),
                 value: Some(toml::Value::Integer(row::to_i64(seed))),
                 label: format!("replication {replication}: seed = {seed}"),
             });
@@ -632,12 +632,11 @@ impl Sweep {
     }
 }
 
-impl KeyPath {
-    fn from_seed() -> Self {
-        "seed"
-            .parse()
-            .unwrap_or_else(|e| unreachable!("`seed` is a key path: {e}"))
-    }
+/// The key path `seed`.
+fn seed_key() -> KeyPath {
+    "seed"
+        .parse()
+        .unwrap_or_else(|e| unreachable!("`seed` is a key path: {e}"))
 }
 
 /// A cell in its column's type (an integer in a float column is a float).
@@ -742,7 +741,7 @@ impl<'a> Ctx<'a> {
                 _ => break,
             }
         }
-        span.map(|s| document::line_column(text, s.start))
+        span.map(|s| line_column(text, s.start))
     }
 
     pub(crate) fn err(&self, path: &[Seg], message: impl Into<String>) -> SweepError {
@@ -806,7 +805,7 @@ pub(crate) fn parse(
 /// column. An integer beyond 64 bits (which the TOML reader reports as
 /// "invalid type: integer … as i128") says so, naming the key of its line.
 pub(crate) fn syntax_error(text: &str, file: &str, e: &toml::de::Error) -> SweepError {
-    let location = e.span().map(|s| document::line_column(text, s.start));
+    let location = e.span().map(|s| line_column(text, s.start));
     let message = e.message().trim().replace('\n', " ");
     let too_big = message
         .strip_prefix("invalid type: integer `")

@@ -406,7 +406,7 @@ fn streams_are_filtered() {
         s.streams(),
         [Stream::Vehicle, Stream::Axle(AxleStream::Plant)]
     );
-    let mut memory = crate::MemoryRecorder::default();
+    let mut memory = antislip_sim::MemoryRecorder::default();
     let row = s
         .variant(0)
         .unwrap()
@@ -437,4 +437,25 @@ fn the_shipped_monte_carlo_sweep_reads() {
     assert_eq!(sc.track().surfaces.len(), 1);
     assert_eq!(sc.settings().sensors.speed_noise_m_s, 0.01);
     assert_eq!(sc.controller().kind.to_string(), "stsmc");
+}
+
+#[test]
+fn a_rows_stop_reason_is_spelt_as_the_stop_reason_names_itself() {
+    for reason in antislip_sim::StopReason::ALL {
+        assert_eq!(stop_reason_name(reason), reason.name(), "the sweep table");
+    }
+    // And a sweep row's cell, from a real run.
+    let base = root().join("scenarios/paper-straight.toml");
+    let text = format!(
+        "base = {:?}\n[set]\n\"simulation.duration_s\" = 0.01\n",
+        base.display().to_string()
+    );
+    let sweep = Sweep::from_toml(&text, "s.toml", Path::new(".")).expect("valid");
+    let row = sweep.run(0).expect("runs");
+    assert_eq!(
+        row.cell("stop_reason"),
+        Some(Cell::Text(
+            antislip_sim::StopReason::TimeLimit.name().into()
+        ))
+    );
 }

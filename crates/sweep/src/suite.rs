@@ -71,7 +71,7 @@
 //! all pass.
 //!
 //! ```
-//! use antislip_sim::suite::{Programme, ProgrammeOptions};
+//! use antislip_sweep::suite::{Programme, ProgrammeOptions};
 //!
 //! let text = r#"
 //! seeds = 2
@@ -92,13 +92,13 @@
 //! let verdict = test.evaluate(&rows);
 //! assert!(verdict.passed);
 //! assert_eq!(verdict.criteria[0].values.len(), 2);
-//! # Ok::<(), antislip_sim::SweepError>(())
+//! # Ok::<(), antislip_sweep::SweepError>(())
 //! ```
 
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use crate::document::Override;
+use antislip_sim::Override;
 use crate::sweep::{self, Ctx, Leaf, Row, Seg, Sweep, SweepError, flatten, inline, key};
 
 /// Runs per test and grid point when the programme does not say.

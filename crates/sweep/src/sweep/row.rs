@@ -3,8 +3,7 @@
 
 use std::fmt;
 
-use crate::metrics::{AxleMetrics, Metrics};
-use crate::run::StopReason;
+use antislip_sim::{AxleMetrics, Metrics, StopReason};
 
 /// One typed value of a row.
 #[derive(Debug, Clone, PartialEq)]
