@@ -3,9 +3,10 @@
 use std::path::PathBuf;
 
 use antislip_sim::{
-    AxleStream, ControllerSample, EstimatorSample, KeyPath, Override, Plant, PlantInput,
-    PlantSample, PlantState, Recorder, RunningResistance, Scenario, ScenarioError, SensorSample,
-    SpeedSample, Stream, Surface, SurfaceModel, TrackSample, VehicleSample, WheelsetParams, run,
+    AxleStream, ControllerSample, EstimatorSample, KeyPath, KeySegment, Override, Plant,
+    PlantInput, PlantSample, PlantState, Recorder, RunningResistance, Scenario, ScenarioError,
+    SensorSample, SpeedSample, Stream, Surface, SurfaceModel, TrackSample, VehicleSample,
+    WheelsetParams, run,
 };
 use pyo3::exceptions::PyKeyError;
 use pyo3::prelude::*;
@@ -318,18 +319,18 @@ impl PyScenario {
                     "the scenario has no field `{key}`"
                 )))
             };
-            value = value
-                .cast::<PyDict>()
-                .map_err(|_| missing())?
-                .get_item(&segment.name)?
-                .ok_or_else(missing)?;
-            if let Some(i) = segment.index {
-                value = value
+            value = match segment {
+                KeySegment::Key(name) => value
+                    .cast::<PyDict>()
+                    .map_err(|_| missing())?
+                    .get_item(name)?
+                    .ok_or_else(missing)?,
+                KeySegment::Index(i) => value
                     .cast::<PyList>()
                     .map_err(|_| missing())?
-                    .get_item(i)
-                    .map_err(|_| missing())?;
-            }
+                    .get_item(*i)
+                    .map_err(|_| missing())?,
+            };
         }
         Ok(value)
     }

@@ -6,89 +6,156 @@
 use std::fmt;
 use std::str::FromStr;
 
-/// One step of a [`KeyPath`]: a key, and an index when the key holds an
-/// array of tables.
+/// One step of a [`KeyPath`]: a key of a table, or an index into an array.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
-pub struct KeySegment {
-    /// The key.
-    pub name: String,
-    /// The index into the array the key holds, if any.
-    pub index: Option<usize>,
+pub enum KeySegment {
+    /// A key (it may hold dots: a sweep's `axes."controller.kind"`).
+    Key(String),
+    /// An index into an array (0-based).
+    Index(usize),
 }
 
-/// A dotted key path with optional array indices, as scenario errors,
-/// `--set`, Python's `with_changes` and sweep axes write it:
-/// `controller.period_s`, `track.surface[1].preset`.
+/// A path into a TOML document: keys and array indices, as scenario errors,
+/// `--set`, Python's `with_changes`, sweep axes and the places of sweep and
+/// programme errors write it: `controller.period_s`,
+/// `track.surface[1].preset`, `axes."controller.kind"[1]` (a key that is not
+/// bare is quoted, as TOML writes it).
 ///
 /// ```
-/// use antislip_sim::KeyPath;
+/// use antislip_sim::{KeyPath, KeySegment};
 ///
 /// let path: KeyPath = "track.surface[1].preset".parse()?;
-/// assert_eq!(path.segments().len(), 3);
-/// assert_eq!(path.segments()[1].index, Some(1));
+/// assert_eq!(path.segments().len(), 4);
+/// assert_eq!(path.segments()[2], KeySegment::Index(1));
 /// assert_eq!(path.to_string(), "track.surface[1].preset");
 /// assert!("track..preset".parse::<KeyPath>().is_err());
+/// let place = KeyPath::root().key("axes").key("controller.kind").index(1);
+/// assert_eq!(place.to_string(), "axes.\"controller.kind\"[1]");
 /// # Ok::<(), String>(())
 /// ```
-#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Default, PartialEq, Eq, Hash)]
 pub struct KeyPath(Vec<KeySegment>);
 
 impl KeyPath {
+    /// The empty path: the document itself.
+    pub fn root() -> Self {
+        Self(Vec::new())
+    }
+
+    /// This path, then the key `name`.
+    #[must_use]
+    pub fn key(mut self, name: &str) -> Self {
+        self.0.push(KeySegment::Key(name.to_owned()));
+        self
+    }
+
+    /// This path, then the index `i`.
+    #[must_use]
+    pub fn index(mut self, i: usize) -> Self {
+        self.0.push(KeySegment::Index(i));
+        self
+    }
+
+    /// Adds the key `name` at the end.
+    pub fn push_key(&mut self, name: &str) {
+        self.0.push(KeySegment::Key(name.to_owned()));
+    }
+
+    /// Adds the index `i` at the end.
+    pub fn push_index(&mut self, i: usize) {
+        self.0.push(KeySegment::Index(i));
+    }
+
+    /// This path, then `rest`'s steps.
+    #[must_use]
+    pub fn join(mut self, rest: &[KeySegment]) -> Self {
+        self.0.extend_from_slice(rest);
+        self
+    }
+
     /// The steps, outermost first.
     pub fn segments(&self) -> &[KeySegment] {
         &self.0
     }
 
+    /// Whether the path is empty (the document itself).
+    pub fn is_root(&self) -> bool {
+        self.0.is_empty()
+    }
+
     /// Whether `self` is `other` or lies inside it (`controller.smc.gamma1_per_s`
-    /// lies inside `controller`).
+    /// lies inside `controller`, `track.surface[1].preset` inside
+    /// `track.surface`).
     pub fn starts_with(&self, other: &KeyPath) -> bool {
-        other.0.len() <= self.0.len() && self.0[..other.0.len()] == other.0[..]
+        self.0.starts_with(&other.0)
+    }
+
+    /// The key and index pairs of a scenario path (`track.surface[1]` is
+    /// one pair), or `None` when an index follows no key.
+    fn pairs(&self) -> Option<Vec<(&str, Option<usize>)>> {
+        let mut pairs: Vec<(&str, Option<usize>)> = Vec::new();
+        for segment in &self.0 {
+            match segment {
+                KeySegment::Key(name) => pairs.push((name, None)),
+                KeySegment::Index(i) => match pairs.last_mut() {
+                    Some((_, index @ None)) => *index = Some(*i),
+                    _ => return None,
+                },
+            }
+        }
+        Some(pairs)
     }
 }
 
 impl FromStr for KeyPath {
     type Err = String;
 
+    /// A dotted key with optional indices (`track.surface[1].preset`); keys
+    /// are written bare.
     fn from_str(key: &str) -> Result<Self, Self::Err> {
         if key.trim().is_empty() {
             return Err("the key is empty: write a dotted key such as controller.kind".into());
         }
-        key.split('.')
-            .map(|part| {
-                let (name, index) = match part.split_once('[') {
-                    Some((name, rest)) => {
-                        let index = rest
-                            .strip_suffix(']')
-                            .and_then(|i| i.parse::<usize>().ok())
-                            .ok_or_else(|| {
-                                format!("`{part}` in `{key}`: write an index as name[0]")
-                            })?;
-                        (name, Some(index))
-                    }
-                    None => (part, None),
-                };
-                if name.is_empty() {
-                    return Err(format!("`{key}` has an empty key segment"));
+        let mut segments = Vec::new();
+        for part in key.split('.') {
+            let (name, index) = match part.split_once('[') {
+                Some((name, rest)) => {
+                    let index = rest
+                        .strip_suffix(']')
+                        .and_then(|i| i.parse::<usize>().ok())
+                        .ok_or_else(|| format!("`{part}` in `{key}`: write an index as name[0]"))?;
+                    (name, Some(index))
                 }
-                Ok(KeySegment {
-                    name: name.to_owned(),
-                    index,
-                })
-            })
-            .collect::<Result<Vec<_>, _>>()
-            .map(KeyPath)
+                None => (part, None),
+            };
+            if name.is_empty() {
+                return Err(format!("`{key}` has an empty key segment"));
+            }
+            segments.push(KeySegment::Key(name.to_owned()));
+            segments.extend(index.map(KeySegment::Index));
+        }
+        Ok(Self(segments))
     }
 }
 
 impl fmt::Display for KeyPath {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         for (i, s) in self.0.iter().enumerate() {
-            if i > 0 {
-                f.write_str(".")?;
-            }
-            f.write_str(&s.name)?;
-            if let Some(index) = s.index {
-                write!(f, "[{index}]")?;
+            match s {
+                KeySegment::Key(k) => {
+                    if i > 0 {
+                        f.write_str(".")?;
+                    }
+                    let bare = !k.is_empty()
+                        && k.chars()
+                            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+                    if bare {
+                        f.write_str(k)?;
+                    } else {
+                        write!(f, "{k:?}")?;
+                    }
+                }
+                KeySegment::Index(index) => write!(f, "[{index}]")?,
             }
         }
         Ok(())
@@ -168,12 +235,13 @@ pub fn set(
     path: &KeyPath,
     value: Option<toml::Value>,
 ) -> Result<(), String> {
-    let segments = path.segments();
+    let pairs = path
+        .pairs()
+        .ok_or_else(|| format!("`{path}`: an index follows no key"))?;
     let mut table = doc;
-    for (n, segment) in segments.iter().enumerate() {
-        let last = n + 1 == segments.len();
-        let name = segment.name.as_str();
-        match segment.index {
+    for (n, &(name, index)) in pairs.iter().enumerate() {
+        let last = n + 1 == pairs.len();
+        match index {
             None if last => {
                 match value {
                     Some(v) => table.insert(name.to_owned(), v),
@@ -228,22 +296,18 @@ pub fn set(
 
 /// The value at `path` in `doc`, if there is one.
 pub fn get<'a>(doc: &'a toml::Table, path: &KeyPath) -> Option<&'a toml::Value> {
-    let mut table = doc;
-    let mut value: Option<&'a toml::Value> = None;
-    for segment in path.segments() {
-        if let Some(v) = value {
-            table = match v {
-                toml::Value::Table(t) => t,
-                _ => return None,
-            };
-        }
-        let mut v = table.get(&segment.name)?;
-        if let Some(i) = segment.index {
-            v = v.as_array()?.get(i)?;
-        }
-        value = Some(v);
+    let mut segments = path.segments().iter();
+    let mut value = match segments.next()? {
+        KeySegment::Key(k) => doc.get(k)?,
+        KeySegment::Index(_) => return None,
+    };
+    for segment in segments {
+        value = match segment {
+            KeySegment::Key(k) => value.as_table()?.get(k)?,
+            KeySegment::Index(i) => value.as_array()?.get(*i)?,
+        };
     }
-    value
+    Some(value)
 }
 
 /// 1-based (line, column) of byte `offset` in `text` (the column counts
@@ -255,39 +319,74 @@ pub fn line_column(text: &str, offset: usize) -> (usize, usize) {
     (line, column)
 }
 
-/// Where the key of the dotted `path` (with `[i]` indices) stands in
-/// `text`: its deepest part that the text holds (a key left out of the file
-/// points at its table).
-pub(crate) fn locate(text: &str, path: &str) -> Option<(usize, usize)> {
-    use toml::de::{DeTable, DeValue};
-    let doc = DeTable::parse(text).ok()?;
-    let mut table = doc.get_ref();
-    let mut span = None;
-    let mut value: Option<&DeValue<'_>> = None;
-    for part in path.split('.') {
-        let (key, index) = match part.split_once('[') {
-            Some((k, rest)) => (k, rest.trim_end_matches(']').parse::<usize>().ok()),
-            None => (part, None),
-        };
-        if let Some(v) = value {
-            match v {
-                DeValue::Table(t) => table = t,
+/// Where the keys of a TOML text stand: the one locator of scenario,
+/// sweep and programme errors (`file:line:column`). The text is parsed
+/// once, with its spans, when the locator is made (a sweep locates every
+/// axis value's label: parsing the text for each made a long axis
+/// quadratic, 13 s for 10001 values).
+///
+/// ```
+/// use antislip_sim::{KeyPath, Locator};
+///
+/// let text = "seed = 1\n\n[controller]\nkind = \"smc\"\n";
+/// let at = Locator::new(text);
+/// assert_eq!(at.locate(&"controller.kind".parse()?), Some((4, 1)));
+/// // A key the text leaves out points at its table.
+/// assert_eq!(at.locate(&"controller.period_s".parse()?), Some((3, 2)));
+/// assert_eq!(at.locate(&KeyPath::root().key("nothing")), None);
+/// # Ok::<(), String>(())
+/// ```
+#[derive(Debug)]
+pub struct Locator<'a> {
+    text: &'a str,
+    parsed: Option<toml::de::DeValue<'a>>,
+}
+
+impl<'a> Locator<'a> {
+    /// A locator of the keys of `text` (a TOML document; one that is not
+    /// TOML locates nothing).
+    pub fn new(text: &'a str) -> Self {
+        use toml::de::{DeTable, DeValue};
+        Self {
+            text,
+            parsed: DeTable::parse(text)
+                .ok()
+                .map(|doc| DeValue::Table(doc.into_inner())),
+        }
+    }
+
+    /// The text.
+    pub fn text(&self) -> &'a str {
+        self.text
+    }
+
+    /// 1-based (line, column) of the key of `path` in the text: of its
+    /// deepest part that the text holds (a key left out of the file points
+    /// at its table; an index, at the array's item); `None` when the text
+    /// holds none of it (or is not TOML).
+    pub fn locate(&self, path: &KeyPath) -> Option<(usize, usize)> {
+        use toml::de::DeValue;
+        let mut current = self.parsed.as_ref()?;
+        let mut span = None;
+        for segment in path.segments() {
+            match (segment, current) {
+                (KeySegment::Key(k), DeValue::Table(t)) => {
+                    let Some((key, value)) = t.get_key_value(k.as_str()) else {
+                        break;
+                    };
+                    span = Some(key.span());
+                    current = value.get_ref();
+                }
+                (KeySegment::Index(i), DeValue::Array(items)) => {
+                    let Some(item) = items.get(*i) else { break };
+                    span = Some(item.span());
+                    current = item.get_ref();
+                }
                 _ => break,
             }
         }
-        let Some((k, v)) = table.get_key_value(key) else {
-            break;
-        };
-        span = Some(k.span());
-        let mut current = v.get_ref();
-        if let (Some(i), DeValue::Array(items)) = (index, current) {
-            let Some(item) = items.get(i) else { break };
-            span = Some(item.span());
-            current = item.get_ref();
-        }
-        value = Some(current);
+        span.map(|s| line_column(self.text, s.start))
     }
-    span.map(|s| line_column(text, s.start))
 }
 
 /// Keys that were renamed so every quantity's key carries its SI unit (and
@@ -417,12 +516,20 @@ pub(crate) const RENAMED: &[(&str, &str)] = &[
 /// The first renamed key that `doc` still uses: its path as written
 /// (with indices) and the new name.
 pub(crate) fn find_renamed(doc: &toml::Table) -> Option<(String, &'static str)> {
-    fn walk(table: &toml::Table, written: &str, pattern: &str) -> Option<(String, &'static str)> {
+    fn walk(
+        table: &toml::Table,
+        written: &KeyPath,
+        pattern: &str,
+    ) -> Option<(String, &'static str)> {
         for (key, value) in table {
-            let written = join(written, key);
-            let pattern = join(pattern, key);
+            let written = written.clone().key(key);
+            let pattern = if pattern.is_empty() {
+                key.clone()
+            } else {
+                format!("{pattern}.{key}")
+            };
             if let Some((_, new)) = RENAMED.iter().find(|(old, _)| *old == pattern) {
-                return Some((written, new));
+                return Some((written.to_string(), new));
             }
             match value {
                 toml::Value::Table(t) => {
@@ -434,7 +541,7 @@ pub(crate) fn find_renamed(doc: &toml::Table) -> Option<(String, &'static str)> 
                     for (i, item) in items.iter().enumerate() {
                         if let toml::Value::Table(t) = item
                             && let Some(found) =
-                                walk(t, &format!("{written}[{i}]"), &format!("{pattern}[]"))
+                                walk(t, &written.clone().index(i), &format!("{pattern}[]"))
                         {
                             return Some(found);
                         }
@@ -445,14 +552,7 @@ pub(crate) fn find_renamed(doc: &toml::Table) -> Option<(String, &'static str)> 
         }
         None
     }
-    fn join(prefix: &str, key: &str) -> String {
-        if prefix.is_empty() {
-            key.to_owned()
-        } else {
-            format!("{prefix}.{key}")
-        }
-    }
-    walk(doc, "", "")
+    walk(doc, &KeyPath::root(), "")
 }
 
 #[cfg(test)]
@@ -514,6 +614,8 @@ mod tests {
         }
         assert!(path("controller.smc.gamma1_per_s").starts_with(&path("controller")));
         assert!(!path("controller").starts_with(&path("controller.smc")));
+        assert!(path("track.surface[1].preset").starts_with(&path("track.surface")));
+        assert!(!path("track.surface[1].preset").starts_with(&path("track.surface[0]")));
     }
 
     #[test]
@@ -549,9 +651,15 @@ mod tests {
     #[test]
     fn locate_points_at_the_deepest_key_the_text_holds() {
         let text = "seed = 1\n\n[controller]\nkind = \"smc\"\n\n[[track.surface]]\nstart_s = 0.0\n";
-        assert_eq!(locate(text, "controller.kind"), Some((4, 1)));
-        assert_eq!(locate(text, "controller.period_s"), Some((3, 2)));
-        assert_eq!(locate(text, "track.surface[0].start_s"), Some((7, 1)));
-        assert_eq!(locate(text, "nothing"), None);
+        let at = Locator::new(text);
+        assert_eq!(at.locate(&path("controller.kind")), Some((4, 1)));
+        assert_eq!(at.locate(&path("controller.period_s")), Some((3, 2)));
+        assert_eq!(at.locate(&path("track.surface[0].start_s")), Some((7, 1)));
+        assert_eq!(at.locate(&path("nothing")), None);
+        // A sweep's place: a quoted key holding dots, an item of a list.
+        let sweep = "[axes]\n\"controller.kind\" = [\"smc\",\n  \"stsmc\"]\n";
+        let place = KeyPath::root().key("axes").key("controller.kind").index(1);
+        assert_eq!(place.to_string(), "axes.\"controller.kind\"[1]");
+        assert_eq!(Locator::new(sweep).locate(&place), Some((3, 3)));
     }
 }

@@ -18,7 +18,7 @@ mod vehicle;
 
 pub use actuation::{Actuation, ActuationKind, ActuationSettings, PneumaticActuation, ValvesPer};
 pub use cleaning::{CleaningConfig, RailCleaning};
-pub use document::{KeyPath, KeySegment, Override, line_column};
+pub use document::{KeyPath, KeySegment, Locator, Override, line_column};
 pub use faults::{DropoutMode, Fault, Faults};
 pub use ideal::ideal_stopping_distance;
 pub use metrics::{AxleMetrics, Convergence, FitError, Metrics, SPEED_ERROR_BAND_M_S};

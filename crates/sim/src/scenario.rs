@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::actuation::{Actuation, ActuationSettings};
 use crate::cleaning::CleaningConfig;
-use crate::document::{self, KeyPath, Override};
+use crate::document::{self, KeyPath, Locator, Override};
 use crate::faults::{Fault, Faults};
 use crate::sensors::{ActuatorConfig, SensorConfig};
 use crate::track::{
@@ -542,7 +542,10 @@ impl Place<'_> {
             file: self.file.to_owned(),
             location: match via {
                 Some(_) => None,
-                None => self.text.and_then(|t| document::locate(t, path)),
+                None => self
+                    .text
+                    .zip(parsed.as_ref())
+                    .and_then(|(t, p)| Locator::new(t).locate(p)),
             },
             path: path.to_owned(),
             message,
@@ -1316,10 +1319,11 @@ fn validate(
     let vehicle = match &raw.vehicle {
         None => Vehicle::single_wheelset(&raw.wheelset, raw.resistance),
         Some(params) => {
-            if place
-                .text
-                .is_some_and(|t| document::locate(t, "wheelset").is_some())
-            {
+            if place.text.is_some_and(|t| {
+                Locator::new(t)
+                    .locate(&KeyPath::root().key("wheelset"))
+                    .is_some()
+            }) {
                 return Err(place.at(
                     "wheelset",
                     "give either [wheelset] (the paper's single wheelset) or [vehicle] (a car with axles), not both".into(),

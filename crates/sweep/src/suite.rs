@@ -99,7 +99,9 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 use antislip_sim::Override;
-use crate::sweep::{self, Ctx, Leaf, Row, Seg, Sweep, SweepError, flatten, inline, key};
+use antislip_sim::{KeyPath, Locator};
+
+use crate::sweep::{self, Ctx, Leaf, Row, Sweep, SweepError, flatten, inline, key};
 
 /// Runs per test and grid point when the programme does not say.
 pub const DEFAULT_SEEDS: u64 = 10;
@@ -572,19 +574,8 @@ const TEST_KEYS: &[&str] = &[
 
 const CRITERION_KEYS: &[&str] = &["metric", "max", "min", "basis", "description", "skip"];
 
-fn ctx<'a>(file: &'a str, text: Option<&'a str>) -> Ctx<'a> {
-    Ctx {
-        file,
-        text,
-        relocate: None,
-        parsed: std::cell::OnceCell::new(),
-    }
-}
-
-fn at(path: &[Seg], k: &str) -> Vec<Seg> {
-    let mut p = path.to_vec();
-    p.push(key(k));
-    p
+fn at(path: &KeyPath, k: &str) -> KeyPath {
+    path.clone().key(k)
 }
 
 fn to_i64(x: u64) -> i64 {
@@ -597,7 +588,7 @@ fn to_i64(x: u64) -> i64 {
 struct Entry {
     key: String,
     value: toml::Value,
-    origin: Vec<Seg>,
+    origin: KeyPath,
 }
 
 /// Adds `leaves` (from `source`) to `merged`: an entry of the same key,
@@ -622,7 +613,7 @@ fn merge(merged: &mut Vec<Entry>, leaves: Vec<Leaf<'_>>, nested: bool) {
 fn table_at<'a>(
     doc: &'a toml::Table,
     name: &str,
-    path: &[Seg],
+    path: &KeyPath,
     c: &Ctx<'_>,
 ) -> Result<Option<&'a toml::Table>, SweepError> {
     match doc.get(name) {
@@ -638,7 +629,7 @@ fn table_at<'a>(
 fn text_at(
     doc: &toml::Table,
     name: &str,
-    path: &[Seg],
+    path: &KeyPath,
     c: &Ctx<'_>,
 ) -> Result<Option<String>, SweepError> {
     match doc.get(name) {
@@ -655,7 +646,7 @@ fn count_at(
     doc: &toml::Table,
     name: &str,
     min: i64,
-    path: &[Seg],
+    path: &KeyPath,
     c: &Ctx<'_>,
 ) -> Result<Option<u64>, SweepError> {
     match doc.get(name) {
@@ -682,7 +673,7 @@ struct Sections {
 }
 
 impl Sections {
-    fn add(&mut self, doc: &toml::Table, path: &[Seg], c: &Ctx<'_>) -> Result<(), SweepError> {
+    fn add(&mut self, doc: &toml::Table, path: &KeyPath, c: &Ctx<'_>) -> Result<(), SweepError> {
         if let Some(t) = table_at(doc, "set", path, c)? {
             let mut leaves = Vec::new();
             flatten(t, "", &at(path, "set"), &|_| false, &mut leaves);
@@ -722,13 +713,13 @@ struct RawCriterion {
     name: String,
     fields: toml::Table,
     /// Where each field stands.
-    origins: Vec<(String, Vec<Seg>)>,
+    origins: Vec<(String, KeyPath)>,
     /// Where the criterion's table stands (the last one that changed it).
-    path: Vec<Seg>,
+    path: KeyPath,
 }
 
 impl RawCriterion {
-    fn origin(&self, field: &str) -> Vec<Seg> {
+    fn origin(&self, field: &str) -> KeyPath {
         self.origins
             .iter()
             .find(|(k, _)| k == field)
@@ -738,7 +729,7 @@ impl RawCriterion {
 
 fn criteria_tables(
     doc: &toml::Table,
-    path: &[Seg],
+    path: &KeyPath,
     c: &Ctx<'_>,
     into: &mut Vec<RawCriterion>,
     skipped: &mut Vec<(String, String)>,
@@ -783,7 +774,7 @@ fn criteria_tables(
                     ));
                 }
             };
-            if path.is_empty() {
+            if path.is_root() {
                 return Err(c.err(
                     &at(&here, "skip"),
                     "only a test skips a criterion: remove the programme's criterion instead",
@@ -967,18 +958,23 @@ fn parse(
     base_dir: &Path,
     options: &ProgrammeOptions,
 ) -> Result<Programme, SweepError> {
-    let c = ctx(file, text);
+    let locator = text.map(Locator::new);
+    let c = Ctx {
+        file,
+        text: locator.as_ref(),
+        relocate: None,
+    };
     for k in doc.keys() {
         if !TOP_LEVEL.contains(&k.as_str()) {
             return Err(c.err(
-                &[key(k)],
+                &key(k),
                 format!("unknown key: a programme has {}", TOP_LEVEL.join(", ")),
             ));
         }
     }
-    let name = text_at(doc, "name", &[], &c)?.unwrap_or_default();
-    let description = text_at(doc, "description", &[], &c)?.unwrap_or_default();
-    let seed = count_at(doc, "seed", 0, &[], &c)?.unwrap_or(0);
+    let name = text_at(doc, "name", &KeyPath::root(), &c)?.unwrap_or_default();
+    let description = text_at(doc, "description", &KeyPath::root(), &c)?.unwrap_or_default();
+    let seed = count_at(doc, "seed", 0, &KeyPath::root(), &c)?.unwrap_or(0);
     let seeds = match options.seeds {
         Some(0) => {
             return Err(SweepError {
@@ -989,12 +985,18 @@ fn parse(
             });
         }
         Some(n) => n,
-        None => count_at(doc, "seeds", 1, &[], &c)?.unwrap_or(DEFAULT_SEEDS),
+        None => count_at(doc, "seeds", 1, &KeyPath::root(), &c)?.unwrap_or(DEFAULT_SEEDS),
     };
     let mut programme_sections = Sections::default();
-    programme_sections.add(doc, &[], &c)?;
+    programme_sections.add(doc, &KeyPath::root(), &c)?;
     let mut programme_criteria = Vec::new();
-    criteria_tables(doc, &[], &c, &mut programme_criteria, &mut Vec::new())?;
+    criteria_tables(
+        doc,
+        &KeyPath::root(),
+        &c,
+        &mut programme_criteria,
+        &mut Vec::new(),
+    )?;
     for o in &options.set {
         if o.value.is_none() {
             return Err(SweepError {
@@ -1013,13 +1015,13 @@ fn parse(
         Some(toml::Value::Array(items)) if !items.is_empty() => items,
         Some(toml::Value::Array(_)) | None => {
             return Err(c.err(
-                &[],
+                &KeyPath::root(),
                 "the programme has no test: add [[tests]] tables (name, and the scenario's changes and criteria)",
             ));
         }
         Some(v) => {
             return Err(c.err(
-                &[key("tests")],
+                &key("tests"),
                 format!(
                     "must be an array of tables ([[tests]]), not {}",
                     v.type_str()
@@ -1029,7 +1031,7 @@ fn parse(
     };
     let mut tests: Vec<Test> = Vec::new();
     for (i, item) in tests_value.iter().enumerate() {
-        let here = vec![key("tests"), Seg::Index(i)];
+        let here = key("tests").index(i);
         let Some(t) = item.as_table() else {
             return Err(c.err(
                 &here,
@@ -1070,17 +1072,17 @@ fn parse(
             sections.set.push(Entry {
                 key: dotted,
                 value,
-                origin: vec![key(&o.label)],
+                origin: key(&o.label),
             });
         }
         // The test's sweep document, and where each of its parts stands in
         // the programme file.
         let mut sweep_doc = toml::Table::new();
-        let mut places: Vec<(Vec<Seg>, Vec<Seg>)> = Vec::new();
+        let mut places: Vec<(KeyPath, KeyPath)> = Vec::new();
         let (scenario, scenario_origin) = match t.get("scenario") {
             Some(v) => (v.clone(), at(&here, "scenario")),
             None => match doc.get("scenario") {
-                Some(v) => (v.clone(), vec![key("scenario")]),
+                Some(v) => (v.clone(), key("scenario")),
                 None => {
                     return Err(c.err(
                         &here,
@@ -1091,18 +1093,18 @@ fn parse(
         };
         let scenario_path = scenario.as_str().map(str::to_owned);
         sweep_doc.insert("base".into(), scenario);
-        places.push((vec![key("base")], scenario_origin));
+        places.push((key("base"), scenario_origin));
         let test_seed = count_at(t, "seed", 0, &here, &c)?;
         sweep_doc.insert(
             "seed".into(),
             toml::Value::Integer(to_i64(test_seed.unwrap_or(seed))),
         );
         places.push((
-            vec![key("seed")],
+            key("seed"),
             if test_seed.is_some() {
                 at(&here, "seed")
             } else {
-                vec![key("seed")]
+                key("seed")
             },
         ));
         let test_seeds = count_at(t, "seeds", 1, &here, &c)?;
@@ -1116,11 +1118,11 @@ fn parse(
             toml::Value::Integer(to_i64(replications)),
         );
         places.push((
-            vec![key("replications")],
+            key("replications"),
             if test_seeds.is_some() && options.seeds.is_none() {
                 at(&here, "seeds")
             } else {
-                vec![key("seeds")]
+                key("seeds")
             },
         ));
         for (section, entries) in [
@@ -1135,33 +1137,24 @@ fn parse(
             let mut table = toml::Table::new();
             for e in entries {
                 table.insert(e.key.clone(), e.value.clone());
-                places.push((vec![key(section), key(&e.key)], e.origin.clone()));
+                places.push((key(section).key(&e.key), e.origin.clone()));
             }
             sweep_doc.insert(section.into(), toml::Value::Table(table));
         }
-        let relocate = |path: &[Seg]| -> Vec<Seg> {
+        let relocate = |path: &KeyPath| -> KeyPath {
             let best = places
                 .iter()
                 .filter(|(from, _)| path.starts_with(from))
-                .max_by_key(|(from, _)| from.len());
+                .max_by_key(|(from, _)| from.segments().len());
             match best {
-                Some((from, to)) => {
-                    let mut p = to.clone();
-                    p.extend_from_slice(&path[from.len()..]);
-                    p
-                }
-                None => {
-                    let mut p = here.clone();
-                    p.extend_from_slice(path);
-                    p
-                }
+                Some((from, to)) => to.clone().join(&path.segments()[from.segments().len()..]),
+                None => here.clone().join(path.segments()),
             }
         };
         let test_ctx = Ctx {
             file,
-            text,
+            text: locator.as_ref(),
             relocate: Some(&relocate),
-            parsed: std::cell::OnceCell::new(),
         };
         let sweep = sweep::parse(&sweep_doc, &test_ctx, base_dir)?;
 
@@ -1192,7 +1185,7 @@ fn parse(
         .fold(0u64, |n, t| n.saturating_add(t.sweep.len()));
     if runs > sweep::MAX_RUNS {
         return Err(c.err(
-            &[key("seeds")],
+            &key("seeds"),
             format!(
                 "the programme has {runs} runs in all, more than the limit of {}: give fewer seeds or tests, or split it",
                 sweep::MAX_RUNS

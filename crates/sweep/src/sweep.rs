@@ -135,11 +135,11 @@ pub use draw::Distribution;
 pub use row::{Cell, Column, ColumnRole, ColumnType, Row, RunColumn, stop_reason_name};
 
 pub use antislip_sim::{AxleStream, Stream};
-use antislip_sim::{KeyPath, Override, line_column};
 use antislip_sim::{
     ControllerSample, EstimatorSample, NullRecorder, PlantSample, Recorder, SensorSample,
     SpeedSample, TrackSample, VehicleSample,
 };
+use antislip_sim::{KeyPath, Locator, Override, line_column};
 use antislip_sim::{Scenario, ScenarioError};
 
 /// The most runs a sweep may have (grid points × replications), and a
@@ -276,7 +276,7 @@ pub struct RandomVariable {
     pub kind: ColumnType,
     label: String,
     /// Where the document holds it.
-    path: Vec<Seg>,
+    path: KeyPath,
 }
 
 /// A validated sweep: see the module documentation.
@@ -415,11 +415,11 @@ impl Sweep {
         base_dir: &Path,
         progress: &mut dyn FnMut(u64, u64),
     ) -> Result<Self, SweepError> {
+        let locator = Locator::new(text);
         let ctx = Ctx {
             file,
-            text: Some(text),
+            text: Some(&locator),
             relocate: None,
-            parsed: std::cell::OnceCell::new(),
         };
         let doc = toml::from_str::<toml::Table>(text).map_err(|e| syntax_error(text, file, &e))?;
         parse_reporting(&doc, &ctx, base_dir, progress)
@@ -455,7 +455,6 @@ impl Sweep {
                 file,
                 text: None,
                 relocate: None,
-                parsed: std::cell::OnceCell::new(),
             },
             base_dir,
             progress,
@@ -649,117 +648,54 @@ fn column_cell(cell: &Cell, kind: ColumnType) -> Cell {
 
 // ------------------------------------------------------------------ parsing
 
-/// One step of a path in the sweep document.
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) enum Seg {
-    Key(String),
-    Index(usize),
-}
-
-pub(crate) fn key(k: &str) -> Seg {
-    Seg::Key(k.to_owned())
-}
-
-/// A path as TOML writes it: `axes."controller.kind"[1]`.
-pub(crate) fn render(path: &[Seg]) -> String {
-    let mut out = String::new();
-    for s in path {
-        match s {
-            Seg::Key(k) => {
-                if !out.is_empty() {
-                    out.push('.');
-                }
-                let bare = !k.is_empty()
-                    && k.chars()
-                        .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
-                if bare {
-                    out.push_str(k);
-                } else {
-                    out.push_str(&format!("{k:?}"));
-                }
-            }
-            Seg::Index(i) => out.push_str(&format!("[{i}]")),
-        }
-    }
-    out
+/// A path of one key: `key("axes")` is `axes`.
+pub(crate) fn key(k: &str) -> KeyPath {
+    KeyPath::root().key(k)
 }
 
 /// Maps a path of a sweep document to the path of the text that holds it.
-pub(crate) type Relocate<'a> = &'a dyn Fn(&[Seg]) -> Vec<Seg>;
+pub(crate) type Relocate<'a> = &'a dyn Fn(&KeyPath) -> KeyPath;
 
 /// Where the sweep's errors point.
 pub(crate) struct Ctx<'a> {
     pub(crate) file: &'a str,
-    pub(crate) text: Option<&'a str>,
+    /// The text's keys (none for a document that has no text: a dict).
+    pub(crate) text: Option<&'a Locator<'a>>,
     /// Maps a path of the sweep document to the path in `text` that holds
     /// it (a test programme builds each test's sweep document from its own
     /// file: `crate::suite`); `None`: the document is the text.
     pub(crate) relocate: Option<Relocate<'a>>,
-    /// `text` parsed once, with its spans, for [`Ctx::locate`] (every axis
-    /// value's label locates itself: parsing the text for each made a long
-    /// axis quadratic, 13 s for 10001 values).
-    pub(crate) parsed: std::cell::OnceCell<Option<toml::de::DeValue<'a>>>,
 }
 
 impl<'a> Ctx<'a> {
     /// The path in the text that holds `path` of the document.
-    pub(crate) fn place(&self, path: &[Seg]) -> Vec<Seg> {
+    pub(crate) fn place(&self, path: &KeyPath) -> KeyPath {
         match self.relocate {
             Some(f) => f(path),
-            None => path.to_vec(),
+            None => path.clone(),
         }
     }
 
-    pub(crate) fn locate(&self, path: &[Seg]) -> Option<(usize, usize)> {
-        use toml::de::{DeTable, DeValue};
-        let path = self.place(path);
-        let text: &'a str = self.text?;
-        let root = self
-            .parsed
-            .get_or_init(|| {
-                DeTable::parse(text)
-                    .ok()
-                    .map(|doc| DeValue::Table(doc.into_inner()))
-            })
-            .as_ref()?;
-        let mut current = root;
-        let mut span = None;
-        for seg in &path {
-            match (seg, current) {
-                (Seg::Key(k), DeValue::Table(t)) => {
-                    let Some((key, value)) = t.get_key_value(k.as_str()) else {
-                        break;
-                    };
-                    span = Some(key.span());
-                    current = value.get_ref();
-                }
-                (Seg::Index(i), DeValue::Array(items)) => {
-                    let Some(item) = items.get(*i) else { break };
-                    span = Some(item.span());
-                    current = item.get_ref();
-                }
-                _ => break,
-            }
-        }
-        span.map(|s| line_column(text, s.start))
+    pub(crate) fn locate(&self, path: &KeyPath) -> Option<(usize, usize)> {
+        self.text?.locate(&self.place(path))
     }
 
-    pub(crate) fn err(&self, path: &[Seg], message: impl Into<String>) -> SweepError {
+    pub(crate) fn err(&self, path: &KeyPath, message: impl Into<String>) -> SweepError {
         SweepError {
             file: self.file.to_owned(),
             location: self.locate(path),
-            key: render(&self.place(path)),
+            key: self.place(path).to_string(),
             message: message.into(),
         }
     }
 
     /// An override's label: where it stands and what it sets.
-    fn label(&self, path: &[Seg], value: &toml::Value) -> String {
+    fn label(&self, path: &KeyPath, value: &toml::Value) -> String {
         let place = match self.locate(path) {
             Some((l, c)) => format!("{}:{l}:{c}", self.file),
             None => self.file.to_owned(),
         };
-        format!("{place}: {} = {}", render(&self.place(path)), inline(value))
+        format!("{place}: {} = {}", self.place(path), inline(value))
     }
 }
 
@@ -790,7 +726,7 @@ const TOP_LEVEL: &[&str] = &[
 /// in the sweep file.
 struct Origin {
     label: String,
-    path: Vec<Seg>,
+    path: KeyPath,
 }
 
 pub(crate) fn parse(
@@ -851,13 +787,10 @@ pub(crate) fn read_text(path: &Path, file: &str, what: &str) -> Result<String, S
         std::fs::read(path).map_err(|e| error(None, format!("cannot read the {what}: {e}")))?;
     String::from_utf8(bytes).map_err(|e| {
         let at = e.utf8_error().valid_up_to();
-        let before = &e.as_bytes()[..at];
-        let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
-        let line_start = before.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
-        // Characters, not bytes, before it on its line (valid UTF-8).
-        let column = String::from_utf8_lossy(&before[line_start..]).chars().count() + 1;
+        // The bytes before it are valid UTF-8.
+        let before = std::str::from_utf8(&e.as_bytes()[..at]).unwrap_or_default();
         error(
-            Some((line, column)),
+            Some(line_column(before, before.len())),
             format!(
                 "not a text file: invalid UTF-8 at byte {at} (byte 0x{:02x}): a {what} is a UTF-8 TOML file",
                 e.as_bytes()[at]
@@ -881,7 +814,7 @@ pub(crate) fn parse_reporting(
     for k in doc.keys() {
         if !TOP_LEVEL.contains(&k.as_str()) {
             return Err(ctx.err(
-                &[key(k)],
+                &key(k),
                 format!("unknown key: a sweep has {}", TOP_LEVEL.join(", ")),
             ));
         }
@@ -891,7 +824,7 @@ pub(crate) fn parse_reporting(
             None => Ok(String::new()),
             Some(toml::Value::String(s)) => Ok(s.clone()),
             Some(v) => Err(ctx.err(
-                &[key(name)],
+                &key(name),
                 format!("must be a string, not {}", v.type_str()),
             )),
         }
@@ -903,7 +836,7 @@ pub(crate) fn parse_reporting(
             None => Ok(None),
             Some(toml::Value::Integer(i)) if *i >= min => Ok(Some(*i as u64)),
             Some(v) => Err(ctx.err(
-                &[key(name)],
+                &key(name),
                 format!(
                     "{} is out of range: it must be an integer >= {min}",
                     inline(v)
@@ -915,7 +848,7 @@ pub(crate) fn parse_reporting(
     let replications = count("replications", 1)?;
     if let Some(r) = replications.filter(|&r| r > MAX_RUNS) {
         return Err(ctx.err(
-            &[key("replications")],
+            &key("replications"),
             format!(
                 "{r} is out of range: a sweep has at most {MAX_RUNS} runs (1 <= replications <= {MAX_RUNS}); split it into several sweeps"
             ),
@@ -929,7 +862,7 @@ pub(crate) fn parse_reporting(
         None => Vec::new(),
         Some(toml::Value::Table(t)) => {
             let mut leaves = Vec::new();
-            flatten(t, "", &[key("set")], &|_| false, &mut leaves);
+            flatten(t, "", &key("set"), &|_| false, &mut leaves);
             leaves
                 .into_iter()
                 .map(|(k, path, value)| make_override(ctx, &k, &path, value, &mut origins))
@@ -952,7 +885,7 @@ pub(crate) fn parse_reporting(
     for axis in &axes {
         grid_len = grid_len
             .checked_mul(axis.levels.len() as u64)
-            .ok_or_else(|| ctx.err(&[key("axes")], "the grid has more than 2^64 points"))?;
+            .ok_or_else(|| ctx.err(&key("axes"), "the grid has more than 2^64 points"))?;
     }
     let runs = grid_len.saturating_mul(replications.unwrap_or(1));
     if runs > MAX_RUNS {
@@ -962,7 +895,7 @@ pub(crate) fn parse_reporting(
             key("axes")
         };
         return Err(ctx.err(
-            &[place],
+            &place,
             format!(
                 "the sweep has {grid_len} grid point(s) × {} replication(s) = {runs} runs, more than the limit of {MAX_RUNS}: split it into several sweeps",
                 replications.unwrap_or(1)
@@ -1119,7 +1052,7 @@ fn check_random_keys(
 
 fn not_a_table(ctx: &Ctx<'_>, name: &str, v: &toml::Value) -> SweepError {
     ctx.err(
-        &[key(name)],
+        &key(name),
         format!(
             "must be a table ([{name}] with dotted keys), not {}",
             v.type_str()
@@ -1134,7 +1067,7 @@ fn parse_streams(doc: &toml::Table, ctx: &Ctx<'_>) -> Result<Vec<Stream>, SweepE
     };
     let Some(items) = value.as_array() else {
         return Err(ctx.err(
-            &[key("streams")],
+            &key("streams"),
             format!(
                 "must be a list of stream names ({}), not {}",
                 names.join(", "),
@@ -1146,7 +1079,7 @@ fn parse_streams(doc: &toml::Table, ctx: &Ctx<'_>) -> Result<Vec<Stream>, SweepE
     for (i, item) in items.iter().enumerate() {
         let s = item.as_str().and_then(Stream::from_name).ok_or_else(|| {
             ctx.err(
-                &[key("streams"), Seg::Index(i)],
+                &key("streams").index(i),
                 format!("{} is not a stream: use {}", inline(item), names.join(", ")),
             )
         })?;
@@ -1161,34 +1094,29 @@ fn parse_streams(doc: &toml::Table, ctx: &Ctx<'_>) -> Result<Vec<Stream>, SweepE
 fn parse_base(doc: &toml::Table, ctx: &Ctx<'_>, base_dir: &Path) -> Result<Scenario, SweepError> {
     match doc.get("base") {
         None => Err(ctx.err(
-            &[],
+            &KeyPath::root(),
             "the sweep has no `base`: give a scenario file (base = \"scenario.toml\", relative to the sweep file) or an inline [base] table",
         )),
         Some(toml::Value::String(path)) => {
             let full = base_dir.join(path);
             Scenario::from_file(&full).map_err(|e| {
                 ctx.err(
-                    &[key("base")],
+                    &key("base"),
                     format!("the base scenario is invalid: {e}"),
                 )
             })
         }
         Some(toml::Value::Table(t)) => {
             Scenario::from_document(t.clone(), &format!("{} [base]", ctx.file)).map_err(|e| {
-                let mut path = vec![key("base")];
+                let mut path = key("base");
                 if let Ok(p) = e.path.parse::<KeyPath>() {
-                    for s in p.segments() {
-                        path.push(key(&s.name));
-                        if let Some(i) = s.index {
-                            path.push(Seg::Index(i));
-                        }
-                    }
+                    path = path.join(p.segments());
                 }
                 ctx.err(&path, e.message.clone())
             })
         }
         Some(v) => Err(ctx.err(
-            &[key("base")],
+            &key("base"),
             format!(
                 "must be a scenario file's path (a string) or an inline table, not {}",
                 v.type_str()
@@ -1197,7 +1125,7 @@ fn parse_base(doc: &toml::Table, ctx: &Ctx<'_>, base_dir: &Path) -> Result<Scena
     }
 }
 
-pub(crate) type Leaf<'a> = (String, Vec<Seg>, &'a toml::Value);
+pub(crate) type Leaf<'a> = (String, KeyPath, &'a toml::Value);
 
 /// The leaves of `table` under `prefix`, their dotted keys (the scenario's
 /// key paths) and their paths in the document: tables are walked into
@@ -1205,7 +1133,7 @@ pub(crate) type Leaf<'a> = (String, Vec<Seg>, &'a toml::Value);
 pub(crate) fn flatten<'a>(
     table: &'a toml::Table,
     prefix: &str,
-    path: &[Seg],
+    path: &KeyPath,
     is_leaf: &dyn Fn(&toml::Table) -> bool,
     out: &mut Vec<Leaf<'a>>,
 ) {
@@ -1215,8 +1143,7 @@ pub(crate) fn flatten<'a>(
         } else {
             format!("{prefix}.{k}")
         };
-        let mut p = path.to_vec();
-        p.push(key(k));
+        let p = path.clone().key(k);
         match v {
             toml::Value::Table(t) if !is_leaf(t) => flatten(t, &dotted, &p, is_leaf, out),
             _ => out.push((dotted, p, v)),
@@ -1224,7 +1151,7 @@ pub(crate) fn flatten<'a>(
     }
 }
 
-fn key_path(ctx: &Ctx<'_>, dotted: &str, path: &[Seg]) -> Result<KeyPath, SweepError> {
+fn key_path(ctx: &Ctx<'_>, dotted: &str, path: &KeyPath) -> Result<KeyPath, SweepError> {
     dotted
         .parse::<KeyPath>()
         .map_err(|e| ctx.err(path, format!("not a key path: {e}")))
@@ -1233,14 +1160,14 @@ fn key_path(ctx: &Ctx<'_>, dotted: &str, path: &[Seg]) -> Result<KeyPath, SweepE
 fn make_override(
     ctx: &Ctx<'_>,
     dotted: &str,
-    path: &[Seg],
+    path: &KeyPath,
     value: &toml::Value,
     origins: &mut Vec<Origin>,
 ) -> Result<Override, SweepError> {
     let label = ctx.label(path, value);
     origins.push(Origin {
         label: label.clone(),
-        path: path.to_vec(),
+        path: path.clone(),
     });
     Ok(Override {
         key: key_path(ctx, dotted, path)?,
@@ -1308,7 +1235,7 @@ fn common_type(cells: &[Cell]) -> Result<ColumnType, usize> {
     Ok(kind)
 }
 
-fn type_clash(ctx: &Ctx<'_>, path: &[Seg], cells: &[Cell], i: usize) -> SweepError {
+fn type_clash(ctx: &Ctx<'_>, path: &KeyPath, cells: &[Cell], i: usize) -> SweepError {
     ctx.err(
         path,
         format!(
@@ -1331,7 +1258,7 @@ fn parse_axes(
         Some(v) => return Err(not_a_table(ctx, "axes", v)),
     };
     let mut leaves = Vec::new();
-    flatten(table, "", &[key("axes")], &|_| false, &mut leaves);
+    flatten(table, "", &key("axes"), &|_| false, &mut leaves);
     let mut axes = Vec::new();
     for (dotted, path, value) in leaves {
         let key_path = key_path(ctx, &dotted, &path)?;
@@ -1353,13 +1280,13 @@ fn parse_axes(
         let cells: Vec<Cell> = items.iter().map(cell_of).collect();
         let kind = common_type(&cells).map_err(|i| {
             let mut p = path.clone();
-            p.push(Seg::Index(i));
+            p.push_index(i);
             type_clash(ctx, &p, &cells, i)
         })?;
         let mut levels = Vec::new();
         for (i, (item, cell)) in items.iter().zip(cells).enumerate() {
             let mut p = path.clone();
-            p.push(Seg::Index(i));
+            p.push_index(i);
             if levels.iter().any(|l: &Level| l.value == cell) {
                 return Err(ctx.err(&p, format!("{cell} is in the list twice")));
             }
@@ -1399,7 +1326,7 @@ fn parse_cases(
     };
     let mut axes = Vec::new();
     for (name, value) in table {
-        let path = vec![key("cases"), key(name)];
+        let path = key("cases").key(name);
         let items = match value {
             toml::Value::Array(items) if !items.is_empty() => items,
             _ => {
@@ -1414,7 +1341,7 @@ fn parse_cases(
         let mut levels: Vec<Level> = Vec::new();
         for (i, item) in items.iter().enumerate() {
             let mut p = path.clone();
-            p.push(Seg::Index(i));
+            p.push_index(i);
             let Some(case) = item.as_table() else {
                 return Err(ctx.err(
                     &p,
@@ -1426,7 +1353,7 @@ fn parse_cases(
             };
             if let Some(k) = case.keys().find(|k| !["name", "set"].contains(&k.as_str())) {
                 let mut q = p.clone();
-                q.push(key(k));
+                q.push_key(k);
                 return Err(ctx.err(&q, "unknown key: a case has `name` and `set`"));
             }
             let case_name = match case.get("name") {
@@ -1440,7 +1367,7 @@ fn parse_cases(
                 .any(|l| l.value == Cell::Text(case_name.clone()))
             {
                 let mut q = p.clone();
-                q.push(key("name"));
+                q.push_key("name");
                 return Err(ctx.err(&q, format!("two cases are named `{case_name}`")));
             }
             let set = match case.get("set") {
@@ -1453,7 +1380,7 @@ fn parse_cases(
                 }
             };
             let mut set_path = p.clone();
-            set_path.push(key("set"));
+            set_path.push_key("set");
             let mut leaves = Vec::new();
             flatten(set, "", &set_path, &|_| false, &mut leaves);
             let overrides = leaves
@@ -1485,7 +1412,7 @@ fn parse_random(doc: &toml::Table, ctx: &Ctx<'_>) -> Result<Vec<RandomVariable>,
     flatten(
         table,
         "",
-        &[key("random")],
+        &key("random"),
         &|t| t.contains_key("distribution"),
         &mut leaves,
     );
@@ -1502,15 +1429,15 @@ fn parse_random(doc: &toml::Table, ctx: &Ctx<'_>) -> Result<Vec<RandomVariable>,
         let kind = match &distribution {
             Distribution::Choice { values } => common_type(values).map_err(|i| {
                 let mut p = path.clone();
-                p.push(key("values"));
-                p.push(Seg::Index(i));
+                p.push_key("values");
+                p.push_index(i);
                 type_clash(ctx, &p, values, i)
             })?,
             _ => ColumnType::Float,
         };
         let label = match ctx.locate(&path) {
-            Some((l, c)) => format!("{}:{l}:{c}: {}", ctx.file, render(&ctx.place(&path))),
-            None => format!("{}: {}", ctx.file, render(&ctx.place(&path))),
+            Some((l, c)) => format!("{}:{l}:{c}: {}", ctx.file, ctx.place(&path)),
+            None => format!("{}: {}", ctx.file, ctx.place(&path)),
         };
         vars.push(RandomVariable {
             key: key_path,
@@ -1526,12 +1453,12 @@ fn parse_random(doc: &toml::Table, ctx: &Ctx<'_>) -> Result<Vec<RandomVariable>,
 
 fn parse_distribution(
     t: &toml::Table,
-    path: &[Seg],
+    path: &KeyPath,
     ctx: &Ctx<'_>,
 ) -> Result<Distribution, SweepError> {
     let at = |k: &str| {
-        let mut p = path.to_vec();
-        p.push(key(k));
+        let mut p = path.clone();
+        p.push_key(k);
         p
     };
     let kinds = "uniform, normal, log-uniform, choice";
@@ -1606,7 +1533,7 @@ fn check_columns(
     let mut names: BTreeMap<String, ()> = BTreeMap::new();
     let section = |named: bool| if named { "cases" } else { "axes" };
     for axis in axes {
-        let path = vec![key(section(axis.named)), key(&axis.name)];
+        let path = key(section(axis.named)).key(&axis.name);
         if names.insert(axis.name.clone(), ()).is_some() {
             return Err(ctx.err(&path, "two columns have this name"));
         }
@@ -1633,7 +1560,7 @@ fn check_columns(
     }
     for var in random {
         let name = var.key.to_string();
-        let path = vec![key("random"), key(&name)];
+        let path = key("random").key(&name);
         if names.insert(name.clone(), ()).is_some() {
             return Err(ctx.err(&path, "an axis already has this name"));
         }
@@ -1665,14 +1592,7 @@ fn check_columns(
 /// Whether setting `a` and setting `b` touch the same value: one is the
 /// other or lies inside it (`track.surface` holds `track.surface[0].preset`).
 fn overlaps(a: &KeyPath, b: &KeyPath) -> bool {
-    let (short, long) = if a.segments().len() <= b.segments().len() {
-        (a.segments(), b.segments())
-    } else {
-        (b.segments(), a.segments())
-    };
-    short.iter().zip(long).enumerate().all(|(i, (s, l))| {
-        s.name == l.name && (s.index == l.index || (i + 1 == short.len() && s.index.is_none()))
-    })
+    a.starts_with(b) || b.starts_with(a)
 }
 
 fn is_metric(name: &str) -> bool {
