@@ -195,14 +195,14 @@ pub fn execute(
 fn summary_record(outcome: &Outcome) -> Result<BTreeMap<String, String>> {
     let mut m = BTreeMap::new();
     m.insert(
-        "stop_reason".into(),
+        RunColumn::StopReason.name().into(),
         serde_json::to_value(outcome.stop_reason)?
             .as_str()
             .unwrap_or_default()
             .to_owned(),
     );
     m.insert(
-        "final_time_s".into(),
+        RunColumn::FinalTime.name().into(),
         serde_json::to_string(&outcome.final_time_s)?,
     );
     m.insert("metrics".into(), serde_json::to_string(&outcome.metrics)?);

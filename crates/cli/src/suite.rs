@@ -12,7 +12,7 @@ use std::time::Instant;
 
 use antislip_sim::Override;
 use antislip_sweep::suite::{CriterionVerdict, Programme, ProgrammeOptions, Test};
-use antislip_sweep::{Cell, Row};
+use antislip_sweep::{Cell, Row, RunColumn};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
@@ -486,9 +486,9 @@ fn verdict_json(v: &CriterionVerdict) -> Value {
         "description": c.description,
         "passed": v.passed,
         "worst": v.worst_value().map(|w| json!({
-            "index": w.index,
-            "replication": w.replication,
-            "seed": w.seed,
+            (RunColumn::Index.name()): w.index,
+            (RunColumn::Replication.name()): w.replication,
+            (RunColumn::Seed.name()): w.seed,
             "value": number_json(w.value),
             "missing": w.missing,
         })),
@@ -522,10 +522,10 @@ fn row_json(row: &Row, criteria: &[CriterionVerdict], args: &SuiteArgs, test: &s
         metrics.insert(k.clone(), v.as_ref().map_or(Value::Null, cell_json));
     }
     json!({
-        "index": row.index,
-        "replication": row.replication,
-        "seed": row.seed,
-        "status": row.status(),
+        (RunColumn::Index.name()): row.index,
+        (RunColumn::Replication.name()): row.replication,
+        (RunColumn::Seed.name()): row.seed,
+        (RunColumn::Status.name()): row.status(),
         "values": Value::Object(values),
         "criteria": Value::Object(measured),
         "metrics": Value::Object(metrics),

@@ -8,6 +8,7 @@ use antislip_sim::{
     SensorSample, SpeedSample, Stream, Surface, SurfaceModel, TrackSample, VehicleSample,
     WheelsetParams, run,
 };
+use antislip_sweep::RunColumn;
 use pyo3::exceptions::PyKeyError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyList, PyString, PyTuple};
@@ -508,10 +509,10 @@ impl PyRunResult {
     /// summary, shaped as the CLI's ``--json`` output.
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
-        d.set_item("stop_reason", &self.stop_reason)?;
+        d.set_item(RunColumn::StopReason.name(), &self.stop_reason)?;
         d.set_item("metrics", self.metrics.bind(py))?;
         d.set_item("warnings", &self.warnings)?;
-        d.set_item("final_time_s", self.final_time_s)?;
+        d.set_item(RunColumn::FinalTime.name(), self.final_time_s)?;
         Ok(d)
     }
 

@@ -294,119 +294,75 @@ impl Scalar {
     }
 }
 
+/// `[(name, Scalar::KIND(m.field)), …]` of the listed fields: each
+/// column's name is its field's name (`stringify!`), which is also its
+/// serde name in `antislip run --json`, so the names are written once, in
+/// the struct.
+macro_rules! scalars {
+    ($m:ident; $($kind:ident $field:ident),* $(,)?) => {
+        [$((stringify!($field), Scalar::$kind($m.$field))),*]
+    };
+}
+
 /// The car's scalar metrics, in the order of [`Metrics`]'s fields. Left
 /// out: the per-segment lists `convergence` and `fit_error` (their length
 /// follows the track) and `axles` (flattened by [`axle_scalars`]).
 fn car_scalars(m: &Metrics) -> [(&'static str, Scalar); 32] {
-    use Scalar::{F, N, O};
-    [
-        ("duration_s", F(m.duration_s)),
-        ("rms_error_to_optimum_m_s", F(m.rms_error_to_optimum_m_s)),
-        ("max_error_to_optimum_m_s", F(m.max_error_to_optimum_m_s)),
-        (
-            "tracking_rms_error_to_optimum_m_s",
-            F(m.tracking_rms_error_to_optimum_m_s),
-        ),
-        (
-            "tracking_rms_error_to_reference_m_s",
-            F(m.tracking_rms_error_to_reference_m_s),
-        ),
-        ("tracking_start_s", O(m.tracking_start_s)),
-        (
-            "rms_error_to_reference_m_s",
-            F(m.rms_error_to_reference_m_s),
-        ),
-        (
-            "max_error_to_reference_m_s",
-            F(m.max_error_to_reference_m_s),
-        ),
-        (
-            "rms_optimum_estimate_error_m_s",
-            F(m.rms_optimum_estimate_error_m_s),
-        ),
-        ("rms_peak_estimate_error", F(m.rms_peak_estimate_error)),
-        (
-            "torque_total_variation_per_s",
-            F(m.torque_total_variation_per_s),
-        ),
-        (
-            "torque_total_variation_n_m",
-            F(m.torque_total_variation_n_m),
-        ),
-        (
-            "torque_increment_sign_changes",
-            N(m.torque_increment_sign_changes),
-        ),
-        ("adhesion_utilisation", F(m.adhesion_utilisation)),
-        ("stopping_distance_m", O(m.stopping_distance_m)),
-        ("stopping_time_s", O(m.stopping_time_s)),
-        ("ideal_stopping_distance_m", O(m.ideal_stopping_distance_m)),
-        (
-            "stopping_distance_extension",
-            O(m.stopping_distance_extension),
-        ),
-        ("wheel_lock_time_s", F(m.wheel_lock_time_s)),
-        (
-            "wheel_lock_time_above_cut_out_s",
-            F(m.wheel_lock_time_above_cut_out_s),
-        ),
-        ("max_slip_m_s", F(m.max_slip_m_s)),
-        ("controller_fallbacks", N(m.controller_fallbacks)),
-        ("rejected_samples", N(m.rejected_samples)),
-        ("distance_m", F(m.distance_m)),
-        ("final_speed_m_s", F(m.final_speed_m_s)),
-        (
-            "speed_estimate_rms_error_m_s",
-            F(m.speed_estimate_rms_error_m_s),
-        ),
-        (
-            "speed_estimate_max_error_m_s",
-            F(m.speed_estimate_max_error_m_s),
-        ),
-        (
-            "speed_estimate_off_by_1kmh_s",
-            F(m.speed_estimate_off_by_1kmh_s),
-        ),
-        ("valve_switchings", N(m.valve_switchings)),
-        ("vented_air_normal_litres", F(m.vented_air_normal_litres)),
-        ("watchdog_trips", N(m.watchdog_trips)),
-        (
-            "valve_switchings_per_axle_per_s",
-            F(m.valve_switchings_per_axle_per_s),
-        ),
-    ]
+    scalars!(
+        m;
+        F duration_s,
+        F rms_error_to_optimum_m_s,
+        F max_error_to_optimum_m_s,
+        F tracking_rms_error_to_optimum_m_s,
+        F tracking_rms_error_to_reference_m_s,
+        O tracking_start_s,
+        F rms_error_to_reference_m_s,
+        F max_error_to_reference_m_s,
+        F rms_optimum_estimate_error_m_s,
+        F rms_peak_estimate_error,
+        F torque_total_variation_per_s,
+        F torque_total_variation_n_m,
+        N torque_increment_sign_changes,
+        F adhesion_utilisation,
+        O stopping_distance_m,
+        O stopping_time_s,
+        O ideal_stopping_distance_m,
+        O stopping_distance_extension,
+        F wheel_lock_time_s,
+        F wheel_lock_time_above_cut_out_s,
+        F max_slip_m_s,
+        N controller_fallbacks,
+        N rejected_samples,
+        F distance_m,
+        F final_speed_m_s,
+        F speed_estimate_rms_error_m_s,
+        F speed_estimate_max_error_m_s,
+        F speed_estimate_off_by_1kmh_s,
+        N valve_switchings,
+        F vented_air_normal_litres,
+        N watchdog_trips,
+        F valve_switchings_per_axle_per_s,
+    )
 }
 
 /// One axle's scalar metrics, in the order of [`AxleMetrics`]'s fields.
 fn axle_scalars(a: &AxleMetrics) -> [(&'static str, Scalar); 13] {
-    use Scalar::{F, N};
-    [
-        ("adhesion_utilisation", F(a.adhesion_utilisation)),
-        ("wheel_lock_time_s", F(a.wheel_lock_time_s)),
-        (
-            "wheel_lock_time_above_cut_out_s",
-            F(a.wheel_lock_time_above_cut_out_s),
-        ),
-        ("max_slip_m_s", F(a.max_slip_m_s)),
-        (
-            "torque_total_variation_per_s",
-            F(a.torque_total_variation_per_s),
-        ),
-        ("rms_error_to_optimum_m_s", F(a.rms_error_to_optimum_m_s)),
-        (
-            "tracking_rms_error_to_optimum_m_s",
-            F(a.tracking_rms_error_to_optimum_m_s),
-        ),
-        (
-            "rms_optimum_estimate_error_m_s",
-            F(a.rms_optimum_estimate_error_m_s),
-        ),
-        ("controller_fallbacks", N(a.controller_fallbacks)),
-        ("valve_switchings", N(a.valve_switchings)),
-        ("vented_air_normal_litres", F(a.vented_air_normal_litres)),
-        ("watchdog_trips", N(a.watchdog_trips)),
-        ("valve_switchings_per_s", F(a.valve_switchings_per_s)),
-    ]
+    scalars!(
+        a;
+        F adhesion_utilisation,
+        F wheel_lock_time_s,
+        F wheel_lock_time_above_cut_out_s,
+        F max_slip_m_s,
+        F torque_total_variation_per_s,
+        F rms_error_to_optimum_m_s,
+        F tracking_rms_error_to_optimum_m_s,
+        F rms_optimum_estimate_error_m_s,
+        N controller_fallbacks,
+        N valve_switchings,
+        F vented_air_normal_litres,
+        N watchdog_trips,
+        F valve_switchings_per_s,
+    )
 }
 
 /// The metric columns of a sweep whose variants have at most `axles` axles.
