@@ -16,7 +16,7 @@ pub type ParameterError = antislip_numeric::ParameterError<{ owner::ESTIMATOR }>
 /// use antislip_estimator::{ConfigError, EstimatorConfig};
 ///
 /// let mut config = EstimatorConfig::<f64>::default();
-/// config.rls.forgetting = 1.5;
+/// config.rls.common_mut().forgetting = 1.5;
 /// let e = config.validate().unwrap_err();
 /// assert_eq!(e.key(), Some("rls.forgetting"));
 /// assert!(matches!(e, ConfigError::Parameter(_)));

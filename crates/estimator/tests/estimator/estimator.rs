@@ -6,8 +6,8 @@
 use crate::common;
 
 use antislip_estimator::{
-    AdhesionCurve, EstimatorConfig, Float, MeasurementInput, OnlineEstimator, Preset, RlsConfig,
-    RlsVariant, Sample, SearcherConfig, SearcherKind,
+    AdhesionCurve, CommonConfig, EstimatorConfig, Float, MeasurementInput, OnlineEstimator, Preset,
+    RecursiveRlsConfig, RlsConfig, RlsVariant, Sample, SearcherConfig, SearcherKind,
 };
 use common::{name, rel, sample, triangle};
 
@@ -127,10 +127,7 @@ fn every_searcher_gives_the_same_optimum() {
 #[test]
 fn extended_rls_is_slow_on_the_same_step() {
     let mut estimator = OnlineEstimator::<f64>::new(EstimatorConfig {
-        rls: RlsConfig {
-            variant: RlsVariant::Full,
-            ..RlsConfig::default()
-        },
+        rls: RlsConfig::of_variant(RlsVariant::Full),
         searcher: SearcherConfig::of_kind(SearcherKind::ClosedForm),
         ..EstimatorConfig::default()
     })
@@ -177,11 +174,13 @@ fn health_flags() {
     assert_eq!(out.health.rejected_samples, 0);
     // The extended RLS at a held slip: the covariance reaches its bound.
     let mut full = OnlineEstimator::new(EstimatorConfig {
-        rls: RlsConfig {
-            variant: RlsVariant::Full,
-            trace_bound: 100.0,
-            ..RlsConfig::default()
-        },
+        rls: RlsConfig::Full(RecursiveRlsConfig {
+            common: CommonConfig {
+                trace_bound: 100.0,
+                ..CommonConfig::default()
+            },
+            ..RecursiveRlsConfig::default()
+        }),
         ..EstimatorConfig::default()
     })
     .unwrap();
@@ -269,7 +268,7 @@ fn invalid_estimator_configs_are_refused() {
 fn the_estimators_errors_are_the_shared_parameter_error() {
     use antislip_estimator::{ConfigError, InitialEstimate};
     let mut c = EstimatorConfig::<f64>::default();
-    c.rls.forgetting = 1.5;
+    c.rls.common_mut().forgetting = 1.5;
     let e = c.validate().unwrap_err();
     assert_eq!(e.key(), Some("rls.forgetting"));
     assert!(
@@ -278,7 +277,7 @@ fn the_estimators_errors_are_the_shared_parameter_error() {
         "{e}"
     );
     let mut c = EstimatorConfig::<f64>::default();
-    c.rls.mu_range = [0.5, 0.1];
+    c.rls.common_mut().mu_range = [0.5, 0.1];
     let e = c.validate().unwrap_err();
     assert_eq!(e.key(), None);
     assert_eq!(
@@ -286,7 +285,7 @@ fn the_estimators_errors_are_the_shared_parameter_error() {
         "estimator parameters must satisfy rls.mu_range[0] < rls.mu_range[1] (the samples accepted lie between the two)"
     );
     let mut c = EstimatorConfig::<f64>::default();
-    c.rls.initial = InitialEstimate::Parameters([1.0, f64::NAN, 0.5, 1.0]);
+    c.rls.common_mut().initial = InitialEstimate::Parameters([1.0, f64::NAN, 0.5, 1.0]);
     let e = c.validate().unwrap_err();
     assert!(matches!(e, ConfigError::InitialEstimate(_)), "{e:?}");
     assert_eq!(e.key(), Some("rls.initial"));

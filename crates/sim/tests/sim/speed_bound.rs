@@ -8,8 +8,9 @@
 //! first cut-out, v̂ + 3σ − v (the cut-out is decided on v̂ + 3σ, so it
 //! must not be below v); below the cut-out, how far v̂ falls under v while
 //! the car still moves (v̂ + 3σ must stay above v there too: no collapse of
-//! v̂ onto locked wheels). The 3 % downhill car must lock no axle above the
-//! cut-out. `cargo test -p antislip-sim --test sim speed_bound
+//! v̂ onto locked wheels). The 3 % downhill car must lock no axle above
+//! the cut-out; so must the programme's extremely-low-adhesion test
+//! through hold-preferring valves (its own tests at the end). `cargo test -p antislip-sim --test sim speed_bound
 //! -- --nocapture` prints the table.
 
 use antislip_sim::{ControllerSample, Recorder, SpeedSample, StopReason, VehicleSample, run};
@@ -158,6 +159,27 @@ const RUNS: &[Run] = &[
     ),
 ];
 
+/// The programme's extremely-low-adhesion test (`suites/en15595-style.toml`:
+/// μ* = 0.03 from 22.2 m/s, tacho noise, front end and diameter
+/// calibration, an accelerometer bias at the edge of its ±0.1 m/s² draw)
+/// through valves with the hold-preferring modulator: every axle is held
+/// at a slip for the whole stop (issue 23: an axle locked 1.96 s above the
+/// cut-out before the car told the estimator which axles its units hold).
+const HOLD_PREFERRING_EXTREMELY_LOW: &[(&str, &str)] = &[
+    ("actuation.kind", "\"pneumatic\""),
+    ("actuation.modulator", "\"hold-preferring\""),
+    (
+        "track.surface[0].double_exponential",
+        "{ c1 = 0.1048, c2 = 0.1048, a_s_per_m = 0.405, b_s_per_m = 0.9 }",
+    ),
+    ("simulation.duration_s", "150.0"),
+    ("initial.speed_m_s", "22.222"),
+    ("sensors.wheel_speed_noise_rad_s", "0.05"),
+    ("sensors.accelerometer_bias_m_s2", "0.1"),
+    ("front_end.enabled", "true"),
+    ("diameter_calibration.enabled", "true"),
+];
+
 #[test]
 fn the_speed_bound_is_a_bound_on_every_four_axle_stop() {
     let mut failures = Vec::new();
@@ -211,4 +233,38 @@ fn the_speed_bound_is_a_bound_on_every_four_axle_stop() {
         }
     }
     assert!(failures.is_empty(), "{failures:#?}");
+}
+
+/// The hold-preferring extremely-low-adhesion run: no lock above the
+/// cut-out (1.96 s before the held-axle mask), the bound kept where the
+/// wheels are near a stop (no v > v̂ + 3σ below the cut-out while the car
+/// moves) and at most 1 % of the braking samples beyond 3σ (measured:
+/// 0.01 %).
+#[test]
+fn hold_preferring_valves_on_extremely_low_adhesion_do_not_lock() {
+    let b = measure("metro-4-low-adhesion-kalman", HOLD_PREFERRING_EXTREMELY_LOW);
+    println!("hold-preferring, extremely low: {b:?}");
+    assert!(b.stopped, "{b:?}");
+    assert_eq!(b.lock_above_cut_out_s, 0.0, "{b:?}");
+    assert_eq!(b.low_speed_beyond, 0, "{b:?}");
+    assert!(b.beyond_3_sigma <= 0.01, "{b:?}");
+}
+
+/// The issue's other goals on the same run, not met (an open finding of
+/// issue 23, measured on this branch): the mean NEES is 5.08 (every axle
+/// is held the whole stop, the filter dead-reckons on a biased
+/// accelerometer and v̂ drifts about 2σ off), and σ grows so much that
+/// v̂ + 3σ never falls to the 1 m/s cut-out: no unit cuts out. Run with
+/// `--ignored` to see it fail.
+#[test]
+#[ignore = "open finding of issue 23: mean NEES 5.08 and no cut-out on this run"]
+fn hold_preferring_valves_on_extremely_low_adhesion_meet_every_bound_goal() {
+    let b = measure("metro-4-low-adhesion-kalman", HOLD_PREFERRING_EXTREMELY_LOW);
+    println!("hold-preferring, extremely low: {b:?}");
+    assert!(b.mean_nees <= 3.0, "{b:?}");
+    assert!(
+        b.margin_at_cut_out_m_s.is_finite(),
+        "no unit cuts out: {b:?}"
+    );
+    assert!(b.margin_at_cut_out_m_s >= 0.0, "{b:?}");
 }
