@@ -1,4 +1,4 @@
-//! `antislip suite`: a WSP type-test programme (`antislip_sim::suite`) run
+//! `antislip suite`: a WSP type-test programme (`antislip_sweep::suite`) run
 //! on every core through the sweep engine, judged on the worst seed of each
 //! test, printed as a table or JSON, written as a self-contained HTML
 //! report; `--rerun` re-runs one row with its MCAP log, `--compare` runs
@@ -10,8 +10,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
-use antislip_sim::suite::{CriterionVerdict, Programme, ProgrammeOptions, Test};
-use antislip_sim::{Cell, Override, Row};
+use antislip_sim::Override;
+use antislip_sweep::suite::{CriterionVerdict, Programme, ProgrammeOptions, Test};
+use antislip_sweep::{Cell, Row, RunColumn};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
@@ -485,9 +486,9 @@ fn verdict_json(v: &CriterionVerdict) -> Value {
         "description": c.description,
         "passed": v.passed,
         "worst": v.worst_value().map(|w| json!({
-            "index": w.index,
-            "replication": w.replication,
-            "seed": w.seed,
+            (RunColumn::Index.name()): w.index,
+            (RunColumn::Replication.name()): w.replication,
+            (RunColumn::Seed.name()): w.seed,
             "value": number_json(w.value),
             "missing": w.missing,
         })),
@@ -521,10 +522,10 @@ fn row_json(row: &Row, criteria: &[CriterionVerdict], args: &SuiteArgs, test: &s
         metrics.insert(k.clone(), v.as_ref().map_or(Value::Null, cell_json));
     }
     json!({
-        "index": row.index,
-        "replication": row.replication,
-        "seed": row.seed,
-        "status": row.status(),
+        (RunColumn::Index.name()): row.index,
+        (RunColumn::Replication.name()): row.replication,
+        (RunColumn::Seed.name()): row.seed,
+        (RunColumn::Status.name()): row.status(),
         "values": Value::Object(values),
         "criteria": Value::Object(measured),
         "metrics": Value::Object(metrics),

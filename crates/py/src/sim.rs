@@ -3,10 +3,12 @@
 use std::path::PathBuf;
 
 use antislip_sim::{
-    AxleStream, ControllerSample, EstimatorSample, KeyPath, Override, Plant, PlantInput,
-    PlantSample, PlantState, Recorder, RunningResistance, Scenario, ScenarioError, SensorSample,
-    SpeedSample, Stream, Surface, SurfaceModel, TrackSample, VehicleSample, WheelsetParams, run,
+    AxleStream, ControllerSample, EstimatorSample, KeyPath, KeySegment, Override, Plant,
+    PlantInput, PlantSample, PlantState, Recorder, RunningResistance, Scenario, ScenarioError,
+    SensorSample, SpeedSample, Stream, Surface, SurfaceModel, TrackSample, VehicleSample,
+    WheelsetParams, run,
 };
+use antislip_sweep::RunColumn;
 use pyo3::exceptions::PyKeyError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyList, PyString, PyTuple};
@@ -318,18 +320,18 @@ impl PyScenario {
                     "the scenario has no field `{key}`"
                 )))
             };
-            value = value
-                .cast::<PyDict>()
-                .map_err(|_| missing())?
-                .get_item(&segment.name)?
-                .ok_or_else(missing)?;
-            if let Some(i) = segment.index {
-                value = value
+            value = match segment {
+                KeySegment::Key(name) => value
+                    .cast::<PyDict>()
+                    .map_err(|_| missing())?
+                    .get_item(name)?
+                    .ok_or_else(missing)?,
+                KeySegment::Index(i) => value
                     .cast::<PyList>()
                     .map_err(|_| missing())?
-                    .get_item(i)
-                    .map_err(|_| missing())?;
-            }
+                    .get_item(*i)
+                    .map_err(|_| missing())?,
+            };
         }
         Ok(value)
     }
@@ -507,10 +509,10 @@ impl PyRunResult {
     /// summary, shaped as the CLI's ``--json`` output.
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
-        d.set_item("stop_reason", &self.stop_reason)?;
+        d.set_item(RunColumn::StopReason.name(), &self.stop_reason)?;
         d.set_item("metrics", self.metrics.bind(py))?;
         d.set_item("warnings", &self.warnings)?;
-        d.set_item("final_time_s", self.final_time_s)?;
+        d.set_item(RunColumn::FinalTime.name(), self.final_time_s)?;
         Ok(d)
     }
 
